@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.22)
+project(PoseCompass VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(POSECOMPASS_BUILD_TESTS "Build the unit tests" ON)
+option(POSECOMPASS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(POSECOMPASS_NATIVE "Compile for the host CPU (-march=native)" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nanoflann REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+if(POSECOMPASS_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+endif()
+if(POSECOMPASS_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()
+
+include(cmake/PoseCompassModule.cmake)
+
+# Where the real shared data sits; tests that use it skip when it is absent.
+set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
+    CACHE PATH "Folder with the real datasets used by tests and benchmarks")
+
+include_directories(${CMAKE_SOURCE_DIR}/src)
+
+# Modules, bottom to top; a module links only to those listed before it.
+foreach(module IN ITEMS util geometry io image synth candidates ranking scene render
+                        observability regressor align pipeline)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt)
+    add_subdirectory(src/posecompass/${module})
+  endif()
+endforeach()
+add_subdirectory(src/posecompass/cli)
+
+if(POSECOMPASS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,23 @@
+# Every command lives in its own *_command.cc and registers itself; they are
+# compiled once into an object library shared by the binary and the CLI tests.
+file(GLOB POSECOMPASS_COMMAND_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/*_command.cc)
+add_library(posecompass_cli OBJECT command_registry.cc ${POSECOMPASS_COMMAND_SOURCES})
+target_compile_options(posecompass_cli PRIVATE ${POSECOMPASS_WARNINGS})
+set(POSECOMPASS_CLI_DEPS CLI11::CLI11 spdlog::spdlog)
+foreach(module IN ITEMS util geometry io image synth candidates ranking scene render
+                        observability regressor align pipeline)
+  if(TARGET posecompass_${module})
+    list(APPEND POSECOMPASS_CLI_DEPS posecompass_${module})
+  endif()
+endforeach()
+target_link_libraries(posecompass_cli PUBLIC ${POSECOMPASS_CLI_DEPS})
+
+add_executable(posecompass main.cc)
+target_link_libraries(posecompass PRIVATE posecompass_cli)
+set_target_properties(posecompass PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+file(GLOB POSECOMPASS_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+if(POSECOMPASS_CLI_TESTS)
+  pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS posecompass_cli)
+endif()

@@ -1,0 +1,3 @@
+#include "posecompass/cli/command_registry.h"
+
+int main(int argc, char** argv) { return posecompass::RunCli(argc, argv); }

@@ -1,0 +1,56 @@
+#include "posecompass/geometry/camera.h"
+
+#include <cmath>
+
+#include "posecompass/util/error.h"
+
+namespace posecompass {
+
+void Intrinsics::Check(const std::string& where) const {
+  PC_CHECK_INPUT(width > 0 && height > 0, "{}: image size {}x{} must be positive", where, width,
+                 height);
+  PC_CHECK_INPUT(std::isfinite(fx) && std::isfinite(fy) && fx > 0 && fy > 0,
+                 "{}: focal lengths fx={} fy={} must be positive", where, fx, fy);
+  PC_CHECK_INPUT(std::isfinite(cx) && std::isfinite(cy), "{}: principal point is not finite",
+                 where);
+}
+
+Intrinsics Intrinsics::ScaledToWidth(int new_width) const {
+  const double s = static_cast<double>(new_width) / width;
+  Intrinsics scaled = *this;
+  scaled.fx *= s;
+  scaled.fy *= s;
+  scaled.cx *= s;
+  scaled.cy *= s;
+  scaled.width = new_width;
+  scaled.height = static_cast<int>(std::lround(height * s));
+  return scaled;
+}
+
+Intrinsics Intrinsics::Scaled(double scale) const {
+  Intrinsics scaled = *this;
+  scaled.fx *= scale;
+  scaled.fy *= scale;
+  scaled.cx *= scale;
+  scaled.cy *= scale;
+  scaled.width = static_cast<int>(std::lround(width * scale));
+  scaled.height = static_cast<int>(std::lround(height * scale));
+  return scaled;
+}
+
+Intrinsics Intrinsics::Resized(int new_width, int new_height) const {
+  const double sx = static_cast<double>(new_width) / width;
+  const double sy = static_cast<double>(new_height) / height;
+  Intrinsics resized = *this;
+  resized.fx *= sx;
+  resized.cx *= sx;
+  resized.fy *= sy;
+  resized.cy *= sy;
+  resized.width = new_width;
+  resized.height = new_height;
+  return resized;
+}
+
+Intrinsics SevenScenesIntrinsics() { return Intrinsics{525.0, 525.0, 320.0, 240.0, 640, 480}; }
+
+}  // namespace posecompass

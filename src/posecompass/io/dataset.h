@@ -1,0 +1,62 @@
+// Localization datasets: 7-Scenes, Cambridge Landmarks, COLMAP text, NeRF /
+// nerfstudio transforms.json and the native pose CSV, all read into
+// world_from_cam poses with OpenCV axes (DESIGN §3).
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "posecompass/geometry/camera.h"
+#include "posecompass/geometry/pose.h"
+
+namespace posecompass {
+
+enum class DatasetFormat { kAuto, kSevenScenes, kCambridge, kColmap, kNerf, kPoseCsv };
+enum class Split { kTrain, kTest };
+
+// Maps names ("auto", "7scenes", "cambridge", "colmap", "nerf", "csv") to formats
+// and back; the one place these names live.
+DatasetFormat ParseDatasetFormat(std::string_view name);
+std::string_view DatasetFormatName(DatasetFormat format);
+Split ParseSplit(std::string_view name);
+std::string_view SplitName(Split split);
+
+// One image of a dataset.
+struct Frame {
+  std::string name;                  // the image path relative to the root, as the format writes it
+  Pose world_from_cam;               // OpenCV axes
+  std::filesystem::path image_path;  // absolute or root-relative path of the image (may not exist)
+};
+
+struct Dataset {
+  std::filesystem::path root;               // the folder (or file) that was read
+  DatasetFormat format = DatasetFormat::kAuto;
+  Split split = Split::kTrain;
+  std::vector<Frame> frames;                // in the frame order of DESIGN §3
+  std::optional<Intrinsics> intrinsics;     // when the format carries them
+
+  std::vector<Pose> Poses() const;
+};
+
+struct DatasetOptions {
+  DatasetFormat format = DatasetFormat::kAuto;  // kAuto: detected from the path
+  Split split = Split::kTrain;                  // ignored for a pose CSV
+};
+
+// Detects the format of `path` (a folder or a file); throws InputError if none fits.
+DatasetFormat DetectDatasetFormat(const std::filesystem::path& path);
+
+// Reads the chosen split of a dataset. Throws InputError naming the file and line
+// for anything malformed (too few numbers, NaN, non-orthonormal rotations, ...).
+Dataset ReadDataset(const std::filesystem::path& path, const DatasetOptions& options = {});
+
+// Reads a camera: a camera.json ({"width","height","fx","fy","cx","cy"}) or any
+// dataset whose intrinsics are known (7-Scenes, COLMAP, NeRF).
+Intrinsics ReadCamera(const std::filesystem::path& path);
+// Writes camera.json atomically.
+void WriteCameraJson(const std::filesystem::path& path, const Intrinsics& intrinsics);
+
+}  // namespace posecompass

@@ -1,0 +1,65 @@
+#include "posecompass/util/progress.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include <fmt/format.h>
+
+namespace posecompass {
+
+bool ProgressBar::Enabled() {
+  return ::isatty(STDERR_FILENO) != 0 && std::getenv("POSECOMPASS_NO_PROGRESS") == nullptr;
+}
+
+ProgressBar::ProgressBar(std::string label, long long total)
+    : label_(std::move(label)),
+      total_(total),
+      enabled_(Enabled()),
+      start_(std::chrono::steady_clock::now()),
+      last_draw_(start_) {}
+
+ProgressBar::~ProgressBar() { Finish(); }
+
+void ProgressBar::Advance(long long steps) {
+  const long long done = done_.fetch_add(steps) + steps;
+  if (!enabled_) return;
+  const auto now = std::chrono::steady_clock::now();
+  std::unique_lock lock(mutex_, std::try_to_lock);
+  if (!lock.owns_lock() || now - last_draw_ < std::chrono::milliseconds(100)) return;
+  last_draw_ = now;
+  Draw(done, false);
+}
+
+void ProgressBar::Finish() {
+  std::lock_guard lock(mutex_);
+  if (finished_) return;
+  finished_ = true;
+  if (enabled_) Draw(done_.load(), true);
+}
+
+void ProgressBar::Draw(long long done, bool final) {
+  constexpr int kWidth = 30;
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double fraction = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
+  const int filled = static_cast<int>(fraction * kWidth);
+  const double rate = seconds > 0 ? static_cast<double>(done) / seconds : 0.0;
+  const double left = rate > 0 ? static_cast<double>(total_ - done) / rate : 0.0;
+  std::string bar(static_cast<size_t>(filled), '#');
+  bar.resize(kWidth, '.');
+  fmt::print(stderr,
+             "\r{} [{}] {}/{} {:.1f}/s {}{:.0f}s   {}",
+             label_,
+             bar,
+             done,
+             total_,
+             rate,
+             final ? "took " : "left ",
+             final ? seconds : left,
+             final ? "\n" : "");
+  std::fflush(stderr);
+}
+
+}  // namespace posecompass

@@ -1,0 +1,40 @@
+// A progress bar on stderr with rate and time left, shown only on a terminal.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <string>
+
+namespace posecompass {
+
+class ProgressBar {
+ public:
+  // `label` is shown before the bar; `total` is the number of steps.
+  ProgressBar(std::string label, long long total);
+  ~ProgressBar();
+  ProgressBar(const ProgressBar&) = delete;
+  ProgressBar& operator=(const ProgressBar&) = delete;
+
+  // Adds `steps` done; thread safe, redraws at most ten times a second.
+  void Advance(long long steps = 1);
+  // Draws the final state and ends the line.
+  void Finish();
+
+  // True when stderr is a terminal (and POSECOMPASS_NO_PROGRESS is unset).
+  static bool Enabled();
+
+ private:
+  void Draw(long long done, bool final);
+
+  std::string label_;
+  long long total_;
+  bool enabled_;
+  bool finished_ = false;
+  std::atomic<long long> done_{0};
+  std::chrono::steady_clock::time_point start_;
+  std::chrono::steady_clock::time_point last_draw_;
+  std::mutex mutex_;
+};
+
+}  // namespace posecompass
