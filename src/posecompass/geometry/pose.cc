@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "posecompass/util/error.h"
 
@@ -91,6 +92,9 @@ Eigen::Quaterniond NormalizeQuaternionChecked(const Eigen::Quaterniond& q, std::
                  where,
                  norm,
                  kRotationTolerance);
+  // A quaternion that is unit to rounding is kept bit for bit, so a written
+  // file reads back as the same doubles.
+  if (std::abs(norm - 1.0) <= 4 * std::numeric_limits<double>::epsilon()) return q;
   return q.normalized();
 }
 

@@ -40,7 +40,7 @@ std::vector<std::string_view> SplitLines(std::string_view text) {
   return lines;
 }
 
-std::vector<std::string_view> Split(std::string_view text, char separator) {
+std::vector<std::string_view> SplitFields(std::string_view text, char separator) {
   std::vector<std::string_view> fields;
   size_t start = 0;
   while (true) {

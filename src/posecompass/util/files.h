@@ -15,7 +15,7 @@ std::string ReadTextFile(const std::filesystem::path& path);
 std::vector<std::string_view> SplitLines(std::string_view text);
 
 // Splits on `separator`, keeping empty fields.
-std::vector<std::string_view> Split(std::string_view text, char separator);
+std::vector<std::string_view> SplitFields(std::string_view text, char separator);
 
 // Splits on runs of spaces and tabs, dropping empty fields.
 std::vector<std::string_view> SplitWhitespace(std::string_view text);

@@ -22,7 +22,7 @@ TEST(Files, SplitHelpers) {
   ASSERT_EQ(lines.size(), 4u);
   EXPECT_EQ(lines[0], "a");
   EXPECT_EQ(lines[2], "");
-  EXPECT_EQ(Split("a,,b", ',').size(), 3u);
+  EXPECT_EQ(SplitFields("a,,b", ',').size(), 3u);
   const auto words = SplitWhitespace("  1.0\t2 3 \t");
   ASSERT_EQ(words.size(), 3u);
   EXPECT_EQ(words[1], "2");

@@ -1,0 +1,152 @@
+// COLMAP text models: cameras.txt (CAMERA_ID MODEL WIDTH HEIGHT PARAMS...) and
+// images.txt (IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, then a line of 2D
+// points), poses cam_from_world. Images are looked up in an `images` folder at
+// the model folder or up to two levels above it (project/sparse/0).
+#include <map>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "posecompass/io/readers.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+#include "posecompass/util/numbers.h"
+
+namespace posecompass::internal {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path FindModelFolder(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_directory(path, ec)) return path.parent_path();
+  for (const fs::path& model : {path, path / "sparse" / "0", path / "sparse"}) {
+    if (fs::is_regular_file(model / "images.txt", ec)) return model;
+  }
+  ThrowInputError("{}: no COLMAP images.txt found (looked in ., sparse/0, sparse)", path.string());
+}
+
+Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::string& where) {
+  const std::string model(words[1]);
+  std::string numbers;
+  for (size_t i = 2; i < words.size(); ++i) {
+    numbers += ' ';
+    numbers += words[i];
+  }
+  const auto v = ParseNumbers(numbers, words.size() - 2, where);
+  Intrinsics camera;
+  camera.width = static_cast<int>(v[0]);
+  camera.height = static_cast<int>(v[1]);
+  const size_t params = v.size() - 2;
+  const auto need = [&](size_t count) {
+    PC_CHECK_INPUT(params >= count, "{}: camera model {} needs {} parameters, found {}", where,
+                   model, count, params);
+  };
+  if (model == "PINHOLE" || model == "OPENCV" || model == "FULL_OPENCV" ||
+      model == "OPENCV_FISHEYE") {
+    need(4);
+    camera.fx = v[2];
+    camera.fy = v[3];
+    camera.cx = v[4];
+    camera.cy = v[5];
+  } else if (model == "SIMPLE_PINHOLE" || model == "SIMPLE_RADIAL" || model == "RADIAL" ||
+             model == "SIMPLE_RADIAL_FISHEYE" || model == "RADIAL_FISHEYE") {
+    need(3);
+    camera.fx = camera.fy = v[2];
+    camera.cx = v[3];
+    camera.cy = v[4];
+  } else {
+    ThrowInputError("{}: unsupported COLMAP camera model '{}'", where, model);
+  }
+  if (model != "PINHOLE" && model != "SIMPLE_PINHOLE") {
+    spdlog::warn("{}: camera model {} has distortion; it is ignored (renders are pinhole)", where,
+                 model);
+  }
+  camera.Check(where);
+  return camera;
+}
+
+}  // namespace
+
+Dataset ReadColmap(const fs::path& path, Split split) {
+  const fs::path model = FindModelFolder(path);
+  std::map<long long, Intrinsics> cameras;
+  {
+    const fs::path file = model / "cameras.txt";
+    const std::string text = ReadTextFile(file);
+    int line_number = 0;
+    for (std::string_view line : SplitLines(text)) {
+      ++line_number;
+      const std::string_view trimmed = Trim(line);
+      if (trimmed.empty() || trimmed.front() == '#') continue;
+      const std::string where = fmt::format("{}:{}", file.string(), line_number);
+      const auto words = SplitWhitespace(trimmed);
+      PC_CHECK_INPUT(words.size() >= 5, "{}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...'",
+                     where);
+      cameras[ParseIntOrThrow(words[0], where + " CAMERA_ID")] = ParseCamera(words, where);
+    }
+  }
+  Dataset dataset;
+  dataset.root = model;
+  dataset.split = split;
+  std::error_code ec;
+  fs::path image_folder = model / "images";
+  for (const fs::path& candidate :
+       {model / "images", model.parent_path() / "images", model.parent_path().parent_path() / "images"}) {
+    if (fs::is_directory(candidate, ec)) {
+      image_folder = candidate;
+      break;
+    }
+  }
+  const fs::path file = model / "images.txt";
+  const std::string text = ReadTextFile(file);
+  const auto lines = SplitLines(text);
+  bool expect_points = false;
+  long long first_camera = -1;
+  for (size_t l = 0; l < lines.size(); ++l) {
+    const std::string_view trimmed = Trim(lines[l]);
+    if (!trimmed.empty() && trimmed.front() == '#') continue;
+    if (expect_points) {  // the 2D points line after each image line, possibly empty
+      expect_points = false;
+      continue;
+    }
+    if (trimmed.empty()) continue;
+    const std::string where = fmt::format("{}:{}", file.string(), l + 1);
+    const auto words = SplitWhitespace(trimmed);
+    PC_CHECK_INPUT(words.size() >= 10,
+                   "{}: expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME', found {} fields",
+                   where, words.size());
+    std::string numbers;
+    for (size_t i = 1; i < 8; ++i) {
+      numbers += ' ';
+      numbers += words[i];
+    }
+    const auto v = ParseNumbers(numbers, 7, where);
+    const long long camera_id = ParseIntOrThrow(words[8], where + " CAMERA_ID");
+    PC_CHECK_INPUT(cameras.count(camera_id) == 1, "{}: CAMERA_ID {} is not in cameras.txt", where,
+                   camera_id);
+    if (first_camera < 0) first_camera = camera_id;
+    Pose cam_from_world;
+    cam_from_world.rotation =
+        NormalizeQuaternionChecked(Eigen::Quaterniond(v[0], v[1], v[2], v[3]), where);
+    cam_from_world.translation = Eigen::Vector3d(v[4], v[5], v[6]);
+    Frame frame;
+    // NAME may hold spaces: it is the rest of the line.
+    const size_t name_start = trimmed.find(words[9]);
+    frame.name = std::string(Trim(trimmed.substr(name_start)));
+    frame.world_from_cam = cam_from_world.Inverse();
+    frame.image_path = image_folder / frame.name;
+    dataset.frames.push_back(std::move(frame));
+    expect_points = true;
+  }
+  if (first_camera >= 0) dataset.intrinsics = cameras[first_camera];
+  if (cameras.size() > 1) {
+    spdlog::warn("{}: {} cameras; the intrinsics of the first image's camera are used",
+                 model.string(), cameras.size());
+  }
+  KeepEveryEighthSplit(&dataset);
+  return dataset;
+}
+
+}  // namespace posecompass::internal

@@ -1,0 +1,195 @@
+#include "posecompass/io/dataset.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "posecompass/io/readers.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+#include "posecompass/util/numbers.h"
+
+namespace posecompass {
+
+namespace fs = std::filesystem;
+
+namespace {
+struct FormatName {
+  DatasetFormat format;
+  std::string_view name;
+};
+constexpr FormatName kFormatNames[] = {
+    {DatasetFormat::kAuto, "auto"},   {DatasetFormat::kSevenScenes, "7scenes"},
+    {DatasetFormat::kCambridge, "cambridge"}, {DatasetFormat::kColmap, "colmap"},
+    {DatasetFormat::kNerf, "nerf"},   {DatasetFormat::kPoseCsv, "csv"},
+};
+
+bool IsFile(const fs::path& path) {
+  std::error_code ec;
+  return fs::is_regular_file(path, ec);
+}
+}  // namespace
+
+DatasetFormat ParseDatasetFormat(std::string_view name) {
+  for (const FormatName& entry : kFormatNames) {
+    if (entry.name == name) return entry.format;
+  }
+  ThrowInputError("--format: unknown dataset format '{}' (auto, 7scenes, cambridge, colmap, nerf, csv)",
+                  name);
+}
+
+std::string_view DatasetFormatName(DatasetFormat format) {
+  for (const FormatName& entry : kFormatNames) {
+    if (entry.format == format) return entry.name;
+  }
+  return "unknown";
+}
+
+Split ParseSplit(std::string_view name) {
+  if (name == "train") return Split::kTrain;
+  if (name == "test") return Split::kTest;
+  ThrowInputError("--split: expected 'train' or 'test', got '{}'", name);
+}
+
+std::string_view SplitName(Split split) { return split == Split::kTrain ? "train" : "test"; }
+
+std::vector<Pose> Dataset::Poses() const {
+  std::vector<Pose> poses;
+  poses.reserve(frames.size());
+  for (const Frame& frame : frames) poses.push_back(frame.world_from_cam);
+  return poses;
+}
+
+DatasetFormat DetectDatasetFormat(const fs::path& path) {
+  std::error_code ec;
+  PC_CHECK_INPUT(fs::exists(path, ec), "{}: no such file or folder", path.string());
+  if (!fs::is_directory(path, ec)) {
+    const std::string file = path.filename().string();
+    if (path.extension() == ".csv") return DatasetFormat::kPoseCsv;
+    if (path.extension() == ".json") return DatasetFormat::kNerf;
+    if (file.rfind("dataset_", 0) == 0 && path.extension() == ".txt") {
+      return DatasetFormat::kCambridge;
+    }
+    if (file == "images.txt" || file == "cameras.txt") return DatasetFormat::kColmap;
+    ThrowInputError("{}: cannot tell the dataset format from the file name (use --format)",
+                    path.string());
+  }
+  if (IsFile(path / "TrainSplit.txt") || IsFile(path / "TestSplit.txt")) {
+    return DatasetFormat::kSevenScenes;
+  }
+  if (IsFile(path / "dataset_train.txt") || IsFile(path / "dataset_test.txt")) {
+    return DatasetFormat::kCambridge;
+  }
+  for (const fs::path& model : {path, path / "sparse" / "0", path / "sparse"}) {
+    if (IsFile(model / "images.txt") && IsFile(model / "cameras.txt")) return DatasetFormat::kColmap;
+  }
+  if (IsFile(path / "transforms.json") || IsFile(path / "transforms_train.json")) {
+    return DatasetFormat::kNerf;
+  }
+  if (IsFile(path / "poses.csv")) return DatasetFormat::kPoseCsv;
+  ThrowInputError(
+      "{}: not a known dataset folder (expected TrainSplit.txt, dataset_train.txt, COLMAP "
+      "cameras.txt/images.txt, transforms.json or poses.csv; or use --format)",
+      path.string());
+}
+
+Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
+  const DatasetFormat format =
+      options.format == DatasetFormat::kAuto ? DetectDatasetFormat(path) : options.format;
+  Dataset dataset;
+  switch (format) {
+    case DatasetFormat::kSevenScenes:
+      dataset = internal::ReadSevenScenes(path, options.split);
+      break;
+    case DatasetFormat::kCambridge:
+      dataset = internal::ReadCambridge(path, options.split);
+      break;
+    case DatasetFormat::kColmap:
+      dataset = internal::ReadColmap(path, options.split);
+      break;
+    case DatasetFormat::kNerf:
+      dataset = internal::ReadNerf(path, options.split);
+      break;
+    case DatasetFormat::kPoseCsv:
+      dataset = internal::ReadPoseCsvDataset(path);
+      break;
+    case DatasetFormat::kAuto:
+      break;
+  }
+  dataset.format = format;
+  if (format != DatasetFormat::kPoseCsv) dataset.split = options.split;
+  PC_CHECK_INPUT(!dataset.frames.empty(), "{}: the {} split holds no frames", path.string(),
+                 SplitName(options.split));
+  return dataset;
+}
+
+Intrinsics ReadCamera(const fs::path& path) {
+  if (path.extension() == ".json" && path.filename().string().rfind("transforms", 0) != 0) {
+    const std::string text = ReadTextFile(path);
+    nlohmann::json json;
+    try {
+      json = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+      ThrowInputError("{}: not valid JSON ({})", path.string(), e.what());
+    }
+    Intrinsics camera;
+    const auto number = [&](const char* key) {
+      PC_CHECK_INPUT(json.is_object() && json.contains(key) && json[key].is_number(),
+                     "{}: missing number field '{}' (expected width, height, fx, fy, cx, cy)",
+                     path.string(), key);
+      return json[key].get<double>();
+    };
+    camera.width = static_cast<int>(number("width"));
+    camera.height = static_cast<int>(number("height"));
+    camera.fx = number("fx");
+    camera.fy = number("fy");
+    camera.cx = number("cx");
+    camera.cy = number("cy");
+    camera.Check(path.string());
+    return camera;
+  }
+  const Dataset dataset = ReadDataset(path);
+  PC_CHECK_INPUT(dataset.intrinsics.has_value(),
+                 "{}: this dataset carries no intrinsics; pass a camera.json", path.string());
+  return *dataset.intrinsics;
+}
+
+void WriteCameraJson(const fs::path& path, const Intrinsics& camera) {
+  nlohmann::ordered_json json;
+  json["width"] = camera.width;
+  json["height"] = camera.height;
+  json["fx"] = camera.fx;
+  json["fy"] = camera.fy;
+  json["cx"] = camera.cx;
+  json["cy"] = camera.cy;
+  WriteFileAtomic(path, json.dump(1) + "\n");
+}
+
+namespace internal {
+
+std::vector<double> ParseNumbers(std::string_view line, size_t count, std::string_view where) {
+  const auto words = SplitWhitespace(line);
+  PC_CHECK_INPUT(words.size() >= count, "{}: expected {} numbers, found {}", where, count,
+                 words.size());
+  PC_CHECK_INPUT(words.size() == count, "{}: expected {} numbers, found {} fields", where, count,
+                 words.size());
+  std::vector<double> values(count);
+  for (size_t i = 0; i < count; ++i) {
+    values[i] = ParseDoubleOrThrow(words[i], fmt::format("{} field {}", where, i + 1));
+    PC_CHECK_INPUT(std::isfinite(values[i]), "{} field {}: value is not finite", where, i + 1);
+  }
+  return values;
+}
+
+void KeepEveryEighthSplit(Dataset* dataset) {
+  std::vector<Frame> kept;
+  for (size_t i = 0; i < dataset->frames.size(); ++i) {
+    const bool is_test = i % 8 == 0;
+    if (is_test == (dataset->split == Split::kTest)) kept.push_back(dataset->frames[i]);
+  }
+  dataset->frames = std::move(kept);
+}
+
+}  // namespace internal
+}  // namespace posecompass

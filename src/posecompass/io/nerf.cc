@@ -1,0 +1,126 @@
+// NeRF / nerfstudio transforms.json: per-frame `transform_matrix`, camera-to-world
+// with OpenGL axes (y up, z back), converted to OpenCV by flipping y and z.
+// transforms_train.json / transforms_test.json give the splits; a lone
+// transforms.json is split every 8th frame.
+#include <cmath>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "posecompass/io/readers.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass::internal {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+nlohmann::json ParseJson(const fs::path& file) {
+  try {
+    return nlohmann::json::parse(ReadTextFile(file));
+  } catch (const nlohmann::json::exception& e) {
+    ThrowInputError("{}: not valid JSON ({})", file.string(), e.what());
+  }
+}
+
+double Number(const nlohmann::json& json, const char* key, const std::string& where) {
+  PC_CHECK_INPUT(json.contains(key) && json[key].is_number(), "{}: field '{}' must be a number",
+                 where, key);
+  return json[key].get<double>();
+}
+
+// Intrinsics from fl_x/fl_y/cx/cy/w/h or camera_angle_x, found on the frame or the top level.
+std::optional<Intrinsics> ReadIntrinsics(const nlohmann::json& json, const std::string& where) {
+  if (!json.contains("w") || !json.contains("h")) return std::nullopt;
+  Intrinsics camera;
+  camera.width = static_cast<int>(Number(json, "w", where));
+  camera.height = static_cast<int>(Number(json, "h", where));
+  if (json.contains("fl_x")) {
+    camera.fx = Number(json, "fl_x", where);
+    camera.fy = json.contains("fl_y") ? Number(json, "fl_y", where) : camera.fx;
+  } else if (json.contains("camera_angle_x")) {
+    camera.fx = 0.5 * camera.width / std::tan(0.5 * Number(json, "camera_angle_x", where));
+    camera.fy = json.contains("camera_angle_y")
+                    ? 0.5 * camera.height / std::tan(0.5 * Number(json, "camera_angle_y", where))
+                    : camera.fx;
+  } else {
+    return std::nullopt;
+  }
+  camera.cx = json.contains("cx") ? Number(json, "cx", where) : 0.5 * camera.width;
+  camera.cy = json.contains("cy") ? Number(json, "cy", where) : 0.5 * camera.height;
+  camera.Check(where);
+  return camera;
+}
+
+void ReadFrames(const fs::path& file, Dataset* dataset) {
+  const nlohmann::json json = ParseJson(file);
+  const std::string name = file.string();
+  PC_CHECK_INPUT(json.is_object() && json.contains("frames") && json["frames"].is_array(),
+                 "{}: expected an object with a 'frames' array", name);
+  if (!dataset->intrinsics) dataset->intrinsics = ReadIntrinsics(json, name);
+  const fs::path root = file.parent_path();
+  const auto& frames = json["frames"];
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const std::string where = fmt::format("{}: frames[{}]", name, i);
+    const auto& item = frames[i];
+    PC_CHECK_INPUT(item.is_object() && item.contains("file_path") && item["file_path"].is_string(),
+                   "{}: missing 'file_path'", where);
+    PC_CHECK_INPUT(item.contains("transform_matrix") && item["transform_matrix"].is_array() &&
+                       item["transform_matrix"].size() >= 3,
+                   "{}: 'transform_matrix' must be a 4x4 (or 3x4) array", where);
+    Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+    for (int r = 0; r < static_cast<int>(item["transform_matrix"].size()) && r < 4; ++r) {
+      const auto& row = item["transform_matrix"][static_cast<size_t>(r)];
+      PC_CHECK_INPUT(row.is_array() && row.size() == 4, "{}: transform_matrix row {} needs 4 numbers",
+                     where, r);
+      for (int c = 0; c < 4; ++c) {
+        PC_CHECK_INPUT(row[static_cast<size_t>(c)].is_number(),
+                       "{}: transform_matrix[{}][{}] is not a number", where, r, c);
+        matrix(r, c) = row[static_cast<size_t>(c)].get<double>();
+      }
+    }
+    PC_CHECK_INPUT(matrix.allFinite(), "{}: transform_matrix holds NaN or Inf", where);
+    Eigen::Matrix3d rotation = matrix.topLeftCorner<3, 3>();
+    rotation.col(1) *= -1.0;  // OpenGL y up -> OpenCV y down
+    rotation.col(2) *= -1.0;  // OpenGL z back -> OpenCV z forward
+    Frame frame;
+    frame.name = item["file_path"].get<std::string>();
+    frame.world_from_cam.rotation = RotationFromMatrixChecked(rotation, where);
+    frame.world_from_cam.translation = matrix.topRightCorner<3, 1>();
+    frame.image_path = root / frame.name;
+    std::error_code ec;
+    if (!frame.image_path.has_extension() && !fs::exists(frame.image_path, ec)) {
+      frame.image_path += ".png";
+    }
+    if (!dataset->intrinsics) dataset->intrinsics = ReadIntrinsics(item, where);
+    dataset->frames.push_back(std::move(frame));
+  }
+}
+
+}  // namespace
+
+Dataset ReadNerf(const fs::path& path, Split split) {
+  std::error_code ec;
+  Dataset dataset;
+  dataset.split = split;
+  if (!fs::is_directory(path, ec)) {
+    dataset.root = path.parent_path();
+    ReadFrames(path, &dataset);
+    if (path.filename() == "transforms.json") KeepEveryEighthSplit(&dataset);
+    return dataset;
+  }
+  dataset.root = path;
+  const fs::path split_file =
+      path / (split == Split::kTrain ? "transforms_train.json" : "transforms_test.json");
+  if (fs::is_regular_file(split_file, ec)) {
+    ReadFrames(split_file, &dataset);
+  } else {
+    ReadFrames(path / "transforms.json", &dataset);
+    KeepEveryEighthSplit(&dataset);
+  }
+  return dataset;
+}
+
+}  // namespace posecompass::internal
