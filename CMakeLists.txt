@@ -24,6 +24,7 @@ find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(Torch REQUIRED)  # Debian libtorch-dev ships TorchConfig.cmake
 if(POSECOMPASS_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()

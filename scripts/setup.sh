@@ -9,6 +9,7 @@ packages=(
   nlohmann-json3-dev libtbb-dev libpng-dev zlib1g-dev libzstd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev
+  libtorch-dev
 )
 if [[ -n "${POSECOMPASS_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${POSECOMPASS_EXTRA_PACKAGES}"
