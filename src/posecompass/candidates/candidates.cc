@@ -1,0 +1,95 @@
+#include "posecompass/candidates/candidates.h"
+
+#include <cmath>
+#include <limits>
+
+#include <tbb/parallel_for.h>
+
+#include "posecompass/util/error.h"
+#include "posecompass/util/random.h"
+
+namespace posecompass {
+
+CandidateOptions CandidateOptions::ForPreset(CandidatePreset preset) {
+  CandidateOptions options;
+  if (preset == CandidatePreset::kOutdoor) {
+    options.max_translation = 1.50;
+    options.max_rotation_deg = 4.0;
+    options.box_margin = 1.0;
+  }
+  return options;
+}
+
+void CandidateOptions::Check() const {
+  PC_CHECK_INPUT(per_pose > 0 || pool_size > 0, "--pool-size must be positive (got {})", pool_size);
+  PC_CHECK_INPUT(per_pose >= 0, "--per-pose must be positive (got {})", per_pose);
+  PC_CHECK_INPUT(std::isfinite(max_translation) && max_translation >= 0,
+                 "--max-translation must be a non-negative number of metres (got {})",
+                 max_translation);
+  PC_CHECK_INPUT(std::isfinite(max_rotation_deg) && max_rotation_deg >= 0 && max_rotation_deg <= 180,
+                 "--max-rotation-deg must be in [0, 180] (got {})", max_rotation_deg);
+  PC_CHECK_INPUT(std::isfinite(box_margin) && box_margin >= 0,
+                 "--box-margin must be a non-negative number of metres (got {})", box_margin);
+}
+
+int CandidateOptions::PerPose(size_t n) const {
+  if (per_pose > 0) return per_pose;
+  return static_cast<int>((static_cast<size_t>(pool_size) + n - 1) / n);
+}
+
+CentreBox TrainingCentreBox(const std::vector<Pose>& training, double margin) {
+  CentreBox box{Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+                Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity())};
+  for (const Pose& pose : training) {
+    box.min = box.min.cwiseMin(pose.translation);
+    box.max = box.max.cwiseMax(pose.translation);
+  }
+  box.min.array() -= margin;
+  box.max.array() += margin;
+  return box;
+}
+
+Candidate MakeCandidate(const Pose& training_pose,
+                        size_t i,
+                        int m,
+                        const CentreBox& box,
+                        const CandidateOptions& options) {
+  CounterRng rng(options.seed, i, static_cast<uint64_t>(m));
+  const double dt = options.max_translation;
+  const double dr = options.max_rotation_deg * M_PI / 180.0;
+  Eigen::Vector3d offset;
+  offset.x() = rng.NextSymmetric(dt);
+  offset.y() = rng.NextSymmetric(dt);
+  offset.z() = rng.NextSymmetric(dt);
+  const double a = rng.NextSymmetric(dr);
+  const double b = rng.NextSymmetric(dr);
+  const double c = rng.NextSymmetric(dr);
+  Candidate candidate;
+  candidate.name = "cand-" + std::to_string(i) + "-" + std::to_string(m);
+  candidate.world_from_cam = PerturbPose(training_pose, offset, a, b, c);
+  candidate.world_from_cam.translation =
+      candidate.world_from_cam.translation.cwiseMax(box.min).cwiseMin(box.max);
+  candidate.source = i;
+  candidate.draw = m;
+  return candidate;
+}
+
+std::vector<Candidate> GenerateCandidates(const std::vector<Pose>& training,
+                                          const CandidateOptions& options) {
+  options.Check();
+  PC_CHECK_INPUT(!training.empty(), "the training set is empty: no candidates to draw");
+  const int per_pose = options.PerPose(training.size());
+  const CentreBox box = TrainingCentreBox(training, options.box_margin);
+  std::vector<Candidate> pool(training.size() * static_cast<size_t>(per_pose));
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, training.size()),
+                    [&](const tbb::blocked_range<size_t>& range) {
+                      for (size_t i = range.begin(); i != range.end(); ++i) {
+                        for (int m = 0; m < per_pose; ++m) {
+                          pool[i * per_pose + m] = MakeCandidate(training[i], i, m, box, options);
+                        }
+                      }
+                    });
+  return pool;
+}
+
+}  // namespace posecompass

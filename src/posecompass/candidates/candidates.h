@@ -1,0 +1,60 @@
+// Stage 1 of DESIGN §4: the candidate pool, M perturbations of every training
+// pose inside a trajectory-constrained neighbourhood.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "posecompass/geometry/pose.h"
+
+namespace posecompass {
+
+enum class CandidatePreset { kIndoor, kOutdoor };
+
+struct CandidateOptions {
+  int pool_size = 10000;            // target pool size; M = ceil(pool_size / N)
+  int per_pose = 0;                 // M directly when > 0 (overrides pool_size)
+  double max_translation = 0.20;    // dt: each centre axis moves by U(-dt, dt), metres, world axes
+  double max_rotation_deg = 10.0;   // dr: each Euler angle ~ U(-dr, dr), degrees, camera frame
+  double box_margin = 0.20;         // centres clamped to the training bounding box grown by this, metres
+  uint64_t seed = 0;                // stream seed; candidate (i, m) uses the stream (seed, i, m)
+
+  // The preset's dt, dr and margin (indoor 0.20 m / 10 deg / 0.20 m, outdoor 1.50 m / 4 deg / 1.0 m).
+  static CandidateOptions ForPreset(CandidatePreset preset);
+  // Throws InputError naming the field for nonsense values.
+  void Check() const;
+  // M for a training set of n poses.
+  int PerPose(size_t n) const;
+};
+
+struct Candidate {
+  std::string name;       // cand-<i>-<m>
+  Pose world_from_cam;    // OpenCV axes
+  size_t source = 0;      // index i of the training pose it perturbs
+  int draw = 0;           // m
+};
+
+// Axis-aligned bounding box of the training centres grown by `margin`.
+struct CentreBox {
+  Eigen::Vector3d min;
+  Eigen::Vector3d max;
+};
+CentreBox TrainingCentreBox(const std::vector<Pose>& training, double margin);
+
+// Candidate (i, m). Draw order from the stream (seed, i, m): u_x, u_y, u_z,
+// then the Euler angles a (about x), b (about y), c (about z); R' = R Rz(c) Ry(b) Rx(a).
+Candidate MakeCandidate(const Pose& training_pose,
+                        size_t i,
+                        int m,
+                        const CentreBox& box,
+                        const CandidateOptions& options);
+
+// The whole pool: exactly M x N candidates ordered by i then m (parallel, and
+// identical for any thread count).
+std::vector<Candidate> GenerateCandidates(const std::vector<Pose>& training,
+                                          const CandidateOptions& options);
+
+}  // namespace posecompass

@@ -1,0 +1,197 @@
+#include "posecompass/ranking/ranking.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include <tbb/parallel_for.h>
+
+#include "posecompass/ranking/pose_index.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/random.h"
+
+namespace posecompass {
+
+namespace {
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+}  // namespace
+
+void PoseScoreOptions::Check() const {
+  PC_CHECK_INPUT(knn >= 1, "--knn must be at least 1 (got {})", knn);
+  PC_CHECK_INPUT(std::isfinite(lambda) && lambda >= 0, "--lambda must be >= 0 (got {})", lambda);
+  if (diff_bandwidth) {
+    PC_CHECK_INPUT(std::isfinite(*diff_bandwidth) && *diff_bandwidth > 0,
+                   "--diff-bandwidth must be positive (got {})", *diff_bandwidth);
+  }
+}
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return std::nan("");
+  const size_t mid = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid), values.end());
+  const double upper = values[mid];
+  if (values.size() % 2 == 1) return upper;
+  const double lower = *std::max_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid));
+  return 0.5 * (lower + upper);
+}
+
+PoseScores ComputePoseScores(const std::vector<Pose>& training,
+                             const std::vector<std::optional<Pose>>& predictions,
+                             const std::vector<Pose>& candidates,
+                             const PoseScoreOptions& options) {
+  options.Check();
+  PC_CHECK_INPUT(!training.empty(), "the training set is empty");
+  PoseScores scores;
+  PoseScoreSummary& summary = scores.summary;
+  summary.training = training.size();
+  summary.sigma_t = ComputeSigmaT(training);
+  PC_CHECK_INPUT(summary.sigma_t > 0,
+                 "sigma_t is 0: the training set has fewer than two distinct camera centres");
+  const double sigma_t = summary.sigma_t;
+  const double lambda = options.lambda;
+  auto start = std::chrono::steady_clock::now();
+  const PoseIndex all(training, sigma_t, lambda);
+
+  // Difficulty: the training poses that have a prediction, with their errors.
+  const bool has_difficulty = !predictions.empty();
+  std::vector<Pose> scored;
+  std::vector<double> errors;
+  if (has_difficulty) {
+    PC_CHECK_INPUT(predictions.size() == training.size(),
+                   "internal: {} predictions for {} training poses", predictions.size(),
+                   training.size());
+    for (size_t j = 0; j < training.size(); ++j) {
+      if (!predictions[j]) continue;
+      scored.push_back(training[j]);
+      errors.push_back(HybridDistance(*predictions[j], training[j], sigma_t, lambda));
+    }
+    summary.with_predictions = scored.size();
+    PC_CHECK_INPUT(scored.size() == training.size() || options.allow_missing_predictions,
+                   "{} of {} training frames have no prediction (pass --allow-missing-predictions "
+                   "to skip them)",
+                   training.size() - scored.size(), training.size());
+    PC_CHECK_INPUT(!scored.empty(), "no training frame has a prediction");
+  }
+  std::optional<PoseIndex> difficulty_index;
+  if (has_difficulty) {
+    difficulty_index.emplace(scored, sigma_t, lambda);
+    if (options.diff_bandwidth) {
+      summary.bandwidth = *options.diff_bandwidth;
+    } else {
+      PC_CHECK_INPUT(scored.size() >= 2,
+                     "the bandwidth h needs at least two training frames with predictions (or set "
+                     "--diff-bandwidth)");
+      const size_t k = std::min(options.knn, scored.size() - 1);
+      std::vector<double> kth(scored.size());
+      tbb::parallel_for(size_t{0}, scored.size(), [&](size_t j) {
+        kth[j] = difficulty_index->Nearest(scored[j], k, static_cast<std::ptrdiff_t>(j)).back().distance;
+      });
+      summary.bandwidth = Median(std::move(kth));
+      PC_CHECK_INPUT(summary.bandwidth > 0,
+                     "the difficulty bandwidth h is 0 (many training poses coincide); set "
+                     "--diff-bandwidth");
+    }
+  }
+  summary.seconds_index = SecondsSince(start);
+
+  start = std::chrono::steady_clock::now();
+  scores.f_nov.resize(candidates.size());
+  if (has_difficulty) scores.f_diff.resize(candidates.size());
+  const bool same_index = has_difficulty && scored.size() == training.size();
+  const double two_h2 = 2.0 * summary.bandwidth * summary.bandwidth;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 64),
+                    [&](const tbb::blocked_range<size_t>& range) {
+    for (size_t c = range.begin(); c != range.end(); ++c) {
+      const Pose& candidate = candidates[c];
+      if (!has_difficulty) {
+        scores.f_nov[c] = all.Nearest(candidate, 1).front().distance;
+        continue;
+      }
+      const auto neighbors = difficulty_index->Nearest(candidate, options.knn);
+      scores.f_nov[c] =
+          same_index ? neighbors.front().distance : all.Nearest(candidate, 1).front().distance;
+      const double d_min2 = neighbors.front().distance * neighbors.front().distance;
+      double weighted = 0.0;
+      double total = 0.0;
+      for (const Neighbor& neighbor : neighbors) {
+        const double w = std::exp(-(neighbor.distance * neighbor.distance - d_min2) / two_h2);
+        weighted += w * errors[neighbor.index];
+        total += w;
+      }
+      scores.f_diff[c] = weighted / total;
+    }
+  });
+  summary.seconds_query = SecondsSince(start);
+  return scores;
+}
+
+std::vector<double> QuantileNormalize(const std::vector<double>& values, std::string_view what) {
+  const size_t n = values.size();
+  for (size_t i = 0; i < n; ++i) {
+    PC_CHECK_INPUT(!std::isnan(values[i]), "{}: value {} is NaN", what, i);
+  }
+  std::vector<double> q(n, 1.0);
+  if (n <= 1) return q;
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return values[a] < values[b]; });
+  size_t start = 0;
+  while (start < n) {
+    size_t end = start + 1;
+    while (end < n && values[order[end]] == values[order[start]]) ++end;
+    const double average_rank = 0.5 * static_cast<double>(start + end - 1);
+    for (size_t r = start; r < end; ++r) q[order[r]] = average_rank / static_cast<double>(n - 1);
+    start = end;
+  }
+  return q;
+}
+
+void ValueOptions::Check() const {
+  for (const auto& [value, flag] : {std::pair{alpha, "--alpha"}, std::pair{beta, "--beta"},
+                                    std::pair{gamma, "--gamma"}}) {
+    PC_CHECK_INPUT(std::isfinite(value) && value >= 0, "{} must be a number >= 0 (got {})", flag,
+                   value);
+  }
+}
+
+double CombineValue(std::optional<double> q_diff,
+                    std::optional<double> q_nov,
+                    std::optional<double> q_gs,
+                    const ValueOptions& options) {
+  double value = 1.0;
+  if (options.use_diff && q_diff) value *= std::pow(*q_diff, options.alpha);
+  if (options.use_nov && q_nov) value *= std::pow(1.0 + *q_nov, options.beta);
+  if (options.use_gs && q_gs) value *= std::pow(*q_gs, options.gamma);
+  return value;
+}
+
+std::vector<size_t> SelectTopK(const std::vector<double>& values, size_t k) {
+  std::vector<size_t> order(values.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  k = std::min(k, order.size());
+  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
+                    [&](size_t a, size_t b) {
+                      return values[a] > values[b] || (values[a] == values[b] && a < b);
+                    });
+  order.resize(k);
+  return order;
+}
+
+std::vector<size_t> SelectRandom(size_t n, size_t k, uint64_t seed) {
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  k = std::min(k, n);
+  CounterRng rng(seed, 0x72616e646f6dULL, n);  // a stream of its own ("random", n)
+  for (size_t i = 0; i < k; ++i) {
+    const size_t j = i + static_cast<size_t>(rng.NextBelow(n - i));
+    std::swap(order[i], order[j]);
+  }
+  order.resize(k);
+  return order;
+}
+
+}  // namespace posecompass
