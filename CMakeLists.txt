@@ -35,6 +35,7 @@ if(POSECOMPASS_BUILD_BENCH)
 endif()
 
 include(cmake/PoseCompassModule.cmake)
+set(POSECOMPASS_SKIP_MODULES "" CACHE STRING "Modules to leave out of the build (a list)")
 
 # Where the real shared data sits; tests that use it skip when it is absent.
 set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
@@ -43,9 +44,10 @@ set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
 include_directories(${CMAKE_SOURCE_DIR}/src)
 
 # Modules, bottom to top; a module links only to those listed before it.
-foreach(module IN ITEMS util geometry io image synth candidates ranking scene render
+foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
                         observability regressor align pipeline)
-  if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt
+     AND NOT module IN_LIST POSECOMPASS_SKIP_MODULES)
     add_subdirectory(src/posecompass/${module})
   endif()
 endforeach()

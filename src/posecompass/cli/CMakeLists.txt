@@ -5,7 +5,7 @@ file(GLOB POSECOMPASS_COMMAND_SOURCES CONFIGURE_DEPENDS
 add_library(posecompass_cli OBJECT command_registry.cc ${POSECOMPASS_COMMAND_SOURCES})
 target_compile_options(posecompass_cli PRIVATE ${POSECOMPASS_WARNINGS})
 set(POSECOMPASS_CLI_DEPS CLI11::CLI11 spdlog::spdlog)
-foreach(module IN ITEMS util geometry io image synth candidates ranking scene render
+foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
                         observability regressor align pipeline)
   if(TARGET posecompass_${module})
     list(APPEND POSECOMPASS_CLI_DEPS posecompass_${module})
