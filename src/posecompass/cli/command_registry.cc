@@ -53,6 +53,20 @@ int RunCli(int argc, const char* const* argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);
+    // An unknown flag is the likelier mistake than the missing one it hides.
+    for (const CLI::App* command : app.get_subcommands()) {
+      const auto extras = command->remaining();
+      if (!extras.empty()) {
+        std::fprintf(stderr, "posecompass %s: error: unknown argument '%s' (see --help)\n",
+                     command->get_name().c_str(), extras.front().c_str());
+        return 2;
+      }
+    }
+    if (!app.remaining().empty()) {
+      std::fprintf(stderr, "posecompass: error: unknown command '%s' (see --help)\n",
+                   app.remaining().front().c_str());
+      return 2;
+    }
     std::fprintf(stderr, "posecompass: error: %s (see --help)\n", e.what());
     return 2;
   } catch (const InputError& e) {

@@ -1,0 +1,76 @@
+// posecompass candidates: the candidate pool of DESIGN §4.
+#include <spdlog/spdlog.h>
+
+#include "posecompass/candidates/candidates.h"
+#include "posecompass/cli/cli_common.h"
+#include "posecompass/cli/command_registry.h"
+#include "posecompass/io/pose_table.h"
+
+namespace posecompass {
+namespace {
+
+struct CandidatesArguments {
+  DatasetArgument train;
+  std::string preset = "indoor";
+  CandidateOptions options;
+  std::string out;
+};
+
+PoseTable CandidateTable(const std::vector<Candidate>& pool, const Dataset& train) {
+  PoseTable table;
+  table.extra_columns = {"source"};
+  for (const Candidate& candidate : pool) {
+    table.Add(candidate.name, candidate.world_from_cam, {train.frames[candidate.source].name});
+  }
+  return table;
+}
+
+void RunCandidates(const CandidatesArguments& args, const CLI::App& command) {
+  CheckOutputPath(args.out, "--out");
+  const Dataset train = args.train.Read();
+  // The preset gives dt, dr and the margin; flags given explicitly win.
+  CandidateOptions options = CandidateOptions::ForPreset(
+      args.preset == "outdoor" ? CandidatePreset::kOutdoor : CandidatePreset::kIndoor);
+  options.pool_size = args.options.pool_size;
+  options.per_pose = args.options.per_pose;
+  options.seed = args.options.seed;
+  if (command.count("--max-translation")) options.max_translation = args.options.max_translation;
+  if (command.count("--max-rotation-deg")) options.max_rotation_deg = args.options.max_rotation_deg;
+  if (command.count("--box-margin")) options.box_margin = args.options.box_margin;
+  const auto pool = GenerateCandidates(train.Poses(), options);
+  WritePoseTable(args.out, CandidateTable(pool, train));
+  spdlog::info("wrote {} candidates ({} per training pose; dt {} m, dr {} deg, margin {} m) to {}",
+               pool.size(), options.PerPose(train.frames.size()), options.max_translation,
+               options.max_rotation_deg, options.box_margin, args.out);
+}
+
+void SetUpCandidates(CLI::App& app) {
+  auto args = std::make_shared<CandidatesArguments>();
+  CLI::App* command = app.add_subcommand(
+      "candidates", "Draw the candidate pool: M perturbations of every training pose");
+  args->train.Add(command, "--train", "training dataset (folder or file)");
+  auto* pool = command->add_option("--pool-size", args->options.pool_size,
+                                   "target pool size; M = ceil(pool-size / N)")
+                   ->capture_default_str();
+  command->add_option("--per-pose", args->options.per_pose, "M candidates per training pose")
+      ->excludes(pool);
+  command->add_option("--preset", args->preset,
+                      "indoor (0.20 m, 10 deg, margin 0.20 m) or outdoor (1.50 m, 4 deg, 1.0 m)")
+      ->check(CLI::IsMember({"indoor", "outdoor"}))
+      ->capture_default_str();
+  command->add_option("--max-translation", args->options.max_translation,
+                      "dt: each centre axis moves by U(-dt, dt), metres (default: from the preset)");
+  command->add_option("--max-rotation-deg", args->options.max_rotation_deg,
+                      "dr: each Euler angle ~ U(-dr, dr), degrees (default: from the preset)");
+  command->add_option("--box-margin", args->options.box_margin,
+                      "clamp centres to the training box grown by this, metres (default: preset)");
+  command->add_option("--seed", args->options.seed, "random seed")->capture_default_str();
+  command->add_option("--out", args->out, "output candidates.csv")->required();
+  command->callback([args, command] { RunCandidates(*args, *command); });
+}
+
+}  // namespace
+
+PC_REGISTER_COMMAND("candidates", SetUpCandidates);
+
+}  // namespace posecompass

@@ -1,0 +1,42 @@
+#include "posecompass/cli/cli_common.h"
+
+#include <spdlog/spdlog.h>
+
+#include "posecompass/util/error.h"
+
+namespace posecompass {
+
+void DatasetArgument::Add(CLI::App* command,
+                          const std::string& flag,
+                          const std::string& description,
+                          const std::string& default_split) {
+  split = default_split;
+  command->add_option(flag, path, description)->required();
+  command->add_option("--format", format,
+                      "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
+      ->check(CLI::IsMember({"auto", "7scenes", "cambridge", "colmap", "nerf", "csv"}))
+      ->capture_default_str();
+  command->add_option("--split", split, "which split to read: train or test (not for a pose CSV)")
+      ->check(CLI::IsMember({"train", "test"}))
+      ->capture_default_str();
+}
+
+DatasetOptions DatasetArgument::Options() const {
+  return DatasetOptions{ParseDatasetFormat(format), ParseSplit(split)};
+}
+
+Dataset DatasetArgument::Read() const {
+  Dataset dataset = ReadDataset(path, Options());
+  spdlog::info("{}: {} {} frames ({})", path, dataset.frames.size(), SplitName(dataset.split),
+               DatasetFormatName(dataset.format));
+  return dataset;
+}
+
+void CheckOutputPath(const std::filesystem::path& path, const std::string& flag) {
+  const auto parent = path.parent_path();
+  std::error_code ec;
+  PC_CHECK_INPUT(parent.empty() || std::filesystem::is_directory(parent, ec),
+                 "{} {}: folder {} does not exist", flag, path.string(), parent.string());
+}
+
+}  // namespace posecompass

@@ -1,0 +1,77 @@
+// posecompass select: the top K candidates by V (or K at random).
+#include <spdlog/spdlog.h>
+
+#include "posecompass/cli/cli_common.h"
+#include "posecompass/cli/command_registry.h"
+#include "posecompass/ranking/ranking.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/util/error.h"
+
+namespace posecompass {
+namespace {
+
+struct SelectArguments {
+  std::string scores;
+  long long k = 0;
+  ValueOptions value;
+  bool no_diff = false;
+  bool no_nov = false;
+  bool no_gs = false;
+  bool random = false;
+  uint64_t seed = 0;
+  std::string out;
+};
+
+void RunSelect(SelectArguments args) {
+  CheckOutputPath(args.out, "--out");
+  args.value.use_diff = !args.no_diff;
+  args.value.use_nov = !args.no_nov;
+  args.value.use_gs = !args.no_gs;
+  args.value.Check();
+  ScoreTable table = ReadScoreTable(args.scores);
+  PC_CHECK_INPUT(args.k >= 1, "--k must be at least 1 (got {})", args.k);
+  PC_CHECK_INPUT(static_cast<size_t>(args.k) <= table.size(),
+                 "--k {} is larger than the {} candidates in {}", args.k, table.size(), args.scores);
+  for (size_t i = 0; i < table.size(); ++i) {
+    table.value[i] = CombineValue(table.normalized[kDifficulty][i], table.normalized[kNovelty][i],
+                                  table.normalized[kObservability][i], args.value);
+  }
+  const size_t k = static_cast<size_t>(args.k);
+  const auto rows = args.random ? SelectRandom(table.size(), k, args.seed) : SelectTopK(table.value, k);
+  ScoreTable selected = table.Subset(rows);
+  selected.rank.resize(selected.size());
+  for (size_t r = 0; r < selected.size(); ++r) selected.rank[r] = static_cast<long long>(r);
+  WriteScoreTable(args.out, selected);
+  std::string used;
+  const char* names[] = {"diff", "nov", "gs"};
+  const bool on[] = {args.value.use_diff, args.value.use_nov, args.value.use_gs};
+  for (int c = 0; c < kCriteria; ++c) {
+    if (on[c] && table.normalized[c].front().has_value()) used += std::string(used.empty() ? "" : "+") + names[c];
+  }
+  spdlog::info("selected {} of {} candidates ({}) -> {}", k, table.size(),
+               args.random ? "uniformly at random" : "top V by " + (used.empty() ? "nothing" : used),
+               args.out);
+}
+
+void SetUpSelect(CLI::App& app) {
+  auto args = std::make_shared<SelectArguments>();
+  CLI::App* command = app.add_subcommand("select", "Keep the top K candidates by V");
+  command->add_option("--scores", args->scores, "scores.csv from `score`")->required();
+  command->add_option("--k", args->k, "how many candidates to keep")->required();
+  command->add_option("--alpha", args->value.alpha, "exponent of q_diff")->capture_default_str();
+  command->add_option("--beta", args->value.beta, "exponent of (1 + q_nov)")->capture_default_str();
+  command->add_option("--gamma", args->value.gamma, "exponent of q_gs")->capture_default_str();
+  command->add_flag("--no-diff", args->no_diff, "leave difficulty out of V (ablation)");
+  command->add_flag("--no-nov", args->no_nov, "leave novelty out of V (ablation)");
+  command->add_flag("--no-gs", args->no_gs, "leave observability out of V (ablation)");
+  command->add_flag("--random", args->random, "pick K uniformly at random (the baseline)");
+  command->add_option("--seed", args->seed, "seed of --random")->capture_default_str();
+  command->add_option("--out", args->out, "output selected.csv")->required();
+  command->callback([args] { RunSelect(*args); });
+}
+
+}  // namespace
+
+PC_REGISTER_COMMAND("select", SetUpSelect);
+
+}  // namespace posecompass
