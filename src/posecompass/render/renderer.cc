@@ -1,0 +1,345 @@
+#include "posecompass/render/renderer.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+
+#include "posecompass/render/frame_kernels.h"
+#include "posecompass/util/error.h"
+
+namespace posecompass {
+
+using render_internal::BlendFn;
+using render_internal::FrameCamera;
+using render_internal::ProjectedGaussian;
+using render_internal::ProjectFn;
+using render_internal::TileGrid;
+using render_internal::TileScratch;
+
+bool SimdLevelAvailable(SimdLevel level) {
+  switch (level) {
+    case SimdLevel::kBest:
+    case SimdLevel::kScalar:
+      return true;
+    case SimdLevel::kAvx2:
+#if defined(__AVX2__) && defined(__FMA__)
+      return true;
+#else
+      return false;
+#endif
+    case SimdLevel::kAvx512:
+#if defined(__AVX512F__)
+      return true;
+#else
+      return false;
+#endif
+  }
+  return false;
+}
+
+SimdLevel BestSimdLevel() {
+  if (SimdLevelAvailable(SimdLevel::kAvx512)) return SimdLevel::kAvx512;
+  if (SimdLevelAvailable(SimdLevel::kAvx2)) return SimdLevel::kAvx2;
+  return SimdLevel::kScalar;
+}
+
+std::string_view SimdLevelName(SimdLevel level) {
+  switch (level) {
+    case SimdLevel::kBest:
+      return "best";
+    case SimdLevel::kScalar:
+      return "scalar";
+    case SimdLevel::kAvx2:
+      return "avx2";
+    case SimdLevel::kAvx512:
+      return "avx512";
+  }
+  return "unknown";
+}
+
+void RenderOptions::Check() const {
+  PC_CHECK_INPUT(tile_width >= 1 && tile_width <= 256 && tile_height >= 1 && tile_height <= 256,
+                 "render options: tile size {}x{} must be within 1..256",
+                 tile_width,
+                 tile_height);
+  PC_CHECK_INPUT(threads >= 0, "render options: threads = {} must be >= 0", threads);
+  for (float value : background) {
+    PC_CHECK_INPUT(std::isfinite(value), "render options: background holds a non-finite value");
+  }
+  PC_CHECK_INPUT(std::isfinite(near_plane) && near_plane > 0.0,
+                 "render options: near_plane = {} must be positive",
+                 near_plane);
+  PC_CHECK_INPUT(SimdLevelAvailable(simd),
+                 "render options: SIMD level '{}' is not available in this build",
+                 SimdLevelName(simd));
+}
+
+namespace {
+
+double MillisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+void EnsureImage(Image* image, int width, int height, int channels) {
+  if (image->width == width && image->height == height && image->channels == channels) return;
+  image->width = width;
+  image->height = height;
+  image->channels = channels;
+  image->data.resize(static_cast<size_t>(width) * height * channels);
+}
+
+template <class T>
+size_t CapacityBytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+
+// Everything one frame needs besides the scene; reused frame after frame.
+struct FrameWorkspace {
+  std::vector<ProjectedGaussian> projected;  // [padded], chunk c's visible at c * kProjectChunk
+  std::vector<std::uint32_t> chunk_counts;   // [chunks]
+  std::vector<std::uint32_t> keys, values, keys_temp, values_temp;  // [visible]
+  std::vector<ProjectedGaussian> sorted;     // [visible], front to back
+  std::vector<size_t> tile_offsets;          // [tiles + 1]
+  std::vector<std::uint32_t> tile_entries;   // [entries]
+  std::vector<std::uint64_t> tile_blends;    // [tiles]
+  tbb::enumerable_thread_specific<TileScratch> scratch;
+
+  size_t Bytes() const {
+    size_t bytes = CapacityBytes(projected) + CapacityBytes(chunk_counts) + CapacityBytes(keys) +
+                   CapacityBytes(values) + CapacityBytes(keys_temp) +
+                   CapacityBytes(values_temp) + CapacityBytes(sorted) +
+                   CapacityBytes(tile_offsets) + CapacityBytes(tile_entries) +
+                   CapacityBytes(tile_blends);
+    for (const TileScratch& s : scratch) bytes += s.Bytes();
+    return bytes;
+  }
+};
+
+template <class T>
+void GrowTo(std::vector<T>* v, size_t n) {
+  if (v->size() < n) v->resize(n);
+}
+
+// Runs body(i) for i in [0, n): in parallel (TBB, inside the caller's arena)
+// or in order.
+template <class Body>
+void ForEach(size_t n, bool parallel, const Body& body) {
+  if (!parallel || n <= 1) {
+    for (size_t i = 0; i < n; ++i) body(i);
+    return;
+  }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) body(i);
+  });
+}
+
+struct Kernels {
+  ProjectFn project;
+  BlendFn blend;
+};
+
+void RenderFrame(const PreparedScene& scene,
+                 const Pose& world_from_cam,
+                 const Intrinsics& camera,
+                 const RenderOptions& options,
+                 const Kernels& kernels,
+                 bool parallel,
+                 FrameWorkspace& ws,
+                 RenderResult* result) {
+  camera.Check("render camera");
+  const auto start = std::chrono::steady_clock::now();
+  const FrameCamera frame = render_internal::MakeFrameCamera(world_from_cam, camera,
+                                                             options.near_plane);
+  RenderStats& stats = result->stats;
+  stats = RenderStats{};
+  stats.gaussians = scene.size();
+
+  // 1. Projection, chunk by chunk; chunk c's visible Gaussians land at
+  // c * kProjectChunk in index order.
+  const size_t padded = scene.padded_size();
+  const size_t chunks = (padded + render_internal::kProjectChunk - 1) / render_internal::kProjectChunk;
+  GrowTo(&ws.projected, padded);
+  GrowTo(&ws.chunk_counts, chunks);
+  ForEach(chunks, parallel, [&](size_t c) {
+    const size_t begin = c * render_internal::kProjectChunk;
+    const size_t end = std::min(padded, begin + render_internal::kProjectChunk);
+    ws.chunk_counts[c] = static_cast<std::uint32_t>(
+        kernels.project(scene, frame, begin, end, ws.projected.data() + begin));
+  });
+  size_t visible = 0;
+  for (size_t c = 0; c < chunks; ++c) visible += ws.chunk_counts[c];
+  stats.visible = visible;
+  const auto projected_at = std::chrono::steady_clock::now();
+  stats.preprocess_ms = MillisecondsSince(start);
+
+  // 2. Front-to-back order: radix sort of the depth bits (positive floats sort
+  // as unsigned integers); the input is in index order and the sort is stable,
+  // so ties go by index.
+  GrowTo(&ws.keys, visible);
+  GrowTo(&ws.values, visible);
+  GrowTo(&ws.keys_temp, visible);
+  GrowTo(&ws.values_temp, visible);
+  size_t n = 0;
+  for (size_t c = 0; c < chunks; ++c) {
+    const size_t base = c * render_internal::kProjectChunk;
+    for (size_t j = 0; j < ws.chunk_counts[c]; ++j) {
+      std::memcpy(&ws.keys[n], &ws.projected[base + j].depth, sizeof(std::uint32_t));
+      ws.values[n] = static_cast<std::uint32_t>(base + j);
+      ++n;
+    }
+  }
+  const render_internal::SortedView order = render_internal::RadixSortPairs(
+      ws.keys.data(), ws.values.data(), ws.keys_temp.data(), ws.values_temp.data(), visible);
+  GrowTo(&ws.sorted, visible);
+  constexpr size_t kGatherBlock = 4096;
+  ForEach((visible + kGatherBlock - 1) / kGatherBlock, parallel, [&](size_t b) {
+    const size_t end = std::min(visible, (b + 1) * kGatherBlock);
+    for (size_t i = b * kGatherBlock; i < end; ++i) ws.sorted[i] = ws.projected[order.values[i]];
+  });
+  const TileGrid grid = render_internal::MakeTileGrid(camera.width, camera.height,
+                                                      options.tile_width, options.tile_height);
+  stats.tile_entries = render_internal::BuildTileLists(grid, ws.sorted.data(), visible,
+                                                       &ws.tile_offsets, &ws.tile_entries);
+  const auto sorted_at = std::chrono::steady_clock::now();
+  stats.sort_ms = MillisecondsSince(projected_at);
+
+  // 3. Blend every tile.
+  EnsureImage(&result->rgb, camera.width, camera.height, 3);
+  EnsureImage(&result->alpha, camera.width, camera.height, 1);
+  EnsureImage(&result->depth, camera.width, camera.height, 1);
+  const size_t tiles = static_cast<size_t>(grid.tiles());
+  GrowTo(&ws.tile_blends, tiles);
+  ForEach(tiles, parallel, [&](size_t t) {
+    const size_t begin = ws.tile_offsets[t];
+    ws.tile_blends[t] = kernels.blend(grid, static_cast<int>(t), ws.sorted.data(),
+                                      ws.tile_entries.data() + begin, ws.tile_offsets[t + 1] - begin,
+                                      options.background.data(), ws.scratch.local(), &result->rgb,
+                                      &result->alpha, &result->depth);
+  });
+  for (size_t t = 0; t < tiles; ++t) stats.blends += ws.tile_blends[t];
+  stats.blend_ms = MillisecondsSince(sorted_at);
+  stats.total_ms = MillisecondsSince(start);
+}
+
+}  // namespace
+
+struct Renderer::Impl {
+  RenderOptions options;
+  int threads = 1;
+  Kernels kernels{};
+  tbb::task_arena arena;
+  FrameWorkspace workspace;
+  // Across-frames mode: one workspace and one result per worker thread.
+  struct ThreadFrame {
+    FrameWorkspace workspace;
+    RenderResult result;
+  };
+  tbb::enumerable_thread_specific<ThreadFrame> per_thread;
+
+  bool AcrossFrames(const Intrinsics& camera, size_t frames) const {
+    if (threads <= 1 || frames <= 1) return false;
+    switch (options.batch) {
+      case BatchParallelism::kWithinFrame:
+        return false;
+      case BatchParallelism::kAcrossFrames:
+        return true;
+      case BatchParallelism::kAuto:
+        return static_cast<long long>(camera.width) * camera.height < 320LL * 240LL;
+    }
+    return false;
+  }
+};
+
+Renderer::Renderer(const RenderOptions& options) : impl_(std::make_unique<Impl>()) {
+  options.Check();
+  impl_->options = options;
+  impl_->threads = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
+  impl_->arena.initialize(impl_->threads);
+  const SimdLevel level = options.simd == SimdLevel::kBest ? BestSimdLevel() : options.simd;
+  impl_->kernels = {render_internal::ProjectKernel(level), render_internal::BlendKernel(level)};
+}
+
+Renderer::~Renderer() = default;
+
+const RenderOptions& Renderer::options() const { return impl_->options; }
+
+int Renderer::threads() const { return impl_->threads; }
+
+void Renderer::Render(const PreparedScene& scene,
+                      const Pose& world_from_cam,
+                      const Intrinsics& camera,
+                      RenderResult* result) {
+  Impl& impl = *impl_;
+  impl.arena.execute([&] {
+    RenderFrame(scene, world_from_cam, camera, impl.options, impl.kernels, impl.threads > 1,
+                impl.workspace, result);
+  });
+}
+
+RenderResult Renderer::Render(const PreparedScene& scene,
+                              const Pose& world_from_cam,
+                              const Intrinsics& camera) {
+  RenderResult result;
+  Render(scene, world_from_cam, camera, &result);
+  return result;
+}
+
+void Renderer::RenderBatch(const PreparedScene& scene,
+                           std::span<const Pose> poses,
+                           const Intrinsics& camera,
+                           std::vector<RenderResult>* results) {
+  results->resize(poses.size());
+  Impl& impl = *impl_;
+  if (!impl.AcrossFrames(camera, poses.size())) {
+    for (size_t i = 0; i < poses.size(); ++i) Render(scene, poses[i], camera, &(*results)[i]);
+    return;
+  }
+  impl.arena.execute([&] {
+    ForEach(poses.size(), true, [&](size_t i) {
+      Impl::ThreadFrame& local = impl.per_thread.local();
+      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, false, local.workspace,
+                  &(*results)[i]);
+    });
+  });
+}
+
+void Renderer::RenderEach(const PreparedScene& scene,
+                          std::span<const Pose> poses,
+                          const Intrinsics& camera,
+                          const FrameConsumer& consume) {
+  Impl& impl = *impl_;
+  if (!impl.AcrossFrames(camera, poses.size())) {
+    Impl::ThreadFrame& local = impl.per_thread.local();
+    for (size_t i = 0; i < poses.size(); ++i) {
+      Render(scene, poses[i], camera, &local.result);
+      consume(i, local.result);
+    }
+    return;
+  }
+  impl.arena.execute([&] {
+    ForEach(poses.size(), true, [&](size_t i) {
+      Impl::ThreadFrame& local = impl.per_thread.local();
+      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, false, local.workspace,
+                  &local.result);
+      consume(i, local.result);
+    });
+  });
+}
+
+size_t Renderer::WorkingSetBytes() const {
+  size_t bytes = impl_->workspace.Bytes();
+  for (const Impl::ThreadFrame& local : impl_->per_thread) {
+    bytes += local.workspace.Bytes() + CapacityBytes(local.result.rgb.data) +
+             CapacityBytes(local.result.alpha.data) + CapacityBytes(local.result.depth.data);
+  }
+  return bytes;
+}
+
+}  // namespace posecompass
