@@ -1,5 +1,6 @@
 #include "posecompass/image/image_maps.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -19,10 +20,11 @@ int64_t FixedNLog2N(int n) {
   return std::llround(n * std::log2(static_cast<double>(n)) * kEntropyScale);
 }
 
-// (T(total) - sum) / (total * 2^40): the entropy in bits from the fixed-point
-// sum of n log2 n over the bins. One expression for every caller.
-double EntropyFromSum(int64_t sum, int total) {
-  return static_cast<double>(FixedNLog2N(total) - sum) / (static_cast<double>(total) * kEntropyScale);
+// (T(total) - sum) / (total * 2^40) with T(total) = FixedNLog2N(total): the
+// entropy in bits from the fixed-point sum of n log2 n over the bins. One
+// expression for every caller.
+double EntropyFromSum(int64_t sum, int total, int64_t total_term) {
+  return static_cast<double>(total_term - sum) / (static_cast<double>(total) * kEntropyScale);
 }
 
 // Table of FixedNLog2N for the counts a 9x9 window can hold.
@@ -58,15 +60,23 @@ void CheckSameSize(const Image& a, const Image& b, const char* what) {
 
 int Clamp(int i, int n) { return i < 0 ? 0 : (i >= n ? n - 1 : i); }
 
+// Sobel magnitude at column x given its left and right neighbour columns.
+inline float SobelAt(const float* up, const float* mid, const float* down, int l, int x, int r) {
+  const float gx = (up[r] - up[l]) + 2.0f * (mid[r] - mid[l]) + (down[r] - down[l]);
+  const float gy = (down[l] + 2.0f * down[x] + down[r]) - (up[l] + 2.0f * up[x] + up[r]);
+  return std::sqrt(gx * gx + gy * gy);
+}
+
 // Sobel magnitude of one row from the (clamped) rows above, at and below it.
-void SobelRow(const float* up, const float* mid, const float* down, int width, float* out) {
-  for (int x = 0; x < width; ++x) {
-    const int l = x == 0 ? 0 : x - 1;
-    const int r = x == width - 1 ? width - 1 : x + 1;
-    const float gx = (up[r] - up[l]) + 2.0f * (mid[r] - mid[l]) + (down[r] - down[l]);
-    const float gy = (down[l] + 2.0f * down[x] + down[r]) - (up[l] + 2.0f * up[x] + up[r]);
-    out[x] = std::sqrt(gx * gx + gy * gy);
-  }
+// The interior loop has no clamping, so it vectorises.
+void SobelRow(const float* up,
+              const float* mid,
+              const float* down,
+              int width,
+              float* __restrict out) {
+  out[0] = SobelAt(up, mid, down, 0, 0, std::min(1, width - 1));
+  for (int x = 1; x < width - 1; ++x) out[x] = SobelAt(up, mid, down, x - 1, x, x + 1);
+  if (width > 1) out[width - 1] = SobelAt(up, mid, down, width - 2, width - 1, width - 1);
 }
 
 // Sobel magnitude of the whole image; returns the mean magnitude (double sum
@@ -122,18 +132,20 @@ class PaddedBins {
     }
     int64_t sum = 0;
     for (int n : counts) sum += table[n];
+    const int64_t total_term = table[kWindowSamples];
     const int image_width = width_ - 2 * kEntropyRadius;
     for (int x = 0;; ++x) {
-      out[x] = static_cast<float>(EntropyFromSum(sum, kWindowSamples));
+      out[x] = static_cast<float>(EntropyFromSum(sum, kWindowSamples, total_term));
       if (x + 1 == image_width) break;
       for (int dy = 0; dy < kEntropyWindow; ++dy) {
         const uint8_t* row = top + dy * width_;
         const int leaving = row[x];
-        sum += table[counts[leaving] - 1] - table[counts[leaving]];
-        --counts[leaving];
         const int entering = row[x + kEntropyWindow];
-        sum += table[counts[entering] + 1] - table[counts[entering]];
-        ++counts[entering];
+        if (leaving == entering) continue;  // common in smooth or flat regions
+        const int was_leaving = counts[leaving]--;
+        const int was_entering = counts[entering]++;
+        sum += (table[was_leaving - 1] - table[was_leaving]) +
+               (table[was_entering + 1] - table[was_entering]);
       }
     }
   }
@@ -191,7 +203,7 @@ double HistogramEntropyBits(const std::array<int, kEntropyBins>& counts) {
                  "histogram entropy needs 1 to {} samples, got {}",
                  kMaxEntropySamples,
                  total);
-  return EntropyFromSum(sum, total);
+  return EntropyFromSum(sum, total, FixedNLog2N(total));
 }
 
 Image LocalEntropy(const Image& gray) {
@@ -262,10 +274,12 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
       const size_t i = row + x;
       const float gradient = NormalizeGradient(magnitude.data[i], mean_magnitude);
       const float ratio = StereoRatio(plus.data[i], minus.data[i]);
+      magnitude.data[i] = gradient;
+      // A zero factor adds exactly 0: the (costly) weight is not needed then.
+      if (!keep_maps && (gradient == 0.0f || ratio == 0.0f)) continue;
       const float weight = static_cast<float>(
           ObservabilityWeight(opacity.data[i], center.data[i], entropy_row[x]));
       sum += static_cast<double>(weight) * gradient * ratio;
-      magnitude.data[i] = gradient;
       if (keep_maps) {
         maps.ratio.data[i] = ratio;
         maps.entropy.data[i] = entropy_row[x];

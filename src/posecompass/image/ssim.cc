@@ -9,26 +9,11 @@ namespace posecompass {
 namespace {
 
 using K = SsimConstants;
+using Weights = std::array<double, K::kWindow>;
 
-// The five filtered quantities of SSIM: E[a], E[b], E[a^2], E[b^2], E[ab].
-enum Plane { kA = 0, kB, kAA, kBB, kAB, kPlaneCount };
-using PlaneMask = std::array<bool, kPlaneCount>;
-
-constexpr PlaneMask kAllPlanes = {true, true, true, true, true};
-constexpr PlaneMask kOtherPlanes = {false, true, false, true, true};
-constexpr PlaneMask kReferencePlanes = {true, false, true, false, false};
-
-// scipy.ndimage 'reflect': d c b a | a b c d | d c b a. One reflection is
-// enough because images are at least kWindow pixels wide and high.
-int Reflect(int i, int n) {
-  if (i < 0) return -i - 1;
-  if (i >= n) return 2 * n - i - 1;
-  return i;
-}
-
-const std::array<double, K::kWindow>& Weights() {
-  static const std::array<double, K::kWindow> weights = [] {
-    std::array<double, K::kWindow> w{};
+const Weights& GaussianWeights() {
+  static const Weights weights = [] {
+    Weights w{};
     double sum = 0.0;
     for (int i = 0; i < K::kWindow; ++i) {
       const double x = i - K::kRadius;
@@ -39,6 +24,14 @@ const std::array<double, K::kWindow>& Weights() {
     return w;
   }();
   return weights;
+}
+
+// scipy.ndimage 'reflect': d c b a | a b c d | d c b a. One reflection is
+// enough because images are at least kWindow pixels wide and high.
+int Reflect(int i, int n) {
+  if (i < 0) return -i - 1;
+  if (i >= n) return 2 * n - i - 1;
+  return i;
 }
 
 void CheckPair(const Image& a, const Image& b) {
@@ -60,90 +53,138 @@ void CheckPair(const Image& a, const Image& b) {
                  a.height);
 }
 
-// Output rectangle [x0, x1) x [y0, y1) of the filtered planes.
+// Output rectangle [x0, x1) x [y0, y1).
 struct Region {
   int x0, x1, y0, y1;
   int cols() const { return x1 - x0; }
-  int rows() const { return y1 - y0; }
 };
 
-Region Interior(const Image& image) {
-  return {K::kRadius, image.width - K::kRadius, K::kRadius, image.height - K::kRadius};
+// A filtered quantity: the product of two input images, or one image alone
+// (second < 0).
+struct PlaneSpec {
+  int first;
+  int second;
+};
+
+// Buffers reused across calls on one thread.
+struct Scratch {
+  std::vector<double> padded;   // [images, cols + 2R]: input rows as double
+  std::vector<double> product;  // [cols + 2R]
+  std::vector<double> ring;     // [planes, kWindow, cols]: horizontally filtered rows
+  std::vector<double> rows;     // [planes, cols]: fully filtered output row
+};
+
+Scratch& ThreadScratch() {
+  static thread_local Scratch scratch;
+  return scratch;
 }
 
-// Separable Gaussian filtering of the selected planes over a region: the
-// horizontal pass runs once for every input row the region needs; the vertical
-// pass is done one output row at a time so callers can combine the planes of a
-// row while it is in cache.
-class MomentFilter {
+// Separable Gaussian filtering of several planes, streamed over the output
+// rows in increasing order: each input row is filtered horizontally once into
+// a ring of kWindow rows (input row r in slot r % kWindow; the rows an output
+// row needs always span at most kWindow consecutive rows, reflection
+// included), then each output row is filtered vertically from the ring.
+class StreamingFilter {
  public:
-  MomentFilter(const Image& a, const Image& b, const Region& region, const PlaneMask& mask)
-      : a_(a), b_(b), region_(region), mask_(mask) {
-    row_lo_ = std::max(0, region.y0 - K::kRadius);
-    row_hi_ = std::min(a.height, region.y1 + K::kRadius);
-    const size_t cols = region.cols();
-    const size_t rows = row_hi_ - row_lo_;
-    for (int k = 0; k < kPlaneCount; ++k) {
-      if (mask_[k]) horizontal_[k].assign(rows * cols, 0.0);
-    }
-    HorizontalPass();
+  StreamingFilter(const std::vector<const Image*>& images,
+                  const std::vector<PlaneSpec>& planes,
+                  const Region& region)
+      : images_(images),
+        planes_(planes),
+        region_(region),
+        width_(images[0]->width),
+        height_(images[0]->height),
+        cols_(region.cols()),
+        padded_cols_(region.cols() + 2 * K::kRadius),
+        scratch_(ThreadScratch()) {
+    scratch_.padded.resize(images.size() * padded_cols_);
+    scratch_.product.resize(padded_cols_);
+    scratch_.ring.resize(planes.size() * K::kWindow * cols_);
+    scratch_.rows.resize(planes.size() * cols_);
+    next_input_row_ = std::max(0, region.y0 - K::kRadius);
   }
 
-  // Writes plane `k` of output row `y` (image coordinates) to `out` [cols].
-  void VerticalRow(int k, int y, double* out) const {
-    const std::array<double, K::kWindow>& w = Weights();
-    const int cols = region_.cols();
-    const double* plane = horizontal_[k].data();
-    for (int x = 0; x < cols; ++x) out[x] = 0.0;
-    for (int j = 0; j < K::kWindow; ++j) {
-      const int source = Reflect(y - K::kRadius + j, a_.height) - row_lo_;
-      const double* row = plane + static_cast<size_t>(source) * cols;
-      const double wj = w[j];
-      for (int x = 0; x < cols; ++x) out[x] += wj * row[x];
+  // Filters output row `y`; then Row(k) holds plane k of it [cols].
+  void FilterRow(int y) {
+    const int last_needed = std::min(height_ - 1, y + K::kRadius);
+    while (next_input_row_ <= last_needed) HorizontalRow(next_input_row_++);
+    const Weights& w = GaussianWeights();
+    for (size_t k = 0; k < planes_.size(); ++k) {
+      // The 11 source rows as separate pointers, so the taps are unrolled
+      // with the sum in a register per x and the loop over x vectorises.
+      static_assert(K::kWindow == 11);
+      const double* r0 = RingRow(k, Reflect(y - 5, height_));
+      const double* r1 = RingRow(k, Reflect(y - 4, height_));
+      const double* r2 = RingRow(k, Reflect(y - 3, height_));
+      const double* r3 = RingRow(k, Reflect(y - 2, height_));
+      const double* r4 = RingRow(k, Reflect(y - 1, height_));
+      const double* r5 = RingRow(k, y);
+      const double* r6 = RingRow(k, Reflect(y + 1, height_));
+      const double* r7 = RingRow(k, Reflect(y + 2, height_));
+      const double* r8 = RingRow(k, Reflect(y + 3, height_));
+      const double* r9 = RingRow(k, Reflect(y + 4, height_));
+      const double* r10 = RingRow(k, Reflect(y + 5, height_));
+      double* __restrict out = scratch_.rows.data() + k * cols_;  // never overlaps the ring
+      for (int x = 0; x < cols_; ++x) {
+        double sum = w[0] * r0[x];
+        sum += w[1] * r1[x];
+        sum += w[2] * r2[x];
+        sum += w[3] * r3[x];
+        sum += w[4] * r4[x];
+        sum += w[5] * r5[x];
+        sum += w[6] * r6[x];
+        sum += w[7] * r7[x];
+        sum += w[8] * r8[x];
+        sum += w[9] * r9[x];
+        sum += w[10] * r10[x];
+        out[x] = sum;
+      }
     }
   }
+
+  const double* Row(size_t k) const { return scratch_.rows.data() + k * cols_; }
 
  private:
-  void HorizontalPass() {
-    const std::array<double, K::kWindow>& w = Weights();
-    const int cols = region_.cols();
-    const int padded = cols + 2 * K::kRadius;
-    std::array<std::vector<double>, kPlaneCount> source;
-    for (int k = 0; k < kPlaneCount; ++k) {
-      if (mask_[k]) source[k].resize(padded);
-    }
-    for (int y = row_lo_; y < row_hi_; ++y) {
-      const float* row_a = a_.data.data() + static_cast<size_t>(y) * a_.width;
-      const float* row_b = b_.data.data() + static_cast<size_t>(y) * b_.width;
-      for (int i = 0; i < padded; ++i) {
-        const int x = Reflect(region_.x0 - K::kRadius + i, a_.width);
-        const double va = row_a[x];
-        const double vb = row_b[x];
-        if (mask_[kA]) source[kA][i] = va;
-        if (mask_[kB]) source[kB][i] = vb;
-        if (mask_[kAA]) source[kAA][i] = va * va;
-        if (mask_[kBB]) source[kBB][i] = vb * vb;
-        if (mask_[kAB]) source[kAB][i] = va * vb;
+  double* RingRow(size_t k, int input_row) {
+    return scratch_.ring.data() + (k * K::kWindow + input_row % K::kWindow) * cols_;
+  }
+
+  void HorizontalRow(int y) {
+    for (size_t i = 0; i < images_.size(); ++i) {
+      const float* row = images_[i]->data.data() + static_cast<size_t>(y) * width_;
+      double* padded = scratch_.padded.data() + i * padded_cols_;
+      for (int p = 0; p < padded_cols_; ++p) {
+        padded[p] = row[Reflect(region_.x0 - K::kRadius + p, width_)];
       }
-      for (int k = 0; k < kPlaneCount; ++k) {
-        if (!mask_[k]) continue;
-        double* out = horizontal_[k].data() + static_cast<size_t>(y - row_lo_) * cols;
-        const double* in = source[k].data();
-        for (int j = 0; j < K::kWindow; ++j) {
-          const double wj = w[j];
-          for (int x = 0; x < cols; ++x) out[x] += wj * in[x + j];
-        }
+    }
+    const Weights& w = GaussianWeights();
+    for (size_t k = 0; k < planes_.size(); ++k) {
+      const double* first = scratch_.padded.data() + planes_[k].first * padded_cols_;
+      const double* in = first;
+      if (planes_[k].second >= 0) {
+        const double* second = scratch_.padded.data() + planes_[k].second * padded_cols_;
+        double* product = scratch_.product.data();
+        for (int p = 0; p < padded_cols_; ++p) product[p] = first[p] * second[p];
+        in = product;
+      }
+      double* out = RingRow(k, y);
+      for (int x = 0; x < cols_; ++x) {
+        double sum = w[0] * in[x];
+        for (int j = 1; j < K::kWindow; ++j) sum += w[j] * in[x + j];
+        out[x] = sum;
       }
     }
   }
 
-  const Image& a_;
-  const Image& b_;
+  const std::vector<const Image*>& images_;
+  const std::vector<PlaneSpec>& planes_;
   Region region_;
-  PlaneMask mask_;
-  int row_lo_ = 0;
-  int row_hi_ = 0;
-  std::array<std::vector<double>, kPlaneCount> horizontal_;  // [rows, cols] each
+  int width_;
+  int height_;
+  int cols_;
+  int padded_cols_;
+  Scratch& scratch_;
+  int next_input_row_ = 0;
 };
 
 // SSIM of one pixel from its filtered moments, in scikit-image's order of operations.
@@ -158,103 +199,96 @@ inline double SsimValue(double ux, double uy, double uxx, double uyy, double uxy
   return (a1 * a2) / (b1 * b2);
 }
 
-// Sum of the SSIM map over the interior, given the reference planes for every
-// interior row (`mean`, `square`: [rows, cols]) and a filter of the others.
-double InteriorSum(const MomentFilter& filter,
-                   const Region& region,
-                   const double* mean,
-                   const double* square) {
-  const int cols = region.cols();
-  std::vector<double> ub(cols), ubb(cols), uab(cols);
-  double sum = 0.0;
-  for (int y = region.y0; y < region.y1; ++y) {
-    filter.VerticalRow(kB, y, ub.data());
-    filter.VerticalRow(kBB, y, ubb.data());
-    filter.VerticalRow(kAB, y, uab.data());
-    const size_t offset = static_cast<size_t>(y - region.y0) * cols;
-    const double* ua = mean + offset;
-    const double* uaa = square + offset;
-    double row_sum = 0.0;
-    for (int x = 0; x < cols; ++x) row_sum += SsimValue(ua[x], ub[x], uaa[x], ubb[x], uab[x]);
-    sum += row_sum;
+// Sum of `values` [n] in a fixed order that vectorises: kLanes interleaved
+// partial sums, then the lanes in order and the tail.
+double LaneSum(const double* __restrict values, int n) {
+  constexpr int kLanes = 8;
+  std::array<double, kLanes> lanes{};
+  int x = 0;
+  for (; x + kLanes <= n; x += kLanes) {
+    for (int l = 0; l < kLanes; ++l) lanes[l] += values[x + l];
   }
+  double sum = 0.0;
+  for (double lane : lanes) sum += lane;
+  for (; x < n; ++x) sum += values[x];
   return sum;
 }
 
-// Filtered mean and second moment of `image` over `region`, [rows, cols] each.
-void ReferenceMoments(const Image& image,
-                      const Region& region,
-                      std::vector<double>* mean,
-                      std::vector<double>* square) {
-  const MomentFilter filter(image, image, region, kReferencePlanes);
-  const size_t cols = region.cols();
-  mean->resize(cols * region.rows());
-  square->resize(cols * region.rows());
-  for (int y = region.y0; y < region.y1; ++y) {
-    const size_t offset = (y - region.y0) * cols;
-    filter.VerticalRow(kA, y, mean->data() + offset);
-    filter.VerticalRow(kAA, y, square->data() + offset);
+// Planes for image 0 (the reference) against images 1..count: [a, a^2] and
+// then [b, b^2, ab] for each other image b.
+std::vector<PlaneSpec> ReferencePlanes(int count) {
+  std::vector<PlaneSpec> planes = {{0, -1}, {0, 0}};
+  for (int i = 1; i <= count; ++i) {
+    planes.push_back({i, -1});
+    planes.push_back({i, i});
+    planes.push_back({0, i});
   }
+  return planes;
 }
 
 }  // namespace
 
 std::vector<double> SsimGaussianWeights() {
-  const std::array<double, K::kWindow>& w = Weights();
+  const Weights& w = GaussianWeights();
   return {w.begin(), w.end()};
 }
 
-double Ssim(const Image& a, const Image& b) {
-  CheckPair(a, b);
-  const Region region = Interior(a);
-  const MomentFilter filter(a, b, region, kAllPlanes);
-  const int cols = region.cols();
-  std::vector<double> ua(cols), ub(cols), uaa(cols), ubb(cols), uab(cols);
-  double sum = 0.0;
-  for (int y = region.y0; y < region.y1; ++y) {
-    filter.VerticalRow(kA, y, ua.data());
-    filter.VerticalRow(kB, y, ub.data());
-    filter.VerticalRow(kAA, y, uaa.data());
-    filter.VerticalRow(kBB, y, ubb.data());
-    filter.VerticalRow(kAB, y, uab.data());
-    double row_sum = 0.0;
-    for (int x = 0; x < cols; ++x) row_sum += SsimValue(ua[x], ub[x], uaa[x], ubb[x], uab[x]);
-    sum += row_sum;
+std::vector<double> SsimAgainst(const Image& reference, const std::vector<const Image*>& others) {
+  std::vector<const Image*> images = {&reference};
+  for (const Image* other : others) {
+    CheckPair(reference, *other);
+    images.push_back(other);
   }
-  return sum / (static_cast<double>(cols) * region.rows());
+  CheckPair(reference, reference);
+  const int count = static_cast<int>(others.size());
+  const std::vector<PlaneSpec> planes = ReferencePlanes(count);
+  // Only pixels whose window lies inside the image enter the mean.
+  const Region region{K::kRadius,
+                      reference.width - K::kRadius,
+                      K::kRadius,
+                      reference.height - K::kRadius};
+  StreamingFilter filter(images, planes, region);
+  std::vector<double> sums(count, 0.0);
+  const int cols = region.cols();
+  std::vector<double> values(cols);
+  for (int y = region.y0; y < region.y1; ++y) {
+    filter.FilterRow(y);
+    const double* ua = filter.Row(0);
+    const double* uaa = filter.Row(1);
+    for (int i = 0; i < count; ++i) {
+      const double* ub = filter.Row(2 + 3 * i);
+      const double* ubb = filter.Row(3 + 3 * i);
+      const double* uab = filter.Row(4 + 3 * i);
+      for (int x = 0; x < cols; ++x) values[x] = SsimValue(ua[x], ub[x], uaa[x], ubb[x], uab[x]);
+      sums[i] += LaneSum(values.data(), cols);
+    }
+  }
+  const double pixels = static_cast<double>(cols) * (region.y1 - region.y0);
+  for (double& sum : sums) sum /= pixels;
+  return sums;
 }
+
+double Ssim(const Image& a, const Image& b) { return SsimAgainst(a, {&b})[0]; }
 
 Image SsimMap(const Image& a, const Image& b) {
   CheckPair(a, b);
-  const Region region{0, a.width, 0, a.height};
-  const MomentFilter filter(a, b, region, kAllPlanes);
-  const int cols = region.cols();
-  std::vector<double> ua(cols), ub(cols), uaa(cols), ubb(cols), uab(cols);
+  const std::vector<const Image*> images = {&a, &b};
+  const std::vector<PlaneSpec> planes = ReferencePlanes(1);
+  StreamingFilter filter(images, planes, Region{0, a.width, 0, a.height});
   Image map(a.width, a.height, 1);
   for (int y = 0; y < a.height; ++y) {
-    filter.VerticalRow(kA, y, ua.data());
-    filter.VerticalRow(kB, y, ub.data());
-    filter.VerticalRow(kAA, y, uaa.data());
-    filter.VerticalRow(kBB, y, ubb.data());
-    filter.VerticalRow(kAB, y, uab.data());
-    for (int x = 0; x < cols; ++x) {
-      map.at(x, y) = static_cast<float>(SsimValue(ua[x], ub[x], uaa[x], ubb[x], uab[x]));
+    filter.FilterRow(y);
+    const double* ua = filter.Row(0);
+    const double* uaa = filter.Row(1);
+    const double* ub = filter.Row(2);
+    const double* ubb = filter.Row(3);
+    const double* uab = filter.Row(4);
+    float* __restrict out = map.data.data() + static_cast<size_t>(y) * a.width;
+    for (int x = 0; x < a.width; ++x) {
+      out[x] = static_cast<float>(SsimValue(ua[x], ub[x], uaa[x], ubb[x], uab[x]));
     }
   }
   return map;
-}
-
-SsimReference::SsimReference(const Image& reference) : reference_(reference) {
-  CheckPair(reference_, reference_);
-  ReferenceMoments(reference_, Interior(reference_), &mean_, &square_);
-}
-
-double SsimReference::Compare(const Image& other) const {
-  CheckPair(reference_, other);
-  const Region region = Interior(reference_);
-  const MomentFilter filter(reference_, other, region, kOtherPlanes);
-  const double sum = InteriorSum(filter, region, mean_.data(), square_.data());
-  return sum / (static_cast<double>(region.cols()) * region.rows());
 }
 
 }  // namespace posecompass

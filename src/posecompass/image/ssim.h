@@ -13,7 +13,10 @@
 //
 // Filtering is separable and accumulates in double precision; the inputs are
 // float, so the products x*x, y*y and x*y are exact. Results agree with
-// scikit-image to about 1e-12 and are the same on every run and machine.
+// scikit-image to about 1e-12 and are the same on every run. The filter streams
+// over the rows through a ring of 11 filtered rows held in per-thread scratch
+// memory, so repeated calls allocate nothing large (page faults, not
+// arithmetic, dominated a naive version).
 #pragma once
 
 #include <vector>
@@ -42,18 +45,10 @@ double Ssim(const Image& a, const Image& b);
 // included, with the 'reflect' border). Same requirements as Ssim().
 Image SsimMap(const Image& a, const Image& b);
 
-// Mean SSIM of many images against one reference: the reference's filtered
-// mean and second moment are computed once, so each Compare() filters 3 maps
-// instead of 5. Compare(b) equals Ssim(reference, b) bit for bit.
-class SsimReference {
- public:
-  explicit SsimReference(const Image& reference);
-  double Compare(const Image& other) const;
-
- private:
-  Image reference_;
-  std::vector<double> mean_;    // [H - 10, W - 10], filtered reference
-  std::vector<double> square_;  // [H - 10, W - 10], filtered reference^2
-};
+// Mean SSIM of `reference` against each image of `others`, in one pass: the
+// reference's moments are filtered once for all of them (the observability
+// score compares I+ and I- with the same I0). Element i equals
+// Ssim(reference, *others[i]) bit for bit. Same requirements as Ssim().
+std::vector<double> SsimAgainst(const Image& reference, const std::vector<const Image*>& others);
 
 }  // namespace posecompass

@@ -128,7 +128,7 @@ TEST(SsimTest, MatchesScikitImageFixtures) {
     const Image b = FromJson(c["b"], width, height);
     const double expected = c["ssim"];
     EXPECT_NEAR(Ssim(a, b), expected, 1e-10);
-    EXPECT_NEAR(SsimReference(a).Compare(b), expected, 1e-10);
+    EXPECT_NEAR(SsimAgainst(a, {&b, &a})[0], expected, 1e-10);
     if (c.contains("map")) {
       const Image map = SsimMap(a, b);
       const nlohmann::json& golden = c["map"];
@@ -157,13 +157,18 @@ TEST(SsimTest, MapInteriorMeanIsTheMeanSsim) {
   EXPECT_NEAR(sum / count, Ssim(a, b), 1e-6);
 }
 
-TEST(SsimTest, ReferenceComparisonEqualsSsimBitForBit) {
+TEST(SsimTest, SsimAgainstEqualsSsimBitForBit) {
   const Image center = RandomImage(48, 36, 8);
-  const SsimReference reference(center);
-  for (unsigned seed : {10u, 11u, 12u}) {
-    const Image other = RandomImage(48, 36, seed);
-    EXPECT_EQ(reference.Compare(other), Ssim(center, other));
-  }
+  const Image plus = RandomImage(48, 36, 10);
+  const Image minus = RandomImage(48, 36, 11);
+  const std::vector<double> values = SsimAgainst(center, {&plus, &minus, &center});
+  ASSERT_EQ(values.size(), 3u);
+  EXPECT_EQ(values[0], Ssim(center, plus));
+  EXPECT_EQ(values[1], Ssim(center, minus));
+  EXPECT_NEAR(values[2], 1.0, 1e-12);
+  EXPECT_TRUE(SsimAgainst(center, {}).empty());
+  const Image shorter(48, 35, 1);
+  EXPECT_THROW(SsimAgainst(center, {&plus, &shorter}), InputError);
 }
 
 TEST(SsimTest, IsDeterministic) {

@@ -1,0 +1,139 @@
+// Speed of the image maps used by the observability score, at the scoring
+// resolution (160x120) and at full 7-Scenes resolution (640x480).
+//
+//   image_bench [--benchmark_filter=Ssim]
+//
+// Each figure is per call on one core; "items_per_second" counts images.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "posecompass/image/image_maps.h"
+#include "posecompass/image/resize.h"
+#include "posecompass/image/ssim.h"
+
+namespace posecompass {
+namespace {
+
+// A smooth pattern with noise, like a render's luminance.
+Image TestImage(int width, int height, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  Image image(width, height, 1);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const float smooth = 0.5f + 0.3f * std::sin(x * 0.11f) * std::cos(y * 0.07f);
+      image.at(x, y) = std::clamp(smooth + noise(rng), 0.0f, 1.0f);
+    }
+  }
+  return image;
+}
+
+void SetSize(benchmark::State& state) {
+  state.SetItemsProcessed(state.iterations());
+  state.counters["pixels"] = static_cast<double>(state.range(0) * state.range(1));
+}
+
+void BM_Ssim(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image a = TestImage(w, h, 1);
+  const Image b = TestImage(w, h, 2);
+  for (auto _ : state) benchmark::DoNotOptimize(Ssim(a, b));
+  SetSize(state);
+}
+
+// SSIM(I+, I0) and SSIM(I-, I0) in one pass, as the observability score needs.
+void BM_SsimPairAgainstCenter(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image center = TestImage(w, h, 1);
+  const Image plus = TestImage(w, h, 2);
+  const Image minus = TestImage(w, h, 3);
+  for (auto _ : state) benchmark::DoNotOptimize(SsimAgainst(center, {&plus, &minus}));
+  SetSize(state);
+}
+
+void BM_SsimMap(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image a = TestImage(w, h, 1);
+  const Image b = TestImage(w, h, 2);
+  for (auto _ : state) benchmark::DoNotOptimize(SsimMap(a, b));
+  SetSize(state);
+}
+
+void BM_Sobel(benchmark::State& state) {
+  const Image a = TestImage(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1);
+  for (auto _ : state) benchmark::DoNotOptimize(SobelMagnitude(a));
+  SetSize(state);
+}
+
+void BM_LocalEntropy(benchmark::State& state) {
+  const Image a = TestImage(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), 1);
+  for (auto _ : state) benchmark::DoNotOptimize(LocalEntropy(a));
+  SetSize(state);
+}
+
+// The observability maps of one candidate (g_hat, r, h, w and the weighted
+// mean), without keeping the per-pixel images.
+void BM_ObservabilityMaps(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image center = TestImage(w, h, 1);
+  const Image plus = TestImage(w, h, 2);
+  const Image minus = TestImage(w, h, 3);
+  const Image opacity(w, h, 1, 0.9f);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(ComputeObservabilityMaps(center, plus, minus, opacity, false));
+  }
+  SetSize(state);
+}
+
+// Everything the score needs per candidate from three luminance images: two
+// SSIMs against I0 plus the maps.
+void BM_WholeMapSet(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image center = TestImage(w, h, 1);
+  const Image plus = TestImage(w, h, 2);
+  const Image minus = TestImage(w, h, 3);
+  const Image opacity(w, h, 1, 0.9f);
+  for (auto _ : state) {
+    const std::vector<double> ssim = SsimAgainst(center, {&plus, &minus});
+    const double s = std::max(0.0, std::min(ssim[0], ssim[1]));
+    const ObservabilityMaps maps = ComputeObservabilityMaps(center, plus, minus, opacity, false);
+    benchmark::DoNotOptimize(s * maps.weighted_mean);
+  }
+  SetSize(state);
+}
+
+void BM_ResizeArea(benchmark::State& state) {
+  const Image a = TestImage(640, 480, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(ResizeArea(a, 160, 120));
+  state.SetItemsProcessed(state.iterations());
+}
+
+void BM_ResizeBilinear(benchmark::State& state) {
+  const Image a = TestImage(640, 480, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(ResizeBilinear(a, 256, 192));
+  state.SetItemsProcessed(state.iterations());
+}
+
+#define PC_IMAGE_SIZES Args({160, 120})->Args({640, 480})->Unit(benchmark::kMicrosecond)
+BENCHMARK(BM_Ssim)->PC_IMAGE_SIZES;
+BENCHMARK(BM_SsimPairAgainstCenter)->PC_IMAGE_SIZES;
+BENCHMARK(BM_SsimMap)->PC_IMAGE_SIZES;
+BENCHMARK(BM_Sobel)->PC_IMAGE_SIZES;
+BENCHMARK(BM_LocalEntropy)->PC_IMAGE_SIZES;
+BENCHMARK(BM_ObservabilityMaps)->PC_IMAGE_SIZES;
+BENCHMARK(BM_WholeMapSet)->PC_IMAGE_SIZES;
+BENCHMARK(BM_ResizeArea)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ResizeBilinear)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace posecompass
+
+BENCHMARK_MAIN();
