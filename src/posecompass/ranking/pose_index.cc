@@ -43,14 +43,18 @@ class HybridResultSet {
   bool full() const { return best_.size() == k_; }
 
   bool addPoint(double /*bound_squared*/, uint32_t point) {
-    const size_t pose_index = point / 2;
-    if (static_cast<std::ptrdiff_t>(pose_index) == exclude_) return true;
+    AddPose(point / 2);
+    return true;
+  }
+
+  void AddPose(size_t pose_index) {
+    if (static_cast<std::ptrdiff_t>(pose_index) == exclude_) return;
     for (const Neighbor& neighbor : best_) {
-      if (neighbor.index == pose_index) return true;  // the other sign of the same pose
+      if (neighbor.index == pose_index) return;  // the other sign, or a seed
     }
     const Neighbor candidate{pose_index, HybridDistance(query_, index_.poses()[pose_index],
                                                         index_.sigma_t(), index_.lambda())};
-    if (full() && !Before(candidate, best_.back())) return true;
+    if (full() && !Before(candidate, best_.back())) return;
     auto position = std::upper_bound(best_.begin(), best_.end(), candidate, Before);
     best_.insert(position, candidate);
     if (best_.size() > k_) best_.pop_back();
@@ -60,7 +64,6 @@ class HybridResultSet {
       const double radius = best_.back().distance * (1.0 + 1e-9) + 1e-9;
       worst_squared_ = radius * radius;
     }
-    return true;
   }
 
   double worstDist() const { return worst_squared_; }
@@ -107,12 +110,20 @@ PoseIndex::~PoseIndex() = default;
 PoseIndex::PoseIndex(PoseIndex&&) noexcept = default;
 PoseIndex& PoseIndex::operator=(PoseIndex&&) noexcept = default;
 
-std::vector<Neighbor> PoseIndex::Nearest(const Pose& query, size_t k, std::ptrdiff_t exclude) const {
+std::vector<Neighbor> PoseIndex::Nearest(const Pose& query,
+                                         size_t k,
+                                         std::ptrdiff_t exclude,
+                                         const std::vector<Neighbor>* seeds) const {
   const size_t eligible =
       poses_.size() - (exclude >= 0 && static_cast<size_t>(exclude) < poses_.size() ? 1 : 0);
   k = std::min(k, eligible);
   if (k == 0) return {};
   HybridResultSet result(*this, query, k, exclude);
+  if (seeds != nullptr) {
+    for (const Neighbor& seed : *seeds) {
+      if (seed.index < poses_.size()) result.AddPose(seed.index);
+    }
+  }
   const auto embedded = Embed(query, sigma_t_, lambda_, 1.0);
   tree_->tree->findNeighbors(result, embedded.data(), nanoflann::SearchParams());
   return result.Take();

@@ -31,10 +31,14 @@ class PoseIndex {
 
   // The k nearest indexed poses to `query`, sorted by (distance, index): ties are
   // broken by index. `exclude` (if set) is an index that is never returned.
-  // k is clipped to the number of eligible poses.
+  // k is clipped to the number of eligible poses. `seeds` (optional) are indices
+  // likely to be near, e.g. the previous query's neighbours: their exact distances
+  // start the search with a tight k-th distance, which prunes more of the tree.
+  // Seeds never change the answer.
   std::vector<Neighbor> Nearest(const Pose& query,
                                 size_t k,
-                                std::ptrdiff_t exclude = -1) const;
+                                std::ptrdiff_t exclude = -1,
+                                const std::vector<Neighbor>* seeds = nullptr) const;
 
   size_t size() const { return poses_.size(); }
   double sigma_t() const { return sigma_t_; }

@@ -86,8 +86,13 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
                      "--diff-bandwidth)");
       const size_t k = std::min(options.knn, scored.size() - 1);
       std::vector<double> kth(scored.size());
-      tbb::parallel_for(size_t{0}, scored.size(), [&](size_t j) {
-        kth[j] = difficulty_index->Nearest(scored[j], k, static_cast<std::ptrdiff_t>(j)).back().distance;
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, scored.size(), 64),
+                        [&](const tbb::blocked_range<size_t>& range) {
+        std::vector<Neighbor> previous;  // consecutive frames are near: seeds
+        for (size_t j = range.begin(); j != range.end(); ++j) {
+          previous = difficulty_index->Nearest(scored[j], k, static_cast<std::ptrdiff_t>(j), &previous);
+          kth[j] = previous.back().distance;
+        }
       });
       summary.bandwidth = Median(std::move(kth));
       PC_CHECK_INPUT(summary.bandwidth > 0,
@@ -104,15 +109,20 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
   const double two_h2 = 2.0 * summary.bandwidth * summary.bandwidth;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 64),
                     [&](const tbb::blocked_range<size_t>& range) {
+    // Consecutive candidates are usually near each other (rows of one training
+    // pose): the previous answer seeds the next search.
+    std::vector<Neighbor> previous;
+    std::vector<Neighbor> previous_nearest;
     for (size_t c = range.begin(); c != range.end(); ++c) {
       const Pose& candidate = candidates[c];
-      if (!has_difficulty) {
-        scores.f_nov[c] = all.Nearest(candidate, 1).front().distance;
-        continue;
+      if (!has_difficulty || !same_index) {
+        previous_nearest = all.Nearest(candidate, 1, -1, &previous_nearest);
+        scores.f_nov[c] = previous_nearest.front().distance;
+        if (!has_difficulty) continue;
       }
-      const auto neighbors = difficulty_index->Nearest(candidate, options.knn);
-      scores.f_nov[c] =
-          same_index ? neighbors.front().distance : all.Nearest(candidate, 1).front().distance;
+      const auto neighbors = difficulty_index->Nearest(candidate, options.knn, -1, &previous);
+      if (same_index) scores.f_nov[c] = neighbors.front().distance;
+      previous = neighbors;
       const double d_min2 = neighbors.front().distance * neighbors.front().distance;
       double weighted = 0.0;
       double total = 0.0;
