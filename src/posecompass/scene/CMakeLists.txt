@@ -1,5 +1,6 @@
 pc_add_module(scene
-  SOURCES scene_io.cc scene_checks.cc ply_header.cc ply_reader.cc ply_writer.cc
+  SOURCES scene_io.cc scene_checks.cc ply_header.cc ply_reader.cc ply_binary_rows.cc
+          ply_ascii_rows.cc ply_writer.cc
           splat_reader.cc spz_reader.cc
   DEPS posecompass_util ZLIB::ZLIB PkgConfig::ZSTD)
 pc_add_test(scene_test

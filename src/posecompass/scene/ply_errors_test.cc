@@ -27,11 +27,11 @@ std::string ErrorOf(const std::string& bytes, const SceneReadOptions& options = 
   return "";
 }
 
-#define EXPECT_ERROR_HAS(bytes, text)                                             \
-  do {                                                                            \
-    const std::string message = ErrorOf(bytes);                                   \
-    EXPECT_NE(message.find("bad.ply"), std::string::npos) << message;             \
-    EXPECT_NE(message.find(text), std::string::npos) << "message: " << message;   \
+#define EXPECT_ERROR_HAS(bytes, text)                                           \
+  do {                                                                          \
+    const std::string message = ErrorOf(bytes);                                 \
+    EXPECT_NE(message.find("bad.ply"), std::string::npos) << message;           \
+    EXPECT_NE(message.find(text), std::string::npos) << "message: " << message; \
   } while (false)
 
 std::string Header(const std::string& properties, const std::string& format = "ascii") {
@@ -148,18 +148,20 @@ TEST(PlyErrors, CountThatIsTooLargeNamesTheMissingVertex) {
 TEST(PlyErrors, HugeCountsFailFastWithoutAllocating) {
   const std::string huge = "element vertex 18446744073709551615\n";
   for (const char* format : {"binary_little_endian", "ascii"}) {
-    std::string bytes = "ply\nformat " + std::string(format) + " 1.0\n" + huge + kRequired +
-                        "end_header\n" + kRow;
+    std::string bytes =
+        "ply\nformat " + std::string(format) + " 1.0\n" + huge + kRequired + "end_header\n" + kRow;
     EXPECT_ERROR_HAS(bytes, "ends early");
   }
-  std::string lists = "ply\nformat binary_little_endian 1.0\nelement face 2\n"
-                      "property list uint int idx\nelement vertex 0\n" +
-                      std::string(kRequired) + "end_header\n";
+  std::string lists =
+      "ply\nformat binary_little_endian 1.0\nelement face 2\n"
+      "property list uint int idx\nelement vertex 0\n" +
+      std::string(kRequired) + "end_header\n";
   lists += std::string("\xff\xff\xff\xff", 4);
   EXPECT_ERROR_HAS(lists, "element 'face' row 0 of 2");
-  std::string negative = "ply\nformat binary_little_endian 1.0\nelement face 1\n"
-                         "property list int int idx\nelement vertex 0\n" +
-                         std::string(kRequired) + "end_header\n";
+  std::string negative =
+      "ply\nformat binary_little_endian 1.0\nelement face 1\n"
+      "property list int int idx\nelement vertex 0\n" +
+      std::string(kRequired) + "end_header\n";
   negative += std::string("\xff\xff\xff\xff", 4);
   EXPECT_ERROR_HAS(negative, "negative length");
 }
@@ -203,8 +205,8 @@ TEST(PlyErrors, NanAnywhereAndInfOutsideOpacityNameVertexAndProperty) {
   };
   for (const Case& c : cases) {
     GaussianScene scene = RandomScene(4, 1, 7);
-    std::vector<float>* arrays[] = {&scene.positions, &scene.log_scales, &scene.rotations,
-                                    &scene.opacity_logits, &scene.sh};
+    std::vector<float>* arrays[] = {
+        &scene.positions, &scene.log_scales, &scene.rotations, &scene.opacity_logits, &scene.sh};
     (*arrays[c.array])[c.index] = c.value;
     for (const char* format : {"binary_little_endian", "ascii"}) {
       PlyLayout layout = GraphdecoLayout(1);
@@ -223,8 +225,7 @@ TEST(PlyErrors, ZeroRotationIsInvalid) {
 TEST(PlyErrors, DoubleBeyondFloatRangeIsInf) {
   const std::string bytes = Header(kRequired) + "1e300 0 0 0 0 0 0 0 0 0 1 0 0 0\n";
   std::string doubles = bytes;
-  for (size_t at = doubles.find("float"); at != std::string::npos;
-       at = doubles.find("float", at)) {
+  for (size_t at = doubles.find("float"); at != std::string::npos; at = doubles.find("float", at)) {
     doubles.replace(at, 5, "double");
   }
   EXPECT_ERROR_HAS(doubles, "vertex 0: x is inf");
@@ -246,7 +247,8 @@ TEST(PlyErrors, AsciiRowProblemsNameTheLine) {
 TEST(PlyErrors, DropInvalidDoesNotHideStructuralErrors) {
   SceneReadOptions options;
   options.drop_invalid = true;
-  const std::string message = ErrorOf(MakePly(RandomScene(5, 0, 9), GraphdecoLayout(0), 7), options);
+  const std::string message =
+      ErrorOf(MakePly(RandomScene(5, 0, 9), GraphdecoLayout(0), 7), options);
   EXPECT_NE(message.find("vertex 5 of 7"), std::string::npos) << message;
 }
 

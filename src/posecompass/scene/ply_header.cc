@@ -16,14 +16,22 @@ struct TypeName {
 
 // Both the classic and the sized spellings of every PLY type.
 constexpr std::array<TypeName, 16> kTypeNames = {{
-    {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},
-    {"uchar", PlyType::kUint8},    {"uint8", PlyType::kUint8},
-    {"short", PlyType::kInt16},    {"int16", PlyType::kInt16},
-    {"ushort", PlyType::kUint16},  {"uint16", PlyType::kUint16},
-    {"int", PlyType::kInt32},      {"int32", PlyType::kInt32},
-    {"uint", PlyType::kUint32},    {"uint32", PlyType::kUint32},
-    {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32},
-    {"double", PlyType::kFloat64}, {"float64", PlyType::kFloat64},
+    {"char", PlyType::kInt8},
+    {"int8", PlyType::kInt8},
+    {"uchar", PlyType::kUint8},
+    {"uint8", PlyType::kUint8},
+    {"short", PlyType::kInt16},
+    {"int16", PlyType::kInt16},
+    {"ushort", PlyType::kUint16},
+    {"uint16", PlyType::kUint16},
+    {"int", PlyType::kInt32},
+    {"int32", PlyType::kInt32},
+    {"uint", PlyType::kUint32},
+    {"uint32", PlyType::kUint32},
+    {"float", PlyType::kFloat32},
+    {"float32", PlyType::kFloat32},
+    {"double", PlyType::kFloat64},
+    {"float64", PlyType::kFloat64},
 }};
 
 std::optional<PlyType> LookUpType(std::string_view name) {
@@ -158,10 +166,8 @@ class HeaderParser {
   }
 
   void ParseProperty(const std::array<std::string_view, kMaxTokens>& t, size_t n) {
-    PC_CHECK_INPUT(!header_.elements.empty(),
-                   "{}:{}: property before any element",
-                   name_,
-                   line_number_);
+    PC_CHECK_INPUT(
+        !header_.elements.empty(), "{}:{}: property before any element", name_, line_number_);
     PlyProperty property;
     property.line = line_number_;
     if (n >= 2 && t[1] == "list") {
@@ -171,12 +177,12 @@ class HeaderParser {
                      line_number_);
       property.is_list = true;
       property.count_type = Type(t[2]);
-      PC_CHECK_INPUT(property.count_type != PlyType::kFloat32 &&
-                         property.count_type != PlyType::kFloat64,
-                     "{}:{}: a list count must have an integer type, not {}",
-                     name_,
-                     line_number_,
-                     t[2]);
+      PC_CHECK_INPUT(
+          property.count_type != PlyType::kFloat32 && property.count_type != PlyType::kFloat64,
+          "{}:{}: a list count must have an integer type, not {}",
+          name_,
+          line_number_,
+          t[2]);
       property.type = Type(t[3]);
       property.name = std::string(t[4]);
     } else {
@@ -256,7 +262,8 @@ bool PlyElement::has_lists() const {
 size_t PlyElement::min_row_bytes() const {
   size_t bytes = 0;
   for (const PlyProperty& property : properties) {
-    bytes += static_cast<size_t>(PlyTypeSize(property.is_list ? property.count_type : property.type));
+    bytes +=
+        static_cast<size_t>(PlyTypeSize(property.is_list ? property.count_type : property.type));
   }
   return bytes;
 }

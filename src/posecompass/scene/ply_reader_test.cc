@@ -37,13 +37,12 @@ TEST_P(PlyLayoutTest, ReadsBackTheSameFloats) {
   EXPECT_TRUE(summary.warnings.empty());
 }
 
-INSTANTIATE_TEST_SUITE_P(AllEncodingsTypesAndDegrees,
-                         PlyLayoutTest,
-                         ::testing::Combine(::testing::Values("binary_little_endian",
-                                                              "binary_big_endian",
-                                                              "ascii"),
-                                            ::testing::Values("float", "double", "float32"),
-                                            ::testing::Values(0, 1, 2, 3)));
+INSTANTIATE_TEST_SUITE_P(
+    AllEncodingsTypesAndDegrees,
+    PlyLayoutTest,
+    ::testing::Combine(::testing::Values("binary_little_endian", "binary_big_endian", "ascii"),
+                       ::testing::Values("float", "double", "float32"),
+                       ::testing::Values(0, 1, 2, 3)));
 
 TEST(PlyReader, ShuffledPropertyOrder) {
   for (uint32_t seed = 0; seed < 5; ++seed) {

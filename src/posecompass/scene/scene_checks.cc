@@ -95,12 +95,10 @@ void CheckValues(GaussianScene* scene,
   }
   if (dropped > 0) {
     scene->Resize(kept);
-    AddWarning(summary,
-               fmt::format("{}: dropped {} invalid Gaussians of {} (first: {})",
-                           name,
-                           dropped,
-                           n,
-                           first_problem));
+    AddWarning(
+        summary,
+        fmt::format(
+            "{}: dropped {} invalid Gaussians of {} (first: {})", name, dropped, n, first_problem));
   }
   if (summary != nullptr) {
     summary->gaussians = kept;

@@ -55,11 +55,9 @@ SceneFormat DetectFormat(std::string_view bytes, std::string_view name) {
 
 std::string ReadWholeFile(const std::filesystem::path& path) {
   std::error_code ec;
-  PC_CHECK_INPUT(std::filesystem::is_regular_file(path, ec),
-                 "{}: no such file",
-                 path.string());
+  PC_CHECK_INPUT(std::filesystem::is_regular_file(path, ec), "{}: no such file", path.string());
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
-                                                        &std::fclose);
+                                                       &std::fclose);
   PC_CHECK_INPUT(file != nullptr, "{}: cannot open for reading", path.string());
   const auto size = std::filesystem::file_size(path, ec);
   PC_CHECK_INPUT(!ec, "{}: cannot read its size ({})", path.string(), ec.message());

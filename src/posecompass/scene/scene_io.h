@@ -25,8 +25,8 @@ struct SceneReadOptions {
 };
 
 struct SceneReadSummary {
-  size_t gaussians = 0;      // Gaussians kept
-  size_t dropped = 0;        // Gaussians skipped by drop_invalid
+  size_t gaussians = 0;  // Gaussians kept
+  size_t dropped = 0;    // Gaussians skipped by drop_invalid
   SceneFormat format = SceneFormat::kAuto;
   std::vector<std::string> warnings;  // oddities that did not stop the read (also logged)
 };

@@ -61,8 +61,8 @@ class PlyWriter {
       } else if (IsFloatType(type)) {
         end = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value).ptr;
       } else {
-        end = std::to_chars(buffer.data(), buffer.data() + buffer.size(),
-                            static_cast<long long>(value))
+        end = std::to_chars(
+                  buffer.data(), buffer.data() + buffer.size(), static_cast<long long>(value))
                   .ptr;
       }
       out_.append(buffer.data(), end);
@@ -197,8 +197,20 @@ PlyLayout GraphdecoLayout(int sh_degree, const std::string& type) {
 
 PlyLayout SplatTransformLayout() {
   PlyLayout layout;
-  for (const char* name : {"x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2", "opacity", "rot_0",
-                           "rot_1", "rot_2", "rot_3", "scale_0", "scale_1", "scale_2"}) {
+  for (const char* name : {"x",
+                           "y",
+                           "z",
+                           "f_dc_0",
+                           "f_dc_1",
+                           "f_dc_2",
+                           "opacity",
+                           "rot_0",
+                           "rot_1",
+                           "rot_2",
+                           "rot_3",
+                           "scale_0",
+                           "scale_1",
+                           "scale_2"}) {
     layout.vertex.push_back({"float", name});
   }
   return layout;
@@ -214,12 +226,11 @@ std::string MakePly(const GaussianScene& scene, const PlyLayout& layout, long lo
   const std::string eol = layout.crlf ? "\r\n" : "\n";
   std::string header = "ply" + eol + "format " + layout.format + " 1.0" + eol;
   for (const std::string& comment : layout.comments) header += "comment " + comment + eol;
-  const auto add_element = [&](const std::string& name,
-                               size_t count,
-                               const std::vector<PlyProperty>& properties) {
-    header += fmt::format("element {} {}", name, count) + eol;
-    for (const PlyProperty& p : properties) header += PropertyLine(p) + eol;
-  };
+  const auto add_element =
+      [&](const std::string& name, size_t count, const std::vector<PlyProperty>& properties) {
+        header += fmt::format("element {} {}", name, count) + eol;
+        for (const PlyProperty& p : properties) header += PropertyLine(p) + eol;
+      };
   for (const PlyExtraElement& e : layout.before) add_element(e.name, e.count, e.properties);
   add_element("vertex",
               vertex_count >= 0 ? static_cast<size_t>(vertex_count) : scene.size(),
@@ -261,8 +272,10 @@ std::string EncodeSpz(const GaussianScene& scene, int version, bool to_spz_frame
   for (size_t i = 0; i < n; ++i) {
     for (int a = 0; a < 3; ++a) {
       const float sign = a == 0 ? 1.0f : flip;  // PLY frame -> right-up-back
-      const auto fixed = static_cast<int32_t>(std::lround(sign * scene.positions[3 * i + a] * 4096.0));
-      for (int b = 0; b < 3; ++b) streams[0].push_back(static_cast<char>((fixed >> (8 * b)) & 0xff));
+      const auto fixed =
+          static_cast<int32_t>(std::lround(sign * scene.positions[3 * i + a] * 4096.0));
+      for (int b = 0; b < 3; ++b)
+        streams[0].push_back(static_cast<char>((fixed >> (8 * b)) & 0xff));
     }
     const double opacity = 1.0 / (1.0 + std::exp(-static_cast<double>(scene.opacity_logits[i])));
     streams[1].push_back(static_cast<char>(ToByte(opacity * 255.0)));

@@ -21,17 +21,17 @@ std::filesystem::path SharedFile(const std::string& relative) {
   return root / relative;
 }
 
-#define SKIP_IF_MISSING(var, relative)                                                   \
-  const std::filesystem::path var = SharedFile(relative);                                \
-  if (var.empty()) GTEST_SKIP() << "shared data " << relative << " not found under "    \
-                                 << POSECOMPASS_SHARED_DATA
+#define SKIP_IF_MISSING(var, relative)                    \
+  const std::filesystem::path var = SharedFile(relative); \
+  if (var.empty())                                        \
+  GTEST_SKIP() << "shared data " << relative << " not found under " << POSECOMPASS_SHARED_DATA
 
 size_t CountNan(const GaussianScene& scene) {
   size_t nan = 0;
-  for (const auto* values : {&scene.positions, &scene.log_scales, &scene.rotations,
-                             &scene.opacity_logits, &scene.sh}) {
-    nan += static_cast<size_t>(std::count_if(values->begin(), values->end(),
-                                             [](float v) { return std::isnan(v); }));
+  for (const auto* values :
+       {&scene.positions, &scene.log_scales, &scene.rotations, &scene.opacity_logits, &scene.sh}) {
+    nan += static_cast<size_t>(
+        std::count_if(values->begin(), values->end(), [](float v) { return std::isnan(v); }));
   }
   return nan;
 }
@@ -82,26 +82,38 @@ double QuaternionAgreement(const float* a, const float* b) {
 
 struct MaxErrors {
   double position = 0, log_scale = 0, opacity = 0, dc = 0, rotation_angle = 0;
-  void Add(const GaussianScene& ply, size_t i, const GaussianScene& other, size_t j,
-           double scale_lo, double scale_hi, double dc_lo, double dc_hi) {
+  void Add(const GaussianScene& ply,
+           size_t i,
+           const GaussianScene& other,
+           size_t j,
+           double scale_lo,
+           double scale_hi,
+           double dc_lo,
+           double dc_hi) {
     for (int a = 0; a < 3; ++a) {
-      position = std::max(position, std::abs(double(ply.positions[3 * i + a]) -
-                                             other.positions[3 * j + a]));
+      position = std::max(position,
+                          std::abs(double(ply.positions[3 * i + a]) - other.positions[3 * j + a]));
       const double expected = std::clamp<double>(ply.log_scales[3 * i + a], scale_lo, scale_hi);
       log_scale = std::max(log_scale, std::abs(expected - other.log_scales[3 * j + a]));
       const double dc_expected = std::clamp<double>(ply.sh[3 * i + a], dc_lo, dc_hi);
       dc = std::max(dc, std::abs(dc_expected - other.sh[3 * j + a]));
     }
-    opacity = std::max(opacity, std::abs(Sigmoid(ply.opacity_logits[i]) -
-                                         Sigmoid(other.opacity_logits[j])));
+    opacity = std::max(opacity,
+                       std::abs(Sigmoid(ply.opacity_logits[i]) - Sigmoid(other.opacity_logits[j])));
     const double agreement =
         std::min(1.0, QuaternionAgreement(&ply.rotations[4 * i], &other.rotations[4 * j]));
     rotation_angle = std::max(rotation_angle, 2.0 * std::acos(agreement));
   }
   void Report(const char* what) const {
-    std::printf("%s max errors: position %.3g, log scale %.3g, opacity %.3g, f_dc %.3g, "
-                "rotation %.3g rad\n",
-                what, position, log_scale, opacity, dc, rotation_angle);
+    std::printf(
+        "%s max errors: position %.3g, log scale %.3g, opacity %.3g, f_dc %.3g, "
+        "rotation %.3g rad\n",
+        what,
+        position,
+        log_scale,
+        opacity,
+        dc,
+        rotation_angle);
   }
 };
 

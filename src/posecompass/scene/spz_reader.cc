@@ -137,8 +137,8 @@ class GzipReader {
       produced += chunk - stream_.avail_out;
       if (result == Z_STREAM_END) {
         ended_ = true;
-      } else if (result == Z_BUF_ERROR || (result == Z_OK && stream_.avail_in == 0 &&
-                                           stream_.avail_out != 0)) {
+      } else if (result == Z_BUF_ERROR ||
+                 (result == Z_OK && stream_.avail_in == 0 && stream_.avail_out != 0)) {
         // No progress possible: the input ran out before the stream's end.
         truncated_ = true;
         break;
@@ -168,8 +168,8 @@ std::string WhereDataEnds(const std::array<uint64_t, kAttributeCount>& sizes,
   for (int a = 0; a < kAttributeCount; ++a) {
     if (got < start + sizes[a]) {
       const uint64_t per_splat = sizes[a] / points;
-      return fmt::format("the {} of splat {} of {}", kAttributeNames[a], (got - start) / per_splat,
-                         points);
+      return fmt::format(
+          "the {} of splat {} of {}", kAttributeNames[a], (got - start) / per_splat, points);
     }
     start += sizes[a];
   }
@@ -298,10 +298,8 @@ Streams ReadZstd(std::string_view bytes,
                    offset,
                    bytes.size());
     streams[a].resize(static_cast<size_t>(sizes[a]));
-    const size_t result = ZSTD_decompress(streams[a].data(),
-                                          streams[a].size(),
-                                          data + offset,
-                                          static_cast<size_t>(compressed));
+    const size_t result = ZSTD_decompress(
+        streams[a].data(), streams[a].size(), data + offset, static_cast<size_t>(compressed));
     PC_CHECK_INPUT(!ZSTD_isError(result),
                    "{}: SPZ stream {} ({}) is corrupt: {}",
                    name,
@@ -327,14 +325,13 @@ Streams ReadZstd(std::string_view bytes,
 
 // ------------------------------------------------------------------ decoding
 
-// The sign that SH coefficient k (graphdeco order, 1..15) takes when y and z
-// are negated: basis functions odd in (y, z) together change sign.
-constexpr std::array<float, 16> kShFlip = {
-    1,                                    // k = 0, DC (not stored here)
-    -1, -1, 1,                            // band 1: y, z, x
-    -1, 1, 1, -1, 1,                      // band 2: xy, yz, 3z^2-1, xz, x^2-y^2
-    -1, 1, -1, -1, 1, -1, 1};             // band 3: y(3x^2-y^2), xyz, y(5z^2-1), z(5z^2-3),
-                                          //   x(5z^2-1), z(x^2-y^2), x(x^2-3y^2)
+// The sign that SH coefficient k (graphdeco order) takes when y and z are
+// negated: the basis functions odd in (y, z) together change sign.
+//   band 1 (k = 1..3):  y, z, x                              -> - - +
+//   band 2 (k = 4..8):  xy, yz, 3z^2-1, xz, x^2-y^2           -> - + + - +
+//   band 3 (k = 9..15): y(3x^2-y^2), xyz, y(5z^2-1), z(5z^2-3),
+//                       x(5z^2-1), z(x^2-y^2), x(x^2-3y^2)    -> - + - - + - +
+constexpr std::array<float, 16> kShFlip = {1, -1, -1, 1, -1, 1, 1, -1, 1, -1, 1, -1, -1, 1, -1, 1};
 
 // Rotation x y z w, right-up-back frame, from the "smallest three" encoding:
 // 2 bits for the index of the largest component, then for each other
@@ -369,7 +366,9 @@ std::array<float, 4> UnpackFirstThree(const unsigned char* p) {
   return q;
 }
 
-GaussianScene Decode(const Header& header, const Streams& streams, SceneReadSummary* summary,
+GaussianScene Decode(const Header& header,
+                     const Streams& streams,
+                     SceneReadSummary* summary,
                      std::string_view name) {
   GaussianScene scene;
   scene.sh_degree = std::min(header.sh_degree, 3);
@@ -403,9 +402,8 @@ GaussianScene Decode(const Header& header, const Streams& streams, SceneReadSumm
   }
   const bool smallest_three = header.version >= 3;
   for (size_t i = 0; i < n; ++i) {
-    const std::array<float, 4> q = smallest_three
-                                       ? UnpackSmallestThree(&streams[kRotations][4 * i])
-                                       : UnpackFirstThree(&streams[kRotations][3 * i]);
+    const std::array<float, 4> q = smallest_three ? UnpackSmallestThree(&streams[kRotations][4 * i])
+                                                  : UnpackFirstThree(&streams[kRotations][3 * i]);
     float* rotation = &scene.rotations[4 * i];  // w x y z
     rotation[0] = q[3];
     rotation[1] = q[0];

@@ -21,23 +21,22 @@ using testing::RandomScene;
 // Real SH of degree 0..3 at unit direction d, graphdeco-inria's constants and order.
 double EvalSh(const float* sh, int k_count, std::array<double, 3> d) {
   const double x = d[0], y = d[1], z = d[2];
-  const double basis[16] = {
-      0.28209479177387814,
-      -0.4886025119029199 * y,
-      0.4886025119029199 * z,
-      -0.4886025119029199 * x,
-      1.0925484305920792 * x * y,
-      -1.0925484305920792 * y * z,
-      0.31539156525252005 * (2 * z * z - x * x - y * y),
-      -1.0925484305920792 * x * z,
-      0.5462742152960396 * (x * x - y * y),
-      -0.5900435899266435 * y * (3 * x * x - y * y),
-      2.890611442640554 * x * y * z,
-      -0.4570457994644658 * y * (4 * z * z - x * x - y * y),
-      0.3731763325901154 * z * (2 * z * z - 3 * x * x - 3 * y * y),
-      -0.4570457994644658 * x * (4 * z * z - x * x - y * y),
-      1.445305721320277 * z * (x * x - y * y),
-      -0.5900435899266435 * x * (x * x - 3 * y * y)};
+  const double basis[16] = {0.28209479177387814,
+                            -0.4886025119029199 * y,
+                            0.4886025119029199 * z,
+                            -0.4886025119029199 * x,
+                            1.0925484305920792 * x * y,
+                            -1.0925484305920792 * y * z,
+                            0.31539156525252005 * (2 * z * z - x * x - y * y),
+                            -1.0925484305920792 * x * z,
+                            0.5462742152960396 * (x * x - y * y),
+                            -0.5900435899266435 * y * (3 * x * x - y * y),
+                            2.890611442640554 * x * y * z,
+                            -0.4570457994644658 * y * (4 * z * z - x * x - y * y),
+                            0.3731763325901154 * z * (2 * z * z - 3 * x * x - 3 * y * y),
+                            -0.4570457994644658 * x * (4 * z * z - x * x - y * y),
+                            1.445305721320277 * z * (x * x - y * y),
+                            -0.5900435899266435 * x * (x * x - 3 * y * y)};
   double sum = 0.0;
   for (int k = 0; k < k_count; ++k) sum += basis[k] * sh[k];
   return sum;
@@ -86,7 +85,8 @@ TEST_P(SpzRoundTrip, MatchesUpToQuantisation) {
       EXPECT_NEAR(read.positions[3 * i + a], scene.positions[3 * i + a], 0.5 / 4096 + 1e-6);
       EXPECT_NEAR(read.log_scales[3 * i + a], scene.log_scales[3 * i + a], 1.0 / 32 + 1e-5);
     }
-    EXPECT_NEAR(Sigmoid(read.opacity_logits[i]), Sigmoid(scene.opacity_logits[i]), 0.5 / 255 + 1e-6);
+    EXPECT_NEAR(
+        Sigmoid(read.opacity_logits[i]), Sigmoid(scene.opacity_logits[i]), 0.5 / 255 + 1e-6);
     for (int c = 0; c < 3; ++c) {
       const size_t base = (3 * i + c) * k_count;
       EXPECT_NEAR(read.sh[base], scene.sh[base], 0.5 / (0.15 * 255) + 1e-5);
@@ -94,7 +94,8 @@ TEST_P(SpzRoundTrip, MatchesUpToQuantisation) {
         EXPECT_NEAR(read.sh[base + k], scene.sh[base + k], 0.5 / 128 + 1e-6) << "k " << k;
       }
     }
-    max_rotation = std::max(max_rotation, RotationAngle(&read.rotations[4 * i], &scene.rotations[4 * i]));
+    max_rotation =
+        std::max(max_rotation, RotationAngle(&read.rotations[4 * i], &scene.rotations[4 * i]));
   }
   // Smallest three: 9 bits a component (|error| <= 6.9e-4 each, and up to three
   // times that in the rebuilt largest one: at most 4.8e-3 rad); version 2's
@@ -162,7 +163,7 @@ TEST(SpzReader, DecodesAKnownSmallestThreeRotation) {
   const GaussianScene read = ReadSpzFromMemory(EncodeSpz(scene, 4, false), "q.spz");
   EXPECT_NEAR(read.rotations[0], w, 2e-3);
   EXPECT_NEAR(read.rotations[1], 0.5f, 1e-3);
-  EXPECT_NEAR(read.rotations[2], 0.25f, 1e-3);   // y negated
+  EXPECT_NEAR(read.rotations[2], 0.25f, 1e-3);  // y negated
   EXPECT_NEAR(read.rotations[3], 0.0f, 1e-3);
 }
 
@@ -187,8 +188,7 @@ TEST(SpzReader, DegreeFourIsCutToThreeWithAWarning) {
   sh[3 * 14] = '\xc0';  // last degree-3 coefficient, kept: 0.5
   payload += sh;
   SceneReadSummary summary;
-  const GaussianScene read =
-      ReadSpzFromMemory(testing::Gzip(payload), "deg4.spz", {}, &summary);
+  const GaussianScene read = ReadSpzFromMemory(testing::Gzip(payload), "deg4.spz", {}, &summary);
   ASSERT_EQ(read.sh_degree, 3);
   EXPECT_EQ(read.sh[15], 0.5f);  // coefficient 15 keeps its sign (x (x^2 - 3 y^2) is even)
   ASSERT_EQ(summary.warnings.size(), 1u);
@@ -231,8 +231,7 @@ TEST(SpzReader, TruncationNamesTheAttributeAndSplat) {
   std::memcpy(payload.data(), head, sizeof(head));
   payload[13] = 12;
   payload += std::string(180 + 20 + 7 * 3 + 1, '\x10');
-  EXPECT_NE(ErrorOf(testing::Gzip(payload)).find("the colours of splat 7 of 20"),
-            std::string::npos)
+  EXPECT_NE(ErrorOf(testing::Gzip(payload)).find("the colours of splat 7 of 20"), std::string::npos)
       << ErrorOf(testing::Gzip(payload));
 }
 
