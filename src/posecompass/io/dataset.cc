@@ -166,6 +166,25 @@ void WriteCameraJson(const fs::path& path, const Intrinsics& camera) {
   WriteFileAtomic(path, json.dump(1) + "\n");
 }
 
+Similarity ReadSimilarity(const fs::path& path) {
+  const std::string text = ReadTextFile(path);
+  std::vector<double> values;
+  for (std::string_view word : SplitWhitespace(text)) {
+    for (std::string_view field : SplitFields(word, ',')) {
+      if (Trim(field).empty()) continue;
+      values.push_back(ParseDoubleOrThrow(field, fmt::format("{} value {}", path.string(),
+                                                             values.size() + 1)));
+    }
+  }
+  PC_CHECK_INPUT(values.size() == 16, "{}: expected a 4x4 matrix (16 numbers), found {}",
+                 path.string(), values.size());
+  Eigen::Matrix4d matrix;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) matrix(r, c) = values[static_cast<size_t>(4 * r + c)];
+  }
+  return Similarity::FromMatrix(matrix, path.string());
+}
+
 namespace internal {
 
 std::vector<double> ParseNumbers(std::string_view line, size_t count, std::string_view where) {

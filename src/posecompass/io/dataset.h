@@ -11,6 +11,7 @@
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
+#include "posecompass/geometry/similarity.h"
 
 namespace posecompass {
 
@@ -58,5 +59,9 @@ Dataset ReadDataset(const std::filesystem::path& path, const DatasetOptions& opt
 Intrinsics ReadCamera(const std::filesystem::path& path);
 // Writes camera.json atomically.
 void WriteCameraJson(const std::filesystem::path& path, const Intrinsics& intrinsics);
+
+// Reads a 4x4 similarity (16 numbers, row-major, whitespace separated, e.g.
+// splat_from_world); throws InputError naming the file for anything else.
+Similarity ReadSimilarity(const std::filesystem::path& path);
 
 }  // namespace posecompass

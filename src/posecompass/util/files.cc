@@ -54,13 +54,17 @@ std::vector<std::string_view> SplitFields(std::string_view text, char separator)
   }
 }
 
+namespace {
+bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+}  // namespace
+
 std::vector<std::string_view> SplitWhitespace(std::string_view text) {
   std::vector<std::string_view> fields;
   size_t i = 0;
   while (i < text.size()) {
-    while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\r')) ++i;
+    while (i < text.size() && IsBlank(text[i])) ++i;
     size_t j = i;
-    while (j < text.size() && text[j] != ' ' && text[j] != '\t' && text[j] != '\r') ++j;
+    while (j < text.size() && !IsBlank(text[j])) ++j;
     if (j > i) fields.push_back(text.substr(i, j - i));
     i = j;
   }

@@ -17,7 +17,7 @@ std::vector<std::string_view> SplitLines(std::string_view text);
 // Splits on `separator`, keeping empty fields.
 std::vector<std::string_view> SplitFields(std::string_view text, char separator);
 
-// Splits on runs of spaces and tabs, dropping empty fields.
+// Splits on runs of spaces, tabs and line breaks, dropping empty fields.
 std::vector<std::string_view> SplitWhitespace(std::string_view text);
 
 // Writes a file atomically: the bytes go to a temporary file beside the target,
