@@ -21,8 +21,9 @@ class ImageIoTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("posecompass_image_io_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+           ("posecompass_image_io_" +
+            std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -57,8 +58,8 @@ void ExpectSamples(const Image& image, int stored_channels, int max_value, int w
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {
       for (int c = 0; c < image.channels && c < stored_channels; ++c) {
-        const float expected = static_cast<float>(SampleValue(x, y, c, max_value)) /
-                               static_cast<float>(max_value);
+        const float expected =
+            static_cast<float>(SampleValue(x, y, c, max_value)) / static_cast<float>(max_value);
         ASSERT_FLOAT_EQ(image.at(x, y, c), expected) << x << "," << y << "," << c;
       }
     }
@@ -212,8 +213,7 @@ TEST_F(ImageIoTest, WritesAtomicallyLeavingNoTemporaries) {
 
 TEST(NpyTest, HeaderBytesAreExact) {
   const std::string header = NpyHeader({120, 160, 3});
-  const std::string dict =
-      "{'descr': '<f4', 'fortran_order': False, 'shape': (120, 160, 3), }";
+  const std::string dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (120, 160, 3), }";
   ASSERT_EQ(header.size(), 128u);
   EXPECT_EQ(header.substr(0, 6), "\x93NUMPY");
   EXPECT_EQ(header[6], '\x01');
@@ -221,7 +221,8 @@ TEST(NpyTest, HeaderBytesAreExact) {
   EXPECT_EQ(static_cast<unsigned char>(header[8]), 118);  // header length, little-endian
   EXPECT_EQ(header[9], '\x00');
   EXPECT_EQ(header.substr(10, dict.size()), dict);
-  EXPECT_EQ(header.substr(10 + dict.size(), 117 - dict.size()), std::string(117 - dict.size(), ' '));
+  EXPECT_EQ(header.substr(10 + dict.size(), 117 - dict.size()),
+            std::string(117 - dict.size(), ' '));
   EXPECT_EQ(header.back(), '\n');
 
   const std::string dict2 = "{'descr': '<f4', 'fortran_order': False, 'shape': (4, 5), }";

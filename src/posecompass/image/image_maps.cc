@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -69,11 +70,8 @@ inline float SobelAt(const float* up, const float* mid, const float* down, int l
 
 // Sobel magnitude of one row from the (clamped) rows above, at and below it.
 // The interior loop has no clamping, so it vectorises.
-void SobelRow(const float* up,
-              const float* mid,
-              const float* down,
-              int width,
-              float* __restrict out) {
+void SobelRow(
+    const float* up, const float* mid, const float* down, int width, float* __restrict out) {
   out[0] = SobelAt(up, mid, down, 0, 0, std::min(1, width - 1));
   for (int x = 1; x < width - 1; ++x) out[x] = SobelAt(up, mid, down, x - 1, x, x + 1);
   if (width > 1) out[width - 1] = SobelAt(up, mid, down, width - 2, width - 1, width - 1);
@@ -108,8 +106,8 @@ float NormalizeGradient(float magnitude, double mean) {
 class PaddedBins {
  public:
   explicit PaddedBins(const Image& gray)
-      : width_(gray.width + 2 * kEntropyRadius), bins_(static_cast<size_t>(width_) *
-                                                       (gray.height + 2 * kEntropyRadius)) {
+      : width_(gray.width + 2 * kEntropyRadius),
+        bins_(static_cast<size_t>(width_) * (gray.height + 2 * kEntropyRadius)) {
     const int height = gray.height + 2 * kEntropyRadius;
     for (int y = 0; y < height; ++y) {
       const int sy = Clamp(y - kEntropyRadius, gray.height);
@@ -138,7 +136,7 @@ class PaddedBins {
       out[x] = static_cast<float>(EntropyFromSum(sum, kWindowSamples, total_term));
       if (x + 1 == image_width) break;
       for (int dy = 0; dy < kEntropyWindow; ++dy) {
-        const uint8_t* row = top + dy * width_;
+        const uint8_t* row = top + static_cast<ptrdiff_t>(dy) * width_;
         const int leaving = row[x];
         const int entering = row[x + kEntropyWindow];
         if (leaving == entering) continue;  // common in smooth or flat regions
@@ -231,17 +229,24 @@ Image StereoRatio(const Image& plus, const Image& minus) {
 
 double Gate(double z) { return 1.0 / (1.0 + std::exp(-10.0 * z)); }
 
-double ObservabilityWeight(double opacity, double luminance, double entropy_bits) {
-  return Gate(opacity - 0.5) * Gate(luminance - 0.2) * Gate(entropy_bits - 3.0);
+double ObservabilityWeight(double opacity,
+                           double luminance,
+                           double entropy_bits,
+                           const GateThresholds& gates) {
+  return Gate(opacity - gates.opacity) * Gate(luminance - gates.luminance) *
+         Gate(entropy_bits - gates.entropy_bits);
 }
 
-Image ObservabilityWeight(const Image& opacity, const Image& luminance, const Image& entropy) {
+Image ObservabilityWeight(const Image& opacity,
+                          const Image& luminance,
+                          const Image& entropy,
+                          const GateThresholds& gates) {
   CheckSameSize(opacity, luminance, "observability weight");
   CheckSameSize(opacity, entropy, "observability weight");
   Image weight(opacity.width, opacity.height, 1);
   for (size_t i = 0; i < weight.data.size(); ++i) {
     weight.data[i] = static_cast<float>(
-        ObservabilityWeight(opacity.data[i], luminance.data[i], entropy.data[i]));
+        ObservabilityWeight(opacity.data[i], luminance.data[i], entropy.data[i], gates));
   }
   return weight;
 }
@@ -250,7 +255,8 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
                                            const Image& plus,
                                            const Image& minus,
                                            const Image& opacity,
-                                           bool keep_maps) {
+                                           bool keep_maps,
+                                           const GateThresholds& gates) {
   CheckSameSize(center, plus, "observability maps");
   CheckSameSize(center, minus, "observability maps");
   CheckSameSize(center, opacity, "observability maps");
@@ -278,7 +284,7 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
       // A zero factor adds exactly 0: the (costly) weight is not needed then.
       if (!keep_maps && (gradient == 0.0f || ratio == 0.0f)) continue;
       const float weight = static_cast<float>(
-          ObservabilityWeight(opacity.data[i], center.data[i], entropy_row[x]));
+          ObservabilityWeight(opacity.data[i], center.data[i], entropy_row[x], gates));
       sum += static_cast<double>(weight) * gradient * ratio;
       if (keep_maps) {
         maps.ratio.data[i] = ratio;

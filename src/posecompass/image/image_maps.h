@@ -55,10 +55,23 @@ Image StereoRatio(const Image& plus, const Image& minus);
 // sig(z) = 1 / (1 + exp(-10 z)).
 double Gate(double z);
 
+// The thresholds of the three gates of w (DESIGN §5 defaults).
+struct GateThresholds {
+  double opacity = 0.5;       // accumulated opacity a of I0
+  double luminance = 0.2;     // luminance b of I0
+  double entropy_bits = 3.0;  // local entropy h of I0, bits
+};
+
 // w = sig(a - 0.5) * sig(b - 0.2) * sig(h - 3.0) for accumulated opacity a,
-// luminance b and entropy h (bits).
-double ObservabilityWeight(double opacity, double luminance, double entropy_bits);
-Image ObservabilityWeight(const Image& opacity, const Image& luminance, const Image& entropy);
+// luminance b and entropy h (bits); other thresholds through `gates`.
+double ObservabilityWeight(double opacity,
+                           double luminance,
+                           double entropy_bits,
+                           const GateThresholds& gates = {});
+Image ObservabilityWeight(const Image& opacity,
+                          const Image& luminance,
+                          const Image& entropy,
+                          const GateThresholds& gates = {});
 
 // All maps of one candidate, computed together.
 struct ObservabilityMaps {
@@ -79,6 +92,7 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
                                            const Image& plus,
                                            const Image& minus,
                                            const Image& opacity,
-                                           bool keep_maps = true);
+                                           bool keep_maps = true,
+                                           const GateThresholds& gates = {});
 
 }  // namespace posecompass

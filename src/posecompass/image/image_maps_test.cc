@@ -109,9 +109,9 @@ TEST(SobelTest, VerticalRampAndDiagonalByHand) {
   dot.at(1, 1) = 1.0f;
   const Image d = SobelMagnitude(dot);
   EXPECT_FLOAT_EQ(d.at(0, 0), std::sqrt(2.0f));
-  EXPECT_EQ(d.at(1, 1), 0.0f);                   // symmetric around the dot
-  EXPECT_FLOAT_EQ(d.at(1, 0), 2.0f);             // gy = 2 (dot below, weight 2)
-  EXPECT_FLOAT_EQ(d.at(0, 1), 2.0f);             // gx = 2
+  EXPECT_EQ(d.at(1, 1), 0.0f);        // symmetric around the dot
+  EXPECT_FLOAT_EQ(d.at(1, 0), 2.0f);  // gy = 2 (dot below, weight 2)
+  EXPECT_FLOAT_EQ(d.at(0, 1), 2.0f);  // gx = 2
 }
 
 TEST(SobelTest, ConstantImageHasNoGradient) {
@@ -162,8 +162,8 @@ TEST(EntropyTest, TwoLevelWindowsByHand) {
   // The map holds floats: compare to float precision.
   EXPECT_NEAR(h.at(8, 6), binary(36, 81), 1e-6);  // columns 4..7 dark
   EXPECT_NEAR(h.at(7, 6), binary(45, 81), 1e-6);  // columns 3..7 dark
-  EXPECT_EQ(h.at(2, 6), 0.0f);                      // all dark
-  EXPECT_EQ(h.at(17, 0), 0.0f);                     // all bright (borders replicated)
+  EXPECT_EQ(h.at(2, 6), 0.0f);                    // all dark
+  EXPECT_EQ(h.at(17, 0), 0.0f);                   // all bright (borders replicated)
   // A 40/41 split of one window by hand: -(40/81) log2(40/81) - (41/81) log2(41/81).
   std::array<int, kEntropyBins> counts{};
   counts[3] = 40;

@@ -1,12 +1,12 @@
 // NumPy .npy files (format version 1.0 written; 1.0 to 3.0 read), float32.
+#include <fmt/format.h>
+
 #include <bit>
 #include <cstdint>
 #include <cstring>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <fmt/format.h>
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/util/error.h"
@@ -79,8 +79,8 @@ std::vector<int> ParseShape(std::string_view text, const std::string& name) {
 }  // namespace
 
 std::string NpyHeader(const std::vector<int>& shape) {
-  std::string dict = fmt::format("{{'descr': '<f4', 'fortran_order': False, 'shape': {}, }}",
-                                 ShapeTuple(shape));
+  std::string dict =
+      fmt::format("{{'descr': '<f4', 'fortran_order': False, 'shape': {}, }}", ShapeTuple(shape));
   if (!shape.empty()) {
     const size_t digits = std::to_string(shape[0]).size();
     if (digits < kGrowthDigits) dict.append(kGrowthDigits - digits, ' ');

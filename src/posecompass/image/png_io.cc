@@ -75,8 +75,8 @@ void FlushMemory(png_structp) {}
 struct PngLayout {
   uint32_t width = 0;
   uint32_t height = 0;
-  int channels = 0;    // 1..4 after the transforms
-  int bit_depth = 0;   // 8 or 16
+  int channels = 0;   // 1..4 after the transforms
+  int bit_depth = 0;  // 8 or 16
   size_t row_bytes = 0;
 };
 
@@ -122,11 +122,8 @@ struct PngWriteGuard {
   ~PngWriteGuard() { png_destroy_write_struct(&png, info ? &info : nullptr); }
 };
 
-bool WritePngRows(png_structp png,
-                  png_infop info,
-                  const PngLayout& layout,
-                  int color_type,
-                  png_bytepp rows) {
+bool WritePngRows(
+    png_structp png, png_infop info, const PngLayout& layout, int color_type, png_bytepp rows) {
   if (setjmp(png_jmpbuf(png))) return false;
   png_set_IHDR(png,
                info,
@@ -154,10 +151,10 @@ unsigned char ToByte(float value) {
 Image ReadPng(const std::filesystem::path& path, bool keep_alpha) {
   const std::string bytes = ReadTextFile(path);
   const std::string name = path.string();
-  PC_CHECK_INPUT(bytes.size() >= 8 &&
-                     png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0,
-                 "{}: not a PNG file (bad signature)",
-                 name);
+  PC_CHECK_INPUT(
+      bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0,
+      "{}: not a PNG file (bad signature)",
+      name);
 
   PngContext context;
   context.input = reinterpret_cast<const unsigned char*>(bytes.data());
@@ -170,10 +167,8 @@ Image ReadPng(const std::filesystem::path& path, bool keep_alpha) {
   png_set_read_fn(guard.png, &context, ReadFromMemory);
 
   PngLayout layout;
-  PC_CHECK_INPUT(ReadPngHeader(guard.png, guard.info, &layout),
-                 "{}: invalid PNG: {}",
-                 name,
-                 context.message);
+  PC_CHECK_INPUT(
+      ReadPngHeader(guard.png, guard.info, &layout), "{}: invalid PNG: {}", name, context.message);
   const uint64_t pixel_count = uint64_t{layout.width} * layout.height;
   PC_CHECK_INPUT(pixel_count > 0 && pixel_count <= kMaxPixels,
                  "{}: PNG of {}x{} pixels is empty or too large",
@@ -209,8 +204,8 @@ Image ReadPng(const std::filesystem::path& path, bool keep_alpha) {
       for (int c = 0; c < out_channels; ++c) {
         const size_t sample = static_cast<size_t>(x) * in_channels + c;
         // 16-bit samples are big-endian in PNG.
-        const unsigned value = wide ? (unsigned{row[2 * sample]} << 8) | row[2 * sample + 1]
-                                    : unsigned{row[sample]};
+        const unsigned value =
+            wide ? (unsigned{row[2 * sample]} << 8) | row[2 * sample + 1] : unsigned{row[sample]};
         *out++ = static_cast<float>(value) / max_value;  // nearest float to v / max
       }
     }

@@ -82,7 +82,8 @@ void CheckResize(const Image& image, int width, int height) {
                  image.width,
                  image.height,
                  image.channels);
-  PC_CHECK_INPUT(width > 0 && height > 0, "resize target {}x{} must be at least 1x1", width, height);
+  PC_CHECK_INPUT(
+      width > 0 && height > 0, "resize target {}x{} must be at least 1x1", width, height);
 }
 
 }  // namespace

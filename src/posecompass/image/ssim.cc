@@ -159,10 +159,12 @@ class StreamingFilter {
     }
     const Weights& w = GaussianWeights();
     for (size_t k = 0; k < planes_.size(); ++k) {
-      const double* first = scratch_.padded.data() + planes_[k].first * padded_cols_;
+      const double* first =
+          scratch_.padded.data() + static_cast<size_t>(planes_[k].first) * padded_cols_;
       const double* in = first;
       if (planes_[k].second >= 0) {
-        const double* second = scratch_.padded.data() + planes_[k].second * padded_cols_;
+        const double* second =
+            scratch_.padded.data() + static_cast<size_t>(planes_[k].second) * padded_cols_;
         double* product = scratch_.product.data();
         for (int p = 0; p < padded_cols_; ++p) product[p] = first[p] * second[p];
         in = product;
@@ -243,10 +245,8 @@ std::vector<double> SsimAgainst(const Image& reference, const std::vector<const 
   const int count = static_cast<int>(others.size());
   const std::vector<PlaneSpec> planes = ReferencePlanes(count);
   // Only pixels whose window lies inside the image enter the mean.
-  const Region region{K::kRadius,
-                      reference.width - K::kRadius,
-                      K::kRadius,
-                      reference.height - K::kRadius};
+  const Region region{
+      K::kRadius, reference.width - K::kRadius, K::kRadius, reference.height - K::kRadius};
   StreamingFilter filter(images, planes, region);
   std::vector<double> sums(count, 0.0);
   const int cols = region.cols();

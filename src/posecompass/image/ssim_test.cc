@@ -87,7 +87,8 @@ TEST(SsimTest, IdenticalImagesGiveOne) {
 
 TEST(SsimTest, ConstantImagesFollowTheClosedForm) {
   // Zero variances: SSIM = (2 mu1 mu2 + C1) / (mu1^2 + mu2^2 + C1) everywhere.
-  for (const auto& [mu1, mu2] : {std::pair{0.2f, 0.5f}, {0.9f, 0.1f}, {0.0f, 0.01f}, {0.3f, 0.3f}}) {
+  for (const auto& [mu1, mu2] :
+       {std::pair{0.2f, 0.5f}, {0.9f, 0.1f}, {0.0f, 0.01f}, {0.3f, 0.3f}}) {
     const Image a(17, 12, 1, mu1);
     const Image b(17, 12, 1, mu2);
     const double c1 = SsimConstants::kC1;
@@ -116,8 +117,7 @@ TEST(SsimTest, MatchesThePlainPerPixelDefinition) {
 }
 
 TEST(SsimTest, MatchesScikitImageFixtures) {
-  const nlohmann::json fixture =
-      nlohmann::json::parse(ReadTextFile(kTestData / "ssim_cases.json"));
+  const nlohmann::json fixture = nlohmann::json::parse(ReadTextFile(kTestData / "ssim_cases.json"));
   ASSERT_GE(fixture["cases"].size(), 5u);
   int maps_checked = 0;
   for (const nlohmann::json& c : fixture["cases"]) {
