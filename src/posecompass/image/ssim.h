@@ -13,7 +13,7 @@
 //
 // Filtering is separable and accumulates in double precision; the inputs are
 // float, so the products x*x, y*y and x*y are exact. Results agree with
-// scikit-image to about 1e-12 and are the same on every run. The filter streams
+// scikit-image to about 1e-14 and are the same on every run. The filter streams
 // over the rows through a ring of 11 filtered rows held in per-thread scratch
 // memory, so repeated calls allocate nothing large (page faults, not
 // arithmetic, dominated a naive version).

@@ -127,8 +127,8 @@ TEST(SsimTest, MatchesScikitImageFixtures) {
     const Image a = FromJson(c["a"], width, height);
     const Image b = FromJson(c["b"], width, height);
     const double expected = c["ssim"];
-    EXPECT_NEAR(Ssim(a, b), expected, 1e-10);
-    EXPECT_NEAR(SsimAgainst(a, {&b, &a})[0], expected, 1e-10);
+    EXPECT_NEAR(Ssim(a, b), expected, 1e-12);
+    EXPECT_NEAR(SsimAgainst(a, {&b, &a})[0], expected, 1e-12);
     if (c.contains("map")) {
       const Image map = SsimMap(a, b);
       const nlohmann::json& golden = c["map"];
