@@ -249,6 +249,12 @@ TEST(GateTest, SigmoidValues) {
   EXPECT_NEAR(ObservabilityWeight(0.5, 0.2, 3.0), 0.125, 1e-15);
   EXPECT_NEAR(ObservabilityWeight(1.0, 1.0, 8.0), Gate(0.5) * Gate(0.8) * Gate(5.0), 1e-15);
   EXPECT_LT(ObservabilityWeight(0.0, 0.0, 0.0), 1e-15);  // transparent, black, flat
+  GateThresholds gates;
+  gates.opacity = 0.9;
+  gates.luminance = 0.0;
+  gates.entropy_bits = 1.0;
+  EXPECT_NEAR(ObservabilityWeight(0.9, 0.0, 1.0, gates), 0.125, 1e-15);
+  EXPECT_NEAR(ObservabilityWeight(1.0, 0.1, 2.0, gates), Gate(0.1) * Gate(0.1) * Gate(1.0), 1e-15);
 }
 
 TEST(ObservabilityMapsTest, FusedPassEqualsComposedMaps) {
@@ -280,6 +286,12 @@ TEST(ObservabilityMapsTest, FusedPassEqualsComposedMaps) {
   const ObservabilityMaps lean =
       ComputeObservabilityMaps(center, plus, minus, opacity, /*keep_maps=*/false);
   EXPECT_EQ(lean.weighted_mean, maps.weighted_mean);
+  GateThresholds gates;
+  gates.entropy_bits = 1.5;
+  const ObservabilityMaps shifted =
+      ComputeObservabilityMaps(center, plus, minus, opacity, true, gates);
+  EXPECT_EQ(shifted.weight.data, ObservabilityWeight(opacity, center, entropy, gates).data);
+  EXPECT_GT(shifted.weighted_mean, maps.weighted_mean);  // a lower entropy gate passes more
   EXPECT_TRUE(lean.gradient.empty());
   EXPECT_TRUE(lean.weight.empty());
 }
