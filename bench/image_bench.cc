@@ -5,11 +5,15 @@
 //
 // Each figure is per call on one core; "items_per_second" counts images.
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <random>
+#include <string>
 
+#include "posecompass/image/image_io.h"
 #include "posecompass/image/image_maps.h"
 #include "posecompass/image/resize.h"
 #include "posecompass/image/ssim.h"
@@ -122,6 +126,38 @@ void BM_ResizeBilinear(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// A 640x480 RGB frame written to and read back from a temporary PNG.
+Image ColorFrame() {
+  const Image gray = TestImage(640, 480, 4);
+  Image color(640, 480, 3);
+  for (size_t i = 0; i < gray.data.size(); ++i) {
+    for (int c = 0; c < 3; ++c) color.data[i * 3 + c] = gray.data[i] * (0.6f + 0.2f * c);
+  }
+  return color;
+}
+
+std::filesystem::path BenchPngPath() {
+  return std::filesystem::temp_directory_path() /
+         ("posecompass_image_bench_" + std::to_string(::getpid()) + ".png");
+}
+
+void BM_WritePng(benchmark::State& state) {
+  const Image color = ColorFrame();
+  const std::filesystem::path path = BenchPngPath();
+  for (auto _ : state) WritePng(path, color);
+  state.SetItemsProcessed(state.iterations());
+  state.counters["bytes"] = static_cast<double>(std::filesystem::file_size(path));
+  std::filesystem::remove(path);
+}
+
+void BM_ReadPng(benchmark::State& state) {
+  const std::filesystem::path path = BenchPngPath();
+  WritePng(path, ColorFrame());
+  for (auto _ : state) benchmark::DoNotOptimize(ReadPng(path));
+  state.SetItemsProcessed(state.iterations());
+  std::filesystem::remove(path);
+}
+
 #define PC_IMAGE_SIZES Args({160, 120})->Args({640, 480})->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_Ssim)->PC_IMAGE_SIZES;
 BENCHMARK(BM_SsimPairAgainstCenter)->PC_IMAGE_SIZES;
@@ -132,6 +168,8 @@ BENCHMARK(BM_ObservabilityMaps)->PC_IMAGE_SIZES;
 BENCHMARK(BM_WholeMapSet)->PC_IMAGE_SIZES;
 BENCHMARK(BM_ResizeArea)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ResizeBilinear)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_WritePng)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ReadPng)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace posecompass

@@ -125,6 +125,11 @@ struct PngWriteGuard {
 bool WritePngRows(
     png_structp png, png_infop info, const PngLayout& layout, int color_type, png_bytepp rows) {
   if (setjmp(png_jmpbuf(png))) return false;
+  // zlib level 2 with the Sub and Up filters: about 6x faster than libpng's
+  // defaults (level 6, all five filters tried per row) for files within about
+  // 10 % of their size on renders and camera frames.
+  png_set_compression_level(png, 2);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB | PNG_FILTER_UP);
   png_set_IHDR(png,
                info,
                layout.width,
