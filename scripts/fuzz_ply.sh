@@ -74,6 +74,37 @@ row="$zero$one$zero$one$zero$one$one$one$one$one$one$zero$zero$zero"
 } > "$work/seeds/big_endian.ply"
 printf "$one$one$one$one$one$one"'\xc0\x40\x80\xff\xff\x80\x80\x80' > "$work/seeds/one.splat"
 
+# SPZ seeds: two splats of SH degree 1 as version 2 and 3 (gzip) and, when
+# the zstd tool is there, version 4.
+le() {  # value, byte count: little-endian bytes
+  local i
+  for ((i = 0; i < $2; i++)); do printf "\\x$(printf %02x $((($1 >> (8 * i)) & 255)))"; done
+}
+spz_streams() {  # version; writes positions alphas colours scales rotations sh
+  printf '\x00\x10\x00\x00\xf0\xff\x00\x00\x01%.0s' 1 2 > "$work/s0"
+  printf '\x80\xff' > "$work/s1"
+  printf '\x20\x80\xe0\x90\x70\x80' > "$work/s2"
+  printf '\x60\x70\x80\x50\x50\x50' > "$work/s3"
+  if (($1 >= 3)); then printf '\x00\x00\x00\xc0\x12\x34\x56\x40' > "$work/s4"
+  else printf '\x80\x80\x80\x90\x70\x80' > "$work/s4"; fi
+  printf '\x80\x90\x70%.0s' 1 2 3 4 5 6 > "$work/s5"
+}
+for version in 2 3; do
+  spz_streams "$version"
+  { printf 'NGSP'; le "$version" 4; le 2 4; printf '\x01\x0c\x00\x00'
+    cat "$work"/s[0-5]; } | gzip -c -n > "$work/seeds/v$version.spz"
+done
+if command -v zstd > /dev/null; then
+  spz_streams 4
+  for s in 0 1 2 3 4 5; do zstd -q -c "$work/s$s" > "$work/z$s"; done
+  {
+    printf 'NGSP'; le 4 4; le 2 4; printf '\x01\x0c\x00\x06'; le 32 4; le 0 12
+    for s in 0 1 2 3 4 5; do le "$(wc -c < "$work/z$s")" 8; le "$(wc -c < "$work/s$s")" 8; done
+    cat "$work"/z[0-5]
+  } > "$work/seeds/v4.spz"
+fi
+rm -f "$work"/s[0-5] "$work"/z[0-5]
+
 cat > "$work/ply.dict" <<'DICT'
 "ply\x0a"
 "format "

@@ -97,21 +97,30 @@ class BinaryReader {
     }
     const size_t rows = static_cast<size_t>(element.count);
     const char* data = bytes_.data() + pos_;
-    if (rows == 0) return;
+    pos_ += rows * stride;
+    if (fields.empty() || rows == 0) return;
+    // Row by row (each row is read once, from one or two cache lines); the
+    // common float32 little-endian case is a plain copy.
+    struct Copy {
+      size_t offset;
+      PlyType type;
+      float* dst;
+      size_t stride;
+    };
+    std::vector<Copy> copies;
+    bool all_native_floats = !swap_;
     for (const PlyField& field : fields) {
-      const char* src = data + offsets[field.property];
-      float* dst = field.At(0);
-      if (field.type == PlyType::kFloat32 && !swap_) {
-        for (size_t r = 0; r < rows; ++r, src += stride, dst += field.stride) {
-          std::memcpy(dst, src, sizeof(float));
-        }
+      copies.push_back({offsets[field.property], field.type, field.At(0), field.stride});
+      all_native_floats = all_native_floats && field.type == PlyType::kFloat32;
+    }
+    for (size_t r = 0; r < rows; ++r) {
+      const char* row = data + r * stride;
+      if (all_native_floats) {
+        for (const Copy& c : copies) std::memcpy(c.dst + r * c.stride, row + c.offset, 4);
       } else {
-        for (size_t r = 0; r < rows; ++r, src += stride, dst += field.stride) {
-          *dst = LoadFloat(src, field.type, swap_);
-        }
+        for (const Copy& c : copies) c.dst[r * c.stride] = LoadFloat(row + c.offset, c.type, swap_);
       }
     }
-    pos_ += rows * stride;
   }
 
   void ReadRowsWithLists(const PlyElement& element,

@@ -6,10 +6,9 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
-#include <cstring>
-#include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "posecompass/scene/ply_header.h"
 #include "posecompass/scene/ply_rows.h"
@@ -176,7 +175,8 @@ VertexProperties MapVertexProperties(const PlyElement& vertex, std::string_view 
                    rest_count,
                    rest_count - 1);
   }
-  p.rest.assign(rest_by_index.begin(), rest_by_index.begin() + rest_count);
+  rest_by_index.resize(rest_count);
+  p.rest = std::move(rest_by_index);
   return p;
 }
 

@@ -42,7 +42,7 @@ std::string EncodePly(const GaussianScene& scene) {
     for (int a = 0; a < 3; ++a) v[a] = scene.positions[3 * i + a];
     // v[3..5] are the normals, always zero.
     const float* sh = scene.sh.data() + 3 * i * static_cast<size_t>(k_count);  // [3, K]
-    for (int c = 0; c < 3; ++c) v[6 + c] = sh[c * k_count];
+    for (size_t c = 0; c < 3; ++c) v[6 + c] = sh[c * static_cast<size_t>(k_count)];
     for (int c = 0; c < 3; ++c) {
       for (int k = 1; k < k_count; ++k) v[9 + c * (k_count - 1) + k - 1] = sh[c * k_count + k];
     }

@@ -52,7 +52,7 @@ std::string Problem(const GaussianScene& scene, size_t i) {
 // Moves Gaussian `from` to slot `to` (to < from).
 void MoveGaussian(GaussianScene* scene, size_t from, size_t to) {
   const auto move = [from, to](std::vector<float>& values, size_t width) {
-    std::copy_n(values.begin() + from * width, width, values.begin() + to * width);
+    std::copy_n(values.data() + from * width, width, values.data() + to * width);
   };
   move(scene->positions, 3);
   move(scene->log_scales, 3);

@@ -43,7 +43,7 @@ GaussianScene ReadSplatFromMemory(std::string_view bytes,
   for (size_t i = 0; i < n; ++i) {
     const char* record = bytes.data() + i * kSplatBytes;
     const auto* u8 = reinterpret_cast<const uint8_t*>(record);
-    for (int a = 0; a < 3; ++a) {
+    for (size_t a = 0; a < 3; ++a) {
       scene.positions[3 * i + a] = LoadFloat32(record + 4 * a);
       // log of a zero, negative or NaN scale is -inf or NaN: CheckValues reports it.
       scene.log_scales[3 * i + a] = std::log(LoadFloat32(record + 12 + 4 * a));

@@ -278,8 +278,8 @@ Streams ReadZstd(std::string_view bytes,
   uint64_t offset = toc_offset + 16ull * stream_count;
   for (unsigned s = 0; s < stream_count; ++s) {
     const int a = present[s];
-    const uint64_t compressed = LoadU64(data + toc_offset + 16 * s);
-    const uint64_t uncompressed = LoadU64(data + toc_offset + 16 * s + 8);
+    const uint64_t compressed = LoadU64(data + toc_offset + 16ull * s);
+    const uint64_t uncompressed = LoadU64(data + toc_offset + 16ull * s + 8);
     PC_CHECK_INPUT(uncompressed == sizes[a],
                    "{}: SPZ stream {} ({}) holds {} bytes, expected {} for {} splats",
                    name,
