@@ -1,0 +1,86 @@
+// Rendering observability f_gs of DESIGN §5: how trustworthy a candidate's
+// render is. Three views are rendered at the scoring resolution (the central
+// I0 and I+/I- offset along camera x and turned about camera y); the score is
+// s * mean_x(w(x) g_hat(x) r(x)) with s the worse SSIM of I+/I- against I0.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "posecompass/geometry/camera.h"
+#include "posecompass/geometry/pose.h"
+#include "posecompass/geometry/similarity.h"
+#include "posecompass/image/image_maps.h"
+#include "posecompass/render/prepared_scene.h"
+#include "posecompass/render/renderer.h"
+
+namespace posecompass {
+
+struct ObservabilityOptions {
+  int scoring_width = 160;    // renders are the camera scaled to this width, pixels
+  double offset = 0.02;       // I+/I- move by +/- this along camera x, dataset units (metres)
+  double offset_deg = 2.0;    // and turn by +/- this about camera y, degrees (+ with +)
+  GateThresholds gates;       // thresholds of the opacity, luminance and entropy gates
+  int threads = 0;            // worker threads; 0 uses every core
+
+  void Check() const;
+};
+
+// The three views and the maps of one candidate (for --dump-views).
+struct ObservabilityViews {
+  RenderResult center;  // I0
+  RenderResult plus;    // I+
+  RenderResult minus;   // I-
+  ObservabilityMaps maps;
+};
+
+struct ObservabilityScore {
+  double f_gs = 0.0;           // s * weighted_mean
+  double ssim = 0.0;           // s = max(0, min(SSIM(I+, I0), SSIM(I-, I0)))
+  double weighted_mean = 0.0;  // mean_x(w g_hat r)
+};
+
+struct ObservabilitySummary {
+  size_t candidates = 0;
+  double seconds = 0.0;         // wall time of ScoreAll
+  double render_seconds = 0.0;  // summed over threads
+  double maps_seconds = 0.0;    // SSIM and maps, summed over threads
+  std::uint64_t blends = 0;
+};
+
+// The view I+ (sign +1) or I- (sign -1) of world_from_cam:
+// world_from_cam * [Ry(sign * offset_deg) | (sign * offset, 0, 0)].
+Pose OffsetView(const Pose& world_from_cam, double sign, const ObservabilityOptions& options);
+
+class ObservabilityScorer {
+ public:
+  // `camera` is the dataset camera (scaled to the scoring width here);
+  // `splat_from_world` maps dataset poses into the splat's frame.
+  ObservabilityScorer(const PreparedScene& scene,
+                      const Intrinsics& camera,
+                      const Similarity& splat_from_world,
+                      const ObservabilityOptions& options);
+  ~ObservabilityScorer();
+
+  const Intrinsics& scoring_camera() const { return camera_; }
+
+  // One candidate on the calling thread; fills `views` when given.
+  ObservabilityScore Score(const Pose& world_from_cam, ObservabilityViews* views = nullptr) const;
+
+  // Every candidate in parallel (one candidate per task, each on one thread, so
+  // the scores are the same for any thread count). Shows a progress bar on a terminal.
+  std::vector<ObservabilityScore> ScoreAll(const std::vector<Pose>& poses,
+                                           ObservabilitySummary* summary = nullptr) const;
+
+ private:
+  struct Workspace;
+  ObservabilityScore ScoreWith(Workspace& workspace, const Pose& world_from_cam,
+                               ObservabilityViews* views) const;
+
+  const PreparedScene& scene_;
+  Intrinsics camera_;
+  Similarity splat_from_world_;
+  ObservabilityOptions options_;
+};
+
+}  // namespace posecompass
