@@ -1,0 +1,11 @@
+# libtorch is included only by network.cc, pose_regressor.cc and the test that
+# writes TorchScript modules; every other file sees the plain interface of
+# pose_regressor.h.
+pc_add_module(regressor
+  SOURCES regressor_options.cc image_cache.cc dataset_images.cc network.cc pose_regressor.cc
+          out_of_fold.cc toy_scene.cc
+  DEPS posecompass_io posecompass_image posecompass_geometry posecompass_util
+       nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})
+pc_add_test(regressor_test
+  SOURCES regressor_test.cc image_cache_test.cc
+  DEPS posecompass_regressor)

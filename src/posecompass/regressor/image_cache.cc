@@ -1,0 +1,101 @@
+#include "posecompass/regressor/image_cache.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <optional>
+#include <string>
+
+#include "posecompass/image/image_io.h"
+#include "posecompass/image/resize.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/progress.h"
+
+namespace posecompass {
+
+namespace fs = std::filesystem;
+
+ImageCache ImageCache::Subset(const std::vector<int>& indices) const {
+  ImageCache subset;
+  subset.width = width;
+  subset.height = height;
+  subset.pixels.resize(indices.size() * ImageBytes());
+  for (size_t k = 0; k < indices.size(); ++k) {
+    std::copy_n(image(static_cast<size_t>(indices[k])), ImageBytes(), subset.image(k));
+  }
+  return subset;
+}
+
+void ImageCache::Append(const ImageCache& other) {
+  if (other.size() == 0) return;
+  if (size() == 0) {
+    width = other.width;
+    height = other.height;
+  }
+  PC_CHECK_INPUT(other.width == width && other.height == height,
+                 "cannot join images of {}x{} and {}x{}", width, height, other.width, other.height);
+  pixels.insert(pixels.end(), other.pixels.begin(), other.pixels.end());
+}
+
+namespace {
+
+// Decodes and resizes one image into `out` ([height, width, 3] bytes).
+void LoadOne(const fs::path& path, int width, int height, std::uint8_t* out) {
+  const Image decoded = ReadPng(path);
+  PC_CHECK_INPUT(decoded.width > 0 && decoded.height > 0, "{}: empty image", path.string());
+  const double aspect = static_cast<double>(decoded.width) / decoded.height;
+  const double wanted = static_cast<double>(width) / height;
+  PC_CHECK_INPUT(std::abs(aspect / wanted - 1.0) <= kAspectTolerance,
+                 "{}: image is {}x{} (aspect {:.3f}) but the network input is {}x{} (aspect {:.3f}); "
+                 "use images of that shape or set --input-size",
+                 path.string(),
+                 decoded.width,
+                 decoded.height,
+                 aspect,
+                 width,
+                 height,
+                 wanted);
+  // Area averaging where the image shrinks (no aliasing), bilinear where it grows.
+  const Image resized = width < decoded.width ? ResizeArea(decoded, width, height)
+                                              : ResizeBilinear(decoded, width, height);
+  for (size_t p = 0; p < resized.pixels(); ++p) {
+    for (int c = 0; c < 3; ++c) {
+      // Gray images repeat their one channel.
+      const int source = resized.channels == 1 ? 0 : c;
+      const float value = resized.data[p * static_cast<size_t>(resized.channels) + source];
+      out[p * 3 + c] = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f)));
+    }
+  }
+}
+
+}  // namespace
+
+ImageCache LoadImageCache(const std::vector<fs::path>& paths,
+                          int width,
+                          int height,
+                          const char* label) {
+  PC_CHECK_INPUT(width > 0 && height > 0, "image size {}x{} must be positive", width, height);
+  ImageCache cache;
+  cache.width = width;
+  cache.height = height;
+  cache.pixels.resize(paths.size() * cache.ImageBytes());
+  std::vector<std::optional<std::string>> errors(paths.size());
+  ProgressBar progress(label, static_cast<long long>(paths.size()));
+  tbb::parallel_for(size_t{0}, paths.size(), [&](size_t i) {
+    try {
+      LoadOne(paths[i], width, height, cache.image(i));
+    } catch (const std::exception& e) {
+      errors[i] = e.what();
+    }
+    progress.Advance();
+  });
+  progress.Finish();
+  for (const auto& error : errors) {
+    if (error) throw InputError(*error);
+  }
+  return cache;
+}
+
+}  // namespace posecompass

@@ -1,0 +1,43 @@
+// The regressor's data loader: images decoded and resized to the network's
+// input size in parallel (TBB), kept in memory as bytes for every epoch.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+namespace posecompass {
+
+struct ImageCache {
+  int width = 0;   // pixels
+  int height = 0;
+  std::vector<std::uint8_t> pixels;  // [N, height, width, 3], round(255 * value)
+
+  size_t size() const {
+    const size_t per_image = ImageBytes();
+    return per_image == 0 ? 0 : pixels.size() / per_image;
+  }
+  size_t ImageBytes() const { return static_cast<size_t>(width) * height * 3; }
+  const std::uint8_t* image(size_t i) const { return pixels.data() + i * ImageBytes(); }
+  std::uint8_t* image(size_t i) { return pixels.data() + i * ImageBytes(); }
+
+  // The images at `indices`, in that order.
+  ImageCache Subset(const std::vector<int>& indices) const;
+  // Appends the images of `other` (same size).
+  void Append(const ImageCache& other);
+};
+
+// Aspect ratios (width / height) closer than this relative amount count as equal.
+inline constexpr double kAspectTolerance = 0.02;
+
+// Decodes every PNG and resizes it to width x height (gray images become RGB).
+// Throws InputError naming the first bad file (in list order): one that does not
+// decode, or whose aspect ratio differs from width / height by more than
+// kAspectTolerance. `label` names the progress bar.
+ImageCache LoadImageCache(const std::vector<std::filesystem::path>& paths,
+                          int width,
+                          int height,
+                          const char* label = "loading images");
+
+}  // namespace posecompass

@@ -1,0 +1,113 @@
+// The data loader, the fold assignment and the mean pose (no libtorch needed).
+#include "posecompass/regressor/image_cache.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "posecompass/image/image_io.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ImageCacheTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    folder_ = fs::temp_directory_path() /
+              ("posecompass_image_cache_test_" + std::to_string(::getpid()));
+    CreateDirectories(folder_);
+  }
+  void TearDown() override { fs::remove_all(folder_); }
+
+  // A 4:3 image whose left half is `left` and right half `right` (gray).
+  fs::path WriteSplitImage(const std::string& name, int width, int height, float left, float right) {
+    Image image(width, height, 1);
+    for (int y = 0; y < height; ++y) {
+      for (int x = 0; x < width; ++x) image.at(x, y) = x < width / 2 ? left : right;
+    }
+    WritePng(folder_ / name, image);
+    return folder_ / name;
+  }
+
+  fs::path folder_;
+};
+
+TEST_F(ImageCacheTest, DecodesResizesAndRepeatsGrayChannels) {
+  const fs::path a = WriteSplitImage("a.png", 64, 48, 0.2f, 1.0f);
+  const fs::path b = WriteSplitImage("b.png", 16, 12, 0.0f, 0.6f);
+  const ImageCache cache = LoadImageCache({a, b}, 32, 24);
+  ASSERT_EQ(cache.size(), 2u);
+  const auto pixel = [&](size_t i, int x, int y, int c) {
+    return static_cast<int>(cache.image(i)[(static_cast<size_t>(y) * 32 + x) * 3 + c]);
+  };
+  for (int c = 0; c < 3; ++c) {
+    // 64 -> 32 is a 2x2 block mean: the halves stay exact.
+    EXPECT_EQ(pixel(0, 0, 5, c), 51);   // round(255 * 0.2)
+    EXPECT_EQ(pixel(0, 31, 5, c), 255);
+    // 16 -> 32 grows bilinearly: the ends keep their values.
+    EXPECT_EQ(pixel(1, 0, 0, c), 0);
+    EXPECT_EQ(pixel(1, 31, 11, c), 153);  // round(255 * 0.6)
+  }
+  const ImageCache subset = cache.Subset({1});
+  ASSERT_EQ(subset.size(), 1u);
+  EXPECT_EQ(subset.image(0)[31 * 3], 153);
+}
+
+TEST_F(ImageCacheTest, NamesTheFirstBadFile) {
+  const fs::path good = WriteSplitImage("good.png", 32, 24, 0.5f, 0.5f);
+  WriteFileAtomic(folder_ / "broken.png", "not a png");
+  const fs::path square = WriteSplitImage("square.png", 30, 30, 0.5f, 0.5f);
+  try {
+    LoadImageCache({good, folder_ / "broken.png", square}, 32, 24);
+    FAIL() << "a broken image decoded";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("broken.png"), std::string::npos) << e.what();
+  }
+  try {
+    LoadImageCache({good, square}, 32, 24);
+    FAIL() << "a square image passed for a 4:3 input";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("square.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("aspect"), std::string::npos) << e.what();
+  }
+}
+
+TEST(AssignFoldsTest, BlocksOfConsecutiveFramesGoRoundRobin) {
+  OutOfFoldOptions options;
+  options.folds = 3;
+  options.block_size = 4;
+  const std::vector<int> fold = AssignFolds(26, options);
+  ASSERT_EQ(fold.size(), 26u);
+  for (int i = 0; i < 26; ++i) EXPECT_EQ(fold[static_cast<size_t>(i)], (i / 4) % 3) << i;
+  // A block larger than n / folds shrinks so every fold gets frames.
+  options.block_size = 100;
+  const std::vector<int> shrunk = AssignFolds(9, options);
+  EXPECT_EQ(shrunk, (std::vector<int>{0, 0, 0, 1, 1, 1, 2, 2, 2}));
+  EXPECT_THROW(AssignFolds(2, options), InputError);
+  options.folds = 1;
+  EXPECT_THROW(AssignFolds(10, options), InputError);
+}
+
+TEST(MeanPoseTest, IgnoresQuaternionSigns) {
+  Pose a;
+  a.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()));
+  a.translation = Eigen::Vector3d(1, 0, 0);
+  Pose b;
+  b.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()));
+  b.rotation.coeffs() *= -1.0;
+  b.translation = Eigen::Vector3d(-1, 2, 0);
+  const Pose mean = MeanPose({a, b});
+  EXPECT_NEAR(GeodesicAngle(mean.rotation, Eigen::Quaterniond::Identity()), 0.0, 1e-12);
+  EXPECT_TRUE(mean.translation.isApprox(Eigen::Vector3d(0, 1, 0)));
+}
+
+}  // namespace
+}  // namespace posecompass

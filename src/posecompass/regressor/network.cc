@@ -1,0 +1,211 @@
+#include "posecompass/regressor/network.h"
+
+#include <algorithm>
+#include <cstring>
+#include <sstream>
+
+#include "posecompass/util/error.h"
+
+namespace posecompass::internal {
+
+namespace nn = torch::nn;
+
+namespace {
+
+void AddConvLayer(nn::Sequential& layers, int in, int out, int stride) {
+  layers->push_back(nn::Conv2d(nn::Conv2dOptions(in, out, 3).stride(stride).padding(1).bias(false)));
+  layers->push_back(nn::BatchNorm2d(out));
+  layers->push_back(nn::ReLU(nn::ReLUOptions(true)));
+}
+
+}  // namespace
+
+BuiltinBackboneImpl::BuiltinBackboneImpl() {
+  AddConvLayer(layers_, 3, 16, 2);
+  AddConvLayer(layers_, 16, 32, 2);
+  AddConvLayer(layers_, 32, 32, 1);
+  AddConvLayer(layers_, 32, 64, 2);
+  AddConvLayer(layers_, 64, 64, 1);
+  AddConvLayer(layers_, 64, 128, 2);
+  AddConvLayer(layers_, 128, 128, 1);
+  layers_->push_back(nn::AdaptiveAvgPool2d(nn::AdaptiveAvgPool2dOptions({3, 4})));
+  layers_->push_back(nn::Flatten());
+  register_module("layers", layers_);
+}
+
+torch::Tensor BuiltinBackboneImpl::forward(const torch::Tensor& images) {
+  return layers_->forward(images);
+}
+
+PoseHeadImpl::PoseHeadImpl(int feature_dim, int hidden)
+    : hidden_(register_module("hidden", nn::Linear(feature_dim, hidden))),
+      output_(register_module("output", nn::Linear(hidden, 9))) {}
+
+torch::Tensor PoseHeadImpl::forward(const torch::Tensor& features) {
+  return output_->forward(torch::relu(hidden_->forward(features)));
+}
+
+void PoseHeadImpl::SetOutputBias(const torch::Tensor& bias) {
+  torch::NoGradGuard no_grad;
+  output_->bias.copy_(bias);
+}
+
+Backbone Backbone::Builtin() {
+  Backbone backbone;
+  backbone.builtin_ = BuiltinBackbone();
+  return backbone;
+}
+
+Backbone Backbone::Script(const std::string& bytes, const std::string& source) {
+  Backbone backbone;
+  std::istringstream stream(bytes);
+  try {
+    backbone.script_ = torch::jit::load(stream, torch::kCPU);
+  } catch (const c10::Error& e) {
+    ThrowInputError("{}: not a TorchScript module ({})", source, e.what_without_backtrace());
+  }
+  return backbone;
+}
+
+torch::Tensor Backbone::Forward(const torch::Tensor& images) {
+  if (builtin_) return builtin_->forward(images);
+  const c10::IValue output = script_.forward({images});
+  PC_CHECK_INPUT(output.isTensor(), "the TorchScript backbone must return a tensor [B, D]");
+  return output.toTensor();
+}
+
+std::vector<torch::Tensor> Backbone::Parameters() {
+  if (builtin_) return builtin_->parameters();
+  std::vector<torch::Tensor> parameters;
+  for (const torch::Tensor& parameter : script_.parameters()) parameters.push_back(parameter);
+  return parameters;
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> Backbone::NamedState() {
+  std::vector<std::pair<std::string, torch::Tensor>> state;
+  if (builtin_) {
+    for (const auto& item : builtin_->named_parameters()) state.emplace_back(item.key(), item.value());
+    for (const auto& item : builtin_->named_buffers()) state.emplace_back(item.key(), item.value());
+  } else {
+    for (const auto& item : script_.named_parameters()) state.emplace_back(item.name, item.value);
+    for (const auto& item : script_.named_buffers()) state.emplace_back(item.name, item.value);
+  }
+  return state;
+}
+
+void Backbone::SetTraining(bool training) {
+  if (builtin_) {
+    builtin_->train(training);
+  } else {
+    script_.train(training);
+  }
+}
+
+void Backbone::SetRequiresGrad(bool requires_grad) {
+  for (torch::Tensor& parameter : Parameters()) parameter.requires_grad_(requires_grad);
+}
+
+void Backbone::Save(torch::serialize::OutputArchive& archive) {
+  if (builtin_) {
+    torch::serialize::OutputArchive nested;
+    builtin_->save(nested);
+    archive.write("backbone", nested);
+    return;
+  }
+  std::ostringstream stream;
+  script_.save(stream);
+  const std::string bytes = stream.str();
+  torch::Tensor tensor = torch::empty({static_cast<int64_t>(bytes.size())}, torch::kUInt8);
+  std::memcpy(tensor.data_ptr(), bytes.data(), bytes.size());
+  archive.write("backbone_script", tensor, /*is_buffer=*/true);
+}
+
+void Backbone::LoadBuiltin(torch::serialize::InputArchive& archive) {
+  torch::serialize::InputArchive nested;
+  archive.read("backbone", nested);
+  builtin_->load(nested);
+}
+
+torch::Tensor RotationFrom6d(const torch::Tensor& six) {
+  using torch::indexing::Slice;
+  const torch::Tensor a1 = six.index({Slice(), Slice(0, 3)});
+  const torch::Tensor a2 = six.index({Slice(), Slice(3, 6)});
+  const torch::Tensor b1 = a1 / a1.norm(2, 1, true).clamp_min(1e-8);
+  torch::Tensor b2 = a2 - (b1 * a2).sum(1, true) * b1;
+  b2 = b2 / b2.norm(2, 1, true).clamp_min(1e-8);
+  const torch::Tensor b3 = torch::cross(b1, b2, 1);
+  return torch::stack({b1, b2, b3}, 2);  // columns
+}
+
+PoseLoss ComputePoseLoss(const torch::Tensor& output,
+                         const torch::Tensor& translation_target,
+                         const torch::Tensor& rotation_target) {
+  using torch::indexing::Slice;
+  const torch::Tensor translation = output.index({Slice(), Slice(0, 3)});
+  const torch::Tensor rotation = RotationFrom6d(output.index({Slice(), Slice(3, 9)}));
+  PoseLoss loss;
+  loss.translation = (translation - translation_target).abs().sum(1).mean();
+  loss.rotation = (rotation - rotation_target).abs().sum({1, 2}).mean();
+  loss.total = loss.translation + loss.rotation;
+  return loss;
+}
+
+torch::Tensor MakeBatch(const ImageCache& images,
+                        const std::vector<int>& indices,
+                        const std::vector<double>& mean,
+                        const std::vector<double>& std,
+                        const JitterFactors* jitter) {
+  const int64_t batch = static_cast<int64_t>(indices.size());
+  torch::Tensor bytes = torch::empty({batch, images.height, images.width, 3}, torch::kUInt8);
+  auto* out = bytes.data_ptr<std::uint8_t>();
+  for (size_t k = 0; k < indices.size(); ++k) {
+    std::copy_n(images.image(static_cast<size_t>(indices[k])), images.ImageBytes(),
+                out + k * images.ImageBytes());
+  }
+  torch::Tensor x = bytes.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0f);  // [B, 3, H, W]
+  if (jitter != nullptr) {
+    const auto factor = [batch](const std::vector<float>& values) {
+      return torch::from_blob(const_cast<float*>(values.data()), {batch, 1, 1, 1}, torch::kFloat32)
+          .clone();
+    };
+    // Brightness, then saturation about the luminance, then contrast about the mean luminance.
+    x = x * factor(jitter->brightness);
+    const torch::Tensor weights = torch::tensor({0.299f, 0.587f, 0.114f}).view({1, 3, 1, 1});
+    const torch::Tensor gray = (x * weights).sum(1, true);  // [B, 1, H, W]
+    x = gray + factor(jitter->saturation) * (x - gray);
+    const torch::Tensor mean_gray = gray.mean({1, 2, 3}, true);  // [B, 1, 1, 1]
+    x = (mean_gray + factor(jitter->contrast) * (x - mean_gray)).clamp(0.0, 1.0);
+  }
+  const torch::Tensor mean_tensor =
+      torch::tensor(std::vector<float>(mean.begin(), mean.end())).view({1, 3, 1, 1});
+  const torch::Tensor std_tensor =
+      torch::tensor(std::vector<float>(std.begin(), std.end())).view({1, 3, 1, 1});
+  return ((x - mean_tensor) / std_tensor).contiguous();
+}
+
+double UniformDouble(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
+
+int UniformIndex(std::mt19937_64& rng, int n) {
+  // A plain modulo is fully specified, unlike std::uniform_int_distribution; its
+  // bias is below n / 2^64.
+  return static_cast<int>(rng() % static_cast<std::uint64_t>(n));
+}
+
+std::vector<int> SeededPermutation(std::mt19937_64& rng, int n) {
+  std::vector<int> order(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) order[static_cast<size_t>(i)] = i;
+  for (int i = n - 1; i > 0; --i) {
+    std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(UniformIndex(rng, i + 1))]);
+  }
+  return order;
+}
+
+std::vector<std::uint8_t> TensorBytes(const torch::Tensor& tensor) {
+  const torch::Tensor dense = tensor.detach().contiguous().cpu();
+  const auto* data = static_cast<const std::uint8_t*>(dense.data_ptr());
+  return std::vector<std::uint8_t>(data, data + dense.numel() * dense.element_size());
+}
+
+}  // namespace posecompass::internal

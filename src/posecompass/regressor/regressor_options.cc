@@ -1,0 +1,72 @@
+#include "posecompass/regressor/regressor_options.h"
+
+#include <cmath>
+#include <string>
+#include <thread>
+
+#include "posecompass/util/error.h"
+
+namespace posecompass {
+
+std::string_view BackboneKindName(BackboneKind kind) {
+  switch (kind) {
+    case BackboneKind::kBuiltin:
+      return "builtin";
+    case BackboneKind::kTorchScript:
+      return "torchscript";
+  }
+  return "builtin";
+}
+
+BackboneKind ParseBackboneKind(std::string_view name) {
+  if (name == "builtin") return BackboneKind::kBuiltin;
+  if (name == "torchscript") return BackboneKind::kTorchScript;
+  ThrowInputError("unknown backbone kind '{}' (expected builtin or torchscript)", name);
+}
+
+void ModelOptions::Check() const {
+  PC_CHECK_INPUT(input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,
+                 "input size {}x{}: each side must be in [8, 4096] pixels",
+                 input_width,
+                 input_height);
+  PC_CHECK_INPUT(head_hidden >= 1 && head_hidden <= 65536,
+                 "head hidden width {} must be in [1, 65536]",
+                 head_hidden);
+}
+
+void TrainOptions::Check() const {
+  PC_CHECK_INPUT(epochs >= 1, "epochs {} must be at least 1", epochs);
+  PC_CHECK_INPUT(batch_size >= 1, "batch size {} must be at least 1", batch_size);
+  PC_CHECK_INPUT(std::isfinite(learning_rate) && learning_rate > 0,
+                 "learning rate {} must be positive",
+                 learning_rate);
+  PC_CHECK_INPUT(std::isfinite(weight_decay) && weight_decay >= 0,
+                 "weight decay {} must be non-negative",
+                 weight_decay);
+  for (const double jitter : {jitter_brightness, jitter_contrast, jitter_saturation}) {
+    PC_CHECK_INPUT(std::isfinite(jitter) && jitter >= 0 && jitter < 1,
+                   "colour jitter {} must be in [0, 1)",
+                   jitter);
+  }
+  PC_CHECK_INPUT(threads >= 0, "threads {} must be non-negative (0 = all cores)", threads);
+}
+
+TrainOptions FinetuneDefaults() {
+  TrainOptions options;
+  options.epochs = 5;
+  options.learning_rate = 1e-4;
+  options.augment = false;
+  return options;
+}
+
+void OutOfFoldOptions::Check() const {
+  PC_CHECK_INPUT(folds >= 2, "out-of-fold needs at least 2 folds, got {}", folds);
+  PC_CHECK_INPUT(block_size >= 1, "fold block size {} must be at least 1", block_size);
+}
+
+int ResolveThreads(int threads) {
+  if (threads > 0) return threads;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+}  // namespace posecompass

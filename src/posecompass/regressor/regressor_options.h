@@ -1,0 +1,72 @@
+// Options of the pose regressor (DESIGN §7): the network's shape and how it is
+// trained and fine-tuned. Plain structs with a Check() each; no libtorch here.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string_view>
+
+namespace posecompass {
+
+// Which network turns an image into a feature vector.
+enum class BackboneKind {
+  kBuiltin,      // the small strided CNN of network.h
+  kTorchScript,  // a user's TorchScript module mapping [B, 3, H, W] to [B, D]
+};
+
+// "builtin" / "torchscript": the one place these names live.
+std::string_view BackboneKindName(BackboneKind kind);
+BackboneKind ParseBackboneKind(std::string_view name);
+
+struct ModelOptions {
+  // Network input size in pixels; images are resized (area-averaged) to it and
+  // must have the same aspect ratio (within 2%).
+  int input_width = 128;
+  int input_height = 96;
+  // Width of the head's hidden layer.
+  int head_hidden = 256;
+  // Empty: the built-in backbone. Else a TorchScript file whose forward maps
+  // [B, 3, H, W] (ImageNet-normalised) to [B, D]; its bytes are stored in the model.
+  std::filesystem::path backbone_script;
+
+  // Throws InputError naming the field for sizes out of range.
+  void Check() const;
+};
+
+struct TrainOptions {
+  int epochs = 40;               // passes over the training images
+  int batch_size = 32;           // images per optimiser step
+  double learning_rate = 1e-3;   // Adam, decayed to 0 by a cosine over the epochs
+  double weight_decay = 1e-5;    // Adam's L2 term
+  // Colour jitter (never a geometric change, so the pose label stays valid):
+  // each image's brightness, contrast and saturation are scaled by a factor
+  // drawn uniformly from [1 - x, 1 + x].
+  bool augment = true;
+  double jitter_brightness = 0.25;
+  double jitter_contrast = 0.25;
+  double jitter_saturation = 0.25;
+  std::uint64_t seed = 0;        // initialisation, data order and jitter
+  int threads = 0;               // libtorch intra-op threads; 0 = all cores
+
+  // Throws InputError naming the field for values out of range.
+  void Check() const;
+};
+
+// The defaults of `finetune`: 5 epochs at a lower learning rate, no jitter (so
+// the frozen backbone's features are computed once and cached).
+TrainOptions FinetuneDefaults();
+
+// Out-of-fold ("zero-shot") predictions for the training frames (DESIGN §7):
+// the frames are cut into blocks of `block_size` consecutive frames, block b
+// goes to fold b % folds; each fold is predicted by a model trained on the others.
+struct OutOfFoldOptions {
+  int folds = 5;         // number of models trained
+  int block_size = 50;   // consecutive frames held out together (shrunk to fit n / folds)
+
+  void Check() const;
+};
+
+// The number of threads `threads` stands for (0 = the hardware concurrency).
+int ResolveThreads(int threads);
+
+}  // namespace posecompass
