@@ -263,6 +263,7 @@ TEST(PlyErrors, UnknownFormatIsNamed) {
   EXPECT_THROW(ReadSceneFromMemory("GIF89a....", "picture.ply"), InputError);
   EXPECT_THROW(ReadSceneFromMemory("GIF89a....", "picture.spz"), InputError);
   EXPECT_THROW(ReadScene("/no/such/file.ply"), InputError);
+  EXPECT_THROW(ReadScene(std::filesystem::temp_directory_path()), InputError);
 }
 
 }  // namespace

@@ -55,7 +55,10 @@ SceneFormat DetectFormat(std::string_view bytes, std::string_view name) {
 
 std::string ReadWholeFile(const std::filesystem::path& path) {
   std::error_code ec;
-  PC_CHECK_INPUT(std::filesystem::is_regular_file(path, ec), "{}: no such file", path.string());
+  PC_CHECK_INPUT(std::filesystem::exists(path, ec), "{}: no such file", path.string());
+  PC_CHECK_INPUT(std::filesystem::is_regular_file(path, ec),
+                 "{}: is not a regular file (a folder?)",
+                 path.string());
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
                                                        &std::fclose);
   PC_CHECK_INPUT(file != nullptr, "{}: cannot open for reading", path.string());
