@@ -1,6 +1,9 @@
 #include "posecompass/cli/cli_common.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
+
+#include "posecompass/scene/scene_io.h"
 
 #include "posecompass/util/error.h"
 
@@ -30,6 +33,31 @@ Dataset DatasetArgument::Read() const {
   spdlog::info("{}: {} {} frames ({})", path, dataset.frames.size(), SplitName(dataset.split),
                DatasetFormatName(dataset.format));
   return dataset;
+}
+
+void SplatArgument::Add(CLI::App* command, bool required) {
+  auto* option = command->add_option(
+      "--splat", path, "3DGS scene: .ply (graphdeco or splat-transform layout), .splat or .spz");
+  if (required) option->required();
+  command->add_option("--splat-from-world", splat_from_world,
+                      "4x4 similarity file mapping dataset coordinates to the splat's frame");
+  command->add_flag("--drop-invalid", drop_invalid,
+                    "skip Gaussians holding NaN/Inf instead of failing (and report how many)");
+}
+
+GaussianScene SplatArgument::ReadScene() const {
+  SceneReadOptions options;
+  options.drop_invalid = drop_invalid;
+  SceneReadSummary summary;
+  GaussianScene scene = posecompass::ReadScene(path, options, &summary);
+  spdlog::info("{}: {} Gaussians, SH degree {}{}", path, scene.size(), scene.sh_degree,
+               summary.dropped > 0 ? fmt::format(" ({} invalid dropped)", summary.dropped) : "");
+  return scene;
+}
+
+Similarity SplatArgument::ReadSplatFromWorld() const {
+  if (splat_from_world.empty()) return Similarity{};
+  return ReadSimilarity(splat_from_world);
 }
 
 void CheckOutputPath(const std::filesystem::path& path, const std::string& flag) {

@@ -6,7 +6,9 @@
 #include <filesystem>
 #include <string>
 
+#include "posecompass/geometry/similarity.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/scene/gaussians.h"
 
 namespace posecompass {
 
@@ -23,6 +25,20 @@ struct DatasetArgument {
            const std::string& default_split = "train");
   DatasetOptions Options() const;
   Dataset Read() const;
+};
+
+// A 3DGS scene argument: --splat, --splat-from-world and --drop-invalid.
+struct SplatArgument {
+  std::string path;
+  std::string splat_from_world;
+  bool drop_invalid = false;
+
+  // Adds the flags; `required` makes --splat mandatory.
+  void Add(CLI::App* command, bool required);
+  bool given() const { return !path.empty(); }
+  // Reads the scene (logging its size) and the similarity (identity when not given).
+  GaussianScene ReadScene() const;
+  Similarity ReadSplatFromWorld() const;
 };
 
 // Throws InputError unless the folder of `path` exists (checked before long work).

@@ -1,14 +1,18 @@
 // posecompass score: the ranking criteria of DESIGN §5 for every candidate.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <unordered_map>
 
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/image/image_io.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/observability/observability.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
 
 namespace posecompass {
 namespace {
@@ -20,8 +24,74 @@ struct ScoreArguments {
   std::string shard;
   PoseScoreOptions options;
   double diff_bandwidth = 0.0;
+  SplatArgument splat;
+  std::string camera;
+  ObservabilityOptions observability;
+  std::string dump_views;
+  std::vector<std::string> dump_candidates;
+  int dump_count = 4;
   std::string out;
 };
+
+// The maps as 8-bit images: w and r are in [0, 1]; g_hat (mean 1) is shown as
+// g_hat / 4, so the mean gradient is a dark grey and edges saturate.
+void DumpViews(const std::filesystem::path& folder, const std::string& name,
+               const ObservabilityViews& views) {
+  const std::filesystem::path base = folder / name;
+  WritePng(base.string() + "_I0.png", views.center.rgb);
+  WritePng(base.string() + "_Iplus.png", views.plus.rgb);
+  WritePng(base.string() + "_Iminus.png", views.minus.rgb);
+  WritePng(base.string() + "_w.png", views.maps.weight);
+  WritePng(base.string() + "_r.png", views.maps.ratio);
+  Image gradient = views.maps.gradient;
+  for (float& value : gradient.data) value *= 0.25f;
+  WritePng(base.string() + "_ghat.png", gradient);
+}
+
+// f_gs for every candidate of the table, and the dumps asked for.
+void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
+  PC_CHECK_INPUT(!args.camera.empty(), "--splat needs --camera (a camera.json or a dataset)");
+  const Intrinsics camera = ReadCamera(args.camera);
+  const GaussianScene scene = args.splat.ReadScene();
+  const PreparedScene prepared(scene);
+  const ObservabilityScorer scorer(prepared, camera, args.splat.ReadSplatFromWorld(),
+                                   args.observability);
+  spdlog::info("observability: 3 renders of {}x{} per candidate, {} candidates",
+               scorer.scoring_camera().width, scorer.scoring_camera().height, table->size());
+  ObservabilitySummary summary;
+  const auto scores = scorer.ScoreAll(table->poses, &summary);
+  table->raw[kObservability].resize(table->size());
+  for (size_t i = 0; i < scores.size(); ++i) table->raw[kObservability][i] = scores[i].f_gs;
+  const double busy = summary.render_seconds + summary.maps_seconds;
+  spdlog::info(
+      "observability: {:.1f} s, {:.1f} candidates/s; renders {:.0f}% and maps {:.0f}% of the "
+      "work, {:.3g} blends",
+      summary.seconds, static_cast<double>(summary.candidates) / std::max(summary.seconds, 1e-9),
+      100.0 * summary.render_seconds / std::max(busy, 1e-12),
+      100.0 * summary.maps_seconds / std::max(busy, 1e-12), static_cast<double>(summary.blends));
+  if (args.dump_views.empty()) return;
+  CreateDirectories(args.dump_views);
+  std::vector<size_t> rows;
+  if (!args.dump_candidates.empty()) {
+    for (const std::string& name : args.dump_candidates) {
+      const auto found = std::find(table->names.begin(), table->names.end(), name);
+      PC_CHECK_INPUT(found != table->names.end(), "--dump-candidates: no candidate named '{}'", name);
+      rows.push_back(static_cast<size_t>(found - table->names.begin()));
+    }
+  } else {  // the best and the worst by f_gs
+    std::vector<double> values(scores.size());
+    for (size_t i = 0; i < scores.size(); ++i) values[i] = scores[i].f_gs;
+    rows = SelectTopK(values, static_cast<size_t>(args.dump_count));
+    for (double& value : values) value = -value;
+    for (size_t row : SelectTopK(values, static_cast<size_t>(args.dump_count))) rows.push_back(row);
+  }
+  for (size_t row : rows) {
+    ObservabilityViews views;
+    scorer.Score(table->poses[row], &views);
+    DumpViews(args.dump_views, table->names[row], views);
+  }
+  spdlog::info("wrote the views and maps of {} candidates to {}", rows.size(), args.dump_views);
+}
 
 // One prediction per training frame, matched by name (std::nullopt where missing).
 std::vector<std::optional<Pose>> MatchPredictions(const Dataset& train,
@@ -60,6 +130,7 @@ std::vector<std::optional<Pose>> MatchPredictions(const Dataset& train,
 
 void RunScore(ScoreArguments args, const CLI::App& command) {
   CheckOutputPath(args.out, "--out");
+  if (args.splat.given()) args.observability.Check();
   if (command.count("--diff-bandwidth")) args.options.diff_bandwidth = args.diff_bandwidth;
   args.options.Check();
   const Dataset train = args.train.Read();
@@ -94,6 +165,11 @@ void RunScore(ScoreArguments args, const CLI::App& command) {
   table.raw[kNovelty].assign(scores.f_nov.begin(), scores.f_nov.end());
   table.raw[kDifficulty].assign(table.size(), std::nullopt);
   for (size_t i = 0; i < scores.f_diff.size(); ++i) table.raw[kDifficulty][i] = scores.f_diff[i];
+  if (args.splat.given()) {
+    ScoreObservability(args, &table);
+  } else {
+    spdlog::info("no --splat: f_gs is left empty (factor 1 in V)");
+  }
   NormalizeScores(&table);
   WriteScoreTable(args.out, table);
   spdlog::info("scored {} candidates in {:.3f} s (index {:.3f} s, queries {:.3f} s) -> {}",
@@ -122,6 +198,36 @@ void SetUpScore(CLI::App& app) {
   command->add_option("--shard", args->shard,
                       "score only slice i of n of the candidates (1-based, e.g. 2/8); join with "
                       "merge-scores");
+  args->splat.Add(command, false);
+  command->add_option("--camera", args->camera,
+                      "camera.json ({width,height,fx,fy,cx,cy}) or a dataset with intrinsics; "
+                      "needed with --splat");
+  auto& gs = args->observability;
+  command->add_option("--scoring-width", gs.scoring_width,
+                      "width of the observability renders, pixels (camera scaled)")
+      ->capture_default_str();
+  command->add_option("--gs-offset", gs.offset,
+                      "I+/I- offset along camera x, dataset units (metres)")
+      ->capture_default_str();
+  command->add_option("--gs-offset-deg", gs.offset_deg, "I+/I- turn about camera y, degrees")
+      ->capture_default_str();
+  command->add_option("--gate-opacity", gs.gates.opacity, "opacity gate threshold of w")
+      ->capture_default_str();
+  command->add_option("--gate-luminance", gs.gates.luminance, "luminance gate threshold of w")
+      ->capture_default_str();
+  command->add_option("--gate-entropy", gs.gates.entropy_bits,
+                      "local entropy gate threshold of w, bits")
+      ->capture_default_str();
+  command->add_option("--threads", gs.threads, "worker threads for rendering (0: all cores)")
+      ->capture_default_str();
+  command->add_option("--dump-views", args->dump_views,
+                      "write I0, I+, I- and the maps w, g_hat, r of chosen candidates here");
+  command->add_option("--dump-candidates", args->dump_candidates,
+                      "names of the candidates to dump (default: the best and worst by f_gs)")
+      ->delimiter(',');
+  command->add_option("--dump-count", args->dump_count,
+                      "without --dump-candidates: how many best and worst to dump")
+      ->capture_default_str();
   command->add_option("--out", args->out, "output scores.csv")->required();
   command->callback([args, command] { RunScore(*args, *command); });
 }
