@@ -20,3 +20,7 @@ endif()
 if(TARGET posecompass_scene)
   pc_add_bench(scene_bench SOURCES scene_bench.cc DEPS posecompass_scene)
 endif()
+if(TARGET posecompass_observability)
+  pc_add_bench(observability_bench SOURCES observability_bench.cc
+    DEPS posecompass_observability posecompass_candidates posecompass_scene posecompass_io)
+endif()
