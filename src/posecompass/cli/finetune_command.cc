@@ -1,0 +1,57 @@
+// posecompass finetune: trains a model's head on real plus synthetic images with
+// the backbone frozen (parameters and batch-norm statistics).
+#include <spdlog/spdlog.h>
+
+#include "posecompass/cli/cli_common.h"
+#include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/regressor_flags.h"
+#include "posecompass/regressor/dataset_images.h"
+#include "posecompass/regressor/pose_regressor.h"
+
+namespace posecompass {
+namespace {
+
+struct FinetuneArguments {
+  std::string model;
+  DatasetArgument data;
+  std::vector<std::string> synthetic;
+  TrainingFlags training;
+  std::string out;
+};
+
+void RunFinetune(const FinetuneArguments& args) {
+  CheckOutputPath(args.out, "--out");
+  args.training.options.Check();
+  PoseRegressor regressor = PoseRegressor::Load(args.model);
+  const int width = regressor.info().input_width;
+  const int height = regressor.info().input_height;
+  DatasetImages data = LoadDatasetImages(args.data.path, args.data.Options(), width, height);
+  const size_t real = data.size();
+  for (const std::string& folder : args.synthetic) {
+    data.Append(LoadDatasetImages(folder, DatasetOptions{}, width, height));
+  }
+  spdlog::info("fine-tuning the head on {} real + {} synthetic images", real, data.size() - real);
+  const TrainSummary summary = regressor.FinetuneHead(data.images, data.poses, args.training.options);
+  regressor.Save(args.out);
+  spdlog::info("fine-tuned for {} epochs in {:.1f} s, final loss {:.4f}; wrote {}",
+               summary.epochs.size(), summary.seconds, summary.epochs.back().loss, args.out);
+}
+
+void SetUpFinetune(CLI::App& app) {
+  auto args = std::make_shared<FinetuneArguments>();
+  CLI::App* command = app.add_subcommand(
+      "finetune", "Fine-tune a model's head (backbone frozen) on real + synthetic images");
+  command->add_option("--model", args->model, "model file written by train")->required();
+  args->data.Add(command, "--data", "real training dataset (folder or file)", "train");
+  command->add_option("--synthetic", args->synthetic,
+                      "synthetic dataset, e.g. a render folder with poses.csv (repeatable)");
+  args->training.Add(command, FinetuneDefaults());
+  command->add_option("--out", args->out, "fine-tuned model file to write (.pt)")->required();
+  command->callback([args] { RunFinetune(*args); });
+}
+
+}  // namespace
+
+PC_REGISTER_COMMAND("finetune", SetUpFinetune);
+
+}  // namespace posecompass

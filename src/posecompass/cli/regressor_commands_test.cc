@@ -1,0 +1,127 @@
+// train -> predict -> eval, finetune with synthetic folders, out-of-fold
+// predictions, and how the regressor commands reject bad input; run in-process
+// on the toy room at 32x24 pixels.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "posecompass/cli/command_registry.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RegressorCommandsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    ToySceneOptions options;
+    options.frames = 80;
+    options.width = 32;
+    options.height = 24;
+    WriteToyDataset(dir_ / "room", options);  // room/train: 60 frames, room/test: 20
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+
+  int Run(std::vector<std::string> args) {
+    args.insert(args.begin(), {"posecompass", "--log-level", "warn"});
+    ::testing::internal::CaptureStderr();
+    const int code = RunCli(args);
+    stderr_ = ::testing::internal::GetCapturedStderr();
+    return code;
+  }
+  void ExpectError(const std::vector<std::string>& args, const std::string& expected) {
+    EXPECT_NE(Run(args), 0) << fmt::format("{}", fmt::join(args, " "));
+    EXPECT_NE(stderr_.find(expected), std::string::npos) << stderr_;
+    EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
+  }
+  // A quick training run into `model`.
+  void Train(const std::string& model) {
+    ASSERT_EQ(Run({"train", "--data", Path("room/train"), "--input-size", "32x24", "--epochs", "2",
+                   "--threads", "1", "--out", Path(model)}),
+              0)
+        << stderr_;
+  }
+
+  fs::path dir_;
+  std::string stderr_;
+};
+
+TEST_F(RegressorCommandsTest, TrainPredictEval) {
+  Train("model.pt");
+  ASSERT_EQ(Run({"predict", "--model", Path("model.pt"), "--data", Path("room/test"), "--threads", "1",
+                 "--out", Path("pred.csv")}),
+            0)
+      << stderr_;
+  const PoseTable predictions = ReadPoseTable(Path("pred.csv"));
+  const PoseTable truth = ReadPoseTable(Path("room/test/poses.csv"));
+  ASSERT_EQ(predictions.size(), truth.size());
+  EXPECT_EQ(predictions.names, truth.names);
+  EXPECT_EQ(Run({"eval", "--gt", Path("room/test"), "--predictions", Path("pred.csv")}), 0) << stderr_;
+}
+
+TEST_F(RegressorCommandsTest, FinetuneOnRealAndSyntheticKeepsTheBackbone) {
+  Train("model.pt");
+  ASSERT_EQ(Run({"finetune", "--model", Path("model.pt"), "--data", Path("room/train"), "--synthetic",
+                 Path("room/test"), "--synthetic", Path("room/test"), "--epochs", "2", "--threads", "1",
+                 "--out", Path("tuned.pt")}),
+            0)
+      << stderr_;
+  const PoseRegressor base = PoseRegressor::Load(Path("model.pt"));
+  const PoseRegressor tuned = PoseRegressor::Load(Path("tuned.pt"));
+  const auto a = base.BackboneState();
+  const auto b = tuned.BackboneState();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(a[i].bytes == b[i].bytes) << a[i].name;
+  EXPECT_FALSE(base.HeadState()[0].bytes == tuned.HeadState()[0].bytes);
+}
+
+TEST_F(RegressorCommandsTest, OutOfFoldPredictsTheTrainingFrames) {
+  ASSERT_EQ(Run({"predict", "--out-of-fold", "2", "--fold-block", "10", "--data", Path("room/train"),
+                 "--input-size", "32x24", "--epochs", "1", "--threads", "1", "--out", Path("oof.csv")}),
+            0)
+      << stderr_;
+  const PoseTable predictions = ReadPoseTable(Path("oof.csv"));
+  EXPECT_EQ(predictions.names, ReadPoseTable(Path("room/train/poses.csv")).names);
+}
+
+TEST_F(RegressorCommandsTest, BadInputIsOneErrorLine) {
+  const std::string train = Path("room/train");
+  // A model file of the wrong kind.
+  ExpectError({"predict", "--model", Path("room/train/poses.csv"), "--data", train, "--out",
+               Path("p.csv")},
+              "not a PoseCompass regressor model");
+  ExpectError({"predict", "--data", train, "--out", Path("p.csv")}, "exactly one of --model");
+  // Images of another shape than the network input.
+  ExpectError({"train", "--data", train, "--input-size", "32x32", "--epochs", "1", "--out",
+               Path("m.pt")},
+              "aspect");
+  ExpectError({"train", "--data", train, "--input-size", "32by24", "--out", Path("m.pt")},
+              "--input-size");
+  // An image that does not decode.
+  WriteFileAtomic(dir_ / "room/train/images/frame-000005.png", "garbage");
+  ExpectError({"train", "--data", train, "--input-size", "32x24", "--epochs", "1", "--out",
+               Path("m.pt")},
+              "frame-000005.png");
+  // An empty dataset.
+  CreateDirectories(dir_ / "empty");
+  WriteFileAtomic(dir_ / "empty/poses.csv", "name,tx,ty,tz,qw,qx,qy,qz,image\n");
+  ExpectError({"train", "--data", Path("empty"), "--input-size", "32x24", "--out", Path("m.pt")},
+              "no frames");
+  EXPECT_FALSE(fs::exists(dir_ / "m.pt"));
+}
+
+}  // namespace
+}  // namespace posecompass

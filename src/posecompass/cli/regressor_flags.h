@@ -1,0 +1,79 @@
+// Flags of the regressor commands (train, finetune, predict), bound to the
+// regressor's option structs. Header-only: each command includes it.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <string>
+
+#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/numbers.h"
+
+namespace posecompass {
+
+// --input-size WxH, --backbone, --head-hidden: the shape of a new network.
+struct ModelFlags {
+  std::string input_size = "128x96";
+  std::string backbone;
+  ModelOptions options;
+
+  void Add(CLI::App* command) {
+    command->add_option("--input-size", input_size,
+                        "network input WIDTHxHEIGHT in pixels (images are resized to it and "
+                        "must have its aspect ratio)")
+        ->capture_default_str();
+    command->add_option("--backbone", backbone,
+                        "TorchScript file mapping [B,3,H,W] to [B,D] to use instead of the "
+                        "built-in CNN")
+        ->check(CLI::ExistingFile);
+    command->add_option("--head-hidden", options.head_hidden, "width of the head's hidden layer")
+        ->capture_default_str();
+  }
+
+  // Parses --input-size; throws InputError naming the flag when it is malformed.
+  ModelOptions Options() const {
+    ModelOptions result = options;
+    const size_t x = input_size.find('x');
+    PC_CHECK_INPUT(x != std::string::npos, "--input-size {}: expected WIDTHxHEIGHT, e.g. 128x96",
+                   input_size);
+    result.input_width = static_cast<int>(
+        ParseIntOrThrow(std::string_view(input_size).substr(0, x), "--input-size width"));
+    result.input_height = static_cast<int>(
+        ParseIntOrThrow(std::string_view(input_size).substr(x + 1), "--input-size height"));
+    result.backbone_script = backbone;
+    result.Check();
+    return result;
+  }
+};
+
+// Optimiser, augmentation, seed and threads; `defaults` differ between train
+// and finetune.
+struct TrainingFlags {
+  TrainOptions options;
+
+  void Add(CLI::App* command, const TrainOptions& defaults) {
+    options = defaults;
+    command->add_option("--epochs", options.epochs, "passes over the training images")
+        ->capture_default_str();
+    command->add_option("--batch-size", options.batch_size, "images per optimiser step")
+        ->capture_default_str();
+    command->add_option("--lr", options.learning_rate,
+                        "Adam learning rate (cosine-decayed to 0 over the epochs)")
+        ->capture_default_str();
+    command->add_option("--weight-decay", options.weight_decay, "Adam L2 weight decay")
+        ->capture_default_str();
+    command->add_option("--augment", options.augment,
+                        "colour jitter (brightness, contrast, saturation; never geometric): "
+                        "true or false")
+        ->capture_default_str();
+    command->add_option("--seed", options.seed,
+                        "seed of initialisation, data order and jitter (same seed and threads "
+                        "give the same model)")
+        ->capture_default_str();
+    command->add_option("--threads", options.threads, "libtorch threads (0 = all cores)")
+        ->capture_default_str();
+  }
+};
+
+}  // namespace posecompass
