@@ -44,8 +44,8 @@ inline __mmask16 MaskFromBits<simd::Avx512Lanes>(std::uint32_t bits) {
 template <class L>
 std::uint64_t Blend(const TileGrid& grid,
                     int tile,
-                    const ProjectedGaussian* sorted,
-                    const std::uint32_t* entries,
+                    const ProjectedGaussian* records,
+                    const std::uint32_t* indices,
                     size_t count,
                     const float background[3],
                     TileScratch& scratch,
@@ -54,20 +54,28 @@ std::uint64_t Blend(const TileGrid& grid,
                     Image* depth_image) {
   using F = typename L::F;
   using M = typename L::M;
-  constexpr int kW = L::kWidth;
+  constexpr int kW = L::kWidth, kBW = L::kBlockWidth, kBH = L::kBlockHeight;
   const int x0 = (tile % grid.tiles_x) * grid.tile_width;
   const int y0 = (tile / grid.tiles_x) * grid.tile_height;
   const int width = std::min(grid.tile_width, grid.width - x0);
   const int height = std::min(grid.tile_height, grid.height - y0);
-  const int groups_per_row = (width + kW - 1) / kW;
-  const int groups = groups_per_row * height;
+  const int blocks_x = (width + kBW - 1) / kBW;
+  const int blocks_y = (height + kBH - 1) / kBH;
+  const int blocks = blocks_x * blocks_y;
 
-  scratch.state.resize(static_cast<size_t>(kPlaneCount) * groups * kW);
-  scratch.done.resize(static_cast<size_t>(groups));
-  scratch.row_alive.resize(static_cast<size_t>(height));
-  scratch.pixel_x.resize(static_cast<size_t>(groups_per_row) * kW);
+  scratch.state.resize(static_cast<size_t>(kPlaneCount) * blocks * kW);
+  scratch.done.resize(static_cast<size_t>(blocks));
+  scratch.pixel_x.resize(static_cast<size_t>(blocks_x) * kW);
+  scratch.pixel_y.resize(static_cast<size_t>(blocks_y) * kW);
+  scratch.column.resize(static_cast<size_t>(blocks_x) * kW);
+  scratch.row.resize(static_cast<size_t>(blocks_y) * kW);
   float* const state = scratch.state.data();
-  const size_t plane = static_cast<size_t>(groups) * kW;
+  std::uint32_t* const done = scratch.done.data();
+  const float* const pixel_x_of = scratch.pixel_x.data();
+  const float* const pixel_y_of = scratch.pixel_y.data();
+  const std::int32_t* const column_of = scratch.column.data();
+  const std::int32_t* const row_of = scratch.row.data();
+  const size_t plane = static_cast<size_t>(blocks) * kW;
   for (size_t i = 0; i < plane; ++i) {
     state[kT * plane + i] = 1.0f;
     state[kR * plane + i] = 0.0f;
@@ -75,64 +83,91 @@ std::uint64_t Blend(const TileGrid& grid,
     state[kB * plane + i] = 0.0f;
     state[kD * plane + i] = 0.0f;
   }
-  for (int gx = 0; gx < groups_per_row; ++gx) {
-    const int valid = std::min(kW, width - gx * kW);
-    const std::uint32_t invalid_bits = ((1u << kW) - 1u) & ~L::Bits(L::FirstN(valid));
-    for (int r = 0; r < height; ++r) scratch.done[r * groups_per_row + gx] = invalid_bits;
-    L::Store(&scratch.pixel_x[static_cast<size_t>(gx) * kW],
-             L::Add(L::Set(static_cast<float>(x0 + gx * kW) + 0.5f), L::Iota()));
+  // Pixel centres of each block column / row, and the lanes outside the tile
+  // (marked done from the start).
+  for (int bx = 0; bx < blocks_x; ++bx) {
+    const F column = L::Add(L::Set(static_cast<float>(x0 + bx * kBW)), L::LaneX());
+    L::Store(&scratch.pixel_x[static_cast<size_t>(bx) * kW], L::Add(column, L::Set(0.5f)));
+    alignas(64) float lanes[kW];
+    L::Store(lanes, column);
+    for (int k = 0; k < kW; ++k) {
+      scratch.column[static_cast<size_t>(bx) * kW + k] = static_cast<std::int32_t>(lanes[k]);
+    }
   }
-  std::fill(scratch.row_alive.begin(), scratch.row_alive.end(), width);
+  for (int by = 0; by < blocks_y; ++by) {
+    const F row = L::Add(L::Set(static_cast<float>(y0 + by * kBH)), L::LaneY());
+    L::Store(&scratch.pixel_y[static_cast<size_t>(by) * kW], L::Add(row, L::Set(0.5f)));
+    alignas(64) float lanes[kW];
+    L::Store(lanes, row);
+    for (int k = 0; k < kW; ++k) {
+      scratch.row[static_cast<size_t>(by) * kW + k] = static_cast<std::int32_t>(lanes[k]);
+    }
+  }
+  const std::uint32_t all_lanes = (kW == 32) ? ~0u : ((1u << kW) - 1u);
+  const F x_end = L::Set(static_cast<float>(x0 + width)), y_end = L::Set(static_cast<float>(y0 + height));
+  for (int by = 0; by < blocks_y; ++by) {
+    const M row_valid = L::Lt(L::Load(&scratch.pixel_y[static_cast<size_t>(by) * kW]), y_end);
+    for (int bx = 0; bx < blocks_x; ++bx) {
+      const M valid =
+          L::And(row_valid, L::Lt(L::Load(&scratch.pixel_x[static_cast<size_t>(bx) * kW]), x_end));
+      scratch.done[static_cast<size_t>(by) * blocks_x + bx] = all_lanes & ~L::Bits(valid);
+    }
+  }
   int alive = width * height;
 
   const F max_alpha = L::Set(kMaxAlpha), min_alpha = L::Set(kMinAlpha);
   const F min_transmittance = L::Set(kMinTransmittance);
   const F zero = L::Set(0.0f), one = L::Set(1.0f);
   std::uint64_t blends = 0;
-  const int x_last = x0 + width - 1, y_last = y0 + height - 1;
 
+  const int x_last = x0 + width - 1, y_last = y0 + height - 1;
+  constexpr size_t kAhead = 8;
   for (size_t e = 0; e < count && alive > 0; ++e) {
-    const ProjectedGaussian& g = sorted[entries[e]];
-    const int row_begin = std::max(g.y_min, y0) - y0;
-    const int row_end = std::min(g.y_max, y_last) - y0;
-    const int group_begin = (std::max(g.x_min, x0) - x0) / kW;
-    const int group_end = (std::min(g.x_max, x_last) - x0) / kW;
-    const F mean_x = L::Set(g.mean_x);
-    const F conic_a = L::Set(g.conic_a);
+    if (e + kAhead < count) __builtin_prefetch(&records[indices[e + kAhead]]);
+    const ProjectedGaussian& g = records[indices[e]];
+    // The box clipped to the tile, in blocks.
+    const unsigned bx_begin = static_cast<unsigned>(std::max(g.x_min, x0) - x0) / kBW;
+    const unsigned bx_end = static_cast<unsigned>(std::min(g.x_max, x_last) - x0) / kBW;
+    const unsigned by_begin = static_cast<unsigned>(std::max(g.y_min, y0) - y0) / kBH;
+    const unsigned by_end = static_cast<unsigned>(std::min(g.y_max, y_last) - y0) / kBH;
+    const F mean_x = L::Set(g.mean_x), mean_y = L::Set(g.mean_y);
+    const F conic_a = L::Set(g.conic_a), conic_b = L::Set(g.conic_b), conic_c = L::Set(g.conic_c);
     const F opacity = L::Set(g.opacity);
     const F min_power = L::Set(g.min_power);
-    const F box_lo = L::Set(static_cast<float>(g.x_min) + 0.5f);
-    const F box_hi = L::Set(static_cast<float>(g.x_max) + 0.5f);
     const F red = L::Set(g.color[0]), green = L::Set(g.color[1]), blue = L::Set(g.color[2]);
     const F depth = L::Set(g.depth);
-    for (int r = row_begin; r <= row_end; ++r) {
-      if (scratch.row_alive[r] == 0) continue;
-      const float dy = g.mean_y - (static_cast<float>(y0 + r) + 0.5f);
-      const F b_dy = L::Set(g.conic_b * dy);
-      const F c_dy2 = L::Set((g.conic_c * dy) * dy);
-      for (int gx = group_begin; gx <= group_end; ++gx) {
-        const int group = r * groups_per_row + gx;
-        const F pixel_x = L::Load(&scratch.pixel_x[static_cast<size_t>(gx) * kW]);
+    for (unsigned by = by_begin; by <= by_end; ++by) {
+      const F pixel_y = L::Load(pixel_y_of + static_cast<size_t>(by) * kW);
+      const F dy = L::Sub(mean_y, pixel_y);
+      const F b_dy = L::Mul(conic_b, dy);
+      const F c_dy2 = L::Mul(L::Mul(conic_c, dy), dy);
+      const M in_rows =
+          L::InRange(L::LoadI(row_of + static_cast<size_t>(by) * kW), g.y_min, g.y_max);
+      for (unsigned bx = bx_begin; bx <= bx_end; ++bx) {
+        const size_t block = static_cast<size_t>(by) * blocks_x + bx;
+        const std::uint32_t done_bits = done[block];
+        if (done_bits == all_lanes) continue;
+        const F pixel_x = L::Load(pixel_x_of + static_cast<size_t>(bx) * kW);
         const F dx = L::Sub(mean_x, pixel_x);
         const F power = L::Fma(dx, L::Fma(conic_a, dx, b_dy), c_dy2);
-        const M in_box = L::And(L::Ge(pixel_x, box_lo), L::Le(pixel_x, box_hi));
-        const M done = MaskFromBits<L>(scratch.done[group]);
-        M active = L::AndNot(L::And(in_box, L::Ge(power, min_power)), done);
+        const M in_box = L::And(
+            in_rows,
+            L::InRange(L::LoadI(column_of + static_cast<size_t>(bx) * kW), g.x_min, g.x_max));
+        M active = L::AndNot(L::And(in_box, L::Ge(power, min_power)), MaskFromBits<L>(done_bits));
         if (!L::Any(active)) continue;
         const F alpha = L::Min(max_alpha, L::Mul(opacity, simd::Exp<L>(power)));
         active = L::And(active, L::And(L::Ge(alpha, min_alpha), L::Le(power, zero)));
-        if (!L::Any(active)) continue;
 
-        float* const t_ptr = state + kT * plane + static_cast<size_t>(group) * kW;
+        float* const t_ptr = state + kT * plane + block * kW;
         const F t = L::Load(t_ptr);
         const F next_t = L::Mul(t, L::Sub(one, alpha));
         const M stop = L::And(active, L::Lt(next_t, min_transmittance));
         const M blend = L::AndNot(active, stop);
         const F weight = L::Mul(alpha, t);
-        float* const r_ptr = state + kR * plane + static_cast<size_t>(group) * kW;
-        float* const g_ptr = state + kG * plane + static_cast<size_t>(group) * kW;
-        float* const b_ptr = state + kB * plane + static_cast<size_t>(group) * kW;
-        float* const d_ptr = state + kD * plane + static_cast<size_t>(group) * kW;
+        float* const r_ptr = state + kR * plane + block * kW;
+        float* const g_ptr = state + kG * plane + block * kW;
+        float* const b_ptr = state + kB * plane + block * kW;
+        float* const d_ptr = state + kD * plane + block * kW;
         const F cr = L::Load(r_ptr), cg = L::Load(g_ptr), cb = L::Load(b_ptr), cd = L::Load(d_ptr);
         L::Store(r_ptr, L::Select(blend, L::Fma(red, weight, cr), cr));
         L::Store(g_ptr, L::Select(blend, L::Fma(green, weight, cg), cg));
@@ -141,10 +176,8 @@ std::uint64_t Blend(const TileGrid& grid,
         L::Store(t_ptr, L::Select(blend, next_t, t));
         blends += static_cast<std::uint64_t>(L::Count(blend));
         if (L::Any(stop)) {
-          scratch.done[group] |= L::Bits(stop);
-          const int stopped = L::Count(stop);
-          scratch.row_alive[r] -= stopped;
-          alive -= stopped;
+          done[block] = done_bits | L::Bits(stop);
+          alive -= L::Count(stop);
         }
       }
     }
@@ -153,7 +186,8 @@ std::uint64_t Blend(const TileGrid& grid,
   for (int r = 0; r < height; ++r) {
     const int y = y0 + r;
     for (int c = 0; c < width; ++c) {
-      const size_t i = static_cast<size_t>(r * groups_per_row) * kW + c;
+      const size_t block = static_cast<size_t>(r / kBH) * blocks_x + c / kBW;
+      const size_t i = block * kW + static_cast<size_t>((r % kBH) * kBW + c % kBW);
       const float t = state[kT * plane + i];
       const int x = x0 + c;
       rgb->at(x, y, 0) = state[kR * plane + i] + t * background[0];
@@ -171,7 +205,8 @@ std::uint64_t Blend(const TileGrid& grid,
 
 size_t TileScratch::Bytes() const {
   return state.capacity() * sizeof(float) + done.capacity() * sizeof(std::uint32_t) +
-         row_alive.capacity() * sizeof(int) + pixel_x.capacity() * sizeof(float);
+         (pixel_x.capacity() + pixel_y.capacity()) * sizeof(float) +
+         (column.capacity() + row.capacity()) * sizeof(std::int32_t);
 }
 
 BlendFn BlendKernel(SimdLevel level) {

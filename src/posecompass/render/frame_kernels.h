@@ -7,6 +7,9 @@
 #include <cstdint>
 #include <vector>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
 #include "posecompass/image/image.h"
@@ -59,10 +62,12 @@ TileGrid MakeTileGrid(int width, int height, int tile_width, int tile_height);
 
 // Per-thread blend state of one tile.
 struct TileScratch {
-  std::vector<float> state;          // [5, groups, lanes]: T, R, G, B, D
-  std::vector<std::uint32_t> done;   // [groups] lane bit masks
-  std::vector<int> row_alive;        // [tile rows] pixels still blending
-  std::vector<float> pixel_x;        // [groups per row, lanes] pixel centres
+  std::vector<float> state;          // [5, blocks, lanes]: T, R, G, B, D
+  std::vector<std::uint32_t> done;   // [blocks] bit masks of lanes that stopped
+  std::vector<float> pixel_x;        // [block columns, lanes] pixel centres
+  std::vector<float> pixel_y;        // [block rows, lanes]
+  std::vector<std::int32_t> column;  // [block columns, lanes] pixel indices
+  std::vector<std::int32_t> row;     // [block rows, lanes]
   size_t Bytes() const;
 };
 
@@ -74,12 +79,13 @@ using ProjectFn = size_t (*)(const PreparedScene& scene,
                              size_t end,
                              ProjectedGaussian* out);
 
-// Blends tile `tile` from its depth-ordered list `entries` (indices into
-// `sorted`) and writes its pixels of the three images; returns the blend count.
+// Blends tile `tile` from its `count` Gaussians, records[indices[0..count)]
+// in front-to-back order, and writes its pixels of the three images; returns
+// the blend count.
 using BlendFn = std::uint64_t (*)(const TileGrid& grid,
                                   int tile,
-                                  const ProjectedGaussian* sorted,
-                                  const std::uint32_t* entries,
+                                  const ProjectedGaussian* records,
+                                  const std::uint32_t* indices,
                                   size_t count,
                                   const float background[3],
                                   TileScratch& scratch,
@@ -91,26 +97,64 @@ using BlendFn = std::uint64_t (*)(const TileGrid& grid,
 ProjectFn ProjectKernel(SimdLevel level);
 BlendFn BlendKernel(SimdLevel level);
 
-// Stable LSD radix sort of `values` by 32-bit `keys`, n entries; the temporaries
-// must hold n entries. Returns the arrays holding the sorted keys and values
-// (either the inputs or the temporaries).
-struct SortedView {
-  const std::uint32_t* keys;
-  const std::uint32_t* values;
+// Inclusive ranges of tile columns and rows a Gaussian's box touches.
+struct TileRange {
+  std::uint16_t x0, x1, y0, y1;
 };
-SortedView RadixSortPairs(std::uint32_t* keys,
-                          std::uint32_t* values,
-                          std::uint32_t* keys_temp,
-                          std::uint32_t* values_temp,
-                          size_t n);
+// Writes the tile range of records [0, n).
+void ComputeTileRanges(const TileGrid& grid,
+                       const ProjectedGaussian* records,
+                       size_t n,
+                       TileRange* ranges);
 
-// Buckets the depth-sorted Gaussians into tiles: (*offsets)[t] .. (*offsets)[t+1]
-// index (*entries), ascending (front to back) within each tile. Two counting
-// passes, no sort; the result depends only on the inputs. Returns the entry count.
-size_t BuildTileLists(const TileGrid& grid,
-                      const ProjectedGaussian* sorted,
-                      size_t n,
-                      std::vector<size_t>* offsets,
-                      std::vector<std::uint32_t>* entries);
+// The per-tile lists of one frame: tile t holds entries [offsets[t],
+// offsets[t + 1]) of `keys` (depth bits) and `indices` (positions in the
+// projected records); after SortTile they are front to back.
+struct TileBins {
+  std::vector<size_t> offsets;           // [tiles + 1]
+  std::vector<std::uint32_t> cursors;    // [segments, tiles] scratch
+  std::vector<std::uint32_t> keys;       // [entries]
+  std::vector<std::uint32_t> indices;    // [entries]
+  size_t Bytes() const;
+};
+
+// Bins the visible Gaussians into tiles in index order. Chunk c holds
+// chunk_counts[c] Gaussians at positions c * chunk_size + j, with their tile
+// ranges and depth keys at the same positions. Chunks are grouped into
+// segments (a number that depends only on the chunk count), counted and
+// filled in parallel when `parallel`: the lists never depend on threads.
+// Returns the entry count.
+size_t BinTiles(const TileGrid& grid,
+                const TileRange* ranges,
+                const std::uint32_t* depth_keys,
+                const std::uint32_t* chunk_counts,
+                size_t chunks,
+                size_t chunk_size,
+                bool parallel,
+                TileBins* bins);
+
+// Per-thread buffers of SortTile.
+struct SortScratch {
+  std::vector<std::uint64_t> pairs;
+  std::vector<std::uint32_t> keys, indices;
+  size_t Bytes() const;
+};
+
+// Sorts one tile's list (n entries, in ascending index order) by depth key,
+// ties by index: front to back.
+void SortTile(std::uint32_t* keys, std::uint32_t* indices, size_t n, SortScratch& scratch);
+
+// Runs body(i) for i in [0, n): in parallel (TBB, inside the caller's arena)
+// or in order.
+template <class Body>
+void ForEach(size_t n, bool parallel, const Body& body) {
+  if (!parallel || n <= 1) {
+    for (size_t i = 0; i < n; ++i) body(i);
+    return;
+  }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) body(i);
+  });
+}
 
 }  // namespace posecompass::render_internal

@@ -37,11 +37,79 @@ constexpr float kSkipMargin = 1e-3f;
 constexpr float kBoxMargin = 2e-3f;
 constexpr float kBoxGrowth = 1.0f + 1e-3f;
 
-// Fields of the record staged per lane before compaction.
+// Fields of ProjectedGaussian in order (the box as integral floats until written).
 enum Field {
   kMeanX, kMeanY, kConicA, kConicB, kConicC, kOpacity, kMinPower,
-  kRed, kGreen, kBlue, kDepth, kXMin, kXMax, kYMin, kYMax, kFieldCount
+  kRed, kGreen, kBlue, kDepth, kXMin, kXMax, kYMin, kYMax, kUnused, kFieldCount
 };
+static_assert(kFieldCount * sizeof(float) == sizeof(ProjectedGaussian));
+
+// Writes the lanes set in `bits` of the record fields to out[0..], in lane order.
+template <class L>
+inline void EmitRecords(typename L::F (&fields)[kFieldCount],
+                        std::uint32_t bits,
+                        ProjectedGaussian* out) {
+  constexpr int kW = L::kWidth;
+  alignas(64) float staged[kFieldCount][kW];
+  for (int f = 0; f < kFieldCount; ++f) L::Store(staged[f], fields[f]);
+  while (bits != 0) {
+    const int lane = __builtin_ctz(bits);
+    bits &= bits - 1;
+    float record[kFieldCount];
+    for (int f = 0; f < kXMin; ++f) record[f] = staged[f][lane];
+    for (int f = kXMin; f <= kYMax; ++f) {
+      const std::int32_t value = static_cast<std::int32_t>(staged[f][lane]);
+      std::memcpy(&record[f], &value, sizeof(value));
+    }
+    record[kUnused] = 0.0f;
+    std::memcpy(out++, record, sizeof(record));
+  }
+}
+
+#if defined(__AVX512F__)
+// Sixteen lanes: a 16x16 transpose turns the field vectors into records.
+template <>
+inline void EmitRecords<simd::Avx512Lanes>(__m512 (&fields)[kFieldCount],
+                                           std::uint32_t bits,
+                                           ProjectedGaussian* out) {
+  __m512 r[16], t[16];
+  for (int f = 0; f < 16; ++f) r[f] = fields[f];
+  for (int f = kXMin; f <= kYMax; ++f) r[f] = _mm512_castsi512_ps(_mm512_cvttps_epi32(r[f]));
+  for (int i = 0; i < 8; ++i) {
+    t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  const auto lo = [](__m512 a, __m512 b) {
+    return _mm512_castpd_ps(_mm512_unpacklo_pd(_mm512_castps_pd(a), _mm512_castps_pd(b)));
+  };
+  const auto hi = [](__m512 a, __m512 b) {
+    return _mm512_castpd_ps(_mm512_unpackhi_pd(_mm512_castps_pd(a), _mm512_castps_pd(b)));
+  };
+  for (int i = 0; i < 4; ++i) {
+    r[4 * i + 0] = lo(t[4 * i + 0], t[4 * i + 2]);
+    r[4 * i + 1] = hi(t[4 * i + 0], t[4 * i + 2]);
+    r[4 * i + 2] = lo(t[4 * i + 1], t[4 * i + 3]);
+    r[4 * i + 3] = hi(t[4 * i + 1], t[4 * i + 3]);
+  }
+  for (int k = 0; k < 4; ++k) {
+    t[k] = _mm512_shuffle_f32x4(r[k], r[4 + k], 0x88);
+    t[4 + k] = _mm512_shuffle_f32x4(r[k], r[4 + k], 0xDD);
+    t[8 + k] = _mm512_shuffle_f32x4(r[8 + k], r[12 + k], 0x88);
+    t[12 + k] = _mm512_shuffle_f32x4(r[8 + k], r[12 + k], 0xDD);
+  }
+  for (int k = 0; k < 4; ++k) {
+    r[k] = _mm512_shuffle_f32x4(t[k], t[8 + k], 0x88);
+    r[k + 8] = _mm512_shuffle_f32x4(t[k], t[8 + k], 0xDD);
+    r[k + 4] = _mm512_shuffle_f32x4(t[4 + k], t[12 + k], 0x88);
+    r[k + 12] = _mm512_shuffle_f32x4(t[4 + k], t[12 + k], 0xDD);
+  }
+  while (bits != 0) {
+    const int lane = __builtin_ctz(bits);
+    bits &= bits - 1;
+    _mm512_store_ps(reinterpret_cast<float*>(out++), r[lane]);
+  }
+}
+#endif
 
 // SH basis of degree `degree` at unit direction (x, y, z); writes (degree+1)^2 values.
 template <class L>
@@ -107,7 +175,6 @@ size_t Project(const PreparedScene& scene,
   const int degree = scene.sh_degree();
   const int coefficients = scene.sh_coefficients();
 
-  alignas(64) float staged[kFieldCount][kW];
   size_t written = 0;
   for (size_t i = begin; i < end; i += kW) {
     const F opacity = L::Load(scene.opacity() + i);
@@ -172,18 +239,20 @@ size_t Project(const PreparedScene& scene,
     if (!L::Any(visible)) continue;
 
     const F inv_det = L::Div(one, det);
-    L::Store(staged[kMeanX], mean_x);
-    L::Store(staged[kMeanY], mean_y);
-    L::Store(staged[kConicA], L::Mul(L::Mul(neg_half, cov_c), inv_det));
-    L::Store(staged[kConicB], L::Mul(cov_b, inv_det));
-    L::Store(staged[kConicC], L::Mul(L::Mul(neg_half, cov_a), inv_det));
-    L::Store(staged[kOpacity], opacity);
-    L::Store(staged[kMinPower], L::Sub(L::Sub(zero, log_255_opacity), L::Set(kSkipMargin)));
-    L::Store(staged[kDepth], vz);
-    L::Store(staged[kXMin], L::Max(x_min, zero));
-    L::Store(staged[kXMax], L::Min(x_max, last_x));
-    L::Store(staged[kYMin], L::Max(y_min, zero));
-    L::Store(staged[kYMax], L::Min(y_max, last_y));
+    F fields[kFieldCount];
+    fields[kMeanX] = mean_x;
+    fields[kMeanY] = mean_y;
+    fields[kConicA] = L::Mul(L::Mul(neg_half, cov_c), inv_det);
+    fields[kConicB] = L::Mul(cov_b, inv_det);
+    fields[kConicC] = L::Mul(L::Mul(neg_half, cov_a), inv_det);
+    fields[kOpacity] = opacity;
+    fields[kMinPower] = L::Sub(L::Sub(zero, log_255_opacity), L::Set(kSkipMargin));
+    fields[kDepth] = vz;
+    fields[kXMin] = L::Max(x_min, zero);
+    fields[kXMax] = L::Min(x_max, last_x);
+    fields[kYMin] = L::Max(y_min, zero);
+    fields[kYMax] = L::Min(y_max, last_y);
+    fields[kUnused] = zero;
 
     // Colour from the view direction (mean - camera centre), normalised.
     const F dx = L::Sub(px, L::Set(cam.centre[0]));
@@ -199,31 +268,11 @@ size_t Project(const PreparedScene& scene,
       for (int k = 1; k < coefficients; ++k) {
         sum = L::Fma(basis[k], L::Load(scene.sh(k, c) + i), sum);
       }
-      L::Store(staged[kRed + c], L::Max(L::Add(sum, half), zero));
+      fields[kRed + c] = L::Max(L::Add(sum, half), zero);
     }
-
-    std::uint32_t bits = L::Bits(visible);
-    while (bits != 0) {
-      const int lane = __builtin_ctz(bits);
-      bits &= bits - 1;
-      ProjectedGaussian& g = out[written++];
-      g.mean_x = staged[kMeanX][lane];
-      g.mean_y = staged[kMeanY][lane];
-      g.conic_a = staged[kConicA][lane];
-      g.conic_b = staged[kConicB][lane];
-      g.conic_c = staged[kConicC][lane];
-      g.opacity = staged[kOpacity][lane];
-      g.min_power = staged[kMinPower][lane];
-      g.color[0] = staged[kRed][lane];
-      g.color[1] = staged[kGreen][lane];
-      g.color[2] = staged[kBlue][lane];
-      g.depth = staged[kDepth][lane];
-      g.x_min = static_cast<std::int32_t>(staged[kXMin][lane]);
-      g.x_max = static_cast<std::int32_t>(staged[kXMax][lane]);
-      g.y_min = static_cast<std::int32_t>(staged[kYMin][lane]);
-      g.y_max = static_cast<std::int32_t>(staged[kYMax][lane]);
-      g.unused = 0.0f;
-    }
+    const std::uint32_t bits = L::Bits(visible);
+    EmitRecords<L>(fields, bits, out + written);
+    written += static_cast<size_t>(__builtin_popcount(bits));
   }
   return written;
 }

@@ -16,6 +16,7 @@
 namespace posecompass {
 
 using render_internal::BlendFn;
+using render_internal::ForEach;
 using render_internal::FrameCamera;
 using render_internal::ProjectedGaussian;
 using render_internal::ProjectFn;
@@ -82,6 +83,9 @@ void RenderOptions::Check() const {
 
 namespace {
 
+// Tile arithmetic uses 16-bit tile indices and fast small divisions.
+constexpr int kMaxImageSide = 32768;
+
 double MillisecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
       .count();
@@ -104,20 +108,19 @@ size_t CapacityBytes(const std::vector<T>& v) {
 struct FrameWorkspace {
   std::vector<ProjectedGaussian> projected;  // [padded], chunk c's visible at c * kProjectChunk
   std::vector<std::uint32_t> chunk_counts;   // [chunks]
-  std::vector<std::uint32_t> keys, values, keys_temp, values_temp;  // [visible]
-  std::vector<ProjectedGaussian> sorted;     // [visible], front to back
-  std::vector<size_t> tile_offsets;          // [tiles + 1]
-  std::vector<std::uint32_t> tile_entries;   // [entries]
+  std::vector<render_internal::TileRange> tile_ranges;  // [padded], beside `projected`
+  std::vector<std::uint32_t> depth_keys;     // [padded], depth bits beside `projected`
+  render_internal::TileBins bins;
   std::vector<std::uint64_t> tile_blends;    // [tiles]
   tbb::enumerable_thread_specific<TileScratch> scratch;
+  tbb::enumerable_thread_specific<render_internal::SortScratch> sort_scratch;
 
   size_t Bytes() const {
-    size_t bytes = CapacityBytes(projected) + CapacityBytes(chunk_counts) + CapacityBytes(keys) +
-                   CapacityBytes(values) + CapacityBytes(keys_temp) +
-                   CapacityBytes(values_temp) + CapacityBytes(sorted) +
-                   CapacityBytes(tile_offsets) + CapacityBytes(tile_entries) +
+    size_t bytes = CapacityBytes(projected) + CapacityBytes(chunk_counts) +
+                   CapacityBytes(tile_ranges) + CapacityBytes(depth_keys) + bins.Bytes() +
                    CapacityBytes(tile_blends);
     for (const TileScratch& s : scratch) bytes += s.Bytes();
+    for (const render_internal::SortScratch& s : sort_scratch) bytes += s.Bytes();
     return bytes;
   }
 };
@@ -125,19 +128,6 @@ struct FrameWorkspace {
 template <class T>
 void GrowTo(std::vector<T>* v, size_t n) {
   if (v->size() < n) v->resize(n);
-}
-
-// Runs body(i) for i in [0, n): in parallel (TBB, inside the caller's arena)
-// or in order.
-template <class Body>
-void ForEach(size_t n, bool parallel, const Body& body) {
-  if (!parallel || n <= 1) {
-    for (size_t i = 0; i < n; ++i) body(i);
-    return;
-  }
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i != r.end(); ++i) body(i);
-  });
 }
 
 struct Kernels {
@@ -154,6 +144,11 @@ void RenderFrame(const PreparedScene& scene,
                  FrameWorkspace& ws,
                  RenderResult* result) {
   camera.Check("render camera");
+  PC_CHECK_INPUT(camera.width <= kMaxImageSide && camera.height <= kMaxImageSide,
+                 "render camera: image size {}x{} exceeds {} pixels a side",
+                 camera.width,
+                 camera.height,
+                 kMaxImageSide);
   const auto start = std::chrono::steady_clock::now();
   const FrameCamera frame = render_internal::MakeFrameCamera(world_from_cam, camera,
                                                              options.near_plane);
@@ -162,16 +157,26 @@ void RenderFrame(const PreparedScene& scene,
   stats.gaussians = scene.size();
 
   // 1. Projection, chunk by chunk; chunk c's visible Gaussians land at
-  // c * kProjectChunk in index order.
+  // c * kProjectChunk in index order, with their tile ranges beside them.
+  const TileGrid grid = render_internal::MakeTileGrid(camera.width, camera.height,
+                                                      options.tile_width, options.tile_height);
   const size_t padded = scene.padded_size();
-  const size_t chunks = (padded + render_internal::kProjectChunk - 1) / render_internal::kProjectChunk;
+  const size_t chunk = render_internal::kProjectChunk;
+  const size_t chunks = (padded + chunk - 1) / chunk;
   GrowTo(&ws.projected, padded);
+  GrowTo(&ws.tile_ranges, padded);
+  GrowTo(&ws.depth_keys, padded);
   GrowTo(&ws.chunk_counts, chunks);
   ForEach(chunks, parallel, [&](size_t c) {
-    const size_t begin = c * render_internal::kProjectChunk;
-    const size_t end = std::min(padded, begin + render_internal::kProjectChunk);
-    ws.chunk_counts[c] = static_cast<std::uint32_t>(
-        kernels.project(scene, frame, begin, end, ws.projected.data() + begin));
+    const size_t begin = c * chunk;
+    const size_t end = std::min(padded, begin + chunk);
+    const size_t count = kernels.project(scene, frame, begin, end, ws.projected.data() + begin);
+    render_internal::ComputeTileRanges(grid, ws.projected.data() + begin, count,
+                                       ws.tile_ranges.data() + begin);
+    for (size_t j = 0; j < count; ++j) {
+      std::memcpy(&ws.depth_keys[begin + j], &ws.projected[begin + j].depth, sizeof(float));
+    }
+    ws.chunk_counts[c] = static_cast<std::uint32_t>(count);
   });
   size_t visible = 0;
   for (size_t c = 0; c < chunks; ++c) visible += ws.chunk_counts[c];
@@ -179,34 +184,17 @@ void RenderFrame(const PreparedScene& scene,
   const auto projected_at = std::chrono::steady_clock::now();
   stats.preprocess_ms = MillisecondsSince(start);
 
-  // 2. Front-to-back order: radix sort of the depth bits (positive floats sort
-  // as unsigned integers); the input is in index order and the sort is stable,
-  // so ties go by index.
-  GrowTo(&ws.keys, visible);
-  GrowTo(&ws.values, visible);
-  GrowTo(&ws.keys_temp, visible);
-  GrowTo(&ws.values_temp, visible);
-  size_t n = 0;
-  for (size_t c = 0; c < chunks; ++c) {
-    const size_t base = c * render_internal::kProjectChunk;
-    for (size_t j = 0; j < ws.chunk_counts[c]; ++j) {
-      std::memcpy(&ws.keys[n], &ws.projected[base + j].depth, sizeof(std::uint32_t));
-      ws.values[n] = static_cast<std::uint32_t>(base + j);
-      ++n;
-    }
-  }
-  const render_internal::SortedView order = render_internal::RadixSortPairs(
-      ws.keys.data(), ws.values.data(), ws.keys_temp.data(), ws.values_temp.data(), visible);
-  GrowTo(&ws.sorted, visible);
-  constexpr size_t kGatherBlock = 4096;
-  ForEach((visible + kGatherBlock - 1) / kGatherBlock, parallel, [&](size_t b) {
-    const size_t end = std::min(visible, (b + 1) * kGatherBlock);
-    for (size_t i = b * kGatherBlock; i < end; ++i) ws.sorted[i] = ws.projected[order.values[i]];
+  // 2. Tile lists by counting, in index order, then each list sorted front
+  // to back (depth bits, ties by index).
+  stats.tile_entries =
+      render_internal::BinTiles(grid, ws.tile_ranges.data(), ws.depth_keys.data(),
+                                ws.chunk_counts.data(), chunks, chunk, parallel, &ws.bins);
+  const size_t tiles = static_cast<size_t>(grid.tiles());
+  ForEach(tiles, parallel, [&](size_t t) {
+    const size_t begin = ws.bins.offsets[t];
+    render_internal::SortTile(ws.bins.keys.data() + begin, ws.bins.indices.data() + begin,
+                              ws.bins.offsets[t + 1] - begin, ws.sort_scratch.local());
   });
-  const TileGrid grid = render_internal::MakeTileGrid(camera.width, camera.height,
-                                                      options.tile_width, options.tile_height);
-  stats.tile_entries = render_internal::BuildTileLists(grid, ws.sorted.data(), visible,
-                                                       &ws.tile_offsets, &ws.tile_entries);
   const auto sorted_at = std::chrono::steady_clock::now();
   stats.sort_ms = MillisecondsSince(projected_at);
 
@@ -214,14 +202,14 @@ void RenderFrame(const PreparedScene& scene,
   EnsureImage(&result->rgb, camera.width, camera.height, 3);
   EnsureImage(&result->alpha, camera.width, camera.height, 1);
   EnsureImage(&result->depth, camera.width, camera.height, 1);
-  const size_t tiles = static_cast<size_t>(grid.tiles());
   GrowTo(&ws.tile_blends, tiles);
   ForEach(tiles, parallel, [&](size_t t) {
-    const size_t begin = ws.tile_offsets[t];
-    ws.tile_blends[t] = kernels.blend(grid, static_cast<int>(t), ws.sorted.data(),
-                                      ws.tile_entries.data() + begin, ws.tile_offsets[t + 1] - begin,
-                                      options.background.data(), ws.scratch.local(), &result->rgb,
-                                      &result->alpha, &result->depth);
+    const size_t begin = ws.bins.offsets[t];
+    ws.tile_blends[t] = kernels.blend(grid, static_cast<int>(t), ws.projected.data(),
+                                      ws.bins.indices.data() + begin,
+                                      ws.bins.offsets[t + 1] - begin, options.background.data(),
+                                      ws.scratch.local(), &result->rgb, &result->alpha,
+                                      &result->depth);
   });
   for (size_t t = 0; t < tiles; ++t) stats.blends += ws.tile_blends[t];
   stats.blend_ms = MillisecondsSince(sorted_at);

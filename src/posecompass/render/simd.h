@@ -22,14 +22,28 @@ namespace posecompass::simd {
 // One float lane in plain C++: the portable reference for the vector kernels.
 struct ScalarLanes {
   static constexpr int kWidth = 1;
+  // The lanes as a block of pixels: lane = y * kBlockWidth + x.
+  static constexpr int kBlockWidth = 1;
+  static constexpr int kBlockHeight = 1;
   using F = float;
   using M = bool;
 
+  using I = std::int32_t;
+
   static F Set(float v) { return v; }
   static F Load(const float* p) { return *p; }
+  static I SetI(std::int32_t v) { return v; }
+  static I LoadI(const std::int32_t* p) { return *p; }
+  static void StoreI(std::int32_t* p, I v) { *p = v; }
+  static I IotaI() { return 0; }
+  // lo <= v <= hi.
+  static M InRange(I v, std::int32_t lo, std::int32_t hi) { return v >= lo && v <= hi; }
   static void Store(float* p, F v) { *p = v; }
   // 0, 1, ..., kWidth - 1.
   static F Iota() { return 0.0f; }
+  // Column and row of each lane within its pixel block.
+  static F LaneX() { return 0.0f; }
+  static F LaneY() { return 0.0f; }
 
   static F Add(F a, F b) { return a + b; }
   static F Sub(F a, F b) { return a - b; }
@@ -76,13 +90,33 @@ struct ScalarLanes {
 // Eight lanes in a 256-bit register; masks are all-ones / all-zeros lanes.
 struct Avx2Lanes {
   static constexpr int kWidth = 8;
+  static constexpr int kBlockWidth = 4;
+  static constexpr int kBlockHeight = 2;
   using F = __m256;
   using M = __m256;
 
+  using I = __m256i;
+
   static F Set(float v) { return _mm256_set1_ps(v); }
   static F Load(const float* p) { return _mm256_loadu_ps(p); }
+  static I SetI(std::int32_t v) { return _mm256_set1_epi32(v); }
+  static I LoadI(const std::int32_t* p) {
+    return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  }
+  static void StoreI(std::int32_t* p, I v) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v);
+  }
+  static I IotaI() { return _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7); }
+  // lo <= v <= hi (lo > INT_MIN, hi < INT_MAX).
+  static M InRange(I v, std::int32_t lo, std::int32_t hi) {
+    const __m256i above = _mm256_cmpgt_epi32(v, _mm256_set1_epi32(lo - 1));
+    const __m256i below = _mm256_cmpgt_epi32(_mm256_set1_epi32(hi + 1), v);
+    return _mm256_castsi256_ps(_mm256_and_si256(above, below));
+  }
   static void Store(float* p, F v) { _mm256_storeu_ps(p, v); }
   static F Iota() { return _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7); }
+  static F LaneX() { return _mm256_setr_ps(0, 1, 2, 3, 0, 1, 2, 3); }
+  static F LaneY() { return _mm256_setr_ps(0, 0, 0, 0, 1, 1, 1, 1); }
 
   static F Add(F a, F b) { return _mm256_add_ps(a, b); }
   static F Sub(F a, F b) { return _mm256_sub_ps(a, b); }
@@ -124,15 +158,31 @@ struct Avx2Lanes {
 // Sixteen lanes in a 512-bit register; masks are k-registers.
 struct Avx512Lanes {
   static constexpr int kWidth = 16;
+  static constexpr int kBlockWidth = 4;
+  static constexpr int kBlockHeight = 4;
   using F = __m512;
   using M = __mmask16;
 
+  using I = __m512i;
+
   static F Set(float v) { return _mm512_set1_ps(v); }
   static F Load(const float* p) { return _mm512_loadu_ps(p); }
+  static I SetI(std::int32_t v) { return _mm512_set1_epi32(v); }
+  static I LoadI(const std::int32_t* p) { return _mm512_loadu_si512(p); }
+  static void StoreI(std::int32_t* p, I v) { _mm512_storeu_si512(p, v); }
+  static I IotaI() {
+    return _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  }
+  static M InRange(I v, std::int32_t lo, std::int32_t hi) {
+    return _mm512_mask_cmple_epi32_mask(_mm512_cmpge_epi32_mask(v, _mm512_set1_epi32(lo)), v,
+                                        _mm512_set1_epi32(hi));
+  }
   static void Store(float* p, F v) { _mm512_storeu_ps(p, v); }
   static F Iota() {
     return _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   }
+  static F LaneX() { return _mm512_setr_ps(0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3); }
+  static F LaneY() { return _mm512_setr_ps(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3); }
 
   static F Add(F a, F b) { return _mm512_add_ps(a, b); }
   static F Sub(F a, F b) { return _mm512_sub_ps(a, b); }
