@@ -2,8 +2,6 @@
 // recomputing the quantile columns and V over the whole pool.
 #include <spdlog/spdlog.h>
 
-#include <algorithm>
-#include <numeric>
 #include <unordered_set>
 
 #include "posecompass/cli/cli_common.h"
