@@ -1,0 +1,17 @@
+pc_add_module(pipeline
+  SOURCES content_hash.cc stage_runner.cc
+  DEPS posecompass_util nlohmann_json::nlohmann_json spdlog::spdlog)
+
+if(POSECOMPASS_BUILD_TESTS)
+  add_executable(stage_runner_tool stage_runner_tool.cc)
+  target_compile_options(stage_runner_tool PRIVATE ${POSECOMPASS_WARNINGS})
+  target_link_libraries(stage_runner_tool PRIVATE posecompass_pipeline)
+endif()
+pc_add_test(pipeline_test
+  SOURCES content_hash_test.cc stage_runner_test.cc
+  DEPS posecompass_pipeline)
+if(TARGET pipeline_test)
+  add_dependencies(pipeline_test stage_runner_tool)
+  target_compile_definitions(pipeline_test PRIVATE
+      POSECOMPASS_STAGE_RUNNER_TOOL="$<TARGET_FILE:stage_runner_tool>")
+endif()
