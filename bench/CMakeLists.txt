@@ -24,3 +24,6 @@ if(TARGET posecompass_observability)
   pc_add_bench(observability_bench SOURCES observability_bench.cc
     DEPS posecompass_observability posecompass_candidates posecompass_scene posecompass_io)
 endif()
+if(TARGET posecompass_regressor)
+  pc_add_bench(regressor_bench SOURCES regressor_bench.cc DEPS posecompass_regressor)
+endif()
