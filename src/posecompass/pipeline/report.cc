@@ -1,0 +1,200 @@
+// Loading a work folder for the report, and results.json.
+#include "posecompass/pipeline/report.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "posecompass/io/pose_table.h"
+#include "posecompass/pipeline/stage_runner.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+Json ParseJsonFile(const fs::path& path) {
+  try {
+    return Json::parse(ReadTextFile(path));
+  } catch (const Json::exception& error) {
+    ThrowInputError("{}: not valid JSON: {}", path.string(), error.what());
+  }
+}
+
+// Mean of a criterion over a table's rows, or null when it is absent.
+Json MeanOf(const ScoreTable& table, Criterion criterion) {
+  const auto& column = table.raw[static_cast<size_t>(criterion)];
+  double sum = 0.0;
+  size_t count = 0;
+  for (const auto& value : column) {
+    if (!value) return Json();
+    sum += *value;
+    ++count;
+  }
+  return count == 0 ? Json() : Json(sum / static_cast<double>(count));
+}
+
+constexpr const char* kCriterionNames[kCriteria] = {"f_diff", "f_nov", "f_gs"};
+
+}  // namespace
+
+Histogram MakeHistogram(const std::vector<double>& values, int bins) {
+  Histogram histogram;
+  histogram.counts.assign(static_cast<size_t>(bins), 0);
+  if (values.empty()) return histogram;
+  const auto [low, high] = std::minmax_element(values.begin(), values.end());
+  histogram.min = *low;
+  histogram.max = *high;
+  const double width = (histogram.max - histogram.min) / bins;
+  for (const double value : values) {
+    int bin = width > 0.0 ? static_cast<int>((value - histogram.min) / width) : 0;
+    bin = std::clamp(bin, 0, bins - 1);
+    ++histogram.counts[static_cast<size_t>(bin)];
+  }
+  return histogram;
+}
+
+std::vector<double> CriterionValues(const ScoreTable& table, Criterion criterion) {
+  std::vector<double> values;
+  for (const auto& value : table.raw[static_cast<size_t>(criterion)]) {
+    if (!value) return {};
+    values.push_back(*value);
+  }
+  return values;
+}
+
+std::string Base64(std::string_view bytes) {
+  static constexpr char kAlphabet[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 2 < bytes.size(); i += 3) {
+    const uint32_t word = static_cast<uint32_t>(static_cast<unsigned char>(bytes[i])) << 16 |
+                          static_cast<uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8 |
+                          static_cast<unsigned char>(bytes[i + 2]);
+    for (int shift = 18; shift >= 0; shift -= 6) out += kAlphabet[(word >> shift) & 63];
+  }
+  const size_t rest = bytes.size() - i;
+  if (rest > 0) {
+    uint32_t word = static_cast<uint32_t>(static_cast<unsigned char>(bytes[i])) << 16;
+    if (rest == 2) word |= static_cast<uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8;
+    out += kAlphabet[(word >> 18) & 63];
+    out += kAlphabet[(word >> 12) & 63];
+    out += rest == 2 ? kAlphabet[(word >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+std::string EscapeHtml(std::string_view text) {
+  std::string out;
+  for (const char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+ReportData LoadReportData(const fs::path& work) {
+  ReportData data;
+  if (fs::exists(work / "train.csv")) data.train = ReadPoseTable(work / "train.csv").poses;
+  if (fs::exists(work / "test.csv")) data.test = ReadPoseTable(work / "test.csv").poses;
+  if (fs::exists(work / "scores.csv")) {
+    data.scores = ReadScoreTable(work / "scores.csv");
+  } else if (fs::exists(work / "candidates.csv")) {
+    const PoseTable candidates = ReadPoseTable(work / "candidates.csv");
+    data.scores.names = candidates.names;
+    data.scores.poses = candidates.poses;
+  }
+  if (fs::is_directory(work / "selected")) {
+    for (const auto& entry : fs::directory_iterator(work / "selected")) {
+      if (entry.path().extension() != ".csv") continue;
+      data.selected[entry.path().stem().string()] = ReadScoreTable(entry.path());
+    }
+  }
+  if (fs::exists(work / "views" / "views.json")) {
+    data.views = ParseJsonFile(work / "views" / "views.json");
+    for (const auto& view : data.views) {
+      for (const auto& [kind, file] : view["images"].items()) {
+        const std::string name = file.get<std::string>();
+        data.images[name] = ReadTextFile(work / "views" / name);
+      }
+    }
+  }
+  if (fs::exists(work / "eval.json")) data.eval = ParseJsonFile(work / "eval.json");
+  if (fs::is_directory(work / "renders")) {
+    for (const auto& entry : fs::directory_iterator(work / "renders")) {
+      const fs::path info = entry.path() / "render.json";
+      if (fs::exists(info)) data.renders[entry.path().filename().string()] = ParseJsonFile(info);
+    }
+  }
+  const Json manifest = ReadManifest(work);
+  if (manifest.contains("stages")) {
+    for (const auto& [name, entry] : manifest["stages"].items()) {
+      if (entry.is_object() && entry.value("done", false)) {
+        data.stage_seconds.emplace_back(name, entry.value("seconds", 0.0));
+      }
+    }
+  }
+  return data;
+}
+
+Json ResultsJson(const ReportData& data) {
+  Json results;
+  results["training_frames"] = data.train.size();
+  results["test_frames"] = data.test.size();
+  results["candidates"] = data.scores.size();
+  Json stages = Json::array();
+  double total = 0.0;
+  for (const auto& [name, seconds] : data.stage_seconds) {
+    stages.push_back({{"stage", name}, {"seconds", seconds}});
+    total += seconds;
+  }
+  results["stages"] = stages;
+  results["total_seconds"] = total;
+  Json criteria = Json::object();
+  for (int c = 0; c < kCriteria; ++c) {
+    criteria[kCriterionNames[c]] = {{"mean_all", MeanOf(data.scores, static_cast<Criterion>(c))}};
+  }
+  for (int c = 0; c < kCriteria; ++c) {
+    const std::vector<double> values = CriterionValues(data.scores, static_cast<Criterion>(c));
+    if (values.empty()) continue;
+    const Histogram histogram = MakeHistogram(values, kHistogramBins);
+    criteria[kCriterionNames[c]]["histogram"] = {
+        {"min", histogram.min}, {"max", histogram.max}, {"counts", histogram.counts}};
+  }
+  results["criteria"] = criteria;
+  Json strategies = Json::object();
+  for (const auto& [name, table] : data.selected) {
+    Json entry = {{"k", table.size()}};
+    for (int c = 0; c < kCriteria; ++c) {
+      entry[std::string("mean_") + kCriterionNames[c]] = MeanOf(table, static_cast<Criterion>(c));
+    }
+    const auto render = data.renders.find(name);
+    entry["render_seconds"] = render != data.renders.end() ? Json(render->second.value("seconds", 0.0))
+                                                           : Json();
+    strategies[name] = entry;
+  }
+  results["strategies"] = strategies;
+  results["eval"] = data.eval.is_null() ? Json::object() : data.eval;
+  Json views = Json::array();
+  for (const auto& view : data.views) {
+    views.push_back({{"kind", view["kind"]},
+                     {"name", view["name"]},
+                     {"value", view["value"]},
+                     {"f_gs", view["f_gs"]}});
+  }
+  results["views"] = views;
+  return results;
+}
+
+}  // namespace posecompass

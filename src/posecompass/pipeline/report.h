@@ -1,0 +1,57 @@
+// The run report (DESIGN §8): report.html, one self-contained file (inline
+// SVG plots, PNGs as base64 data URIs, no script), and results.json with every
+// number it shows. Both are built from the files of a work folder.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "posecompass/geometry/pose.h"
+#include "posecompass/ranking/score_table.h"
+
+namespace posecompass {
+
+struct ReportData {
+  std::vector<Pose> train;                     // training poses
+  std::vector<Pose> test;                      // test poses (when eval ran)
+  ScoreTable scores;                           // every candidate (f_ columns empty before score)
+  std::map<std::string, ScoreTable> selected;  // strategy -> its selection, by rank
+  nlohmann::ordered_json views;                // views.json: best and worst ranked candidates
+  std::map<std::string, std::string> images;   // views/ file name -> PNG bytes
+  nlohmann::ordered_json eval;                 // label -> EvalSummary::ToJson()
+  std::map<std::string, nlohmann::ordered_json> renders;  // strategy -> render.json
+  std::vector<std::pair<std::string, double>> stage_seconds;  // from manifest.json, run order
+};
+
+// Counts of values in `bins` equal bins over [min, max] (the top bin is closed).
+struct Histogram {
+  double min = 0.0;
+  double max = 0.0;
+  std::vector<size_t> counts;  // [bins]
+};
+Histogram MakeHistogram(const std::vector<double>& values, int bins);
+// The values of a criterion column present in every row (empty when it is absent).
+std::vector<double> CriterionValues(const ScoreTable& table, Criterion criterion);
+inline constexpr int kHistogramBins = 30;
+
+// Reads whatever the work folder holds (missing parts stay empty).
+ReportData LoadReportData(const std::filesystem::path& work);
+
+// The HTML page.
+std::string RenderReportHtml(const ReportData& data);
+
+// Every number of the report: stage times, counts, per-strategy selection
+// statistics and render times, the evaluation results, histograms, the views.
+nlohmann::ordered_json ResultsJson(const ReportData& data);
+
+// Standard base64 (RFC 4648, with padding).
+std::string Base64(std::string_view bytes);
+
+// Text made safe for HTML element content and attribute values.
+std::string EscapeHtml(std::string_view text);
+
+}  // namespace posecompass

@@ -1,0 +1,124 @@
+#include "posecompass/pipeline/run_config.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "posecompass/pipeline/report.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+TEST(RunConfigTest, ParsesEveryFieldAndKeepsDefaults) {
+  const Json config = {{"train", "/data/train"},
+                       {"predictions", "/data/pred.csv"},
+                       {"splat", "/data/scene.ply"},
+                       {"seed", 7},
+                       {"candidates", {{"pool_size", 500}, {"max_translation", 0.1}}},
+                       {"score", {{"knn", 8}}},
+                       {"select", {{"k", 20}, {"strategies", {"random", "diff+gs", "diff+nov+gs"}}}},
+                       {"eval", {{"predictions", {{"posecompass", "/data/p.csv"}}}}}};
+  const RunConfig parsed = ParseRunConfig(config, "config.json");
+  EXPECT_EQ(parsed.train, "/data/train");
+  EXPECT_EQ(parsed.seed, 7u);
+  EXPECT_EQ(parsed.candidates.pool_size, 500);
+  EXPECT_EQ(parsed.score.knn, 8);
+  EXPECT_EQ(parsed.select.k, 20);
+  ASSERT_EQ(parsed.select.strategies.size(), 3u);
+  EXPECT_EQ(parsed.select.strategies[1], Strategy::kDiffGs);
+  EXPECT_EQ(parsed.select.strategies[2], Strategy::kPoseCompass);
+  EXPECT_EQ(parsed.eval.predictions.at("posecompass"), "/data/p.csv");
+  const CandidateOptions candidates = parsed.CandidateSettings();
+  EXPECT_DOUBLE_EQ(candidates.max_translation, 0.1);
+  EXPECT_DOUBLE_EQ(candidates.max_rotation_deg, 10.0);  // the indoor preset
+  EXPECT_EQ(candidates.seed, 7u);
+  EXPECT_DOUBLE_EQ(parsed.select.gamma, 2.0);
+}
+
+void ExpectError(const Json& config, const std::string& expected) {
+  try {
+    ParseRunConfig(config, "config.json");
+    FAIL() << "accepted " << config.dump();
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find(expected), std::string::npos) << error.what();
+  }
+}
+
+TEST(RunConfigTest, RejectsBadFieldsNamingThem) {
+  ExpectError({{"train", "t"}, {"candidates", {{"pool_sise", 5}}}}, "candidates.pool_sise");
+  ExpectError({{"train", "t"}, {"score", {{"knn", "eight"}}}}, "score.knn");
+  ExpectError({{"train", "t"}, {"score", {{"knn", 2.5}}}}, "score.knn");
+  ExpectError({{"train", "t"}, {"select", {{"strategies", {"best"}}}}}, "unknown strategy 'best'");
+  ExpectError({{"train", "t"}, {"select", {{"strategies", {"diff"}}}}}, "needs f_diff");
+  ExpectError({{"train", "t"}, {"select", {{"strategies", {"nov+gs"}}}}}, "needs f_gs");
+  ExpectError({{"train", "t"}, {"select", {{"strategies", {"nov", "nov"}}}}}, "twice");
+  ExpectError({{"train", "t"}, {"candidates", {{"preset", "space"}}}}, "candidates.preset");
+  ExpectError(Json::object(), "train");
+}
+
+TEST(RunConfigTest, EveryFieldHasAFlagThatSetsIt) {
+  Json config = {{"train", "t"}};
+  for (const ConfigField& field : RunConfigFields()) {
+    EXPECT_TRUE(std::string(field.flag).starts_with("--")) << field.key;
+    EXPECT_GT(std::string(field.help).size(), 5u) << field.key;
+  }
+  const auto find = [](const std::string& flag) {
+    for (const ConfigField& field : RunConfigFields()) {
+      if (flag == field.flag) return field;
+    }
+    throw std::runtime_error(flag);
+  };
+  SetConfigField(find("--pool-size"), "321", &config);
+  SetConfigField(find("--strategies"), "random,nov", &config);
+  SetConfigField(find("--gamma"), "0.5", &config);
+  SetConfigField(find("--report"), "false", &config);
+  SetConfigField(find("--eval-predictions"), "a=x.csv,b=y.csv", &config);
+  const RunConfig parsed = ParseRunConfig(config, "flags");
+  EXPECT_EQ(parsed.candidates.pool_size, 321);
+  EXPECT_EQ(parsed.select.strategies.back(), Strategy::kNov);
+  EXPECT_DOUBLE_EQ(parsed.select.gamma, 0.5);
+  EXPECT_FALSE(parsed.report);
+  EXPECT_EQ(parsed.eval.predictions.at("b"), fs::absolute("y.csv"));
+  EXPECT_THROW(SetConfigField(find("--pool-size"), "12x", &config), InputError);
+  EXPECT_THROW(SetConfigField(find("--eval-predictions"), "nolabel", &config), InputError);
+}
+
+TEST(RunConfigTest, FilePathsAreRelativeToTheConfigFolder) {
+  const fs::path dir = fs::temp_directory_path() / "pc_run_config_test";
+  fs::remove_all(dir);
+  CreateDirectories(dir / "sub");
+  WriteFileAtomic(dir / "sub" / "run.json", R"({"train": "data/train", "work": "out"})");
+  const RunConfig parsed = ParseRunConfig(ReadRunConfigJson(dir / "sub" / "run.json"), "run.json");
+  EXPECT_EQ(parsed.train, (dir / "sub" / "data" / "train").lexically_normal());
+  EXPECT_EQ(parsed.work, (dir / "sub" / "out").lexically_normal());
+  WriteFileAtomic(dir / "bad.json", "{\"train\": ");
+  EXPECT_THROW(ReadRunConfigJson(dir / "bad.json"), InputError);
+  fs::remove_all(dir);
+}
+
+TEST(ReportHelpersTest, Base64AndEscaping) {
+  EXPECT_EQ(Base64(""), "");
+  EXPECT_EQ(Base64("f"), "Zg==");
+  EXPECT_EQ(Base64("fo"), "Zm8=");
+  EXPECT_EQ(Base64("foo"), "Zm9v");
+  EXPECT_EQ(Base64("foobar"), "Zm9vYmFy");
+  EXPECT_EQ(Base64(std::string("\xff\x00\x10", 3)), "/wAQ");
+  EXPECT_EQ(EscapeHtml("a<b & \"c\""), "a&lt;b &amp; &quot;c&quot;");
+}
+
+TEST(ReportHelpersTest, HistogramCountsEveryValue) {
+  const Histogram histogram = MakeHistogram({0.0, 0.1, 0.5, 1.0, 1.0}, 4);
+  ASSERT_EQ(histogram.counts.size(), 4u);
+  EXPECT_EQ(histogram.counts[0], 2u);
+  EXPECT_EQ(histogram.counts[2], 1u);
+  EXPECT_EQ(histogram.counts[3], 2u);  // the top bin is closed
+  EXPECT_DOUBLE_EQ(histogram.max, 1.0);
+}
+
+}  // namespace
+}  // namespace posecompass

@@ -1,0 +1,444 @@
+#include "posecompass/pipeline/run_pipeline.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <unordered_map>
+
+#include "posecompass/eval/evaluation.h"
+#include "posecompass/image/image_io.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/observability/observability.h"
+#include "posecompass/pipeline/report.h"
+#include "posecompass/ranking/ranking.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/render/renderer.h"
+#include "posecompass/scene/scene_io.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+namespace wf = work_files;
+
+bool Evaluates(const RunConfig& config, const RunHooks& hooks) {
+  return !config.eval.predictions.empty() || !hooks.extra_predictions.empty();
+}
+
+bool Renders(const RunConfig& config) { return !config.splat.empty() && config.render.enabled; }
+
+Json OptionalJson(const std::optional<double>& value) { return value ? Json(*value) : Json(); }
+
+PoseTable FramesTable(const Dataset& dataset) {
+  PoseTable table;
+  for (const Frame& frame : dataset.frames) table.Add(frame.name, frame.world_from_cam);
+  return table;
+}
+
+Stage DatasetStage(const RunConfig& config, bool evaluates) {
+  Stage stage;
+  stage.name = "dataset";
+  stage.always_run = true;  // reading poses is cheap; later stages hash what it writes
+  stage.settings = {{"train", config.train.string()}, {"train_format", config.train_format}};
+  stage.outputs = {wf::kTrain};
+  if (evaluates) stage.outputs.push_back(wf::kTest);
+  if (!config.splat.empty()) stage.outputs.push_back(wf::kCamera);
+  stage.run = [config, evaluates](const StageContext& context) {
+    DatasetOptions train_options;
+    train_options.format = ParseDatasetFormat(config.train_format);
+    const Dataset train = ReadDataset(config.train, train_options);
+    PC_CHECK_INPUT(!train.frames.empty(), "{}: the training split has no frames",
+                   config.train.string());
+    WritePoseTable(context.Output(wf::kTrain), FramesTable(train));
+    spdlog::info("dataset: {} training frames from {}", train.frames.size(), config.train.string());
+    if (evaluates) {
+      DatasetOptions test_options;
+      test_options.split = Split::kTest;
+      const bool own = !config.test.empty();
+      test_options.format = ParseDatasetFormat(own ? config.test_format : config.train_format);
+      const Dataset test = ReadDataset(own ? config.test : config.train, test_options);
+      WritePoseTable(context.Output(wf::kTest), FramesTable(test));
+      spdlog::info("dataset: {} test frames", test.frames.size());
+    }
+    if (!config.splat.empty()) {
+      const Intrinsics camera = ReadCamera(config.camera.empty() ? config.train : config.camera);
+      camera.Check("camera");
+      WriteCameraJson(context.Output(wf::kCamera), camera);
+    }
+  };
+  return stage;
+}
+
+Stage CandidatesStage(const RunConfig& config) {
+  const CandidateOptions options = config.CandidateSettings();
+  Stage stage;
+  stage.name = "candidates";
+  stage.settings = {{"pool_size", options.pool_size},
+                    {"per_pose", options.per_pose},
+                    {"max_translation", options.max_translation},
+                    {"max_rotation_deg", options.max_rotation_deg},
+                    {"box_margin", options.box_margin},
+                    {"seed", options.seed}};
+  stage.inputs = {config.work / wf::kTrain};
+  stage.outputs = {wf::kCandidates};
+  stage.run = [options](const StageContext& context) {
+    const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
+    const std::vector<Candidate> pool = GenerateCandidates(train.poses, options);
+    PoseTable table;
+    table.extra_columns = {"source"};
+    for (const Candidate& candidate : pool) {
+      table.Add(candidate.name, candidate.world_from_cam, {train.names[candidate.source]});
+    }
+    WritePoseTable(context.Output(wf::kCandidates), table);
+    spdlog::info("candidates: {} ({} per training pose)", pool.size(),
+                 options.PerPose(train.size()));
+  };
+  return stage;
+}
+
+// One prediction per training frame, matched by name.
+std::vector<std::optional<Pose>> MatchPredictions(const PoseTable& train, const fs::path& path,
+                                                  bool allow_missing) {
+  const PoseTable table = ReadPoseTable(path);
+  std::unordered_map<std::string, size_t> by_name;
+  for (size_t i = 0; i < table.size(); ++i) by_name.emplace(table.names[i], i);
+  std::vector<std::optional<Pose>> predictions(train.size());
+  size_t missing = 0;
+  for (size_t j = 0; j < train.size(); ++j) {
+    const auto found = by_name.find(train.names[j]);
+    if (found != by_name.end()) {
+      predictions[j] = table.poses[found->second];
+      continue;
+    }
+    PC_CHECK_INPUT(allow_missing,
+                   "{}: no prediction for training frame '{}' (set allow_missing_predictions to "
+                   "skip such frames)",
+                   path.string(), train.names[j]);
+    ++missing;
+  }
+  PC_CHECK_INPUT(missing < train.size(), "{}: no prediction matches a training frame name",
+                 path.string());
+  if (missing > 0) spdlog::warn("{}: {} training frames without a prediction", path.string(), missing);
+  return predictions;
+}
+
+ObservabilityOptions ObservabilitySettings(const RunConfig& config) {
+  ObservabilityOptions options;
+  options.scoring_width = config.score.scoring_width;
+  options.offset = config.score.gs_offset;
+  options.offset_deg = config.score.gs_offset_deg;
+  options.threads = config.score.threads;
+  return options;
+}
+
+Similarity SplatFromWorld(const RunConfig& config) {
+  return config.splat_from_world.empty() ? Similarity{} : ReadSimilarity(config.splat_from_world);
+}
+
+GaussianScene ReadSplat(const RunConfig& config) {
+  SceneReadOptions options;
+  options.drop_invalid = config.drop_invalid;
+  return ReadScene(config.splat, options);
+}
+
+// The splat, its alignment and the camera, when a splat is given.
+void AddSplatInputs(const RunConfig& config, Stage* stage) {
+  if (config.splat.empty()) return;
+  stage->inputs.push_back(config.splat);
+  if (!config.splat_from_world.empty()) stage->inputs.push_back(config.splat_from_world);
+  stage->inputs.push_back(config.work / wf::kCamera);
+}
+
+Stage ScoreStage(const RunConfig& config) {
+  Stage stage;
+  stage.name = "score";
+  stage.settings = {{"knn", config.score.knn},
+                    {"lambda", config.score.lambda},
+                    {"diff_bandwidth", OptionalJson(config.score.diff_bandwidth)},
+                    {"allow_missing_predictions", config.allow_missing_predictions},
+                    {"difficulty", !config.predictions.empty()},
+                    {"observability", !config.splat.empty()},
+                    {"drop_invalid", config.drop_invalid}};
+  if (!config.splat.empty()) {
+    stage.settings["scoring_width"] = config.score.scoring_width;
+    stage.settings["gs_offset"] = config.score.gs_offset;
+    stage.settings["gs_offset_deg"] = config.score.gs_offset_deg;
+  }
+  stage.inputs = {config.work / wf::kTrain, config.work / wf::kCandidates};
+  if (!config.predictions.empty()) stage.inputs.push_back(config.predictions);
+  AddSplatInputs(config, &stage);
+  stage.outputs = {wf::kScores};
+  stage.run = [config](const StageContext& context) {
+    const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
+    const PoseTable candidates = ReadPoseTable(context.Work(wf::kCandidates));
+    PoseScoreOptions options;
+    options.knn = static_cast<size_t>(config.score.knn);
+    options.lambda = config.score.lambda;
+    options.diff_bandwidth = config.score.diff_bandwidth;
+    options.allow_missing_predictions = config.allow_missing_predictions;
+    options.Check();
+    const auto predictions =
+        config.predictions.empty()
+            ? std::vector<std::optional<Pose>>{}
+            : MatchPredictions(train, config.predictions, config.allow_missing_predictions);
+    const PoseScores scores = ComputePoseScores(train.poses, predictions, candidates.poses, options);
+    ScoreTable table;
+    table.names = candidates.names;
+    table.poses = candidates.poses;
+    const int source = candidates.ExtraColumn("source");
+    for (const auto& extra : candidates.extras) {
+      table.sources.push_back(source >= 0 ? extra[static_cast<size_t>(source)] : "");
+    }
+    table.raw[kNovelty].assign(scores.f_nov.begin(), scores.f_nov.end());
+    table.raw[kDifficulty].assign(table.size(), std::nullopt);
+    for (size_t i = 0; i < scores.f_diff.size(); ++i) table.raw[kDifficulty][i] = scores.f_diff[i];
+    if (!config.splat.empty()) {
+      const ObservabilityOptions gs = ObservabilitySettings(config);
+      gs.Check();
+      const GaussianScene scene = ReadSplat(config);
+      const PreparedScene prepared(scene);
+      const ObservabilityScorer scorer(prepared, ReadCamera(context.Work(wf::kCamera)),
+                                       SplatFromWorld(config), gs);
+      const auto observability = scorer.ScoreAll(table.poses);
+      table.raw[kObservability].resize(table.size());
+      for (size_t i = 0; i < observability.size(); ++i) {
+        table.raw[kObservability][i] = observability[i].f_gs;
+      }
+    }
+    NormalizeScores(&table);
+    WriteScoreTable(context.Output(wf::kScores), table);
+    spdlog::info("score: {} candidates, sigma_t {:.4g} m", table.size(), scores.summary.sigma_t);
+  };
+  return stage;
+}
+
+size_t SelectionSize(const RunConfig& config, size_t training, size_t pool) {
+  const size_t k = config.select.k > 0 ? static_cast<size_t>(config.select.k) : training;
+  if (k > pool) spdlog::warn("select: k = {} is more than the {} candidates; taking all", k, pool);
+  return std::min(k, pool);
+}
+
+Stage SelectStage(const RunConfig& config) {
+  Stage stage;
+  stage.name = "select";
+  Json strategies = Json::array();
+  for (const Strategy strategy : config.select.strategies) strategies.push_back(StrategyName(strategy));
+  stage.settings = {{"k", config.select.k},           {"strategies", strategies},
+                    {"alpha", config.select.alpha},   {"beta", config.select.beta},
+                    {"gamma", config.select.gamma},   {"seed", config.seed}};
+  stage.inputs = {config.work / wf::kTrain, config.work / wf::kScores};
+  stage.outputs = {wf::kSelected};
+  stage.run = [config](const StageContext& context) {
+    const size_t training = ReadPoseTable(context.Work(wf::kTrain)).size();
+    ScoreTable table = ReadScoreTable(context.Work(wf::kScores));
+    const size_t k = SelectionSize(config, training, table.size());
+    for (const Strategy strategy : config.select.strategies) {
+      std::vector<size_t> rows;
+      ValueOptions value;
+      value.alpha = config.select.alpha;
+      value.beta = config.select.beta;
+      value.gamma = config.select.gamma;
+      if (strategy == Strategy::kRandom) {
+        NormalizeScores(&table, value);
+        rows = SelectRandom(table.size(), k, config.seed);
+      } else {
+        const StrategyCriteria criteria = CriteriaOf(strategy);
+        value.use_diff = criteria.diff;
+        value.use_nov = criteria.nov;
+        value.use_gs = criteria.gs;
+        NormalizeScores(&table, value);
+        rows = SelectTopK(table.value, k);
+      }
+      ScoreTable selected = table.Subset(rows);
+      for (size_t r = 0; r < selected.size(); ++r) selected.rank.push_back(static_cast<long long>(r));
+      const std::string name = fmt::format("{}/{}.csv", wf::kSelected, StrategyName(strategy));
+      WriteScoreTable(context.Output(name), selected);
+      spdlog::info("select: {} poses by {}", selected.size(), StrategyName(strategy));
+    }
+  };
+  return stage;
+}
+
+// Renders one selection into a render folder that io/dataset.h reads.
+void RenderSelection(const fs::path& folder, const ScoreTable& selected,
+                     const PreparedScene& scene, const Similarity& splat_from_world,
+                     const Intrinsics& camera, Renderer* renderer) {
+  const auto start = std::chrono::steady_clock::now();
+  CreateDirectories(folder / "images");
+  PoseTable table;
+  table.extra_columns = {"image"};
+  std::vector<Pose> poses;
+  for (size_t i = 0; i < selected.size(); ++i) {
+    table.Add(selected.names[i], selected.poses[i], {"images/" + selected.names[i] + ".png"});
+    poses.push_back(splat_from_world.TransformPose(selected.poses[i]));
+  }
+  renderer->RenderEach(scene, poses, camera, [&](size_t index, const RenderResult& frame) {
+    WritePng(folder / table.extras[index][0], frame.rgb);
+  });
+  WritePoseTable(folder / "poses.csv", table);
+  WriteCameraJson(folder / "camera.json", camera);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const Json info = {{"frames", poses.size()},
+                     {"width", camera.width},
+                     {"height", camera.height},
+                     {"seconds", seconds}};
+  WriteFileAtomic(folder / "render.json", info.dump(2) + "\n");
+}
+
+// The best and worst candidates by the full value, with their observability maps.
+void RenderViews(const fs::path& folder, const ScoreTable& scores, int count,
+                 const ObservabilityScorer& scorer) {
+  CreateDirectories(folder);
+  std::vector<size_t> best = SelectTopK(scores.value, static_cast<size_t>(count));
+  std::vector<double> negated = scores.value;
+  for (double& value : negated) value = -value;
+  std::vector<size_t> worst = SelectTopK(negated, static_cast<size_t>(count));
+  Json list = Json::array();
+  const auto dump = [&](size_t row, const std::string& kind, size_t place) {
+    ObservabilityViews views;
+    const ObservabilityScore score = scorer.Score(scores.poses[row], &views);
+    const std::string base = fmt::format("{}-{}", kind, place);
+    WritePng(folder / (base + "_I0.png"), views.center.rgb);
+    WritePng(folder / (base + "_w.png"), views.maps.weight);
+    WritePng(folder / (base + "_r.png"), views.maps.ratio);
+    Image gradient = views.maps.gradient;  // g_hat has mean 1: shown as g_hat / 4
+    for (float& value : gradient.data) value *= 0.25f;
+    WritePng(folder / (base + "_ghat.png"), gradient);
+    list.push_back({{"kind", kind},
+                    {"place", place},
+                    {"name", scores.names[row]},
+                    {"value", scores.value[row]},
+                    {"f_gs", score.f_gs},
+                    {"ssim", score.ssim},
+                    {"images",
+                     {{"render", base + "_I0.png"},
+                      {"w", base + "_w.png"},
+                      {"r", base + "_r.png"},
+                      {"g_hat", base + "_ghat.png"}}}});
+  };
+  for (size_t i = 0; i < best.size(); ++i) dump(best[i], "best", i);
+  for (size_t i = 0; i < worst.size(); ++i) dump(worst[i], "worst", i);
+  WriteFileAtomic(folder / "views.json", list.dump(2) + "\n");
+}
+
+Stage RenderStage(const RunConfig& config) {
+  Stage stage;
+  stage.name = "render";
+  stage.settings = {{"width", config.render.width},
+                    {"views", config.render.views},
+                    {"drop_invalid", config.drop_invalid},
+                    {"scoring_width", config.score.scoring_width},
+                    {"gs_offset", config.score.gs_offset},
+                    {"gs_offset_deg", config.score.gs_offset_deg}};
+  stage.inputs = {config.work / wf::kSelected, config.work / wf::kScores};
+  AddSplatInputs(config, &stage);
+  stage.outputs = {wf::kRenders, wf::kViews};
+  stage.run = [config](const StageContext& context) {
+    const GaussianScene scene = ReadSplat(config);
+    const PreparedScene prepared(scene);
+    const Similarity splat_from_world = SplatFromWorld(config);
+    Intrinsics camera = ReadCamera(context.Work(wf::kCamera));
+    if (config.render.width > 0) camera = camera.ScaledToWidth(config.render.width);
+    RenderOptions options;
+    options.threads = config.render.threads;
+    Renderer renderer(options);
+    CreateDirectories(context.Output(wf::kRenders));
+    for (const Strategy strategy : config.select.strategies) {
+      const std::string name(StrategyName(strategy));
+      const ScoreTable selected =
+          ReadScoreTable(context.Work(fmt::format("{}/{}.csv", wf::kSelected, name)));
+      RenderSelection(context.Output(fmt::format("{}/{}", wf::kRenders, name)), selected, prepared,
+                      splat_from_world, camera, &renderer);
+      spdlog::info("render: {} images of {}x{} for {}", selected.size(), camera.width,
+                   camera.height, name);
+    }
+    ObservabilityOptions gs = ObservabilitySettings(config);
+    gs.threads = config.render.threads;
+    const ObservabilityScorer scorer(prepared, ReadCamera(context.Work(wf::kCamera)),
+                                     splat_from_world, gs);
+    RenderViews(context.Output(wf::kViews), ReadScoreTable(context.Work(wf::kScores)),
+                config.render.views, scorer);
+  };
+  return stage;
+}
+
+Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
+  std::map<std::string, fs::path> predictions = config.eval.predictions;
+  for (const auto& [label, relative] : hooks.extra_predictions) {
+    PC_CHECK_INPUT(predictions.count(label) == 0, "eval.predictions: label '{}' given twice", label);
+    predictions[label] = config.work / relative;
+  }
+  Stage stage;
+  stage.name = "eval";
+  Json labels = Json::array();
+  for (const auto& [label, path] : predictions) labels.push_back(label);
+  stage.settings = {{"labels", labels},
+                    {"allow_missing_predictions", config.eval.allow_missing_predictions}};
+  stage.inputs = {config.work / wf::kTest};
+  for (const auto& [label, path] : predictions) stage.inputs.push_back(path);
+  stage.outputs = {wf::kEval};
+  stage.run = [config, predictions](const StageContext& context) {
+    const Dataset test = ReadDataset(context.Work(wf::kTest));
+    EvalOptions options;
+    options.allow_missing_predictions = config.eval.allow_missing_predictions;
+    Json results = Json::object();
+    for (const auto& [label, path] : predictions) {
+      const EvalSummary summary = EvaluatePredictions(test.frames, ReadPoseTable(path), options);
+      results[label] = summary.ToJson();
+      spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames", label,
+                   summary.median_translation_cm, summary.median_rotation_deg, summary.count);
+    }
+    WriteFileAtomic(context.Output(wf::kEval), results.dump(2) + "\n");
+  };
+  return stage;
+}
+
+Stage ReportStage(const RunConfig& config, const std::vector<Stage>& earlier) {
+  Stage stage;
+  stage.name = "report";
+  Json strategies = Json::array();
+  for (const Strategy strategy : config.select.strategies) strategies.push_back(StrategyName(strategy));
+  stage.settings = {{"strategies", strategies}, {"version", 1}};
+  for (const Stage& before : earlier) {
+    for (const std::string& output : before.outputs) stage.inputs.push_back(config.work / output);
+  }
+  stage.outputs = {wf::kReport, wf::kResults};
+  stage.run = [](const StageContext& context) {
+    const ReportData data = LoadReportData(context.work);
+    WriteFileAtomic(context.Output(wf::kReport), RenderReportHtml(data));
+    WriteFileAtomic(context.Output(wf::kResults), ResultsJson(data).dump(2) + "\n");
+  };
+  return stage;
+}
+
+}  // namespace
+
+std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks) {
+  config.Check();
+  const bool evaluates = Evaluates(config, hooks);
+  std::vector<Stage> stages;
+  stages.push_back(DatasetStage(config, evaluates));
+  stages.push_back(CandidatesStage(config));
+  stages.push_back(ScoreStage(config));
+  stages.push_back(SelectStage(config));
+  if (Renders(config)) stages.push_back(RenderStage(config));
+  for (const Stage& extra : hooks.extra_stages) stages.push_back(extra);
+  if (evaluates) stages.push_back(EvalStage(config, hooks));
+  if (config.report) stages.push_back(ReportStage(config, stages));
+  return stages;
+}
+
+PipelineSummary RunPipeline(const RunConfig& config,
+                            const PipelineOptions& options,
+                            const RunHooks& hooks) {
+  return RunStages(config.work, BuildRunStages(config, hooks), options);
+}
+
+}  // namespace posecompass

@@ -1,0 +1,55 @@
+// The stages of `posecompass run` (DESIGN §8) on the stage runner:
+//
+//   dataset    -> train.csv, test.csv (when eval runs), camera.json (with a splat)
+//   candidates -> candidates.csv
+//   score      -> scores.csv (f_diff with predictions, f_nov, f_gs with a splat)
+//   select     -> selected/<strategy>.csv for every strategy
+//   render     -> renders/<strategy>/{poses.csv, camera.json, images/*.png},
+//                 views/ (best and worst ranked candidates with their maps)
+//   [extra stages from RunHooks, e.g. fine-tune and predict]
+//   eval       -> eval.json (every predictions file given)
+//   report     -> report.html, results.json
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "posecompass/pipeline/run_config.h"
+#include "posecompass/pipeline/stage_runner.h"
+
+namespace posecompass {
+
+// Where later stages plug in (the pose regressor's fine-tune and predict).
+struct RunHooks {
+  // Inserted after render (or select) and before eval, in this order.
+  std::vector<Stage> extra_stages;
+  // label -> pose CSV of test-split predictions, relative to the work folder,
+  // written by an extra stage; evaluated by eval like config.eval.predictions.
+  std::map<std::string, std::string> extra_predictions;
+};
+
+// Names of the files in the work folder.
+namespace work_files {
+inline constexpr const char* kTrain = "train.csv";
+inline constexpr const char* kTest = "test.csv";
+inline constexpr const char* kCamera = "camera.json";
+inline constexpr const char* kCandidates = "candidates.csv";
+inline constexpr const char* kScores = "scores.csv";
+inline constexpr const char* kSelected = "selected";   // <strategy>.csv inside
+inline constexpr const char* kRenders = "renders";     // <strategy>/ inside
+inline constexpr const char* kViews = "views";         // views.json and PNGs inside
+inline constexpr const char* kEval = "eval.json";
+inline constexpr const char* kReport = "report.html";
+inline constexpr const char* kResults = "results.json";
+}  // namespace work_files
+
+// The stages for a config (checked), in run order.
+std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks = {});
+
+// Builds the stages and runs them in config.work.
+PipelineSummary RunPipeline(const RunConfig& config,
+                            const PipelineOptions& options = {},
+                            const RunHooks& hooks = {});
+
+}  // namespace posecompass
