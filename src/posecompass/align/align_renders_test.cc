@@ -1,0 +1,221 @@
+// Render folders aligned to real datasets: nearest references, the classical
+// methods, and `learned` with a splat that renders the training poses.
+#include "posecompass/align/align_renders.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "posecompass/align/align_test_util.h"
+#include "posecompass/image/image_io.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/render/renderer.h"
+#include "posecompass/scene/scene_io.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+using align_test::CastAndBlur;
+using align_test::MeanAbsDifference;
+
+// Renders written as a render folder: poses.csv (name, pose, image) + images/.
+void WriteFolder(const fs::path& folder,
+                 const std::vector<Pose>& poses,
+                 const std::vector<Image>& images,
+                 const std::string& prefix) {
+  CreateDirectories(folder / "images");
+  PoseTable table;
+  table.extra_columns = {"image"};
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const std::string name = fmt::format("{}-{:03d}", prefix, i);
+    WritePng(folder / "images" / (name + ".png"), images[i]);
+    table.Add(name, poses[i], {"images/" + name + ".png"});
+  }
+  WritePoseTable(folder / "poses.csv", table);
+}
+
+class AlignRendersTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("pc_align_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+            std::to_string(::getpid()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Real training frames of the toy room with a camera's cast and blur, and
+  // renders (no cast) at 20 other poses.
+  void WriteToyFolders() {
+    const Intrinsics camera = ToyCamera(32, 24);
+    const std::vector<Pose> path = ToyTrajectory(80);
+    std::vector<Pose> train, renders;
+    std::vector<Image> train_images, render_images;
+    for (size_t i = 0; i < path.size(); ++i) {
+      const Image clean = RenderToyView(path[i], camera);
+      if (i % 4 == 1) {
+        renders.push_back(path[i]);
+        render_images.push_back(clean);
+        truth_.push_back(CastAndBlur(clean));
+      } else {
+        train.push_back(path[i]);
+        train_images.push_back(CastAndBlur(clean));
+      }
+    }
+    WriteFolder(dir_ / "real", train, train_images, "real");
+    WriteFolder(dir_ / "renders", renders, render_images, "render");
+    WriteCameraJson(dir_ / "renders" / "camera.json", camera);
+  }
+
+  // Mean L1, over the renders, between an output folder's images and truth_.
+  double ErrorOf(const fs::path& folder) {
+    const PoseTable table = ReadPoseTable(folder / "poses.csv");
+    double sum = 0.0;
+    for (size_t i = 0; i < table.size(); ++i) {
+      sum += MeanAbsDifference(ReadPng(folder / table.extras[i][0]), truth_[i]);
+    }
+    return sum / static_cast<double>(table.size());
+  }
+
+  fs::path dir_;
+  std::vector<Image> truth_;  // what the real camera would have seen at each render pose
+};
+
+TEST_F(AlignRendersTest, ClassicalMethodsMoveRendersTowardsTheRealLook) {
+  WriteToyFolders();
+  const Dataset real = ReadDataset(dir_ / "real");
+  AlignOptions options;
+  options.method = AlignMethod::kNone;
+  const AlignSummary none = AlignRenderFolder(dir_ / "renders", real, dir_ / "none", options);
+  EXPECT_EQ(none.images, 20);
+  const double raw = ErrorOf(dir_ / "none");
+  // Measured: raw 0.090, reinhard 0.035, histogram 0.019.
+  for (const AlignMethod method : {AlignMethod::kReinhard, AlignMethod::kHistogram}) {
+    options.method = method;
+    const fs::path out = dir_ / std::string(AlignMethodName(method));
+    AlignRenderFolder(dir_ / "renders", real, out, options);
+    const double error = ErrorOf(out);
+    std::fprintf(stderr, "%s: L1 to the real look %.4f (raw %.4f)\n", AlignMethodName(method).data(), error, raw);
+    EXPECT_LT(error, 0.6 * raw) << AlignMethodName(method) << " vs raw " << raw;
+  }
+  // Every output row names its nearest real frame under the hybrid distance.
+  const PoseTable table = ReadPoseTable(dir_ / "reinhard" / "poses.csv");
+  ASSERT_EQ(table.extra_columns, (std::vector<std::string>{"image", "reference"}));
+  const double sigma_t = ComputeSigmaT(real.Poses());
+  for (size_t i = 0; i < table.size(); ++i) {
+    size_t best = 0;
+    for (size_t j = 1; j < real.frames.size(); ++j) {
+      if (HybridDistance(table.poses[i], real.frames[j].world_from_cam, sigma_t, 1.0) <
+          HybridDistance(table.poses[i], real.frames[best].world_from_cam, sigma_t, 1.0)) {
+        best = j;
+      }
+    }
+    EXPECT_EQ(table.extras[i][1], real.frames[best].name) << i;
+  }
+  EXPECT_TRUE(fs::exists(dir_ / "reinhard" / "camera.json"));
+  EXPECT_TRUE(fs::exists(dir_ / "reinhard" / "alignment.json"));
+  // The output is itself a render folder.
+  EXPECT_EQ(ReadDataset(dir_ / "histogram").frames.size(), 20u);
+}
+
+// A wall of coloured Gaussians on the plane z = 3 (in front of cameras looking +z).
+GaussianScene WallScene() {
+  GaussianScene scene;
+  constexpr float kC0 = 0.28209479f;
+  for (int iy = 0; iy < 40; ++iy) {
+    for (int ix = 0; ix < 60; ++ix) {
+      const float x = -3.0f + 0.1f * ix, y = -2.0f + 0.1f * iy;
+      const float colour[3] = {0.5f + 0.4f * std::sin(1.7f * x), 0.5f + 0.4f * std::sin(2.3f * y + 1.0f),
+                               0.5f + 0.4f * std::sin(1.1f * (x + y))};
+      scene.positions.insert(scene.positions.end(), {x, y, 3.0f});
+      scene.log_scales.insert(scene.log_scales.end(), {std::log(0.07f), std::log(0.07f), std::log(0.01f)});
+      scene.rotations.insert(scene.rotations.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      scene.opacity_logits.push_back(4.0f);
+      for (const float c : colour) scene.sh.push_back((c - 0.5f) / kC0);
+    }
+  }
+  return scene;
+}
+
+TEST_F(AlignRendersTest, LearnedRendersTheTrainingPosesAndLowersTheError) {
+  const GaussianScene scene = WallScene();
+  CreateDirectories(dir_);
+  WritePly(dir_ / "wall.ply", scene);
+  const Intrinsics camera{40.0, 40.0, 24.0, 18.0, 48, 36};
+  const PreparedScene prepared(scene);
+  RenderOptions render_options;
+  render_options.threads = 1;
+  Renderer renderer(render_options);
+  std::vector<Pose> train, renders;
+  std::vector<Image> train_images, render_images;
+  for (int i = 0; i < 60; ++i) {
+    Pose pose;
+    pose.translation = Eigen::Vector3d(0.6 * std::sin(0.21 * i), 0.3 * std::sin(0.13 * i), 0.2 * std::cos(0.17 * i));
+    pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * std::sin(0.3 * i), Eigen::Vector3d::UnitY()));
+    Image clean = renderer.Render(prepared, pose, camera).rgb;
+    for (float& v : clean.data) v = std::clamp(v, 0.0f, 1.0f);
+    if (i % 5 == 2) {
+      renders.push_back(pose);
+      render_images.push_back(clean);
+      truth_.push_back(CastAndBlur(clean));
+    } else {
+      train.push_back(pose);
+      train_images.push_back(CastAndBlur(clean));
+    }
+  }
+  WriteFolder(dir_ / "real", train, train_images, "real");
+  WriteCameraJson(dir_ / "real" / "camera.json", camera);
+  WriteFolder(dir_ / "renders", renders, render_images, "render");
+
+  AlignOptions options;
+  options.method = AlignMethod::kLearned;
+  options.splat = dir_ / "wall.ply";
+  options.camera = dir_ / "real" / "camera.json";
+  options.learned.steps = 150;
+  options.learned.crop = 32;
+  options.learned.threads = 1;
+  const Dataset real = ReadDataset(dir_ / "real");
+  const AlignSummary summary = AlignRenderFolder(dir_ / "renders", real, dir_ / "learned", options);
+  ASSERT_TRUE(summary.learned.has_value());
+  EXPECT_EQ(summary.learned->train_pairs + summary.learned->heldout_pairs, 48);
+  EXPECT_LT(summary.learned->heldout_after.l1, 0.6 * summary.learned->heldout_before.l1);
+  options.method = AlignMethod::kNone;
+  AlignRenderFolder(dir_ / "renders", real, dir_ / "none", options);
+  EXPECT_LT(ErrorOf(dir_ / "learned"), 0.6 * ErrorOf(dir_ / "none"));
+}
+
+TEST_F(AlignRendersTest, MissingInputsAreInputErrors) {
+  WriteToyFolders();
+  const Dataset real = ReadDataset(dir_ / "real");
+  AlignOptions options;
+  options.method = AlignMethod::kModel;
+  EXPECT_THROW(AlignRenderFolder(dir_ / "renders", real, dir_ / "out", options), InputError);
+  options.method = AlignMethod::kLearned;
+  EXPECT_THROW(AlignRenderFolder(dir_ / "renders", real, dir_ / "out", options), InputError);
+  options.method = AlignMethod::kReinhard;
+  EXPECT_THROW(AlignRenderFolder(dir_ / "renders", real, dir_ / "renders", options), InputError);
+  // Break the real image that the first render is aligned to.
+  AlignRenderFolder(dir_ / "renders", real, dir_ / "first", options);
+  const std::string reference = ReadPoseTable(dir_ / "first" / "poses.csv").extras[0][1];
+  WriteFileAtomic(dir_ / "real" / "images" / (reference + ".png"), "broken");
+  try {
+    AlignRenderFolder(dir_ / "renders", real, dir_ / "out", options);
+    FAIL() << "a broken real image went unnoticed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(reference + ".png"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ParseAlignMethod("difix"), InputError);
+}
+
+}  // namespace
+}  // namespace posecompass
