@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev
   libtorch-dev
+  chromium
 )
 if [[ -n "${POSECOMPASS_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${POSECOMPASS_EXTRA_PACKAGES}"

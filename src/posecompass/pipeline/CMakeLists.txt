@@ -1,8 +1,10 @@
 pc_add_module(pipeline
   SOURCES content_hash.cc stage_runner.cc run_config.cc run_pipeline.cc report.cc report_html.cc
+          synthetic_dataset.cc
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
-       posecompass_observability nlohmann_json::nlohmann_json spdlog::spdlog)
+       posecompass_observability posecompass_procedural posecompass_synth
+       nlohmann_json::nlohmann_json spdlog::spdlog)
 
 if(POSECOMPASS_BUILD_TESTS)
   add_executable(stage_runner_tool stage_runner_tool.cc)
@@ -10,7 +12,7 @@ if(POSECOMPASS_BUILD_TESTS)
   target_link_libraries(stage_runner_tool PRIVATE posecompass_pipeline)
 endif()
 pc_add_test(pipeline_test
-  SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc
+  SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_pipeline_test.cc
   DEPS posecompass_pipeline)
 if(TARGET pipeline_test)
   add_dependencies(pipeline_test stage_runner_tool)

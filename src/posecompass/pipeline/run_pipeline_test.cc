@@ -1,0 +1,181 @@
+// The run pipeline end to end on a generated 7-Scenes dataset, and its report
+// opened in headless Chromium (skipped when chromium is absent).
+#include "posecompass/pipeline/run_pipeline.h"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "posecompass/image/image_io.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/pipeline/synthetic_dataset.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RunPipelineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(fs::temp_directory_path() / "pc_run_pipeline_test");
+    fs::remove_all(*root_);
+    files_ = new SyntheticDatasetFiles(WriteSyntheticSevenScenes(*root_ / "input", {}));
+    summary_ = new PipelineSummary(RunPipeline(Config()));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete summary_;
+    delete files_;
+    delete root_;
+  }
+
+  static RunConfig Config() {
+    RunConfig config;
+    config.work = *root_ / "work";
+    config.train = files_->dataset;
+    config.predictions = files_->train_predictions;
+    config.splat = files_->splat;
+    config.camera = files_->camera;
+    config.candidates.pool_size = 120;
+    config.score.scoring_width = 48;
+    config.score.threads = 2;
+    config.render.threads = 2;
+    config.render.views = 2;
+    config.select.k = 8;
+    config.select.strategies = {Strategy::kRandom, Strategy::kPoseCompass, Strategy::kDiff,
+                                Strategy::kNovGs};
+    config.eval.predictions = {{"posecompass", files_->test_predictions},
+                               {"random", files_->test_predictions}};
+    return config;
+  }
+  static fs::path Work(const std::string& relative) { return *root_ / "work" / relative; }
+
+  static fs::path* root_;
+  static SyntheticDatasetFiles* files_;
+  static PipelineSummary* summary_;
+};
+
+fs::path* RunPipelineTest::root_ = nullptr;
+SyntheticDatasetFiles* RunPipelineTest::files_ = nullptr;
+PipelineSummary* RunPipelineTest::summary_ = nullptr;
+
+TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
+  ASSERT_EQ(summary_->stages.size(), 7u);
+  EXPECT_EQ(summary_->Ran(), 7u);
+  const ScoreTable scores = ReadScoreTable(Work("scores.csv"));
+  EXPECT_EQ(scores.size(), 120u);
+  for (int c = 0; c < kCriteria; ++c) {
+    ASSERT_EQ(scores.raw[c].size(), 120u);
+    EXPECT_TRUE(scores.raw[c][0].has_value()) << c;
+  }
+  for (const char* strategy : {"random", "posecompass", "diff", "nov+gs"}) {
+    const ScoreTable selected = ReadScoreTable(Work(std::string("selected/") + strategy + ".csv"));
+    EXPECT_EQ(selected.size(), 8u) << strategy;
+    // A render folder is a dataset: its poses and 64x48 images.
+    const Dataset renders = ReadDataset(Work(std::string("renders/") + strategy));
+    ASSERT_EQ(renders.frames.size(), 8u);
+    const Image image = ReadPng(renders.frames[0].image_path);
+    EXPECT_EQ(image.width, 64);
+    EXPECT_EQ(image.height, 48);
+    EXPECT_EQ(renders.frames[3].name, selected.names[3]);
+  }
+  const auto posecompass = ReadScoreTable(Work("selected/posecompass.csv"));
+  EXPECT_GE(posecompass.value.front(), posecompass.value.back());
+  EXPECT_TRUE(fs::exists(Work("views/best-0_I0.png")));
+  EXPECT_TRUE(fs::exists(Work("views/worst-1_w.png")));
+  const auto eval = nlohmann::json::parse(ReadTextFile(Work("eval.json")));
+  EXPECT_EQ(eval["posecompass"]["count"], 10);
+  const auto results = nlohmann::json::parse(ReadTextFile(Work("results.json")));
+  EXPECT_EQ(results["candidates"], 120);
+  EXPECT_EQ(results["strategies"]["diff"]["k"], 8);
+  EXPECT_EQ(results["stages"].size(), 6u);  // the report's own time is not known yet
+  EXPECT_EQ(results["criteria"]["f_gs"]["histogram"]["counts"].size(), 30u);
+  EXPECT_TRUE(results["eval"]["random"]["recall"].contains("5cm_5deg"));
+}
+
+TEST_F(RunPipelineTest, RerunSkipsEverythingButTheDatasetReader) {
+  const PipelineSummary again = RunPipeline(Config());
+  EXPECT_EQ(again.Ran(), 1u);
+  EXPECT_EQ(again.Find("dataset")->outcome, StageOutcome::kRan);
+  EXPECT_EQ(again.Find("render")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(again.Find("report")->outcome, StageOutcome::kSkipped);
+}
+
+TEST_F(RunPipelineTest, SelectionSettingRerunsSelectAndLaterStagesOnly) {
+  RunConfig config = Config();
+  config.select.k = 6;
+  const PipelineSummary changed = RunPipeline(config);
+  EXPECT_EQ(changed.Find("candidates")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(changed.Find("score")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(changed.Find("select")->reason, "settings changed");
+  EXPECT_EQ(changed.Find("render")->reason, "inputs changed");
+  EXPECT_EQ(changed.Find("eval")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(ReadScoreTable(Work("selected/random.csv")).size(), 6u);
+  EXPECT_EQ(ReadDataset(Work("renders/random")).frames.size(), 6u);
+  RunPipeline(Config());  // back to the shared state
+}
+
+TEST_F(RunPipelineTest, ReportIsOneSelfContainedPage) {
+  const std::string html = ReadTextFile(Work("report.html"));
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  EXPECT_EQ(html.find("src=\"http"), std::string::npos);
+  EXPECT_NE(html.find("data:image/png;base64,"), std::string::npos);
+  EXPECT_NE(html.find("<circle"), std::string::npos);
+  EXPECT_NE(html.find("recall 5cm_5deg"), std::string::npos);
+  EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
+}
+
+size_t Count(const std::string& text, const std::string& what) {
+  size_t count = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++count;
+  return count;
+}
+
+TEST_F(RunPipelineTest, ReportRendersInHeadlessChromium) {
+  if (std::system("command -v chromium > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "chromium is not installed (apt-get install chromium)";
+  }
+  const fs::path out = *root_ / "chromium";
+  CreateDirectories(out / "profile");
+  const std::string flags = fmt::format(
+      "--headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+      "--disable-background-networking --disable-component-update --disable-sync "
+      "--user-data-dir={} --enable-logging=stderr --v=0",
+      (out / "profile").string());
+  const std::string url = "file://" + fs::absolute(Work("report.html")).string();
+  const std::string dump = fmt::format("chromium {} --dump-dom {} > {} 2> {}", flags, url,
+                                       (out / "dom.html").string(), (out / "dom.log").string());
+  ASSERT_EQ(std::system(dump.c_str()), 0) << ReadTextFile(out / "dom.log");
+  const std::string dom = ReadTextFile(out / "dom.html");
+  const std::string log = ReadTextFile(out / "dom.log");
+  EXPECT_GE(Count(dom, "<circle"), 120u);  // candidates and the selected poses
+  EXPECT_GE(Count(dom, "<rect"), 3u * 30u);  // three histograms
+  EXPECT_GE(Count(dom, "<path"), 2u);       // training and test paths
+  EXPECT_GE(Count(dom, "<img"), 16u);       // 4 views x (render, w, g_hat, r)
+  EXPECT_EQ(log.find("Uncaught"), std::string::npos) << log;
+  EXPECT_EQ(log.find("ERROR:CONSOLE"), std::string::npos) << log;
+
+  const std::string shot = fmt::format(
+      "cd {} && chromium {} --screenshot={} --window-size=1200,900 {} > /dev/null 2> {}",
+      out.string(), flags, (out / "shot.png").string(), url, (out / "shot.log").string());
+  ASSERT_EQ(std::system(shot.c_str()), 0) << ReadTextFile(out / "shot.log");
+  const Image image = ReadPng(out / "shot.png");
+  ASSERT_EQ(image.width, 1200);
+  double sum = 0.0;
+  double sum2 = 0.0;
+  for (const float v : image.data) {
+    sum += v;
+    sum2 += static_cast<double>(v) * v;
+  }
+  const double n = static_cast<double>(image.data.size());
+  const double variance = sum2 / n - (sum / n) * (sum / n);
+  EXPECT_GT(variance, 1e-3) << "the screenshot looks blank";
+}
+
+}  // namespace
+}  // namespace posecompass
