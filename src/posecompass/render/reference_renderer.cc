@@ -125,12 +125,22 @@ ReferenceImage ReferenceRender(const GaussianScene& scene,
   image.alpha.assign(pixels, 0.0);
   image.depth.assign(pixels, 0.0);
   image.blends.assign(pixels, 0);
+  // Per row, the splats whose circle reaches it, still in depth order: a plain
+  // speed-up that skips only splats that cannot reach alpha 1/255 on the row.
+  std::vector<std::vector<const Splat*>> rows(static_cast<size_t>(camera.height));
+  for (const Splat& g : splats) {
+    const double r = std::sqrt(g.radius2);
+    const int y0 = std::max(0, static_cast<int>(std::floor(g.mean_y - r - 0.5)));
+    const int y1 = std::min(camera.height - 1, static_cast<int>(std::ceil(g.mean_y + r - 0.5)));
+    for (int y = y0; y <= y1; ++y) rows[y].push_back(&g);
+  }
   tbb::parallel_for(0, camera.height, [&](int y) {
     for (int x = 0; x < camera.width; ++x) {
       double t = 1.0, depth = 0.0;
       std::array<double, 3> color{};
       int blends = 0;
-      for (const Splat& g : splats) {
+      for (const Splat* splat : rows[y]) {
+        const Splat& g = *splat;
         const double dx = g.mean_x - (x + 0.5), dy = g.mean_y - (y + 0.5);
         if (dx * dx + dy * dy > g.radius2) continue;  // alpha < 1/255 there
         const double power = -0.5 * (g.inv_a * dx * dx + g.inv_c * dy * dy) - g.inv_b * dx * dy;

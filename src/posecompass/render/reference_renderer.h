@@ -1,7 +1,8 @@
 // A plain reference renderer for the tests: double precision, per pixel, no
-// tiles, every Gaussian of the depth-sorted list visited for every pixel
-// (DESIGN §6 read literally). Slow; the oracle the fast renderer is checked
-// against.
+// tiles; each pixel walks the whole depth-sorted list (DESIGN §6 read
+// literally), skipping only Gaussians whose enclosing circle (from the largest
+// eigenvalue and the exact 1/255 condition) misses its row or the pixel. Slow;
+// the oracle the fast renderer is checked against.
 #pragma once
 
 #include <array>

@@ -1,14 +1,9 @@
 #include "posecompass/render/render_test_util.h"
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <random>
-#include <sstream>
-#include <stdexcept>
 
 namespace posecompass::render_test {
 namespace {
@@ -124,37 +119,5 @@ bool SameBits(const Image& a, const Image& b) {
 }
 
 std::filesystem::path SharedData() { return POSECOMPASS_SHARED_DATA; }
-
-std::vector<Pose> ReadPoseCsv(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path.string());
-  std::string line;
-  std::getline(in, line);  // header name,tx,ty,tz,qw,qx,qy,qz
-  std::vector<Pose> poses;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    std::stringstream fields(line);
-    std::string name, value;
-    std::getline(fields, name, ',');
-    double v[7];
-    for (double& x : v) {
-      std::getline(fields, value, ',');
-      x = std::stod(value);
-    }
-    Pose pose;
-    pose.translation = Eigen::Vector3d(v[0], v[1], v[2]);
-    pose.rotation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
-    poses.push_back(pose);
-  }
-  return poses;
-}
-
-Intrinsics ReadCameraJson(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path.string());
-  const nlohmann::json j = nlohmann::json::parse(in);
-  return Intrinsics{j.at("fx").get<double>(), j.at("fy").get<double>(), j.at("cx").get<double>(),
-                    j.at("cy").get<double>(), j.at("width").get<int>(), j.at("height").get<int>()};
-}
 
 }  // namespace posecompass::render_test

@@ -50,10 +50,7 @@ double MaxAbsDifference(const Image& a, const std::vector<double>& b);
 // Bytewise equality of the float data.
 bool SameBits(const Image& a, const Image& b);
 
-// The shared data folder (POSECOMPASS_SHARED_DATA) and small readers for its
-// pose CSVs and camera.json files, so these tests need only the render module.
+// The shared data folder (POSECOMPASS_SHARED_DATA).
 std::filesystem::path SharedData();
-std::vector<Pose> ReadPoseCsv(const std::filesystem::path& path);
-Intrinsics ReadCameraJson(const std::filesystem::path& path);
 
 }  // namespace posecompass::render_test

@@ -65,8 +65,10 @@ std::string_view SimdLevelName(SimdLevel level) {
 }
 
 void RenderOptions::Check() const {
-  PC_CHECK_INPUT(tile_width >= 1 && tile_width <= 256 && tile_height >= 1 && tile_height <= 256,
-                 "render options: tile size {}x{} must be within 1..256",
+  const bool automatic = tile_width == 0 && tile_height == 0;
+  PC_CHECK_INPUT(automatic || (tile_width >= 1 && tile_width <= 256 && tile_height >= 1 &&
+                               tile_height <= 256),
+                 "render options: tile size {}x{} must be within 1..256 (or 0x0 for automatic)",
                  tile_width,
                  tile_height);
   PC_CHECK_INPUT(threads >= 0, "render options: threads = {} must be >= 0", threads);
@@ -130,6 +132,20 @@ void GrowTo(std::vector<T>* v, size_t n) {
   if (v->size() < n) v->resize(n);
 }
 
+TileGrid ChooseTileGrid(const Intrinsics& camera, const RenderOptions& options, int threads) {
+  if (options.tile_width > 0) {
+    return render_internal::MakeTileGrid(camera.width, camera.height, options.tile_width,
+                                         options.tile_height);
+  }
+  // Bigger tiles mean fewer (Gaussian, tile) entries; smaller ones balance threads.
+  TileGrid grid;
+  for (int size : {64, 32, 16}) {
+    grid = render_internal::MakeTileGrid(camera.width, camera.height, size, size);
+    if (threads <= 1 || grid.tiles() >= 4 * threads) break;
+  }
+  return grid;
+}
+
 struct Kernels {
   ProjectFn project;
   BlendFn blend;
@@ -140,10 +156,11 @@ void RenderFrame(const PreparedScene& scene,
                  const Intrinsics& camera,
                  const RenderOptions& options,
                  const Kernels& kernels,
-                 bool parallel,
+                 int threads,
                  FrameWorkspace& ws,
                  RenderResult* result) {
   camera.Check("render camera");
+  const bool parallel = threads > 1;
   PC_CHECK_INPUT(camera.width <= kMaxImageSide && camera.height <= kMaxImageSide,
                  "render camera: image size {}x{} exceeds {} pixels a side",
                  camera.width,
@@ -158,8 +175,7 @@ void RenderFrame(const PreparedScene& scene,
 
   // 1. Projection, chunk by chunk; chunk c's visible Gaussians land at
   // c * kProjectChunk in index order, with their tile ranges beside them.
-  const TileGrid grid = render_internal::MakeTileGrid(camera.width, camera.height,
-                                                      options.tile_width, options.tile_height);
+  const TileGrid grid = ChooseTileGrid(camera, options, threads);
   const size_t padded = scene.padded_size();
   const size_t chunk = render_internal::kProjectChunk;
   const size_t chunks = (padded + chunk - 1) / chunk;
@@ -266,7 +282,7 @@ void Renderer::Render(const PreparedScene& scene,
                       RenderResult* result) {
   Impl& impl = *impl_;
   impl.arena.execute([&] {
-    RenderFrame(scene, world_from_cam, camera, impl.options, impl.kernels, impl.threads > 1,
+    RenderFrame(scene, world_from_cam, camera, impl.options, impl.kernels, impl.threads,
                 impl.workspace, result);
   });
 }
@@ -292,7 +308,7 @@ void Renderer::RenderBatch(const PreparedScene& scene,
   impl.arena.execute([&] {
     ForEach(poses.size(), true, [&](size_t i) {
       Impl::ThreadFrame& local = impl.per_thread.local();
-      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, false, local.workspace,
+      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace,
                   &(*results)[i]);
     });
   });
@@ -314,7 +330,7 @@ void Renderer::RenderEach(const PreparedScene& scene,
   impl.arena.execute([&] {
     ForEach(poses.size(), true, [&](size_t i) {
       Impl::ThreadFrame& local = impl.per_thread.local();
-      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, false, local.workspace,
+      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace,
                   &local.result);
       consume(i, local.result);
     });

@@ -40,9 +40,11 @@ enum class BatchParallelism {
 };
 
 struct RenderOptions {
-  // Tile size in pixels (1..256 each); a performance knob only.
-  int tile_width = 16;
-  int tile_height = 16;
+  // Tile size in pixels (1..256 each), or 0 for both to choose per frame: 64
+  // when a frame runs on one thread, else the largest of 64, 32, 16 that
+  // gives every thread 4 tiles. A performance knob only: images never change.
+  int tile_width = 0;
+  int tile_height = 0;
   // Worker threads; 0 uses every core.
   int threads = 0;
   // Linear RGB added as T * background where the splat leaves transmittance T.

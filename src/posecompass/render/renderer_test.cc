@@ -31,6 +31,7 @@ TEST(RenderOptionsTest, CheckRejectsNonsense) {
   RenderOptions options;
   EXPECT_NO_THROW(options.Check());
   options.tile_width = 0;
+  options.tile_height = 16;
   EXPECT_THROW(options.Check(), InputError);
   options = RenderOptions{};
   options.tile_height = 300;
@@ -60,7 +61,8 @@ TEST(RendererTest, SameBitsForAnyTileSizeThreadCountAndSimdLevel) {
   const RenderResult reference = reference_renderer.Render(prepared, SideView(), camera);
   ASSERT_GT(reference.stats.blends, 10000u);
 
-  const int tile_sizes[][2] = {{1, 1}, {3, 5}, {8, 8}, {16, 16}, {13, 7}, {32, 32}, {64, 16}};
+  // {0, 0}: chosen per frame from the thread count.
+  const int tile_sizes[][2] = {{0, 0}, {1, 1}, {3, 5}, {8, 8}, {16, 16}, {13, 7}, {32, 32}, {64, 16}};
   for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
     if (!SimdLevelAvailable(level)) continue;
     for (const auto& tile : tile_sizes) {
