@@ -132,53 +132,87 @@ std::uint64_t Blend(const TileGrid& grid,
     const unsigned by_end = static_cast<unsigned>(std::min(g.y_max, y_last) - y0) / kBH;
     const F mean_x = L::Set(g.mean_x), mean_y = L::Set(g.mean_y);
     const F conic_a = L::Set(g.conic_a), conic_b = L::Set(g.conic_b), conic_c = L::Set(g.conic_c);
-    const F opacity = L::Set(g.opacity);
     const F min_power = L::Set(g.min_power);
-    const F red = L::Set(g.color[0]), green = L::Set(g.color[1]), blue = L::Set(g.color[2]);
-    const F depth = L::Set(g.depth);
+
+    // Power and candidate lanes of block (bx, by): inside the box, not done,
+    // power above the skip threshold.
+    struct RowTerms {
+      F b_dy, c_dy2;
+      M in_rows;
+    };
+    const auto row_terms = [&](unsigned by) {
+      const F dy = L::Sub(mean_y, L::Load(pixel_y_of + static_cast<size_t>(by) * kW));
+      return RowTerms{L::Mul(conic_b, dy), L::Mul(L::Mul(conic_c, dy), dy),
+                      L::InRange(L::LoadI(row_of + static_cast<size_t>(by) * kW), g.y_min, g.y_max)};
+    };
+    const auto candidates = [&](const RowTerms& row, unsigned bx, size_t block, F* power) {
+      const F dx = L::Sub(mean_x, L::Load(pixel_x_of + static_cast<size_t>(bx) * kW));
+      *power = L::Fma(dx, L::Fma(conic_a, dx, row.b_dy), row.c_dy2);
+      const M in_box = L::And(
+          row.in_rows,
+          L::InRange(L::LoadI(column_of + static_cast<size_t>(bx) * kW), g.x_min, g.x_max));
+      return L::AndNot(L::And(in_box, L::Ge(*power, min_power)), MaskFromBits<L>(done[block]));
+    };
+    // Blends the Gaussian into the candidate lanes of one block.
+    const auto blend_block = [&](size_t block, M active, F power) {
+      const F alpha = L::Min(max_alpha, L::Mul(L::Set(g.opacity), simd::Exp<L>(power)));
+      active = L::And(active, L::And(L::Ge(alpha, min_alpha), L::Le(power, zero)));
+      float* const t_ptr = state + kT * plane + block * kW;
+      const F t = L::Load(t_ptr);
+      const F next_t = L::Mul(t, L::Sub(one, alpha));
+      const M stop = L::And(active, L::Lt(next_t, min_transmittance));
+      const M blend = L::AndNot(active, stop);
+      const F weight = L::Mul(alpha, t);
+      float* const r_ptr = state + kR * plane + block * kW;
+      float* const g_ptr = state + kG * plane + block * kW;
+      float* const b_ptr = state + kB * plane + block * kW;
+      float* const d_ptr = state + kD * plane + block * kW;
+      const F cr = L::Load(r_ptr), cg = L::Load(g_ptr), cb = L::Load(b_ptr), cd = L::Load(d_ptr);
+      L::Store(r_ptr, L::Select(blend, L::Fma(L::Set(g.color[0]), weight, cr), cr));
+      L::Store(g_ptr, L::Select(blend, L::Fma(L::Set(g.color[1]), weight, cg), cg));
+      L::Store(b_ptr, L::Select(blend, L::Fma(L::Set(g.color[2]), weight, cb), cb));
+      L::Store(d_ptr, L::Select(blend, L::Fma(L::Set(g.depth), weight, cd), cd));
+      L::Store(t_ptr, L::Select(blend, next_t, t));
+      blends += static_cast<std::uint64_t>(L::Count(blend));
+      if (L::Any(stop)) {
+        done[block] |= L::Bits(stop);
+        alive -= L::Count(stop);
+      }
+    };
+
+    if (bx_end <= bx_begin + 1 && by_end <= by_begin + 1) {
+      // Most Gaussians of a small image: at most 2x2 blocks, evaluated without
+      // data-dependent branches. A block past the box (or the tile) gets no
+      // candidate lanes and stands in for a real one, so it changes nothing.
+      const unsigned bx1 = std::min(bx_begin + 1, static_cast<unsigned>(blocks_x) - 1);
+      const unsigned by1 = std::min(by_begin + 1, static_cast<unsigned>(blocks_y) - 1);
+      const M has_column = bx_end > bx_begin ? L::AllTrue() : L::None();
+      const M has_row = by_end > by_begin ? L::AllTrue() : L::None();
+      const RowTerms row0 = row_terms(by_begin), row1 = row_terms(by1);
+      const size_t b00 = static_cast<size_t>(by_begin) * blocks_x + bx_begin;
+      const size_t b01 = static_cast<size_t>(by_begin) * blocks_x + bx1;
+      const size_t b10 = static_cast<size_t>(by1) * blocks_x + bx_begin;
+      const size_t b11 = static_cast<size_t>(by1) * blocks_x + bx1;
+      F p00, p01, p10, p11;
+      const M a00 = candidates(row0, bx_begin, b00, &p00);
+      const M a01 = L::And(has_column, candidates(row0, bx1, b01, &p01));
+      const M a10 = L::And(has_row, candidates(row1, bx_begin, b10, &p10));
+      const M a11 = L::And(L::And(has_row, has_column), candidates(row1, bx1, b11, &p11));
+      if (!L::Any(L::Or(L::Or(a00, a01), L::Or(a10, a11)))) continue;
+      blend_block(b00, a00, p00);
+      blend_block(b01, a01, p01);
+      blend_block(b10, a10, p10);
+      blend_block(b11, a11, p11);
+      continue;
+    }
     for (unsigned by = by_begin; by <= by_end; ++by) {
-      const F pixel_y = L::Load(pixel_y_of + static_cast<size_t>(by) * kW);
-      const F dy = L::Sub(mean_y, pixel_y);
-      const F b_dy = L::Mul(conic_b, dy);
-      const F c_dy2 = L::Mul(L::Mul(conic_c, dy), dy);
-      const M in_rows =
-          L::InRange(L::LoadI(row_of + static_cast<size_t>(by) * kW), g.y_min, g.y_max);
+      const RowTerms row = row_terms(by);
       for (unsigned bx = bx_begin; bx <= bx_end; ++bx) {
         const size_t block = static_cast<size_t>(by) * blocks_x + bx;
-        const std::uint32_t done_bits = done[block];
-        if (done_bits == all_lanes) continue;
-        const F pixel_x = L::Load(pixel_x_of + static_cast<size_t>(bx) * kW);
-        const F dx = L::Sub(mean_x, pixel_x);
-        const F power = L::Fma(dx, L::Fma(conic_a, dx, b_dy), c_dy2);
-        const M in_box = L::And(
-            in_rows,
-            L::InRange(L::LoadI(column_of + static_cast<size_t>(bx) * kW), g.x_min, g.x_max));
-        M active = L::AndNot(L::And(in_box, L::Ge(power, min_power)), MaskFromBits<L>(done_bits));
-        if (!L::Any(active)) continue;
-        const F alpha = L::Min(max_alpha, L::Mul(opacity, simd::Exp<L>(power)));
-        active = L::And(active, L::And(L::Ge(alpha, min_alpha), L::Le(power, zero)));
-
-        float* const t_ptr = state + kT * plane + block * kW;
-        const F t = L::Load(t_ptr);
-        const F next_t = L::Mul(t, L::Sub(one, alpha));
-        const M stop = L::And(active, L::Lt(next_t, min_transmittance));
-        const M blend = L::AndNot(active, stop);
-        const F weight = L::Mul(alpha, t);
-        float* const r_ptr = state + kR * plane + block * kW;
-        float* const g_ptr = state + kG * plane + block * kW;
-        float* const b_ptr = state + kB * plane + block * kW;
-        float* const d_ptr = state + kD * plane + block * kW;
-        const F cr = L::Load(r_ptr), cg = L::Load(g_ptr), cb = L::Load(b_ptr), cd = L::Load(d_ptr);
-        L::Store(r_ptr, L::Select(blend, L::Fma(red, weight, cr), cr));
-        L::Store(g_ptr, L::Select(blend, L::Fma(green, weight, cg), cg));
-        L::Store(b_ptr, L::Select(blend, L::Fma(blue, weight, cb), cb));
-        L::Store(d_ptr, L::Select(blend, L::Fma(depth, weight, cd), cd));
-        L::Store(t_ptr, L::Select(blend, next_t, t));
-        blends += static_cast<std::uint64_t>(L::Count(blend));
-        if (L::Any(stop)) {
-          done[block] = done_bits | L::Bits(stop);
-          alive -= L::Count(stop);
-        }
+        if (done[block] == all_lanes) continue;
+        F power;
+        const M active = candidates(row, bx, block, &power);
+        blend_block(block, active, power);
       }
     }
   }
