@@ -1,6 +1,6 @@
 pc_add_module(pipeline
   SOURCES content_hash.cc stage_runner.cc run_config.cc run_pipeline.cc report.cc report_html.cc
-          synthetic_dataset.cc
+          synthetic_dataset.cc demo_scene.cc
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
        posecompass_observability posecompass_procedural posecompass_synth
@@ -13,6 +13,7 @@ if(POSECOMPASS_BUILD_TESTS)
 endif()
 pc_add_test(pipeline_test
   SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_pipeline_test.cc
+          demo_scene_test.cc
   DEPS posecompass_pipeline)
 if(TARGET pipeline_test)
   add_dependencies(pipeline_test stage_runner_tool)

@@ -252,8 +252,9 @@ void SetConfigField(const ConfigField& field, const std::string& text, Json* con
     case Type::kString:
       SetDotted(field.key, text, config);
       return;
-    case Type::kPath:
-      SetDotted(field.key, fs::absolute(text).lexically_normal().string(), config);
+    case Type::kPath:  // an empty value clears the path
+      SetDotted(field.key, text.empty() ? text : fs::absolute(text).lexically_normal().string(),
+                config);
       return;
     case Type::kInt: {
       long long value = 0;

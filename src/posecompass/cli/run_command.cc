@@ -1,0 +1,63 @@
+// posecompass run CONFIG.json [--work DIR] [--from STAGE] [any config field as a flag]:
+// the whole pipeline into a work folder, resumable (DESIGN §8, docs/pipeline.md).
+#include <fmt/format.h>
+
+#include <map>
+#include <memory>
+
+#include "posecompass/cli/command_registry.h"
+#include "posecompass/pipeline/run_config.h"
+#include "posecompass/pipeline/run_pipeline.h"
+
+namespace posecompass {
+namespace {
+
+struct RunArguments {
+  std::string config;
+  std::string from_stage;
+  std::map<std::string, std::string> values;  // config key -> flag text
+};
+
+void Run(const RunArguments& args, const CLI::App& command) {
+  nlohmann::json config_json =
+      args.config.empty() ? nlohmann::json::object() : ReadRunConfigJson(args.config);
+  for (const ConfigField& field : RunConfigFields()) {
+    if (command.count(field.flag) > 0) {
+      SetConfigField(field, args.values.at(field.key), &config_json);
+    }
+  }
+  const RunConfig config =
+      ParseRunConfig(config_json, args.config.empty() ? std::string("flags") : args.config);
+  PipelineOptions options;
+  options.from_stage = args.from_stage;
+  const PipelineSummary summary = RunPipeline(config, options);
+  for (const StageRecord& stage : summary.stages) {
+    fmt::print("{:<11} {:<8} {:>8.2f} s  {}\n", stage.name,
+               stage.outcome == StageOutcome::kRan ? "ran" : "skipped", stage.seconds,
+               stage.reason);
+  }
+  fmt::print("{} stages ran, {} skipped, {:.2f} s; outputs in {}\n", summary.Ran(),
+             summary.Skipped(), summary.seconds, config.work.string());
+}
+
+void SetUpRun(CLI::App& app) {
+  auto args = std::make_shared<RunArguments>();
+  CLI::App* command = app.add_subcommand(
+      "run", "Run the whole pipeline from a config into a work folder (reruns skip finished stages)");
+  command->add_option("config", args->config,
+                      "config JSON (docs/pipeline.md); paths in it are relative to its folder");
+  command->add_option("--from", args->from_stage,
+                      "rerun this stage and every later one (dataset, candidates, score, select, "
+                      "render, eval, report)");
+  for (const ConfigField& field : RunConfigFields()) {
+    command->add_option(field.flag, args->values[field.key],
+                        fmt::format("{} (config '{}')", field.help, field.key));
+  }
+  command->callback([args, command] { Run(*args, *command); });
+}
+
+}  // namespace
+
+PC_REGISTER_COMMAND("run", SetUpRun);
+
+}  // namespace posecompass

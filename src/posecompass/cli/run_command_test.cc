@@ -1,0 +1,133 @@
+// posecompass run on a generated 7-Scenes dataset written to disk: a config
+// file, flags over it, a rerun that skips, --from, and bad input.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "posecompass/cli/command_registry.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/pipeline/stage_runner.h"
+#include "posecompass/pipeline/synthetic_dataset.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RunCommandTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(fs::temp_directory_path() / "pc_cli_run_test");
+    fs::remove_all(*root_);
+    SyntheticDatasetOptions options;
+    options.train_frames = 20;
+    options.test_frames = 6;
+    WriteSyntheticSevenScenes(*root_ / "input", options);
+    // Paths relative to the config's folder.
+    const nlohmann::json config = {
+        {"work", "../work"},
+        {"train", "dataset"},
+        {"predictions", "train_predictions.csv"},
+        {"splat", "scene.ply"},
+        {"camera", "camera.json"},
+        {"candidates", {{"pool_size", 60}}},
+        {"score", {{"scoring_width", 40}, {"threads", 2}}},
+        {"select", {{"k", 5}, {"strategies", {"random", "posecompass", "gs"}}}},
+        {"render", {{"threads", 2}, {"views", 1}}},
+        {"eval", {{"predictions", {{"posecompass", "test_predictions.csv"}}}}}};
+    WriteFileAtomic(*root_ / "input" / "run.json", config.dump(2));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete root_;
+  }
+
+  int Run(std::vector<std::string> args) {
+    args.insert(args.begin(), {"posecompass", "--log-level", "warn"});
+    ::testing::internal::CaptureStderr();
+    ::testing::internal::CaptureStdout();
+    const int code = RunCli(args);
+    stdout_ = ::testing::internal::GetCapturedStdout();
+    stderr_ = ::testing::internal::GetCapturedStderr();
+    return code;
+  }
+  static std::string Config() { return (*root_ / "input" / "run.json").string(); }
+  static fs::path Work(const std::string& relative) { return *root_ / "work" / relative; }
+  // The ran/skipped word of a stage in the printed summary.
+  std::string Outcome(const std::string& stage) const {
+    for (std::string_view line : SplitLines(stdout_)) {
+      if (!line.starts_with(stage + " ")) continue;
+      const auto words = SplitWhitespace(line);
+      return words.size() > 1 ? std::string(words[1]) : "";
+    }
+    return "absent";
+  }
+
+  static fs::path* root_;
+  std::string stdout_;
+  std::string stderr_;
+};
+
+fs::path* RunCommandTest::root_ = nullptr;
+
+TEST_F(RunCommandTest, RunsTheWholePipelineThenSkipsAndHonoursFlagsAndFrom) {
+  ASSERT_EQ(Run({"run", Config()}), 0) << stderr_;
+  EXPECT_NE(stdout_.find("7 stages ran, 0 skipped"), std::string::npos) << stdout_;
+  for (const char* file : {"manifest.json", "train.csv", "test.csv", "camera.json",
+                           "candidates.csv", "scores.csv", "selected/gs.csv", "eval.json",
+                           "report.html", "results.json", "views/views.json"}) {
+    EXPECT_TRUE(fs::exists(Work(file))) << file;
+  }
+  EXPECT_EQ(ReadDataset(Work("renders/posecompass")).frames.size(), 5u);
+
+  ASSERT_EQ(Run({"run", Config()}), 0) << stderr_;
+  EXPECT_NE(stdout_.find("1 stages ran, 6 skipped"), std::string::npos) << stdout_;
+
+  // A flag overrides the file; only select and what follows from it rerun.
+  ASSERT_EQ(Run({"run", Config(), "--k", "3"}), 0) << stderr_;
+  EXPECT_EQ(Outcome("candidates"), "skipped") << stdout_;
+  EXPECT_EQ(Outcome("select"), "ran") << stdout_;
+  EXPECT_EQ(ReadScoreTable(Work("selected/random.csv")).size(), 3u);
+
+  ASSERT_EQ(Run({"run", Config(), "--k", "3", "--from", "score"}), 0) << stderr_;
+  EXPECT_EQ(Outcome("candidates"), "skipped") << stdout_;
+  EXPECT_EQ(Outcome("score"), "ran") << stdout_;
+  EXPECT_EQ(Outcome("report"), "ran") << stdout_;
+  EXPECT_TRUE(ReadManifest(Work(""))["stages"]["report"]["done"].get<bool>());
+}
+
+TEST_F(RunCommandTest, EverythingCanComeFromFlags) {
+  const fs::path input = *root_ / "input";
+  ASSERT_EQ(Run({"run", "--train", (input / "dataset").string(), "--work",
+                 (*root_ / "flags_work").string(), "--pool-size", "40", "--k", "4",
+                 "--strategies", "random,nov", "--report", "false"}),
+            0)
+      << stderr_;
+  EXPECT_NE(stdout_.find("4 stages ran"), std::string::npos) << stdout_;
+  EXPECT_EQ(ReadScoreTable(*root_ / "flags_work" / "selected" / "nov.csv").size(), 4u);
+  EXPECT_FALSE(fs::exists(*root_ / "flags_work" / "report.html"));
+}
+
+TEST_F(RunCommandTest, BadInputIsOneLineNamingTheProblem) {
+  const fs::path bad = *root_ / "bad.json";
+  WriteFileAtomic(bad, R"({"train": "input/dataset", "select": {"kk": 3}})");
+  EXPECT_EQ(Run({"run", bad.string()}), 1);
+  EXPECT_NE(stderr_.find("select.kk"), std::string::npos) << stderr_;
+  EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
+
+  EXPECT_EQ(Run({"run", Config(), "--from", "nowhere"}), 1);
+  EXPECT_NE(stderr_.find("no stage named 'nowhere'"), std::string::npos) << stderr_;
+
+  EXPECT_EQ(Run({"run", Config(), "--strategies", "gs", "--splat", ""}), 1);
+  EXPECT_NE(stderr_.find("needs f_gs"), std::string::npos) << stderr_;
+
+  EXPECT_EQ(Run({"run", Config(), "--pool-size", "many"}), 1);
+  EXPECT_NE(stderr_.find("--pool-size"), std::string::npos) << stderr_;
+}
+
+}  // namespace
+}  // namespace posecompass

@@ -1,0 +1,69 @@
+// The demo's procedural world (DESIGN §8): a room with richly textured,
+// repetitive and texture-less surfaces and a few objects, a ground-truth splat,
+// hand-held training and test paths, "real" frames rendered from the ground
+// truth with camera effects, and a reconstruction that is degraded where the
+// training views saw little (so observability matters).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include "posecompass/geometry/camera.h"
+#include "posecompass/geometry/pose.h"
+#include "posecompass/image/image.h"
+#include "posecompass/scene/gaussians.h"
+
+namespace posecompass {
+
+struct CameraEffects {
+  double exposure_sigma = 0.15;  // per-frame gain exp(N(0, sigma)), log units
+  double blur_sigma_px = 0.7;    // Gaussian blur, pixels (0: none)
+  double noise_sigma = 0.01;     // additive Gaussian noise, intensity units in [0, 1]
+};
+
+struct DemoSceneOptions {
+  int train_frames = 240;
+  int test_frames = 60;
+  int width = 160;                // frame size, pixels
+  int height = 120;
+  double spacing = 0.03;          // Gaussian spacing on the surfaces, metres
+  double test_offset = 0.12;      // distance of the test path from the training path, metres
+  CameraEffects effects;
+  // Degradation of the reconstruction where few training frames see a Gaussian.
+  double poorly_seen_fraction = 0.05;  // seen by fewer than this fraction of frames: holes, fading
+  double rarely_seen_fraction = 0.15;  // fewer than this: blurred
+  int floaters = 60;
+  uint64_t seed = 0;
+
+  void Check() const;
+};
+
+struct DemoScene {
+  GaussianScene ground_truth;    // the room as it is
+  GaussianScene reconstruction;  // what a 3DGS fit from the training frames would give
+  std::vector<Pose> train;       // world_from_cam, OpenCV axes, world z up
+  std::vector<Pose> test;
+  Intrinsics camera;
+};
+
+// Builds the scene, the paths and the degraded reconstruction (deterministic in the seed).
+DemoScene BuildDemoScene(const DemoSceneOptions& options);
+
+// A "real" frame: the ground-truth render with exposure, blur and noise applied;
+// `frame` keys the random draws.
+Image CaptureFrame(const Image& render, const CameraEffects& effects, uint64_t seed, uint64_t frame);
+
+struct DemoSceneFiles {
+  std::filesystem::path dataset;          // 7-Scenes folder: seq-01 train, seq-02 test
+  std::filesystem::path ground_truth;     // ground_truth.ply
+  std::filesystem::path reconstruction;   // reconstruction.ply (what the pipeline scores with)
+  std::filesystem::path camera;           // camera.json
+};
+
+// Renders the frames and writes the dataset, both splats and the camera under `folder`.
+DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
+                              const DemoScene& scene,
+                              const DemoSceneOptions& options);
+
+}  // namespace posecompass

@@ -1,0 +1,86 @@
+#include "posecompass/pipeline/demo_scene.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <limits>
+
+#include "posecompass/image/image_io.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/scene/scene_io.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+
+DemoSceneOptions SmallOptions() {
+  DemoSceneOptions options;
+  options.train_frames = 24;
+  options.test_frames = 8;
+  options.width = 64;
+  options.height = 48;
+  options.spacing = 0.12;
+  options.floaters = 10;
+  return options;
+}
+
+TEST(DemoSceneTest, DeterministicAndDegradedWhereTrainingSawLittle) {
+  const DemoScene a = BuildDemoScene(SmallOptions());
+  const DemoScene b = BuildDemoScene(SmallOptions());
+  EXPECT_EQ(EncodePly(a.reconstruction), EncodePly(b.reconstruction));
+  EXPECT_GT(a.ground_truth.size(), 5000u);
+  // Holes remove Gaussians and floaters add 10: the counts differ.
+  EXPECT_NE(a.reconstruction.size(), a.ground_truth.size());
+  EXPECT_NE(EncodePly(a.reconstruction), EncodePly(a.ground_truth));
+  DemoSceneOptions other = SmallOptions();
+  other.seed = 3;
+  EXPECT_NE(EncodePly(BuildDemoScene(other).ground_truth), EncodePly(a.ground_truth));
+}
+
+TEST(DemoSceneTest, TestPathIsNearButNotOnTheTrainingPath) {
+  const DemoScene demo = BuildDemoScene(SmallOptions());
+  ASSERT_EQ(demo.train.size(), 24u);
+  ASSERT_EQ(demo.test.size(), 8u);
+  for (const Pose& test : demo.test) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const Pose& train : demo.train) {
+      nearest = std::min(nearest, (test.translation - train.translation).norm());
+    }
+    EXPECT_GT(nearest, 0.03);
+    EXPECT_LT(nearest, 0.8);
+  }
+}
+
+TEST(DemoSceneTest, CameraEffectsChangeTheFrameDeterministically) {
+  Image render(16, 12, 3, 0.5f);
+  for (int x = 0; x < 16; ++x) render.at(x, 6, 0) = 1.0f;
+  const CameraEffects effects;
+  const Image a = CaptureFrame(render, effects, 1, 5);
+  EXPECT_EQ(a.data, CaptureFrame(render, effects, 1, 5).data);
+  EXPECT_NE(a.data, CaptureFrame(render, effects, 1, 6).data);
+  EXPECT_NE(a.data, render.data);
+  CameraEffects none;
+  none.exposure_sigma = none.blur_sigma_px = none.noise_sigma = 0.0;
+  EXPECT_EQ(CaptureFrame(render, none, 1, 5).data, render.data);
+}
+
+TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
+  const fs::path folder = fs::temp_directory_path() / "pc_demo_scene_test";
+  fs::remove_all(folder);
+  const DemoSceneOptions options = SmallOptions();
+  const DemoSceneFiles files = WriteDemoScene(folder, BuildDemoScene(options), options);
+  const Dataset train = ReadDataset(files.dataset);
+  DatasetOptions test_split;
+  test_split.split = Split::kTest;
+  EXPECT_EQ(train.frames.size(), 24u);
+  EXPECT_EQ(ReadDataset(files.dataset, test_split).frames.size(), 8u);
+  const Image frame = ReadPng(files.dataset / train.frames[0].name);
+  EXPECT_EQ(frame.width, 64);
+  EXPECT_GT(ReadScene(files.reconstruction).size(), 0u);
+  EXPECT_EQ(ReadCamera(files.camera).width, 64);
+  fs::remove_all(folder);
+}
+
+}  // namespace
+}  // namespace posecompass
