@@ -5,6 +5,7 @@
 // the same arithmetic in every lane; the tile grid only decides which pixels
 // share a loop, never which (Gaussian, pixel) pairs are evaluated or how.
 #include <algorithm>
+#include <cstring>
 
 #include "posecompass/render/frame_kernels.h"
 #include "posecompass/render/simd.h"
@@ -76,12 +77,12 @@ std::uint64_t Blend(const TileGrid& grid,
   const std::int32_t* const column_of = scratch.column.data();
   const std::int32_t* const row_of = scratch.row.data();
   const size_t plane = static_cast<size_t>(blocks) * kW;
-  for (size_t i = 0; i < plane; ++i) {
-    state[kT * plane + i] = 1.0f;
-    state[kR * plane + i] = 0.0f;
-    state[kG * plane + i] = 0.0f;
-    state[kB * plane + i] = 0.0f;
-    state[kD * plane + i] = 0.0f;
+  for (size_t i = 0; i < plane; i += kW) {
+    L::Store(state + kT * plane + i, L::Set(1.0f));
+    L::Store(state + kR * plane + i, L::Set(0.0f));
+    L::Store(state + kG * plane + i, L::Set(0.0f));
+    L::Store(state + kB * plane + i, L::Set(0.0f));
+    L::Store(state + kD * plane + i, L::Set(0.0f));
   }
   // Pixel centres of each block column / row, and the lanes outside the tile
   // (marked done from the start).
@@ -205,31 +206,55 @@ std::uint64_t Blend(const TileGrid& grid,
       blend_block(b11, a11, p11);
       continue;
     }
+    // Larger boxes: a block row at a time, two blocks per step so that their
+    // independent arithmetic overlaps; a step's second block past the box
+    // stands in for a real one with no candidate lanes.
     for (unsigned by = by_begin; by <= by_end; ++by) {
       const RowTerms row = row_terms(by);
-      for (unsigned bx = bx_begin; bx <= bx_end; ++bx) {
-        const size_t block = static_cast<size_t>(by) * blocks_x + bx;
-        if (done[block] == all_lanes) continue;
-        F power;
-        const M active = candidates(row, bx, block, &power);
-        blend_block(block, active, power);
+      for (unsigned bx = bx_begin; bx <= bx_end; bx += 2) {
+        const unsigned bx1 = std::min(bx + 1, static_cast<unsigned>(blocks_x) - 1);
+        const size_t b0 = static_cast<size_t>(by) * blocks_x + bx;
+        const size_t b1 = static_cast<size_t>(by) * blocks_x + bx1;
+        F p0, p1;
+        const M a0 = candidates(row, bx, b0, &p0);
+        const M a1 = L::And(bx + 1 <= bx_end ? L::AllTrue() : L::None(),
+                            candidates(row, bx1, b1, &p1));
+        if (!L::Any(L::Or(a0, a1))) continue;
+        blend_block(b0, a0, p0);
+        blend_block(b1, a1, p1);
       }
     }
   }
 
-  for (int r = 0; r < height; ++r) {
-    const int y = y0 + r;
-    for (int c = 0; c < width; ++c) {
-      const size_t block = static_cast<size_t>(r / kBH) * blocks_x + c / kBW;
-      const size_t i = block * kW + static_cast<size_t>((r % kBH) * kBW + c % kBW);
-      const float t = state[kT * plane + i];
-      const int x = x0 + c;
-      rgb->at(x, y, 0) = state[kR * plane + i] + t * background[0];
-      rgb->at(x, y, 1) = state[kG * plane + i] + t * background[1];
-      rgb->at(x, y, 2) = state[kB * plane + i] + t * background[2];
-      const float coverage = 1.0f - t;
-      alpha_image->at(x, y) = coverage;
-      depth_image->at(x, y) = state[kD * plane + i] / std::max(coverage, 1e-10f);
+  // Outputs, a block at a time: C + T * background, 1 - T, D / max(1 - T, 1e-10).
+  const F bg_r = L::Set(background[0]), bg_g = L::Set(background[1]), bg_b = L::Set(background[2]);
+  const F min_coverage = L::Set(1e-10f);
+  for (int by = 0; by < blocks_y; ++by) {
+    for (int bx = 0; bx < blocks_x; ++bx) {
+      const size_t i = (static_cast<size_t>(by) * blocks_x + bx) * kW;
+      const F t = L::Load(state + kT * plane + i);
+      const F coverage = L::Sub(one, t);
+      alignas(64) float out[5][kW];
+      L::Store(out[0], L::Add(L::Load(state + kR * plane + i), L::Mul(t, bg_r)));
+      L::Store(out[1], L::Add(L::Load(state + kG * plane + i), L::Mul(t, bg_g)));
+      L::Store(out[2], L::Add(L::Load(state + kB * plane + i), L::Mul(t, bg_b)));
+      L::Store(out[3], coverage);
+      L::Store(out[4], L::Div(L::Load(state + kD * plane + i), L::Max(coverage, min_coverage)));
+      const int columns = std::min(kBW, width - bx * kBW);
+      const int rows = std::min(kBH, height - by * kBH);
+      for (int ly = 0; ly < rows; ++ly) {
+        const int y = y0 + by * kBH + ly;
+        const int x = x0 + bx * kBW;
+        float* const rgb_row = &rgb->at(x, y, 0);
+        for (int lx = 0; lx < columns; ++lx) {
+          const int lane = ly * kBW + lx;
+          rgb_row[3 * lx + 0] = out[0][lane];
+          rgb_row[3 * lx + 1] = out[1][lane];
+          rgb_row[3 * lx + 2] = out[2][lane];
+        }
+        std::memcpy(&alpha_image->at(x, y), &out[3][ly * kBW], columns * sizeof(float));
+        std::memcpy(&depth_image->at(x, y), &out[4][ly * kBW], columns * sizeof(float));
+      }
     }
   }
   return blends;
