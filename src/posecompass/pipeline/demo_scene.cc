@@ -8,6 +8,8 @@
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/pipeline/run_config.h"
 #include "posecompass/procedural/procedural_scene.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
@@ -253,6 +255,7 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder, const DemoScene& scene,
   files.ground_truth = folder / "ground_truth.ply";
   files.reconstruction = folder / "reconstruction.ply";
   files.camera = folder / "camera.json";
+  files.train_predictions = folder / "train_predictions.csv";
   CreateDirectories(files.dataset);
   WritePly(files.ground_truth, scene.ground_truth);
   WritePly(files.reconstruction, scene.reconstruction);
@@ -261,6 +264,12 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder, const DemoScene& scene,
   WriteFileAtomic(files.dataset / "TestSplit.txt", "sequence2\n");
   const PreparedScene prepared(scene.ground_truth);
   Renderer renderer;
+  const std::vector<Pose> predicted = SimulatePredictions(scene.train, 0.03, 0.4, 8.0, options.seed + 13);
+  PoseTable predictions;
+  for (size_t i = 0; i < predicted.size(); ++i) {
+    predictions.Add(fmt::format("seq-01/frame-{:06d}.color.png", i), predicted[i]);
+  }
+  WritePoseTable(files.train_predictions, predictions);
   uint64_t frame_key = 0;
   for (const auto& [sequence, poses] : {std::pair{"seq-01", &scene.train}, std::pair{"seq-02", &scene.test}}) {
     CreateDirectories(files.dataset / sequence);
@@ -273,6 +282,18 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder, const DemoScene& scene,
     }
   }
   return files;
+}
+
+RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k) {
+  RunConfig config;
+  config.work = work;
+  config.train = files.dataset;
+  config.predictions = files.train_predictions;
+  config.splat = files.reconstruction;
+  config.camera = files.camera;
+  config.select.k = k;
+  config.select.strategies = {Strategy::kRandom, Strategy::kPoseCompass};
+  return config;
 }
 
 }  // namespace posecompass

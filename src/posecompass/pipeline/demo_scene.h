@@ -59,11 +59,20 @@ struct DemoSceneFiles {
   std::filesystem::path ground_truth;     // ground_truth.ply
   std::filesystem::path reconstruction;   // reconstruction.ply (what the pipeline scores with)
   std::filesystem::path camera;           // camera.json
+  // Simulated zero-shot predictions for the training frames (a stand-in for
+  // the baseline regressor's out-of-fold predictions).
+  std::filesystem::path train_predictions;
 };
 
 // Renders the frames and writes the dataset, both splats and the camera under `folder`.
 DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
                               const DemoScene& scene,
                               const DemoSceneOptions& options);
+
+// A `posecompass run` config over the written files: candidates, scores with all
+// three criteria, the random and PoseCompass selections of K poses, renders
+// and the report in `work`. The caller adds eval.predictions (or RunHooks).
+struct RunConfig;
+RunConfig DemoRunConfig(const DemoSceneFiles& files, const std::filesystem::path& work, int k);
 
 }  // namespace posecompass

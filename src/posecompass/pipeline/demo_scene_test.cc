@@ -7,6 +7,8 @@
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/pipeline/run_config.h"
 #include "posecompass/scene/scene_io.h"
 
 namespace posecompass {
@@ -79,6 +81,10 @@ TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
   EXPECT_EQ(frame.width, 64);
   EXPECT_GT(ReadScene(files.reconstruction).size(), 0u);
   EXPECT_EQ(ReadCamera(files.camera).width, 64);
+  EXPECT_EQ(ReadPoseTable(files.train_predictions).names[3], train.frames[3].name);
+  const RunConfig config = DemoRunConfig(files, folder / "work", 5);
+  EXPECT_EQ(config.select.k, 5);
+  EXPECT_NO_THROW(config.Check());
   fs::remove_all(folder);
 }
 
