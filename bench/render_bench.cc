@@ -6,6 +6,8 @@
 //   render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -121,18 +123,19 @@ void BM_RenderBatch(benchmark::State& state,
   options.batch = mode;
   Renderer renderer(options);
   size_t frames = 0;
+  double seconds = 0.0;
   for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
     renderer.RenderEach(loaded->prepared, loaded->poses, camera,
                         [&](size_t, const RenderResult& result) {
                           benchmark::DoNotOptimize(result.rgb.data.data());
                         });
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     frames += loaded->poses.size();
   }
   state.counters["frames/s"] =
       benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
-  state.counters["ms/frame"] = benchmark::Counter(
-      static_cast<double>(frames) / 1000.0,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ms/frame"] = 1000.0 * seconds / static_cast<double>(std::max<size_t>(frames, 1));
 }
 
 void RegisterAll() {

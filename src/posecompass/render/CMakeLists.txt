@@ -5,6 +5,7 @@ pc_add_module(render
 # (scalar, AVX2, AVX-512) computes each pixel with the same roundings.
 target_compile_options(posecompass_render PRIVATE -ffp-contract=off -fno-math-errno)
 pc_add_test(render_test
-  SOURCES simd_test.cc renderer_test.cc analytic_test.cc reference_test.cc real_data_test.cc
+  SOURCES simd_test.cc sort_tiles_test.cc renderer_test.cc analytic_test.cc reference_test.cc
+          real_data_test.cc
           reference_renderer.cc render_test_util.cc
   DEPS posecompass_render posecompass_scene posecompass_io)

@@ -136,7 +136,7 @@ size_t BinTiles(const TileGrid& grid,
 // Per-thread buffers of SortTile.
 struct SortScratch {
   std::vector<std::uint64_t> pairs;
-  std::vector<std::uint32_t> keys, indices;
+  std::vector<std::uint32_t> keys, indices;  // radix temporaries
   size_t Bytes() const;
 };
 

@@ -80,6 +80,19 @@ void RadixSort(std::uint32_t* keys, std::uint32_t* indices, size_t n, SortScratc
   }
 }
 
+// Sorts by (key, index) packed in 64-bit words: all distinct, so any sort
+// gives the same order.
+void SortPairs(std::uint32_t* keys, std::uint32_t* indices, size_t n, SortScratch& scratch) {
+  if (scratch.pairs.size() < n) scratch.pairs.resize(n);
+  std::uint64_t* const pairs = scratch.pairs.data();
+  for (size_t i = 0; i < n; ++i) pairs[i] = (std::uint64_t{keys[i]} << 32) | indices[i];
+  std::sort(pairs, pairs + n);
+  for (size_t i = 0; i < n; ++i) {
+    keys[i] = static_cast<std::uint32_t>(pairs[i] >> 32);
+    indices[i] = static_cast<std::uint32_t>(pairs[i]);
+  }
+}
+
 }  // namespace
 
 TileGrid MakeTileGrid(int width, int height, int tile_width, int tile_height) {
@@ -191,15 +204,8 @@ void SortTile(std::uint32_t* keys, std::uint32_t* indices, size_t n, SortScratch
   if (n < 2) return;
   if (n > kSmallList) {
     RadixSort(keys, indices, n, scratch);
-    return;
-  }
-  if (scratch.pairs.size() < n) scratch.pairs.resize(n);
-  std::uint64_t* const pairs = scratch.pairs.data();
-  for (size_t i = 0; i < n; ++i) pairs[i] = (std::uint64_t{keys[i]} << 32) | indices[i];
-  std::sort(pairs, pairs + n);
-  for (size_t i = 0; i < n; ++i) {
-    keys[i] = static_cast<std::uint32_t>(pairs[i] >> 32);
-    indices[i] = static_cast<std::uint32_t>(pairs[i]);
+  } else {
+    SortPairs(keys, indices, n, scratch);
   }
 }
 
