@@ -28,7 +28,8 @@ void BM_HashFile(benchmark::State& state) {
   for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>(i * 131 % 251);
   WriteFileAtomic(file, bytes);
   for (auto _ : state) benchmark::DoNotOptimize(HashPath(file));
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) * static_cast<int64_t>(bytes.size()));
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations()) *
+                          static_cast<int64_t>(bytes.size()));
 }
 BENCHMARK(BM_HashFile)->Arg(64)->Unit(benchmark::kMillisecond);
 

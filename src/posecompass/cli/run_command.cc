@@ -32,25 +32,34 @@ void Run(const RunArguments& args, const CLI::App& command) {
   options.from_stage = args.from_stage;
   const PipelineSummary summary = RunPipeline(config, options);
   for (const StageRecord& stage : summary.stages) {
-    fmt::print("{:<11} {:<8} {:>8.2f} s  {}\n", stage.name,
-               stage.outcome == StageOutcome::kRan ? "ran" : "skipped", stage.seconds,
+    fmt::print("{:<11} {:<8} {:>8.2f} s  {}\n",
+               stage.name,
+               stage.outcome == StageOutcome::kRan ? "ran" : "skipped",
+               stage.seconds,
                stage.reason);
   }
-  fmt::print("{} stages ran, {} skipped, {:.2f} s; outputs in {}\n", summary.Ran(),
-             summary.Skipped(), summary.seconds, config.work.string());
+  fmt::print("{} stages ran, {} skipped, {:.2f} s; outputs in {}\n",
+             summary.Ran(),
+             summary.Skipped(),
+             summary.seconds,
+             config.work.string());
 }
 
 void SetUpRun(CLI::App& app) {
   auto args = std::make_shared<RunArguments>();
   CLI::App* command = app.add_subcommand(
-      "run", "Run the whole pipeline from a config into a work folder (reruns skip finished stages)");
-  command->add_option("config", args->config,
+      "run",
+      "Run the whole pipeline from a config into a work folder (reruns skip finished stages)");
+  command->add_option("config",
+                      args->config,
                       "config JSON (docs/pipeline.md); paths in it are relative to its folder");
-  command->add_option("--from", args->from_stage,
+  command->add_option("--from",
+                      args->from_stage,
                       "rerun this stage and every later one (dataset, candidates, score, select, "
                       "render, eval, report)");
   for (const ConfigField& field : RunConfigFields()) {
-    command->add_option(field.flag, args->values[field.key],
+    command->add_option(field.flag,
+                        args->values[field.key],
                         fmt::format("{} (config '{}')", field.help, field.key));
   }
   command->callback([args, command] { Run(*args, *command); });

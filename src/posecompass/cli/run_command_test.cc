@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-
 #include <nlohmann/json.hpp>
 
 #include "posecompass/cli/command_registry.h"
@@ -77,9 +76,17 @@ fs::path* RunCommandTest::root_ = nullptr;
 TEST_F(RunCommandTest, RunsTheWholePipelineThenSkipsAndHonoursFlagsAndFrom) {
   ASSERT_EQ(Run({"run", Config()}), 0) << stderr_;
   EXPECT_NE(stdout_.find("7 stages ran, 0 skipped"), std::string::npos) << stdout_;
-  for (const char* file : {"manifest.json", "train.csv", "test.csv", "camera.json",
-                           "candidates.csv", "scores.csv", "selected/gs.csv", "eval.json",
-                           "report.html", "results.json", "views/views.json"}) {
+  for (const char* file : {"manifest.json",
+                           "train.csv",
+                           "test.csv",
+                           "camera.json",
+                           "candidates.csv",
+                           "scores.csv",
+                           "selected/gs.csv",
+                           "eval.json",
+                           "report.html",
+                           "results.json",
+                           "views/views.json"}) {
     EXPECT_TRUE(fs::exists(Work(file))) << file;
   }
   EXPECT_EQ(ReadDataset(Work("renders/posecompass")).frames.size(), 5u);
@@ -102,9 +109,19 @@ TEST_F(RunCommandTest, RunsTheWholePipelineThenSkipsAndHonoursFlagsAndFrom) {
 
 TEST_F(RunCommandTest, EverythingCanComeFromFlags) {
   const fs::path input = *root_ / "input";
-  ASSERT_EQ(Run({"run", "--train", (input / "dataset").string(), "--work",
-                 (*root_ / "flags_work").string(), "--pool-size", "40", "--k", "4",
-                 "--strategies", "random,nov", "--report", "false"}),
+  ASSERT_EQ(Run({"run",
+                 "--train",
+                 (input / "dataset").string(),
+                 "--work",
+                 (*root_ / "flags_work").string(),
+                 "--pool-size",
+                 "40",
+                 "--k",
+                 "4",
+                 "--strategies",
+                 "random,nov",
+                 "--report",
+                 "false"}),
             0)
       << stderr_;
   EXPECT_NE(stdout_.find("4 stages ran"), std::string::npos) << stdout_;

@@ -54,9 +54,10 @@ std::string HashPath(const fs::path& path) {
   std::sort(files.begin(), files.end());
   uint64_t state = Fnv1a64("folder\n");
   for (const fs::path& file : files) {
-    const std::string line =
-        fmt::format("{}\t{}\t{}\n", fs::relative(file, path).generic_string(),
-                    fs::file_size(file), HexHash(HashFileBytes(file)));
+    const std::string line = fmt::format("{}\t{}\t{}\n",
+                                         fs::relative(file, path).generic_string(),
+                                         fs::file_size(file),
+                                         HexHash(HashFileBytes(file)));
     state = Fnv1a64(line, state);
   }
   return HexHash(state);

@@ -50,8 +50,12 @@ class RoomBuilder {
  public:
   RoomBuilder(double spacing, GaussianScene* scene) : spacing_(spacing), scene_(scene) {}
 
-  void Patch(const Vector3d& origin, const Vector3d& u, const Vector3d& v, double width,
-             double height, const Texture& texture) const {
+  void Patch(const Vector3d& origin,
+             const Vector3d& u,
+             const Vector3d& v,
+             double width,
+             double height,
+             const Texture& texture) const {
     PatchOptions patch;
     patch.origin = origin;
     patch.u_axis = u;
@@ -88,14 +92,17 @@ GaussianScene BuildRoom(double spacing, uint64_t seed) {
   const double s = kHalfSize;
   const double w = 2 * kHalfSize;
   room.Patch({-s, s, 0}, x, z, w, kHeight, NoiseTexture({0.85f, 0.7f, 0.5f}, 0.2, seed * 8 + 1));
-  room.Patch({-s, -s, 0}, x, z, w, kHeight, TileTexture({0.8f, 0.8f, 0.75f}, {0.3f, 0.45f, 0.6f}, 0.3));
+  room.Patch(
+      {-s, -s, 0}, x, z, w, kHeight, TileTexture({0.8f, 0.8f, 0.75f}, {0.3f, 0.45f, 0.6f}, 0.3));
   room.Patch({s, -s, 0}, y, z, w, kHeight, UniformTexture({0.78f, 0.78f, 0.74f}));
   room.Patch({-s, -s, 0}, y, z, w, kHeight, NoiseTexture({0.5f, 0.65f, 0.55f}, 0.7, seed * 8 + 2));
   room.Patch({-s, -s, 0}, x, y, w, w, TileTexture({0.55f, 0.4f, 0.3f}, {0.7f, 0.55f, 0.4f}, 0.5));
   room.Patch({-s, -s, kHeight}, x, y, w, w, UniformTexture({0.92f, 0.92f, 0.9f}));
   room.Box({1.4, 1.3, 0}, {0.6, 0.6, 0.8}, NoiseTexture({0.7f, 0.3f, 0.3f}, 0.08, seed * 8 + 3));
   room.Box({-2.0, 0.6, 0}, {0.5, 1.0, 0.5}, UniformTexture({0.25f, 0.35f, 0.7f}));
-  room.Box({0.2, -2.2, 0}, {0.9, 0.4, 1.1}, StripeTexture({0.9f, 0.85f, 0.3f}, {0.2f, 0.2f, 0.2f}, 0.15));
+  room.Box({0.2, -2.2, 0},
+           {0.9, 0.4, 1.1},
+           StripeTexture({0.9f, 0.85f, 0.3f}, {0.2f, 0.2f, 0.2f}, 0.15));
   return scene;
 }
 
@@ -119,9 +126,11 @@ std::vector<Pose> TestPath(const DemoSceneOptions& options) {
   trajectory.height_range = 0.2;
   trajectory.seed = options.seed;
   std::vector<Pose> poses = GenerateHandheldTrajectory(trajectory);
-  const Eigen::Quaterniond turn(Eigen::AngleAxisd(4.0 * std::numbers::pi / 180.0, Vector3d::UnitZ()));
+  const Eigen::Quaterniond turn(
+      Eigen::AngleAxisd(4.0 * std::numbers::pi / 180.0, Vector3d::UnitZ()));
   for (size_t i = 0; i < poses.size(); ++i) {
-    const double phase = 6.0 * std::numbers::pi * static_cast<double>(i) / static_cast<double>(poses.size());
+    const double phase =
+        6.0 * std::numbers::pi * static_cast<double>(i) / static_cast<double>(poses.size());
     poses[i].translation += options.test_offset * Vector3d(std::cos(phase), std::sin(phase), 0.0);
     poses[i].rotation = (turn * poses[i].rotation).normalized();
   }
@@ -144,7 +153,8 @@ class Coverage {
       const double v = camera_.fy * p.y() / p.z() + camera_.cy;
       seen += u >= 0 && v >= 0 && u < camera_.width && v < camera_.height ? 1 : 0;
     }
-    return static_cast<double>(seen) / static_cast<double>(std::max<size_t>(1, cam_from_world_.size()));
+    return static_cast<double>(seen) /
+           static_cast<double>(std::max<size_t>(1, cam_from_world_.size()));
   }
 
  private:
@@ -163,7 +173,8 @@ Image GaussianBlur(const Image& image, double sigma) {
   std::vector<float> kernel(static_cast<size_t>(2 * radius + 1));
   float sum = 0.0f;
   for (int k = -radius; k <= radius; ++k) {
-    kernel[static_cast<size_t>(k + radius)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
+    kernel[static_cast<size_t>(k + radius)] =
+        static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
     sum += kernel[static_cast<size_t>(k + radius)];
   }
   for (float& weight : kernel) weight /= sum;
@@ -199,11 +210,14 @@ std::string PoseFileText(const Pose& world_from_cam) {
 }  // namespace
 
 void DemoSceneOptions::Check() const {
-  PC_CHECK_INPUT(train_frames >= 2 && test_frames >= 1, "demo scene: need >= 2 training and >= 1 test frames");
+  PC_CHECK_INPUT(train_frames >= 2 && test_frames >= 1,
+                 "demo scene: need >= 2 training and >= 1 test frames");
   PC_CHECK_INPUT(width >= 8 && height >= 8, "demo scene: frames of at least 8x8 pixels");
-  PC_CHECK_INPUT(spacing >= 0.01 && spacing <= 0.5, "demo scene: spacing in [0.01, 0.5] m, not {}", spacing);
-  PC_CHECK_INPUT(effects.exposure_sigma >= 0 && effects.blur_sigma_px >= 0 && effects.noise_sigma >= 0,
-                 "demo scene: camera effects must be >= 0");
+  PC_CHECK_INPUT(
+      spacing >= 0.01 && spacing <= 0.5, "demo scene: spacing in [0.01, 0.5] m, not {}", spacing);
+  PC_CHECK_INPUT(
+      effects.exposure_sigma >= 0 && effects.blur_sigma_px >= 0 && effects.noise_sigma >= 0,
+      "demo scene: camera effects must be >= 0");
   PC_CHECK_INPUT(poorly_seen_fraction >= 0 && rarely_seen_fraction >= poorly_seen_fraction &&
                      rarely_seen_fraction <= 1,
                  "demo scene: 0 <= poorly_seen_fraction <= rarely_seen_fraction <= 1");
@@ -231,12 +245,19 @@ DemoScene BuildDemoScene(const DemoSceneOptions& options) {
   Blur(rarely_seen, 1.6, 0.12, &reconstruction);
   PunchHoles(poorly_seen, 0.35, 0.25, options.seed + 11, &reconstruction);
   FadeOpacity(poorly_seen, 0.45, &reconstruction);
-  AddFloaters(Vector3d(-kHalfSize, -kHalfSize, 0.2), Vector3d(kHalfSize, kHalfSize, kHeight - 0.2),
-              options.floaters, 0.12, options.seed + 12, &reconstruction);
+  AddFloaters(Vector3d(-kHalfSize, -kHalfSize, 0.2),
+              Vector3d(kHalfSize, kHalfSize, kHeight - 0.2),
+              options.floaters,
+              0.12,
+              options.seed + 12,
+              &reconstruction);
   return demo;
 }
 
-Image CaptureFrame(const Image& render, const CameraEffects& effects, uint64_t seed, uint64_t frame) {
+Image CaptureFrame(const Image& render,
+                   const CameraEffects& effects,
+                   uint64_t seed,
+                   uint64_t frame) {
   CounterRng exposure(seed, frame, 0);
   const float gain = static_cast<float>(std::exp(effects.exposure_sigma * NextNormal(&exposure)));
   Image image = effects.blur_sigma_px > 0 ? GaussianBlur(render, effects.blur_sigma_px) : render;
@@ -248,7 +269,8 @@ Image CaptureFrame(const Image& render, const CameraEffects& effects, uint64_t s
   return image;
 }
 
-DemoSceneFiles WriteDemoScene(const fs::path& folder, const DemoScene& scene,
+DemoSceneFiles WriteDemoScene(const fs::path& folder,
+                              const DemoScene& scene,
                               const DemoSceneOptions& options) {
   DemoSceneFiles files;
   files.dataset = folder / "dataset";
@@ -264,14 +286,16 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder, const DemoScene& scene,
   WriteFileAtomic(files.dataset / "TestSplit.txt", "sequence2\n");
   const PreparedScene prepared(scene.ground_truth);
   Renderer renderer;
-  const std::vector<Pose> predicted = SimulatePredictions(scene.train, 0.03, 0.4, 8.0, options.seed + 13);
+  const std::vector<Pose> predicted =
+      SimulatePredictions(scene.train, 0.03, 0.4, 8.0, options.seed + 13);
   PoseTable predictions;
   for (size_t i = 0; i < predicted.size(); ++i) {
     predictions.Add(fmt::format("seq-01/frame-{:06d}.color.png", i), predicted[i]);
   }
   WritePoseTable(files.train_predictions, predictions);
   uint64_t frame_key = 0;
-  for (const auto& [sequence, poses] : {std::pair{"seq-01", &scene.train}, std::pair{"seq-02", &scene.test}}) {
+  for (const auto& [sequence, poses] :
+       {std::pair{"seq-01", &scene.train}, std::pair{"seq-02", &scene.test}}) {
     CreateDirectories(files.dataset / sequence);
     for (size_t i = 0; i < poses->size(); ++i) {
       const std::string stem = fmt::format("{}/frame-{:06d}", sequence, i);

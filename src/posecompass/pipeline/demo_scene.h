@@ -25,10 +25,10 @@ struct CameraEffects {
 struct DemoSceneOptions {
   int train_frames = 240;
   int test_frames = 60;
-  int width = 160;                // frame size, pixels
+  int width = 160;  // frame size, pixels
   int height = 120;
-  double spacing = 0.03;          // Gaussian spacing on the surfaces, metres
-  double test_offset = 0.12;      // distance of the test path from the training path, metres
+  double spacing = 0.03;      // Gaussian spacing on the surfaces, metres
+  double test_offset = 0.12;  // distance of the test path from the training path, metres
   CameraEffects effects;
   // Degradation of the reconstruction where few training frames see a Gaussian.
   double poorly_seen_fraction = 0.05;  // seen by fewer than this fraction of frames: holes, fading
@@ -52,13 +52,16 @@ DemoScene BuildDemoScene(const DemoSceneOptions& options);
 
 // A "real" frame: the ground-truth render with exposure, blur and noise applied;
 // `frame` keys the random draws.
-Image CaptureFrame(const Image& render, const CameraEffects& effects, uint64_t seed, uint64_t frame);
+Image CaptureFrame(const Image& render,
+                   const CameraEffects& effects,
+                   uint64_t seed,
+                   uint64_t frame);
 
 struct DemoSceneFiles {
-  std::filesystem::path dataset;          // 7-Scenes folder: seq-01 train, seq-02 test
-  std::filesystem::path ground_truth;     // ground_truth.ply
-  std::filesystem::path reconstruction;   // reconstruction.ply (what the pipeline scores with)
-  std::filesystem::path camera;           // camera.json
+  std::filesystem::path dataset;         // 7-Scenes folder: seq-01 train, seq-02 test
+  std::filesystem::path ground_truth;    // ground_truth.ply
+  std::filesystem::path reconstruction;  // reconstruction.ply (what the pipeline scores with)
+  std::filesystem::path camera;          // camera.json
   // Simulated zero-shot predictions for the training frames (a stand-in for
   // the baseline regressor's out-of-fold predictions).
   std::filesystem::path train_predictions;

@@ -93,12 +93,23 @@ std::string EscapeHtml(std::string_view text) {
   std::string out;
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -180,8 +191,8 @@ Json ResultsJson(const ReportData& data) {
       entry[std::string("mean_") + kCriterionNames[c]] = MeanOf(table, static_cast<Criterion>(c));
     }
     const auto render = data.renders.find(name);
-    entry["render_seconds"] = render != data.renders.end() ? Json(render->second.value("seconds", 0.0))
-                                                           : Json();
+    entry["render_seconds"] =
+        render != data.renders.end() ? Json(render->second.value("seconds", 0.0)) : Json();
     strategies[name] = entry;
   }
   results["strategies"] = strategies;

@@ -5,10 +5,9 @@
 
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "posecompass/geometry/pose.h"
 #include "posecompass/ranking/score_table.h"
@@ -23,7 +22,7 @@ struct ReportData {
   nlohmann::ordered_json views;                // views.json: best and worst ranked candidates
   std::map<std::string, std::string> images;   // views/ file name -> PNG bytes
   nlohmann::ordered_json eval;                 // label -> EvalSummary::ToJson()
-  std::map<std::string, nlohmann::ordered_json> renders;  // strategy -> render.json
+  std::map<std::string, nlohmann::ordered_json> renders;      // strategy -> render.json
   std::vector<std::pair<std::string, double>> stage_seconds;  // from manifest.json, run order
 };
 

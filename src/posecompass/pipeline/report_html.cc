@@ -90,7 +90,8 @@ class PlanView {
   double range_ = 1.0;
 };
 
-std::string TrajectoryPath(const std::vector<Pose>& poses, const PlanView& view,
+std::string TrajectoryPath(const std::vector<Pose>& poses,
+                           const PlanView& view,
                            const char* colour) {
   if (poses.empty()) return "";
   std::string d;
@@ -98,7 +99,8 @@ std::string TrajectoryPath(const std::vector<Pose>& poses, const PlanView& view,
     d += fmt::format("{}{:.1f},{:.1f}", i == 0 ? "M" : " L", view.X(poses[i]), view.Y(poses[i]));
   }
   return fmt::format(
-      "<path d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\" opacity=\"0.8\"/>\n", d,
+      "<path d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\" opacity=\"0.8\"/>\n",
+      d,
       colour);
 }
 
@@ -133,7 +135,9 @@ std::string PlanSvg(const ReportData& data) {
                          ? 0.5
                          : (data.scores.value[i] - vmin) / (vmax - vmin);
     svg += fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"1.6\" fill=\"{}\"/>\n",
-                       view.X(data.scores.poses[i]), view.Y(data.scores.poses[i]), RampColor(t));
+                       view.X(data.scores.poses[i]),
+                       view.Y(data.scores.poses[i]),
+                       RampColor(t));
   }
   svg += TrajectoryPath(data.train, view, "#222");
   svg += TrajectoryPath(data.test, view, "#d62728");
@@ -144,13 +148,17 @@ std::string PlanSvg(const ReportData& data) {
       svg += fmt::format(
           "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3\" fill=\"none\" stroke=\"#ff7f0e\" "
           "stroke-width=\"1\"/>\n",
-          view.X(selected.poses[i]), view.Y(selected.poses[i]));
+          view.X(selected.poses[i]),
+          view.Y(selected.poses[i]));
     }
   }
   static constexpr const char* kAxisNames = "xyz";
   svg += fmt::format(
       "<text x=\"8\" y=\"{}\" font-size=\"11\">axes {} (right) and {} (up), {} m across</text>\n",
-      kSize - 6, kAxisNames[view.axes()[0]], kAxisNames[view.axes()[1]], Number(view.range()));
+      kSize - 6,
+      kAxisNames[view.axes()[0]],
+      kAxisNames[view.axes()[1]],
+      Number(view.range()));
   svg += "</svg>\n";
   std::string legend =
       "<p class=\"legend\"><span style=\"color:#222\">&#9644; training</span> "
@@ -174,19 +182,30 @@ std::string HistogramSvg(const std::string& title, const std::vector<double>& va
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0}\" height=\"{1}\" viewBox=\"0 0 {0} "
       "{1}\" class=\"histogram\">\n<text x=\"10\" y=\"16\" font-size=\"13\">{2} ({3} "
       "candidates)</text>\n",
-      kWidth, kHeight, EscapeHtml(title), values.size());
+      kWidth,
+      kHeight,
+      EscapeHtml(title),
+      values.size());
   const double bar = (kWidth - 20.0) / kHistogramBins;
   for (size_t b = 0; b < histogram.counts.size(); ++b) {
-    const double height = kPlot * static_cast<double>(histogram.counts[b]) / static_cast<double>(peak);
+    const double height =
+        kPlot * static_cast<double>(histogram.counts[b]) / static_cast<double>(peak);
     svg += fmt::format(
         "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" fill=\"#3b528b\"/>\n",
-        10 + b * bar, 24 + kPlot - height, bar - 1, height);
+        10 + b * bar,
+        24 + kPlot - height,
+        bar - 1,
+        height);
   }
   svg += fmt::format(
       "<line x1=\"10\" y1=\"{0}\" x2=\"{1}\" y2=\"{0}\" stroke=\"#444\"/>\n"
       "<text x=\"10\" y=\"{2}\" font-size=\"11\">{3}</text>\n"
       "<text x=\"{1}\" y=\"{2}\" font-size=\"11\" text-anchor=\"end\">{4}</text>\n</svg>\n",
-      24 + kPlot, kWidth - 10, kHeight - 8, Number(histogram.min), Number(histogram.max));
+      24 + kPlot,
+      kWidth - 10,
+      kHeight - 8,
+      Number(histogram.min),
+      Number(histogram.max));
   return svg;
 }
 
@@ -194,8 +213,8 @@ std::string ImageTag(const ReportData& data, const Json& view, const char* key) 
   if (!view["images"].contains(key)) return "";
   const auto found = data.images.find(view["images"][key].get<std::string>());
   if (found == data.images.end()) return "";
-  return fmt::format("<img alt=\"{}\" src=\"data:image/png;base64,{}\"/>", key,
-                     Base64(found->second));
+  return fmt::format(
+      "<img alt=\"{}\" src=\"data:image/png;base64,{}\"/>", key, Base64(found->second));
 }
 
 std::string ViewsSection(const ReportData& data) {
@@ -207,10 +226,15 @@ std::string ViewsSection(const ReportData& data) {
     html += fmt::format(
         "<tr><td>{} {}: {}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
         "</tr>\n",
-        EscapeHtml(view["kind"].get<std::string>()), view["place"].get<int>() + 1,
-        EscapeHtml(view["name"].get<std::string>()), Number(view["value"].get<double>()),
-        Number(view["f_gs"].get<double>()), ImageTag(data, view, "render"),
-        ImageTag(data, view, "w"), ImageTag(data, view, "g_hat"), ImageTag(data, view, "r"));
+        EscapeHtml(view["kind"].get<std::string>()),
+        view["place"].get<int>() + 1,
+        EscapeHtml(view["name"].get<std::string>()),
+        Number(view["value"].get<double>()),
+        Number(view["f_gs"].get<double>()),
+        ImageTag(data, view, "render"),
+        ImageTag(data, view, "w"),
+        ImageTag(data, view, "g_hat"),
+        ImageTag(data, view, "r"));
   }
   return html + "</table>\n";
 }
@@ -223,28 +247,35 @@ std::string ResultsSection(const ReportData& data, const Json& results) {
     return value.is_number() ? Number(value.get<double>()) : std::string("-");
   };
   for (const auto& [name, entry] : results["strategies"].items()) {
-    html += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-                        EscapeHtml(name), entry["k"].get<size_t>(), cell(entry["mean_f_diff"]),
-                        cell(entry["mean_f_nov"]), cell(entry["mean_f_gs"]),
-                        cell(entry["render_seconds"]));
+    html +=
+        fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                    EscapeHtml(name),
+                    entry["k"].get<size_t>(),
+                    cell(entry["mean_f_diff"]),
+                    cell(entry["mean_f_nov"]),
+                    cell(entry["mean_f_gs"]),
+                    cell(entry["render_seconds"]));
   }
   html += "</table>\n<h3>Localization on the test split</h3>\n";
   if (data.eval.empty()) return html + "<p>No predictions were evaluated.</p>\n";
-  html += "<table><tr><th>strategy</th><th>frames</th><th>median cm</th><th>median deg</th>"
-          "<th>mean cm</th><th>mean deg</th>";
+  html +=
+      "<table><tr><th>strategy</th><th>frames</th><th>median cm</th><th>median deg</th>"
+      "<th>mean cm</th><th>mean deg</th>";
   for (const RecallThreshold& threshold : RecallThresholds()) {
     html += fmt::format("<th>recall {}</th>", threshold.key);
   }
   html += "<th>render s</th></tr>\n";
   for (const auto& [label, summary] : data.eval.items()) {
     html += fmt::format("<tr><td>{}</td><td>{}</td>", EscapeHtml(label), cell(summary["count"]));
-    for (const char* key : {"median_translation_cm", "median_rotation_deg", "mean_translation_cm",
+    for (const char* key : {"median_translation_cm",
+                            "median_rotation_deg",
+                            "mean_translation_cm",
                             "mean_rotation_deg"}) {
       html += fmt::format("<td>{}</td>", cell(summary.value(key, Json())));
     }
     for (const RecallThreshold& threshold : RecallThresholds()) {
-      const Json recall = summary.contains("recall") ? summary["recall"].value(threshold.key, Json())
-                                                     : Json();
+      const Json recall =
+          summary.contains("recall") ? summary["recall"].value(threshold.key, Json()) : Json();
       html += fmt::format("<td>{}</td>", cell(recall));
     }
     const Json strategy = results["strategies"].value(label, Json());
@@ -269,8 +300,13 @@ std::string StagesSection(const ReportData& data) {
         "<text x=\"0\" y=\"{:.0f}\" font-size=\"12\">{}</text>\n<rect x=\"100\" y=\"{:.0f}\" "
         "width=\"{:.1f}\" height=\"16\" fill=\"#21918c\"/>\n<text x=\"{:.1f}\" y=\"{:.0f}\" "
         "font-size=\"12\">{} s</text>\n",
-        y + 13, EscapeHtml(name), y, std::max(1.0, 320.0 * seconds / longest),
-        106 + 320.0 * seconds / longest, y + 13, Number(seconds));
+        y + 13,
+        EscapeHtml(name),
+        y,
+        std::max(1.0, 320.0 * seconds / longest),
+        106 + 320.0 * seconds / longest,
+        y + 13,
+        Number(seconds));
   }
   return svg + "</svg>\n";
 }
@@ -291,7 +327,11 @@ std::string RenderReportHtml(const ReportData& data) {
       "<title>PoseCompass report</title><style>{}</style></head><body>\n"
       "<h1>PoseCompass report</h1>\n<p>{} training frames, {} test frames, {} candidates, {} "
       "strategies.</p>\n",
-      kStyle, data.train.size(), data.test.size(), data.scores.size(), data.selected.size());
+      kStyle,
+      data.train.size(),
+      data.test.size(),
+      data.scores.size(),
+      data.selected.size());
   html += "<h2>The scene from above</h2>\n" + PlanSvg(data);
   html += "<h2>Ranking criteria</h2>\n<div>\n";
   bool any = false;
@@ -306,7 +346,8 @@ std::string RenderReportHtml(const ReportData& data) {
   html += "<h2>Results</h2>\n" + ResultsSection(data, results);
   html += "<h2>Time per stage</h2>\n" + StagesSection(data);
   html += fmt::format("<p>Total {} s over {} stages.</p>\n</body></html>\n",
-                      Number(results["total_seconds"].get<double>()), data.stage_seconds.size());
+                      Number(results["total_seconds"].get<double>()),
+                      data.stage_seconds.size());
   return html;
 }
 

@@ -18,10 +18,14 @@ struct StrategyName_ {
   const char* name;
 };
 constexpr StrategyName_ kStrategyNames[] = {
-    {Strategy::kRandom, "random"},    {Strategy::kPoseCompass, "posecompass"},
-    {Strategy::kDiff, "diff"},        {Strategy::kNov, "nov"},
-    {Strategy::kGs, "gs"},            {Strategy::kDiffNov, "diff+nov"},
-    {Strategy::kDiffGs, "diff+gs"},   {Strategy::kNovGs, "nov+gs"},
+    {Strategy::kRandom, "random"},
+    {Strategy::kPoseCompass, "posecompass"},
+    {Strategy::kDiff, "diff"},
+    {Strategy::kNov, "nov"},
+    {Strategy::kGs, "gs"},
+    {Strategy::kDiffNov, "diff+nov"},
+    {Strategy::kDiffGs, "diff+gs"},
+    {Strategy::kNovGs, "nov+gs"},
 };
 
 const ConfigField* FindField(std::string_view key) {
@@ -37,8 +41,8 @@ const Json* Lookup(const Json& config, std::string_view key) {
   size_t start = 0;
   while (true) {
     const size_t dot = key.find('.', start);
-    const std::string part(key.substr(start, dot == std::string_view::npos ? key.size() - start
-                                                                            : dot - start));
+    const std::string part(
+        key.substr(start, dot == std::string_view::npos ? key.size() - start : dot - start));
     if (!node->is_object() || !node->contains(part)) return nullptr;
     node = &(*node)[part];
     if (dot == std::string_view::npos) return node;
@@ -47,7 +51,9 @@ const Json* Lookup(const Json& config, std::string_view key) {
 }
 
 void CheckKnownKeys(const Json& node, const std::string& prefix, const std::string& where) {
-  PC_CHECK_INPUT(node.is_object(), "{}: '{}' must be an object", where,
+  PC_CHECK_INPUT(node.is_object(),
+                 "{}: '{}' must be an object",
+                 where,
                  prefix.empty() ? "the config" : prefix);
   for (const auto& [key, value] : node.items()) {
     const std::string full = prefix.empty() ? key : prefix + "." + key;
@@ -171,9 +177,11 @@ Strategy ParseStrategy(std::string_view name, std::string_view where) {
   for (const auto& entry : kStrategyNames) {
     if (name == entry.name) return entry.strategy;
   }
-  ThrowInputError("{}: unknown strategy '{}' (random, posecompass, diff, nov, gs, diff+nov, "
-                  "diff+gs, nov+gs)",
-                  where, name);
+  ThrowInputError(
+      "{}: unknown strategy '{}' (random, posecompass, diff, nov, gs, diff+nov, "
+      "diff+gs, nov+gs)",
+      where,
+      name);
 }
 
 std::string_view StrategyName(Strategy strategy) {
@@ -185,14 +193,22 @@ std::string_view StrategyName(Strategy strategy) {
 
 StrategyCriteria CriteriaOf(Strategy strategy) {
   switch (strategy) {
-    case Strategy::kRandom: return {false, false, false};
-    case Strategy::kPoseCompass: return {true, true, true};
-    case Strategy::kDiff: return {true, false, false};
-    case Strategy::kNov: return {false, true, false};
-    case Strategy::kGs: return {false, false, true};
-    case Strategy::kDiffNov: return {true, true, false};
-    case Strategy::kDiffGs: return {true, false, true};
-    case Strategy::kNovGs: return {false, true, true};
+    case Strategy::kRandom:
+      return {false, false, false};
+    case Strategy::kPoseCompass:
+      return {true, true, true};
+    case Strategy::kDiff:
+      return {true, false, false};
+    case Strategy::kNov:
+      return {false, true, false};
+    case Strategy::kGs:
+      return {false, false, true};
+    case Strategy::kDiffNov:
+      return {true, true, false};
+    case Strategy::kDiffGs:
+      return {true, false, true};
+    case Strategy::kNovGs:
+      return {false, true, true};
   }
   return {};
 }
@@ -204,20 +220,34 @@ const std::vector<ConfigField>& RunConfigFields() {
       {"train_format", "--train-format", Type::kString, "format of --train (auto, 7scenes, ...)"},
       {"test", "--test", Type::kPath, "test dataset for eval (default: --train, test split)"},
       {"test_format", "--test-format", Type::kString, "format of --test"},
-      {"predictions", "--predictions", Type::kPath,
+      {"predictions",
+       "--predictions",
+       Type::kPath,
        "pose CSV of zero-shot predictions for the training frames (f_diff)"},
-      {"allow_missing_predictions", "--allow-missing-predictions", Type::kBool,
+      {"allow_missing_predictions",
+       "--allow-missing-predictions",
+       Type::kBool,
        "skip training frames without a prediction"},
       {"splat", "--splat", Type::kPath, "3DGS scene (.ply/.splat/.spz): f_gs and the render stage"},
-      {"splat_from_world", "--splat-from-world", Type::kPath,
+      {"splat_from_world",
+       "--splat-from-world",
+       Type::kPath,
        "4x4 similarity mapping dataset coordinates to splat coordinates"},
       {"drop_invalid", "--drop-invalid", Type::kBool, "skip Gaussians holding NaN/Inf"},
-      {"camera", "--camera", Type::kPath,
+      {"camera",
+       "--camera",
+       Type::kPath,
        "camera.json or a dataset with intrinsics (default: the training dataset)"},
       {"seed", "--seed", Type::kInt, "seed of the candidates and the random strategy"},
       {"candidates.pool_size", "--pool-size", Type::kInt, "target candidate pool size"},
-      {"candidates.per_pose", "--per-pose", Type::kInt, "candidates per training pose M (> 0 overrides the pool size)"},
-      {"candidates.preset", "--preset", Type::kString, "indoor or outdoor defaults of dt, dr, margin"},
+      {"candidates.per_pose",
+       "--per-pose",
+       Type::kInt,
+       "candidates per training pose M (> 0 overrides the pool size)"},
+      {"candidates.preset",
+       "--preset",
+       Type::kString,
+       "indoor or outdoor defaults of dt, dr, margin"},
       {"candidates.max_translation", "--max-translation", Type::kDouble, "dt, metres"},
       {"candidates.max_rotation_deg", "--max-rotation-deg", Type::kDouble, "dr, degrees"},
       {"candidates.box_margin", "--box-margin", Type::kDouble, "growth of the centre box, metres"},
@@ -226,21 +256,33 @@ const std::vector<ConfigField>& RunConfigFields() {
       {"score.diff_bandwidth", "--diff-bandwidth", Type::kDouble, "f_diff kernel bandwidth h"},
       {"score.scoring_width", "--scoring-width", Type::kInt, "width of the f_gs renders, pixels"},
       {"score.gs_offset", "--gs-offset", Type::kDouble, "I+/I- offset along camera x, metres"},
-      {"score.gs_offset_deg", "--gs-offset-deg", Type::kDouble, "I+/I- turn about camera y, degrees"},
+      {"score.gs_offset_deg",
+       "--gs-offset-deg",
+       Type::kDouble,
+       "I+/I- turn about camera y, degrees"},
       {"score.threads", "--score-threads", Type::kInt, "threads of the f_gs renders (0: all)"},
       {"select.k", "--k", Type::kInt, "poses per strategy (0: the number of training frames)"},
-      {"select.strategies", "--strategies", Type::kStringList,
+      {"select.strategies",
+       "--strategies",
+       Type::kStringList,
        "comma-separated: random, posecompass, diff, nov, gs, diff+nov, diff+gs, nov+gs"},
       {"select.alpha", "--alpha", Type::kDouble, "exponent of q_diff in V"},
       {"select.beta", "--beta", Type::kDouble, "exponent of (1 + q_nov) in V"},
       {"select.gamma", "--gamma", Type::kDouble, "exponent of q_gs in V"},
       {"render.enabled", "--render", Type::kBool, "render the selected poses (needs --splat)"},
       {"render.width", "--render-width", Type::kInt, "render width, pixels (0: the camera's)"},
-      {"render.views", "--report-views", Type::kInt, "best and worst candidates rendered for the report"},
+      {"render.views",
+       "--report-views",
+       Type::kInt,
+       "best and worst candidates rendered for the report"},
       {"render.threads", "--render-threads", Type::kInt, "render threads (0: all)"},
-      {"eval.predictions", "--eval-predictions", Type::kPathMap,
+      {"eval.predictions",
+       "--eval-predictions",
+       Type::kPathMap,
        "label=file,... pose CSVs of test-split predictions to evaluate"},
-      {"eval.allow_missing_predictions", "--eval-allow-missing", Type::kBool,
+      {"eval.allow_missing_predictions",
+       "--eval-allow-missing",
+       Type::kBool,
        "evaluate only the test frames that have a prediction"},
       {"report", "--report", Type::kBool, "write report.html and results.json"},
   };
@@ -253,14 +295,16 @@ void SetConfigField(const ConfigField& field, const std::string& text, Json* con
       SetDotted(field.key, text, config);
       return;
     case Type::kPath:  // an empty value clears the path
-      SetDotted(field.key, text.empty() ? text : fs::absolute(text).lexically_normal().string(),
-                config);
+      SetDotted(
+          field.key, text.empty() ? text : fs::absolute(text).lexically_normal().string(), config);
       return;
     case Type::kInt: {
       long long value = 0;
       const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
       PC_CHECK_INPUT(error == std::errc() && end == text.data() + text.size(),
-                     "{}: '{}' is not an integer", field.flag, text);
+                     "{}: '{}' is not an integer",
+                     field.flag,
+                     text);
       SetDotted(field.key, value, config);
       return;
     }
@@ -268,13 +312,17 @@ void SetConfigField(const ConfigField& field, const std::string& text, Json* con
       double value = 0.0;
       const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
       PC_CHECK_INPUT(error == std::errc() && end == text.data() + text.size(),
-                     "{}: '{}' is not a number", field.flag, text);
+                     "{}: '{}' is not a number",
+                     field.flag,
+                     text);
       SetDotted(field.key, value, config);
       return;
     }
     case Type::kBool:
       PC_CHECK_INPUT(text == "true" || text == "false" || text == "1" || text == "0",
-                     "{}: '{}' is not true or false", field.flag, text);
+                     "{}: '{}' is not true or false",
+                     field.flag,
+                     text);
       SetDotted(field.key, text == "true" || text == "1", config);
       return;
     case Type::kStringList:
@@ -285,7 +333,9 @@ void SetConfigField(const ConfigField& field, const std::string& text, Json* con
       for (const std::string& item : SplitList(text)) {
         const size_t equals = item.find('=');
         PC_CHECK_INPUT(equals != std::string::npos && equals > 0 && equals + 1 < item.size(),
-                       "{}: '{}' is not label=file", field.flag, item);
+                       "{}: '{}' is not label=file",
+                       field.flag,
+                       item);
         map[item.substr(0, equals)] =
             fs::absolute(item.substr(equals + 1)).lexically_normal().string();
       }
@@ -344,9 +394,12 @@ RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
     config.select.strategies.clear();
     for (const std::string& name : strategies) {
       const Strategy strategy = ParseStrategy(name, where + ": select.strategies");
-      PC_CHECK_INPUT(std::find(config.select.strategies.begin(), config.select.strategies.end(),
-                               strategy) == config.select.strategies.end(),
-                     "{}: select.strategies names '{}' twice", where, name);
+      PC_CHECK_INPUT(
+          std::find(config.select.strategies.begin(), config.select.strategies.end(), strategy) ==
+              config.select.strategies.end(),
+          "{}: select.strategies names '{}' twice",
+          where,
+          name);
       config.select.strategies.push_back(strategy);
     }
   }
@@ -366,7 +419,8 @@ RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
 
 CandidateOptions RunConfig::CandidateSettings() const {
   PC_CHECK_INPUT(candidates.preset == "indoor" || candidates.preset == "outdoor",
-                 "candidates.preset: '{}' is neither indoor nor outdoor", candidates.preset);
+                 "candidates.preset: '{}' is neither indoor nor outdoor",
+                 candidates.preset);
   CandidateOptions options = CandidateOptions::ForPreset(
       candidates.preset == "indoor" ? CandidatePreset::kIndoor : CandidatePreset::kOutdoor);
   options.pool_size = candidates.pool_size;
@@ -379,7 +433,8 @@ CandidateOptions RunConfig::CandidateSettings() const {
 }
 
 void RunConfig::Check() const {
-  PC_CHECK_INPUT(!train.empty(), "train: no training dataset given (config field 'train' or --train)");
+  PC_CHECK_INPUT(!train.empty(),
+                 "train: no training dataset given (config field 'train' or --train)");
   PC_CHECK_INPUT(!work.empty(), "work: the work folder must not be empty");
   CandidateSettings().Check();
   PC_CHECK_INPUT(score.knn >= 1, "score.knn must be at least 1, not {}", score.knn);

@@ -5,12 +5,11 @@
 
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "posecompass/candidates/candidates.h"
 
@@ -35,33 +34,33 @@ struct RunConfig {
   std::filesystem::path work = "work";  // the work folder
   std::filesystem::path train;          // training dataset (required)
   std::string train_format = "auto";
-  std::filesystem::path test;           // test dataset for eval (default: train, test split)
+  std::filesystem::path test;  // test dataset for eval (default: train, test split)
   std::string test_format = "auto";
-  std::filesystem::path predictions;    // zero-shot predictions for the training frames (f_diff)
+  std::filesystem::path predictions;  // zero-shot predictions for the training frames (f_diff)
   bool allow_missing_predictions = false;
-  std::filesystem::path splat;          // 3DGS scene (f_gs and the render stage)
+  std::filesystem::path splat;             // 3DGS scene (f_gs and the render stage)
   std::filesystem::path splat_from_world;  // 4x4 similarity file; identity when empty
-  bool drop_invalid = false;            // skip Gaussians with NaN/Inf
-  std::filesystem::path camera;         // camera.json or a dataset with intrinsics (default: train)
-  uint64_t seed = 0;                    // candidates and the random strategy
+  bool drop_invalid = false;               // skip Gaussians with NaN/Inf
+  std::filesystem::path camera;  // camera.json or a dataset with intrinsics (default: train)
+  uint64_t seed = 0;             // candidates and the random strategy
 
   struct Candidates {
     int pool_size = 10000;
-    int per_pose = 0;                         // M directly when > 0
-    std::string preset = "indoor";            // indoor or outdoor: defaults of the three below
-    std::optional<double> max_translation;    // dt, metres
-    std::optional<double> max_rotation_deg;   // dr, degrees
-    std::optional<double> box_margin;         // metres
+    int per_pose = 0;                        // M directly when > 0
+    std::string preset = "indoor";           // indoor or outdoor: defaults of the three below
+    std::optional<double> max_translation;   // dt, metres
+    std::optional<double> max_rotation_deg;  // dr, degrees
+    std::optional<double> box_margin;        // metres
   } candidates;
 
   struct Score {
     int knn = 32;
     double lambda = 1.0;
     std::optional<double> diff_bandwidth;
-    int scoring_width = 160;   // pixels
-    double gs_offset = 0.02;   // metres
+    int scoring_width = 160;  // pixels
+    double gs_offset = 0.02;  // metres
     double gs_offset_deg = 2.0;
-    int threads = 0;           // 0: all cores
+    int threads = 0;  // 0: all cores
   } score;
 
   struct Select {
@@ -73,9 +72,9 @@ struct RunConfig {
   } select;
 
   struct Render {
-    bool enabled = true;    // render the selections when a splat is given
-    int width = 0;          // render width, pixels (camera scaled); 0: the camera's
-    int views = 3;          // best and worst ranked candidates shown with their maps in the report
+    bool enabled = true;  // render the selections when a splat is given
+    int width = 0;        // render width, pixels (camera scaled); 0: the camera's
+    int views = 3;        // best and worst ranked candidates shown with their maps in the report
     int threads = 0;
   } render;
 

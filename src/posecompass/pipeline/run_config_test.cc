@@ -15,14 +15,15 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
 TEST(RunConfigTest, ParsesEveryFieldAndKeepsDefaults) {
-  const Json config = {{"train", "/data/train"},
-                       {"predictions", "/data/pred.csv"},
-                       {"splat", "/data/scene.ply"},
-                       {"seed", 7},
-                       {"candidates", {{"pool_size", 500}, {"max_translation", 0.1}}},
-                       {"score", {{"knn", 8}}},
-                       {"select", {{"k", 20}, {"strategies", {"random", "diff+gs", "diff+nov+gs"}}}},
-                       {"eval", {{"predictions", {{"posecompass", "/data/p.csv"}}}}}};
+  const Json config = {
+      {"train", "/data/train"},
+      {"predictions", "/data/pred.csv"},
+      {"splat", "/data/scene.ply"},
+      {"seed", 7},
+      {"candidates", {{"pool_size", 500}, {"max_translation", 0.1}}},
+      {"score", {{"knn", 8}}},
+      {"select", {{"k", 20}, {"strategies", {"random", "diff+gs", "diff+nov+gs"}}}},
+      {"eval", {{"predictions", {{"posecompass", "/data/p.csv"}}}}}};
   const RunConfig parsed = ParseRunConfig(config, "config.json");
   EXPECT_EQ(parsed.train, "/data/train");
   EXPECT_EQ(parsed.seed, 7u);

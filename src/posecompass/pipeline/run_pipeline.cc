@@ -53,8 +53,8 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
     DatasetOptions train_options;
     train_options.format = ParseDatasetFormat(config.train_format);
     const Dataset train = ReadDataset(config.train, train_options);
-    PC_CHECK_INPUT(!train.frames.empty(), "{}: the training split has no frames",
-                   config.train.string());
+    PC_CHECK_INPUT(
+        !train.frames.empty(), "{}: the training split has no frames", config.train.string());
     WritePoseTable(context.Output(wf::kTrain), FramesTable(train));
     spdlog::info("dataset: {} training frames from {}", train.frames.size(), config.train.string());
     if (evaluates) {
@@ -96,14 +96,15 @@ Stage CandidatesStage(const RunConfig& config) {
       table.Add(candidate.name, candidate.world_from_cam, {train.names[candidate.source]});
     }
     WritePoseTable(context.Output(wf::kCandidates), table);
-    spdlog::info("candidates: {} ({} per training pose)", pool.size(),
-                 options.PerPose(train.size()));
+    spdlog::info(
+        "candidates: {} ({} per training pose)", pool.size(), options.PerPose(train.size()));
   };
   return stage;
 }
 
 // One prediction per training frame, matched by name.
-std::vector<std::optional<Pose>> MatchPredictions(const PoseTable& train, const fs::path& path,
+std::vector<std::optional<Pose>> MatchPredictions(const PoseTable& train,
+                                                  const fs::path& path,
                                                   bool allow_missing) {
   const PoseTable table = ReadPoseTable(path);
   std::unordered_map<std::string, size_t> by_name;
@@ -119,12 +120,14 @@ std::vector<std::optional<Pose>> MatchPredictions(const PoseTable& train, const 
     PC_CHECK_INPUT(allow_missing,
                    "{}: no prediction for training frame '{}' (set allow_missing_predictions to "
                    "skip such frames)",
-                   path.string(), train.names[j]);
+                   path.string(),
+                   train.names[j]);
     ++missing;
   }
-  PC_CHECK_INPUT(missing < train.size(), "{}: no prediction matches a training frame name",
-                 path.string());
-  if (missing > 0) spdlog::warn("{}: {} training frames without a prediction", path.string(), missing);
+  PC_CHECK_INPUT(
+      missing < train.size(), "{}: no prediction matches a training frame name", path.string());
+  if (missing > 0)
+    spdlog::warn("{}: {} training frames without a prediction", path.string(), missing);
   return predictions;
 }
 
@@ -187,7 +190,8 @@ Stage ScoreStage(const RunConfig& config) {
         config.predictions.empty()
             ? std::vector<std::optional<Pose>>{}
             : MatchPredictions(train, config.predictions, config.allow_missing_predictions);
-    const PoseScores scores = ComputePoseScores(train.poses, predictions, candidates.poses, options);
+    const PoseScores scores =
+        ComputePoseScores(train.poses, predictions, candidates.poses, options);
     ScoreTable table;
     table.names = candidates.names;
     table.poses = candidates.poses;
@@ -203,8 +207,8 @@ Stage ScoreStage(const RunConfig& config) {
       gs.Check();
       const GaussianScene scene = ReadSplat(config);
       const PreparedScene prepared(scene);
-      const ObservabilityScorer scorer(prepared, ReadCamera(context.Work(wf::kCamera)),
-                                       SplatFromWorld(config), gs);
+      const ObservabilityScorer scorer(
+          prepared, ReadCamera(context.Work(wf::kCamera)), SplatFromWorld(config), gs);
       const auto observability = scorer.ScoreAll(table.poses);
       table.raw[kObservability].resize(table.size());
       for (size_t i = 0; i < observability.size(); ++i) {
@@ -228,10 +232,14 @@ Stage SelectStage(const RunConfig& config) {
   Stage stage;
   stage.name = "select";
   Json strategies = Json::array();
-  for (const Strategy strategy : config.select.strategies) strategies.push_back(StrategyName(strategy));
-  stage.settings = {{"k", config.select.k},           {"strategies", strategies},
-                    {"alpha", config.select.alpha},   {"beta", config.select.beta},
-                    {"gamma", config.select.gamma},   {"seed", config.seed}};
+  for (const Strategy strategy : config.select.strategies)
+    strategies.push_back(StrategyName(strategy));
+  stage.settings = {{"k", config.select.k},
+                    {"strategies", strategies},
+                    {"alpha", config.select.alpha},
+                    {"beta", config.select.beta},
+                    {"gamma", config.select.gamma},
+                    {"seed", config.seed}};
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kScores};
   stage.outputs = {wf::kSelected};
   stage.run = [config](const StageContext& context) {
@@ -256,7 +264,8 @@ Stage SelectStage(const RunConfig& config) {
         rows = SelectTopK(table.value, k);
       }
       ScoreTable selected = table.Subset(rows);
-      for (size_t r = 0; r < selected.size(); ++r) selected.rank.push_back(static_cast<long long>(r));
+      for (size_t r = 0; r < selected.size(); ++r)
+        selected.rank.push_back(static_cast<long long>(r));
       const std::string name = fmt::format("{}/{}.csv", wf::kSelected, StrategyName(strategy));
       WriteScoreTable(context.Output(name), selected);
       spdlog::info("select: {} poses by {}", selected.size(), StrategyName(strategy));
@@ -266,9 +275,12 @@ Stage SelectStage(const RunConfig& config) {
 }
 
 // Renders one selection into a render folder that io/dataset.h reads.
-void RenderSelection(const fs::path& folder, const ScoreTable& selected,
-                     const PreparedScene& scene, const Similarity& splat_from_world,
-                     const Intrinsics& camera, Renderer* renderer) {
+void RenderSelection(const fs::path& folder,
+                     const ScoreTable& selected,
+                     const PreparedScene& scene,
+                     const Similarity& splat_from_world,
+                     const Intrinsics& camera,
+                     Renderer* renderer) {
   const auto start = std::chrono::steady_clock::now();
   CreateDirectories(folder / "images");
   PoseTable table;
@@ -293,7 +305,9 @@ void RenderSelection(const fs::path& folder, const ScoreTable& selected,
 }
 
 // The best and worst candidates by the full value, with their observability maps.
-void RenderViews(const fs::path& folder, const ScoreTable& scores, int count,
+void RenderViews(const fs::path& folder,
+                 const ScoreTable& scores,
+                 int count,
                  const ObservabilityScorer& scorer) {
   CreateDirectories(folder);
   std::vector<size_t> best = SelectTopK(scores.value, static_cast<size_t>(count));
@@ -354,17 +368,23 @@ Stage RenderStage(const RunConfig& config) {
       const std::string name(StrategyName(strategy));
       const ScoreTable selected =
           ReadScoreTable(context.Work(fmt::format("{}/{}.csv", wf::kSelected, name)));
-      RenderSelection(context.Output(fmt::format("{}/{}", wf::kRenders, name)), selected, prepared,
-                      splat_from_world, camera, &renderer);
-      spdlog::info("render: {} images of {}x{} for {}", selected.size(), camera.width,
-                   camera.height, name);
+      RenderSelection(context.Output(fmt::format("{}/{}", wf::kRenders, name)),
+                      selected,
+                      prepared,
+                      splat_from_world,
+                      camera,
+                      &renderer);
+      spdlog::info(
+          "render: {} images of {}x{} for {}", selected.size(), camera.width, camera.height, name);
     }
     ObservabilityOptions gs = ObservabilitySettings(config);
     gs.threads = config.render.threads;
-    const ObservabilityScorer scorer(prepared, ReadCamera(context.Work(wf::kCamera)),
-                                     splat_from_world, gs);
-    RenderViews(context.Output(wf::kViews), ReadScoreTable(context.Work(wf::kScores)),
-                config.render.views, scorer);
+    const ObservabilityScorer scorer(
+        prepared, ReadCamera(context.Work(wf::kCamera)), splat_from_world, gs);
+    RenderViews(context.Output(wf::kViews),
+                ReadScoreTable(context.Work(wf::kScores)),
+                config.render.views,
+                scorer);
   };
   return stage;
 }
@@ -372,7 +392,8 @@ Stage RenderStage(const RunConfig& config) {
 Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
   std::map<std::string, fs::path> predictions = config.eval.predictions;
   for (const auto& [label, relative] : hooks.extra_predictions) {
-    PC_CHECK_INPUT(predictions.count(label) == 0, "eval.predictions: label '{}' given twice", label);
+    PC_CHECK_INPUT(
+        predictions.count(label) == 0, "eval.predictions: label '{}' given twice", label);
     predictions[label] = config.work / relative;
   }
   Stage stage;
@@ -392,8 +413,11 @@ Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
     for (const auto& [label, path] : predictions) {
       const EvalSummary summary = EvaluatePredictions(test.frames, ReadPoseTable(path), options);
       results[label] = summary.ToJson();
-      spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames", label,
-                   summary.median_translation_cm, summary.median_rotation_deg, summary.count);
+      spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames",
+                   label,
+                   summary.median_translation_cm,
+                   summary.median_rotation_deg,
+                   summary.count);
     }
     WriteFileAtomic(context.Output(wf::kEval), results.dump(2) + "\n");
   };
@@ -404,7 +428,8 @@ Stage ReportStage(const RunConfig& config, const std::vector<Stage>& earlier) {
   Stage stage;
   stage.name = "report";
   Json strategies = Json::array();
-  for (const Strategy strategy : config.select.strategies) strategies.push_back(StrategyName(strategy));
+  for (const Strategy strategy : config.select.strategies)
+    strategies.push_back(StrategyName(strategy));
   stage.settings = {{"strategies", strategies}, {"version", 1}};
   for (const Stage& before : earlier) {
     for (const std::string& output : before.outputs) stage.inputs.push_back(config.work / output);

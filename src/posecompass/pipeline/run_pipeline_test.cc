@@ -47,8 +47,8 @@ class RunPipelineTest : public ::testing::Test {
     config.render.threads = 2;
     config.render.views = 2;
     config.select.k = 8;
-    config.select.strategies = {Strategy::kRandom, Strategy::kPoseCompass, Strategy::kDiff,
-                                Strategy::kNovGs};
+    config.select.strategies = {
+        Strategy::kRandom, Strategy::kPoseCompass, Strategy::kDiff, Strategy::kNovGs};
     config.eval.predictions = {{"posecompass", files_->test_predictions},
                                {"random", files_->test_predictions}};
     return config;
@@ -148,21 +148,28 @@ TEST_F(RunPipelineTest, ReportRendersInHeadlessChromium) {
       "--user-data-dir={} --enable-logging=stderr --v=0",
       (out / "profile").string());
   const std::string url = "file://" + fs::absolute(Work("report.html")).string();
-  const std::string dump = fmt::format("chromium {} --dump-dom {} > {} 2> {}", flags, url,
-                                       (out / "dom.html").string(), (out / "dom.log").string());
+  const std::string dump = fmt::format("chromium {} --dump-dom {} > {} 2> {}",
+                                       flags,
+                                       url,
+                                       (out / "dom.html").string(),
+                                       (out / "dom.log").string());
   ASSERT_EQ(std::system(dump.c_str()), 0) << ReadTextFile(out / "dom.log");
   const std::string dom = ReadTextFile(out / "dom.html");
   const std::string log = ReadTextFile(out / "dom.log");
-  EXPECT_GE(Count(dom, "<circle"), 120u);  // candidates and the selected poses
+  EXPECT_GE(Count(dom, "<circle"), 120u);    // candidates and the selected poses
   EXPECT_GE(Count(dom, "<rect"), 3u * 30u);  // three histograms
-  EXPECT_GE(Count(dom, "<path"), 2u);       // training and test paths
-  EXPECT_GE(Count(dom, "<img"), 16u);       // 4 views x (render, w, g_hat, r)
+  EXPECT_GE(Count(dom, "<path"), 2u);        // training and test paths
+  EXPECT_GE(Count(dom, "<img"), 16u);        // 4 views x (render, w, g_hat, r)
   EXPECT_EQ(log.find("Uncaught"), std::string::npos) << log;
   EXPECT_EQ(log.find("ERROR:CONSOLE"), std::string::npos) << log;
 
   const std::string shot = fmt::format(
       "cd {} && chromium {} --screenshot={} --window-size=1200,900 {} > /dev/null 2> {}",
-      out.string(), flags, (out / "shot.png").string(), url, (out / "shot.log").string());
+      out.string(),
+      flags,
+      (out / "shot.png").string(),
+      url,
+      (out / "shot.log").string());
   ASSERT_EQ(std::system(shot.c_str()), 0) << ReadTextFile(out / "shot.log");
   const Image image = ReadPng(out / "shot.png");
   ASSERT_EQ(image.width, 1200);

@@ -30,7 +30,9 @@ Json HashInputs(const Stage& stage) {
 }
 
 // Why the stage must run, or "" when it is up to date.
-std::string RunReason(const Stage& stage, const Json& entry, const Json& hashes,
+std::string RunReason(const Stage& stage,
+                      const Json& entry,
+                      const Json& hashes,
                       const fs::path& work) {
   if (stage.always_run) return "always runs";
   if (entry.is_null()) return "not run before";
@@ -61,7 +63,8 @@ void PromoteOutputs(const Stage& stage, const StageContext& context) {
     std::error_code ec;
     if (fs::is_directory(to)) {
       // rename() cannot replace a non-empty folder: move the old one aside first.
-      const fs::path old = context.work / ".trash" / (stage.name + "-" + fs::path(output).filename().string());
+      const fs::path old =
+          context.work / ".trash" / (stage.name + "-" + fs::path(output).filename().string());
       RemoveAll(old);
       CreateDirectories(old.parent_path());
       fs::rename(to, old, ec);
@@ -82,11 +85,14 @@ void CheckStages(const std::vector<Stage>& stages, const PipelineOptions& option
   std::string list;
   for (const Stage& stage : stages) {
     PC_CHECK_INPUT(!stage.name.empty() && names.insert(stage.name).second,
-                   "pipeline: stage name '{}' is empty or repeated", stage.name);
+                   "pipeline: stage name '{}' is empty or repeated",
+                   stage.name);
     list += (list.empty() ? "" : ", ") + stage.name;
   }
   PC_CHECK_INPUT(options.from_stage.empty() || names.count(options.from_stage) > 0,
-                 "--from: no stage named '{}' (stages: {})", options.from_stage, list);
+                 "--from: no stage named '{}' (stages: {})",
+                 options.from_stage,
+                 list);
 }
 
 }  // namespace
@@ -119,11 +125,12 @@ Json ReadManifest(const fs::path& work) {
   try {
     manifest = Json::parse(ReadTextFile(path));
   } catch (const Json::exception& error) {
-    ThrowInputError("{}: not valid JSON ({}); delete it to start afresh", path.string(),
-                    error.what());
+    ThrowInputError(
+        "{}: not valid JSON ({}); delete it to start afresh", path.string(), error.what());
   }
   PC_CHECK_INPUT(manifest.is_object() && manifest.value("version", 0) == kManifestVersion,
-                 "{}: not a version {} manifest; delete it to start afresh", path.string(),
+                 "{}: not a version {} manifest; delete it to start afresh",
+                 path.string(),
                  kManifestVersion);
   return manifest;
 }

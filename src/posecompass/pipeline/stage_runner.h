@@ -14,10 +14,9 @@
 
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace posecompass {
 
@@ -34,8 +33,8 @@ struct StageContext {
 };
 
 struct Stage {
-  std::string name;                           // unique; what --from names
-  nlohmann::ordered_json settings;            // everything but input contents that shapes the outputs
+  std::string name;                 // unique; what --from names
+  nlohmann::ordered_json settings;  // everything but input contents that shapes the outputs
   std::vector<std::filesystem::path> inputs;  // files or folders hashed by content (paths as given)
   std::vector<std::string> outputs;           // files or folders, relative to the work folder
   bool always_run = false;                    // run even when nothing changed (cheap readers)
@@ -43,7 +42,8 @@ struct Stage {
 };
 
 struct PipelineOptions {
-  std::string from_stage;  // when set: this stage and every later one run whatever the manifest says
+  std::string
+      from_stage;  // when set: this stage and every later one run whatever the manifest says
 };
 
 enum class StageOutcome { kRan, kSkipped };

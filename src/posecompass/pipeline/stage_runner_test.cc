@@ -1,7 +1,6 @@
 #include "posecompass/pipeline/stage_runner.h"
 
 #include <gtest/gtest.h>
-
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>

@@ -20,8 +20,11 @@ std::string PoseFileText(const Pose& world_from_cam) {
   const Eigen::Matrix4d matrix = world_from_cam.ToMatrix();
   std::string text;
   for (int r = 0; r < 4; ++r) {
-    text += fmt::format("{:.17g}\t{:.17g}\t{:.17g}\t{:.17g}\n", matrix(r, 0), matrix(r, 1),
-                        matrix(r, 2), matrix(r, 3));
+    text += fmt::format("{:.17g}\t{:.17g}\t{:.17g}\t{:.17g}\n",
+                        matrix(r, 0),
+                        matrix(r, 1),
+                        matrix(r, 2),
+                        matrix(r, 3));
   }
   return text;
 }
@@ -37,9 +40,12 @@ std::vector<Pose> Path(int frames, uint64_t seed) {
 }
 
 // Writes seq-XX frames (pose and colour) and returns their names.
-PoseTable WriteSequence(const fs::path& root, const std::string& folder,
-                        const std::vector<Pose>& poses, const PreparedScene& scene,
-                        const Intrinsics& camera, Renderer* renderer) {
+PoseTable WriteSequence(const fs::path& root,
+                        const std::string& folder,
+                        const std::vector<Pose>& poses,
+                        const PreparedScene& scene,
+                        const Intrinsics& camera,
+                        Renderer* renderer) {
   CreateDirectories(root / folder);
   PoseTable table;
   for (size_t i = 0; i < poses.size(); ++i) {
@@ -52,7 +58,8 @@ PoseTable WriteSequence(const fs::path& root, const std::string& folder,
 }
 
 PoseTable Predictions(const PoseTable& truth, double min_error, double max_error, uint64_t seed) {
-  const std::vector<Pose> predicted = SimulatePredictions(truth.poses, min_error, max_error, 10.0, seed);
+  const std::vector<Pose> predicted =
+      SimulatePredictions(truth.poses, min_error, max_error, 10.0, seed);
   PoseTable table;
   for (size_t i = 0; i < truth.size(); ++i) table.Add(truth.names[i], predicted[i]);
   return table;
@@ -62,8 +69,13 @@ PoseTable Predictions(const PoseTable& truth, double min_error, double max_error
 
 GaussianScene SyntheticRoom(double spacing, uint64_t seed) {
   GaussianScene scene;
-  const auto add = [&](Eigen::Vector3d origin, Eigen::Vector3d u, Eigen::Vector3d v, double width,
-                       double height, Eigen::Vector3f colour, uint64_t texture_seed) {
+  const auto add = [&](Eigen::Vector3d origin,
+                       Eigen::Vector3d u,
+                       Eigen::Vector3d v,
+                       double width,
+                       double height,
+                       Eigen::Vector3f colour,
+                       uint64_t texture_seed) {
     PatchOptions patch;
     patch.origin = origin;
     patch.u_axis = u;
@@ -112,11 +124,18 @@ SyntheticDatasetFiles WriteSyntheticSevenScenes(const fs::path& folder,
   WriteFileAtomic(files.dataset / "TestSplit.txt", "sequence2\n");
   const PreparedScene prepared(scene);
   Renderer renderer;
-  const PoseTable train = WriteSequence(files.dataset, "seq-01", Path(options.train_frames, options.seed),
-                                        prepared, camera, &renderer);
-  const PoseTable test = WriteSequence(files.dataset, "seq-02",
-                                       Path(options.test_frames, options.seed + 101), prepared,
-                                       camera, &renderer);
+  const PoseTable train = WriteSequence(files.dataset,
+                                        "seq-01",
+                                        Path(options.train_frames, options.seed),
+                                        prepared,
+                                        camera,
+                                        &renderer);
+  const PoseTable test = WriteSequence(files.dataset,
+                                       "seq-02",
+                                       Path(options.test_frames, options.seed + 101),
+                                       prepared,
+                                       camera,
+                                       &renderer);
   WritePoseTable(files.train_predictions, Predictions(train, 0.02, 0.3, options.seed + 1));
   WritePoseTable(files.test_predictions, Predictions(test, 0.02, 0.2, options.seed + 2));
   return files;

@@ -13,11 +13,11 @@
 namespace posecompass {
 
 struct SyntheticDatasetOptions {
-  int train_frames = 30;   // frames of seq-01 (the training split)
-  int test_frames = 10;    // frames of seq-02 (the test split)
-  int width = 64;          // image size, pixels
+  int train_frames = 30;  // frames of seq-01 (the training split)
+  int test_frames = 10;   // frames of seq-02 (the test split)
+  int width = 64;         // image size, pixels
   int height = 48;
-  double spacing = 0.06;   // distance between Gaussian centres on the room's surfaces, metres
+  double spacing = 0.06;  // distance between Gaussian centres on the room's surfaces, metres
   uint64_t seed = 0;
 };
 
