@@ -156,6 +156,10 @@ size_t BinTiles(const TileGrid& grid,
     std::uint32_t* const count = bins->cursors.data() + s * tiles;
     for_each_in_segment(s, [&](size_t i) {
       const TileRange& r = ranges[i];
+      if (r.x0 == r.x1 && r.y0 == r.y1) {  // most Gaussians: one tile
+        ++count[static_cast<size_t>(r.y0) * grid.tiles_x + r.x0];
+        return;
+      }
       for (int ty = r.y0; ty <= r.y1; ++ty) {
         std::uint32_t* const row = count + static_cast<size_t>(ty) * grid.tiles_x;
         for (int tx = r.x0; tx <= r.x1; ++tx) ++row[tx];
@@ -187,6 +191,12 @@ size_t BinTiles(const TileGrid& grid,
     for_each_in_segment(s, [&](size_t i) {
       const TileRange& r = ranges[i];
       const std::uint32_t key = depth_keys[i];
+      if (r.x0 == r.x1 && r.y0 == r.y1) {
+        const std::uint32_t slot = cursor[static_cast<size_t>(r.y0) * grid.tiles_x + r.x0]++;
+        keys[slot] = key;
+        indices[slot] = static_cast<std::uint32_t>(i);
+        return;
+      }
       for (int ty = r.y0; ty <= r.y1; ++ty) {
         std::uint32_t* const row = cursor + static_cast<size_t>(ty) * grid.tiles_x;
         for (int tx = r.x0; tx <= r.x1; ++tx) {
