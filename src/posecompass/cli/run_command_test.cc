@@ -1,6 +1,7 @@
 // posecompass run on a generated 7-Scenes dataset written to disk: a config
 // file, flags over it, a rerun that skips, --from, and bad input.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -20,7 +21,8 @@ namespace fs = std::filesystem;
 class RunCommandTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::temp_directory_path() / "pc_cli_run_test");
+    root_ =
+        new fs::path(fs::temp_directory_path() / ("pc_cli_run_test_" + std::to_string(getpid())));
     fs::remove_all(*root_);
     SyntheticDatasetOptions options;
     options.train_frames = 20;

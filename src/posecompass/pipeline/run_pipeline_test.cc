@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -22,7 +23,8 @@ namespace fs = std::filesystem;
 class RunPipelineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::temp_directory_path() / "pc_run_pipeline_test");
+    root_ = new fs::path(fs::temp_directory_path() /
+                         ("pc_run_pipeline_test_" + std::to_string(getpid())));
     fs::remove_all(*root_);
     files_ = new SyntheticDatasetFiles(WriteSyntheticSevenScenes(*root_ / "input", {}));
     summary_ = new PipelineSummary(RunPipeline(Config()));
