@@ -88,11 +88,6 @@ namespace {
 // Tile arithmetic uses 16-bit tile indices and fast small divisions.
 constexpr int kMaxImageSide = 32768;
 
-double MillisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
 void EnsureImage(Image* image, int width, int height, int channels) {
   if (image->width == width && image->height == height && image->channels == channels) return;
   image->width = width;
@@ -151,6 +146,76 @@ struct Kernels {
   BlendFn blend;
 };
 
+// Stage 1: projection, chunk by chunk; chunk c's visible Gaussians land at
+// c * kProjectChunk in index order, with their tile ranges and depth keys
+// beside them. Returns the visible count.
+size_t ProjectAll(const PreparedScene& scene,
+                  const FrameCamera& frame,
+                  const TileGrid& grid,
+                  ProjectFn project,
+                  bool parallel,
+                  FrameWorkspace& ws) {
+  const size_t padded = scene.padded_size();
+  const size_t chunk = render_internal::kProjectChunk;
+  const size_t chunks = (padded + chunk - 1) / chunk;
+  GrowTo(&ws.projected, padded);
+  GrowTo(&ws.tile_ranges, padded);
+  GrowTo(&ws.depth_keys, padded);
+  ws.chunk_counts.resize(chunks);
+  ForEach(chunks, parallel, [&](size_t c) {
+    const size_t begin = c * chunk;
+    const size_t end = std::min(padded, begin + chunk);
+    const size_t count = project(scene, frame, begin, end, ws.projected.data() + begin);
+    render_internal::ComputeTileRanges(grid, ws.projected.data() + begin, count,
+                                       ws.tile_ranges.data() + begin);
+    for (size_t j = 0; j < count; ++j) {
+      std::memcpy(&ws.depth_keys[begin + j], &ws.projected[begin + j].depth, sizeof(float));
+    }
+    ws.chunk_counts[c] = static_cast<std::uint32_t>(count);
+  });
+  size_t visible = 0;
+  for (const std::uint32_t count : ws.chunk_counts) visible += count;
+  return visible;
+}
+
+// Stage 2: tile lists by counting, in index order, then each list sorted
+// front to back (depth bits, ties by index). Returns the entry count.
+size_t BinAndSort(const TileGrid& grid, bool parallel, FrameWorkspace& ws) {
+  const size_t entries = render_internal::BinTiles(
+      grid, ws.tile_ranges.data(), ws.depth_keys.data(), ws.chunk_counts.data(),
+      ws.chunk_counts.size(), render_internal::kProjectChunk, parallel, &ws.bins);
+  ForEach(static_cast<size_t>(grid.tiles()), parallel, [&](size_t t) {
+    const size_t begin = ws.bins.offsets[t];
+    render_internal::SortTile(ws.bins.keys.data() + begin, ws.bins.indices.data() + begin,
+                              ws.bins.offsets[t + 1] - begin, ws.sort_scratch.local());
+  });
+  return entries;
+}
+
+// Stage 3: every tile blended and written. Returns the blend count.
+std::uint64_t BlendAll(const TileGrid& grid,
+                       const RenderOptions& options,
+                       BlendFn blend,
+                       bool parallel,
+                       FrameWorkspace& ws,
+                       RenderResult* result) {
+  EnsureImage(&result->rgb, grid.width, grid.height, 3);
+  EnsureImage(&result->alpha, grid.width, grid.height, 1);
+  EnsureImage(&result->depth, grid.width, grid.height, 1);
+  const size_t tiles = static_cast<size_t>(grid.tiles());
+  ws.tile_blends.resize(tiles);
+  ForEach(tiles, parallel, [&](size_t t) {
+    const size_t begin = ws.bins.offsets[t];
+    ws.tile_blends[t] = blend(grid, static_cast<int>(t), ws.projected.data(),
+                              ws.bins.indices.data() + begin, ws.bins.offsets[t + 1] - begin,
+                              options.background.data(), ws.scratch.local(), &result->rgb,
+                              &result->alpha, &result->depth);
+  });
+  std::uint64_t blends = 0;
+  for (const std::uint64_t count : ws.tile_blends) blends += count;
+  return blends;
+}
+
 void RenderFrame(const PreparedScene& scene,
                  const Pose& world_from_cam,
                  const Intrinsics& camera,
@@ -160,76 +225,34 @@ void RenderFrame(const PreparedScene& scene,
                  FrameWorkspace& ws,
                  RenderResult* result) {
   camera.Check("render camera");
-  const bool parallel = threads > 1;
   PC_CHECK_INPUT(camera.width <= kMaxImageSide && camera.height <= kMaxImageSide,
                  "render camera: image size {}x{} exceeds {} pixels a side",
                  camera.width,
                  camera.height,
                  kMaxImageSide);
+  const bool parallel = threads > 1;
   const auto start = std::chrono::steady_clock::now();
-  const FrameCamera frame = render_internal::MakeFrameCamera(world_from_cam, camera,
-                                                             options.near_plane);
+  const FrameCamera frame =
+      render_internal::MakeFrameCamera(world_from_cam, camera, options.near_plane);
+  const TileGrid grid = ChooseTileGrid(camera, options, threads);
   RenderStats& stats = result->stats;
   stats = RenderStats{};
   stats.gaussians = scene.size();
 
-  // 1. Projection, chunk by chunk; chunk c's visible Gaussians land at
-  // c * kProjectChunk in index order, with their tile ranges beside them.
-  const TileGrid grid = ChooseTileGrid(camera, options, threads);
-  const size_t padded = scene.padded_size();
-  const size_t chunk = render_internal::kProjectChunk;
-  const size_t chunks = (padded + chunk - 1) / chunk;
-  GrowTo(&ws.projected, padded);
-  GrowTo(&ws.tile_ranges, padded);
-  GrowTo(&ws.depth_keys, padded);
-  GrowTo(&ws.chunk_counts, chunks);
-  ForEach(chunks, parallel, [&](size_t c) {
-    const size_t begin = c * chunk;
-    const size_t end = std::min(padded, begin + chunk);
-    const size_t count = kernels.project(scene, frame, begin, end, ws.projected.data() + begin);
-    render_internal::ComputeTileRanges(grid, ws.projected.data() + begin, count,
-                                       ws.tile_ranges.data() + begin);
-    for (size_t j = 0; j < count; ++j) {
-      std::memcpy(&ws.depth_keys[begin + j], &ws.projected[begin + j].depth, sizeof(float));
-    }
-    ws.chunk_counts[c] = static_cast<std::uint32_t>(count);
-  });
-  size_t visible = 0;
-  for (size_t c = 0; c < chunks; ++c) visible += ws.chunk_counts[c];
-  stats.visible = visible;
+  stats.visible = ProjectAll(scene, frame, grid, kernels.project, parallel, ws);
   const auto projected_at = std::chrono::steady_clock::now();
-  stats.preprocess_ms = MillisecondsSince(start);
-
-  // 2. Tile lists by counting, in index order, then each list sorted front
-  // to back (depth bits, ties by index).
-  stats.tile_entries =
-      render_internal::BinTiles(grid, ws.tile_ranges.data(), ws.depth_keys.data(),
-                                ws.chunk_counts.data(), chunks, chunk, parallel, &ws.bins);
-  const size_t tiles = static_cast<size_t>(grid.tiles());
-  ForEach(tiles, parallel, [&](size_t t) {
-    const size_t begin = ws.bins.offsets[t];
-    render_internal::SortTile(ws.bins.keys.data() + begin, ws.bins.indices.data() + begin,
-                              ws.bins.offsets[t + 1] - begin, ws.sort_scratch.local());
-  });
+  stats.tile_entries = BinAndSort(grid, parallel, ws);
   const auto sorted_at = std::chrono::steady_clock::now();
-  stats.sort_ms = MillisecondsSince(projected_at);
+  stats.blends = BlendAll(grid, options, kernels.blend, parallel, ws, result);
+  const auto blended_at = std::chrono::steady_clock::now();
 
-  // 3. Blend every tile.
-  EnsureImage(&result->rgb, camera.width, camera.height, 3);
-  EnsureImage(&result->alpha, camera.width, camera.height, 1);
-  EnsureImage(&result->depth, camera.width, camera.height, 1);
-  GrowTo(&ws.tile_blends, tiles);
-  ForEach(tiles, parallel, [&](size_t t) {
-    const size_t begin = ws.bins.offsets[t];
-    ws.tile_blends[t] = kernels.blend(grid, static_cast<int>(t), ws.projected.data(),
-                                      ws.bins.indices.data() + begin,
-                                      ws.bins.offsets[t + 1] - begin, options.background.data(),
-                                      ws.scratch.local(), &result->rgb, &result->alpha,
-                                      &result->depth);
-  });
-  for (size_t t = 0; t < tiles; ++t) stats.blends += ws.tile_blends[t];
-  stats.blend_ms = MillisecondsSince(sorted_at);
-  stats.total_ms = MillisecondsSince(start);
+  const auto ms = [](auto from, auto to) {
+    return std::chrono::duration<double, std::milli>(to - from).count();
+  };
+  stats.preprocess_ms = ms(start, projected_at);
+  stats.sort_ms = ms(projected_at, sorted_at);
+  stats.blend_ms = ms(sorted_at, blended_at);
+  stats.total_ms = ms(start, blended_at);
 }
 
 }  // namespace
