@@ -54,6 +54,7 @@ PreparedScene::PreparedScene(const GaussianScene& scene) {
   source_size_ = scene.size();
   sh_degree_ = scene.sh_degree;
   const int coefficients = scene.sh_coefficients();
+  fields_ = kSh + 3 * coefficients;
 
   source_index_.reserve(source_size_);
   for (size_t i = 0; i < source_size_; ++i) {
@@ -63,38 +64,31 @@ PreparedScene::PreparedScene(const GaussianScene& scene) {
   }
   count_ = source_index_.size();
   padded_ = (count_ + kPadding - 1) / kPadding * kPadding;
-
-  for (std::vector<float>* array : {&x_, &y_, &z_, &opacity_, &log_255_opacity_}) {
-    array->assign(padded_, 0.0f);
-  }
-  for (std::vector<float>& array : cov_) array.assign(padded_, 0.0f);
-  sh_.assign(static_cast<size_t>(coefficients) * 3 * padded_, 0.0f);
+  data_.assign(padded_ / kBlock * static_cast<size_t>(fields_), Lanes{});
 
   for (size_t i = 0; i < count_; ++i) {
     const size_t s = source_index_[i];
-    x_[i] = scene.positions[3 * s + 0];
-    y_[i] = scene.positions[3 * s + 1];
-    z_[i] = scene.positions[3 * s + 2];
+    const auto set = [&](int field, double v) {
+      data_[(i / kBlock) * static_cast<size_t>(fields_) + static_cast<size_t>(field)]
+          .values[i % kBlock] = static_cast<float>(v);
+    };
+    for (int a = 0; a < 3; ++a) set(kX + a, scene.positions[3 * s + a]);
     const Eigen::Matrix<double, 6, 1> cov =
         Covariance(&scene.log_scales[3 * s], &scene.rotations[4 * s]);
-    for (int e = 0; e < 6; ++e) cov_[e][i] = static_cast<float>(cov[e]);
+    for (int e = 0; e < 6; ++e) set(kCovXX + e, cov[e]);
     const double opacity = Sigmoid(scene.opacity_logits[s]);
-    opacity_[i] = static_cast<float>(opacity);
-    log_255_opacity_[i] = static_cast<float>(std::max(0.0, std::log(255.0 * opacity)));
+    set(kOpacity, opacity);
+    set(kLog255Opacity, std::max(0.0, std::log(255.0 * opacity)));
     for (int c = 0; c < 3; ++c) {
       for (int k = 0; k < coefficients; ++k) {
-        sh_[(static_cast<size_t>(k) * 3 + c) * padded_ + i] =
-            scene.sh[(s * 3 + c) * static_cast<size_t>(coefficients) + k];
+        set(ShField(k, c), scene.sh[(s * 3 + c) * static_cast<size_t>(coefficients) + k]);
       }
     }
   }
 }
 
 size_t PreparedScene::MemoryBytes() const {
-  size_t floats = x_.size() + y_.size() + z_.size() + opacity_.size() + log_255_opacity_.size() +
-                  sh_.size();
-  for (const std::vector<float>& array : cov_) floats += array.size();
-  return floats * sizeof(float) + source_index_.size() * sizeof(std::uint32_t);
+  return data_.capacity() * sizeof(Lanes) + source_index_.capacity() * sizeof(std::uint32_t);
 }
 
 }  // namespace posecompass

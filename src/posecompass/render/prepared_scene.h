@@ -1,8 +1,11 @@
 // A Gaussian scene activated once for rendering (DESIGN §6 "Load"): scales
 // exponentiated, opacities through the sigmoid, rotations normalised, the 3D
 // covariances R S^2 R^T formed, and Gaussians that can never reach the blend
-// threshold (opacity < 1/255) dropped. Stored as padded structure-of-arrays so
-// the per-frame projection reads contiguous lanes.
+// threshold (opacity < 1/255) dropped.
+//
+// Stored as blocks of kBlock Gaussians, each block holding every field as
+// kBlock consecutive floats ([blocks, fields, kBlock]), so the per-frame
+// projection streams through one array and loads whole SIMD registers.
 #pragma once
 
 #include <cstddef>
@@ -15,9 +18,21 @@ namespace posecompass {
 
 class PreparedScene {
  public:
-  // Arrays are padded to a multiple of this many Gaussians; padding lanes have
-  // opacity 0 and are never drawn.
+  // Gaussians per block (the widest SIMD register), and the padding of
+  // size() (a multiple of kBlock); padding Gaussians have opacity 0 and are
+  // never drawn.
+  static constexpr size_t kBlock = 16;
   static constexpr size_t kPadding = 64;
+
+  // Fields of a Gaussian; the SH coefficient k of channel c is field
+  // kSh + 3 k + c.
+  enum Field {
+    kX, kY, kZ,                                   // mean, scene frame
+    kCovXX, kCovXY, kCovXZ, kCovYY, kCovYZ, kCovZZ,  // Sigma, scene units squared
+    kOpacity,                                     // in [1/255, 1]
+    kLog255Opacity,                               // ln(255 opacity) >= 0
+    kSh,
+  };
 
   PreparedScene() = default;
   // Activates `scene`. Throws InputError if its arrays have inconsistent sizes
@@ -26,36 +41,28 @@ class PreparedScene {
 
   // Gaussians kept (opacity >= 1/255), in their scene order.
   size_t size() const { return count_; }
-  // size() rounded up to kPadding: the length of every array below.
+  // size() rounded up to kPadding.
   size_t padded_size() const { return padded_; }
   // Gaussians in the source scene (kept + dropped).
   size_t source_size() const { return source_size_; }
   int sh_degree() const { return sh_degree_; }
   int sh_coefficients() const { return (sh_degree_ + 1) * (sh_degree_ + 1); }
+  // Floats per Gaussian: 11 + 3 (sh_degree + 1)^2.
+  int fields() const { return fields_; }
 
-  // [padded_size()] each, scene frame.
-  const float* x() const { return x_.data(); }
-  const float* y() const { return y_.data(); }
-  const float* z() const { return z_.data(); }
-  // 3D covariance entries, [padded_size()] each, scene units squared.
-  const float* cov_xx() const { return cov_[0].data(); }
-  const float* cov_xy() const { return cov_[1].data(); }
-  const float* cov_xz() const { return cov_[2].data(); }
-  const float* cov_yy() const { return cov_[3].data(); }
-  const float* cov_yz() const { return cov_[4].data(); }
-  const float* cov_zz() const { return cov_[5].data(); }
-  // Opacity in [1/255, 1], [padded_size()].
-  const float* opacity() const { return opacity_.data(); }
-  // ln(255 * opacity) >= 0: alpha >= 1/255 needs power >= -log_255_opacity.
-  const float* log_255_opacity() const { return log_255_opacity_.data(); }
-  // SH coefficient k of channel c: sh(k, c)[i], [padded_size()].
-  const float* sh(int k, int c) const {
-    return sh_.data() + (static_cast<size_t>(k) * 3 + static_cast<size_t>(c)) * padded_;
+  // The values of `field` for Gaussians i, i + 1, ... up to the end of i's
+  // block (i < padded_size()).
+  const float* lanes(size_t i, int field) const {
+    return data_[(i / kBlock) * static_cast<size_t>(fields_) + static_cast<size_t>(field)].values +
+           i % kBlock;
   }
+  float value(size_t i, int field) const { return *lanes(i, field); }
+  static int ShField(int k, int c) { return kSh + 3 * k + c; }
+
   // Index in the source scene of kept Gaussian i, [size()].
   const std::vector<std::uint32_t>& source_index() const { return source_index_; }
 
-  // Bytes held by the arrays.
+  // Bytes held.
   size_t MemoryBytes() const;
 
  private:
@@ -63,11 +70,12 @@ class PreparedScene {
   size_t padded_ = 0;
   size_t source_size_ = 0;
   int sh_degree_ = 0;
-  std::vector<float> x_, y_, z_;
-  std::vector<float> cov_[6];
-  std::vector<float> opacity_;
-  std::vector<float> log_255_opacity_;
-  std::vector<float> sh_;  // [K, 3, padded]
+  int fields_ = kSh + 3;
+  // One field of one block: a cache line.
+  struct alignas(64) Lanes {
+    float values[kBlock];
+  };
+  std::vector<Lanes> data_;  // [padded / kBlock, fields]
   std::vector<std::uint32_t> source_index_;
 };
 

@@ -177,8 +177,12 @@ size_t Project(const PreparedScene& scene,
 
   size_t written = 0;
   for (size_t i = begin; i < end; i += kW) {
-    const F opacity = L::Load(scene.opacity() + i);
-    const F px = L::Load(scene.x() + i), py = L::Load(scene.y() + i), pz = L::Load(scene.z() + i);
+    // Field f of these lanes: block + f * kBlock.
+    const float* const block = scene.lanes(i, 0);
+    const auto field = [block](int f) { return L::Load(block + f * PreparedScene::kBlock); };
+    const F opacity = field(PreparedScene::kOpacity);
+    const F px = field(PreparedScene::kX), py = field(PreparedScene::kY);
+    const F pz = field(PreparedScene::kZ);
     const F vz = L::Fma(r20, px, L::Fma(r21, py, L::Fma(r22, pz, t2)));
     M visible = L::And(L::Gt(vz, near_plane), L::Ge(opacity, L::Set(kMinOpacity)));
     if (!L::Any(visible)) continue;
@@ -203,9 +207,9 @@ size_t Project(const PreparedScene& scene,
     const F b0 = L::Fma(j11, r10, L::Mul(j12, r20));
     const F b1 = L::Fma(j11, r11, L::Mul(j12, r21));
     const F b2 = L::Fma(j11, r12, L::Mul(j12, r22));
-    const F sxx = L::Load(scene.cov_xx() + i), sxy = L::Load(scene.cov_xy() + i),
-            sxz = L::Load(scene.cov_xz() + i), syy = L::Load(scene.cov_yy() + i),
-            syz = L::Load(scene.cov_yz() + i), szz = L::Load(scene.cov_zz() + i);
+    const F sxx = field(PreparedScene::kCovXX), sxy = field(PreparedScene::kCovXY);
+    const F sxz = field(PreparedScene::kCovXZ), syy = field(PreparedScene::kCovYY);
+    const F syz = field(PreparedScene::kCovYZ), szz = field(PreparedScene::kCovZZ);
     // Sigma T^T, columns for rows a and b of T.
     const F sa0 = L::Fma(sxx, a0, L::Fma(sxy, a1, L::Mul(sxz, a2)));
     const F sa1 = L::Fma(sxy, a0, L::Fma(syy, a1, L::Mul(syz, a2)));
@@ -224,7 +228,7 @@ size_t Project(const PreparedScene& scene,
 
     // The box of d^T Sigma2d^-1 d <= k2 where k2 = 2 ln(255 o) (+ margin):
     // half extents sqrt(k2 a) and sqrt(k2 c).
-    const F log_255_opacity = L::Load(scene.log_255_opacity() + i);
+    const F log_255_opacity = field(PreparedScene::kLog255Opacity);
     const F k2 = L::Mul(L::Set(2.0f), L::Add(log_255_opacity, L::Set(kBoxMargin)));
     const F growth = L::Set(kBoxGrowth);
     const F extent_x = L::Mul(L::Sqrt(L::Mul(k2, cov_a)), growth);
@@ -264,9 +268,9 @@ size_t Project(const PreparedScene& scene,
     ShBasis<L>(degree, L::Mul(dx, inv_length), L::Mul(dy, inv_length), L::Mul(dz, inv_length),
                basis);
     for (int c = 0; c < 3; ++c) {
-      F sum = L::Mul(basis[0], L::Load(scene.sh(0, c) + i));
+      F sum = L::Mul(basis[0], field(PreparedScene::ShField(0, c)));
       for (int k = 1; k < coefficients; ++k) {
-        sum = L::Fma(basis[k], L::Load(scene.sh(k, c) + i), sum);
+        sum = L::Fma(basis[k], field(PreparedScene::ShField(k, c)), sum);
       }
       fields[kRed + c] = L::Max(L::Add(sum, half), zero);
     }

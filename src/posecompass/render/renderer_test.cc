@@ -188,17 +188,17 @@ TEST(PreparedSceneTest, ActivatesAndDropsInvisibleGaussians) {
     const std::uint32_t s = prepared.source_index()[i];
     EXPECT_NE(s, 3u);
     EXPECT_NE(s, 4u);
-    EXPECT_GE(prepared.opacity()[i], 1.0f / 255.0f);
+    EXPECT_GE(prepared.value(i, PreparedScene::kOpacity), 1.0f / 255.0f);
     if (s == 5) {
-      EXPECT_EQ(prepared.opacity()[i], 1.0f);
+      EXPECT_EQ(prepared.value(i, PreparedScene::kOpacity), 1.0f);
     }
-    EXPECT_EQ(prepared.x()[i], scene.positions[3 * s]);
+    EXPECT_EQ(prepared.value(i, PreparedScene::kX), scene.positions[3 * s]);
     // Covariances are positive definite: positive diagonal.
-    EXPECT_GT(prepared.cov_xx()[i], 0.0f);
-    EXPECT_GT(prepared.cov_zz()[i], 0.0f);
+    EXPECT_GT(prepared.value(i, PreparedScene::kCovXX), 0.0f);
+    EXPECT_GT(prepared.value(i, PreparedScene::kCovZZ), 0.0f);
   }
   for (size_t i = prepared.size(); i < prepared.padded_size(); ++i) {
-    EXPECT_EQ(prepared.opacity()[i], 0.0f);
+    EXPECT_EQ(prepared.value(i, PreparedScene::kOpacity), 0.0f);
   }
   GaussianScene bad = scene;
   bad.sh.pop_back();
