@@ -291,11 +291,11 @@ std::uint64_t Blend(const TileGrid& grid,
       const M a10 = L::And(has_row, Candidates(s, row1, px, column, b.done[b10], &p10));
       const M a11 = L::And(L::And(has_row, has_column),
                            Candidates(s, row1, px + kW, column + kW, b.done[b10 + 1], &p11));
-      if (!L::Any(L::Or(L::Or(a00, a01), L::Or(a10, a11)))) continue;
-      BlendBlock<L>(g, a00, p00, b.BlockState(b00), &b.done[b00], &tally);
-      BlendBlock<L>(g, a01, p01, b.BlockState(b00 + 1), &b.done[b00 + 1], &tally);
-      BlendBlock<L>(g, a10, p10, b.BlockState(b10), &b.done[b10], &tally);
-      BlendBlock<L>(g, a11, p11, b.BlockState(b10 + 1), &b.done[b10 + 1], &tally);
+      // A branch per block: cheaper than blending blocks without candidates.
+      if (L::Any(a00)) BlendBlock<L>(g, a00, p00, b.BlockState(b00), &b.done[b00], &tally);
+      if (L::Any(a01)) BlendBlock<L>(g, a01, p01, b.BlockState(b00 + 1), &b.done[b00 + 1], &tally);
+      if (L::Any(a10)) BlendBlock<L>(g, a10, p10, b.BlockState(b10), &b.done[b10], &tally);
+      if (L::Any(a11)) BlendBlock<L>(g, a11, p11, b.BlockState(b10 + 1), &b.done[b10 + 1], &tally);
       continue;
     }
     // Larger boxes: a block row at a time, two blocks per step so that their
@@ -311,9 +311,8 @@ std::uint64_t Blend(const TileGrid& grid,
         const M a0 = Candidates(s, row, px, column, b.done[b0], &p0);
         const M a1 = L::And(bx + 1 <= bx_end ? L::AllTrue() : L::None(),
                             Candidates(s, row, px + kW, column + kW, b.done[b0 + 1], &p1));
-        if (!L::Any(L::Or(a0, a1))) continue;
-        BlendBlock<L>(g, a0, p0, b.BlockState(b0), &b.done[b0], &tally);
-        BlendBlock<L>(g, a1, p1, b.BlockState(b0 + 1), &b.done[b0 + 1], &tally);
+        if (L::Any(a0)) BlendBlock<L>(g, a0, p0, b.BlockState(b0), &b.done[b0], &tally);
+        if (L::Any(a1)) BlendBlock<L>(g, a1, p1, b.BlockState(b0 + 1), &b.done[b0 + 1], &tally);
       }
     }
   }
