@@ -70,7 +70,9 @@ void BM_Finetune5Epochs4000Plus4000(benchmark::State& state) {
   TrainOptions options = FinetuneDefaults();
   options.threads = kThreads;
   options.augment = state.range(0) != 0;
-  for (auto _ : state) regressor.FinetuneHead(images, poses, options);
+  double feature_seconds = 0.0;
+  for (auto _ : state) feature_seconds += regressor.FinetuneHead(images, poses, options).feature_seconds;
+  state.counters["feature_s"] = feature_seconds / static_cast<double>(state.iterations());
   state.counters["images/s"] =
       benchmark::Counter(static_cast<double>(count) * options.epochs * state.iterations(),
                          benchmark::Counter::kIsRate);

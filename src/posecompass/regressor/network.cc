@@ -12,8 +12,9 @@ namespace nn = torch::nn;
 
 namespace {
 
-void AddConvLayer(nn::Sequential& layers, int in, int out, int stride) {
-  layers->push_back(nn::Conv2d(nn::Conv2dOptions(in, out, 3).stride(stride).padding(1).bias(false)));
+void AddConvLayer(nn::Sequential& layers, int in, int out, int stride, int kernel = 3) {
+  layers->push_back(
+      nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride).padding(kernel / 2).bias(false)));
   layers->push_back(nn::BatchNorm2d(out));
   layers->push_back(nn::ReLU(nn::ReLUOptions(true)));
 }
@@ -28,6 +29,7 @@ BuiltinBackboneImpl::BuiltinBackboneImpl() {
   AddConvLayer(layers_, 64, 64, 1);
   AddConvLayer(layers_, 64, 128, 2);
   AddConvLayer(layers_, 128, 128, 1);
+  AddConvLayer(layers_, 128, 32, 1, /*kernel=*/1);
   layers_->push_back(nn::AdaptiveAvgPool2d(nn::AdaptiveAvgPool2dOptions({3, 4})));
   layers_->push_back(nn::Flatten());
   register_module("layers", layers_);

@@ -16,12 +16,14 @@
 
 namespace posecompass::internal {
 
-// Seven 3x3 conv + batch-norm + ReLU layers (four of them with stride 2), an
-// adaptive average pool to a 3x4 grid (keeping coarse layout, which a pose
-// needs) and a flatten: [B, 3, H, W] -> [B, 128 * 3 * 4].
+// Seven 3x3 conv + batch-norm + ReLU layers (four of them with stride 2), a
+// 1x1 conv + batch-norm + ReLU down to 32 channels, an adaptive average pool
+// to a 3x4 grid (keeping coarse layout, which a pose needs) and a flatten:
+// [B, 3, H, W] -> [B, 32 * 3 * 4]. The narrow feature keeps the head's first
+// matrix product small: Debian's libtorch runs it on the reference BLAS.
 class BuiltinBackboneImpl : public torch::nn::Module {
  public:
-  static constexpr int kFeatureDim = 128 * 3 * 4;
+  static constexpr int kFeatureDim = 32 * 3 * 4;
   BuiltinBackboneImpl();
   torch::Tensor forward(const torch::Tensor& images);
 

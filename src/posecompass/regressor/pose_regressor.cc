@@ -300,14 +300,16 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
   }
   // Frozen and without jitter, the backbone's output never changes: compute it once.
   const bool cache_features = head_only && !options.augment;
+  const auto start = std::chrono::steady_clock::now();
   const torch::Tensor features = cache_features ? Features(images) : torch::Tensor();
+  TrainSummary summary;
+  summary.feature_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   torch::optim::Adam optimizer(
       parameters,
       torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   const int n = static_cast<int>(images.size());
-  TrainSummary summary;
-  const auto start = std::chrono::steady_clock::now();
   for (int epoch = 0; epoch < options.epochs; ++epoch) {
     const auto epoch_start = std::chrono::steady_clock::now();
     const double learning_rate =

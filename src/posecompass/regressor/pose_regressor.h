@@ -44,7 +44,8 @@ struct EpochSummary {
 struct TrainSummary {
   std::vector<EpochSummary> epochs;
   long long images = 0;  // images seen in all epochs
-  double seconds = 0.0;
+  double seconds = 0.0;  // the whole call
+  double feature_seconds = 0.0;  // of which computing the cached features (head-only, no jitter)
   double ImagesPerSecond() const { return seconds > 0 ? images / seconds : 0.0; }
 };
 
