@@ -31,11 +31,17 @@ struct BenchScene {
 
 const std::vector<BenchScene>& Scenes() {
   static const std::vector<BenchScene> scenes = {
-      {"guitar_full", kData / "splats/guitar_full.ply", kData / "splats/guitar_orbit.csv",
+      {"guitar_full",
+       kData / "splats/guitar_full.ply",
+       kData / "splats/guitar_orbit.csv",
        kData / "splats/guitar_camera.json"},
-      {"guitar_inria_15k", kData / "splats/guitar_inria_15k.ply",
-       kData / "splats/guitar_orbit.csv", kData / "splats/guitar_camera.json"},
-      {"garden", kData / "garden/garden_points.ply", kData / "garden/views.csv",
+      {"guitar_inria_15k",
+       kData / "splats/guitar_inria_15k.ply",
+       kData / "splats/guitar_orbit.csv",
+       kData / "splats/guitar_camera.json"},
+      {"garden",
+       kData / "garden/garden_points.ply",
+       kData / "garden/views.csv",
        kData / "garden/camera.json"},
   };
   return scenes;
@@ -97,8 +103,7 @@ void BM_RenderFrame(benchmark::State& state, BenchScene scene, int width, int th
   RenderStats total;
   size_t frame = 0;
   for (auto _ : state) {
-    renderer.Render(loaded->prepared, loaded->poses[frame % loaded->poses.size()], camera,
-                    &result);
+    renderer.Render(loaded->prepared, loaded->poses[frame % loaded->poses.size()], camera, &result);
     Accumulate(&total, result.stats);
     ++frame;
   }
@@ -107,11 +112,8 @@ void BM_RenderFrame(benchmark::State& state, BenchScene scene, int width, int th
 
 // Every pose of the orbit per iteration, as the observability score renders
 // its batches.
-void BM_RenderBatch(benchmark::State& state,
-                    BenchScene scene,
-                    int width,
-                    int threads,
-                    BatchParallelism mode) {
+void BM_RenderBatch(
+    benchmark::State& state, BenchScene scene, int width, int threads, BatchParallelism mode) {
   const Loaded* loaded = Load(scene);
   if (loaded == nullptr) {
     state.SkipWithError(("shared data absent: " + scene.splat.string()).c_str());
@@ -126,10 +128,10 @@ void BM_RenderBatch(benchmark::State& state,
   double seconds = 0.0;
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
-    renderer.RenderEach(loaded->prepared, loaded->poses, camera,
-                        [&](size_t, const RenderResult& result) {
-                          benchmark::DoNotOptimize(result.rgb.data.data());
-                        });
+    renderer.RenderEach(
+        loaded->prepared, loaded->poses, camera, [&](size_t, const RenderResult& result) {
+          benchmark::DoNotOptimize(result.rgb.data.data());
+        });
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     frames += loaded->poses.size();
   }
@@ -141,12 +143,12 @@ void BM_RenderBatch(benchmark::State& state,
 void RegisterAll() {
   for (const BenchScene& scene : Scenes()) {
     const bool garden = scene.name == "garden";
-    const std::vector<int> widths = garden ? std::vector<int>{648} : std::vector<int>{160, 320, 640};
+    const std::vector<int> widths =
+        garden ? std::vector<int>{648} : std::vector<int>{160, 320, 640};
     for (int width : widths) {
       for (int threads : {1, 2}) {
-        const std::string name =
-            "render/" + scene.name + "/w" + std::to_string(width) + "/threads:" +
-            std::to_string(threads);
+        const std::string name = "render/" + scene.name + "/w" + std::to_string(width) +
+                                 "/threads:" + std::to_string(threads);
         benchmark::RegisterBenchmark(name.c_str(), BM_RenderFrame, scene, width, threads)
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();

@@ -1,14 +1,14 @@
 // posecompass render: renders poses with the CPU 3DGS renderer into a folder
 // that is itself a dataset (poses.csv with an image column, camera.json).
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
-#include <memory>
 #include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <vector>
@@ -49,8 +49,8 @@ struct RenderArguments {
 
 std::array<float, 3> ParseBackground(const std::string& text) {
   const std::vector<std::string_view> parts = SplitFields(text, ',');
-  PC_CHECK_INPUT(parts.size() == 3, "--background: expected R,G,B (for example 1,1,1), got '{}'",
-                 text);
+  PC_CHECK_INPUT(
+      parts.size() == 3, "--background: expected R,G,B (for example 1,1,1), got '{}'", text);
   std::array<float, 3> rgb{};
   for (int c = 0; c < 3; ++c) {
     const double value = ParseDoubleOrThrow(parts[c], "--background");
@@ -77,7 +77,8 @@ Intrinsics RenderCamera(const RenderArguments& args, const Dataset& dataset) {
   PC_CHECK_INPUT(args.height == 0 || args.width > 0, "--height needs --width");
   if (args.scale != 0.0) {
     PC_CHECK_INPUT(std::isfinite(args.scale) && args.scale > 0.0,
-                   "--scale must be positive (got {})", args.scale);
+                   "--scale must be positive (got {})",
+                   args.scale);
     camera = camera.Scaled(args.scale);
   } else if (args.width > 0 && args.height > 0) {
     camera = camera.Resized(args.width, args.height);
@@ -93,8 +94,9 @@ bool EndsWithImageExtension(const std::string& name, std::string* stem) {
   for (const std::string extension : {".png", ".jpg", ".jpeg"}) {
     if (name.size() <= extension.size()) continue;
     std::string tail = name.substr(name.size() - extension.size());
-    std::transform(tail.begin(), tail.end(), tail.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    std::transform(tail.begin(), tail.end(), tail.begin(), [](unsigned char c) {
+      return static_cast<char>(std::tolower(c));
+    });
     if (tail == extension) {
       *stem = name.substr(0, name.size() - extension.size());
       return true;
@@ -110,7 +112,8 @@ std::string OutputStem(const std::string& name) {
   PC_CHECK_INPUT(!name.empty(), "--poses: a frame has an empty name");
   const fs::path path(name);
   PC_CHECK_INPUT(path.is_relative() && !path.has_root_name(),
-                 "--poses: frame name '{}' is an absolute path", name);
+                 "--poses: frame name '{}' is an absolute path",
+                 name);
   for (const fs::path& part : path) {
     PC_CHECK_INPUT(part != "..", "--poses: frame name '{}' leaves the output folder", name);
   }
@@ -142,10 +145,10 @@ void WriteTiming(const fs::path& path,
     ms.push_back(s.total_ms);
   }
   std::sort(ms.begin(), ms.end());
-  const double median = ms.empty() ? 0.0
-                                   : (ms.size() % 2 == 1 ? ms[ms.size() / 2]
-                                                         : 0.5 * (ms[ms.size() / 2 - 1] +
-                                                                  ms[ms.size() / 2]));
+  const double median =
+      ms.empty() ? 0.0
+                 : (ms.size() % 2 == 1 ? ms[ms.size() / 2]
+                                       : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]));
   nlohmann::json summary = {
       {"frames", names.size()},
       {"width", camera.width},
@@ -178,7 +181,8 @@ void RunRender(const RenderArguments& args) {
   for (size_t i = begin; i < end; ++i) {
     const Frame& frame = dataset.frames[i];
     const std::string stem = OutputStem(frame.name);
-    PC_CHECK_INPUT(seen.insert(stem).second, "--poses: two frames would both be written as '{}'",
+    PC_CHECK_INPUT(seen.insert(stem).second,
+                   "--poses: two frames would both be written as '{}'",
                    stem + ".png");
     names.push_back(frame.name);
     stems.push_back(stem);
@@ -201,8 +205,14 @@ void RunRender(const RenderArguments& args) {
   options.threads = args.threads;
   options.background = background;
   Renderer renderer(options);
-  spdlog::info("render: {} frames [{}, {}) of {} at {}x{}, {} threads", poses.size(), begin, end,
-               dataset.frames.size(), camera.width, camera.height, renderer.threads());
+  spdlog::info("render: {} frames [{}, {}) of {} at {}x{}, {} threads",
+               poses.size(),
+               begin,
+               end,
+               dataset.frames.size(),
+               camera.width,
+               camera.height,
+               renderer.threads());
 
   std::vector<RenderStats> stats(poses.size());
   ProgressBar progress("render", static_cast<long long>(poses.size()));
@@ -250,7 +260,8 @@ void RunRender(const RenderArguments& args) {
     blends += s.blends;
   }
   spdlog::info("render: {} frames, {:.2f} ms per frame (render only), {:.3g} blends/s; wrote {}",
-               poses.size(), poses.empty() ? 0.0 : total_ms / static_cast<double>(poses.size()),
+               poses.size(),
+               poses.empty() ? 0.0 : total_ms / static_cast<double>(poses.size()),
                total_ms > 0 ? static_cast<double>(blends) / (total_ms / 1000.0) : 0.0,
                (out / table_name).string());
 }
@@ -261,25 +272,33 @@ void SetUpRender(CLI::App& app) {
   auto args = std::make_shared<RenderArguments>();
   args->splat.Add(command, true);
   args->poses.Add(command, "--poses", "poses to render: a pose CSV or any dataset");
-  command->add_option("--camera", args->camera,
+  command->add_option("--camera",
+                      args->camera,
                       "camera.json ({width,height,fx,fy,cx,cy}) or a dataset with intrinsics; "
                       "default: the intrinsics of --poses");
   command->add_option("--out", args->out, "output folder")->required();
   command->add_option("--scale", args->scale, "scale the camera (focal lengths, centre, size)");
-  command->add_option("--width", args->width,
+  command->add_option("--width",
+                      args->width,
                       "render width in pixels (the height follows the aspect unless --height)");
   command->add_option("--height", args->height, "render height in pixels (with --width)");
-  command->add_option("--background", args->background,
-                      "background colour R,G,B added where the splat is transparent")
+  command
+      ->add_option("--background",
+                   args->background,
+                   "background colour R,G,B added where the splat is transparent")
       ->capture_default_str();
-  command->add_flag("--npy", args->npy,
-                    "also write <name>.rgb.npy [H,W,3], .alpha.npy [H,W], .depth.npy [H,W] float32");
+  command->add_flag(
+      "--npy",
+      args->npy,
+      "also write <name>.rgb.npy [H,W,3], .alpha.npy [H,W], .depth.npy [H,W] float32");
   command->add_option("--threads", args->threads, "worker threads (0: every core)")
       ->capture_default_str();
   command->add_flag("--no-images", args->no_images, "render without writing image files");
-  command->add_option("--timing", args->timing,
+  command->add_option("--timing",
+                      args->timing,
                       "write per-frame render times (without I/O) and blend counts as JSON");
-  command->add_option("--shard", args->shard,
+  command->add_option("--shard",
+                      args->shard,
                       "render only rows [floor((i-1)N/n), floor(iN/n)) of the N poses (i/n, "
                       "1-based); writes poses.shard-i-of-n.csv");
   command->callback([args] { RunRender(*args); });

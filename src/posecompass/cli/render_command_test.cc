@@ -1,14 +1,12 @@
 // `posecompass render` run in-process on a tiny scene written with WritePly.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
-
-#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-
-#include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/image/image_io.h"
@@ -76,8 +74,14 @@ class RenderCommandTest : public ::testing::Test {
     return code;
   }
   std::vector<std::string> Base(const std::string& out) const {
-    return {"--splat", Path("scene.ply"), "--poses", Path("poses.csv"),
-            "--camera", Path("camera.json"), "--out", Path(out)};
+    return {"--splat",
+            Path("scene.ply"),
+            "--poses",
+            Path("poses.csv"),
+            "--camera",
+            Path("camera.json"),
+            "--out",
+            Path(out)};
   }
   void ExpectError(std::vector<std::string> extra, const std::string& expected) {
     std::vector<std::string> args = Base("bad");
@@ -93,8 +97,8 @@ class RenderCommandTest : public ::testing::Test {
 
 TEST_F(RenderCommandTest, WritesImagesArraysAndADataset) {
   std::vector<std::string> args = Base("out");
-  args.insert(args.end(), {"--npy", "--width", "32", "--timing", Path("timing.json"),
-                           "--background", "0,0,1"});
+  args.insert(args.end(),
+              {"--npy", "--width", "32", "--timing", Path("timing.json"), "--background", "0,0,1"});
   ASSERT_EQ(Run(args), 0) << stderr_;
   const Image image = ReadPng(Path("out/frame-0.png"));
   EXPECT_EQ(image.width, 32);
@@ -173,13 +177,28 @@ TEST_F(RenderCommandTest, SplatFromWorldPlacesThePosesInTheSplatFrame) {
   }
   WritePly(Path("splat.ply"), splat);
   WriteFileAtomic(Path("splat_from_world.txt"), "2 0 0 1\n0 2 0 -0.5\n0 0 2 0\n0 0 0 1\n");
-  ASSERT_EQ(Run({"--splat", Path("scene.ply"), "--poses", Path("poses.csv"), "--camera",
-                 Path("camera.json"), "--out", Path("world"), "--npy"}),
+  ASSERT_EQ(Run({"--splat",
+                 Path("scene.ply"),
+                 "--poses",
+                 Path("poses.csv"),
+                 "--camera",
+                 Path("camera.json"),
+                 "--out",
+                 Path("world"),
+                 "--npy"}),
             0)
       << stderr_;
-  ASSERT_EQ(Run({"--splat", Path("splat.ply"), "--splat-from-world", Path("splat_from_world.txt"),
-                 "--poses", Path("poses.csv"), "--camera", Path("camera.json"), "--out",
-                 Path("aligned"), "--npy"}),
+  ASSERT_EQ(Run({"--splat",
+                 Path("splat.ply"),
+                 "--splat-from-world",
+                 Path("splat_from_world.txt"),
+                 "--poses",
+                 Path("poses.csv"),
+                 "--camera",
+                 Path("camera.json"),
+                 "--out",
+                 Path("aligned"),
+                 "--npy"}),
             0)
       << stderr_;
   const Image world = ReadPng(Path("world/frame-3.png"));

@@ -35,16 +35,16 @@ Intrinsics CentredCamera() { return Intrinsics{kFocal, kFocal, 16.5, 16.5, 33, 3
 double CentredScale() { return std::sqrt(kVariance - 0.3) * kDepth / kFocal; }
 
 TEST(AnalyticTest, CentreIsOpacityTimesColour) {
-  const RenderResult r = RenderScene(
-      SingleGaussian(0, 0, kDepth, CentredScale(), kOpacity, kColor), CentredCamera());
+  const RenderResult r =
+      RenderScene(SingleGaussian(0, 0, kDepth, CentredScale(), kOpacity, kColor), CentredCamera());
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(r.rgb.at(16, 16, c), kOpacity * kColor[c], 1e-6);
   EXPECT_NEAR(r.alpha.at(16, 16), kOpacity, 1e-6);
   EXPECT_NEAR(r.depth.at(16, 16), kDepth, 1e-5);
 }
 
 TEST(AnalyticTest, FallOffIsGaussianAndCutAtOneOver255) {
-  const RenderResult r = RenderScene(
-      SingleGaussian(0, 0, kDepth, CentredScale(), kOpacity, kColor), CentredCamera());
+  const RenderResult r =
+      RenderScene(SingleGaussian(0, 0, kDepth, CentredScale(), kOpacity, kColor), CentredCamera());
   for (int k = 1; k <= 6; ++k) {
     const double expected = kOpacity * std::exp(-0.5 * k * k / kVariance);
     EXPECT_NEAR(r.alpha.at(16 + k, 16), expected, 1e-6 + 1e-5 * expected) << k;
@@ -74,8 +74,7 @@ TEST(AnalyticTest, FallOffIsGaussianAndCutAtOneOver255) {
 TEST(AnalyticTest, NearPlaneCullsAtAndBeforeZPointTwo) {
   const Intrinsics camera = CentredCamera();
   for (double z : {0.1, 0.19, 0.2}) {
-    const RenderResult r =
-        RenderScene(SingleGaussian(0, 0, z, 0.001, kOpacity, kColor), camera);
+    const RenderResult r = RenderScene(SingleGaussian(0, 0, z, 0.001, kOpacity, kColor), camera);
     EXPECT_EQ(r.stats.visible, 0u) << z;
     EXPECT_EQ(r.alpha.at(16, 16), 0.0f) << z;
   }
@@ -85,10 +84,11 @@ TEST(AnalyticTest, NearPlaneCullsAtAndBeforeZPointTwo) {
   // A different near plane moves the cut.
   RenderOptions options;
   options.near_plane = 0.5;
-  EXPECT_EQ(RenderScene(SingleGaussian(0, 0, 0.4, 0.001, kOpacity, kColor), camera,
-                        Pose::Identity(), options)
-                .stats.visible,
-            0u);
+  EXPECT_EQ(
+      RenderScene(
+          SingleGaussian(0, 0, 0.4, 0.001, kOpacity, kColor), camera, Pose::Identity(), options)
+          .stats.visible,
+      0u);
 }
 
 TEST(AnalyticTest, GaussiansBehindTheCameraAreNotDrawn) {
@@ -199,14 +199,14 @@ std::vector<double> BasisAtTwoMinusOneTwo() {
   const double c1 = 0.4886025119029199;
   return {
       0.28209479177387814,
-      c1 / 3.0,                                 // -c1 y
-      2.0 * c1 / 3.0,                           // c1 z
-      -2.0 * c1 / 3.0,                          // -c1 x
-      1.0925484305920792 * (-2.0 / 9.0),        // xy
-      -1.0925484305920792 * (-2.0 / 9.0),       // yz
-      0.31539156525252005 * (3.0 / 9.0),        // 2zz - xx - yy
-      -1.0925484305920792 * (4.0 / 9.0),        // xz
-      0.5462742152960396 * (3.0 / 9.0),         // xx - yy
+      c1 / 3.0,                                           // -c1 y
+      2.0 * c1 / 3.0,                                     // c1 z
+      -2.0 * c1 / 3.0,                                    // -c1 x
+      1.0925484305920792 * (-2.0 / 9.0),                  // xy
+      -1.0925484305920792 * (-2.0 / 9.0),                 // yz
+      0.31539156525252005 * (3.0 / 9.0),                  // 2zz - xx - yy
+      -1.0925484305920792 * (4.0 / 9.0),                  // xz
+      0.5462742152960396 * (3.0 / 9.0),                   // xx - yy
       -0.5900435899266435 * (-1.0 / 3.0) * (11.0 / 9.0),  // y (3xx - yy)
       2.890611442640554 * (-2.0 / 9.0) * (2.0 / 3.0),     // xy z
       -0.4570457994644658 * (-1.0 / 3.0) * (11.0 / 9.0),  // y (4zz - xx - yy)

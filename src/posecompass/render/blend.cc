@@ -72,7 +72,8 @@ struct RowTerms {
 template <class L>
 inline RowTerms<L> MakeRowTerms(const Splat<L>& s, const float* pixel_y, const std::int32_t* row) {
   const typename L::F dy = L::Sub(s.mean_y, L::Load(pixel_y));
-  return {L::Mul(s.conic_b, dy), L::Mul(L::Mul(s.conic_c, dy), dy),
+  return {L::Mul(s.conic_b, dy),
+          L::Mul(L::Mul(s.conic_c, dy), dy),
           L::InRange(L::LoadI(row), s.y_min, s.y_max)};
 }
 
@@ -87,8 +88,7 @@ inline typename L::M Candidates(const Splat<L>& s,
                                 typename L::F* power) {
   const typename L::F dx = L::Sub(s.mean_x, L::Load(pixel_x));
   *power = L::Fma(dx, L::Fma(s.conic_a, dx, row.b_dy), row.c_dy2);
-  const typename L::M in_box =
-      L::And(row.in_rows, L::InRange(L::LoadI(column), s.x_min, s.x_max));
+  const typename L::M in_box = L::And(row.in_rows, L::InRange(L::LoadI(column), s.x_min, s.x_max));
   return L::AndNot(L::And(in_box, L::Ge(*power, s.min_power)), MaskFromBits<L>(done_bits));
 }
 

@@ -3,12 +3,12 @@
 // instantiated for every lane width (simd.h).
 #pragma once
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <cstddef>
 #include <cstdint>
 #include <vector>
-
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
@@ -20,20 +20,22 @@ namespace posecompass::render_internal {
 
 // The per-frame camera in float, as the kernels read it.
 struct FrameCamera {
-  float rotation[9];      // cam_from_world rotation, row-major
-  float translation[3];   // cam_from_world translation
-  float centre[3];        // camera centre in the scene frame
-  float fx, fy, cx, cy;   // pixels
-  float limit_x, limit_y; // |x/z| and |y/z| clamp of the Jacobian: 1.3 W / (2 fx), 1.3 H / (2 fy)
-  float near_plane;       // view-space z culling threshold
-  int width, height;      // image size, pixels
+  float rotation[9];       // cam_from_world rotation, row-major
+  float translation[3];    // cam_from_world translation
+  float centre[3];         // camera centre in the scene frame
+  float fx, fy, cx, cy;    // pixels
+  float limit_x, limit_y;  // |x/z| and |y/z| clamp of the Jacobian: 1.3 W / (2 fx), 1.3 H / (2 fy)
+  float near_plane;        // view-space z culling threshold
+  int width, height;       // image size, pixels
 };
 
-FrameCamera MakeFrameCamera(const Pose& world_from_cam, const Intrinsics& camera, double near_plane);
+FrameCamera MakeFrameCamera(const Pose& world_from_cam,
+                            const Intrinsics& camera,
+                            double near_plane);
 
 // One Gaussian after projection: everything the blend reads, one cache line.
 struct alignas(64) ProjectedGaussian {
-  float mean_x, mean_y;   // pixels
+  float mean_x, mean_y;  // pixels
   // power = conic_a dx^2 + conic_b dx dy + conic_c dy^2 with d = mean - pixel
   // centre: -1/2 d^T Sigma2d^-1 d with the -1/2 folded in.
   float conic_a, conic_b, conic_c;
@@ -41,8 +43,8 @@ struct alignas(64) ProjectedGaussian {
   // Pixels with power below this cannot reach alpha 1/255 (ln(1/(255 o)) less
   // a margin); the blend skips the exponential for them.
   float min_power;
-  float color[3];         // SH colour, max(0, sum + 0.5)
-  float depth;            // view-space z
+  float color[3];                           // SH colour, max(0, sum + 0.5)
+  float depth;                              // view-space z
   std::int32_t x_min, x_max, y_min, y_max;  // inclusive pixel box, clipped to the image
   float unused;
 };
@@ -111,10 +113,10 @@ void ComputeTileRanges(const TileGrid& grid,
 // offsets[t + 1]) of `keys` (depth bits) and `indices` (positions in the
 // projected records); after SortTile they are front to back.
 struct TileBins {
-  std::vector<size_t> offsets;           // [tiles + 1]
-  std::vector<std::uint32_t> cursors;    // [segments, tiles] scratch
-  std::vector<std::uint32_t> keys;       // [entries]
-  std::vector<std::uint32_t> indices;    // [entries]
+  std::vector<size_t> offsets;         // [tiles + 1]
+  std::vector<std::uint32_t> cursors;  // [segments, tiles] scratch
+  std::vector<std::uint32_t> keys;     // [entries]
+  std::vector<std::uint32_t> indices;  // [entries]
   size_t Bytes() const;
 };
 

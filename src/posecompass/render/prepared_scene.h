@@ -26,13 +26,23 @@ class PreparedScene {
 
   // Fields of a Gaussian; the SH coefficient k of channel c is field
   // kSh + 3 k + c.
+  // kX..kZ: the mean, scene frame; kCovXX..kCovZZ: Sigma, scene units
+  // squared; kOpacity in [1/255, 1]; kLog255Opacity = ln(255 opacity) >= 0.
   enum Field {
-    kX, kY, kZ,                                   // mean, scene frame
-    kCovXX, kCovXY, kCovXZ, kCovYY, kCovYZ, kCovZZ,  // Sigma, scene units squared
-    kOpacity,                                     // in [1/255, 1]
-    kLog255Opacity,                               // ln(255 opacity) >= 0
+    kX,
+    kY,
+    kZ,
+    kCovXX,
+    kCovXY,
+    kCovXZ,
+    kCovYY,
+    kCovYZ,
+    kCovZZ,
+    kOpacity,
+    kLog255Opacity,
     kSh,
   };
+
 
   PreparedScene() = default;
   // Activates `scene`. Throws InputError if its arrays have inconsistent sizes

@@ -2,7 +2,6 @@
 // clamped Jacobian and 0.3 px^2 low-pass, culling, exact alpha bounding boxes
 // and SH colour, all vectorised over Gaussians.
 #include <Eigen/Core>
-
 #include <cmath>
 #include <cstring>
 
@@ -39,8 +38,23 @@ constexpr float kBoxGrowth = 1.0f + 1e-3f;
 
 // Fields of ProjectedGaussian in order (the box as integral floats until written).
 enum Field {
-  kMeanX, kMeanY, kConicA, kConicB, kConicC, kOpacity, kMinPower,
-  kRed, kGreen, kBlue, kDepth, kXMin, kXMax, kYMin, kYMax, kUnused, kFieldCount
+  kMeanX,
+  kMeanY,
+  kConicA,
+  kConicB,
+  kConicC,
+  kOpacity,
+  kMinPower,
+  kRed,
+  kGreen,
+  kBlue,
+  kDepth,
+  kXMin,
+  kXMax,
+  kYMin,
+  kYMax,
+  kUnused,
+  kFieldCount
 };
 static_assert(kFieldCount * sizeof(float) == sizeof(ProjectedGaussian));
 
@@ -113,11 +127,8 @@ inline void EmitRecords<simd::Avx512Lanes>(__m512 (&fields)[kFieldCount],
 
 // SH basis of degree `degree` at unit direction (x, y, z); writes (degree+1)^2 values.
 template <class L>
-inline void ShBasis(int degree,
-                    typename L::F x,
-                    typename L::F y,
-                    typename L::F z,
-                    typename L::F* basis) {
+inline void ShBasis(
+    int degree, typename L::F x, typename L::F y, typename L::F z, typename L::F* basis) {
   using F = typename L::F;
   basis[0] = L::Set(kSh0);
   if (degree < 1) return;
@@ -262,11 +273,10 @@ size_t Project(const PreparedScene& scene,
     const F dx = L::Sub(px, L::Set(cam.centre[0]));
     const F dy = L::Sub(py, L::Set(cam.centre[1]));
     const F dz = L::Sub(pz, L::Set(cam.centre[2]));
-    const F inv_length =
-        L::Div(one, L::Sqrt(L::Fma(dx, dx, L::Fma(dy, dy, L::Mul(dz, dz)))));
+    const F inv_length = L::Div(one, L::Sqrt(L::Fma(dx, dx, L::Fma(dy, dy, L::Mul(dz, dz)))));
     F basis[16];
-    ShBasis<L>(degree, L::Mul(dx, inv_length), L::Mul(dy, inv_length), L::Mul(dz, inv_length),
-               basis);
+    ShBasis<L>(
+        degree, L::Mul(dx, inv_length), L::Mul(dy, inv_length), L::Mul(dz, inv_length), basis);
     for (int c = 0; c < 3; ++c) {
       F sum = L::Mul(basis[0], field(PreparedScene::ShField(0, c)));
       for (int k = 1; k < coefficients; ++k) {
@@ -283,7 +293,9 @@ size_t Project(const PreparedScene& scene,
 
 }  // namespace
 
-FrameCamera MakeFrameCamera(const Pose& world_from_cam, const Intrinsics& camera, double near_plane) {
+FrameCamera MakeFrameCamera(const Pose& world_from_cam,
+                            const Intrinsics& camera,
+                            double near_plane) {
   const Pose cam_from_world = world_from_cam.Inverse();
   const Eigen::Matrix3d rotation = cam_from_world.RotationMatrix();
   FrameCamera frame{};

@@ -22,9 +22,9 @@ using render_test::SameBits;
 const fs::path kSplats = render_test::SharedData() / "splats";
 const fs::path kGarden = render_test::SharedData() / "garden";
 
-#define SKIP_WITHOUT(file)                                               \
-  if (!fs::exists(file)) {                                               \
-    GTEST_SKIP() << "shared data absent: " << fs::path(file).string();   \
+#define SKIP_WITHOUT(file)                                             \
+  if (!fs::exists(file)) {                                             \
+    GTEST_SKIP() << "shared data absent: " << fs::path(file).string(); \
   }
 
 struct Frames {
@@ -50,8 +50,10 @@ void ExpectAgreesWithReference(const GaussianScene& scene,
     EXPECT_GE(FractionWithin(fast.rgb, reference.rgb, 1.0 / 255.0), 0.999) << "pose " << i;
     EXPECT_GE(FractionWithin(fast.alpha, reference.alpha, 1.0 / 255.0), 0.999) << "pose " << i;
     EXPECT_GT(fast.stats.blends, 10000u);
-    EXPECT_NEAR(static_cast<double>(fast.stats.blends) / static_cast<double>(reference.total_blends),
-                1.0, 2e-3)
+    EXPECT_NEAR(
+        static_cast<double>(fast.stats.blends) / static_cast<double>(reference.total_blends),
+        1.0,
+        2e-3)
         << "pose " << i;
   }
 }
@@ -59,8 +61,8 @@ void ExpectAgreesWithReference(const GaussianScene& scene,
 TEST(RealDataTest, GuitarFullAgreesWithReference) {
   SKIP_WITHOUT(kSplats / "guitar_full.ply");
   const Frames frames = GuitarFrames(160);
-  ExpectAgreesWithReference(ReadScene(kSplats / "guitar_full.ply"),
-                            {frames.poses[0], frames.poses[20]}, frames.camera);
+  ExpectAgreesWithReference(
+      ReadScene(kSplats / "guitar_full.ply"), {frames.poses[0], frames.poses[20]}, frames.camera);
 }
 
 TEST(RealDataTest, GuitarInria15kAgreesWithReference) {
@@ -68,8 +70,8 @@ TEST(RealDataTest, GuitarInria15kAgreesWithReference) {
   const GaussianScene scene = ReadScene(kSplats / "guitar_inria_15k.ply");
   ASSERT_EQ(scene.sh_degree, 3);
   const Frames frames = GuitarFrames(160);
-  ExpectAgreesWithReference(scene, {frames.poses[4], frames.poses[20], frames.poses[31]},
-                            frames.camera);
+  ExpectAgreesWithReference(
+      scene, {frames.poses[4], frames.poses[20], frames.poses[31]}, frames.camera);
 }
 
 TEST(RealDataTest, GardenAgreesWithReference) {
@@ -94,7 +96,8 @@ TEST(RealDataTest, GuitarIsTheSameForAnyThreadCountAndTileSize) {
       options.threads = threads;
       options.tile_width = options.tile_height = tile;
       options.simd = SimdLevel::kBest;
-      const RenderResult result = Renderer(options).Render(prepared, frames.poses[7], frames.camera);
+      const RenderResult result =
+          Renderer(options).Render(prepared, frames.poses[7], frames.camera);
       EXPECT_TRUE(SameBits(result.rgb, expected.rgb)) << threads << " threads, tile " << tile;
       EXPECT_TRUE(SameBits(result.depth, expected.depth)) << threads << " threads, tile " << tile;
       EXPECT_EQ(result.stats.blends, expected.stats.blends);
@@ -111,7 +114,8 @@ struct ImageDifference {
 ImageDifference Difference(const Image& a, const Image& b) {
   double sum_abs = 0.0, sum_sq = 0.0;
   for (size_t i = 0; i < a.data.size(); ++i) {
-    const double d = std::clamp(double{a.data[i]}, 0.0, 1.0) - std::clamp(double{b.data[i]}, 0.0, 1.0);
+    const double d =
+        std::clamp(double{a.data[i]}, 0.0, 1.0) - std::clamp(double{b.data[i]}, 0.0, 1.0);
     sum_abs += std::abs(d);
     sum_sq += d * d;
   }

@@ -1,10 +1,9 @@
 #include "posecompass/render/reference_renderer.h"
 
-#include <Eigen/Core>
-#include <Eigen/Eigenvalues>
-
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -16,7 +15,7 @@ struct Splat {
   double mean_x, mean_y;
   double inv_a, inv_b, inv_c;  // Sigma2d^-1 = [inv_a inv_b; inv_b inv_c]
   double opacity;
-  double radius2;              // squared radius of a circle holding alpha >= 1/255
+  double radius2;  // squared radius of a circle holding alpha >= 1/255
   double depth;
   std::array<double, 3> color;
   size_t index;
@@ -74,12 +73,14 @@ ReferenceImage ReferenceRender(const GaussianScene& scene,
   for (size_t i = 0; i < scene.size(); ++i) {
     const double opacity = 1.0 / (1.0 + std::exp(-double{scene.opacity_logits[i]}));
     if (opacity < 1.0 / 255.0) continue;
-    const Eigen::Vector3d p(scene.positions[3 * i], scene.positions[3 * i + 1],
-                            scene.positions[3 * i + 2]);
+    const Eigen::Vector3d p(
+        scene.positions[3 * i], scene.positions[3 * i + 1], scene.positions[3 * i + 2]);
     const Eigen::Vector3d v = cam_from_world * p;
     if (v.z() <= near_plane) continue;
-    Eigen::Quaterniond q(scene.rotations[4 * i], scene.rotations[4 * i + 1],
-                         scene.rotations[4 * i + 2], scene.rotations[4 * i + 3]);
+    Eigen::Quaterniond q(scene.rotations[4 * i],
+                         scene.rotations[4 * i + 1],
+                         scene.rotations[4 * i + 2],
+                         scene.rotations[4 * i + 3]);
     q = q.norm() > 0 ? q.normalized() : Eigen::Quaterniond::Identity();
     const Eigen::Vector3d s(std::exp(double{scene.log_scales[3 * i]}),
                             std::exp(double{scene.log_scales[3 * i + 1]}),

@@ -52,8 +52,8 @@ TEST(ReferenceTest, RandomScenesOfEverySHDegreeAgree) {
       EXPECT_GE(a.alpha, 0.999) << "degree " << degree;
       EXPECT_GE(a.depth, 0.999) << "degree " << degree;
       ASSERT_GT(reference.total_blends, 1000u);
-      const double blend_ratio = static_cast<double>(fast.stats.blends) /
-                                 static_cast<double>(reference.total_blends);
+      const double blend_ratio =
+          static_cast<double>(fast.stats.blends) / static_cast<double>(reference.total_blends);
       EXPECT_NEAR(blend_ratio, 1.0, 1e-3) << "degree " << degree;
     }
   }

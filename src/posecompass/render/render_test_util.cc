@@ -65,12 +65,8 @@ void AddGaussian(GaussianScene* scene,
   for (int c = 0; c < 3; ++c) scene->sh.push_back(static_cast<float>((color[c] - 0.5) / kSh0));
 }
 
-GaussianScene SingleGaussian(double x,
-                             double y,
-                             double z,
-                             double scale,
-                             double opacity,
-                             const double color[3]) {
+GaussianScene SingleGaussian(
+    double x, double y, double z, double scale, double opacity, const double color[3]) {
   GaussianScene scene;
   scene.sh_degree = 0;
   AddGaussian(&scene, x, y, z, scale, opacity, color);

@@ -21,12 +21,8 @@ GaussianScene RandomScene(std::uint32_t seed, size_t n, int sh_degree);
 
 // One Gaussian: isotropic scale, identity rotation, opacity, f_dc chosen so the
 // degree-0 colour is `color`.
-GaussianScene SingleGaussian(double x,
-                             double y,
-                             double z,
-                             double scale,
-                             double opacity,
-                             const double color[3]);
+GaussianScene SingleGaussian(
+    double x, double y, double z, double scale, double opacity, const double color[3]);
 // Appends a Gaussian like SingleGaussian's to `scene` (degree 0 scenes only).
 void AddGaussian(GaussianScene* scene,
                  double x,

@@ -66,11 +66,11 @@ std::string_view SimdLevelName(SimdLevel level) {
 
 void RenderOptions::Check() const {
   const bool automatic = tile_width == 0 && tile_height == 0;
-  PC_CHECK_INPUT(automatic || (tile_width >= 1 && tile_width <= 256 && tile_height >= 1 &&
-                               tile_height <= 256),
-                 "render options: tile size {}x{} must be within 1..256 (or 0x0 for automatic)",
-                 tile_width,
-                 tile_height);
+  PC_CHECK_INPUT(
+      automatic || (tile_width >= 1 && tile_width <= 256 && tile_height >= 1 && tile_height <= 256),
+      "render options: tile size {}x{} must be within 1..256 (or 0x0 for automatic)",
+      tile_width,
+      tile_height);
   PC_CHECK_INPUT(threads >= 0, "render options: threads = {} must be >= 0", threads);
   for (float value : background) {
     PC_CHECK_INPUT(std::isfinite(value), "render options: background holds a non-finite value");
@@ -106,9 +106,9 @@ struct FrameWorkspace {
   std::vector<ProjectedGaussian> projected;  // [padded], chunk c's visible at c * kProjectChunk
   std::vector<std::uint32_t> chunk_counts;   // [chunks]
   std::vector<render_internal::TileRange> tile_ranges;  // [padded], beside `projected`
-  std::vector<std::uint32_t> depth_keys;     // [padded], depth bits beside `projected`
+  std::vector<std::uint32_t> depth_keys;                // [padded], depth bits beside `projected`
   render_internal::TileBins bins;
-  std::vector<std::uint64_t> tile_blends;    // [tiles]
+  std::vector<std::uint64_t> tile_blends;  // [tiles]
   tbb::enumerable_thread_specific<TileScratch> scratch;
   tbb::enumerable_thread_specific<render_internal::SortScratch> sort_scratch;
 
@@ -129,8 +129,8 @@ void GrowTo(std::vector<T>* v, size_t n) {
 
 TileGrid ChooseTileGrid(const Intrinsics& camera, const RenderOptions& options, int threads) {
   if (options.tile_width > 0) {
-    return render_internal::MakeTileGrid(camera.width, camera.height, options.tile_width,
-                                         options.tile_height);
+    return render_internal::MakeTileGrid(
+        camera.width, camera.height, options.tile_width, options.tile_height);
   }
   // Bigger tiles mean fewer (Gaussian, tile) entries; smaller ones balance threads.
   TileGrid grid;
@@ -166,8 +166,8 @@ size_t ProjectAll(const PreparedScene& scene,
     const size_t begin = c * chunk;
     const size_t end = std::min(padded, begin + chunk);
     const size_t count = project(scene, frame, begin, end, ws.projected.data() + begin);
-    render_internal::ComputeTileRanges(grid, ws.projected.data() + begin, count,
-                                       ws.tile_ranges.data() + begin);
+    render_internal::ComputeTileRanges(
+        grid, ws.projected.data() + begin, count, ws.tile_ranges.data() + begin);
     for (size_t j = 0; j < count; ++j) {
       std::memcpy(&ws.depth_keys[begin + j], &ws.projected[begin + j].depth, sizeof(float));
     }
@@ -181,13 +181,20 @@ size_t ProjectAll(const PreparedScene& scene,
 // Stage 2: tile lists by counting, in index order, then each list sorted
 // front to back (depth bits, ties by index). Returns the entry count.
 size_t BinAndSort(const TileGrid& grid, bool parallel, FrameWorkspace& ws) {
-  const size_t entries = render_internal::BinTiles(
-      grid, ws.tile_ranges.data(), ws.depth_keys.data(), ws.chunk_counts.data(),
-      ws.chunk_counts.size(), render_internal::kProjectChunk, parallel, &ws.bins);
+  const size_t entries = render_internal::BinTiles(grid,
+                                                   ws.tile_ranges.data(),
+                                                   ws.depth_keys.data(),
+                                                   ws.chunk_counts.data(),
+                                                   ws.chunk_counts.size(),
+                                                   render_internal::kProjectChunk,
+                                                   parallel,
+                                                   &ws.bins);
   ForEach(static_cast<size_t>(grid.tiles()), parallel, [&](size_t t) {
     const size_t begin = ws.bins.offsets[t];
-    render_internal::SortTile(ws.bins.keys.data() + begin, ws.bins.indices.data() + begin,
-                              ws.bins.offsets[t + 1] - begin, ws.sort_scratch.local());
+    render_internal::SortTile(ws.bins.keys.data() + begin,
+                              ws.bins.indices.data() + begin,
+                              ws.bins.offsets[t + 1] - begin,
+                              ws.sort_scratch.local());
   });
   return entries;
 }
@@ -206,10 +213,16 @@ std::uint64_t BlendAll(const TileGrid& grid,
   ws.tile_blends.resize(tiles);
   ForEach(tiles, parallel, [&](size_t t) {
     const size_t begin = ws.bins.offsets[t];
-    ws.tile_blends[t] = blend(grid, static_cast<int>(t), ws.projected.data(),
-                              ws.bins.indices.data() + begin, ws.bins.offsets[t + 1] - begin,
-                              options.background.data(), ws.scratch.local(), &result->rgb,
-                              &result->alpha, &result->depth);
+    ws.tile_blends[t] = blend(grid,
+                              static_cast<int>(t),
+                              ws.projected.data(),
+                              ws.bins.indices.data() + begin,
+                              ws.bins.offsets[t + 1] - begin,
+                              options.background.data(),
+                              ws.scratch.local(),
+                              &result->rgb,
+                              &result->alpha,
+                              &result->depth);
   });
   std::uint64_t blends = 0;
   for (const std::uint64_t count : ws.tile_blends) blends += count;
@@ -305,8 +318,14 @@ void Renderer::Render(const PreparedScene& scene,
                       RenderResult* result) {
   Impl& impl = *impl_;
   impl.arena.execute([&] {
-    RenderFrame(scene, world_from_cam, camera, impl.options, impl.kernels, impl.threads,
-                impl.workspace, result);
+    RenderFrame(scene,
+                world_from_cam,
+                camera,
+                impl.options,
+                impl.kernels,
+                impl.threads,
+                impl.workspace,
+                result);
   });
 }
 
@@ -331,8 +350,8 @@ void Renderer::RenderBatch(const PreparedScene& scene,
   impl.arena.execute([&] {
     ForEach(poses.size(), true, [&](size_t i) {
       Impl::ThreadFrame& local = impl.per_thread.local();
-      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace,
-                  &(*results)[i]);
+      RenderFrame(
+          scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace, &(*results)[i]);
     });
   });
 }
@@ -353,8 +372,8 @@ void Renderer::RenderEach(const PreparedScene& scene,
   impl.arena.execute([&] {
     ForEach(poses.size(), true, [&](size_t i) {
       Impl::ThreadFrame& local = impl.per_thread.local();
-      RenderFrame(scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace,
-                  &local.result);
+      RenderFrame(
+          scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace, &local.result);
       consume(i, local.result);
     });
   });

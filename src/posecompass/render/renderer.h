@@ -62,14 +62,14 @@ struct RenderOptions {
 };
 
 struct RenderStats {
-  size_t gaussians = 0;       // Gaussians in the prepared scene
-  size_t visible = 0;         // after culling: in front, on screen, det > 0
-  size_t tile_entries = 0;    // (Gaussian, tile) pairs in the tile lists
-  std::uint64_t blends = 0;   // (Gaussian, pixel) pairs composited
-  double preprocess_ms = 0;   // projection, culling, SH colour
-  double sort_ms = 0;         // depth sort and tile lists
-  double blend_ms = 0;        // per-tile blending and output
-  double total_ms = 0;        // the whole frame
+  size_t gaussians = 0;      // Gaussians in the prepared scene
+  size_t visible = 0;        // after culling: in front, on screen, det > 0
+  size_t tile_entries = 0;   // (Gaussian, tile) pairs in the tile lists
+  std::uint64_t blends = 0;  // (Gaussian, pixel) pairs composited
+  double preprocess_ms = 0;  // projection, culling, SH colour
+  double sort_ms = 0;        // depth sort and tile lists
+  double blend_ms = 0;       // per-tile blending and output
+  double total_ms = 0;       // the whole frame
 };
 
 struct RenderResult {

@@ -62,7 +62,8 @@ TEST(RendererTest, SameBitsForAnyTileSizeThreadCountAndSimdLevel) {
   ASSERT_GT(reference.stats.blends, 10000u);
 
   // {0, 0}: chosen per frame from the thread count.
-  const int tile_sizes[][2] = {{0, 0}, {1, 1}, {3, 5}, {8, 8}, {16, 16}, {13, 7}, {32, 32}, {64, 16}};
+  const int tile_sizes[][2] = {
+      {0, 0}, {1, 1}, {3, 5}, {8, 8}, {16, 16}, {13, 7}, {32, 32}, {64, 16}};
   for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kAvx2, SimdLevel::kAvx512}) {
     if (!SimdLevelAvailable(level)) continue;
     for (const auto& tile : tile_sizes) {
@@ -74,9 +75,11 @@ TEST(RendererTest, SameBitsForAnyTileSizeThreadCountAndSimdLevel) {
         options.threads = threads;
         Renderer renderer(options);
         const RenderResult result = renderer.Render(prepared, SideView(), camera);
-        ExpectSameFrame(result, reference,
-                        fmt::format("{} tile {}x{} threads {}", SimdLevelName(level), tile[0],
-                                    tile[1], threads));
+        ExpectSameFrame(
+            result,
+            reference,
+            fmt::format(
+                "{} tile {}x{} threads {}", SimdLevelName(level), tile[0], tile[1], threads));
       }
     }
   }
@@ -96,8 +99,8 @@ TEST(RendererTest, BatchModesGiveTheSameFrames) {
   single.RenderBatch(prepared, poses, camera, &expected);
   ASSERT_EQ(expected.size(), poses.size());
 
-  for (BatchParallelism mode : {BatchParallelism::kWithinFrame, BatchParallelism::kAcrossFrames,
-                                BatchParallelism::kAuto}) {
+  for (BatchParallelism mode :
+       {BatchParallelism::kWithinFrame, BatchParallelism::kAcrossFrames, BatchParallelism::kAuto}) {
     options.threads = 2;
     options.batch = mode;
     Renderer renderer(options);

@@ -174,13 +174,11 @@ struct Avx512Lanes {
     return _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   }
   static M InRange(I v, std::int32_t lo, std::int32_t hi) {
-    return _mm512_mask_cmple_epi32_mask(_mm512_cmpge_epi32_mask(v, _mm512_set1_epi32(lo)), v,
-                                        _mm512_set1_epi32(hi));
+    return _mm512_mask_cmple_epi32_mask(
+        _mm512_cmpge_epi32_mask(v, _mm512_set1_epi32(lo)), v, _mm512_set1_epi32(hi));
   }
   static void Store(float* p, F v) { _mm512_storeu_ps(p, v); }
-  static F Iota() {
-    return _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  }
+  static F Iota() { return _mm512_setr_ps(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15); }
   static F LaneX() { return _mm512_setr_ps(0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3); }
   static F LaneY() { return _mm512_setr_ps(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3); }
 

@@ -11,8 +11,11 @@ namespace posecompass::render_internal {
 namespace {
 
 // Keys drawn from `distinct` values spread over `spread` (ties and clusters).
-std::vector<std::uint32_t> Keys(size_t n, std::uint32_t distinct, std::uint32_t base,
-                                std::uint32_t spread, std::uint32_t seed) {
+std::vector<std::uint32_t> Keys(size_t n,
+                                std::uint32_t distinct,
+                                std::uint32_t base,
+                                std::uint32_t spread,
+                                std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::vector<std::uint32_t> values(distinct);
   for (std::uint32_t& v : values) v = base + static_cast<std::uint32_t>(rng() % spread);
@@ -34,8 +37,9 @@ TEST(SortTileTest, MatchesAStableSortForEverySizeAndKeyShape) {
       std::iota(indices.begin(), indices.end(), 100u);
       std::vector<std::uint32_t> order(n);
       std::iota(order.begin(), order.end(), 0u);
-      std::stable_sort(order.begin(), order.end(),
-                       [&](std::uint32_t a, std::uint32_t b) { return keys[a] < keys[b]; });
+      std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+        return keys[a] < keys[b];
+      });
       std::vector<std::uint32_t> expected_keys(n), expected_indices(n);
       for (size_t i = 0; i < n; ++i) {
         expected_keys[i] = keys[order[i]];
@@ -61,15 +65,19 @@ TEST(BinTilesTest, ListsHoldEveryOverlappingGaussianInIndexOrder) {
     for (size_t j = 0; j < counts[c]; ++j) {
       const std::uint16_t x0 = static_cast<std::uint16_t>(rng() % 7);
       const std::uint16_t y0 = static_cast<std::uint16_t>(rng() % 5);
-      ranges[c * kChunk + j] = {x0, static_cast<std::uint16_t>(std::min<unsigned>(6u, x0 + static_cast<unsigned>(rng() % 3))), y0,
-                                static_cast<std::uint16_t>(std::min<unsigned>(4u, y0 + static_cast<unsigned>(rng() % 2)))};
+      ranges[c * kChunk + j] = {
+          x0,
+          static_cast<std::uint16_t>(std::min<unsigned>(6u, x0 + static_cast<unsigned>(rng() % 3))),
+          y0,
+          static_cast<std::uint16_t>(
+              std::min<unsigned>(4u, y0 + static_cast<unsigned>(rng() % 2)))};
       keys[c * kChunk + j] = static_cast<std::uint32_t>(rng());
     }
   }
   for (bool parallel : {false, true}) {
     TileBins bins;
-    const size_t total = BinTiles(grid, ranges.data(), keys.data(), counts.data(), chunks, kChunk,
-                                  parallel, &bins);
+    const size_t total =
+        BinTiles(grid, ranges.data(), keys.data(), counts.data(), chunks, kChunk, parallel, &bins);
     size_t expected_total = 0;
     for (int t = 0; t < grid.tiles(); ++t) {
       const int tx = t % grid.tiles_x, ty = t / grid.tiles_x;
