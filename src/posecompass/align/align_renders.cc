@@ -11,6 +11,7 @@
 #include <set>
 
 #include "posecompass/align/colour_transfer.h"
+#include "posecompass/geometry/similarity.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/resize.h"
 #include "posecompass/io/pose_table.h"
@@ -103,8 +104,12 @@ LearnedAlignment TrainLearned(const Dataset& real,
                               int height,
                               const AlignOptions& options,
                               LearnedAlignmentSummary* summary) {
-  const GaussianScene scene = ReadScene(options.splat);
+  SceneReadOptions read_options;
+  read_options.drop_invalid = options.drop_invalid;
+  const GaussianScene scene = ReadScene(options.splat, read_options);
   const PreparedScene prepared(scene);
+  const Similarity splat_from_world =
+      options.splat_from_world.empty() ? Similarity{} : ReadSimilarity(options.splat_from_world);
   const Intrinsics camera = ReadCamera(options.camera).Resized(width, height);
   RenderOptions render_options;
   render_options.threads = options.learned.threads;
@@ -115,7 +120,7 @@ LearnedAlignment TrainLearned(const Dataset& real,
   ProgressBar progress("rendering training poses", count);
   for (int k = 0; k < count; ++k) {
     const Frame& frame = real.frames[static_cast<size_t>(static_cast<long long>(k) * n / count)];
-    Image render = renderer.Render(prepared, frame.world_from_cam, camera).rgb;
+    Image render = renderer.Render(prepared, splat_from_world.TransformPose(frame.world_from_cam), camera).rgb;
     for (float& v : render.data) v = std::clamp(v, 0.0f, 1.0f);
     renders.push_back(std::move(render));
     reals.push_back(ResizeTo(ReadRgb(frame.image_path), width, height));

@@ -147,10 +147,40 @@ GaussianScene WallScene() {
   return scene;
 }
 
+// The scene in a splat frame: p_splat = 2 R p + t (R a turn about y), and the
+// file holding that splat_from_world.
+GaussianScene ToSplatFrame(const GaussianScene& world, const fs::path& similarity_file) {
+  const Eigen::Quaterniond rotation(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()));
+  const Eigen::Vector3d translation(1.0, -0.5, 2.0);
+  const double scale = 2.0;
+  GaussianScene splat = world;
+  for (size_t i = 0; i < world.size(); ++i) {
+    const Eigen::Vector3d p(world.positions[3 * i], world.positions[3 * i + 1], world.positions[3 * i + 2]);
+    const Eigen::Vector3d q = scale * (rotation * p) + translation;
+    for (int k = 0; k < 3; ++k) {
+      splat.positions[3 * i + static_cast<size_t>(k)] = static_cast<float>(q[k]);
+      splat.log_scales[3 * i + static_cast<size_t>(k)] += static_cast<float>(std::log(scale));
+    }
+    splat.rotations[4 * i] = static_cast<float>(rotation.w());
+    splat.rotations[4 * i + 1] = static_cast<float>(rotation.x());
+    splat.rotations[4 * i + 2] = static_cast<float>(rotation.y());
+    splat.rotations[4 * i + 3] = static_cast<float>(rotation.z());
+  }
+  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+  matrix.topLeftCorner<3, 3>() = scale * rotation.toRotationMatrix();
+  matrix.topRightCorner<3, 1>() = translation;
+  std::string text;
+  for (int r = 0; r < 4; ++r) text += fmt::format("{} {} {} {}\n", matrix(r, 0), matrix(r, 1), matrix(r, 2), matrix(r, 3));
+  WriteFileAtomic(similarity_file, text);
+  return splat;
+}
+
 TEST_F(AlignRendersTest, LearnedRendersTheTrainingPosesAndLowersTheError) {
+  // The "real" images come from the scene in world coordinates; `learned`
+  // renders the splat stored in its own frame through --splat-from-world.
   const GaussianScene scene = WallScene();
   CreateDirectories(dir_);
-  WritePly(dir_ / "wall.ply", scene);
+  WritePly(dir_ / "wall.ply", ToSplatFrame(scene, dir_ / "splat_from_world.txt"));
   const Intrinsics camera{40.0, 40.0, 24.0, 18.0, 48, 36};
   const PreparedScene prepared(scene);
   RenderOptions render_options;
@@ -180,6 +210,7 @@ TEST_F(AlignRendersTest, LearnedRendersTheTrainingPosesAndLowersTheError) {
   AlignOptions options;
   options.method = AlignMethod::kLearned;
   options.splat = dir_ / "wall.ply";
+  options.splat_from_world = dir_ / "splat_from_world.txt";
   options.camera = dir_ / "real" / "camera.json";
   options.learned.steps = 150;
   options.learned.crop = 32;

@@ -14,7 +14,8 @@ struct AlignArguments {
   DatasetArgument real;
   std::string method = "reinhard";
   AlignOptions options;
-  std::string model, splat, camera;
+  std::string model, camera;
+  SplatArgument splat;
   std::string out;
 };
 
@@ -22,7 +23,9 @@ void RunAlign(const AlignArguments& args) {
   AlignOptions options = args.options;
   options.method = ParseAlignMethod(args.method);
   options.model = args.model;
-  options.splat = args.splat;
+  options.splat = args.splat.path;
+  options.splat_from_world = args.splat.splat_from_world;
+  options.drop_invalid = args.splat.drop_invalid;
   options.camera = args.camera;
   options.Check();
   const Dataset real = args.real.Read();
@@ -44,7 +47,7 @@ void SetUpAlign(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--model", args->model,
                       "TorchScript module forward(render, real) -> aligned, [1,3,H,W] in [0,1]");
-  command->add_option("--splat", args->splat, "learned: 3DGS scene (.ply, .splat, .spz) to render the training poses");
+  args->splat.Add(command, /*required=*/false);
   command->add_option("--camera", args->camera, "learned: camera.json or a dataset with intrinsics");
   command->add_option("--lambda", args->options.lambda,
                       "rotation weight (per radian) of the nearest-real hybrid distance")

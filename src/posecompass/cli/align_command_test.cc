@@ -1,6 +1,7 @@
 // posecompass align on the toy room: each method writes a render folder, and
 // missing inputs are one error line.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -21,7 +22,8 @@ class AlignCommandTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+            "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     ToySceneOptions real;
     real.frames = 40;

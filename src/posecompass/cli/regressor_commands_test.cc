@@ -2,6 +2,7 @@
 // predictions, and how the regressor commands reject bad input; run in-process
 // on the toy room at 32x24 pixels.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -23,7 +24,8 @@ class RegressorCommandsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+            "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     ToySceneOptions options;
     options.frames = 80;

@@ -141,7 +141,7 @@ TEST_F(RegressorTest, TrainingBeatsTheMeanPoseByFourTimes) {
   std::fprintf(stderr, "median test error: mean pose %.3f m / %.2f deg, trained %.3f m / %.2f deg\n",
                baseline.translation, baseline.rotation_deg, trained.translation, trained.rotation_deg);
   // Measured: the mean pose is off by a median 1.21 m / 29.4 deg; the trained
-  // model by 0.088 m / 1.02 deg (7% and 3.5% of it).
+  // model by 0.078 m / 1.08 deg (6.4% and 3.7% of it).
   EXPECT_LT(trained.translation, 0.25 * baseline.translation)
       << trained.translation << " m vs " << baseline.translation << " m";
   EXPECT_LT(trained.rotation_deg, 0.25 * baseline.rotation_deg)
