@@ -2,13 +2,12 @@
 // 5-epoch head fine-tune on 4,000 real + 4,000 synthetic frames, and the data
 // loader's decode + resize rate for 640x480 PNGs.
 #include <benchmark/benchmark.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <random>
 #include <string>
-
-#include <spdlog/spdlog.h>
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/regressor/image_cache.h"
@@ -55,7 +54,8 @@ void BM_TrainThroughput(benchmark::State& state) {
     regressor.Train(images, poses, options);
     seen += count;
   }
-  state.counters["images/s"] = benchmark::Counter(static_cast<double>(seen), benchmark::Counter::kIsRate);
+  state.counters["images/s"] =
+      benchmark::Counter(static_cast<double>(seen), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_TrainThroughput)->Unit(benchmark::kSecond)->Iterations(2)->UseRealTime();
 
@@ -71,7 +71,8 @@ void BM_Finetune5Epochs4000Plus4000(benchmark::State& state) {
   options.threads = kThreads;
   options.augment = state.range(0) != 0;
   double feature_seconds = 0.0;
-  for (auto _ : state) feature_seconds += regressor.FinetuneHead(images, poses, options).feature_seconds;
+  for (auto _ : state)
+    feature_seconds += regressor.FinetuneHead(images, poses, options).feature_seconds;
   state.counters["feature_s"] = feature_seconds / static_cast<double>(state.iterations());
   state.counters["images/s"] =
       benchmark::Counter(static_cast<double>(count) * options.epochs * state.iterations(),
@@ -85,8 +86,9 @@ BENCHMARK(BM_Finetune5Epochs4000Plus4000)
     ->UseRealTime();
 
 void BM_LoadImages640x480(benchmark::State& state) {
-  const std::filesystem::path folder = std::filesystem::temp_directory_path() /
-                                       ("posecompass_regressor_bench_" + std::to_string(::getpid()));
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() /
+      ("posecompass_regressor_bench_" + std::to_string(::getpid()));
   CreateDirectories(folder);
   const int count = 64;
   const std::vector<Pose> poses = ToyTrajectory(count);
@@ -100,7 +102,8 @@ void BM_LoadImages640x480(benchmark::State& state) {
     benchmark::DoNotOptimize(LoadImageCache(paths, kWidth, kHeight));
     loaded += count;
   }
-  state.counters["images/s"] = benchmark::Counter(static_cast<double>(loaded), benchmark::Counter::kIsRate);
+  state.counters["images/s"] =
+      benchmark::Counter(static_cast<double>(loaded), benchmark::Counter::kIsRate);
   std::filesystem::remove_all(folder);
 }
 BENCHMARK(BM_LoadImages640x480)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -1,13 +1,13 @@
 #include "posecompass/align/align_renders.h"
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
 #include <exception>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "posecompass/align/colour_transfer.h"
@@ -43,30 +43,42 @@ std::string_view AlignMethodName(AlignMethod method) {
 }
 
 AlignMethod ParseAlignMethod(std::string_view name) {
-  for (const AlignMethod method : {AlignMethod::kNone, AlignMethod::kReinhard, AlignMethod::kHistogram,
-                                   AlignMethod::kLearned, AlignMethod::kModel}) {
+  for (const AlignMethod method : {AlignMethod::kNone,
+                                   AlignMethod::kReinhard,
+                                   AlignMethod::kHistogram,
+                                   AlignMethod::kLearned,
+                                   AlignMethod::kModel}) {
     if (AlignMethodName(method) == name) return method;
   }
-  ThrowInputError("unknown alignment method '{}' (expected none, reinhard, histogram, learned or model)",
-                  name);
+  ThrowInputError(
+      "unknown alignment method '{}' (expected none, reinhard, histogram, learned or model)", name);
 }
 
 void AlignOptions::Check() const {
-  PC_CHECK_INPUT(method != AlignMethod::kModel || !model.empty(), "--method model needs --model FILE");
-  PC_CHECK_INPUT(method != AlignMethod::kLearned || (!splat.empty() && !camera.empty()),
-                 "--method learned needs --splat SCENE and --camera FILE to render the training poses");
+  PC_CHECK_INPUT(method != AlignMethod::kModel || !model.empty(),
+                 "--method model needs --model FILE");
+  PC_CHECK_INPUT(
+      method != AlignMethod::kLearned || (!splat.empty() && !camera.empty()),
+      "--method learned needs --splat SCENE and --camera FILE to render the training poses");
   PC_CHECK_INPUT(std::isfinite(lambda) && lambda >= 0, "lambda {} must be non-negative", lambda);
   PC_CHECK_INPUT(max_pairs >= 2, "max pairs {} must be at least 2", max_pairs);
   if (method == AlignMethod::kLearned) learned.Check();
 }
 
 std::string AlignSummary::Report() const {
-  std::string report = fmt::format("aligned {} renders with '{}' against {} real images in {:.1f} s",
-                                   images, AlignMethodName(method), references, seconds);
+  std::string report =
+      fmt::format("aligned {} renders with '{}' against {} real images in {:.1f} s",
+                  images,
+                  AlignMethodName(method),
+                  references,
+                  seconds);
   if (learned && learned->heldout_pairs > 0) {
     report += fmt::format("; held-out pairs ({}): L1 {:.4f} -> {:.4f}, PSNR {:.2f} -> {:.2f} dB",
-                          learned->heldout_pairs, learned->heldout_before.l1, learned->heldout_after.l1,
-                          learned->heldout_before.psnr_db, learned->heldout_after.psnr_db);
+                          learned->heldout_pairs,
+                          learned->heldout_before.l1,
+                          learned->heldout_after.l1,
+                          learned->heldout_before.psnr_db,
+                          learned->heldout_after.psnr_db);
   }
   return report;
 }
@@ -86,14 +98,16 @@ Image ReadRgb(const fs::path& path) {
 
 Image ResizeTo(const Image& image, int width, int height) {
   if (image.width == width && image.height == height) return image;
-  return width < image.width ? ResizeArea(image, width, height) : ResizeBilinear(image, width, height);
+  return width < image.width ? ResizeArea(image, width, height)
+                             : ResizeBilinear(image, width, height);
 }
 
 // Where a render's image goes under the output folder: its path relative to
 // the render folder, or images/<file name> when it lies outside.
 fs::path RelativeImagePath(const Frame& frame, const fs::path& root) {
   const fs::path relative = frame.image_path.lexically_relative(root);
-  if (relative.empty() || *relative.begin() == "..") return fs::path("images") / frame.image_path.filename();
+  if (relative.empty() || *relative.begin() == "..")
+    return fs::path("images") / frame.image_path.filename();
   return relative;
 }
 
@@ -120,7 +134,8 @@ LearnedAlignment TrainLearned(const Dataset& real,
   ProgressBar progress("rendering training poses", count);
   for (int k = 0; k < count; ++k) {
     const Frame& frame = real.frames[static_cast<size_t>(static_cast<long long>(k) * n / count)];
-    Image render = renderer.Render(prepared, splat_from_world.TransformPose(frame.world_from_cam), camera).rgb;
+    Image render =
+        renderer.Render(prepared, splat_from_world.TransformPose(frame.world_from_cam), camera).rgb;
     for (float& v : render.data) v = std::clamp(v, 0.0f, 1.0f);
     renders.push_back(std::move(render));
     reals.push_back(ResizeTo(ReadRgb(frame.image_path), width, height));
@@ -156,20 +171,24 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
                                const AlignOptions& options) {
   options.Check();
   std::error_code ec;
-  PC_CHECK_INPUT(!fs::equivalent(renders, out, ec), "--out {} is the render folder itself; choose another",
+  PC_CHECK_INPUT(!fs::equivalent(renders, out, ec),
+                 "--out {} is the render folder itself; choose another",
                  out.string());
   const auto start = std::chrono::steady_clock::now();
   const Dataset synthetic = ReadDataset(renders);
   PC_CHECK_INPUT(!synthetic.frames.empty(), "{}: no renders to align", renders.string());
-  PC_CHECK_INPUT(!real.frames.empty(), "{}: no real training frames to align to", real.root.string());
+  PC_CHECK_INPUT(
+      !real.frames.empty(), "{}: no real training frames to align to", real.root.string());
   const std::vector<Pose> real_poses = real.Poses();
   const double sigma_t = ComputeSigmaT(real_poses);
-  PC_CHECK_INPUT(sigma_t > 0, "{}: the real poses need at least two distinct centres (sigma_t = 0)",
+  PC_CHECK_INPUT(sigma_t > 0,
+                 "{}: the real poses need at least two distinct centres (sigma_t = 0)",
                  real.root.string());
   const PoseIndex index(real_poses, sigma_t, options.lambda);
   const size_t n = synthetic.frames.size();
   std::vector<size_t> nearest(n);
-  for (size_t i = 0; i < n; ++i) nearest[i] = index.Nearest(synthetic.frames[i].world_from_cam, 1)[0].index;
+  for (size_t i = 0; i < n; ++i)
+    nearest[i] = index.Nearest(synthetic.frames[i].world_from_cam, 1)[0].index;
 
   AlignSummary summary;
   summary.method = options.method;
@@ -220,8 +239,10 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
     WritePng(out / relative[i], aligned);
   };
 
-  ProgressBar progress(fmt::format("aligning ({})", AlignMethodName(options.method)), static_cast<long long>(n));
-  const bool uses_torch = options.method == AlignMethod::kLearned || options.method == AlignMethod::kModel;
+  ProgressBar progress(fmt::format("aligning ({})", AlignMethodName(options.method)),
+                       static_cast<long long>(n));
+  const bool uses_torch =
+      options.method == AlignMethod::kLearned || options.method == AlignMethod::kModel;
   if (uses_torch) {
     // libtorch parallelises each image itself.
     for (size_t i = 0; i < n; ++i) {
@@ -247,7 +268,8 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
   PoseTable table;
   table.extra_columns = {"image", "reference"};
   for (size_t i = 0; i < n; ++i) {
-    table.Add(synthetic.frames[i].name, synthetic.frames[i].world_from_cam,
+    table.Add(synthetic.frames[i].name,
+              synthetic.frames[i].world_from_cam,
               {relative[i].generic_string(), real.frames[nearest[i]].name});
   }
   WritePoseTable(out / "poses.csv", table);

@@ -27,13 +27,14 @@ AlignMethod ParseAlignMethod(std::string_view name);
 
 struct AlignOptions {
   AlignMethod method = AlignMethod::kReinhard;
-  std::filesystem::path model;   // kModel: the TorchScript file
-  std::filesystem::path splat;   // kLearned: the 3DGS scene (PLY, .splat, .spz)
+  std::filesystem::path model;             // kModel: the TorchScript file
+  std::filesystem::path splat;             // kLearned: the 3DGS scene (PLY, .splat, .spz)
   std::filesystem::path splat_from_world;  // kLearned: 4x4 similarity file; empty = identity
-  bool drop_invalid = false;     // kLearned: skip Gaussians holding NaN/Inf
-  std::filesystem::path camera;  // kLearned: camera.json or a dataset with intrinsics (scaled to the renders' size)
-  double lambda = 1.0;           // rotation weight (per radian) of the nearest-real distance
-  int max_pairs = 200;           // kLearned: training frames rendered, evenly spaced
+  bool drop_invalid = false;               // kLearned: skip Gaussians holding NaN/Inf
+  std::filesystem::path
+      camera;  // kLearned: camera.json or a dataset with intrinsics (scaled to the renders' size)
+  double lambda = 1.0;  // rotation weight (per radian) of the nearest-real distance
+  int max_pairs = 200;  // kLearned: training frames rendered, evenly spaced
   LearnedAlignmentOptions learned;
 
   // Throws InputError when a method lacks its file or a value is out of range.

@@ -2,6 +2,7 @@
 // methods, and `learned` with a splat that renders the training poses.
 #include "posecompass/align/align_renders.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -9,8 +10,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
-
-#include <fmt/format.h>
 
 #include "posecompass/align/align_test_util.h"
 #include "posecompass/image/image_io.h"
@@ -48,7 +47,8 @@ class AlignRendersTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("pc_align_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+           ("pc_align_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
             std::to_string(::getpid()));
     fs::remove_all(dir_);
   }
@@ -105,7 +105,11 @@ TEST_F(AlignRendersTest, ClassicalMethodsMoveRendersTowardsTheRealLook) {
     const fs::path out = dir_ / std::string(AlignMethodName(method));
     AlignRenderFolder(dir_ / "renders", real, out, options);
     const double error = ErrorOf(out);
-    std::fprintf(stderr, "%s: L1 to the real look %.4f (raw %.4f)\n", AlignMethodName(method).data(), error, raw);
+    std::fprintf(stderr,
+                 "%s: L1 to the real look %.4f (raw %.4f)\n",
+                 AlignMethodName(method).data(),
+                 error,
+                 raw);
     EXPECT_LT(error, 0.6 * raw) << AlignMethodName(method) << " vs raw " << raw;
   }
   // Every output row names its nearest real frame under the hybrid distance.
@@ -135,10 +139,12 @@ GaussianScene WallScene() {
   for (int iy = 0; iy < 40; ++iy) {
     for (int ix = 0; ix < 60; ++ix) {
       const float x = -3.0f + 0.1f * ix, y = -2.0f + 0.1f * iy;
-      const float colour[3] = {0.5f + 0.4f * std::sin(1.7f * x), 0.5f + 0.4f * std::sin(2.3f * y + 1.0f),
+      const float colour[3] = {0.5f + 0.4f * std::sin(1.7f * x),
+                               0.5f + 0.4f * std::sin(2.3f * y + 1.0f),
                                0.5f + 0.4f * std::sin(1.1f * (x + y))};
       scene.positions.insert(scene.positions.end(), {x, y, 3.0f});
-      scene.log_scales.insert(scene.log_scales.end(), {std::log(0.07f), std::log(0.07f), std::log(0.01f)});
+      scene.log_scales.insert(scene.log_scales.end(),
+                              {std::log(0.07f), std::log(0.07f), std::log(0.01f)});
       scene.rotations.insert(scene.rotations.end(), {1.0f, 0.0f, 0.0f, 0.0f});
       scene.opacity_logits.push_back(4.0f);
       for (const float c : colour) scene.sh.push_back((c - 0.5f) / kC0);
@@ -155,7 +161,8 @@ GaussianScene ToSplatFrame(const GaussianScene& world, const fs::path& similarit
   const double scale = 2.0;
   GaussianScene splat = world;
   for (size_t i = 0; i < world.size(); ++i) {
-    const Eigen::Vector3d p(world.positions[3 * i], world.positions[3 * i + 1], world.positions[3 * i + 2]);
+    const Eigen::Vector3d p(
+        world.positions[3 * i], world.positions[3 * i + 1], world.positions[3 * i + 2]);
     const Eigen::Vector3d q = scale * (rotation * p) + translation;
     for (int k = 0; k < 3; ++k) {
       splat.positions[3 * i + static_cast<size_t>(k)] = static_cast<float>(q[k]);
@@ -170,7 +177,8 @@ GaussianScene ToSplatFrame(const GaussianScene& world, const fs::path& similarit
   matrix.topLeftCorner<3, 3>() = scale * rotation.toRotationMatrix();
   matrix.topRightCorner<3, 1>() = translation;
   std::string text;
-  for (int r = 0; r < 4; ++r) text += fmt::format("{} {} {} {}\n", matrix(r, 0), matrix(r, 1), matrix(r, 2), matrix(r, 3));
+  for (int r = 0; r < 4; ++r)
+    text += fmt::format("{} {} {} {}\n", matrix(r, 0), matrix(r, 1), matrix(r, 2), matrix(r, 3));
   WriteFileAtomic(similarity_file, text);
   return splat;
 }
@@ -190,8 +198,10 @@ TEST_F(AlignRendersTest, LearnedRendersTheTrainingPosesAndLowersTheError) {
   std::vector<Image> train_images, render_images;
   for (int i = 0; i < 60; ++i) {
     Pose pose;
-    pose.translation = Eigen::Vector3d(0.6 * std::sin(0.21 * i), 0.3 * std::sin(0.13 * i), 0.2 * std::cos(0.17 * i));
-    pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * std::sin(0.3 * i), Eigen::Vector3d::UnitY()));
+    pose.translation = Eigen::Vector3d(
+        0.6 * std::sin(0.21 * i), 0.3 * std::sin(0.13 * i), 0.2 * std::cos(0.17 * i));
+    pose.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * std::sin(0.3 * i), Eigen::Vector3d::UnitY()));
     Image clean = renderer.Render(prepared, pose, camera).rgb;
     for (float& v : clean.data) v = std::clamp(v, 0.0f, 1.0f);
     if (i % 5 == 2) {

@@ -25,7 +25,8 @@ inline Image CastAndBlur(const Image& render) {
         float sum = 0.0f;
         for (int dy = -1; dy <= 1; ++dy) {
           for (int dx = -1; dx <= 1; ++dx) {
-            sum += cast.at(std::clamp(x + dx, 0, cast.width - 1), std::clamp(y + dy, 0, cast.height - 1), c);
+            sum += cast.at(
+                std::clamp(x + dx, 0, cast.width - 1), std::clamp(y + dy, 0, cast.height - 1), c);
           }
         }
         blurred.at(x, y, c) = sum / 9.0f;
@@ -38,7 +39,8 @@ inline Image CastAndBlur(const Image& render) {
 // Mean absolute difference of two images of one size.
 inline double MeanAbsDifference(const Image& a, const Image& b) {
   double sum = 0.0;
-  for (size_t k = 0; k < a.data.size(); ++k) sum += std::abs(static_cast<double>(a.data[k]) - b.data[k]);
+  for (size_t k = 0; k < a.data.size(); ++k)
+    sum += std::abs(static_cast<double>(a.data[k]) - b.data[k]);
   return sum / static_cast<double>(a.data.size());
 }
 

@@ -28,7 +28,8 @@ double LabFInverse(double f) {
 }
 
 void CheckRgb(const Image& image, const char* what) {
-  PC_CHECK_INPUT(image.channels == 3 && !image.empty(), "{} must be a non-empty 3-channel image", what);
+  PC_CHECK_INPUT(
+      image.channels == 3 && !image.empty(), "{} must be a non-empty 3-channel image", what);
 }
 
 }  // namespace
@@ -119,7 +120,8 @@ struct ChannelQuantiles {
 
 ChannelQuantiles Quantiles(const Image& image, int channel) {
   std::vector<float> sorted(image.pixels());
-  for (size_t p = 0; p < image.pixels(); ++p) sorted[p] = image.data[3 * p + static_cast<size_t>(channel)];
+  for (size_t p = 0; p < image.pixels(); ++p)
+    sorted[p] = image.data[3 * p + static_cast<size_t>(channel)];
   std::sort(sorted.begin(), sorted.end());
   ChannelQuantiles quantiles;
   const double n = static_cast<double>(sorted.size());
@@ -136,10 +138,12 @@ float InterpolateQuantile(const ChannelQuantiles& reference, double q) {
   const auto& cdf = reference.cumulative;
   if (q <= cdf.front()) return reference.values.front();
   if (q >= cdf.back()) return reference.values.back();
-  const size_t upper = static_cast<size_t>(std::lower_bound(cdf.begin(), cdf.end(), q) - cdf.begin());
+  const size_t upper =
+      static_cast<size_t>(std::lower_bound(cdf.begin(), cdf.end(), q) - cdf.begin());
   const size_t lower = upper - 1;
   const double t = (q - cdf[lower]) / (cdf[upper] - cdf[lower]);
-  return static_cast<float>(reference.values[lower] + t * (reference.values[upper] - reference.values[lower]));
+  return static_cast<float>(reference.values[lower] +
+                            t * (reference.values[upper] - reference.values[lower]));
 }
 
 }  // namespace
@@ -152,11 +156,12 @@ Image MatchHistograms(const Image& source, const Image& reference) {
     const ChannelQuantiles from = Quantiles(source, c);
     const ChannelQuantiles to = Quantiles(reference, c);
     std::vector<float> mapped(from.values.size());
-    for (size_t u = 0; u < from.values.size(); ++u) mapped[u] = InterpolateQuantile(to, from.cumulative[u]);
+    for (size_t u = 0; u < from.values.size(); ++u)
+      mapped[u] = InterpolateQuantile(to, from.cumulative[u]);
     for (size_t p = 0; p < matched.pixels(); ++p) {
       float& v = matched.data[3 * p + static_cast<size_t>(c)];
-      const size_t u = static_cast<size_t>(std::lower_bound(from.values.begin(), from.values.end(), v) -
-                                           from.values.begin());
+      const size_t u = static_cast<size_t>(
+          std::lower_bound(from.values.begin(), from.values.end(), v) - from.values.begin());
       v = mapped[u];
     }
   }

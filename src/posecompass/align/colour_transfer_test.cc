@@ -60,15 +60,18 @@ TEST(ColourTransferTest, ReinhardMatchesTheReferenceLabMeanAndStd) {
 double CdfDistance(const Image& a, const Image& b, int channel) {
   const auto values = [channel](const Image& image) {
     std::vector<float> v;
-    for (size_t p = 0; p < image.pixels(); ++p) v.push_back(image.data[3 * p + static_cast<size_t>(channel)]);
+    for (size_t p = 0; p < image.pixels(); ++p)
+      v.push_back(image.data[3 * p + static_cast<size_t>(channel)]);
     std::sort(v.begin(), v.end());
     return v;
   };
   const std::vector<float> va = values(a), vb = values(b);
   double worst = 0.0;
   for (float t = 0.0f; t <= 1.0f; t += 1.0f / 512) {
-    const double fa = static_cast<double>(std::upper_bound(va.begin(), va.end(), t) - va.begin()) / va.size();
-    const double fb = static_cast<double>(std::upper_bound(vb.begin(), vb.end(), t) - vb.begin()) / vb.size();
+    const double fa =
+        static_cast<double>(std::upper_bound(va.begin(), va.end(), t) - va.begin()) / va.size();
+    const double fb =
+        static_cast<double>(std::upper_bound(vb.begin(), vb.end(), t) - vb.begin()) / vb.size();
     worst = std::max(worst, std::abs(fa - fb));
   }
   return worst;

@@ -21,8 +21,8 @@ namespace {
 
 // [H, W, 3] floats -> [1, 3, H, W].
 torch::Tensor ToTensor(const Image& image) {
-  return torch::from_blob(const_cast<float*>(image.data.data()), {image.height, image.width, 3},
-                          torch::kFloat32)
+  return torch::from_blob(
+             const_cast<float*>(image.data.data()), {image.height, image.width, 3}, torch::kFloat32)
       .permute({2, 0, 1})
       .unsqueeze(0)
       .contiguous();
@@ -37,7 +37,8 @@ Image FromTensor(const torch::Tensor& tensor) {
 }
 
 void CheckRgb(const Image& image, const char* what) {
-  PC_CHECK_INPUT(image.channels == 3 && !image.empty(), "{} must be a non-empty 3-channel image", what);
+  PC_CHECK_INPUT(
+      image.channels == 3 && !image.empty(), "{} must be a non-empty 3-channel image", what);
 }
 
 // out = x + conv(relu(conv(relu(conv(x))))), the last conv starting at zero.
@@ -45,7 +46,8 @@ class ResidualNetImpl : public nn::Module {
  public:
   explicit ResidualNetImpl(int channels)
       : first_(register_module("first", nn::Conv2d(nn::Conv2dOptions(3, channels, 3).padding(1)))),
-        middle_(register_module("middle", nn::Conv2d(nn::Conv2dOptions(channels, channels, 3).padding(1)))),
+        middle_(register_module("middle",
+                                nn::Conv2d(nn::Conv2dOptions(channels, channels, 3).padding(1)))),
         last_(register_module("last", nn::Conv2d(nn::Conv2dOptions(channels, 3, 3).padding(1)))) {
     torch::NoGradGuard no_grad;
     last_->weight.zero_();
@@ -68,20 +70,27 @@ bool IsHeldOut(int i, int n, const LearnedAlignmentOptions& options) {
 }  // namespace
 
 void LearnedAlignmentOptions::Check() const {
-  PC_CHECK_INPUT(channels >= 1 && channels <= 256, "learned alignment channels {} must be in [1, 256]", channels);
+  PC_CHECK_INPUT(channels >= 1 && channels <= 256,
+                 "learned alignment channels {} must be in [1, 256]",
+                 channels);
   PC_CHECK_INPUT(steps >= 1, "learned alignment steps {} must be at least 1", steps);
   PC_CHECK_INPUT(batch_size >= 1, "learned alignment batch size {} must be at least 1", batch_size);
   PC_CHECK_INPUT(crop >= 8, "learned alignment crop {} must be at least 8 pixels", crop);
   PC_CHECK_INPUT(std::isfinite(learning_rate) && learning_rate > 0,
-                 "learned alignment learning rate {} must be positive", learning_rate);
+                 "learned alignment learning rate {} must be positive",
+                 learning_rate);
   PC_CHECK_INPUT(holdout_every >= 2 && holdout_block >= 1,
-                 "hold-out: every {} blocks of {} pairs (need every >= 2, block >= 1)", holdout_every,
+                 "hold-out: every {} blocks of {} pairs (need every >= 2, block >= 1)",
+                 holdout_every,
                  holdout_block);
   PC_CHECK_INPUT(threads >= 0, "threads {} must be non-negative", threads);
 }
 
-AlignmentQuality MeasureAlignment(const std::vector<Image>& predicted, const std::vector<Image>& real) {
-  PC_CHECK_INPUT(predicted.size() == real.size(), "{} images against {} real ones", predicted.size(),
+AlignmentQuality MeasureAlignment(const std::vector<Image>& predicted,
+                                  const std::vector<Image>& real) {
+  PC_CHECK_INPUT(predicted.size() == real.size(),
+                 "{} images against {} real ones",
+                 predicted.size(),
                  real.size());
   AlignmentQuality quality;
   if (predicted.empty()) return quality;
@@ -117,7 +126,9 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
                                          const LearnedAlignmentOptions& options,
                                          LearnedAlignmentSummary* summary) {
   options.Check();
-  PC_CHECK_INPUT(renders.size() == reals.size(), "{} renders but {} real images", renders.size(),
+  PC_CHECK_INPUT(renders.size() == reals.size(),
+                 "{} renders but {} real images",
+                 renders.size(),
                  reals.size());
   const int n = static_cast<int>(renders.size());
   PC_CHECK_INPUT(n >= 2, "learned alignment needs at least 2 (render, real) pairs, got {}", n);
@@ -129,8 +140,12 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     CheckRgb(reals[static_cast<size_t>(i)], "a real image");
     PC_CHECK_INPUT(render.width == reals[static_cast<size_t>(i)].width &&
                        render.height == reals[static_cast<size_t>(i)].height,
-                   "pair {}: render {}x{} but real image {}x{}", i, render.width, render.height,
-                   reals[static_cast<size_t>(i)].width, reals[static_cast<size_t>(i)].height);
+                   "pair {}: render {}x{} but real image {}x{}",
+                   i,
+                   render.width,
+                   render.height,
+                   reals[static_cast<size_t>(i)].width,
+                   reals[static_cast<size_t>(i)].height);
     crop = std::min({crop, render.width, render.height});
     (IsHeldOut(i, n, options) ? heldout : train).push_back(i);
   }
@@ -145,7 +160,8 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     inputs.push_back(ToTensor(renders[static_cast<size_t>(i)]));
     targets.push_back(ToTensor(reals[static_cast<size_t>(i)]));
   }
-  torch::optim::Adam optimizer(impl->net->parameters(), torch::optim::AdamOptions(options.learning_rate));
+  torch::optim::Adam optimizer(impl->net->parameters(),
+                               torch::optim::AdamOptions(options.learning_rate));
   using torch::indexing::Slice;
   double running = 0.0;
   for (int step = 0; step < options.steps; ++step) {
@@ -156,8 +172,10 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     for (int b = 0; b < options.batch_size; ++b) {
       const size_t k = static_cast<size_t>(rng() % inputs.size());
       const int64_t height = inputs[k].size(2), width = inputs[k].size(3);
-      const int64_t top = static_cast<int64_t>(rng() % static_cast<std::uint64_t>(height - crop + 1));
-      const int64_t left = static_cast<int64_t>(rng() % static_cast<std::uint64_t>(width - crop + 1));
+      const int64_t top =
+          static_cast<int64_t>(rng() % static_cast<std::uint64_t>(height - crop + 1));
+      const int64_t left =
+          static_cast<int64_t>(rng() % static_cast<std::uint64_t>(width - crop + 1));
       const auto window = std::vector<at::indexing::TensorIndex>{
           Slice(), Slice(), Slice(top, top + crop), Slice(left, left + crop)};
       x.push_back(inputs[k].index(window));
@@ -169,7 +187,9 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     optimizer.step();
     running += loss.item<double>();
     if ((step + 1) % 100 == 0 || step + 1 == options.steps) {
-      spdlog::info("learned alignment step {}/{}: L1 {:.4f}", step + 1, options.steps,
+      spdlog::info("learned alignment step {}/{}: L1 {:.4f}",
+                   step + 1,
+                   options.steps,
                    running / ((step % 100) + 1));
       running = 0.0;
     }
@@ -187,7 +207,8 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     summary->heldout_pairs = static_cast<int>(heldout.size());
     summary->heldout_before = MeasureAlignment(raw, real);
     summary->heldout_after = MeasureAlignment(aligned, real);
-    summary->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    summary->seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return alignment;
 }
@@ -226,23 +247,32 @@ Image ScriptAlignment::Apply(const Image& render, const Image& real) const {
   CheckRgb(render, "the render");
   CheckRgb(real, "the real image");
   PC_CHECK_INPUT(render.width == real.width && render.height == real.height,
-                 "render {}x{} and real image {}x{} differ in size", render.width, render.height,
-                 real.width, real.height);
+                 "render {}x{} and real image {}x{} differ in size",
+                 render.width,
+                 render.height,
+                 real.width,
+                 real.height);
   torch::NoGradGuard no_grad;
   c10::IValue output;
   try {
     output = impl_->module.forward({ToTensor(render), ToTensor(real)});
   } catch (const c10::Error& e) {
-    ThrowInputError("{}: the alignment module fails on a [1, 3, {}, {}] pair ({})", impl_->source,
-                    render.height, render.width, e.what_without_backtrace());
+    ThrowInputError("{}: the alignment module fails on a [1, 3, {}, {}] pair ({})",
+                    impl_->source,
+                    render.height,
+                    render.width,
+                    e.what_without_backtrace());
   }
   PC_CHECK_INPUT(output.isTensor(), "{}: the alignment module must return a tensor", impl_->source);
   const torch::Tensor aligned = output.toTensor().to(torch::kFloat32);
-  PC_CHECK_INPUT(aligned.dim() == 4 && aligned.size(0) == 1 && aligned.size(1) == 3 &&
-                     aligned.size(2) == render.height && aligned.size(3) == render.width,
-                 "{}: the alignment module returned {} for a [1, 3, {}, {}] render; expected the same shape",
-                 impl_->source, fmt::format("[{}]", fmt::join(aligned.sizes().vec(), ", ")), render.height,
-                 render.width);
+  PC_CHECK_INPUT(
+      aligned.dim() == 4 && aligned.size(0) == 1 && aligned.size(1) == 3 &&
+          aligned.size(2) == render.height && aligned.size(3) == render.width,
+      "{}: the alignment module returned {} for a [1, 3, {}, {}] render; expected the same shape",
+      impl_->source,
+      fmt::format("[{}]", fmt::join(aligned.sizes().vec(), ", ")),
+      render.height,
+      render.width);
   return FromTensor(aligned);
 }
 

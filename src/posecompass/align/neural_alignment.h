@@ -42,7 +42,8 @@ struct LearnedAlignmentSummary {
 };
 
 // Quality of `predicted` against `real` (same sizes), averaged over the pairs.
-AlignmentQuality MeasureAlignment(const std::vector<Image>& predicted, const std::vector<Image>& real);
+AlignmentQuality MeasureAlignment(const std::vector<Image>& predicted,
+                                  const std::vector<Image>& real);
 
 // The `learned` method: out = render + f(render), f three 3x3 conv layers
 // (the last initialised to zero, so training starts at the identity), trained

@@ -40,8 +40,12 @@ TEST(LearnedAlignmentTest, LowersTheHeldOutL1OnACastAndBlur) {
   const LearnedAlignment alignment = LearnedAlignment::Train(renders, reals, options, &summary);
   EXPECT_EQ(summary.train_pairs + summary.heldout_pairs, 50);
   EXPECT_EQ(summary.heldout_pairs, 10);
-  std::fprintf(stderr, "held-out L1 %.4f -> %.4f, PSNR %.2f -> %.2f dB\n", summary.heldout_before.l1,
-               summary.heldout_after.l1, summary.heldout_before.psnr_db, summary.heldout_after.psnr_db);
+  std::fprintf(stderr,
+               "held-out L1 %.4f -> %.4f, PSNR %.2f -> %.2f dB\n",
+               summary.heldout_before.l1,
+               summary.heldout_after.l1,
+               summary.heldout_before.psnr_db,
+               summary.heldout_after.psnr_db);
   // Measured: L1 0.093 -> 0.0066, PSNR 19.1 -> 39.4 dB.
   EXPECT_LT(summary.heldout_after.l1, 0.5 * summary.heldout_before.l1)
       << summary.heldout_before.l1 << " -> " << summary.heldout_after.l1;
@@ -56,13 +60,15 @@ TEST(LearnedAlignmentTest, RejectsTooFewOrMismatchedPairs) {
   const Image large(32, 24, 3, 0.5f);
   LearnedAlignmentOptions options;
   EXPECT_THROW(LearnedAlignment::Train({small}, {small}, options, nullptr), InputError);
-  EXPECT_THROW(LearnedAlignment::Train({small, small}, {small, large}, options, nullptr), InputError);
+  EXPECT_THROW(LearnedAlignment::Train({small, small}, {small, large}, options, nullptr),
+               InputError);
 }
 
 class ScriptAlignmentTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    folder_ = fs::temp_directory_path() / ("posecompass_script_alignment_" + std::to_string(::getpid()));
+    folder_ =
+        fs::temp_directory_path() / ("posecompass_script_alignment_" + std::to_string(::getpid()));
     CreateDirectories(folder_);
   }
   void TearDown() override { fs::remove_all(folder_); }
@@ -78,7 +84,8 @@ class ScriptAlignmentTest : public ::testing::Test {
 };
 
 TEST_F(ScriptAlignmentTest, RunsTheModuleOnRenderAndReal) {
-  const ScriptAlignment model = ScriptAlignment::Load(WriteModule("mean.pt", "0.5 * (render + real)"));
+  const ScriptAlignment model =
+      ScriptAlignment::Load(WriteModule("mean.pt", "0.5 * (render + real)"));
   Image render(8, 6, 3), real(8, 6, 3);
   for (size_t k = 0; k < render.data.size(); ++k) {
     render.data[k] = static_cast<float>(k % 7) / 7.0f;
@@ -94,7 +101,8 @@ TEST_F(ScriptAlignmentTest, RunsTheModuleOnRenderAndReal) {
 
 TEST_F(ScriptAlignmentTest, BadModulesAreInputErrors) {
   const Image image(8, 6, 3, 0.5f);
-  const ScriptAlignment cropping = ScriptAlignment::Load(WriteModule("crop.pt", "render[:, :, :2, :]"));
+  const ScriptAlignment cropping =
+      ScriptAlignment::Load(WriteModule("crop.pt", "render[:, :, :2, :]"));
   EXPECT_THROW(cropping.Apply(image, image), InputError);
   EXPECT_THROW(cropping.Apply(image, Image(4, 3, 3, 0.5f)), InputError);
   WriteFileAtomic(folder_ / "text.pt", "not torchscript");
@@ -111,13 +119,15 @@ TEST_F(ScriptAlignmentTest, AlignsAFolderWithTheNearestRealImage) {
   options.method = AlignMethod::kModel;
   options.model = WriteModule("real.pt", "real");
   const Dataset real = ReadDataset(folder_ / "room" / "train");
-  const AlignSummary summary = AlignRenderFolder(folder_ / "room" / "test", real, folder_ / "out", options);
+  const AlignSummary summary =
+      AlignRenderFolder(folder_ / "room" / "test", real, folder_ / "out", options);
   EXPECT_EQ(summary.images, 10);
   const PoseTable table = ReadPoseTable(folder_ / "out" / "poses.csv");
   ASSERT_EQ(table.size(), 10u);
   for (size_t i = 0; i < table.size(); ++i) {
     const Image aligned = ReadPng(folder_ / "out" / table.extras[i][0]);
-    const Image reference = ReadPng(folder_ / "room" / "train" / "images" / (table.extras[i][1] + ".png"));
+    const Image reference =
+        ReadPng(folder_ / "room" / "train" / "images" / (table.extras[i][1] + ".png"));
     EXPECT_EQ(aligned.data, reference.data) << table.names[i];
   }
 }

@@ -1,12 +1,11 @@
 // posecompass align on the toy room: each method writes a render folder, and
 // missing inputs are one error line.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
-
-#include <fmt/format.h>
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/io/dataset.h"
@@ -21,9 +20,10 @@ namespace fs = std::filesystem;
 class AlignCommandTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-            "_" + std::to_string(::getpid()));
+    dir_ =
+        fs::temp_directory_path() /
+        ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+         "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     ToySceneOptions real;
     real.frames = 40;
@@ -53,8 +53,15 @@ class AlignCommandTest : public ::testing::Test {
 TEST_F(AlignCommandTest, EachClassicalMethodWritesARenderFolder) {
   for (const char* method : {"none", "reinhard", "histogram"}) {
     const std::string out = Path(std::string("out_") + method);
-    ASSERT_EQ(Run({"align", "--renders", Path("plain/test"), "--real", Path("real/train"), "--method",
-                   method, "--out", out}),
+    ASSERT_EQ(Run({"align",
+                   "--renders",
+                   Path("plain/test"),
+                   "--real",
+                   Path("real/train"),
+                   "--method",
+                   method,
+                   "--out",
+                   out}),
               0)
         << stderr_;
     EXPECT_EQ(ReadDataset(out).frames.size(), 10u) << method;
@@ -69,14 +76,26 @@ TEST_F(AlignCommandTest, MissingInputsAreOneErrorLine) {
       {"--method", "model", "--model", Path("real/train/poses.csv")},
   };
   for (const auto& extra : cases) {
-    std::vector<std::string> args = {"align", "--renders", Path("plain/test"), "--real", Path("real/train"),
-                                     "--out", Path("out")};
+    std::vector<std::string> args = {"align",
+                                     "--renders",
+                                     Path("plain/test"),
+                                     "--real",
+                                     Path("real/train"),
+                                     "--out",
+                                     Path("out")};
     args.insert(args.end(), extra.begin(), extra.end());
     EXPECT_EQ(Run(args), 1) << fmt::format("{}", fmt::join(extra, " "));
     EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
   }
-  EXPECT_EQ(Run({"align", "--renders", Path("plain/test"), "--real", Path("real/train"), "--method",
-                 "difix", "--out", Path("out")}),
+  EXPECT_EQ(Run({"align",
+                 "--renders",
+                 Path("plain/test"),
+                 "--real",
+                 Path("real/train"),
+                 "--method",
+                 "difix",
+                 "--out",
+                 Path("out")}),
             2);
 }
 

@@ -36,21 +36,28 @@ void RunExport(const ExportArguments& args) {
 void SetUpExport(CLI::App& app) {
   auto args = std::make_shared<ExportArguments>();
   CLI::App* command = app.add_subcommand(
-      "export", "Write real + synthetic training frames as a 7-Scenes folder or the DSAC*/ACE layout");
+      "export",
+      "Write real + synthetic training frames as a 7-Scenes folder or the DSAC*/ACE layout");
   command->add_option("--data", args->data, "real dataset (its train and test splits are exported)")
       ->required();
-  command->add_option("--format", args->format,
-                      "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
+  command
+      ->add_option("--format",
+                   args->format,
+                   "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
       ->check(CLI::IsMember({"auto", "7scenes", "cambridge", "colmap", "nerf", "csv"}))
       ->capture_default_str();
-  command->add_option("--synthetic", args->synthetic,
+  command->add_option("--synthetic",
+                      args->synthetic,
                       "synthetic dataset, e.g. a render folder with poses.csv (repeatable)");
-  command->add_option("--layout", args->layout,
-                      "7scenes (TrainSplit.txt, seq-XX/frame-XXXXXX.*) or ace (<split>/rgb, "
-                      "poses, calibration)")
+  command
+      ->add_option("--layout",
+                   args->layout,
+                   "7scenes (TrainSplit.txt, seq-XX/frame-XXXXXX.*) or ace (<split>/rgb, "
+                   "poses, calibration)")
       ->check(CLI::IsMember({"7scenes", "ace"}))
       ->capture_default_str();
-  command->add_option("--camera", args->camera,
+  command->add_option("--camera",
+                      args->camera,
                       "camera.json for datasets without intrinsics (the ACE focal length)");
   command->add_flag("--no-test", args->no_test, "leave the real test split out");
   command->add_option("--out", args->out, "output folder")->required();

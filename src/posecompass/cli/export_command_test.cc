@@ -16,9 +16,10 @@ namespace fs = std::filesystem;
 class ExportCommandTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-            "_" + std::to_string(::getpid()));
+    dir_ =
+        fs::temp_directory_path() /
+        ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+         "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     ToySceneOptions options;
     options.frames = 16;  // 12 train, 4 test
@@ -40,13 +41,28 @@ class ExportCommandTest : public ::testing::Test {
 };
 
 TEST_F(ExportCommandTest, WritesBothLayouts) {
-  ASSERT_EQ(Run({"export", "--data", Path("room/train"), "--synthetic", Path("room/test"), "--layout",
-                 "7scenes", "--out", Path("seven")}),
+  ASSERT_EQ(Run({"export",
+                 "--data",
+                 Path("room/train"),
+                 "--synthetic",
+                 Path("room/test"),
+                 "--layout",
+                 "7scenes",
+                 "--out",
+                 Path("seven")}),
             0)
       << stderr_;
-  EXPECT_EQ(ReadDataset(Path("seven"), {DatasetFormat::kSevenScenes, Split::kTrain}).frames.size(), 16u);
-  ASSERT_EQ(Run({"export", "--data", Path("room/train"), "--synthetic", Path("room/test"), "--layout", "ace",
-                 "--out", Path("ace")}),
+  EXPECT_EQ(ReadDataset(Path("seven"), {DatasetFormat::kSevenScenes, Split::kTrain}).frames.size(),
+            16u);
+  ASSERT_EQ(Run({"export",
+                 "--data",
+                 Path("room/train"),
+                 "--synthetic",
+                 Path("room/test"),
+                 "--layout",
+                 "ace",
+                 "--out",
+                 Path("ace")}),
             0)
       << stderr_;
   EXPECT_TRUE(fs::exists(dir_ / "ace" / "train" / "rgb" / "syn0-frame-000002.png"));

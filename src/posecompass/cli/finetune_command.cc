@@ -31,10 +31,14 @@ void RunFinetune(const FinetuneArguments& args) {
     data.Append(LoadDatasetImages(folder, DatasetOptions{}, width, height));
   }
   spdlog::info("fine-tuning the head on {} real + {} synthetic images", real, data.size() - real);
-  const TrainSummary summary = regressor.FinetuneHead(data.images, data.poses, args.training.options);
+  const TrainSummary summary =
+      regressor.FinetuneHead(data.images, data.poses, args.training.options);
   regressor.Save(args.out);
   spdlog::info("fine-tuned for {} epochs in {:.1f} s, final loss {:.4f}; wrote {}",
-               summary.epochs.size(), summary.seconds, summary.epochs.back().loss, args.out);
+               summary.epochs.size(),
+               summary.seconds,
+               summary.epochs.back().loss,
+               args.out);
 }
 
 void SetUpFinetune(CLI::App& app) {
@@ -43,7 +47,8 @@ void SetUpFinetune(CLI::App& app) {
       "finetune", "Fine-tune a model's head (backbone frozen) on real + synthetic images");
   command->add_option("--model", args->model, "model file written by train")->required();
   args->data.Add(command, "--data", "real training dataset (folder or file)", "train");
-  command->add_option("--synthetic", args->synthetic,
+  command->add_option("--synthetic",
+                      args->synthetic,
                       "synthetic dataset, e.g. a render folder with poses.csv (repeatable)");
   args->training.Add(command, FinetuneDefaults());
   command->add_option("--out", args->out, "fine-tuned model file to write (.pt)")->required();

@@ -36,11 +36,14 @@ void RunPredict(PredictArguments args) {
     args.folds.Check();
     const ModelOptions model = args.new_model.Options();
     args.training.options.Check();
-    data = LoadDatasetImages(args.data.path, args.data.Options(), model.input_width, model.input_height);
+    data = LoadDatasetImages(
+        args.data.path, args.data.Options(), model.input_width, model.input_height);
     predicted = PredictOutOfFold(data.images, data.poses, model, args.training.options, args.folds);
   } else {
     const PoseRegressor regressor = PoseRegressor::Load(args.model);
-    data = LoadDatasetImages(args.data.path, args.data.Options(), regressor.info().input_width,
+    data = LoadDatasetImages(args.data.path,
+                             args.data.Options(),
+                             regressor.info().input_width,
                              regressor.info().input_height);
     predicted = regressor.Predict(data.images, args.training.options.threads);
   }
@@ -56,12 +59,15 @@ void SetUpPredict(CLI::App& app) {
       "predict", "Predict poses with a model, or out-of-fold poses of the training frames");
   command->add_option("--model", args->model, "model file written by train or finetune");
   args->data.Add(command, "--data", "dataset to predict (folder or file)", "test");
-  command->add_option("--out-of-fold", args->folds.folds,
+  command->add_option("--out-of-fold",
+                      args->folds.folds,
                       "instead of --model: train this many models, each on the other folds, and "
                       "predict the held-out frames (the split defaults to train)");
-  command->add_option("--fold-block", args->folds.block_size,
-                      "out-of-fold: frames per block of consecutive frames (block b goes to fold "
-                      "b mod F)")
+  command
+      ->add_option("--fold-block",
+                   args->folds.block_size,
+                   "out-of-fold: frames per block of consecutive frames (block b goes to fold "
+                   "b mod F)")
       ->capture_default_str();
   args->new_model.Add(command);
   args->training.Add(command, TrainOptions{});

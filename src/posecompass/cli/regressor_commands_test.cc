@@ -1,13 +1,12 @@
 // train -> predict -> eval, finetune with synthetic folders, out-of-fold
 // predictions, and how the regressor commands reject bad input; run in-process
 // on the toy room at 32x24 pixels.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
-
-#include <fmt/format.h>
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/io/pose_table.h"
@@ -23,9 +22,10 @@ namespace fs = std::filesystem;
 class RegressorCommandsTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-            "_" + std::to_string(::getpid()));
+    dir_ =
+        fs::temp_directory_path() /
+        ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+         "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     ToySceneOptions options;
     options.frames = 80;
@@ -51,8 +51,17 @@ class RegressorCommandsTest : public ::testing::Test {
   }
   // A quick training run into `model`.
   void Train(const std::string& model) {
-    ASSERT_EQ(Run({"train", "--data", Path("room/train"), "--input-size", "32x24", "--epochs", "2",
-                   "--threads", "1", "--out", Path(model)}),
+    ASSERT_EQ(Run({"train",
+                   "--data",
+                   Path("room/train"),
+                   "--input-size",
+                   "32x24",
+                   "--epochs",
+                   "2",
+                   "--threads",
+                   "1",
+                   "--out",
+                   Path(model)}),
               0)
         << stderr_;
   }
@@ -63,22 +72,42 @@ class RegressorCommandsTest : public ::testing::Test {
 
 TEST_F(RegressorCommandsTest, TrainPredictEval) {
   Train("model.pt");
-  ASSERT_EQ(Run({"predict", "--model", Path("model.pt"), "--data", Path("room/test"), "--threads", "1",
-                 "--out", Path("pred.csv")}),
+  ASSERT_EQ(Run({"predict",
+                 "--model",
+                 Path("model.pt"),
+                 "--data",
+                 Path("room/test"),
+                 "--threads",
+                 "1",
+                 "--out",
+                 Path("pred.csv")}),
             0)
       << stderr_;
   const PoseTable predictions = ReadPoseTable(Path("pred.csv"));
   const PoseTable truth = ReadPoseTable(Path("room/test/poses.csv"));
   ASSERT_EQ(predictions.size(), truth.size());
   EXPECT_EQ(predictions.names, truth.names);
-  EXPECT_EQ(Run({"eval", "--gt", Path("room/test"), "--predictions", Path("pred.csv")}), 0) << stderr_;
+  EXPECT_EQ(Run({"eval", "--gt", Path("room/test"), "--predictions", Path("pred.csv")}), 0)
+      << stderr_;
 }
 
 TEST_F(RegressorCommandsTest, FinetuneOnRealAndSyntheticKeepsTheBackbone) {
   Train("model.pt");
-  ASSERT_EQ(Run({"finetune", "--model", Path("model.pt"), "--data", Path("room/train"), "--synthetic",
-                 Path("room/test"), "--synthetic", Path("room/test"), "--epochs", "2", "--threads", "1",
-                 "--out", Path("tuned.pt")}),
+  ASSERT_EQ(Run({"finetune",
+                 "--model",
+                 Path("model.pt"),
+                 "--data",
+                 Path("room/train"),
+                 "--synthetic",
+                 Path("room/test"),
+                 "--synthetic",
+                 Path("room/test"),
+                 "--epochs",
+                 "2",
+                 "--threads",
+                 "1",
+                 "--out",
+                 Path("tuned.pt")}),
             0)
       << stderr_;
   const PoseRegressor base = PoseRegressor::Load(Path("model.pt"));
@@ -91,8 +120,21 @@ TEST_F(RegressorCommandsTest, FinetuneOnRealAndSyntheticKeepsTheBackbone) {
 }
 
 TEST_F(RegressorCommandsTest, OutOfFoldPredictsTheTrainingFrames) {
-  ASSERT_EQ(Run({"predict", "--out-of-fold", "2", "--fold-block", "10", "--data", Path("room/train"),
-                 "--input-size", "32x24", "--epochs", "1", "--threads", "1", "--out", Path("oof.csv")}),
+  ASSERT_EQ(Run({"predict",
+                 "--out-of-fold",
+                 "2",
+                 "--fold-block",
+                 "10",
+                 "--data",
+                 Path("room/train"),
+                 "--input-size",
+                 "32x24",
+                 "--epochs",
+                 "1",
+                 "--threads",
+                 "1",
+                 "--out",
+                 Path("oof.csv")}),
             0)
       << stderr_;
   const PoseTable predictions = ReadPoseTable(Path("oof.csv"));
@@ -102,21 +144,21 @@ TEST_F(RegressorCommandsTest, OutOfFoldPredictsTheTrainingFrames) {
 TEST_F(RegressorCommandsTest, BadInputIsOneErrorLine) {
   const std::string train = Path("room/train");
   // A model file of the wrong kind.
-  ExpectError({"predict", "--model", Path("room/train/poses.csv"), "--data", train, "--out",
-               Path("p.csv")},
-              "not a PoseCompass regressor model");
+  ExpectError(
+      {"predict", "--model", Path("room/train/poses.csv"), "--data", train, "--out", Path("p.csv")},
+      "not a PoseCompass regressor model");
   ExpectError({"predict", "--data", train, "--out", Path("p.csv")}, "exactly one of --model");
   // Images of another shape than the network input.
-  ExpectError({"train", "--data", train, "--input-size", "32x32", "--epochs", "1", "--out",
-               Path("m.pt")},
-              "aspect");
+  ExpectError(
+      {"train", "--data", train, "--input-size", "32x32", "--epochs", "1", "--out", Path("m.pt")},
+      "aspect");
   ExpectError({"train", "--data", train, "--input-size", "32by24", "--out", Path("m.pt")},
               "--input-size");
   // An image that does not decode.
   WriteFileAtomic(dir_ / "room/train/images/frame-000005.png", "garbage");
-  ExpectError({"train", "--data", train, "--input-size", "32x24", "--epochs", "1", "--out",
-               Path("m.pt")},
-              "frame-000005.png");
+  ExpectError(
+      {"train", "--data", train, "--input-size", "32x24", "--epochs", "1", "--out", Path("m.pt")},
+      "frame-000005.png");
   // An empty dataset.
   CreateDirectories(dir_ / "empty");
   WriteFileAtomic(dir_ / "empty/poses.csv", "name,tx,ty,tz,qw,qx,qy,qz,image\n");

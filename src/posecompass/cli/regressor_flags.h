@@ -3,7 +3,6 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-
 #include <string>
 
 #include "posecompass/regressor/regressor_options.h"
@@ -19,13 +18,17 @@ struct ModelFlags {
   ModelOptions options;
 
   void Add(CLI::App* command) {
-    command->add_option("--input-size", input_size,
-                        "network input WIDTHxHEIGHT in pixels (images are resized to it and "
-                        "must have its aspect ratio)")
+    command
+        ->add_option("--input-size",
+                     input_size,
+                     "network input WIDTHxHEIGHT in pixels (images are resized to it and "
+                     "must have its aspect ratio)")
         ->capture_default_str();
-    command->add_option("--backbone", backbone,
-                        "TorchScript file mapping [B,3,H,W] to [B,D] to use instead of the "
-                        "built-in CNN")
+    command
+        ->add_option("--backbone",
+                     backbone,
+                     "TorchScript file mapping [B,3,H,W] to [B,D] to use instead of the "
+                     "built-in CNN")
         ->check(CLI::ExistingFile);
     command->add_option("--head-hidden", options.head_hidden, "width of the head's hidden layer")
         ->capture_default_str();
@@ -35,8 +38,8 @@ struct ModelFlags {
   ModelOptions Options() const {
     ModelOptions result = options;
     const size_t x = input_size.find('x');
-    PC_CHECK_INPUT(x != std::string::npos, "--input-size {}: expected WIDTHxHEIGHT, e.g. 128x96",
-                   input_size);
+    PC_CHECK_INPUT(
+        x != std::string::npos, "--input-size {}: expected WIDTHxHEIGHT, e.g. 128x96", input_size);
     result.input_width = static_cast<int>(
         ParseIntOrThrow(std::string_view(input_size).substr(0, x), "--input-size width"));
     result.input_height = static_cast<int>(
@@ -58,18 +61,24 @@ struct TrainingFlags {
         ->capture_default_str();
     command->add_option("--batch-size", options.batch_size, "images per optimiser step")
         ->capture_default_str();
-    command->add_option("--lr", options.learning_rate,
-                        "Adam learning rate (cosine-decayed to 0 over the epochs)")
+    command
+        ->add_option("--lr",
+                     options.learning_rate,
+                     "Adam learning rate (cosine-decayed to 0 over the epochs)")
         ->capture_default_str();
     command->add_option("--weight-decay", options.weight_decay, "Adam L2 weight decay")
         ->capture_default_str();
-    command->add_option("--augment", options.augment,
-                        "colour jitter (brightness, contrast, saturation; never geometric): "
-                        "true or false")
+    command
+        ->add_option("--augment",
+                     options.augment,
+                     "colour jitter (brightness, contrast, saturation; never geometric): "
+                     "true or false")
         ->capture_default_str();
-    command->add_option("--seed", options.seed,
-                        "seed of initialisation, data order and jitter (same seed and threads "
-                        "give the same model)")
+    command
+        ->add_option("--seed",
+                     options.seed,
+                     "seed of initialisation, data order and jitter (same seed and threads "
+                     "give the same model)")
         ->capture_default_str();
     command->add_option("--threads", options.threads, "libtorch threads (0 = all cores)")
         ->capture_default_str();

@@ -26,14 +26,21 @@ void RunTrain(const TrainArguments& args) {
   PoseRegressor regressor = PoseRegressor::Create(model, data.poses, args.training.options.seed);
   const TrainSummary summary = regressor.Train(data.images, data.poses, args.training.options);
   regressor.Save(args.out);
-  spdlog::info("trained on {} images for {} epochs in {:.1f} s ({:.0f} images/s), final loss {:.4f}; wrote {}",
-               data.size(), summary.epochs.size(), summary.seconds, summary.ImagesPerSecond(),
-               summary.epochs.back().loss, args.out);
+  spdlog::info(
+      "trained on {} images for {} epochs in {:.1f} s ({:.0f} images/s), final loss {:.4f}; wrote "
+      "{}",
+      data.size(),
+      summary.epochs.size(),
+      summary.seconds,
+      summary.ImagesPerSecond(),
+      summary.epochs.back().loss,
+      args.out);
 }
 
 void SetUpTrain(CLI::App& app) {
   auto args = std::make_shared<TrainArguments>();
-  CLI::App* command = app.add_subcommand("train", "Train the pose regressor (whole network) on a dataset");
+  CLI::App* command =
+      app.add_subcommand("train", "Train the pose regressor (whole network) on a dataset");
   args->data.Add(command, "--data", "training dataset (folder or file)", "train");
   args->model.Add(command);
   args->training.Add(command, TrainOptions{});

@@ -32,7 +32,7 @@ namespace {
 // One group of frames written together: a split of the real data or a synthetic folder.
 struct Source {
   const Dataset* dataset = nullptr;
-  std::string prefix;      // ACE stem prefix
+  std::string prefix;  // ACE stem prefix
   bool is_test = false;
   bool is_synthetic = false;
 };
@@ -48,22 +48,31 @@ std::string PoseMatrixText(const Pose& world_from_cam) {
 
 void CopyImage(const Frame& frame, const fs::path& target) {
   std::error_code ec;
-  PC_CHECK_INPUT(fs::is_regular_file(frame.image_path, ec), "frame {}: image {} is missing", frame.name,
+  PC_CHECK_INPUT(fs::is_regular_file(frame.image_path, ec),
+                 "frame {}: image {} is missing",
+                 frame.name,
                  frame.image_path.string());
   fs::copy_file(frame.image_path, target, fs::copy_options::overwrite_existing, ec);
-  PC_CHECK_INPUT(!ec, "frame {}: cannot copy {} to {} ({})", frame.name, frame.image_path.string(),
-                 target.string(), ec.message());
+  PC_CHECK_INPUT(!ec,
+                 "frame {}: cannot copy {} to {} ({})",
+                 frame.name,
+                 frame.image_path.string(),
+                 target.string(),
+                 ec.message());
 }
 
 // The focal length written to the calibration files (ACE takes one number).
 double FocalLength(const Source& source, const ExportOptions& options) {
   const std::optional<Intrinsics>& intrinsics =
       source.dataset->intrinsics ? source.dataset->intrinsics : options.camera;
-  PC_CHECK_INPUT(intrinsics.has_value(), "{}: no intrinsics for the calibration files; pass --camera",
+  PC_CHECK_INPUT(intrinsics.has_value(),
+                 "{}: no intrinsics for the calibration files; pass --camera",
                  source.dataset->root.string());
   if (std::abs(intrinsics->fx - intrinsics->fy) > 0.01 * intrinsics->fx) {
-    spdlog::warn("{}: fx {} and fy {} differ; the calibration files hold fx", source.dataset->root.string(),
-                 intrinsics->fx, intrinsics->fy);
+    spdlog::warn("{}: fx {} and fy {} differ; the calibration files hold fx",
+                 source.dataset->root.string(),
+                 intrinsics->fx,
+                 intrinsics->fy);
   }
   return intrinsics->fx;
 }
@@ -77,7 +86,9 @@ std::string AceStem(const std::string& prefix, const Frame& frame) {
   return prefix + stem;
 }
 
-void WriteAce(const std::vector<Source>& sources, const fs::path& out, const ExportOptions& options) {
+void WriteAce(const std::vector<Source>& sources,
+              const fs::path& out,
+              const ExportOptions& options) {
   std::set<std::string> used[2];
   for (const Source& source : sources) {
     const fs::path split = out / (source.is_test ? "test" : "train");
@@ -86,7 +97,9 @@ void WriteAce(const std::vector<Source>& sources, const fs::path& out, const Exp
     for (const Frame& frame : source.dataset->frames) {
       const std::string stem = AceStem(source.prefix, frame);
       PC_CHECK_INPUT(used[source.is_test ? 1 : 0].insert(stem).second,
-                     "frame {}: its exported name {} is taken by another frame", frame.name, stem);
+                     "frame {}: its exported name {} is taken by another frame",
+                     frame.name,
+                     stem);
       CopyImage(frame, split / "rgb" / (stem + frame.image_path.extension().string()));
       WriteFileAtomic(split / "poses" / (stem + ".txt"), PoseMatrixText(frame.world_from_cam));
       WriteFileAtomic(split / "calibration" / (stem + ".txt"), focal);
@@ -108,19 +121,25 @@ void WriteSevenScenes(const std::vector<Source>& sources, const fs::path& out) {
     (source.is_test ? test_split : train_split) += fmt::format("sequence{}\n", sequence);
     const auto& intrinsics = source.dataset->intrinsics;
     if (intrinsics && (intrinsics->fx != standard.fx || intrinsics->width != standard.width)) {
-      spdlog::warn("{}: camera fx {} at {}x{} is not the 7-Scenes default (525 at 640x480); readers of "
-                   "this layout will assume the default",
-                   source.dataset->root.string(), intrinsics->fx, intrinsics->width, intrinsics->height);
+      spdlog::warn(
+          "{}: camera fx {} at {}x{} is not the 7-Scenes default (525 at 640x480); readers of "
+          "this layout will assume the default",
+          source.dataset->root.string(),
+          intrinsics->fx,
+          intrinsics->width,
+          intrinsics->height);
     }
     for (size_t i = 0; i < source.dataset->frames.size(); ++i) {
       const Frame& frame = source.dataset->frames[i];
       PC_CHECK_INPUT(frame.image_path.extension() == ".png",
                      "frame {}: the 7scenes layout needs PNG images, got {} (use --layout ace)",
-                     frame.name, frame.image_path.string());
+                     frame.name,
+                     frame.image_path.string());
       const std::string stem = fmt::format("frame-{:06d}", i);
       CopyImage(frame, out / folder / (stem + ".color.png"));
       WriteFileAtomic(out / folder / (stem + ".pose.txt"), PoseMatrixText(frame.world_from_cam));
-      names.Add(folder + "/" + stem + ".color.png", frame.world_from_cam,
+      names.Add(folder + "/" + stem + ".color.png",
+                frame.world_from_cam,
                 {frame.name, source.dataset->root.string()});
     }
   }
@@ -154,9 +173,13 @@ ExportSummary ExportDataset(const Dataset& train,
   } else {
     WriteSevenScenes(sources, out);
   }
-  spdlog::info("exported {} real + {} synthetic training frames and {} test frames to {} ({} layout)",
-               summary.train_frames, summary.synthetic_frames, summary.test_frames, out.string(),
-               ExportLayoutName(options.layout));
+  spdlog::info(
+      "exported {} real + {} synthetic training frames and {} test frames to {} ({} layout)",
+      summary.train_frames,
+      summary.synthetic_frames,
+      summary.test_frames,
+      out.string(),
+      ExportLayoutName(options.layout));
   return summary;
 }
 

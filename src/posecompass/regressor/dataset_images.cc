@@ -17,7 +17,9 @@ DatasetImages LoadDatasetImages(const std::filesystem::path& path,
                                 int width,
                                 int height) {
   const Dataset dataset = ReadDataset(path, options);
-  PC_CHECK_INPUT(!dataset.frames.empty(), "{}: no frames in the {} split", path.string(),
+  PC_CHECK_INPUT(!dataset.frames.empty(),
+                 "{}: no frames in the {} split",
+                 path.string(),
                  SplitName(options.split));
   DatasetImages result;
   std::vector<std::filesystem::path> image_paths;
@@ -26,7 +28,8 @@ DatasetImages LoadDatasetImages(const std::filesystem::path& path,
     result.poses.push_back(frame.world_from_cam);
     image_paths.push_back(frame.image_path);
   }
-  spdlog::info("{}: {} frames, decoding at {}x{}", path.string(), dataset.frames.size(), width, height);
+  spdlog::info(
+      "{}: {} frames, decoding at {}x{}", path.string(), dataset.frames.size(), width, height);
   result.images = LoadImageCache(image_paths, width, height);
   return result;
 }

@@ -35,7 +35,11 @@ void ImageCache::Append(const ImageCache& other) {
     height = other.height;
   }
   PC_CHECK_INPUT(other.width == width && other.height == height,
-                 "cannot join images of {}x{} and {}x{}", width, height, other.width, other.height);
+                 "cannot join images of {}x{} and {}x{}",
+                 width,
+                 height,
+                 other.width,
+                 other.height);
   pixels.insert(pixels.end(), other.pixels.begin(), other.pixels.end());
 }
 
@@ -47,16 +51,17 @@ void LoadOne(const fs::path& path, int width, int height, std::uint8_t* out) {
   PC_CHECK_INPUT(decoded.width > 0 && decoded.height > 0, "{}: empty image", path.string());
   const double aspect = static_cast<double>(decoded.width) / decoded.height;
   const double wanted = static_cast<double>(width) / height;
-  PC_CHECK_INPUT(std::abs(aspect / wanted - 1.0) <= kAspectTolerance,
-                 "{}: image is {}x{} (aspect {:.3f}) but the network input is {}x{} (aspect {:.3f}); "
-                 "use images of that shape or set --input-size",
-                 path.string(),
-                 decoded.width,
-                 decoded.height,
-                 aspect,
-                 width,
-                 height,
-                 wanted);
+  PC_CHECK_INPUT(
+      std::abs(aspect / wanted - 1.0) <= kAspectTolerance,
+      "{}: image is {}x{} (aspect {:.3f}) but the network input is {}x{} (aspect {:.3f}); "
+      "use images of that shape or set --input-size",
+      path.string(),
+      decoded.width,
+      decoded.height,
+      aspect,
+      width,
+      height,
+      wanted);
   // Area averaging where the image shrinks (no aliasing), bilinear where it grows.
   const Image resized = width < decoded.width ? ResizeArea(decoded, width, height)
                                               : ResizeBilinear(decoded, width, height);
@@ -65,7 +70,8 @@ void LoadOne(const fs::path& path, int width, int height, std::uint8_t* out) {
       // Gray images repeat their one channel.
       const int source = resized.channels == 1 ? 0 : c;
       const float value = resized.data[p * static_cast<size_t>(resized.channels) + source];
-      out[p * 3 + c] = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f)));
+      out[p * 3 + c] =
+          static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f)));
     }
   }
 }

@@ -10,7 +10,7 @@
 namespace posecompass {
 
 struct ImageCache {
-  int width = 0;   // pixels
+  int width = 0;  // pixels
   int height = 0;
   std::vector<std::uint8_t> pixels;  // [N, height, width, 3], round(255 * value)
 

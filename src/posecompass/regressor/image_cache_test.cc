@@ -21,14 +21,15 @@ namespace fs = std::filesystem;
 class ImageCacheTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    folder_ = fs::temp_directory_path() /
-              ("posecompass_image_cache_test_" + std::to_string(::getpid()));
+    folder_ =
+        fs::temp_directory_path() / ("posecompass_image_cache_test_" + std::to_string(::getpid()));
     CreateDirectories(folder_);
   }
   void TearDown() override { fs::remove_all(folder_); }
 
   // A 4:3 image whose left half is `left` and right half `right` (gray).
-  fs::path WriteSplitImage(const std::string& name, int width, int height, float left, float right) {
+  fs::path WriteSplitImage(
+      const std::string& name, int width, int height, float left, float right) {
     Image image(width, height, 1);
     for (int y = 0; y < height; ++y) {
       for (int x = 0; x < width; ++x) image.at(x, y) = x < width / 2 ? left : right;
@@ -50,7 +51,7 @@ TEST_F(ImageCacheTest, DecodesResizesAndRepeatsGrayChannels) {
   };
   for (int c = 0; c < 3; ++c) {
     // 64 -> 32 is a 2x2 block mean: the halves stay exact.
-    EXPECT_EQ(pixel(0, 0, 5, c), 51);   // round(255 * 0.2)
+    EXPECT_EQ(pixel(0, 0, 5, c), 51);  // round(255 * 0.2)
     EXPECT_EQ(pixel(0, 31, 5, c), 255);
     // 16 -> 32 grows bilinearly: the ends keep their values.
     EXPECT_EQ(pixel(1, 0, 0, c), 0);

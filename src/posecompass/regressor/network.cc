@@ -13,8 +13,8 @@ namespace nn = torch::nn;
 namespace {
 
 void AddConvLayer(nn::Sequential& layers, int in, int out, int stride, int kernel = 3) {
-  layers->push_back(
-      nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride).padding(kernel / 2).bias(false)));
+  layers->push_back(nn::Conv2d(
+      nn::Conv2dOptions(in, out, kernel).stride(stride).padding(kernel / 2).bias(false)));
   layers->push_back(nn::BatchNorm2d(out));
   layers->push_back(nn::ReLU(nn::ReLUOptions(true)));
 }
@@ -86,7 +86,8 @@ std::vector<torch::Tensor> Backbone::Parameters() {
 std::vector<std::pair<std::string, torch::Tensor>> Backbone::NamedState() {
   std::vector<std::pair<std::string, torch::Tensor>> state;
   if (builtin_) {
-    for (const auto& item : builtin_->named_parameters()) state.emplace_back(item.key(), item.value());
+    for (const auto& item : builtin_->named_parameters())
+      state.emplace_back(item.key(), item.value());
     for (const auto& item : builtin_->named_buffers()) state.emplace_back(item.key(), item.value());
   } else {
     for (const auto& item : script_.named_parameters()) state.emplace_back(item.name, item.value);
@@ -161,7 +162,8 @@ torch::Tensor MakeBatch(const ImageCache& images,
   torch::Tensor bytes = torch::empty({batch, images.height, images.width, 3}, torch::kUInt8);
   auto* out = bytes.data_ptr<std::uint8_t>();
   for (size_t k = 0; k < indices.size(); ++k) {
-    std::copy_n(images.image(static_cast<size_t>(indices[k])), images.ImageBytes(),
+    std::copy_n(images.image(static_cast<size_t>(indices[k])),
+                images.ImageBytes(),
                 out + k * images.ImageBytes());
   }
   torch::Tensor x = bytes.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0f);  // [B, 3, H, W]
@@ -185,9 +187,7 @@ torch::Tensor MakeBatch(const ImageCache& images,
   return ((x - mean_tensor) / std_tensor).contiguous();
 }
 
-double UniformDouble(std::mt19937_64& rng) {
-  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
-}
+double UniformDouble(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
 int UniformIndex(std::mt19937_64& rng, int n) {
   // A plain modulo is fully specified, unlike std::uniform_int_distribution; its

@@ -1,10 +1,10 @@
 #include "posecompass/regressor/pose_regressor.h"
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
 
@@ -32,9 +32,12 @@ std::vector<double> ToVector(const std::array<double, 3>& values) {
 
 // The 6-D rotation (first two columns) of a rotation matrix.
 std::array<float, 6> SixD(const Eigen::Matrix3d& rotation) {
-  return {static_cast<float>(rotation(0, 0)), static_cast<float>(rotation(1, 0)),
-          static_cast<float>(rotation(2, 0)), static_cast<float>(rotation(0, 1)),
-          static_cast<float>(rotation(1, 1)), static_cast<float>(rotation(2, 1))};
+  return {static_cast<float>(rotation(0, 0)),
+          static_cast<float>(rotation(1, 0)),
+          static_cast<float>(rotation(2, 0)),
+          static_cast<float>(rotation(0, 1)),
+          static_cast<float>(rotation(1, 1)),
+          static_cast<float>(rotation(2, 1))};
 }
 
 // Targets for every pose: normalised translations [N, 3] and rotations [N, 3, 3].
@@ -57,7 +60,9 @@ std::pair<torch::Tensor, torch::Tensor> MakeTargets(const std::vector<Pose>& pos
   return {translation, rotation};
 }
 
-internal::JitterFactors DrawJitter(std::mt19937_64& rng, size_t count, const TrainOptions& options) {
+internal::JitterFactors DrawJitter(std::mt19937_64& rng,
+                                   size_t count,
+                                   const TrainOptions& options) {
   internal::JitterFactors jitter;
   const auto draw = [&rng](double range) {
     return static_cast<float>(1.0 + range * (2.0 * internal::UniformDouble(rng) - 1.0));
@@ -79,7 +84,8 @@ void CheckImages(const ImageCache& images, const std::vector<Pose>* poses, const
                  info.input_width,
                  info.input_height);
   if (poses != nullptr) {
-    PC_CHECK_INPUT(poses->size() == images.size(), "{} images but {} poses", images.size(), poses->size());
+    PC_CHECK_INPUT(
+        poses->size() == images.size(), "{} images but {} poses", images.size(), poses->size());
   }
 }
 
@@ -92,8 +98,8 @@ std::string MetadataJson(const ModelInfo& info) {
   json["input_height"] = info.input_height;
   json["image_mean"] = info.image_mean;
   json["image_std"] = info.image_std;
-  json["translation_mean"] = {info.translation_mean.x(), info.translation_mean.y(),
-                              info.translation_mean.z()};
+  json["translation_mean"] = {
+      info.translation_mean.x(), info.translation_mean.y(), info.translation_mean.z()};
   json["sigma_t"] = info.sigma_t;
   json["feature_dim"] = info.feature_dim;
   json["head_hidden"] = info.head_hidden;
@@ -105,7 +111,8 @@ ModelInfo ParseMetadata(const std::string& text, const fs::path& path) {
   try {
     const nlohmann::json json = nlohmann::json::parse(text);
     PC_CHECK_INPUT(json.at("format") == kFormatName && json.at("version") == kFormatVersion,
-                   "{}: unsupported regressor model format", path.string());
+                   "{}: unsupported regressor model format",
+                   path.string());
     info.backbone = ParseBackboneKind(json.at("backbone").get<std::string>());
     info.input_width = json.at("input_width").get<int>();
     info.input_height = json.at("input_height").get<int>();
@@ -185,7 +192,8 @@ PoseRegressor PoseRegressor::Create(const ModelOptions& options,
   info.input_height = options.input_height;
   info.head_hidden = options.head_hidden;
   info.sigma_t = ComputeSigmaT(training_poses);
-  PC_CHECK_INPUT(info.sigma_t > 0, "the training poses need at least two distinct centres (sigma_t = 0)");
+  PC_CHECK_INPUT(info.sigma_t > 0,
+                 "the training poses need at least two distinct centres (sigma_t = 0)");
   const Pose mean = MeanPose(training_poses);
   info.translation_mean = mean.translation;
 
@@ -198,9 +206,11 @@ PoseRegressor PoseRegressor::Create(const ModelOptions& options,
     const std::string source = options.backbone_script.string();
     impl->backbone = Backbone::Script(ReadTextFile(options.backbone_script), source);
   }
-  info.feature_dim = ProbeFeatureDim(impl->backbone, info, options.backbone_script.empty()
-                                                              ? std::string("built-in backbone")
-                                                              : options.backbone_script.string());
+  info.feature_dim =
+      ProbeFeatureDim(impl->backbone,
+                      info,
+                      options.backbone_script.empty() ? std::string("built-in backbone")
+                                                      : options.backbone_script.string());
   impl->head = PoseHead(info.feature_dim, info.head_hidden);
   torch::Tensor bias = torch::zeros({9});
   const std::array<float, 6> six = SixD(mean.RotationMatrix());
@@ -242,8 +252,8 @@ PoseRegressor PoseRegressor::Load(const fs::path& path) {
     archive.read("head", head);
     impl->head->load(head);
   } catch (const c10::Error& e) {
-    ThrowInputError("{}: the weights do not fit the network ({})", path.string(),
-                    e.what_without_backtrace());
+    ThrowInputError(
+        "{}: the weights do not fit the network ({})", path.string(), e.what_without_backtrace());
   }
   return PoseRegressor(std::move(impl));
 }
@@ -333,8 +343,8 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
       } else {
         const internal::JitterFactors jitter =
             options.augment ? DrawJitter(rng, indices.size(), options) : internal::JitterFactors{};
-        const torch::Tensor batch = internal::MakeBatch(images, indices, mean, std,
-                                                        options.augment ? &jitter : nullptr);
+        const torch::Tensor batch =
+            internal::MakeBatch(images, indices, mean, std, options.augment ? &jitter : nullptr);
         if (head_only) {
           torch::NoGradGuard no_grad;
           batch_features = backbone.Forward(batch);
@@ -358,14 +368,15 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
     progress.Finish();
     epoch_summary.seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_start).count();
-    spdlog::info("{} epoch {}/{}: loss {:.4f} (translation {:.4f}, rotation {:.4f}), {:.0f} images/s",
-                 head_only ? "fine-tune" : "train",
-                 epoch + 1,
-                 options.epochs,
-                 epoch_summary.loss,
-                 epoch_summary.translation_loss,
-                 epoch_summary.rotation_loss,
-                 epoch_summary.seconds > 0 ? n / epoch_summary.seconds : 0.0);
+    spdlog::info(
+        "{} epoch {}/{}: loss {:.4f} (translation {:.4f}, rotation {:.4f}), {:.0f} images/s",
+        head_only ? "fine-tune" : "train",
+        epoch + 1,
+        options.epochs,
+        epoch_summary.loss,
+        epoch_summary.translation_loss,
+        epoch_summary.rotation_loss,
+        epoch_summary.seconds > 0 ? n / epoch_summary.seconds : 0.0);
     summary.epochs.push_back(epoch_summary);
     summary.images += n;
   }
@@ -404,7 +415,8 @@ std::vector<Pose> PoseRegressor::Predict(const ImageCache& images, int threads) 
     for (int i = start; i < std::min(n, start + kPredictBatch); ++i) indices.push_back(i);
     const torch::Tensor batch = internal::MakeBatch(
         images, indices, ToVector(info.image_mean), ToVector(info.image_std), nullptr);
-    const torch::Tensor output = impl_->head->forward(impl_->backbone.Forward(batch)).to(torch::kFloat64);
+    const torch::Tensor output =
+        impl_->head->forward(impl_->backbone.Forward(batch)).to(torch::kFloat64);
     using torch::indexing::Slice;
     const torch::Tensor rotation = internal::RotationFrom6d(output.index({Slice(), Slice(3, 9)}));
     const auto out = output.accessor<double, 2>();
@@ -429,7 +441,8 @@ std::vector<Pose> PoseRegressor::Predict(const ImageCache& images, int threads) 
 
 namespace {
 
-std::vector<NamedTensorBytes> StateBytes(const std::vector<std::pair<std::string, torch::Tensor>>& state) {
+std::vector<NamedTensorBytes> StateBytes(
+    const std::vector<std::pair<std::string, torch::Tensor>>& state) {
   std::vector<NamedTensorBytes> bytes;
   for (const auto& [name, tensor] : state) bytes.push_back({name, internal::TensorBytes(tensor)});
   return bytes;
@@ -443,8 +456,10 @@ std::vector<NamedTensorBytes> PoseRegressor::BackboneState() const {
 
 std::vector<NamedTensorBytes> PoseRegressor::HeadState() const {
   std::vector<std::pair<std::string, torch::Tensor>> state;
-  for (const auto& item : impl_->head->named_parameters()) state.emplace_back(item.key(), item.value());
-  for (const auto& item : impl_->head->named_buffers()) state.emplace_back(item.key(), item.value());
+  for (const auto& item : impl_->head->named_parameters())
+    state.emplace_back(item.key(), item.value());
+  for (const auto& item : impl_->head->named_buffers())
+    state.emplace_back(item.key(), item.value());
   return StateBytes(state);
 }
 

@@ -5,7 +5,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -22,7 +21,7 @@ namespace posecompass {
 // What a model file records besides its weights.
 struct ModelInfo {
   BackboneKind backbone = BackboneKind::kBuiltin;
-  int input_width = 0;   // pixels
+  int input_width = 0;  // pixels
   int input_height = 0;
   std::array<double, 3> image_mean{0.485, 0.456, 0.406};  // ImageNet RGB normalisation
   std::array<double, 3> image_std{0.229, 0.224, 0.225};
@@ -43,8 +42,8 @@ struct EpochSummary {
 
 struct TrainSummary {
   std::vector<EpochSummary> epochs;
-  long long images = 0;  // images seen in all epochs
-  double seconds = 0.0;  // the whole call
+  long long images = 0;          // images seen in all epochs
+  double seconds = 0.0;          // the whole call
   double feature_seconds = 0.0;  // of which computing the cached features (head-only, no jitter)
   double ImagesPerSecond() const { return seconds > 0 ? images / seconds : 0.0; }
 };

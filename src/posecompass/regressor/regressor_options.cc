@@ -25,10 +25,11 @@ BackboneKind ParseBackboneKind(std::string_view name) {
 }
 
 void ModelOptions::Check() const {
-  PC_CHECK_INPUT(input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,
-                 "input size {}x{}: each side must be in [8, 4096] pixels",
-                 input_width,
-                 input_height);
+  PC_CHECK_INPUT(
+      input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,
+      "input size {}x{}: each side must be in [8, 4096] pixels",
+      input_width,
+      input_height);
   PC_CHECK_INPUT(head_hidden >= 1 && head_hidden <= 65536,
                  "head hidden width {} must be in [1, 65536]",
                  head_hidden);

@@ -34,10 +34,10 @@ struct ModelOptions {
 };
 
 struct TrainOptions {
-  int epochs = 40;               // passes over the training images
-  int batch_size = 32;           // images per optimiser step
-  double learning_rate = 1e-3;   // Adam, decayed to 0 by a cosine over the epochs
-  double weight_decay = 1e-5;    // Adam's L2 term
+  int epochs = 40;              // passes over the training images
+  int batch_size = 32;          // images per optimiser step
+  double learning_rate = 1e-3;  // Adam, decayed to 0 by a cosine over the epochs
+  double weight_decay = 1e-5;   // Adam's L2 term
   // Colour jitter (never a geometric change, so the pose label stays valid):
   // each image's brightness, contrast and saturation are scaled by a factor
   // drawn uniformly from [1 - x, 1 + x].
@@ -45,8 +45,8 @@ struct TrainOptions {
   double jitter_brightness = 0.25;
   double jitter_contrast = 0.25;
   double jitter_saturation = 0.25;
-  std::uint64_t seed = 0;        // initialisation, data order and jitter
-  int threads = 0;               // libtorch intra-op threads; 0 = all cores
+  std::uint64_t seed = 0;  // initialisation, data order and jitter
+  int threads = 0;         // libtorch intra-op threads; 0 = all cores
 
   // Throws InputError naming the field for values out of range.
   void Check() const;
@@ -60,8 +60,8 @@ TrainOptions FinetuneDefaults();
 // the frames are cut into blocks of `block_size` consecutive frames, block b
 // goes to fold b % folds; each fold is predicted by a model trained on the others.
 struct OutOfFoldOptions {
-  int folds = 5;         // number of models trained
-  int block_size = 50;   // consecutive frames held out together (shrunk to fit n / folds)
+  int folds = 5;        // number of models trained
+  int block_size = 50;  // consecutive frames held out together (shrunk to fit n / folds)
 
   void Check() const;
 };

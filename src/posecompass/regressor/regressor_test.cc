@@ -1,7 +1,5 @@
 // Training, fine-tuning, saving and determinism of the pose regressor, on the
 // toy room of toy_scene.h at 32x24 pixels (small enough for a slow machine).
-#include "posecompass/regressor/pose_regressor.h"
-
 #include <gtest/gtest.h>
 #include <torch/script.h>
 #include <unistd.h>
@@ -13,6 +11,7 @@
 #include <string>
 
 #include "posecompass/regressor/dataset_images.h"
+#include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -67,7 +66,8 @@ void WriteScriptBackbone(const fs::path& path, bool bad_shape) {
   module.register_parameter("beta", torch::zeros({8}), false);
   module.register_buffer("running_mean", torch::zeros({8}));
   module.register_buffer("running_var", torch::ones({8}));
-  const std::string tail = bad_shape ? "return y" : "return torch.flatten(torch.adaptive_avg_pool2d(y, [3, 4]), 1)";
+  const std::string tail =
+      bad_shape ? "return y" : "return torch.flatten(torch.adaptive_avg_pool2d(y, [3, 4]), 1)";
   module.define(R"(
 def forward(self, x):
     y = torch.conv2d(x, self.weight, None, [2, 2], [1, 1])
@@ -131,15 +131,18 @@ TEST_F(RegressorTest, TrainingBeatsTheMeanPoseByFourTimes) {
   ASSERT_EQ(train_->size(), 180u);
   ASSERT_EQ(test_->size(), 60u);
   const Pose mean = MeanPose(train_->poses);
-  const MedianErrors baseline =
-      Errors(std::vector<Pose>(test_->size(), mean), test_->poses);
+  const MedianErrors baseline = Errors(std::vector<Pose>(test_->size(), mean), test_->poses);
   PoseRegressor regressor = PoseRegressor::Create(SmallModel(), train_->poses, 7);
   const TrainSummary summary = regressor.Train(train_->images, train_->poses, Training(30));
   ASSERT_EQ(summary.epochs.size(), 30u);
   EXPECT_LT(summary.epochs.back().loss, summary.epochs.front().loss);
   const MedianErrors trained = Errors(regressor.Predict(test_->images, kThreads), test_->poses);
-  std::fprintf(stderr, "median test error: mean pose %.3f m / %.2f deg, trained %.3f m / %.2f deg\n",
-               baseline.translation, baseline.rotation_deg, trained.translation, trained.rotation_deg);
+  std::fprintf(stderr,
+               "median test error: mean pose %.3f m / %.2f deg, trained %.3f m / %.2f deg\n",
+               baseline.translation,
+               baseline.rotation_deg,
+               trained.translation,
+               trained.rotation_deg);
   // Measured: the mean pose is off by a median 1.21 m / 29.4 deg; the trained
   // model by 0.078 m / 1.08 deg (6.4% and 3.7% of it).
   EXPECT_LT(trained.translation, 0.25 * baseline.translation)
@@ -208,9 +211,10 @@ TEST_F(RegressorTest, FinetuneLeavesTheBackboneBitForBit) {
     EXPECT_TRUE(SameState(regressor.BackboneState(), backbone)) << "augment " << augment;
     EXPECT_FALSE(SameState(regressor.HeadState(), head)) << "augment " << augment;
     // Batch-norm running statistics are among the compared buffers.
-    const bool has_running_mean = std::any_of(backbone.begin(), backbone.end(), [](const auto& item) {
-      return item.name.find("running_mean") != std::string::npos;
-    });
+    const bool has_running_mean =
+        std::any_of(backbone.begin(), backbone.end(), [](const auto& item) {
+          return item.name.find("running_mean") != std::string::npos;
+        });
     EXPECT_TRUE(has_running_mean);
   }
 }
@@ -274,8 +278,9 @@ TEST_F(RegressorTest, EmptyOrMismatchedInputsAreInputErrors) {
   const auto [images, poses] = FirstTraining(20);
   PoseRegressor regressor = PoseRegressor::Create(SmallModel(), poses, 0);
   EXPECT_THROW(regressor.Train(ImageCache{kWidth, kHeight, {}}, {}, Training(1)), InputError);
-  EXPECT_THROW(regressor.Train(images, std::vector<Pose>(poses.begin(), poses.begin() + 5), Training(1)),
-               InputError);
+  EXPECT_THROW(
+      regressor.Train(images, std::vector<Pose>(poses.begin(), poses.begin() + 5), Training(1)),
+      InputError);
   ImageCache wrong_size;
   wrong_size.width = 16;
   wrong_size.height = 12;
@@ -293,7 +298,8 @@ TEST_F(RegressorTest, OutOfFoldPredictsEveryFrameFromTheOtherFolds) {
   OutOfFoldOptions folds;
   folds.folds = 2;
   folds.block_size = 10;
-  const std::vector<Pose> predicted = PredictOutOfFold(images, poses, SmallModel(), Training(1), folds);
+  const std::vector<Pose> predicted =
+      PredictOutOfFold(images, poses, SmallModel(), Training(1), folds);
   ASSERT_EQ(predicted.size(), poses.size());
   for (const Pose& pose : predicted) {
     EXPECT_TRUE(pose.translation.allFinite());

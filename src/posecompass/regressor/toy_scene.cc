@@ -22,8 +22,12 @@ constexpr double kHalfSize[3] = {4.0, 3.0, 4.0};  // metres, the room's half ext
 // The colour seen on the wall point p (smooth; each wall gets its own tint so
 // opposite walls never look alike).
 Eigen::Vector3d WallColour(const Eigen::Vector3d& p, int face) {
-  static const double kTint[6][3] = {{0.9, 0.3, 0.2}, {0.2, 0.8, 0.3}, {0.3, 0.3, 0.9},
-                                     {0.8, 0.8, 0.2}, {0.7, 0.2, 0.8}, {0.2, 0.7, 0.8}};
+  static const double kTint[6][3] = {{0.9, 0.3, 0.2},
+                                     {0.2, 0.8, 0.3},
+                                     {0.3, 0.3, 0.9},
+                                     {0.8, 0.8, 0.2},
+                                     {0.7, 0.2, 0.8},
+                                     {0.2, 0.7, 0.8}};
   const double a = std::sin(1.3 * p.x() + 0.7 * p.y() + 0.4);
   const double b = std::sin(0.9 * p.z() - 1.1 * p.y() + 1.3);
   const double c = std::sin(1.7 * p.x() - 0.8 * p.z() + 2.1);
@@ -83,7 +87,8 @@ Image RenderToyView(const Pose& world_from_cam, const Intrinsics& camera) {
         for (int sx = 0; sx < 2; ++sx) {
           const double u = x + 0.25 + 0.5 * sx;
           const double v = y + 0.25 + 0.5 * sy;
-          const Eigen::Vector3d ray_in_cam((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+          const Eigen::Vector3d ray_in_cam(
+              (u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
           sum += CastRay(world_from_cam.translation, rotation * ray_in_cam.normalized());
         }
       }

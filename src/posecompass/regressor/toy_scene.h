@@ -15,9 +15,9 @@
 namespace posecompass {
 
 struct ToySceneOptions {
-  int frames = 240;        // poses along the trajectory (train and test together)
-  int test_every = 4;      // frame i is a test frame when i % test_every == test_every / 2
-  int width = 32;          // image size, pixels
+  int frames = 240;    // poses along the trajectory (train and test together)
+  int test_every = 4;  // frame i is a test frame when i % test_every == test_every / 2
+  int width = 32;      // image size, pixels
   int height = 24;
   // Per-channel gain and offset applied to every rendered colour (a colour cast).
   double gain[3] = {1.0, 1.0, 1.0};
