@@ -193,6 +193,7 @@ void RunRender(const RenderArguments& args) {
   const Similarity splat_from_world = args.splat.ReadSplatFromWorld();
   const PreparedScene prepared(scene);
   std::vector<Pose> splat_poses;
+  splat_poses.reserve(poses.size());
   for (const Pose& pose : poses) splat_poses.push_back(splat_from_world.TransformPose(pose));
 
   const fs::path out(args.out);

@@ -94,7 +94,9 @@ using FrameConsumer = std::function<void(size_t index, const RenderResult& frame
 // Holds the per-frame working buffers (projected Gaussians, sort keys, tile
 // lists, tile state, output images) and reuses them: rendering many frames
 // costs no allocation once the largest frame has been seen, and memory stays at
-// the scene plus one frame's working set per thread in use.
+// the scene plus one frame's working set per thread in use. One caller at a
+// time: give each thread of your own its own Renderer (threads = 1), or let
+// RenderBatch / RenderEach spread frames over the renderer's threads.
 class Renderer {
  public:
   explicit Renderer(const RenderOptions& options = {});
