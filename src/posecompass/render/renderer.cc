@@ -1,7 +1,6 @@
 #include "posecompass/render/renderer.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -109,8 +108,11 @@ struct FrameWorkspace {
   std::vector<std::uint32_t> depth_keys;                // [padded], depth bits beside `projected`
   render_internal::TileBins bins;
   std::vector<std::uint64_t> tile_blends;  // [tiles]
-  tbb::enumerable_thread_specific<TileScratch> scratch;
-  tbb::enumerable_thread_specific<render_internal::SortScratch> sort_scratch;
+  // Per-thread buffers, indexed by the thread's slot in the renderer's arena
+  // (slot 0 when a frame runs on one thread), so there are never more than
+  // the renderer's thread count of them.
+  std::vector<TileScratch> scratch;
+  std::vector<render_internal::SortScratch> sort_scratch;
 
   size_t Bytes() const {
     size_t bytes = CapacityBytes(projected) + CapacityBytes(chunk_counts) +
@@ -121,6 +123,13 @@ struct FrameWorkspace {
     return bytes;
   }
 };
+
+// This thread's slot in the current arena, or 0 for work done in sequence.
+size_t Slot(bool parallel) {
+  if (!parallel) return 0;
+  const int slot = tbb::this_task_arena::current_thread_index();
+  return slot < 0 ? 0 : static_cast<size_t>(slot);
+}
 
 template <class T>
 void GrowTo(std::vector<T>* v, size_t n) {
@@ -194,7 +203,7 @@ size_t BinAndSort(const TileGrid& grid, bool parallel, FrameWorkspace& ws) {
     render_internal::SortTile(ws.bins.keys.data() + begin,
                               ws.bins.indices.data() + begin,
                               ws.bins.offsets[t + 1] - begin,
-                              ws.sort_scratch.local());
+                              ws.sort_scratch[Slot(parallel)]);
   });
   return entries;
 }
@@ -219,7 +228,7 @@ std::uint64_t BlendAll(const TileGrid& grid,
                               ws.bins.indices.data() + begin,
                               ws.bins.offsets[t + 1] - begin,
                               options.background.data(),
-                              ws.scratch.local(),
+                              ws.scratch[Slot(parallel)],
                               &result->rgb,
                               &result->alpha,
                               &result->depth);
@@ -244,6 +253,8 @@ void RenderFrame(const PreparedScene& scene,
                  camera.height,
                  kMaxImageSide);
   const bool parallel = threads > 1;
+  GrowTo(&ws.scratch, static_cast<size_t>(threads));
+  GrowTo(&ws.sort_scratch, static_cast<size_t>(threads));
   const auto start = std::chrono::steady_clock::now();
   const FrameCamera frame =
       render_internal::MakeFrameCamera(world_from_cam, camera, options.near_plane);
@@ -281,7 +292,7 @@ struct Renderer::Impl {
     FrameWorkspace workspace;
     RenderResult result;
   };
-  tbb::enumerable_thread_specific<ThreadFrame> per_thread;
+  std::vector<ThreadFrame> per_thread;  // [threads], by arena slot
 
   bool AcrossFrames(const Intrinsics& camera, size_t frames) const {
     if (threads <= 1 || frames <= 1) return false;
@@ -302,6 +313,7 @@ Renderer::Renderer(const RenderOptions& options) : impl_(std::make_unique<Impl>(
   impl_->options = options;
   impl_->threads = options.threads > 0 ? options.threads : tbb::info::default_concurrency();
   impl_->arena.initialize(impl_->threads);
+  impl_->per_thread.resize(static_cast<size_t>(impl_->threads));
   const SimdLevel level = options.simd == SimdLevel::kBest ? BestSimdLevel() : options.simd;
   impl_->kernels = {render_internal::ProjectKernel(level), render_internal::BlendKernel(level)};
 }
@@ -349,7 +361,7 @@ void Renderer::RenderBatch(const PreparedScene& scene,
   }
   impl.arena.execute([&] {
     ForEach(poses.size(), true, [&](size_t i) {
-      Impl::ThreadFrame& local = impl.per_thread.local();
+      Impl::ThreadFrame& local = impl.per_thread[Slot(true)];
       RenderFrame(
           scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace, &(*results)[i]);
     });
@@ -362,7 +374,7 @@ void Renderer::RenderEach(const PreparedScene& scene,
                           const FrameConsumer& consume) {
   Impl& impl = *impl_;
   if (!impl.AcrossFrames(camera, poses.size())) {
-    Impl::ThreadFrame& local = impl.per_thread.local();
+    Impl::ThreadFrame& local = impl.per_thread[0];
     for (size_t i = 0; i < poses.size(); ++i) {
       Render(scene, poses[i], camera, &local.result);
       consume(i, local.result);
@@ -371,7 +383,7 @@ void Renderer::RenderEach(const PreparedScene& scene,
   }
   impl.arena.execute([&] {
     ForEach(poses.size(), true, [&](size_t i) {
-      Impl::ThreadFrame& local = impl.per_thread.local();
+      Impl::ThreadFrame& local = impl.per_thread[Slot(true)];
       RenderFrame(
           scene, poses[i], camera, impl.options, impl.kernels, 1, local.workspace, &local.result);
       consume(i, local.result);

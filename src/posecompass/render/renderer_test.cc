@@ -127,7 +127,9 @@ TEST(RendererTest, RepeatedRendersReuseBuffers) {
   for (int i = 0; i < 12; ++i) {
     poses.push_back(LookAt(Eigen::Vector3d(0.2 * i - 1.2, 0.1, -0.3), Eigen::Vector3d(0, 0, 5)));
   }
-  Renderer renderer(RenderOptions{});
+  RenderOptions options;
+  options.threads = 1;
+  Renderer renderer(options);
   RenderResult result;
   for (const Pose& pose : poses) renderer.Render(prepared, pose, camera, &result);
   const size_t bytes = renderer.WorkingSetBytes();
@@ -139,8 +141,8 @@ TEST(RendererTest, RepeatedRendersReuseBuffers) {
   EXPECT_EQ(renderer.WorkingSetBytes(), bytes);
   EXPECT_EQ(result.rgb.data.data(), rgb);
   // One frame's working set: the projected records (64 bytes per prepared
-  // Gaussian, twice), sort keys and tile lists, and the per-thread tile state.
-  EXPECT_LT(bytes, 200 * prepared.padded_size() + 64 * result.stats.tile_entries + (1u << 20));
+  // Gaussian) with their tile ranges and keys, the tile lists and the tile state.
+  EXPECT_LT(bytes, 100 * prepared.padded_size() + 16 * result.stats.tile_entries + (1u << 20));
 
   size_t each_bytes = 0;
   for (int pass = 0; pass < 2; ++pass) {
@@ -148,6 +150,18 @@ TEST(RendererTest, RepeatedRendersReuseBuffers) {
     if (pass == 0) each_bytes = renderer.WorkingSetBytes();
   }
   EXPECT_EQ(renderer.WorkingSetBytes(), each_bytes);
+
+  // With more threads the per-thread buffers are one per thread at most,
+  // however often TBB moves work between its threads.
+  for (BatchParallelism mode : {BatchParallelism::kWithinFrame, BatchParallelism::kAcrossFrames}) {
+    options.threads = 2;
+    options.batch = mode;
+    Renderer parallel(options);
+    for (int pass = 0; pass < 5; ++pass) {
+      parallel.RenderEach(prepared, poses, camera, [](size_t, const RenderResult&) {});
+    }
+    EXPECT_LT(parallel.WorkingSetBytes(), 2 * each_bytes + (1u << 20));
+  }
 }
 
 TEST(RendererTest, StatsAreConsistent) {
