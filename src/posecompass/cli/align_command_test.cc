@@ -7,7 +7,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/util/files.h"
@@ -17,14 +17,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class AlignCommandTest : public ::testing::Test {
+class AlignCommandTest : public CliTest {
  protected:
   void SetUp() override {
-    dir_ =
-        fs::temp_directory_path() /
-        ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-         "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    CliTest::SetUp();
     ToySceneOptions real;
     real.frames = 40;
     real.gain[0] = 1.2;
@@ -34,20 +30,6 @@ class AlignCommandTest : public ::testing::Test {
     plain.frames = 40;
     WriteToyDataset(dir_ / "plain", plain);  // plain/test stands for the renders
   }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-
-  int Run(std::vector<std::string> args) {
-    args.insert(args.begin(), {"posecompass", "--log-level", "warn"});
-    ::testing::internal::CaptureStderr();
-    const int code = RunCli(args);
-    stderr_ = ::testing::internal::GetCapturedStderr();
-    return code;
-  }
-
-  fs::path dir_;
-  std::string stderr_;
 };
 
 TEST_F(AlignCommandTest, EachClassicalMethodWritesARenderFolder) {

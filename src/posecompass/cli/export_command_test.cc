@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/regressor/toy_scene.h"
 
@@ -13,31 +13,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class ExportCommandTest : public ::testing::Test {
+class ExportCommandTest : public CliTest {
  protected:
   void SetUp() override {
-    dir_ =
-        fs::temp_directory_path() /
-        ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-         "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    CliTest::SetUp();
     ToySceneOptions options;
     options.frames = 16;  // 12 train, 4 test
     WriteToyDataset(dir_ / "room", options);
   }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-  int Run(std::vector<std::string> args) {
-    args.insert(args.begin(), {"posecompass", "--log-level", "warn"});
-    ::testing::internal::CaptureStderr();
-    const int code = RunCli(args);
-    stderr_ = ::testing::internal::GetCapturedStderr();
-    return code;
-  }
-
-  fs::path dir_;
-  std::string stderr_;
 };
 
 TEST_F(ExportCommandTest, WritesBothLayouts) {

@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/synth/trajectory.h"
@@ -17,13 +17,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class PoseCommandsTest : public ::testing::Test {
+class PoseCommandsTest : public CliTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    CliTest::SetUp();
     TrajectoryOptions options;
     options.frames = 300;
     const auto train = GenerateHandheldTrajectory(options);
@@ -37,28 +34,6 @@ class PoseCommandsTest : public ::testing::Test {
     WritePoseTable(Path("train.csv"), train_table);
     WritePoseTable(Path("pred.csv"), prediction_table);
   }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-
-  // Runs the CLI; returns the exit code and keeps stderr.
-  int Run(std::vector<std::string> args) {
-    args.insert(args.begin(), "posecompass");
-    args.insert(args.begin() + 1, {"--log-level", "warn"});
-    ::testing::internal::CaptureStderr();
-    const int code = RunCli(args);
-    stderr_ = ::testing::internal::GetCapturedStderr();
-    return code;
-  }
-  // Expects a failure whose stderr names `expected`, with exactly one error line.
-  void ExpectError(const std::vector<std::string>& args, const std::string& expected) {
-    EXPECT_NE(Run(args), 0) << fmt::format("{}", fmt::join(args, " "));
-    EXPECT_NE(stderr_.find(expected), std::string::npos) << stderr_;
-    EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
-  }
-
-  fs::path dir_;
-  std::string stderr_;
 };
 
 TEST_F(PoseCommandsTest, CandidatesScoreSelectEval) {

@@ -8,7 +8,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/regressor/toy_scene.h"
@@ -19,36 +19,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class RegressorCommandsTest : public ::testing::Test {
+class RegressorCommandsTest : public CliTest {
  protected:
   void SetUp() override {
-    dir_ =
-        fs::temp_directory_path() /
-        ("pc_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-         "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    CliTest::SetUp();
     ToySceneOptions options;
     options.frames = 80;
     options.width = 32;
     options.height = 24;
     WriteToyDataset(dir_ / "room", options);  // room/train: 60 frames, room/test: 20
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 
-  int Run(std::vector<std::string> args) {
-    args.insert(args.begin(), {"posecompass", "--log-level", "warn"});
-    ::testing::internal::CaptureStderr();
-    const int code = RunCli(args);
-    stderr_ = ::testing::internal::GetCapturedStderr();
-    return code;
-  }
-  void ExpectError(const std::vector<std::string>& args, const std::string& expected) {
-    EXPECT_NE(Run(args), 0) << fmt::format("{}", fmt::join(args, " "));
-    EXPECT_NE(stderr_.find(expected), std::string::npos) << stderr_;
-    EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
-  }
   // A quick training run into `model`.
   void Train(const std::string& model) {
     ASSERT_EQ(Run({"train",
@@ -65,9 +47,6 @@ class RegressorCommandsTest : public ::testing::Test {
               0)
         << stderr_;
   }
-
-  fs::path dir_;
-  std::string stderr_;
 };
 
 TEST_F(RegressorCommandsTest, TrainPredictEval) {

@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/procedural/procedural_scene.h"
@@ -19,12 +19,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class ScoreSplatTest : public ::testing::Test {
+class ScoreSplatTest : public CliTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / "pc_score_splat_test";
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    CliTest::SetUp();
     GaussianScene scene;
     PatchOptions wall;
     wall.origin = Eigen::Vector3d(-2.0, -1.5, 2.0);
@@ -42,22 +40,11 @@ class ScoreSplatTest : public ::testing::Test {
     }
     WritePoseTable(dir_ / "train.csv", train);
   }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-  int Run(std::vector<std::string> args) {
-    args.insert(args.begin(), {"posecompass", "--log-level", "warn"});
-    ::testing::internal::CaptureStderr();
-    const int code = RunCli(args);
-    stderr_ = ::testing::internal::GetCapturedStderr();
-    return code;
-  }
   std::vector<std::string> ScoreArgs(const std::string& out) const {
     return {"score",  "--train",     Path("train.csv"), "--candidates", Path("candidates.csv"),
             "--splat", Path("wall.ply"), "--camera", Path("camera.json"), "--scoring-width", "64",
             "--out",  Path(out)};
   }
-  fs::path dir_;
-  std::string stderr_;
 };
 
 TEST_F(ScoreSplatTest, ObservabilityShardsAndDumps) {
