@@ -10,7 +10,7 @@ add_library(posecompass_cli OBJECT command_registry.cc cli_common.cc ${POSECOMPA
 target_compile_options(posecompass_cli PRIVATE ${POSECOMPASS_WARNINGS})
 set(POSECOMPASS_CLI_DEPS CLI11::CLI11 spdlog::spdlog)
 foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
-                        procedural observability regressor align pipeline)
+                        procedural observability regressor align pipeline experiment)
   if(TARGET posecompass_${module})
     list(APPEND POSECOMPASS_CLI_DEPS posecompass_${module})
   endif()

@@ -2,10 +2,12 @@
 // the whole pipeline into a work folder, resumable (DESIGN §8, docs/pipeline.md).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <map>
 #include <memory>
 
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/experiment/regressor_stages.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/run_pipeline.h"
 
@@ -30,10 +32,13 @@ void Run(const RunArguments& args, const CLI::App& command) {
       ParseRunConfig(config_json, args.config.empty() ? std::string("flags") : args.config);
   PipelineOptions options;
   options.from_stage = args.from_stage;
-  const PipelineSummary summary = RunPipeline(config, options);
+  const PipelineSummary summary = RunExperiment(config, options);
+  size_t width = 11;
+  for (const StageRecord& stage : summary.stages) width = std::max(width, stage.name.size());
   for (const StageRecord& stage : summary.stages) {
-    fmt::print("{:<11} {:<8} {:>8.2f} s  {}\n",
+    fmt::print("{:<{}} {:<8} {:>8.2f} s  {}\n",
                stage.name,
+               width,
                stage.outcome == StageOutcome::kRan ? "ran" : "skipped",
                stage.seconds,
                stage.reason);
@@ -55,8 +60,8 @@ void SetUpRun(CLI::App& app) {
                       "config JSON (docs/pipeline.md); paths in it are relative to its folder");
   command->add_option("--from",
                       args->from_stage,
-                      "rerun this stage and every later one (dataset, candidates, score, select, "
-                      "render, eval, report)");
+                      "rerun this stage and every later one (dataset, baseline, zero_shot, "
+                      "candidates, score, select, render, align, finetune-<label>, eval, report)");
   for (const ConfigField& field : RunConfigFields()) {
     command->add_option(field.flag,
                         args->values[field.key],

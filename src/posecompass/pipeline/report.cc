@@ -148,6 +148,12 @@ ReportData LoadReportData(const fs::path& work) {
       if (fs::exists(info)) data.renders[entry.path().filename().string()] = ParseJsonFile(info);
     }
   }
+  if (fs::is_directory(work / "finetune")) {
+    for (const auto& entry : fs::directory_iterator(work / "finetune")) {
+      if (entry.path().extension() != ".json") continue;
+      data.finetune[entry.path().stem().string()] = ParseJsonFile(entry.path());
+    }
+  }
   const Json manifest = ReadManifest(work);
   if (manifest.contains("stages")) {
     for (const auto& [name, entry] : manifest["stages"].items()) {
@@ -197,6 +203,9 @@ Json ResultsJson(const ReportData& data) {
   }
   results["strategies"] = strategies;
   results["eval"] = data.eval.is_null() ? Json::object() : data.eval;
+  Json finetune = Json::object();
+  for (const auto& [label, info] : data.finetune) finetune[label] = info;
+  results["finetune"] = finetune;
   Json views = Json::array();
   for (const auto& view : data.views) {
     views.push_back({{"kind", view["kind"]},

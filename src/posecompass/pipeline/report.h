@@ -23,6 +23,7 @@ struct ReportData {
   std::map<std::string, std::string> images;   // views/ file name -> PNG bytes
   nlohmann::ordered_json eval;                 // label -> EvalSummary::ToJson()
   std::map<std::string, nlohmann::ordered_json> renders;      // strategy -> render.json
+  std::map<std::string, nlohmann::ordered_json> finetune;     // label -> finetune/<label>.json
   std::vector<std::pair<std::string, double>> stage_seconds;  // from manifest.json, run order
 };
 

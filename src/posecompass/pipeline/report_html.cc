@@ -259,14 +259,26 @@ std::string ResultsSection(const ReportData& data, const Json& results) {
   html += "</table>\n<h3>Localization on the test split</h3>\n";
   if (data.eval.empty()) return html + "<p>No predictions were evaluated.</p>\n";
   html +=
-      "<table><tr><th>strategy</th><th>frames</th><th>median cm</th><th>median deg</th>"
-      "<th>mean cm</th><th>mean deg</th>";
+      "<table><tr><th>model</th><th>real</th><th>K</th><th>align</th><th>frames</th>"
+      "<th>median cm</th><th>median deg</th><th>mean cm</th><th>mean deg</th>";
   for (const RecallThreshold& threshold : RecallThresholds()) {
     html += fmt::format("<th>recall {}</th>", threshold.key);
   }
-  html += "<th>render s</th></tr>\n";
+  html += "<th>render s</th><th>fine-tune s</th></tr>\n";
   for (const auto& [label, summary] : data.eval.items()) {
-    html += fmt::format("<tr><td>{}</td><td>{}</td>", EscapeHtml(label), cell(summary["count"]));
+    const auto tuned = data.finetune.find(label);
+    const Json info = tuned != data.finetune.end() ? tuned->second : Json::object();
+    const auto text = [&](const char* key) {
+      const Json value = info.value(key, Json());
+      if (value.is_string()) return EscapeHtml(value.get<std::string>());
+      return cell(value);
+    };
+    html += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>",
+                        EscapeHtml(label),
+                        text("real_frames"),
+                        text("synthetic_frames"),
+                        text("align"),
+                        cell(summary["count"]));
     for (const char* key : {"median_translation_cm",
                             "median_rotation_deg",
                             "mean_translation_cm",
@@ -278,9 +290,11 @@ std::string ResultsSection(const ReportData& data, const Json& results) {
           summary.contains("recall") ? summary["recall"].value(threshold.key, Json()) : Json();
       html += fmt::format("<td>{}</td>", cell(recall));
     }
-    const Json strategy = results["strategies"].value(label, Json());
-    html += fmt::format("<td>{}</td></tr>\n",
-                        strategy.is_object() ? cell(strategy["render_seconds"]) : "-");
+    const std::string strategy_name = info.value("strategy", label);
+    const Json strategy = results["strategies"].value(strategy_name, Json());
+    html += fmt::format("<td>{}</td><td>{}</td></tr>\n",
+                        strategy.is_object() ? cell(strategy["render_seconds"]) : "-",
+                        text("seconds"));
   }
   return html + "</table>\n";
 }

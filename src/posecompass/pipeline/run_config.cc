@@ -1,6 +1,8 @@
 #include "posecompass/pipeline/run_config.h"
 
+#include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <set>
 
 #include "posecompass/util/error.h"
@@ -18,6 +20,7 @@ struct StrategyName_ {
   const char* name;
 };
 constexpr StrategyName_ kStrategyNames[] = {
+    {Strategy::kNone, "none"},
     {Strategy::kRandom, "random"},
     {Strategy::kPoseCompass, "posecompass"},
     {Strategy::kDiff, "diff"},
@@ -116,6 +119,16 @@ class FieldReader {
       out->push_back(item.get<std::string>());
     }
   }
+  void Numbers(const char* key, std::vector<double>* out) const {
+    const Json* value = Lookup(config_, key);
+    if (value == nullptr || value->is_null()) return;
+    PC_CHECK_INPUT(value->is_array(), "{}: field '{}' must be a list of numbers", where_, key);
+    out->clear();
+    for (const Json& item : *value) {
+      PC_CHECK_INPUT(item.is_number(), "{}: field '{}' must be a list of numbers", where_, key);
+      out->push_back(item.get<double>());
+    }
+  }
   void PathMap(const char* key, std::map<std::string, fs::path>* out) const {
     const Json* value = Lookup(config_, key);
     if (value == nullptr || value->is_null()) return;
@@ -178,8 +191,8 @@ Strategy ParseStrategy(std::string_view name, std::string_view where) {
     if (name == entry.name) return entry.strategy;
   }
   ThrowInputError(
-      "{}: unknown strategy '{}' (random, posecompass, diff, nov, gs, diff+nov, "
-      "diff+gs, nov+gs)",
+      "{}: unknown strategy '{}' (none, random, posecompass, diff, nov, gs, diff+nov, "
+      "diff+gs, nov+gs, or table3 for all)",
       where,
       name);
 }
@@ -193,6 +206,7 @@ std::string_view StrategyName(Strategy strategy) {
 
 StrategyCriteria CriteriaOf(Strategy strategy) {
   switch (strategy) {
+    case Strategy::kNone:
     case Strategy::kRandom:
       return {false, false, false};
     case Strategy::kPoseCompass:
@@ -211,6 +225,18 @@ StrategyCriteria CriteriaOf(Strategy strategy) {
       return {false, true, true};
   }
   return {};
+}
+
+std::vector<Strategy> AllStrategies() {
+  return {Strategy::kNone,
+          Strategy::kRandom,
+          Strategy::kDiff,
+          Strategy::kNov,
+          Strategy::kGs,
+          Strategy::kDiffNov,
+          Strategy::kDiffGs,
+          Strategy::kNovGs,
+          Strategy::kPoseCompass};
 }
 
 const std::vector<ConfigField>& RunConfigFields() {
@@ -265,7 +291,8 @@ const std::vector<ConfigField>& RunConfigFields() {
       {"select.strategies",
        "--strategies",
        Type::kStringList,
-       "comma-separated: random, posecompass, diff, nov, gs, diff+nov, diff+gs, nov+gs"},
+       "comma-separated: none, random, posecompass, diff, nov, gs, diff+nov, diff+gs, nov+gs; "
+       "table3: all of them"},
       {"select.alpha", "--alpha", Type::kDouble, "exponent of q_diff in V"},
       {"select.beta", "--beta", Type::kDouble, "exponent of (1 + q_nov) in V"},
       {"select.gamma", "--gamma", Type::kDouble, "exponent of q_gs in V"},
@@ -284,6 +311,60 @@ const std::vector<ConfigField>& RunConfigFields() {
        "--eval-allow-missing",
        Type::kBool,
        "evaluate only the test frames that have a prediction"},
+      {"model.enabled",
+       "--model",
+       Type::kBool,
+       "run the regressor stages: baseline, zero-shot, align, fine-tune, predict"},
+      {"model.baseline",
+       "--baseline",
+       Type::kPath,
+       "a trained model file (empty: train one on the real training frames)"},
+      {"model.input_width", "--input-width", Type::kInt, "network input width, pixels"},
+      {"model.input_height", "--input-height", Type::kInt, "network input height, pixels"},
+      {"model.head_hidden", "--head-hidden", Type::kInt, "width of the head's hidden layer"},
+      {"model.backbone", "--backbone", Type::kPath, "TorchScript backbone (empty: built-in CNN)"},
+      {"model.epochs", "--epochs", Type::kInt, "baseline training epochs"},
+      {"model.batch_size", "--batch-size", Type::kInt, "baseline training batch size"},
+      {"model.learning_rate", "--learning-rate", Type::kDouble, "baseline Adam learning rate"},
+      {"model.augment", "--augment", Type::kBool, "colour jitter while training the baseline"},
+      {"model.zero_shot",
+       "--zero-shot",
+       Type::kBool,
+       "without --predictions: f_diff from out-of-fold predictions"},
+      {"model.folds", "--folds", Type::kInt, "out-of-fold models for zero-shot difficulty"},
+      {"model.fold_block", "--fold-block", Type::kInt, "consecutive frames held out together"},
+      {"model.fold_epochs",
+       "--fold-epochs",
+       Type::kInt,
+       "training epochs of each fold model (0: --epochs)"},
+      {"model.threads", "--model-threads", Type::kInt, "libtorch threads (0: all cores)"},
+      {"align.method",
+       "--align",
+       Type::kString,
+       "syn2real alignment of the renders: none, reinhard, histogram, learned, model"},
+      {"align.model", "--align-model", Type::kPath, "TorchScript module of --align model"},
+      {"align.max_pairs",
+       "--align-pairs",
+       Type::kInt,
+       "--align learned: training frames rendered to train it"},
+      {"finetune.epochs", "--finetune-epochs", Type::kInt, "head fine-tuning epochs"},
+      {"finetune.batch_size", "--finetune-batch-size", Type::kInt, "head fine-tuning batch size"},
+      {"finetune.learning_rate",
+       "--finetune-learning-rate",
+       Type::kDouble,
+       "head fine-tuning Adam learning rate"},
+      {"finetune.budgets",
+       "--budgets",
+       Type::kDoubleList,
+       "comma-separated synthetic budgets K as fractions of --k (or of N)"},
+      {"finetune.real_fractions",
+       "--real-fractions",
+       Type::kDoubleList,
+       "comma-separated fractions of the real frames in the fine-tuning set"},
+      {"finetune.raw",
+       "--raw",
+       Type::kBool,
+       "also fine-tune each synthetic strategy on its unaligned renders"},
       {"report", "--report", Type::kBool, "write report.html and results.json"},
   };
   return fields;
@@ -328,6 +409,20 @@ void SetConfigField(const ConfigField& field, const std::string& text, Json* con
     case Type::kStringList:
       SetDotted(field.key, SplitList(text), config);
       return;
+    case Type::kDoubleList: {
+      Json list = Json::array();
+      for (const std::string& item : SplitList(text)) {
+        double value = 0.0;
+        const auto [end, error] = std::from_chars(item.data(), item.data() + item.size(), value);
+        PC_CHECK_INPUT(error == std::errc() && end == item.data() + item.size(),
+                       "{}: '{}' is not a number",
+                       field.flag,
+                       item);
+        list.push_back(value);
+      }
+      SetDotted(field.key, list, config);
+      return;
+    }
     case Type::kPathMap: {
       Json map = Json::object();
       for (const std::string& item : SplitList(text)) {
@@ -392,8 +487,17 @@ RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
   read.Strings("select.strategies", &strategies);
   if (Lookup(config_json, "select.strategies") != nullptr) {
     config.select.strategies.clear();
+    std::vector<Strategy> parsed;
     for (const std::string& name : strategies) {
-      const Strategy strategy = ParseStrategy(name, where + ": select.strategies");
+      if (name == "table3") {
+        const std::vector<Strategy> all = AllStrategies();
+        parsed.insert(parsed.end(), all.begin(), all.end());
+        continue;
+      }
+      parsed.push_back(ParseStrategy(name, where + ": select.strategies"));
+    }
+    for (const Strategy strategy : parsed) {
+      const std::string_view name = StrategyName(strategy);
       PC_CHECK_INPUT(
           std::find(config.select.strategies.begin(), config.select.strategies.end(), strategy) ==
               config.select.strategies.end(),
@@ -412,6 +516,30 @@ RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
   read.Number("render.threads", &config.render.threads);
   read.PathMap("eval.predictions", &config.eval.predictions);
   read.Bool("eval.allow_missing_predictions", &config.eval.allow_missing_predictions);
+  read.Bool("model.enabled", &config.model.enabled);
+  read.Path("model.baseline", &config.model.baseline);
+  read.Number("model.input_width", &config.model.input_width);
+  read.Number("model.input_height", &config.model.input_height);
+  read.Number("model.head_hidden", &config.model.head_hidden);
+  read.Path("model.backbone", &config.model.backbone);
+  read.Number("model.epochs", &config.model.epochs);
+  read.Number("model.batch_size", &config.model.batch_size);
+  read.Number("model.learning_rate", &config.model.learning_rate);
+  read.Bool("model.augment", &config.model.augment);
+  read.Bool("model.zero_shot", &config.model.zero_shot);
+  read.Number("model.folds", &config.model.folds);
+  read.Number("model.fold_block", &config.model.fold_block);
+  read.Number("model.fold_epochs", &config.model.fold_epochs);
+  read.Number("model.threads", &config.model.threads);
+  read.String("align.method", &config.align.method);
+  read.Path("align.model", &config.align.model);
+  read.Number("align.max_pairs", &config.align.max_pairs);
+  read.Number("finetune.epochs", &config.finetune.epochs);
+  read.Number("finetune.batch_size", &config.finetune.batch_size);
+  read.Number("finetune.learning_rate", &config.finetune.learning_rate);
+  read.Numbers("finetune.budgets", &config.finetune.budgets);
+  read.Numbers("finetune.real_fractions", &config.finetune.real_fractions);
+  read.Bool("finetune.raw", &config.finetune.raw);
   read.Bool("report", &config.report);
   config.Check();
   return config;
@@ -451,15 +579,68 @@ void RunConfig::Check() const {
   PC_CHECK_INPUT(render.views >= 0, "render.views must be >= 0, not {}", render.views);
   // The full value uses whichever criteria have input (a missing one is a factor 1);
   // an ablation that names a criterion needs its input.
+  const bool has_difficulty = !predictions.empty() || (model.enabled && model.zero_shot);
   for (const Strategy strategy : select.strategies) {
+    PC_CHECK_INPUT(strategy != Strategy::kNone || model.enabled,
+                   "select.strategies: 'none' (real frames only) needs the regressor stages: "
+                   "set model.enabled (--model true)");
     if (strategy == Strategy::kPoseCompass) continue;
-    PC_CHECK_INPUT(!CriteriaOf(strategy).diff || !predictions.empty(),
-                   "select.strategies: '{}' needs f_diff: give 'predictions'",
+    PC_CHECK_INPUT(!CriteriaOf(strategy).diff || has_difficulty,
+                   "select.strategies: '{}' needs f_diff: give 'predictions' (or enable "
+                   "model.zero_shot)",
                    StrategyName(strategy));
     PC_CHECK_INPUT(!CriteriaOf(strategy).gs || !splat.empty(),
                    "select.strategies: '{}' needs f_gs: give 'splat' (and 'camera')",
                    StrategyName(strategy));
   }
+  if (!model.enabled) return;
+  PC_CHECK_INPUT(model.input_width >= 16 && model.input_height >= 16 && model.head_hidden >= 1,
+                 "model.input_width and input_height must be at least 16 pixels");
+  PC_CHECK_INPUT(model.epochs >= 1 && model.batch_size >= 1 && model.learning_rate > 0.0,
+                 "model.epochs, batch_size and learning_rate must be positive");
+  PC_CHECK_INPUT(model.folds >= 2 && model.fold_block >= 1 && model.fold_epochs >= 0,
+                 "model.folds must be at least 2, fold_block at least 1, fold_epochs >= 0");
+  PC_CHECK_INPUT(model.threads >= 0, "model.threads must be >= 0");
+  static constexpr std::string_view kAlignMethods[] = {
+      "none", "reinhard", "histogram", "learned", "model"};
+  PC_CHECK_INPUT(std::find(std::begin(kAlignMethods), std::end(kAlignMethods), align.method) !=
+                     std::end(kAlignMethods),
+                 "align.method: '{}' is not none, reinhard, histogram, learned or model",
+                 align.method);
+  PC_CHECK_INPUT(align.method != "model" || !align.model.empty(),
+                 "align.method model needs align.model (--align-model), a TorchScript file");
+  PC_CHECK_INPUT(align.max_pairs >= 1, "align.max_pairs must be at least 1");
+  PC_CHECK_INPUT(!Synthesizes() || (!splat.empty() && render.enabled),
+                 "the regressor stages fine-tune on renders: give 'splat' (or use only the "
+                 "strategy none)");
+  PC_CHECK_INPUT(finetune.epochs >= 1 && finetune.batch_size >= 1 && finetune.learning_rate > 0.0,
+                 "finetune.epochs, batch_size and learning_rate must be positive");
+  PC_CHECK_INPUT(!finetune.budgets.empty() && !finetune.real_fractions.empty(),
+                 "finetune.budgets and finetune.real_fractions must not be empty");
+  for (const double budget : finetune.budgets) {
+    PC_CHECK_INPUT(std::isfinite(budget) && budget > 0.0 && budget <= 100.0,
+                   "finetune.budgets: {} is not in (0, 100]",
+                   budget);
+  }
+  for (const double fraction : finetune.real_fractions) {
+    PC_CHECK_INPUT(std::isfinite(fraction) && fraction > 0.0 && fraction <= 1.0,
+                   "finetune.real_fractions: {} is not in (0, 1]",
+                   fraction);
+  }
+}
+
+bool RunConfig::Synthesizes() const {
+  return std::any_of(select.strategies.begin(), select.strategies.end(), [](Strategy strategy) {
+    return strategy != Strategy::kNone;
+  });
+}
+
+size_t RunConfig::SelectionSize(size_t training_frames) const {
+  const double base = select.k > 0 ? static_cast<double>(select.k)
+                                   : static_cast<double>(training_frames);
+  double largest = 1.0;
+  if (model.enabled) largest = *std::max_element(finetune.budgets.begin(), finetune.budgets.end());
+  return static_cast<size_t>(std::llround(largest * base));
 }
 
 }  // namespace posecompass

@@ -15,11 +15,14 @@
 
 namespace posecompass {
 
-// Selection strategies: random, the full value V, and its ablations.
-enum class Strategy { kRandom, kPoseCompass, kDiff, kNov, kGs, kDiffNov, kDiffGs, kNovGs };
+// Selection strategies: none (real frames only: nothing is selected or
+// rendered, the regressor is fine-tuned on the real frames), random, the full
+// value V, and its ablations.
+enum class Strategy { kNone, kRandom, kPoseCompass, kDiff, kNov, kGs, kDiffNov, kDiffGs, kNovGs };
 
-// "random", "posecompass" (also "diff+nov+gs"), "diff", "nov", "gs",
-// "diff+nov", "diff+gs", "nov+gs"; the one place these names live.
+// "none", "random", "posecompass" (also "diff+nov+gs"), "diff", "nov", "gs",
+// "diff+nov", "diff+gs", "nov+gs"; the one place these names live. The list
+// name "table3" stands for every strategy (the method's Table 3 rows).
 Strategy ParseStrategy(std::string_view name, std::string_view where);
 std::string_view StrategyName(Strategy strategy);
 // The criteria a strategy multiplies into V (all false for random).
@@ -29,6 +32,8 @@ struct StrategyCriteria {
   bool gs = false;
 };
 StrategyCriteria CriteriaOf(Strategy strategy);
+// Every strategy, in the order of the method's Table 3 (none first).
+std::vector<Strategy> AllStrategies();
 
 struct RunConfig {
   std::filesystem::path work = "work";  // the work folder
@@ -83,7 +88,55 @@ struct RunConfig {
     bool allow_missing_predictions = false;
   } eval;
 
+  // The pose regressor stages (DESIGN §7-§8): a baseline model, zero-shot
+  // difficulty, syn2real alignment of the renders, a head fine-tune per
+  // strategy from the same baseline, predictions on the test split.
+  struct Model {
+    bool enabled = false;
+    std::filesystem::path baseline;  // a trained model file; empty: train one on the real frames
+    int input_width = 128;           // network input, pixels (the camera's aspect ratio)
+    int input_height = 96;
+    int head_hidden = 256;
+    std::filesystem::path backbone;  // TorchScript backbone; empty: the built-in CNN
+    int epochs = 40;                 // baseline training
+    int batch_size = 32;
+    double learning_rate = 1e-3;
+    bool augment = true;  // colour jitter while training the baseline
+    // Without `predictions`: f_diff from out-of-fold predictions of models
+    // trained like the baseline (folds of blocks of consecutive frames).
+    bool zero_shot = true;
+    int folds = 5;
+    int fold_block = 50;
+    int fold_epochs = 0;  // 0: the baseline's epochs
+    int threads = 0;      // libtorch threads (0: all cores)
+  } model;
+
+  struct Align {
+    std::string method = "reinhard";  // none, reinhard, histogram, learned, model
+    std::filesystem::path model;      // TorchScript file of method `model`
+    int max_pairs = 200;              // method `learned`: training frames rendered
+  } align;
+
+  struct Finetune {
+    int epochs = 5;  // head only, backbone frozen
+    int batch_size = 32;
+    double learning_rate = 1e-4;
+    // Synthetic budgets: K = round(budget * select.k, or * N when select.k is 0).
+    std::vector<double> budgets = {1.0};
+    // Fractions of the real training frames in the fine-tuning set (a seeded
+    // subset, the same for every strategy); the baseline and the pool use all.
+    std::vector<double> real_fractions = {1.0};
+    // Also fine-tune every synthetic strategy on its unaligned renders
+    // (labelled "<strategy>-raw"): the rows of Table 3 without alignment.
+    bool raw = false;
+  } finetune;
+
   bool report = true;  // write report.html and results.json
+
+  // The number of poses select keeps per strategy: the largest budget of K.
+  size_t SelectionSize(size_t training_frames) const;
+  // Whether the strategies include any that selects poses (all but none).
+  bool Synthesizes() const;
 
   // The candidate options of the preset with the fields that are set.
   CandidateOptions CandidateSettings() const;
@@ -91,7 +144,16 @@ struct RunConfig {
   void Check() const;
 };
 
-enum class ConfigFieldType { kString, kPath, kInt, kDouble, kBool, kStringList, kPathMap };
+enum class ConfigFieldType {
+  kString,
+  kPath,
+  kInt,
+  kDouble,
+  kBool,
+  kStringList,
+  kDoubleList,
+  kPathMap
+};
 
 // One field: its dotted JSON key, its flag and help text.
 struct ConfigField {

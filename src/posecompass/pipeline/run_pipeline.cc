@@ -31,7 +31,25 @@ bool Evaluates(const RunConfig& config, const RunHooks& hooks) {
   return !config.eval.predictions.empty() || !hooks.extra_predictions.empty();
 }
 
-bool Renders(const RunConfig& config) { return !config.splat.empty() && config.render.enabled; }
+bool Renders(const RunConfig& config) {
+  return !config.splat.empty() && config.render.enabled && config.Synthesizes();
+}
+
+// The strategies that select (and render) poses: all but none.
+std::vector<Strategy> SelectingStrategies(const RunConfig& config) {
+  std::vector<Strategy> strategies;
+  for (const Strategy strategy : config.select.strategies) {
+    if (strategy != Strategy::kNone) strategies.push_back(strategy);
+  }
+  return strategies;
+}
+
+// The zero-shot predictions of the training frames score reads, if any.
+fs::path TrainPredictions(const RunConfig& config, const RunHooks& hooks) {
+  if (!config.predictions.empty()) return config.predictions;
+  if (!hooks.train_predictions.empty()) return config.work / hooks.train_predictions;
+  return {};
+}
 
 Json OptionalJson(const std::optional<double>& value) { return value ? Json(*value) : Json(); }
 
@@ -158,14 +176,14 @@ void AddSplatInputs(const RunConfig& config, Stage* stage) {
   stage->inputs.push_back(config.work / wf::kCamera);
 }
 
-Stage ScoreStage(const RunConfig& config) {
+Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   Stage stage;
   stage.name = "score";
   stage.settings = {{"knn", config.score.knn},
                     {"lambda", config.score.lambda},
                     {"diff_bandwidth", OptionalJson(config.score.diff_bandwidth)},
                     {"allow_missing_predictions", config.allow_missing_predictions},
-                    {"difficulty", !config.predictions.empty()},
+                    {"difficulty", !train_predictions.empty()},
                     {"observability", !config.splat.empty()},
                     {"drop_invalid", config.drop_invalid}};
   if (!config.splat.empty()) {
@@ -174,10 +192,10 @@ Stage ScoreStage(const RunConfig& config) {
     stage.settings["gs_offset_deg"] = config.score.gs_offset_deg;
   }
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kCandidates};
-  if (!config.predictions.empty()) stage.inputs.push_back(config.predictions);
+  if (!train_predictions.empty()) stage.inputs.push_back(train_predictions);
   AddSplatInputs(config, &stage);
   stage.outputs = {wf::kScores};
-  stage.run = [config](const StageContext& context) {
+  stage.run = [config, train_predictions](const StageContext& context) {
     const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
     const PoseTable candidates = ReadPoseTable(context.Work(wf::kCandidates));
     PoseScoreOptions options;
@@ -187,9 +205,9 @@ Stage ScoreStage(const RunConfig& config) {
     options.allow_missing_predictions = config.allow_missing_predictions;
     options.Check();
     const auto predictions =
-        config.predictions.empty()
+        train_predictions.empty()
             ? std::vector<std::optional<Pose>>{}
-            : MatchPredictions(train, config.predictions, config.allow_missing_predictions);
+            : MatchPredictions(train, train_predictions, config.allow_missing_predictions);
     const PoseScores scores =
         ComputePoseScores(train.poses, predictions, candidates.poses, options);
     ScoreTable table;
@@ -223,7 +241,7 @@ Stage ScoreStage(const RunConfig& config) {
 }
 
 size_t SelectionSize(const RunConfig& config, size_t training, size_t pool) {
-  const size_t k = config.select.k > 0 ? static_cast<size_t>(config.select.k) : training;
+  const size_t k = config.SelectionSize(training);
   if (k > pool) spdlog::warn("select: k = {} is more than the {} candidates; taking all", k, pool);
   return std::min(k, pool);
 }
@@ -232,9 +250,13 @@ Stage SelectStage(const RunConfig& config) {
   Stage stage;
   stage.name = "select";
   Json strategies = Json::array();
-  for (const Strategy strategy : config.select.strategies)
+  for (const Strategy strategy : SelectingStrategies(config))
     strategies.push_back(StrategyName(strategy));
   stage.settings = {{"k", config.select.k},
+                    {"largest_budget",
+                     config.model.enabled ? Json(*std::max_element(config.finetune.budgets.begin(),
+                                                                   config.finetune.budgets.end()))
+                                          : Json(1.0)},
                     {"strategies", strategies},
                     {"alpha", config.select.alpha},
                     {"beta", config.select.beta},
@@ -246,7 +268,8 @@ Stage SelectStage(const RunConfig& config) {
     const size_t training = ReadPoseTable(context.Work(wf::kTrain)).size();
     ScoreTable table = ReadScoreTable(context.Work(wf::kScores));
     const size_t k = SelectionSize(config, training, table.size());
-    for (const Strategy strategy : config.select.strategies) {
+    CreateDirectories(context.Output(wf::kSelected));  // empty when only `none` runs
+    for (const Strategy strategy : SelectingStrategies(config)) {
       std::vector<size_t> rows;
       ValueOptions value;
       value.alpha = config.select.alpha;
@@ -364,7 +387,7 @@ Stage RenderStage(const RunConfig& config) {
     options.threads = config.render.threads;
     Renderer renderer(options);
     CreateDirectories(context.Output(wf::kRenders));
-    for (const Strategy strategy : config.select.strategies) {
+    for (const Strategy strategy : SelectingStrategies(config)) {
       const std::string name(StrategyName(strategy));
       const ScoreTable selected =
           ReadScoreTable(context.Work(fmt::format("{}/{}.csv", wf::kSelected, name)));
@@ -450,8 +473,9 @@ std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks
   const bool evaluates = Evaluates(config, hooks);
   std::vector<Stage> stages;
   stages.push_back(DatasetStage(config, evaluates));
+  for (const Stage& early : hooks.early_stages) stages.push_back(early);
   stages.push_back(CandidatesStage(config));
-  stages.push_back(ScoreStage(config));
+  stages.push_back(ScoreStage(config, TrainPredictions(config, hooks)));
   stages.push_back(SelectStage(config));
   if (Renders(config)) stages.push_back(RenderStage(config));
   for (const Stage& extra : hooks.extra_stages) stages.push_back(extra);

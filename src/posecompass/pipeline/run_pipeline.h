@@ -1,6 +1,7 @@
 // The stages of `posecompass run` (DESIGN §8) on the stage runner:
 //
 //   dataset    -> train.csv, test.csv (when eval runs), camera.json (with a splat)
+//   [early stages from RunHooks, e.g. the baseline model and zero-shot predictions]
 //   candidates -> candidates.csv
 //   score      -> scores.csv (f_diff with predictions, f_nov, f_gs with a splat)
 //   select     -> selected/<strategy>.csv for every strategy
@@ -20,8 +21,15 @@
 
 namespace posecompass {
 
-// Where later stages plug in (the pose regressor's fine-tune and predict).
+// Where later stages plug in (the pose regressor's baseline, zero-shot
+// difficulty, fine-tune and predict).
 struct RunHooks {
+  // Inserted after dataset and before candidates, in this order.
+  std::vector<Stage> early_stages;
+  // A pose CSV (relative to the work folder) of zero-shot predictions for the
+  // training frames written by an early stage; score uses it for f_diff when
+  // config.predictions is empty.
+  std::string train_predictions;
   // Inserted after render (or select) and before eval, in this order.
   std::vector<Stage> extra_stages;
   // label -> pose CSV of test-split predictions, relative to the work folder,

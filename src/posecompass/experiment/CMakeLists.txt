@@ -1,0 +1,9 @@
+# The regressor's stages of `posecompass run` (baseline, zero-shot difficulty,
+# align, fine-tune, predict), on top of the pipeline; no libtorch header here.
+pc_add_module(experiment
+  SOURCES regressor_stages.cc
+  DEPS posecompass_pipeline posecompass_align posecompass_regressor posecompass_ranking
+       posecompass_io posecompass_util nlohmann_json::nlohmann_json spdlog::spdlog)
+pc_add_test(experiment_test
+  SOURCES regressor_stages_test.cc
+  DEPS posecompass_experiment)

@@ -1,0 +1,412 @@
+#include "posecompass/experiment/regressor_stages.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <unordered_map>
+
+#include "posecompass/align/align_renders.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/ranking/ranking.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/regressor/dataset_images.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+constexpr const char* kBaselineModel = "models/baseline.pt";
+constexpr const char* kZeroShot = "zero_shot.csv";
+constexpr const char* kAligned = "aligned";  // <strategy>/ inside
+
+std::string PredictionsFile(const std::string& label) {
+  return fmt::format("predictions/{}.csv", label);
+}
+
+ModelOptions ModelSettings(const RunConfig& config) {
+  ModelOptions options;
+  options.input_width = config.model.input_width;
+  options.input_height = config.model.input_height;
+  options.head_hidden = config.model.head_hidden;
+  options.backbone_script = config.model.backbone;
+  return options;
+}
+
+TrainOptions BaselineTraining(const RunConfig& config) {
+  TrainOptions options;
+  options.epochs = config.model.epochs;
+  options.batch_size = config.model.batch_size;
+  options.learning_rate = config.model.learning_rate;
+  options.augment = config.model.augment;
+  options.seed = config.seed;
+  options.threads = config.model.threads;
+  return options;
+}
+
+TrainOptions FinetuneTraining(const RunConfig& config) {
+  TrainOptions options = FinetuneDefaults();
+  options.epochs = config.finetune.epochs;
+  options.batch_size = config.finetune.batch_size;
+  options.learning_rate = config.finetune.learning_rate;
+  options.seed = config.seed;
+  options.threads = config.model.threads;
+  return options;
+}
+
+Json ModelJson(const ModelOptions& model) {
+  return {{"input_width", model.input_width},
+          {"input_height", model.input_height},
+          {"head_hidden", model.head_hidden},
+          {"backbone", model.backbone_script.string()}};
+}
+
+Json TrainingJson(const TrainOptions& options) {
+  return {{"epochs", options.epochs},
+          {"batch_size", options.batch_size},
+          {"learning_rate", options.learning_rate},
+          {"weight_decay", options.weight_decay},
+          {"augment", options.augment},
+          {"seed", options.seed},
+          {"threads", ResolveThreads(options.threads)}};
+}
+
+DatasetOptions TrainSplit(const RunConfig& config) {
+  DatasetOptions options;
+  options.format = ParseDatasetFormat(config.train_format);
+  options.split = Split::kTrain;
+  return options;
+}
+
+fs::path TestPath(const RunConfig& config) { return config.test.empty() ? config.train : config.test; }
+
+DatasetOptions TestSplit(const RunConfig& config) {
+  DatasetOptions options;
+  options.format = ParseDatasetFormat(config.test.empty() ? config.train_format : config.test_format);
+  options.split = Split::kTest;
+  return options;
+}
+
+fs::path BaselinePath(const RunConfig& config) {
+  return config.model.baseline.empty() ? config.work / kBaselineModel : config.model.baseline;
+}
+
+// The datasets a stage reads images from (hashed by content).
+void AddDatasetInputs(const RunConfig& config, Stage* stage) {
+  stage->inputs.push_back(config.train);
+  if (!config.test.empty()) stage->inputs.push_back(config.test);
+  if (!config.model.backbone.empty()) stage->inputs.push_back(config.model.backbone);
+}
+
+void WritePredictions(const fs::path& path, const DatasetImages& data, const std::vector<Pose>& poses) {
+  PoseTable table;
+  for (size_t i = 0; i < data.size(); ++i) table.Add(data.names[i], poses[i]);
+  WritePoseTable(path, table);
+}
+
+Json SummaryJson(const TrainSummary& summary) {
+  const Json last = summary.epochs.empty()
+                        ? Json()
+                        : Json{{"loss", summary.epochs.back().loss},
+                               {"translation_loss", summary.epochs.back().translation_loss},
+                               {"rotation_loss", summary.epochs.back().rotation_loss}};
+  return {{"epochs", summary.epochs.size()},
+          {"images", summary.images},
+          {"seconds", summary.seconds},
+          {"feature_seconds", summary.feature_seconds},
+          {"final", last}};
+}
+
+// Test-split predictions of a model into `path`.
+void PredictTest(const RunConfig& config, const PoseRegressor& regressor, const fs::path& path) {
+  const DatasetImages test = LoadDatasetImages(
+      TestPath(config), TestSplit(config), regressor.info().input_width, regressor.info().input_height);
+  WritePredictions(path, test, regressor.Predict(test.images, config.model.threads));
+}
+
+Stage BaselineStage(const RunConfig& config) {
+  const ModelOptions model = ModelSettings(config);
+  const TrainOptions training = BaselineTraining(config);
+  const bool given = !config.model.baseline.empty();
+  Stage stage;
+  stage.name = "baseline";
+  stage.settings = {{"given", config.model.baseline.string()},
+                    {"model", ModelJson(model)},
+                    {"training", TrainingJson(training)}};
+  AddDatasetInputs(config, &stage);
+  if (given) stage.inputs.push_back(config.model.baseline);
+  stage.outputs = {PredictionsFile(kBaselineLabel), "finetune/baseline.json"};
+  if (!given) stage.outputs.push_back(kBaselineModel);
+  stage.run = [config, model, training, given](const StageContext& context) {
+    Json info = {{"label", kBaselineLabel}, {"strategy", "baseline"}, {"given", given}};
+    std::optional<PoseRegressor> regressor;
+    if (given) {
+      regressor.emplace(PoseRegressor::Load(config.model.baseline));
+      spdlog::info("baseline: {} (given)", config.model.baseline.string());
+    } else {
+      model.Check();
+      training.Check();
+      const DatasetImages data =
+          LoadDatasetImages(config.train, TrainSplit(config), model.input_width, model.input_height);
+      regressor.emplace(PoseRegressor::Create(model, data.poses, training.seed));
+      spdlog::info("baseline: training on {} real frames for {} epochs", data.size(), training.epochs);
+      const TrainSummary summary = regressor->Train(data.images, data.poses, training);
+      regressor->Save(context.Output(kBaselineModel));
+      info["real_frames"] = data.size();
+      info["training"] = SummaryJson(summary);
+      info["seconds"] = summary.seconds;
+    }
+    PredictTest(config, *regressor, context.Output(PredictionsFile(kBaselineLabel)));
+    WriteFileAtomic(context.Output("finetune/baseline.json"), info.dump(2) + "\n");
+  };
+  return stage;
+}
+
+Stage ZeroShotStage(const RunConfig& config) {
+  const ModelOptions model = ModelSettings(config);
+  TrainOptions training = BaselineTraining(config);
+  if (config.model.fold_epochs > 0) training.epochs = config.model.fold_epochs;
+  OutOfFoldOptions folds;
+  folds.folds = config.model.folds;
+  folds.block_size = config.model.fold_block;
+  Stage stage;
+  stage.name = "zero_shot";
+  stage.settings = {{"model", ModelJson(model)},
+                    {"training", TrainingJson(training)},
+                    {"folds", folds.folds},
+                    {"fold_block", folds.block_size}};
+  AddDatasetInputs(config, &stage);
+  stage.outputs = {kZeroShot};
+  stage.run = [config, model, training, folds](const StageContext& context) {
+    folds.Check();
+    const DatasetImages data =
+        LoadDatasetImages(config.train, TrainSplit(config), model.input_width, model.input_height);
+    spdlog::info("zero_shot: {} models, each trained on {} of {} folds", folds.folds, folds.folds - 1, folds.folds);
+    const std::vector<Pose> predicted = PredictOutOfFold(data.images, data.poses, model, training, folds);
+    WritePredictions(context.Output(kZeroShot), data, predicted);
+  };
+  return stage;
+}
+
+AlignMethod AlignSetting(const RunConfig& config) { return ParseAlignMethod(config.align.method); }
+
+Stage AlignStage(const RunConfig& config, const std::vector<Strategy>& strategies) {
+  Stage stage;
+  stage.name = "align";
+  Json names = Json::array();
+  for (const Strategy strategy : strategies) names.push_back(StrategyName(strategy));
+  stage.settings = {{"method", config.align.method},
+                    {"strategies", names},
+                    {"max_pairs", config.align.max_pairs},
+                    {"lambda", config.score.lambda},
+                    {"seed", config.seed}};
+  stage.inputs = {config.work / "renders", config.train};
+  if (!config.align.model.empty()) stage.inputs.push_back(config.align.model);
+  if (AlignSetting(config) == AlignMethod::kLearned) {
+    stage.inputs.push_back(config.splat);
+    if (!config.splat_from_world.empty()) stage.inputs.push_back(config.splat_from_world);
+  }
+  stage.outputs = {kAligned};
+  stage.run = [config, strategies](const StageContext& context) {
+    AlignOptions options;
+    options.method = AlignSetting(config);
+    options.model = config.align.model;
+    options.splat = config.splat;
+    options.splat_from_world = config.splat_from_world;
+    options.drop_invalid = config.drop_invalid;
+    options.camera = context.Work("camera.json");
+    options.lambda = config.score.lambda;
+    options.max_pairs = config.align.max_pairs;
+    options.learned.seed = config.seed;
+    options.Check();
+    const Dataset real = ReadDataset(config.train, TrainSplit(config));
+    CreateDirectories(context.Output(kAligned));
+    for (const Strategy strategy : strategies) {
+      const std::string name(StrategyName(strategy));
+      const AlignSummary summary = AlignRenderFolder(context.Work("renders/" + name),
+                                                     real,
+                                                     context.Output(fmt::format("{}/{}", kAligned, name)),
+                                                     options);
+      spdlog::info("align {}: {}", name, summary.Report());
+    }
+  };
+  return stage;
+}
+
+std::string FractionText(double value) { return fmt::format("{:g}", value); }
+
+// The first K synthetic frames of a strategy's selection, by rank, from `folder`.
+DatasetImages RankedSynthetic(const fs::path& selected_csv,
+                              const fs::path& folder,
+                              size_t k,
+                              int width,
+                              int height) {
+  const ScoreTable selected = ReadScoreTable(selected_csv);
+  k = std::min(k, selected.size());
+  const DatasetImages all = LoadDatasetImages(folder, DatasetOptions{}, width, height);
+  std::unordered_map<std::string, int> row_of;
+  for (size_t i = 0; i < all.size(); ++i) row_of.emplace(all.names[i], static_cast<int>(i));
+  DatasetImages ranked;
+  std::vector<int> rows;
+  for (size_t r = 0; r < k; ++r) {
+    const auto found = row_of.find(selected.names[r]);
+    PC_CHECK_INPUT(found != row_of.end(),
+                   "{}: no render of selected pose '{}'",
+                   folder.string(),
+                   selected.names[r]);
+    rows.push_back(found->second);
+    ranked.names.push_back(selected.names[r]);
+    ranked.poses.push_back(all.poses[static_cast<size_t>(found->second)]);
+  }
+  ranked.images = all.images.Subset(rows);
+  return ranked;
+}
+
+Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
+  const TrainOptions training = FinetuneTraining(config);
+  const std::string strategy(StrategyName(arm.strategy));
+  const bool synthetic = arm.strategy != Strategy::kNone;
+  const std::string folder = fmt::format("{}/{}", arm.aligned ? kAligned : "renders", strategy);
+  Stage stage;
+  stage.name = "finetune-" + arm.label;
+  stage.settings = {{"strategy", strategy},
+                    {"aligned", arm.aligned},
+                    {"align", arm.aligned ? config.align.method : "none"},
+                    {"budget", arm.budget},
+                    {"k", config.select.k},
+                    {"real_fraction", arm.real_fraction},
+                    {"training", TrainingJson(training)}};
+  stage.inputs = {BaselinePath(config)};
+  AddDatasetInputs(config, &stage);
+  if (synthetic) {
+    stage.inputs.push_back(config.work / fmt::format("selected/{}.csv", strategy));
+    stage.inputs.push_back(config.work / folder);
+  }
+  const std::string model_file = fmt::format("models/{}.pt", arm.label);
+  const std::string info_file = fmt::format("finetune/{}.json", arm.label);
+  stage.outputs = {model_file, PredictionsFile(arm.label), info_file};
+  stage.run = [config, arm, training, strategy, synthetic, folder, model_file, info_file](
+                  const StageContext& context) {
+    training.Check();
+    PoseRegressor regressor = PoseRegressor::Load(BaselinePath(config));
+    const int width = regressor.info().input_width;
+    const int height = regressor.info().input_height;
+    const DatasetImages real = LoadDatasetImages(config.train, TrainSplit(config), width, height);
+    const std::vector<int> subset = RealSubset(real.size(), arm.real_fraction, config.seed);
+    ImageCache images = real.images.Subset(subset);
+    std::vector<Pose> poses;
+    for (const int i : subset) poses.push_back(real.poses[static_cast<size_t>(i)]);
+    size_t synthetic_frames = 0;
+    size_t k = 0;
+    if (synthetic) {
+      const double base = config.select.k > 0 ? config.select.k : static_cast<double>(real.size());
+      k = static_cast<size_t>(std::llround(arm.budget * base));
+      const DatasetImages renders = RankedSynthetic(
+          context.Work(fmt::format("selected/{}.csv", strategy)), context.Work(folder), k, width, height);
+      images.Append(renders.images);
+      poses.insert(poses.end(), renders.poses.begin(), renders.poses.end());
+      synthetic_frames = renders.size();
+    }
+    spdlog::info("finetune {}: {} real + {} synthetic frames, {} epochs",
+                 arm.label,
+                 subset.size(),
+                 synthetic_frames,
+                 training.epochs);
+    const TrainSummary summary = regressor.FinetuneHead(images, poses, training);
+    regressor.Save(context.Output(model_file));
+    PredictTest(config, regressor, context.Output(PredictionsFile(arm.label)));
+    const Json info = {{"label", arm.label},
+                       {"strategy", strategy},
+                       {"align", arm.aligned && synthetic ? config.align.method : "none"},
+                       {"budget", synthetic ? Json(arm.budget) : Json()},
+                       {"k", synthetic_frames},
+                       {"k_asked", k},
+                       {"real_fraction", arm.real_fraction},
+                       {"real_frames", subset.size()},
+                       {"synthetic_frames", synthetic_frames},
+                       {"seconds", summary.seconds},
+                       {"training", SummaryJson(summary)}};
+    WriteFileAtomic(context.Output(info_file), info.dump(2) + "\n");
+  };
+  return stage;
+}
+
+}  // namespace
+
+std::vector<int> RealSubset(size_t count, double fraction, uint64_t seed) {
+  const size_t keep = std::clamp<size_t>(
+      static_cast<size_t>(std::llround(fraction * static_cast<double>(count))), 1, count);
+  std::vector<int> rows;
+  if (keep == count) {
+    for (size_t i = 0; i < count; ++i) rows.push_back(static_cast<int>(i));
+    return rows;
+  }
+  // A stream of its own, so the subset does not follow the random strategy's draw.
+  for (const size_t row : SelectRandom(count, keep, seed ^ 0x7265616c66726163ULL)) {
+    rows.push_back(static_cast<int>(row));
+  }
+  std::sort(rows.begin(), rows.end());
+  return rows;
+}
+
+std::vector<FinetuneArm> FinetuneArms(const RunConfig& config) {
+  const bool several_budgets = config.finetune.budgets.size() > 1;
+  const bool several_fractions = config.finetune.real_fractions.size() > 1;
+  const bool raw = config.finetune.raw && config.align.method != "none";
+  std::vector<FinetuneArm> arms;
+  for (const Strategy strategy : config.select.strategies) {
+    const bool synthetic = strategy != Strategy::kNone;
+    for (const double fraction : config.finetune.real_fractions) {
+      const std::string real = several_fractions ? "-real" + FractionText(fraction) : "";
+      if (!synthetic) {
+        arms.push_back({std::string(StrategyName(strategy)) + real, strategy, false, 0.0, fraction});
+        continue;
+      }
+      for (const double budget : config.finetune.budgets) {
+        const std::string k = several_budgets ? "-k" + FractionText(budget) : "";
+        for (const bool aligned : raw ? std::vector<bool>{true, false} : std::vector<bool>{true}) {
+          const std::string label =
+              std::string(StrategyName(strategy)) + (aligned ? "" : "-raw") + k + real;
+          arms.push_back({label, strategy, aligned, budget, fraction});
+        }
+      }
+    }
+  }
+  return arms;
+}
+
+RunHooks RegressorHooks(const RunConfig& config) {
+  RunHooks hooks;
+  if (!config.model.enabled) return hooks;
+  config.Check();
+  hooks.early_stages.push_back(BaselineStage(config));
+  if (config.predictions.empty() && config.model.zero_shot) {
+    hooks.early_stages.push_back(ZeroShotStage(config));
+    hooks.train_predictions = kZeroShot;
+  }
+  std::vector<Strategy> selecting;
+  for (const Strategy strategy : config.select.strategies) {
+    if (strategy != Strategy::kNone) selecting.push_back(strategy);
+  }
+  if (!selecting.empty()) hooks.extra_stages.push_back(AlignStage(config, selecting));
+  hooks.extra_predictions[kBaselineLabel] = PredictionsFile(kBaselineLabel);
+  for (const FinetuneArm& arm : FinetuneArms(config)) {
+    hooks.extra_stages.push_back(FinetuneStage(config, arm));
+    hooks.extra_predictions[arm.label] = PredictionsFile(arm.label);
+  }
+  return hooks;
+}
+
+PipelineSummary RunExperiment(const RunConfig& config, const PipelineOptions& options) {
+  return RunPipeline(config, options, RegressorHooks(config));
+}
+
+}  // namespace posecompass

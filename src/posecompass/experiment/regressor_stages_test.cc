@@ -1,0 +1,244 @@
+// The regressor stages of run: the arms a config asks for, the real-data
+// subset, and a whole run on a small generated 7-Scenes dataset with its own
+// splat (baseline -> zero-shot -> ... -> align -> fine-tune per arm -> eval),
+// rerun, partial rerun and a given baseline.
+#include "posecompass/experiment/regressor_stages.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
+#include "posecompass/pipeline/synthetic_dataset.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+Json ReadJson(const fs::path& path) { return Json::parse(ReadTextFile(path)); }
+
+std::vector<std::string> Labels(const std::vector<FinetuneArm>& arms) {
+  std::vector<std::string> labels;
+  for (const FinetuneArm& arm : arms) labels.push_back(arm.label);
+  return labels;
+}
+
+RunConfig ArmsConfig() {
+  RunConfig config;
+  config.train = "unused";
+  config.splat = "unused.ply";
+  config.model.enabled = true;
+  config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
+  return config;
+}
+
+TEST(FinetuneArms, OneArmPerStrategyByDefault) {
+  const auto arms = FinetuneArms(ArmsConfig());
+  EXPECT_EQ(Labels(arms), (std::vector<std::string>{"none", "random", "posecompass"}));
+  EXPECT_EQ(arms[0].strategy, Strategy::kNone);
+  EXPECT_TRUE(arms[2].aligned);
+}
+
+TEST(FinetuneArms, BudgetsFractionsAndRawRendersNameTheirArms) {
+  RunConfig config = ArmsConfig();
+  config.finetune.budgets = {0.5, 2};
+  config.finetune.real_fractions = {0.2, 1};
+  config.finetune.raw = true;
+  const auto labels = Labels(FinetuneArms(config));
+  // none: one arm per fraction; each synthetic strategy: fractions x budgets x {aligned, raw}.
+  EXPECT_EQ(labels.size(), 2u + 2u * (2u * 2u * 2u));
+  EXPECT_EQ(labels[0], "none-real0.2");
+  EXPECT_EQ(labels[1], "none-real1");
+  EXPECT_EQ(labels[2], "random-k0.5-real0.2");
+  EXPECT_EQ(labels[3], "random-raw-k0.5-real0.2");
+  EXPECT_EQ(labels.back(), "posecompass-raw-k2-real1");
+  // Without alignment a raw arm would repeat the aligned one.
+  config.align.method = "none";
+  EXPECT_EQ(FinetuneArms(config).size(), 2u + 2u * (2u * 2u));
+}
+
+TEST(RealSubset, IsASeededSortedSubsetOfTheAskedSize) {
+  const auto all = RealSubset(10, 1.0, 3);
+  EXPECT_EQ(all, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9}));
+  const auto fifth = RealSubset(100, 0.2, 3);
+  ASSERT_EQ(fifth.size(), 20u);
+  EXPECT_TRUE(std::is_sorted(fifth.begin(), fifth.end()));
+  EXPECT_EQ(std::adjacent_find(fifth.begin(), fifth.end()), fifth.end());
+  EXPECT_EQ(fifth, RealSubset(100, 0.2, 3));
+  EXPECT_NE(fifth, RealSubset(100, 0.2, 4));
+  EXPECT_EQ(RealSubset(3, 0.01, 0).size(), 1u);  // never empty
+}
+
+TEST(RegressorHooks, NoStagesWithoutTheModel) {
+  RunConfig config = ArmsConfig();
+  config.model.enabled = false;
+  config.select.strategies = {Strategy::kRandom};
+  const RunHooks hooks = RegressorHooks(config);
+  EXPECT_TRUE(hooks.early_stages.empty());
+  EXPECT_TRUE(hooks.extra_stages.empty());
+}
+
+TEST(RegressorHooks, NoneNeedsTheModelAndSyntheticStrategiesNeedASplat) {
+  RunConfig config = ArmsConfig();
+  config.model.enabled = false;
+  EXPECT_THROW(config.Check(), InputError);
+  config = ArmsConfig();
+  config.splat.clear();
+  EXPECT_THROW(config.Check(), InputError);
+  config.select.strategies = {Strategy::kNone};
+  EXPECT_NO_THROW(config.Check());
+  config = ArmsConfig();
+  config.finetune.real_fractions = {0.0};
+  EXPECT_THROW(config.Check(), InputError);
+  config = ArmsConfig();
+  config.align.method = "difix";
+  EXPECT_THROW(config.Check(), InputError);
+}
+
+class ExperimentRunTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(fs::temp_directory_path() /
+                         ("pc_experiment_test_" + std::to_string(getpid())));
+    fs::remove_all(*root_);
+    SyntheticDatasetOptions options;
+    options.train_frames = 24;
+    options.test_frames = 8;
+    files_ = new SyntheticDatasetFiles(WriteSyntheticSevenScenes(*root_ / "input", options));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete root_;
+    delete files_;
+  }
+
+  static RunConfig Config(const std::string& work) {
+    RunConfig config;
+    config.work = *root_ / work;
+    config.train = files_->dataset;
+    config.splat = files_->splat;
+    config.camera = files_->camera;
+    config.candidates.pool_size = 80;
+    config.score.scoring_width = 32;
+    config.score.threads = 2;
+    config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
+    config.render.threads = 2;
+    config.render.views = 1;
+    config.model.enabled = true;
+    config.model.input_width = 32;
+    config.model.input_height = 24;
+    config.model.head_hidden = 16;
+    config.model.epochs = 2;
+    config.model.batch_size = 8;
+    config.model.folds = 2;
+    config.model.fold_block = 4;
+    config.model.fold_epochs = 1;
+    config.model.threads = 2;
+    config.finetune.epochs = 1;
+    config.finetune.batch_size = 8;
+    config.finetune.budgets = {0.5, 1.0};
+    return config;
+  }
+
+  static fs::path* root_;
+  static SyntheticDatasetFiles* files_;
+};
+
+fs::path* ExperimentRunTest::root_ = nullptr;
+SyntheticDatasetFiles* ExperimentRunTest::files_ = nullptr;
+
+TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {
+  const RunConfig config = Config("work");
+  const PipelineSummary first = RunExperiment(config);
+  EXPECT_EQ(first.Skipped(), 0u);
+  for (const char* stage : {"baseline", "zero_shot", "align", "finetune-none", "finetune-random-k0.5",
+                            "finetune-posecompass-k1", "eval", "report"}) {
+    EXPECT_NE(first.Find(stage), nullptr) << stage;
+  }
+  // Zero-shot predictions name every training frame and feed f_diff.
+  const PoseTable train = ReadPoseTable(config.work / "train.csv");
+  EXPECT_EQ(ReadPoseTable(config.work / "zero_shot.csv").names, train.names);
+  const ScoreTable scores = ReadScoreTable(config.work / "scores.csv");
+  ASSERT_FALSE(scores.raw[kDifficulty].empty());
+  EXPECT_TRUE(scores.raw[kDifficulty][0].has_value());
+
+  const Json eval = ReadJson(config.work / "eval.json");
+  for (const char* label : {"baseline", "none", "random-k0.5", "random-k1", "posecompass-k0.5",
+                            "posecompass-k1"}) {
+    ASSERT_TRUE(eval.contains(label)) << label;
+    EXPECT_EQ(eval[label]["count"].get<int>(), 8) << label;
+  }
+  // K = budget * N synthetic frames on top of all 24 real ones.
+  const Json half = ReadJson(config.work / "finetune/posecompass-k0.5.json");
+  EXPECT_EQ(half["real_frames"].get<int>(), 24);
+  EXPECT_EQ(half["synthetic_frames"].get<int>(), 12);
+  EXPECT_EQ(ReadJson(config.work / "finetune/random-k1.json")["synthetic_frames"].get<int>(),
+            24);
+  EXPECT_EQ(ReadJson(config.work / "finetune/none.json")["synthetic_frames"].get<int>(), 0);
+  EXPECT_EQ(ReadJson(config.work / "finetune/none.json")["align"], "none");
+  EXPECT_EQ(half["align"], "reinhard");
+  // Every fine-tune starts from the same baseline and leaves its backbone bit for bit.
+  const PoseRegressor baseline = PoseRegressor::Load(config.work / "models/baseline.pt");
+  for (const char* label : {"none", "posecompass-k1"}) {
+    const PoseRegressor tuned = PoseRegressor::Load(config.work / "models" / (std::string(label) + ".pt"));
+    const auto a = baseline.BackboneState();
+    const auto b = tuned.BackboneState();
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].bytes, b[i].bytes) << a[i].name;
+    EXPECT_NE(baseline.HeadState()[0].bytes, tuned.HeadState()[0].bytes) << label;
+  }
+  // The aligned renders keep the selection's names and count.
+  EXPECT_EQ(ReadDataset(config.work / "aligned/posecompass").frames.size(), 24u);
+  // The report lists every arm.
+  const Json results = ReadJson(config.work / "results.json");
+  EXPECT_TRUE(results["finetune"].contains("posecompass-k0.5"));
+  EXPECT_EQ(results["eval"].size(), eval.size());
+
+  // A rerun skips everything; a new fine-tune setting reruns only the fine-tunes and what follows.
+  EXPECT_EQ(RunExperiment(config).Ran(), 1u);  // dataset always runs
+  RunConfig changed = config;
+  changed.finetune.epochs = 2;
+  const PipelineSummary partial = RunExperiment(changed);
+  EXPECT_EQ(partial.Find("baseline")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(partial.Find("zero_shot")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(partial.Find("score")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(partial.Find("align")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(partial.Find("finetune-none")->outcome, StageOutcome::kRan);
+  EXPECT_EQ(partial.Find("finetune-posecompass-k1")->outcome, StageOutcome::kRan);
+}
+
+TEST_F(ExperimentRunTest, AGivenBaselineAndPredictionsSkipTrainingAndZeroShot) {
+  RunConfig trained = Config("trained");
+  trained.select.strategies = {Strategy::kNone};
+  trained.model.zero_shot = false;
+  trained.finetune.budgets = {1.0};
+  RunExperiment(trained);
+  RunConfig config = Config("given");
+  config.model.baseline = trained.work / "models/baseline.pt";
+  config.predictions = files_->train_predictions;
+  config.select.strategies = {Strategy::kRandom, Strategy::kPoseCompass};
+  config.finetune.budgets = {1.0};
+  config.finetune.real_fractions = {0.5};
+  config.align.method = "histogram";
+  const PipelineSummary summary = RunExperiment(config);
+  EXPECT_EQ(summary.Find("zero_shot"), nullptr);
+  EXPECT_FALSE(fs::exists(config.work / "models/baseline.pt"));
+  const Json info = ReadJson(config.work / "finetune/posecompass.json");
+  EXPECT_EQ(info["real_frames"].get<int>(), 12);
+  EXPECT_EQ(info["synthetic_frames"].get<int>(), 24);
+  EXPECT_EQ(info["align"], "histogram");
+  // The given baseline's own predictions are evaluated too, identical to the trained run's.
+  EXPECT_EQ(ReadTextFile(config.work / "predictions/baseline.csv"),
+            ReadTextFile(trained.work / "predictions/baseline.csv"));
+}
+
+}  // namespace
+}  // namespace posecompass
