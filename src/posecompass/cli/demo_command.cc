@@ -1,105 +1,175 @@
-// posecompass demo: a self-contained run on generated data, no download.
-// It writes a hand-held training trajectory and simulated zero-shot predictions,
-// then runs candidates -> score -> select on them and prints a summary.
+// posecompass demo: the method end to end on a generated room, no download
+// (DESIGN §8). It writes the room's "real" frames, ground-truth and degraded
+// splats, then runs the whole pipeline (baseline, zero-shot difficulty,
+// candidates, score, select, render, align, fine-tune, predict, eval, report)
+// comparing none / random / PoseCompass at K = N; --seeds repeats it and
+// reports the spread.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <nlohmann/json.hpp>
 
-#include "posecompass/candidates/candidates.h"
 #include "posecompass/cli/command_registry.h"
-#include "posecompass/io/pose_table.h"
-#include "posecompass/ranking/ranking.h"
-#include "posecompass/ranking/score_table.h"
-#include "posecompass/synth/trajectory.h"
+#include "posecompass/experiment/regressor_stages.h"
+#include "posecompass/pipeline/demo_scene.h"
+#include "posecompass/pipeline/run_config.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {
 namespace {
 
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
 struct DemoArguments {
   std::string out = "demo_out";
   bool quick = false;
   uint64_t seed = 0;
+  int seeds = 1;
+  int threads = 0;
 };
 
-PoseTable NamedPoses(const std::vector<Pose>& poses, const std::string& prefix) {
-  PoseTable table;
-  for (size_t i = 0; i < poses.size(); ++i) table.Add(fmt::format("{}{:05d}.png", prefix, i), poses[i]);
-  return table;
+constexpr const char* kArms[] = {"baseline", "none", "random", "posecompass"};
+
+DemoSceneOptions SceneOptions(const DemoArguments& args, uint64_t seed) {
+  DemoSceneOptions options;
+  options.seed = seed;
+  if (args.quick) {
+    options.train_frames = 120;
+    options.test_frames = 30;
+  }
+  return options;
+}
+
+RunConfig DemoConfig(const DemoArguments& args, const DemoSceneFiles& files, const fs::path& work, uint64_t seed) {
+  RunConfig config = DemoRunConfig(files, work, 0);
+  config.seed = seed;
+  config.candidates.pool_size = args.quick ? 2000 : 10000;
+  config.score.threads = args.threads;
+  config.render.threads = args.threads;
+  config.model.threads = args.threads;
+  config.model.epochs = args.quick ? 15 : 40;
+  config.model.folds = args.quick ? 3 : 5;
+  config.model.fold_block = 20;
+  config.model.fold_epochs = args.quick ? 8 : 20;
+  config.Check();
+  return config;
+}
+
+// One seed's results: label -> {median cm, median deg}.
+Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
+  const DemoSceneOptions options = SceneOptions(args, seed);
+  spdlog::info("demo: building the room (seed {}, {} training and {} test frames)",
+               seed,
+               options.train_frames,
+               options.test_frames);
+  const DemoScene scene = BuildDemoScene(options);
+  const DemoSceneFiles files = WriteDemoScene(folder / "scene", scene, options);
+  const RunConfig config = DemoConfig(args, files, folder / "work", seed);
+  const PipelineSummary summary = RunExperiment(config);
+  const Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
+  Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
+  for (const char* label : kArms) {
+    if (!eval.contains(label)) continue;
+    result["arms"][label] = {{"median_translation_cm", eval[label]["median_translation_cm"]},
+                             {"median_rotation_deg", eval[label]["median_rotation_deg"]},
+                             {"mean_translation_cm", eval[label]["mean_translation_cm"]},
+                             {"mean_rotation_deg", eval[label]["mean_rotation_deg"]}};
+  }
+  fmt::print("seed {}: report in {}\n", seed, (config.work / "report.html").string());
+  return result;
+}
+
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+// Median over seeds of each arm's median errors, with the min and max.
+Json Aggregate(const Json& runs) {
+  Json arms = Json::object();
+  for (const char* label : kArms) {
+    for (const char* key : {"median_translation_cm", "median_rotation_deg"}) {
+      std::vector<double> values;
+      for (const Json& run : runs) {
+        if (run["arms"].contains(label)) values.push_back(run["arms"][label][key].get<double>());
+      }
+      if (values.empty()) continue;
+      arms[label][key] = {{"median", Median(values)},
+                          {"min", *std::min_element(values.begin(), values.end())},
+                          {"max", *std::max_element(values.begin(), values.end())},
+                          {"values", values}};
+    }
+  }
+  return arms;
+}
+
+void PrintTable(const Json& arms, size_t seeds) {
+  fmt::print("\n{:<12} {:>26} {:>26}\n",
+             "model",
+             seeds > 1 ? "median cm [min, max]" : "median cm",
+             seeds > 1 ? "median deg [min, max]" : "median deg");
+  for (const auto& [label, entry] : arms.items()) {
+    const auto cell = [&](const char* key) {
+      const Json& value = entry[key];
+      if (seeds == 1) return fmt::format("{:.2f}", value["median"].get<double>());
+      return fmt::format("{:.2f} [{:.2f}, {:.2f}]",
+                         value["median"].get<double>(),
+                         value["min"].get<double>(),
+                         value["max"].get<double>());
+    };
+    fmt::print("{:<12} {:>26} {:>26}\n", label, cell("median_translation_cm"), cell("median_rotation_deg"));
+  }
 }
 
 void RunDemo(const DemoArguments& args) {
+  PC_CHECK_INPUT(args.seeds >= 1, "--seeds must be at least 1, not {}", args.seeds);
+  PC_CHECK_INPUT(args.threads >= 0, "--threads must be >= 0, not {}", args.threads);
   const auto start = std::chrono::steady_clock::now();
-  const std::filesystem::path out = args.out;
+  const fs::path out = args.out;
   CreateDirectories(out);
-  TrajectoryOptions trajectory;
-  trajectory.frames = args.quick ? 200 : 1000;
-  trajectory.seed = args.seed;
-  const std::vector<Pose> train = GenerateHandheldTrajectory(trajectory);
-  const std::vector<Pose> predicted = SimulatePredictions(train, 0.03, 0.40, 8.0, args.seed + 1);
-  const PoseTable train_table = NamedPoses(train, "train/frame");
-  WritePoseTable(out / "train.csv", train_table);
-  PoseTable prediction_table = NamedPoses(predicted, "train/frame");
-  WritePoseTable(out / "train_predictions.csv", prediction_table);
-
-  CandidateOptions candidate_options;
-  candidate_options.pool_size = args.quick ? 2000 : 10000;
-  candidate_options.seed = args.seed;
-  const auto pool = GenerateCandidates(train, candidate_options);
-  PoseTable candidates;
-  candidates.extra_columns = {"source"};
-  std::vector<Pose> candidate_poses;
-  for (const Candidate& c : pool) {
-    candidates.Add(c.name, c.world_from_cam, {train_table.names[c.source]});
-    candidate_poses.push_back(c.world_from_cam);
+  Json runs = Json::array();
+  for (int i = 0; i < args.seeds; ++i) {
+    const uint64_t seed = args.seed + static_cast<uint64_t>(i);
+    const fs::path folder = args.seeds == 1 ? out : out / fmt::format("seed-{}", seed);
+    runs.push_back(RunSeed(args, folder, seed));
   }
-  WritePoseTable(out / "candidates.csv", candidates);
-
-  const std::vector<std::optional<Pose>> predictions(predicted.begin(), predicted.end());
-  const PoseScores scores = ComputePoseScores(train, predictions, candidate_poses, PoseScoreOptions{});
-  ScoreTable table;
-  table.names = candidates.names;
-  table.poses = candidate_poses;
-  for (const auto& extra : candidates.extras) table.sources.push_back(extra[0]);
-  table.raw[kDifficulty].assign(scores.f_diff.begin(), scores.f_diff.end());
-  table.raw[kNovelty].assign(scores.f_nov.begin(), scores.f_nov.end());
-  NormalizeScores(&table);
-  WriteScoreTable(out / "scores.csv", table);
-
-  const size_t k = train.size();
-  const auto top = SelectTopK(table.value, k);
-  ScoreTable selected = table.Subset(top);
-  for (size_t r = 0; r < selected.size(); ++r) selected.rank.push_back(static_cast<long long>(r));
-  WriteScoreTable(out / "selected.csv", selected);
-
-  // How the selection differs from a random one of the same size.
-  const auto random = SelectRandom(table.size(), k, args.seed);
-  const auto mean_of = [&](const std::vector<size_t>& rows, const std::vector<double>& values) {
-    double sum = 0.0;
-    for (size_t row : rows) sum += values[row];
-    return sum / static_cast<double>(rows.size());
-  };
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  fmt::print(
-      "PoseCompass demo ({} training poses, {} candidates, K = {})\n"
-      "  sigma_t {:.3f} m, difficulty bandwidth h {:.3f}\n"
-      "  mean f_diff: selected {:.3f} vs random {:.3f}\n"
-      "  mean f_nov:  selected {:.3f} vs random {:.3f}\n"
-      "  files in {}: train.csv train_predictions.csv candidates.csv scores.csv selected.csv\n"
-      "  took {:.2f} s\n",
-      train.size(), pool.size(), k, scores.summary.sigma_t, scores.summary.bandwidth,
-      mean_of(top, scores.f_diff), mean_of(random, scores.f_diff), mean_of(top, scores.f_nov),
-      mean_of(random, scores.f_nov), out.string(), seconds);
+  const Json arms = Aggregate(runs);
+  const Json summary = {{"quick", args.quick},
+                        {"seeds", runs.size()},
+                        {"first_seed", args.seed},
+                        {"seconds", seconds},
+                        {"arms", arms},
+                        {"runs", runs}};
+  WriteFileAtomic(out / "demo.json", summary.dump(2) + "\n");
+  fmt::print("\nPoseCompass demo: none / random / PoseCompass at K = N, {} seed{}, test split\n",
+             runs.size(),
+             runs.size() == 1 ? "" : "s");
+  PrintTable(arms, runs.size());
+  fmt::print("\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only)\n"
+             "took {:.1f} s; summary in {}\n",
+             seconds,
+             (out / "demo.json").string());
 }
 
 void SetUpDemo(CLI::App& app) {
   auto args = std::make_shared<DemoArguments>();
-  CLI::App* command = app.add_subcommand("demo", "Run the method end to end on generated data");
+  CLI::App* command = app.add_subcommand(
+      "demo",
+      "Run the method end to end on a generated room: none vs random vs PoseCompass at K = N");
   command->add_option("--out", args->out, "output folder")->capture_default_str();
-  command->add_flag("--quick", args->quick, "a smaller run (for tests)");
-  command->add_option("--seed", args->seed, "random seed")->capture_default_str();
+  command->add_flag("--quick", args->quick, "a smaller room, pool and training (for tests)");
+  command->add_option("--seed", args->seed, "seed of the room, the pool and the training")
+      ->capture_default_str();
+  command->add_option("--seeds", args->seeds, "repeat over this many seeds (seed, seed + 1, ...)")
+      ->capture_default_str();
+  command->add_option("--threads", args->threads, "threads (0: all cores)")->capture_default_str();
   command->callback([args] { RunDemo(*args); });
 }
 

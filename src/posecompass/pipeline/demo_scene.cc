@@ -312,11 +312,11 @@ RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k
   RunConfig config;
   config.work = work;
   config.train = files.dataset;
-  config.predictions = files.train_predictions;
   config.splat = files.reconstruction;
   config.camera = files.camera;
   config.select.k = k;
-  config.select.strategies = {Strategy::kRandom, Strategy::kPoseCompass};
+  config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
+  config.model.enabled = true;  // baseline, zero-shot difficulty, fine-tunes, predictions
   return config;
 }
 

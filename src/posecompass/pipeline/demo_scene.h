@@ -72,9 +72,10 @@ DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
                               const DemoScene& scene,
                               const DemoSceneOptions& options);
 
-// A `posecompass run` config over the written files: candidates, scores with all
-// three criteria, the random and PoseCompass selections of K poses, renders
-// and the report in `work`. The caller adds eval.predictions (or RunHooks).
+// A `posecompass run` config over the written files: the regressor stages on
+// (baseline, zero-shot difficulty from its out-of-fold predictions), candidates,
+// scores with all three criteria, the none / random / PoseCompass arms at K
+// poses (0: N), renders, alignment, fine-tunes, eval and the report in `work`.
 struct RunConfig;
 RunConfig DemoRunConfig(const DemoSceneFiles& files, const std::filesystem::path& work, int k);
 
