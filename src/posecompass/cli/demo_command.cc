@@ -12,9 +12,16 @@
 #include <nlohmann/json.hpp>
 
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/eval/evaluation.h"
 #include "posecompass/experiment/regressor_stages.h"
+#include "posecompass/image/image_io.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/demo_scene.h"
 #include "posecompass/pipeline/run_config.h"
+#include "posecompass/regressor/dataset_images.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/render/renderer.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
@@ -32,7 +39,7 @@ struct DemoArguments {
   int threads = 0;
 };
 
-constexpr const char* kArms[] = {"baseline", "none", "random", "posecompass"};
+constexpr const char* kArms[] = {"baseline", "none", "random", "posecompass", "oracle"};
 
 DemoSceneOptions SceneOptions(const DemoArguments& args, uint64_t seed) {
   DemoSceneOptions options;
@@ -55,8 +62,53 @@ RunConfig DemoConfig(const DemoArguments& args, const DemoSceneFiles& files, con
   config.model.folds = args.quick ? 3 : 5;
   config.model.fold_block = 20;
   config.model.fold_epochs = args.quick ? 8 : 20;
+  // The run's default (1e-4) suits thousands of frames; with a few hundred,
+  // 5 epochs are ~75 steps and leave the head where the baseline put it.
+  config.finetune.learning_rate = 1e-3;
   config.Check();
   return config;
+}
+
+// The headroom of the comparison: the same fine-tune (from the same
+// baseline) on the real frames plus ground-truth renders at the test poses
+// themselves, which no selection can beat. Not a strategy: it looks at the
+// test poses, and is reported only to show how much any selection could gain.
+Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path& folder) {
+  const fs::path renders = folder / "oracle_renders";
+  CreateDirectories(renders / "images");
+  const PreparedScene prepared(scene.ground_truth);
+  RenderOptions render_options;
+  render_options.threads = config.render.threads;
+  Renderer renderer(render_options);
+  PoseTable table;
+  table.extra_columns = {"image"};
+  for (size_t i = 0; i < scene.test.size(); ++i) {
+    const std::string name = fmt::format("oracle{:05d}", i);
+    WritePng(renders / "images" / (name + ".png"), renderer.Render(prepared, scene.test[i], scene.camera).rgb);
+    table.Add(name, scene.test[i], {"images/" + name + ".png"});
+  }
+  WritePoseTable(renders / "poses.csv", table);
+  PoseRegressor regressor = PoseRegressor::Load(config.work / "models" / "baseline.pt");
+  const int width = regressor.info().input_width;
+  const int height = regressor.info().input_height;
+  DatasetImages data = LoadDatasetImages(config.train, DatasetOptions{}, width, height);
+  data.Append(LoadDatasetImages(renders, DatasetOptions{}, width, height));
+  TrainOptions training = FinetuneDefaults();
+  training.epochs = config.finetune.epochs;
+  training.batch_size = config.finetune.batch_size;
+  training.learning_rate = config.finetune.learning_rate;
+  training.seed = config.seed;
+  training.threads = config.model.threads;
+  regressor.FinetuneHead(data.images, data.poses, training);
+  DatasetOptions test_split;
+  test_split.split = Split::kTest;
+  const DatasetImages test = LoadDatasetImages(config.train, test_split, width, height);
+  const std::vector<Pose> predicted = regressor.Predict(test.images, config.model.threads);
+  PoseTable predictions;
+  for (size_t i = 0; i < test.size(); ++i) predictions.Add(test.names[i], predicted[i]);
+  const EvalSummary summary =
+      EvaluatePredictions(ReadDataset(config.train, test_split).frames, predictions);
+  return summary.ToJson();
 }
 
 // One seed's results: label -> {median cm, median deg}.
@@ -70,7 +122,8 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   const DemoSceneFiles files = WriteDemoScene(folder / "scene", scene, options);
   const RunConfig config = DemoConfig(args, files, folder / "work", seed);
   const PipelineSummary summary = RunExperiment(config);
-  const Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
+  Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
+  eval["oracle"] = OracleEval(config, scene, folder);
   Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
   for (const char* label : kArms) {
     if (!eval.contains(label)) continue;
@@ -152,7 +205,9 @@ void RunDemo(const DemoArguments& args) {
              runs.size(),
              runs.size() == 1 ? "" : "s");
   PrintTable(arms, runs.size());
-  fmt::print("\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only)\n"
+  fmt::print("\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
+             " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
+             "selection)\n"
              "took {:.1f} s; summary in {}\n",
              seconds,
              (out / "demo.json").string());

@@ -20,3 +20,6 @@ if(TARGET pipeline_test)
   target_compile_definitions(pipeline_test PRIVATE
       POSECOMPASS_STAGE_RUNNER_TOOL="$<TARGET_FILE:stage_runner_tool>")
 endif()
+if(TARGET pipeline_test)
+  target_compile_definitions(pipeline_test PRIVATE POSECOMPASS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

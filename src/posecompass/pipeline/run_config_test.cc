@@ -1,5 +1,6 @@
 #include "posecompass/pipeline/run_config.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -41,6 +42,33 @@ TEST(RunConfigTest, ParsesEveryFieldAndKeepsDefaults) {
   EXPECT_DOUBLE_EQ(parsed.select.gamma, 2.0);
 }
 
+TEST(RunConfigTest, ParsesTheRegressorFieldsAndTheTable3List) {
+  const Json config = {
+      {"train", "/data/train"},
+      {"splat", "/data/scene.ply"},
+      {"select", {{"strategies", {"table3"}}}},
+      {"model", {{"enabled", true}, {"epochs", 12}, {"folds", 3}}},
+      {"align", {{"method", "histogram"}}},
+      {"finetune", {{"budgets", {0.2, 0.5, 1, 2}}, {"real_fractions", {0.5}}, {"raw", true}}}};
+  const RunConfig parsed = ParseRunConfig(config, "config.json");
+  EXPECT_EQ(parsed.select.strategies, AllStrategies());
+  EXPECT_EQ(parsed.select.strategies.front(), Strategy::kNone);
+  EXPECT_EQ(parsed.model.epochs, 12);
+  EXPECT_EQ(parsed.model.folds, 3);
+  EXPECT_EQ(parsed.align.method, "histogram");
+  EXPECT_EQ(parsed.finetune.budgets, (std::vector<double>{0.2, 0.5, 1.0, 2.0}));
+  EXPECT_EQ(parsed.finetune.real_fractions, (std::vector<double>{0.5}));
+  EXPECT_TRUE(parsed.finetune.raw);
+  // select keeps the largest budget's K: 2 N.
+  EXPECT_EQ(parsed.SelectionSize(100), 200u);
+  // Flags set the lists too.
+  Json flags = {{"train", "/t"}};
+  for (const ConfigField& field : RunConfigFields()) {
+    if (std::string(field.key) == "finetune.budgets") SetConfigField(field, "0.5,1", &flags);
+  }
+  EXPECT_EQ(flags["finetune"]["budgets"], Json({0.5, 1.0}));
+}
+
 void ExpectError(const Json& config, const std::string& expected) {
   try {
     ParseRunConfig(config, "config.json");
@@ -57,6 +85,19 @@ TEST(RunConfigTest, RejectsBadFieldsNamingThem) {
   ExpectError({{"train", "t"}, {"select", {{"strategies", {"best"}}}}}, "unknown strategy 'best'");
   ExpectError({{"train", "t"}, {"select", {{"strategies", {"diff"}}}}}, "needs f_diff");
   ExpectError({{"train", "t"}, {"select", {{"strategies", {"nov+gs"}}}}}, "needs f_gs");
+  ExpectError({{"train", "t"}, {"select", {{"strategies", {"none"}}}}}, "needs the regressor");
+  ExpectError({{"train", "t"}, {"model", {{"enabled", true}}}}, "give 'splat'");
+  ExpectError({{"train", "t"},
+               {"splat", "s.ply"},
+               {"model", {{"enabled", true}}},
+               {"finetune", {{"budgets", {-1}}}}},
+              "finetune.budgets");
+  ExpectError({{"train", "t"},
+               {"splat", "s.ply"},
+               {"model", {{"enabled", true}}},
+               {"align", {{"method", "difix"}}}},
+              "align.method");
+  ExpectError({{"train", "t"}, {"finetune", {{"budgets", "1"}}}}, "finetune.budgets");
   ExpectError({{"train", "t"}, {"select", {{"strategies", {"nov", "nov"}}}}}, "twice");
   ExpectError({{"train", "t"}, {"candidates", {{"preset", "space"}}}}, "candidates.preset");
   ExpectError(Json::object(), "train");
@@ -119,6 +160,22 @@ TEST(ReportHelpersTest, HistogramCountsEveryValue) {
   EXPECT_EQ(histogram.counts[2], 1u);
   EXPECT_EQ(histogram.counts[3], 2u);  // the top bin is closed
   EXPECT_DOUBLE_EQ(histogram.max, 1.0);
+}
+
+}  // namespace
+}  // namespace posecompass
+
+namespace posecompass {
+namespace {
+
+// docs/pipeline.md documents every field with its flag.
+TEST(RunConfigDocs, EveryFieldAndFlagIsDocumented) {
+  const std::string docs =
+      ReadTextFile(std::filesystem::path(POSECOMPASS_SOURCE_DIR) / "docs" / "pipeline.md");
+  for (const ConfigField& field : RunConfigFields()) {
+    EXPECT_NE(docs.find(fmt::format("| `{}` | `{}` |", field.key, field.flag)), std::string::npos)
+        << field.key;
+  }
 }
 
 }  // namespace

@@ -1,0 +1,51 @@
+// posecompass demo --quick end to end (no time assertion: the timing is
+// scripts/bench_demo.sh's job), and its bad flags.
+#include <nlohmann/json.hpp>
+
+#include "posecompass/cli/cli_test_fixture.h"
+#include "posecompass/util/files.h"
+
+namespace posecompass {
+namespace {
+
+using Json = nlohmann::json;
+
+class DemoCommandTest : public CliTest {};
+
+TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheReport) {
+  ::testing::internal::CaptureStdout();
+  const int code = Run({"demo", "--quick", "--out", Path("demo"), "--seed", "1"});
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  ASSERT_EQ(code, 0) << stderr_;
+  EXPECT_NE(out.find("posecompass"), std::string::npos) << out;
+  const Json demo = Json::parse(ReadTextFile(dir_ / "demo" / "demo.json"));
+  EXPECT_EQ(demo["seeds"], 1);
+  for (const char* arm : {"baseline", "none", "random", "posecompass"}) {
+    ASSERT_TRUE(demo["arms"].contains(arm)) << arm;
+    const double cm = demo["arms"][arm]["median_translation_cm"]["median"].get<double>();
+    const double deg = demo["arms"][arm]["median_rotation_deg"]["median"].get<double>();
+    EXPECT_TRUE(cm > 0.0 && cm < 500.0) << arm << " " << cm;
+    EXPECT_TRUE(deg > 0.0 && deg < 180.0) << arm << " " << deg;
+  }
+  // The work folder holds the whole run: a fine-tuned model per arm, the report.
+  const std::filesystem::path work = dir_ / "demo" / "work";
+  for (const char* file : {"models/baseline.pt", "models/none.pt", "models/random.pt",
+                           "models/posecompass.pt", "zero_shot.csv", "report.html",
+                           "results.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(work / file)) << file;
+  }
+  const Json results = Json::parse(ReadTextFile(work / "results.json"));
+  EXPECT_EQ(results["finetune"]["posecompass"]["synthetic_frames"],
+            results["training_frames"]);  // K = N
+  EXPECT_EQ(results["finetune"]["none"]["synthetic_frames"], 0);
+  const std::string html = ReadTextFile(work / "report.html");
+  EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
+}
+
+TEST_F(DemoCommandTest, BadFlagsAreOneLineErrors) {
+  ExpectError({"demo", "--quick", "--out", Path("d"), "--seeds", "0"}, "--seeds");
+  ExpectError({"demo", "--quick", "--out", Path("d"), "--threads", "-1"}, "--threads");
+}
+
+}  // namespace
+}  // namespace posecompass
