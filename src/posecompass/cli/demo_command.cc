@@ -132,6 +132,16 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
                              {"mean_translation_cm", eval[label]["mean_translation_cm"]},
                              {"mean_rotation_deg", eval[label]["mean_rotation_deg"]}};
   }
+  // How close each selection comes to the test poses (a diagnostic).
+  const Json results = Json::parse(ReadTextFile(config.work / "results.json"));
+  Json coverage = Json::object();
+  for (const auto& [name, entry] : results["strategies"].items()) {
+    if (entry["test_to_nearest"].is_object()) coverage[name] = entry["test_to_nearest"]["median_cm"];
+  }
+  if (results["test_to_nearest_training"].is_object()) {
+    coverage["training"] = results["test_to_nearest_training"]["median_cm"];
+  }
+  result["test_to_nearest_cm"] = coverage;
   fmt::print("seed {}: report in {}\n", seed, (config.work / "report.html").string());
   return result;
 }
@@ -205,6 +215,17 @@ void RunDemo(const DemoArguments& args) {
              runs.size(),
              runs.size() == 1 ? "" : "s");
   PrintTable(arms, runs.size());
+  fmt::print("\nmedian distance from a test pose to the nearest selected pose (cm):");
+  for (const char* name : {"training", "random", "posecompass"}) {
+    std::vector<double> values;
+    for (const Json& run : runs) {
+      if (run["test_to_nearest_cm"].contains(name)) {
+        values.push_back(run["test_to_nearest_cm"][name].get<double>());
+      }
+    }
+    if (!values.empty()) fmt::print("  {} {:.1f}", name, Median(values));
+  }
+  fmt::print("\n");
   fmt::print("\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
              " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
              "selection)\n"

@@ -131,6 +131,52 @@ TEST_F(RunCommandTest, EverythingCanComeFromFlags) {
   EXPECT_FALSE(fs::exists(*root_ / "flags_work" / "report.html"));
 }
 
+// The whole method on the dataset folder with its given splat and
+// predictions: baseline, render, align, a fine-tune per strategy, eval.
+TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
+  const fs::path work = *root_ / "model_work";
+  ASSERT_EQ(Run({"run",     Config(),         "--work",        work.string(),
+                 "--model", "true",           "--strategies",  "none,random,posecompass",
+                 "--input-width", "32",       "--input-height", "24",
+                 "--head-hidden", "16",       "--epochs",      "2",
+                 "--batch-size", "8",         "--finetune-epochs", "1",
+                 "--model-threads", "2",      "--align",       "histogram",
+                 "--eval-predictions", "given=" + (*root_ / "input" / "test_predictions.csv").string()}),
+            0)
+      << stderr_;
+  EXPECT_EQ(Outcome("baseline"), "ran") << stdout_;
+  EXPECT_EQ(Outcome("zero_shot"), "absent") << stdout_;  // the predictions file gives f_diff
+  EXPECT_EQ(Outcome("finetune-posecompass"), "ran") << stdout_;
+  const nlohmann::json eval = nlohmann::json::parse(ReadTextFile(work / "eval.json"));
+  for (const char* label : {"baseline", "none", "random", "posecompass"}) {
+    ASSERT_TRUE(eval.contains(label)) << label;
+    EXPECT_EQ(eval[label]["count"].get<int>(), 6) << label;
+  }
+  // The config's own eval.predictions are evaluated beside the arms.
+  EXPECT_TRUE(eval.contains("given") && eval.size() == 5u) << eval.dump();
+  EXPECT_EQ(ReadDataset(work / "aligned" / "random").frames.size(), 5u);
+  const std::string html = ReadTextFile(work / "report.html");
+  EXPECT_NE(html.find("<td>none</td>"), std::string::npos);
+
+  // A rerun skips every regressor stage.
+  ASSERT_EQ(Run({"run",     Config(),         "--work",        work.string(),
+                 "--model", "true",           "--strategies",  "none,random,posecompass",
+                 "--input-width", "32",       "--input-height", "24",
+                 "--head-hidden", "16",       "--epochs",      "2",
+                 "--batch-size", "8",         "--finetune-epochs", "1",
+                 "--model-threads", "2",      "--align",       "histogram",
+                 "--eval-predictions", "given=" + (*root_ / "input" / "test_predictions.csv").string()}),
+            0)
+      << stderr_;
+  EXPECT_EQ(Outcome("baseline"), "skipped") << stdout_;
+  EXPECT_EQ(Outcome("finetune-none"), "skipped") << stdout_;
+  // An arm's label also given in eval.predictions is an error naming it.
+  EXPECT_EQ(Run({"run", Config(), "--work", work.string(), "--model", "true", "--strategies",
+                 "random,posecompass"}),
+            1);
+  EXPECT_NE(stderr_.find("'posecompass' given twice"), std::string::npos) << stderr_;
+}
+
 TEST_F(RunCommandTest, BadInputIsOneLineNamingTheProblem) {
   const fs::path bad = *root_ / "bad.json";
   WriteFileAtomic(bad, R"({"train": "input/dataset", "select": {"kk": 3}})");

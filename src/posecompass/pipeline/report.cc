@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/stage_runner.h"
@@ -165,6 +166,31 @@ ReportData LoadReportData(const fs::path& work) {
   return data;
 }
 
+// How close a pose set comes to the test poses: the median over test poses of
+// the distance to the nearest pose of the set (translation in cm, rotation in
+// degrees, each nearest on its own). A diagnostic only; nothing selects on it.
+Json TestCoverage(const std::vector<Pose>& test, const std::vector<Pose>& poses) {
+  if (test.empty() || poses.empty()) return Json();
+  std::vector<double> centres;
+  std::vector<double> angles;
+  for (const Pose& target : test) {
+    double centre = std::numeric_limits<double>::infinity();
+    double angle = std::numeric_limits<double>::infinity();
+    for (const Pose& pose : poses) {
+      centre = std::min(centre, (pose.translation - target.translation).norm());
+      angle = std::min(angle, GeodesicAngle(pose.rotation, target.rotation));
+    }
+    centres.push_back(100.0 * centre);
+    angles.push_back(angle * 180.0 / M_PI);
+  }
+  const auto median = [](std::vector<double> values) {
+    std::sort(values.begin(), values.end());
+    const size_t n = values.size();
+    return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+  };
+  return {{"median_cm", median(centres)}, {"median_deg", median(angles)}};
+}
+
 Json ResultsJson(const ReportData& data) {
   Json results;
   results["training_frames"] = data.train.size();
@@ -199,9 +225,11 @@ Json ResultsJson(const ReportData& data) {
     const auto render = data.renders.find(name);
     entry["render_seconds"] =
         render != data.renders.end() ? Json(render->second.value("seconds", 0.0)) : Json();
+    entry["test_to_nearest"] = TestCoverage(data.test, table.poses);
     strategies[name] = entry;
   }
   results["strategies"] = strategies;
+  results["test_to_nearest_training"] = TestCoverage(data.test, data.train);
   results["eval"] = data.eval.is_null() ? Json::object() : data.eval;
   Json finetune = Json::object();
   for (const auto& [label, info] : data.finetune) finetune[label] = info;

@@ -242,21 +242,40 @@ std::string ViewsSection(const ReportData& data) {
 std::string ResultsSection(const ReportData& data, const Json& results) {
   std::string html =
       "<h3>Selections</h3>\n<table><tr><th>strategy</th><th>K</th><th>mean f_diff</th>"
-      "<th>mean f_nov</th><th>mean f_gs</th><th>render s</th></tr>\n";
+      "<th>mean f_nov</th><th>mean f_gs</th><th>render s</th>"
+      "<th>test to nearest cm</th><th>test to nearest deg</th></tr>\n";
   const auto cell = [](const Json& value) {
     return value.is_number() ? Number(value.get<double>()) : std::string("-");
   };
+  const auto coverage = [&](const Json& value, const char* key) {
+    return value.is_object() ? cell(value[key]) : std::string("-");
+  };
   for (const auto& [name, entry] : results["strategies"].items()) {
-    html +=
-        fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-                    EscapeHtml(name),
-                    entry["k"].get<size_t>(),
-                    cell(entry["mean_f_diff"]),
-                    cell(entry["mean_f_nov"]),
-                    cell(entry["mean_f_gs"]),
-                    cell(entry["render_seconds"]));
+    html += fmt::format(
+        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
+        "<td>{}</td></tr>\n",
+        EscapeHtml(name),
+        entry["k"].get<size_t>(),
+        cell(entry["mean_f_diff"]),
+        cell(entry["mean_f_nov"]),
+        cell(entry["mean_f_gs"]),
+        cell(entry["render_seconds"]),
+        coverage(entry["test_to_nearest"], "median_cm"),
+        coverage(entry["test_to_nearest"], "median_deg"));
   }
-  html += "</table>\n<h3>Localization on the test split</h3>\n";
+  const Json training = results.value("test_to_nearest_training", Json());
+  if (training.is_object()) {
+    html += fmt::format(
+        "<tr><td>(training frames)</td><td>{}</td><td></td><td></td><td></td><td></td><td>{}</td>"
+        "<td>{}</td></tr>\n",
+        data.train.size(),
+        coverage(training, "median_cm"),
+        coverage(training, "median_deg"));
+  }
+  html +=
+      "</table>\n<p>Test to nearest: the median over test poses of the distance to the "
+      "nearest selected pose (a diagnostic; nothing is selected on the test split).</p>\n"
+      "<h3>Localization on the test split</h3>\n";
   if (data.eval.empty()) return html + "<p>No predictions were evaluated.</p>\n";
   html +=
       "<table><tr><th>model</th><th>real</th><th>K</th><th>align</th><th>frames</th>"

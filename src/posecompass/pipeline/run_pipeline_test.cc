@@ -11,6 +11,7 @@
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/pipeline/report.h"
 #include "posecompass/pipeline/synthetic_dataset.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/util/files.h"
@@ -65,6 +66,30 @@ class RunPipelineTest : public ::testing::Test {
 fs::path* RunPipelineTest::root_ = nullptr;
 SyntheticDatasetFiles* RunPipelineTest::files_ = nullptr;
 PipelineSummary* RunPipelineTest::summary_ = nullptr;
+
+Pose At(double x, double yaw_deg) {
+  Pose pose;
+  pose.translation = Eigen::Vector3d(x, 0.0, 0.0);
+  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()));
+  return pose;
+}
+
+// The report's test-coverage diagnostic: each nearest distance on its own.
+TEST(ReportResults, TestToNearestIsTheMedianNearestCentreAndAngle) {
+  ReportData data;
+  data.test = {At(0.0, 0.0), At(1.0, 0.0), At(5.0, 0.0)};
+  data.train = {At(0.0, 0.0)};
+  ScoreTable selected;
+  selected.names = {"a", "b"};
+  selected.poses = {At(0.3, 10.0), At(2.0, 0.0)};
+  data.selected["random"] = selected;
+  const auto results = ResultsJson(data);
+  // Nearest centres: 0.3, 0.7, 3.0 m (median 70 cm); nearest angles all 0.
+  const auto& coverage = results["strategies"]["random"]["test_to_nearest"];
+  EXPECT_NEAR(coverage["median_cm"].get<double>(), 70.0, 1e-9);
+  EXPECT_NEAR(coverage["median_deg"].get<double>(), 0.0, 1e-6);
+  EXPECT_NEAR(results["test_to_nearest_training"]["median_cm"].get<double>(), 100.0, 1e-9);
+}
 
 TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
   ASSERT_EQ(summary_->stages.size(), 7u);
