@@ -51,7 +51,10 @@ DemoSceneOptions SceneOptions(const DemoArguments& args, uint64_t seed) {
   return options;
 }
 
-RunConfig DemoConfig(const DemoArguments& args, const DemoSceneFiles& files, const fs::path& work, uint64_t seed) {
+RunConfig DemoConfig(const DemoArguments& args,
+                     const DemoSceneFiles& files,
+                     const fs::path& work,
+                     uint64_t seed) {
   RunConfig config = DemoRunConfig(files, work, 0);
   config.seed = seed;
   config.candidates.pool_size = args.quick ? 2000 : 10000;
@@ -84,7 +87,8 @@ Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path&
   table.extra_columns = {"image"};
   for (size_t i = 0; i < scene.test.size(); ++i) {
     const std::string name = fmt::format("oracle{:05d}", i);
-    WritePng(renders / "images" / (name + ".png"), renderer.Render(prepared, scene.test[i], scene.camera).rgb);
+    WritePng(renders / "images" / (name + ".png"),
+             renderer.Render(prepared, scene.test[i], scene.camera).rgb);
     table.Add(name, scene.test[i], {"images/" + name + ".png"});
   }
   WritePoseTable(renders / "poses.csv", table);
@@ -136,7 +140,8 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   const Json results = Json::parse(ReadTextFile(config.work / "results.json"));
   Json coverage = Json::object();
   for (const auto& [name, entry] : results["strategies"].items()) {
-    if (entry["test_to_nearest"].is_object()) coverage[name] = entry["test_to_nearest"]["median_cm"];
+    if (entry["test_to_nearest"].is_object())
+      coverage[name] = entry["test_to_nearest"]["median_cm"];
   }
   if (results["test_to_nearest_training"].is_object()) {
     coverage["training"] = results["test_to_nearest_training"]["median_cm"];
@@ -185,7 +190,10 @@ void PrintTable(const Json& arms, size_t seeds) {
                          value["min"].get<double>(),
                          value["max"].get<double>());
     };
-    fmt::print("{:<12} {:>26} {:>26}\n", label, cell("median_translation_cm"), cell("median_rotation_deg"));
+    fmt::print("{:<12} {:>26} {:>26}\n",
+               label,
+               cell("median_translation_cm"),
+               cell("median_rotation_deg"));
   }
 }
 
@@ -226,12 +234,13 @@ void RunDemo(const DemoArguments& args) {
     if (!values.empty()) fmt::print("  {} {:.1f}", name, Median(values));
   }
   fmt::print("\n");
-  fmt::print("\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
-             " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
-             "selection)\n"
-             "took {:.1f} s; summary in {}\n",
-             seconds,
-             (out / "demo.json").string());
+  fmt::print(
+      "\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
+      " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
+      "selection)\n"
+      "took {:.1f} s; summary in {}\n",
+      seconds,
+      (out / "demo.json").string());
 }
 
 void SetUpDemo(CLI::App& app) {

@@ -29,8 +29,12 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
   }
   // The work folder holds the whole run: a fine-tuned model per arm, the report.
   const std::filesystem::path work = dir_ / "demo" / "work";
-  for (const char* file : {"models/baseline.pt", "models/none.pt", "models/random.pt",
-                           "models/posecompass.pt", "zero_shot.csv", "report.html",
+  for (const char* file : {"models/baseline.pt",
+                           "models/none.pt",
+                           "models/random.pt",
+                           "models/posecompass.pt",
+                           "zero_shot.csv",
+                           "report.html",
                            "results.json"}) {
     EXPECT_TRUE(std::filesystem::exists(work / file)) << file;
   }

@@ -135,15 +135,35 @@ TEST_F(RunCommandTest, EverythingCanComeFromFlags) {
 // predictions: baseline, render, align, a fine-tune per strategy, eval.
 TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
   const fs::path work = *root_ / "model_work";
-  ASSERT_EQ(Run({"run",     Config(),         "--work",        work.string(),
-                 "--model", "true",           "--strategies",  "none,random,posecompass",
-                 "--input-width", "32",       "--input-height", "24",
-                 "--head-hidden", "16",       "--epochs",      "2",
-                 "--batch-size", "8",         "--finetune-epochs", "1",
-                 "--model-threads", "2",      "--align",       "histogram",
-                 "--eval-predictions", "given=" + (*root_ / "input" / "test_predictions.csv").string()}),
-            0)
-      << stderr_;
+  const std::string given = "given=" + (*root_ / "input" / "test_predictions.csv").string();
+  // A small network and short training, so the test is quick.
+  const std::vector<std::string> args = {"run",
+                                         Config(),
+                                         "--work",
+                                         work.string(),
+                                         "--model",
+                                         "true",
+                                         "--strategies",
+                                         "none,random,posecompass",
+                                         "--input-width",
+                                         "32",
+                                         "--input-height",
+                                         "24",
+                                         "--head-hidden",
+                                         "16",
+                                         "--epochs",
+                                         "2",
+                                         "--batch-size",
+                                         "8",
+                                         "--finetune-epochs",
+                                         "1",
+                                         "--model-threads",
+                                         "2",
+                                         "--align",
+                                         "histogram",
+                                         "--eval-predictions",
+                                         given};
+  ASSERT_EQ(Run(args), 0) << stderr_;
   EXPECT_EQ(Outcome("baseline"), "ran") << stdout_;
   EXPECT_EQ(Outcome("zero_shot"), "absent") << stdout_;  // the predictions file gives f_diff
   EXPECT_EQ(Outcome("finetune-posecompass"), "ran") << stdout_;
@@ -159,19 +179,17 @@ TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
   EXPECT_NE(html.find("<td>none</td>"), std::string::npos);
 
   // A rerun skips every regressor stage.
-  ASSERT_EQ(Run({"run",     Config(),         "--work",        work.string(),
-                 "--model", "true",           "--strategies",  "none,random,posecompass",
-                 "--input-width", "32",       "--input-height", "24",
-                 "--head-hidden", "16",       "--epochs",      "2",
-                 "--batch-size", "8",         "--finetune-epochs", "1",
-                 "--model-threads", "2",      "--align",       "histogram",
-                 "--eval-predictions", "given=" + (*root_ / "input" / "test_predictions.csv").string()}),
-            0)
-      << stderr_;
+  ASSERT_EQ(Run(args), 0) << stderr_;
   EXPECT_EQ(Outcome("baseline"), "skipped") << stdout_;
   EXPECT_EQ(Outcome("finetune-none"), "skipped") << stdout_;
   // An arm's label also given in eval.predictions is an error naming it.
-  EXPECT_EQ(Run({"run", Config(), "--work", work.string(), "--model", "true", "--strategies",
+  EXPECT_EQ(Run({"run",
+                 Config(),
+                 "--work",
+                 work.string(),
+                 "--model",
+                 "true",
+                 "--strategies",
                  "random,posecompass"}),
             1);
   EXPECT_NE(stderr_.find("'posecompass' given twice"), std::string::npos) << stderr_;

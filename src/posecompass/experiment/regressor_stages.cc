@@ -86,11 +86,14 @@ DatasetOptions TrainSplit(const RunConfig& config) {
   return options;
 }
 
-fs::path TestPath(const RunConfig& config) { return config.test.empty() ? config.train : config.test; }
+fs::path TestPath(const RunConfig& config) {
+  return config.test.empty() ? config.train : config.test;
+}
 
 DatasetOptions TestSplit(const RunConfig& config) {
   DatasetOptions options;
-  options.format = ParseDatasetFormat(config.test.empty() ? config.train_format : config.test_format);
+  options.format =
+      ParseDatasetFormat(config.test.empty() ? config.train_format : config.test_format);
   options.split = Split::kTest;
   return options;
 }
@@ -106,7 +109,9 @@ void AddDatasetInputs(const RunConfig& config, Stage* stage) {
   if (!config.model.backbone.empty()) stage->inputs.push_back(config.model.backbone);
 }
 
-void WritePredictions(const fs::path& path, const DatasetImages& data, const std::vector<Pose>& poses) {
+void WritePredictions(const fs::path& path,
+                      const DatasetImages& data,
+                      const std::vector<Pose>& poses) {
   PoseTable table;
   for (size_t i = 0; i < data.size(); ++i) table.Add(data.names[i], poses[i]);
   WritePoseTable(path, table);
@@ -127,8 +132,10 @@ Json SummaryJson(const TrainSummary& summary) {
 
 // Test-split predictions of a model into `path`.
 void PredictTest(const RunConfig& config, const PoseRegressor& regressor, const fs::path& path) {
-  const DatasetImages test = LoadDatasetImages(
-      TestPath(config), TestSplit(config), regressor.info().input_width, regressor.info().input_height);
+  const DatasetImages test = LoadDatasetImages(TestPath(config),
+                                               TestSplit(config),
+                                               regressor.info().input_width,
+                                               regressor.info().input_height);
   WritePredictions(path, test, regressor.Predict(test.images, config.model.threads));
 }
 
@@ -154,10 +161,11 @@ Stage BaselineStage(const RunConfig& config) {
     } else {
       model.Check();
       training.Check();
-      const DatasetImages data =
-          LoadDatasetImages(config.train, TrainSplit(config), model.input_width, model.input_height);
+      const DatasetImages data = LoadDatasetImages(
+          config.train, TrainSplit(config), model.input_width, model.input_height);
       regressor.emplace(PoseRegressor::Create(model, data.poses, training.seed));
-      spdlog::info("baseline: training on {} real frames for {} epochs", data.size(), training.epochs);
+      spdlog::info(
+          "baseline: training on {} real frames for {} epochs", data.size(), training.epochs);
       const TrainSummary summary = regressor->Train(data.images, data.poses, training);
       regressor->Save(context.Output(kBaselineModel));
       info["real_frames"] = data.size();
@@ -189,8 +197,12 @@ Stage ZeroShotStage(const RunConfig& config) {
     folds.Check();
     const DatasetImages data =
         LoadDatasetImages(config.train, TrainSplit(config), model.input_width, model.input_height);
-    spdlog::info("zero_shot: {} models, each trained on {} of {} folds", folds.folds, folds.folds - 1, folds.folds);
-    const std::vector<Pose> predicted = PredictOutOfFold(data.images, data.poses, model, training, folds);
+    spdlog::info("zero_shot: {} models, each trained on {} of {} folds",
+                 folds.folds,
+                 folds.folds - 1,
+                 folds.folds);
+    const std::vector<Pose> predicted =
+        PredictOutOfFold(data.images, data.poses, model, training, folds);
     WritePredictions(context.Output(kZeroShot), data, predicted);
   };
   return stage;
@@ -231,10 +243,11 @@ Stage AlignStage(const RunConfig& config, const std::vector<Strategy>& strategie
     CreateDirectories(context.Output(kAligned));
     for (const Strategy strategy : strategies) {
       const std::string name(StrategyName(strategy));
-      const AlignSummary summary = AlignRenderFolder(context.Work("renders/" + name),
-                                                     real,
-                                                     context.Output(fmt::format("{}/{}", kAligned, name)),
-                                                     options);
+      const AlignSummary summary =
+          AlignRenderFolder(context.Work("renders/" + name),
+                            real,
+                            context.Output(fmt::format("{}/{}", kAligned, name)),
+                            options);
       spdlog::info("align {}: {}", name, summary.Report());
     }
   };
@@ -244,11 +257,8 @@ Stage AlignStage(const RunConfig& config, const std::vector<Strategy>& strategie
 std::string FractionText(double value) { return fmt::format("{:g}", value); }
 
 // The first K synthetic frames of a strategy's selection, by rank, from `folder`.
-DatasetImages RankedSynthetic(const fs::path& selected_csv,
-                              const fs::path& folder,
-                              size_t k,
-                              int width,
-                              int height) {
+DatasetImages RankedSynthetic(
+    const fs::path& selected_csv, const fs::path& folder, size_t k, int width, int height) {
   const ScoreTable selected = ReadScoreTable(selected_csv);
   k = std::min(k, selected.size());
   const DatasetImages all = LoadDatasetImages(folder, DatasetOptions{}, width, height);
@@ -309,8 +319,12 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
     if (synthetic) {
       const double base = config.select.k > 0 ? config.select.k : static_cast<double>(real.size());
       k = static_cast<size_t>(std::llround(arm.budget * base));
-      const DatasetImages renders = RankedSynthetic(
-          context.Work(fmt::format("selected/{}.csv", strategy)), context.Work(folder), k, width, height);
+      const DatasetImages renders =
+          RankedSynthetic(context.Work(fmt::format("selected/{}.csv", strategy)),
+                          context.Work(folder),
+                          k,
+                          width,
+                          height);
       images.Append(renders.images);
       poses.insert(poses.end(), renders.poses.begin(), renders.poses.end());
       synthetic_frames = renders.size();
@@ -367,7 +381,8 @@ std::vector<FinetuneArm> FinetuneArms(const RunConfig& config) {
     for (const double fraction : config.finetune.real_fractions) {
       const std::string real = several_fractions ? "-real" + FractionText(fraction) : "";
       if (!synthetic) {
-        arms.push_back({std::string(StrategyName(strategy)) + real, strategy, false, 0.0, fraction});
+        arms.push_back(
+            {std::string(StrategyName(strategy)) + real, strategy, false, 0.0, fraction});
         continue;
       }
       for (const double budget : config.finetune.budgets) {

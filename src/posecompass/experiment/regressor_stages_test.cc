@@ -159,8 +159,14 @@ TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {
   const RunConfig config = Config("work");
   const PipelineSummary first = RunExperiment(config);
   EXPECT_EQ(first.Skipped(), 0u);
-  for (const char* stage : {"baseline", "zero_shot", "align", "finetune-none", "finetune-random-k0.5",
-                            "finetune-posecompass-k1", "eval", "report"}) {
+  for (const char* stage : {"baseline",
+                            "zero_shot",
+                            "align",
+                            "finetune-none",
+                            "finetune-random-k0.5",
+                            "finetune-posecompass-k1",
+                            "eval",
+                            "report"}) {
     EXPECT_NE(first.Find(stage), nullptr) << stage;
   }
   // Zero-shot predictions name every training frame and feed f_diff.
@@ -171,8 +177,8 @@ TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {
   EXPECT_TRUE(scores.raw[kDifficulty][0].has_value());
 
   const Json eval = ReadJson(config.work / "eval.json");
-  for (const char* label : {"baseline", "none", "random-k0.5", "random-k1", "posecompass-k0.5",
-                            "posecompass-k1"}) {
+  for (const char* label :
+       {"baseline", "none", "random-k0.5", "random-k1", "posecompass-k0.5", "posecompass-k1"}) {
     ASSERT_TRUE(eval.contains(label)) << label;
     EXPECT_EQ(eval[label]["count"].get<int>(), 8) << label;
   }
@@ -180,15 +186,15 @@ TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {
   const Json half = ReadJson(config.work / "finetune/posecompass-k0.5.json");
   EXPECT_EQ(half["real_frames"].get<int>(), 24);
   EXPECT_EQ(half["synthetic_frames"].get<int>(), 12);
-  EXPECT_EQ(ReadJson(config.work / "finetune/random-k1.json")["synthetic_frames"].get<int>(),
-            24);
+  EXPECT_EQ(ReadJson(config.work / "finetune/random-k1.json")["synthetic_frames"].get<int>(), 24);
   EXPECT_EQ(ReadJson(config.work / "finetune/none.json")["synthetic_frames"].get<int>(), 0);
   EXPECT_EQ(ReadJson(config.work / "finetune/none.json")["align"], "none");
   EXPECT_EQ(half["align"], "reinhard");
   // Every fine-tune starts from the same baseline and leaves its backbone bit for bit.
   const PoseRegressor baseline = PoseRegressor::Load(config.work / "models/baseline.pt");
   for (const char* label : {"none", "posecompass-k1"}) {
-    const PoseRegressor tuned = PoseRegressor::Load(config.work / "models" / (std::string(label) + ".pt"));
+    const PoseRegressor tuned =
+        PoseRegressor::Load(config.work / "models" / (std::string(label) + ".pt"));
     const auto a = baseline.BackboneState();
     const auto b = tuned.BackboneState();
     ASSERT_EQ(a.size(), b.size());

@@ -636,8 +636,8 @@ bool RunConfig::Synthesizes() const {
 }
 
 size_t RunConfig::SelectionSize(size_t training_frames) const {
-  const double base = select.k > 0 ? static_cast<double>(select.k)
-                                   : static_cast<double>(training_frames);
+  const double base =
+      select.k > 0 ? static_cast<double>(select.k) : static_cast<double>(training_frames);
   double largest = 1.0;
   if (model.enabled) largest = *std::max_element(finetune.budgets.begin(), finetune.budgets.end());
   return static_cast<size_t>(std::llround(largest * base));

@@ -415,10 +415,10 @@ Stage RenderStage(const RunConfig& config) {
 Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
   std::map<std::string, fs::path> predictions = config.eval.predictions;
   for (const auto& [label, relative] : hooks.extra_predictions) {
-    PC_CHECK_INPUT(
-        predictions.count(label) == 0,
-        "eval.predictions: label '{}' given twice (it is also the label of a fine-tuned model: rename it)",
-        label);
+    PC_CHECK_INPUT(predictions.count(label) == 0,
+                   "eval.predictions: label '{}' given twice (it is also the label of a fine-tuned "
+                   "model: rename it)",
+                   label);
     predictions[label] = config.work / relative;
   }
   Stage stage;

@@ -70,7 +70,8 @@ PipelineSummary* RunPipelineTest::summary_ = nullptr;
 Pose At(double x, double yaw_deg) {
   Pose pose;
   pose.translation = Eigen::Vector3d(x, 0.0, 0.0);
-  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()));
+  pose.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()));
   return pose;
 }
 
