@@ -97,13 +97,7 @@ Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path&
   const int height = regressor.info().input_height;
   DatasetImages data = LoadDatasetImages(config.train, DatasetOptions{}, width, height);
   data.Append(LoadDatasetImages(renders, DatasetOptions{}, width, height));
-  TrainOptions training = FinetuneDefaults();
-  training.epochs = config.finetune.epochs;
-  training.batch_size = config.finetune.batch_size;
-  training.learning_rate = config.finetune.learning_rate;
-  training.seed = config.seed;
-  training.threads = config.model.threads;
-  regressor.FinetuneHead(data.images, data.poses, training);
+  regressor.FinetuneHead(data.images, data.poses, FinetuneTraining(config));
   DatasetOptions test_split;
   test_split.split = Split::kTest;
   const DatasetImages test = LoadDatasetImages(config.train, test_split, width, height);

@@ -183,15 +183,10 @@ TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
   EXPECT_EQ(Outcome("baseline"), "skipped") << stdout_;
   EXPECT_EQ(Outcome("finetune-none"), "skipped") << stdout_;
   // An arm's label also given in eval.predictions is an error naming it.
-  EXPECT_EQ(Run({"run",
-                 Config(),
-                 "--work",
-                 work.string(),
-                 "--model",
-                 "true",
-                 "--strategies",
-                 "random,posecompass"}),
-            1);
+  std::vector<std::string> clash(args.begin(),
+                                 args.begin() + 6);  // run CONFIG --work W --model true
+  clash.insert(clash.end(), {"--strategies", "random,posecompass"});
+  EXPECT_EQ(Run(clash), 1);
   EXPECT_NE(stderr_.find("'posecompass' given twice"), std::string::npos) << stderr_;
 }
 

@@ -52,16 +52,6 @@ TrainOptions BaselineTraining(const RunConfig& config) {
   return options;
 }
 
-TrainOptions FinetuneTraining(const RunConfig& config) {
-  TrainOptions options = FinetuneDefaults();
-  options.epochs = config.finetune.epochs;
-  options.batch_size = config.finetune.batch_size;
-  options.learning_rate = config.finetune.learning_rate;
-  options.seed = config.seed;
-  options.threads = config.model.threads;
-  return options;
-}
-
 Json ModelJson(const ModelOptions& model) {
   return {{"input_width", model.input_width},
           {"input_height", model.input_height},
@@ -354,6 +344,16 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
 }
 
 }  // namespace
+
+TrainOptions FinetuneTraining(const RunConfig& config) {
+  TrainOptions options = FinetuneDefaults();
+  options.epochs = config.finetune.epochs;
+  options.batch_size = config.finetune.batch_size;
+  options.learning_rate = config.finetune.learning_rate;
+  options.seed = config.seed;
+  options.threads = config.model.threads;
+  return options;
+}
 
 std::vector<int> RealSubset(size_t count, double fraction, uint64_t seed) {
   const size_t keep = std::clamp<size_t>(

@@ -21,6 +21,7 @@
 
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/run_pipeline.h"
+#include "posecompass/regressor/regressor_options.h"
 
 namespace posecompass {
 
@@ -45,6 +46,9 @@ RunHooks RegressorHooks(const RunConfig& config);
 
 // RunPipeline with the regressor stages.
 PipelineSummary RunExperiment(const RunConfig& config, const PipelineOptions& options = {});
+
+// The training options of every arm's head fine-tune (config.finetune, the run's seed).
+TrainOptions FinetuneTraining(const RunConfig& config);
 
 // The seeded subset of `count` real frames a fraction keeps (sorted indices),
 // the same for every strategy.
