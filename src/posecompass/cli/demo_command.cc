@@ -119,6 +119,9 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   const DemoScene scene = BuildDemoScene(options);
   const DemoSceneFiles files = WriteDemoScene(folder / "scene", scene, options);
   const RunConfig config = DemoConfig(args, files, folder / "work", seed);
+  // The config as a file, to rerun or vary the run: posecompass run DIR/run.json --strategies
+  // table3
+  WriteFileAtomic(folder / "run.json", RunConfigJson(config).dump(2) + "\n");
   const PipelineSummary summary = RunExperiment(config);
   Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
   eval["oracle"] = OracleEval(config, scene, folder);
@@ -195,7 +198,7 @@ void RunDemo(const DemoArguments& args) {
   PC_CHECK_INPUT(args.seeds >= 1, "--seeds must be at least 1, not {}", args.seeds);
   PC_CHECK_INPUT(args.threads >= 0, "--threads must be >= 0, not {}", args.threads);
   const auto start = std::chrono::steady_clock::now();
-  const fs::path out = args.out;
+  const fs::path out = fs::absolute(args.out).lexically_normal();
   CreateDirectories(out);
   Json runs = Json::array();
   for (int i = 0; i < args.seeds; ++i) {

@@ -44,6 +44,13 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
   EXPECT_EQ(results["finetune"]["none"]["synthetic_frames"], 0);
   const std::string html = ReadTextFile(work / "report.html");
   EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
+
+  // run.json reruns the same run: every stage is skipped but the dataset reader.
+  ::testing::internal::CaptureStdout();
+  const int rerun = Run({"run", Path("demo/run.json")});
+  const std::string summary = ::testing::internal::GetCapturedStdout();
+  ASSERT_EQ(rerun, 0) << stderr_;
+  EXPECT_NE(summary.find("1 stages ran"), std::string::npos) << summary;
 }
 
 TEST_F(DemoCommandTest, BadFlagsAreOneLineErrors) {

@@ -545,6 +545,84 @@ RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
   return config;
 }
 
+Json RunConfigJson(const RunConfig& config) {
+  Json json = Json::object();
+  const auto path = [&](const char* key, const fs::path& value) {
+    if (!value.empty()) SetDotted(key, value.string(), &json);
+  };
+  const auto optional = [&](const char* key, const std::optional<double>& value) {
+    if (value) SetDotted(key, *value, &json);
+  };
+  path("work", config.work);
+  path("train", config.train);
+  json["train_format"] = config.train_format;
+  path("test", config.test);
+  json["test_format"] = config.test_format;
+  path("predictions", config.predictions);
+  json["allow_missing_predictions"] = config.allow_missing_predictions;
+  path("splat", config.splat);
+  path("splat_from_world", config.splat_from_world);
+  json["drop_invalid"] = config.drop_invalid;
+  path("camera", config.camera);
+  json["seed"] = config.seed;
+  json["candidates"] = {{"pool_size", config.candidates.pool_size},
+                        {"per_pose", config.candidates.per_pose},
+                        {"preset", config.candidates.preset}};
+  optional("candidates.max_translation", config.candidates.max_translation);
+  optional("candidates.max_rotation_deg", config.candidates.max_rotation_deg);
+  optional("candidates.box_margin", config.candidates.box_margin);
+  json["score"] = {{"knn", config.score.knn},
+                   {"lambda", config.score.lambda},
+                   {"scoring_width", config.score.scoring_width},
+                   {"gs_offset", config.score.gs_offset},
+                   {"gs_offset_deg", config.score.gs_offset_deg},
+                   {"threads", config.score.threads}};
+  optional("score.diff_bandwidth", config.score.diff_bandwidth);
+  Json strategies = Json::array();
+  for (const Strategy strategy : config.select.strategies) {
+    strategies.push_back(std::string(StrategyName(strategy)));
+  }
+  json["select"] = {{"k", config.select.k},
+                    {"strategies", strategies},
+                    {"alpha", config.select.alpha},
+                    {"beta", config.select.beta},
+                    {"gamma", config.select.gamma}};
+  json["render"] = {{"enabled", config.render.enabled},
+                    {"width", config.render.width},
+                    {"views", config.render.views},
+                    {"threads", config.render.threads}};
+  Json predictions = Json::object();
+  for (const auto& [label, file] : config.eval.predictions) predictions[label] = file.string();
+  json["eval"] = {{"predictions", predictions},
+                  {"allow_missing_predictions", config.eval.allow_missing_predictions}};
+  const RunConfig::Model& model = config.model;
+  json["model"] = {{"enabled", model.enabled},
+                   {"input_width", model.input_width},
+                   {"input_height", model.input_height},
+                   {"head_hidden", model.head_hidden},
+                   {"epochs", model.epochs},
+                   {"batch_size", model.batch_size},
+                   {"learning_rate", model.learning_rate},
+                   {"augment", model.augment},
+                   {"zero_shot", model.zero_shot},
+                   {"folds", model.folds},
+                   {"fold_block", model.fold_block},
+                   {"fold_epochs", model.fold_epochs},
+                   {"threads", model.threads}};
+  path("model.baseline", model.baseline);
+  path("model.backbone", model.backbone);
+  json["align"] = {{"method", config.align.method}, {"max_pairs", config.align.max_pairs}};
+  path("align.model", config.align.model);
+  json["finetune"] = {{"epochs", config.finetune.epochs},
+                      {"batch_size", config.finetune.batch_size},
+                      {"learning_rate", config.finetune.learning_rate},
+                      {"budgets", config.finetune.budgets},
+                      {"real_fractions", config.finetune.real_fractions},
+                      {"raw", config.finetune.raw}};
+  json["report"] = config.report;
+  return json;
+}
+
 CandidateOptions RunConfig::CandidateSettings() const {
   PC_CHECK_INPUT(candidates.preset == "indoor" || candidates.preset == "outdoor",
                  "candidates.preset: '{}' is neither indoor nor outdoor",

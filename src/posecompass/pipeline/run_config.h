@@ -175,4 +175,9 @@ nlohmann::json ReadRunConfigJson(const std::filesystem::path& path);
 // Parses (and checks) a config; an unknown or mistyped key is an InputError naming it.
 RunConfig ParseRunConfig(const nlohmann::json& config_json, const std::string& where);
 
+// The config as JSON that ParseRunConfig reads back to the same config (paths
+// as they are, empty paths and unset optional numbers left out): what a
+// `posecompass run` config file for it holds.
+nlohmann::json RunConfigJson(const RunConfig& config);
+
 }  // namespace posecompass

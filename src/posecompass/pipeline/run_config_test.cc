@@ -168,6 +168,58 @@ TEST(ReportHelpersTest, HistogramCountsEveryValue) {
 namespace posecompass {
 namespace {
 
+// A config written as JSON reads back to the same config, and the JSON of a
+// config with every path and optional number set holds every field.
+TEST(RunConfigJson, RoundTripsEveryField) {
+  RunConfig config;
+  config.work = "/w";
+  config.train = "/data/train";
+  config.test = "/data/test";
+  config.predictions = "/p.csv";
+  config.splat = "/s.ply";
+  config.splat_from_world = "/m.txt";
+  config.camera = "/c.json";
+  config.seed = 9;
+  config.candidates.max_translation = 0.3;
+  config.candidates.max_rotation_deg = 7.0;
+  config.candidates.box_margin = 0.1;
+  config.score.diff_bandwidth = 0.5;
+  config.select.strategies = AllStrategies();
+  config.select.k = 17;
+  config.eval.predictions["x"] = "/x.csv";
+  config.model.enabled = true;
+  config.model.baseline = "/b.pt";
+  config.model.backbone = "/bb.pt";
+  config.model.fold_epochs = 3;
+  config.align.method = "model";
+  config.align.model = "/a.pt";
+  config.finetune.budgets = {0.5, 2.0};
+  config.finetune.real_fractions = {0.2};
+  config.finetune.raw = true;
+  const Json json = RunConfigJson(config);
+  for (const ConfigField& field : RunConfigFields()) {
+    const std::string key = field.key;
+    const size_t dot = key.find('.');
+    const bool present = dot == std::string::npos
+                             ? json.contains(key)
+                             : json.contains(key.substr(0, dot)) &&
+                                   json[key.substr(0, dot)].contains(key.substr(dot + 1));
+    EXPECT_TRUE(present) << key;
+  }
+  const RunConfig parsed = ParseRunConfig(json, "written");
+  EXPECT_EQ(RunConfigJson(parsed), json);
+  EXPECT_EQ(parsed.select.strategies, config.select.strategies);
+  EXPECT_EQ(parsed.finetune.budgets, config.finetune.budgets);
+  EXPECT_EQ(parsed.align.model, config.align.model);
+  // Defaults round-trip too (no optional numbers, no empty paths written).
+  RunConfig defaults;
+  defaults.train = "/t";
+  const Json plain = RunConfigJson(defaults);
+  EXPECT_FALSE(plain.contains("predictions"));
+  EXPECT_FALSE(plain["score"].contains("diff_bandwidth"));
+  EXPECT_EQ(RunConfigJson(ParseRunConfig(plain, "written")), plain);
+}
+
 // docs/pipeline.md documents every field with its flag.
 TEST(RunConfigDocs, EveryFieldAndFlagIsDocumented) {
   const std::string docs =
