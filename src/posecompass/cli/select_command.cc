@@ -18,6 +18,7 @@ struct SelectArguments {
   bool no_nov = false;
   bool no_gs = false;
   bool random = false;
+  size_t max_per_source = 0;
   uint64_t seed = 0;
   std::string out;
 };
@@ -31,13 +32,21 @@ void RunSelect(SelectArguments args) {
   ScoreTable table = ReadScoreTable(args.scores);
   PC_CHECK_INPUT(args.k >= 1, "--k must be at least 1 (got {})", args.k);
   PC_CHECK_INPUT(static_cast<size_t>(args.k) <= table.size(),
-                 "--k {} is larger than the {} candidates in {}", args.k, table.size(), args.scores);
+                 "--k {} is larger than the {} candidates in {}",
+                 args.k,
+                 table.size(),
+                 args.scores);
   for (size_t i = 0; i < table.size(); ++i) {
-    table.value[i] = CombineValue(table.normalized[kDifficulty][i], table.normalized[kNovelty][i],
-                                  table.normalized[kObservability][i], args.value);
+    table.value[i] = CombineValue(table.normalized[kDifficulty][i],
+                                  table.normalized[kNovelty][i],
+                                  table.normalized[kObservability][i],
+                                  args.value);
   }
   const size_t k = static_cast<size_t>(args.k);
-  const auto rows = args.random ? SelectRandom(table.size(), k, args.seed) : SelectTopK(table.value, k);
+  const auto rows = args.random ? SelectRandom(table.size(), k, args.seed)
+                    : args.max_per_source > 0
+                        ? SelectTopKCapped(table.value, table.sources, k, args.max_per_source)
+                        : SelectTopK(table.value, k);
   ScoreTable selected = table.Subset(rows);
   selected.rank.resize(selected.size());
   for (size_t r = 0; r < selected.size(); ++r) selected.rank[r] = static_cast<long long>(r);
@@ -46,11 +55,15 @@ void RunSelect(SelectArguments args) {
   const char* names[] = {"diff", "nov", "gs"};
   const bool on[] = {args.value.use_diff, args.value.use_nov, args.value.use_gs};
   for (int c = 0; c < kCriteria; ++c) {
-    if (on[c] && table.normalized[c].front().has_value()) used += std::string(used.empty() ? "" : "+") + names[c];
+    if (on[c] && table.normalized[c].front().has_value())
+      used += std::string(used.empty() ? "" : "+") + names[c];
   }
-  spdlog::info("selected {} of {} candidates ({}) -> {}", k, table.size(),
-               args.random ? "uniformly at random" : "top V by " + (used.empty() ? "nothing" : used),
-               args.out);
+  spdlog::info(
+      "selected {} of {} candidates ({}) -> {}",
+      k,
+      table.size(),
+      args.random ? "uniformly at random" : "top V by " + (used.empty() ? "nothing" : used),
+      args.out);
 }
 
 void SetUpSelect(CLI::App& app) {
@@ -66,6 +79,11 @@ void SetUpSelect(CLI::App& app) {
   command->add_flag("--no-gs", args->no_gs, "leave observability out of V (ablation)");
   command->add_flag("--random", args->random, "pick K uniformly at random (the baseline)");
   command->add_option("--seed", args->seed, "seed of --random")->capture_default_str();
+  command
+      ->add_option("--max-per-source",
+                   args->max_per_source,
+                   "keep at most this many candidates of one training frame (0: no cap)")
+      ->capture_default_str();
   command->add_option("--out", args->out, "output selected.csv")->required();
   command->callback([args] { RunSelect(*args); });
 }

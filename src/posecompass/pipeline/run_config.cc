@@ -296,6 +296,10 @@ const std::vector<ConfigField>& RunConfigFields() {
       {"select.alpha", "--alpha", Type::kDouble, "exponent of q_diff in V"},
       {"select.beta", "--beta", Type::kDouble, "exponent of (1 + q_nov) in V"},
       {"select.gamma", "--gamma", Type::kDouble, "exponent of q_gs in V"},
+      {"select.max_per_source",
+       "--max-per-source",
+       Type::kInt,
+       "ranked strategies keep at most this many candidates of one training frame (0: no cap)"},
       {"render.enabled", "--render", Type::kBool, "render the selected poses (needs --splat)"},
       {"render.width", "--render-width", Type::kInt, "render width, pixels (0: the camera's)"},
       {"render.views",
@@ -510,6 +514,7 @@ RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
   read.Number("select.alpha", &config.select.alpha);
   read.Number("select.beta", &config.select.beta);
   read.Number("select.gamma", &config.select.gamma);
+  read.Number("select.max_per_source", &config.select.max_per_source);
   read.Bool("render.enabled", &config.render.enabled);
   read.Number("render.width", &config.render.width);
   read.Number("render.views", &config.render.views);
@@ -586,7 +591,8 @@ Json RunConfigJson(const RunConfig& config) {
                     {"strategies", strategies},
                     {"alpha", config.select.alpha},
                     {"beta", config.select.beta},
-                    {"gamma", config.select.gamma}};
+                    {"gamma", config.select.gamma},
+                    {"max_per_source", config.select.max_per_source}};
   json["render"] = {{"enabled", config.render.enabled},
                     {"width", config.render.width},
                     {"views", config.render.views},
@@ -650,6 +656,9 @@ void RunConfig::Check() const {
   PC_CHECK_INPUT(score.scoring_width >= 8, "score.scoring_width must be at least 8 pixels");
   PC_CHECK_INPUT(score.threads >= 0 && render.threads >= 0, "threads must be >= 0");
   PC_CHECK_INPUT(select.k >= 0, "select.k must be >= 0, not {}", select.k);
+  PC_CHECK_INPUT(select.max_per_source >= 0,
+                 "select.max_per_source must be >= 0, not {}",
+                 select.max_per_source);
   PC_CHECK_INPUT(!select.strategies.empty(), "select.strategies must name at least one strategy");
   PC_CHECK_INPUT(select.alpha >= 0.0 && select.beta >= 0.0 && select.gamma >= 0.0,
                  "select.alpha, beta and gamma must be >= 0");

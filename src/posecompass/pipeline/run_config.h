@@ -74,6 +74,9 @@ struct RunConfig {
     double alpha = 1.5;
     double beta = 1.0;
     double gamma = 2.0;
+    // At most this many poses of one training frame's candidates per ranked
+    // strategy (0: no cap, the method's plain top K).
+    int max_per_source = 0;
   } select;
 
   struct Render {

@@ -261,6 +261,7 @@ Stage SelectStage(const RunConfig& config) {
                     {"alpha", config.select.alpha},
                     {"beta", config.select.beta},
                     {"gamma", config.select.gamma},
+                    {"max_per_source", config.select.max_per_source},
                     {"seed", config.seed}};
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kScores};
   stage.outputs = {wf::kSelected};
@@ -284,7 +285,12 @@ Stage SelectStage(const RunConfig& config) {
         value.use_nov = criteria.nov;
         value.use_gs = criteria.gs;
         NormalizeScores(&table, value);
-        rows = SelectTopK(table.value, k);
+        rows = config.select.max_per_source > 0
+                   ? SelectTopKCapped(table.value,
+                                      table.sources,
+                                      k,
+                                      static_cast<size_t>(config.select.max_per_source))
+                   : SelectTopK(table.value, k);
       }
       ScoreTable selected = table.Subset(rows);
       for (size_t r = 0; r < selected.size(); ++r)

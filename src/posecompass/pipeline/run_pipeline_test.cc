@@ -8,6 +8,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
@@ -145,6 +146,15 @@ TEST_F(RunPipelineTest, SelectionSettingRerunsSelectAndLaterStagesOnly) {
   EXPECT_EQ(changed.Find("eval")->outcome, StageOutcome::kSkipped);
   EXPECT_EQ(ReadScoreTable(Work("selected/random.csv")).size(), 6u);
   EXPECT_EQ(ReadDataset(Work("renders/random")).frames.size(), 6u);
+  // A cap per training frame spreads the ranked selections over the path.
+  config.select.max_per_source = 1;
+  RunPipeline(config);
+  for (const char* strategy : {"posecompass", "diff"}) {
+    const ScoreTable selected = ReadScoreTable(Work(std::string("selected/") + strategy + ".csv"));
+    EXPECT_EQ(selected.size(), 6u) << strategy;
+    EXPECT_EQ(std::set<std::string>(selected.sources.begin(), selected.sources.end()).size(), 6u)
+        << strategy;
+  }
   RunPipeline(Config());  // back to the shared state
 }
 

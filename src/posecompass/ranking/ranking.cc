@@ -1,11 +1,12 @@
 #include "posecompass/ranking/ranking.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numeric>
-
-#include <tbb/parallel_for.h>
+#include <unordered_map>
 
 #include "posecompass/ranking/pose_index.h"
 #include "posecompass/util/error.h"
@@ -24,7 +25,8 @@ void PoseScoreOptions::Check() const {
   PC_CHECK_INPUT(std::isfinite(lambda) && lambda >= 0, "--lambda must be >= 0 (got {})", lambda);
   if (diff_bandwidth) {
     PC_CHECK_INPUT(std::isfinite(*diff_bandwidth) && *diff_bandwidth > 0,
-                   "--diff-bandwidth must be positive (got {})", *diff_bandwidth);
+                   "--diff-bandwidth must be positive (got {})",
+                   *diff_bandwidth);
   }
 }
 
@@ -34,7 +36,8 @@ double Median(std::vector<double> values) {
   std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid), values.end());
   const double upper = values[mid];
   if (values.size() % 2 == 1) return upper;
-  const double lower = *std::max_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid));
+  const double lower =
+      *std::max_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid));
   return 0.5 * (lower + upper);
 }
 
@@ -61,7 +64,8 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
   std::vector<double> errors;
   if (has_difficulty) {
     PC_CHECK_INPUT(predictions.size() == training.size(),
-                   "internal: {} predictions for {} training poses", predictions.size(),
+                   "internal: {} predictions for {} training poses",
+                   predictions.size(),
                    training.size());
     for (size_t j = 0; j < training.size(); ++j) {
       if (!predictions[j]) continue;
@@ -72,7 +76,8 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
     PC_CHECK_INPUT(scored.size() == training.size() || options.allow_missing_predictions,
                    "{} of {} training frames have no prediction (pass --allow-missing-predictions "
                    "to skip them)",
-                   training.size() - scored.size(), training.size());
+                   training.size() - scored.size(),
+                   training.size());
     PC_CHECK_INPUT(!scored.empty(), "no training frame has a prediction");
   }
   std::optional<PoseIndex> difficulty_index;
@@ -88,12 +93,13 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
       std::vector<double> kth(scored.size());
       tbb::parallel_for(tbb::blocked_range<size_t>(0, scored.size(), 64),
                         [&](const tbb::blocked_range<size_t>& range) {
-        std::vector<Neighbor> previous;  // consecutive frames are near: seeds
-        for (size_t j = range.begin(); j != range.end(); ++j) {
-          previous = difficulty_index->Nearest(scored[j], k, static_cast<std::ptrdiff_t>(j), &previous);
-          kth[j] = previous.back().distance;
-        }
-      });
+                          std::vector<Neighbor> previous;  // consecutive frames are near: seeds
+                          for (size_t j = range.begin(); j != range.end(); ++j) {
+                            previous = difficulty_index->Nearest(
+                                scored[j], k, static_cast<std::ptrdiff_t>(j), &previous);
+                            kth[j] = previous.back().distance;
+                          }
+                        });
       summary.bandwidth = Median(std::move(kth));
       PC_CHECK_INPUT(summary.bandwidth > 0,
                      "the difficulty bandwidth h is 0 (many training poses coincide); set "
@@ -107,33 +113,34 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
   if (has_difficulty) scores.f_diff.resize(candidates.size());
   const bool same_index = has_difficulty && scored.size() == training.size();
   const double two_h2 = 2.0 * summary.bandwidth * summary.bandwidth;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, candidates.size(), 64),
-                    [&](const tbb::blocked_range<size_t>& range) {
-    // Consecutive candidates are usually near each other (rows of one training
-    // pose): the previous answer seeds the next search.
-    std::vector<Neighbor> previous;
-    std::vector<Neighbor> previous_nearest;
-    for (size_t c = range.begin(); c != range.end(); ++c) {
-      const Pose& candidate = candidates[c];
-      if (!has_difficulty || !same_index) {
-        previous_nearest = all.Nearest(candidate, 1, -1, &previous_nearest);
-        scores.f_nov[c] = previous_nearest.front().distance;
-        if (!has_difficulty) continue;
-      }
-      const auto neighbors = difficulty_index->Nearest(candidate, options.knn, -1, &previous);
-      if (same_index) scores.f_nov[c] = neighbors.front().distance;
-      previous = neighbors;
-      const double d_min2 = neighbors.front().distance * neighbors.front().distance;
-      double weighted = 0.0;
-      double total = 0.0;
-      for (const Neighbor& neighbor : neighbors) {
-        const double w = std::exp(-(neighbor.distance * neighbor.distance - d_min2) / two_h2);
-        weighted += w * errors[neighbor.index];
-        total += w;
-      }
-      scores.f_diff[c] = weighted / total;
-    }
-  });
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, candidates.size(), 64),
+      [&](const tbb::blocked_range<size_t>& range) {
+        // Consecutive candidates are usually near each other (rows of one training
+        // pose): the previous answer seeds the next search.
+        std::vector<Neighbor> previous;
+        std::vector<Neighbor> previous_nearest;
+        for (size_t c = range.begin(); c != range.end(); ++c) {
+          const Pose& candidate = candidates[c];
+          if (!has_difficulty || !same_index) {
+            previous_nearest = all.Nearest(candidate, 1, -1, &previous_nearest);
+            scores.f_nov[c] = previous_nearest.front().distance;
+            if (!has_difficulty) continue;
+          }
+          const auto neighbors = difficulty_index->Nearest(candidate, options.knn, -1, &previous);
+          if (same_index) scores.f_nov[c] = neighbors.front().distance;
+          previous = neighbors;
+          const double d_min2 = neighbors.front().distance * neighbors.front().distance;
+          double weighted = 0.0;
+          double total = 0.0;
+          for (const Neighbor& neighbor : neighbors) {
+            const double w = std::exp(-(neighbor.distance * neighbor.distance - d_min2) / two_h2);
+            weighted += w * errors[neighbor.index];
+            total += w;
+          }
+          scores.f_diff[c] = weighted / total;
+        }
+      });
   summary.seconds_query = SecondsSince(start);
   return scores;
 }
@@ -147,8 +154,8 @@ std::vector<double> QuantileNormalize(const std::vector<double>& values, std::st
   if (n <= 1) return q;
   std::vector<size_t> order(n);
   std::iota(order.begin(), order.end(), size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return values[a] < values[b]; });
+  std::stable_sort(
+      order.begin(), order.end(), [&](size_t a, size_t b) { return values[a] < values[b]; });
   size_t start = 0;
   while (start < n) {
     size_t end = start + 1;
@@ -161,10 +168,10 @@ std::vector<double> QuantileNormalize(const std::vector<double>& values, std::st
 }
 
 void ValueOptions::Check() const {
-  for (const auto& [value, flag] : {std::pair{alpha, "--alpha"}, std::pair{beta, "--beta"},
-                                    std::pair{gamma, "--gamma"}}) {
-    PC_CHECK_INPUT(std::isfinite(value) && value >= 0, "{} must be a number >= 0 (got {})", flag,
-                   value);
+  for (const auto& [value, flag] :
+       {std::pair{alpha, "--alpha"}, std::pair{beta, "--beta"}, std::pair{gamma, "--gamma"}}) {
+    PC_CHECK_INPUT(
+        std::isfinite(value) && value >= 0, "{} must be a number >= 0 (got {})", flag, value);
   }
 }
 
@@ -183,12 +190,35 @@ std::vector<size_t> SelectTopK(const std::vector<double>& values, size_t k) {
   std::vector<size_t> order(values.size());
   std::iota(order.begin(), order.end(), size_t{0});
   k = std::min(k, order.size());
-  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
+  std::partial_sort(order.begin(),
+                    order.begin() + static_cast<std::ptrdiff_t>(k),
+                    order.end(),
                     [&](size_t a, size_t b) {
                       return values[a] > values[b] || (values[a] == values[b] && a < b);
                     });
   order.resize(k);
   return order;
+}
+
+std::vector<size_t> SelectTopKCapped(const std::vector<double>& values,
+                                     const std::vector<std::string>& groups,
+                                     size_t k,
+                                     size_t cap) {
+  PC_CHECK_INPUT(groups.size() == values.size(),
+                 "select: {} groups for {} rows",
+                 groups.size(),
+                 values.size());
+  const std::vector<size_t> order = SelectTopK(values, values.size());
+  std::unordered_map<std::string_view, size_t> taken;
+  std::vector<size_t> rows;
+  for (const size_t row : order) {
+    if (rows.size() == k) break;
+    size_t& count = taken[groups[row]];
+    if (count >= cap) continue;
+    ++count;
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 std::vector<size_t> SelectRandom(size_t n, size_t k, uint64_t seed) {

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -12,10 +13,10 @@
 namespace posecompass {
 
 struct PoseScoreOptions {
-  size_t knn = 32;                       // k of the difficulty kernel (and of the bandwidth h)
-  double lambda = 1.0;                   // weight of the angle (radians) in the hybrid distance
-  std::optional<double> diff_bandwidth;  // h; default: median distance to the k-th nearest other
-                                         // training pose
+  size_t knn = 32;                         // k of the difficulty kernel (and of the bandwidth h)
+  double lambda = 1.0;                     // weight of the angle (radians) in the hybrid distance
+  std::optional<double> diff_bandwidth;    // h; default: median distance to the k-th nearest other
+                                           // training pose
   bool allow_missing_predictions = false;  // skip (and count) training frames without a prediction
 
   void Check() const;
@@ -71,6 +72,14 @@ double CombineValue(std::optional<double> q_diff,
 
 // The indices of the K largest values, best first, ties broken by index.
 std::vector<size_t> SelectTopK(const std::vector<double>& values, size_t k);
+
+// SelectTopK with at most `cap` rows per group (groups[i] is row i's group, e.g.
+// the training frame a candidate perturbs): rows in value order, a row skipped
+// when its group is full. Fewer than k rows when the caps run out.
+std::vector<size_t> SelectTopKCapped(const std::vector<double>& values,
+                                     const std::vector<std::string>& groups,
+                                     size_t k,
+                                     size_t cap);
 
 // K indices drawn uniformly without replacement with the seed (draw order).
 std::vector<size_t> SelectRandom(size_t n, size_t k, uint64_t seed);

@@ -49,9 +49,10 @@ TEST(PoseScores, MatchDefinitions) {
   // h: the median over training poses of the distance to the 16th nearest other.
   std::vector<double> kth;
   for (size_t j = 0; j < training.size(); ++j) {
-    kth.push_back(BruteForceNearest(training, training[j], 16, sigma_t, 1.0, static_cast<std::ptrdiff_t>(j))
-                      .back()
-                      .distance);
+    kth.push_back(
+        BruteForceNearest(training, training[j], 16, sigma_t, 1.0, static_cast<std::ptrdiff_t>(j))
+            .back()
+            .distance);
   }
   const double h = Median(kth);
   EXPECT_DOUBLE_EQ(scores.summary.bandwidth, h);
@@ -124,11 +125,21 @@ TEST(PoseScores, BadInputs) {
 
 TEST(Value, CombinesAndSwitchesOff) {
   ValueOptions options;
-  EXPECT_DOUBLE_EQ(CombineValue(0.5, 0.5, 0.5, options),
-                   std::pow(0.5, 1.5) * 1.5 * 0.25);
+  EXPECT_DOUBLE_EQ(CombineValue(0.5, 0.5, 0.5, options), std::pow(0.5, 1.5) * 1.5 * 0.25);
   EXPECT_DOUBLE_EQ(CombineValue(0.5, std::nullopt, std::nullopt, options), std::pow(0.5, 1.5));
   options.use_diff = false;
   EXPECT_DOUBLE_EQ(CombineValue(0.5, 1.0, std::nullopt, options), 2.0);
+}
+
+TEST(Select, TopKCappedPerGroupSkipsFullGroupsInValueOrder) {
+  const std::vector<double> values = {0.1, 0.9, 0.5, 0.8, 0.2, 0.7};
+  const std::vector<std::string> groups = {"a", "a", "a", "b", "b", "c"};
+  // Value order 1 (a), 3 (b), 5 (c), 2 (a), 4 (b), 0 (a); at most one per group.
+  EXPECT_EQ(SelectTopKCapped(values, groups, 4, 1), (std::vector<size_t>{1, 3, 5}));
+  EXPECT_EQ(SelectTopKCapped(values, groups, 4, 2), (std::vector<size_t>{1, 3, 5, 2}));
+  // A cap no group reaches is SelectTopK.
+  EXPECT_EQ(SelectTopKCapped(values, groups, 6, 10), SelectTopK(values, 6));
+  EXPECT_THROW(SelectTopKCapped(values, {"a"}, 1, 1), InputError);
 }
 
 TEST(Select, TopKWithTiesAndRandom) {
