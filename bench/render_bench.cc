@@ -68,6 +68,14 @@ const Loaded* Load(const BenchScene& scene) {
   return (cache[scene.name] = std::move(loaded)).get();
 }
 
+// Load(), marking the benchmark skipped when the shared data is absent.
+const Loaded* LoadOrSkip(benchmark::State& state, const BenchScene& scene) {
+  const Loaded* loaded = Load(scene);
+  if (loaded == nullptr)
+    state.SkipWithError(("shared data absent: " + scene.splat.string()).c_str());
+  return loaded;
+}
+
 void ReportSplit(benchmark::State& state, const RenderStats& total, double frames) {
   using benchmark::Counter;
   state.counters["blends/s"] = Counter(static_cast<double>(total.blends), Counter::kIsRate);
@@ -90,11 +98,8 @@ void Accumulate(RenderStats* total, const RenderStats& frame) {
 
 // One frame per iteration, cycling through the scene's poses.
 void BM_RenderFrame(benchmark::State& state, BenchScene scene, int width, int threads) {
-  const Loaded* loaded = Load(scene);
-  if (loaded == nullptr) {
-    state.SkipWithError(("shared data absent: " + scene.splat.string()).c_str());
-    return;
-  }
+  const Loaded* loaded = LoadOrSkip(state, scene);
+  if (loaded == nullptr) return;
   const Intrinsics camera = loaded->camera.ScaledToWidth(width);
   RenderOptions options;
   options.threads = threads;
@@ -114,11 +119,8 @@ void BM_RenderFrame(benchmark::State& state, BenchScene scene, int width, int th
 // its batches.
 void BM_RenderBatch(
     benchmark::State& state, BenchScene scene, int width, int threads, BatchParallelism mode) {
-  const Loaded* loaded = Load(scene);
-  if (loaded == nullptr) {
-    state.SkipWithError(("shared data absent: " + scene.splat.string()).c_str());
-    return;
-  }
+  const Loaded* loaded = LoadOrSkip(state, scene);
+  if (loaded == nullptr) return;
   const Intrinsics camera = loaded->camera.ScaledToWidth(width);
   RenderOptions options;
   options.threads = threads;

@@ -24,30 +24,22 @@ class ExportCommandTest : public CliTest {
 };
 
 TEST_F(ExportCommandTest, WritesBothLayouts) {
-  ASSERT_EQ(Run({"export",
-                 "--data",
-                 Path("room/train"),
-                 "--synthetic",
-                 Path("room/test"),
-                 "--layout",
-                 "7scenes",
-                 "--out",
-                 Path("seven")}),
-            0)
-      << stderr_;
+  // The room's training frames as real data and its test frames as synthetic.
+  const auto run_export = [&](const std::string& layout, const std::string& out) {
+    return Run({"export",
+                "--data",
+                Path("room/train"),
+                "--synthetic",
+                Path("room/test"),
+                "--layout",
+                layout,
+                "--out",
+                Path(out)});
+  };
+  ASSERT_EQ(run_export("7scenes", "seven"), 0) << stderr_;
   EXPECT_EQ(ReadDataset(Path("seven"), {DatasetFormat::kSevenScenes, Split::kTrain}).frames.size(),
             16u);
-  ASSERT_EQ(Run({"export",
-                 "--data",
-                 Path("room/train"),
-                 "--synthetic",
-                 Path("room/test"),
-                 "--layout",
-                 "ace",
-                 "--out",
-                 Path("ace")}),
-            0)
-      << stderr_;
+  ASSERT_EQ(run_export("ace", "ace"), 0) << stderr_;
   EXPECT_TRUE(fs::exists(dir_ / "ace" / "train" / "rgb" / "syn0-frame-000002.png"));
   EXPECT_TRUE(fs::exists(dir_ / "ace" / "train" / "calibration" / "frame-000000.txt"));
   EXPECT_NE(Run({"export", "--data", Path("missing"), "--out", Path("x")}), 0);

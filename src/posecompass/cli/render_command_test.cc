@@ -177,17 +177,9 @@ TEST_F(RenderCommandTest, SplatFromWorldPlacesThePosesInTheSplatFrame) {
   }
   WritePly(Path("splat.ply"), splat);
   WriteFileAtomic(Path("splat_from_world.txt"), "2 0 0 1\n0 2 0 -0.5\n0 0 2 0\n0 0 0 1\n");
-  ASSERT_EQ(Run({"--splat",
-                 Path("scene.ply"),
-                 "--poses",
-                 Path("poses.csv"),
-                 "--camera",
-                 Path("camera.json"),
-                 "--out",
-                 Path("world"),
-                 "--npy"}),
-            0)
-      << stderr_;
+  std::vector<std::string> world_args = Base("world");
+  world_args.push_back("--npy");
+  ASSERT_EQ(Run(world_args), 0) << stderr_;
   ASSERT_EQ(Run({"--splat",
                  Path("splat.ply"),
                  "--splat-from-world",

@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <memory>
+#include <tuple>
 #include <unordered_map>
 
 #include "posecompass/align/align_renders.h"
@@ -120,16 +123,48 @@ Json SummaryJson(const TrainSummary& summary) {
           {"final", last}};
 }
 
+// The real training and test images at a network's input size, decoded once
+// per run and shared by the stages that read them (baseline, zero-shot, every
+// fine-tune); a resumed run decodes them on first use. Renders are not kept:
+// each fine-tune reads only its own strategy's.
+class RealImages {
+ public:
+  explicit RealImages(const RunConfig& config) : config_(config) {}
+
+  const DatasetImages& Train(int width, int height) { return Get(false, width, height); }
+  const DatasetImages& Test(int width, int height) { return Get(true, width, height); }
+
+ private:
+  const DatasetImages& Get(bool test, int width, int height) {
+    const auto key = std::make_tuple(test, width, height);
+    auto found = sets_.find(key);
+    if (found == sets_.end()) {
+      found = sets_
+                  .emplace(
+                      key,
+                      test ? LoadDatasetImages(TestPath(config_), TestSplit(config_), width, height)
+                           : LoadDatasetImages(config_.train, TrainSplit(config_), width, height))
+                  .first;
+    }
+    return found->second;
+  }
+
+  RunConfig config_;
+  std::map<std::tuple<bool, int, int>, DatasetImages> sets_;
+};
+using SharedImages = std::shared_ptr<RealImages>;
+
 // Test-split predictions of a model into `path`.
-void PredictTest(const RunConfig& config, const PoseRegressor& regressor, const fs::path& path) {
-  const DatasetImages test = LoadDatasetImages(TestPath(config),
-                                               TestSplit(config),
-                                               regressor.info().input_width,
-                                               regressor.info().input_height);
+void PredictTest(const RunConfig& config,
+                 RealImages* images,
+                 const PoseRegressor& regressor,
+                 const fs::path& path) {
+  const DatasetImages& test =
+      images->Test(regressor.info().input_width, regressor.info().input_height);
   WritePredictions(path, test, regressor.Predict(test.images, config.model.threads));
 }
 
-Stage BaselineStage(const RunConfig& config) {
+Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
   const ModelOptions model = ModelSettings(config);
   const TrainOptions training = BaselineTraining(config);
   const bool given = !config.model.baseline.empty();
@@ -142,7 +177,7 @@ Stage BaselineStage(const RunConfig& config) {
   if (given) stage.inputs.push_back(config.model.baseline);
   stage.outputs = {PredictionsFile(kBaselineLabel), "finetune/baseline.json"};
   if (!given) stage.outputs.push_back(kBaselineModel);
-  stage.run = [config, model, training, given](const StageContext& context) {
+  stage.run = [config, images, model, training, given](const StageContext& context) {
     Json info = {{"label", kBaselineLabel}, {"strategy", "baseline"}, {"given", given}};
     std::optional<PoseRegressor> regressor;
     if (given) {
@@ -151,8 +186,7 @@ Stage BaselineStage(const RunConfig& config) {
     } else {
       model.Check();
       training.Check();
-      const DatasetImages data = LoadDatasetImages(
-          config.train, TrainSplit(config), model.input_width, model.input_height);
+      const DatasetImages& data = images->Train(model.input_width, model.input_height);
       regressor.emplace(PoseRegressor::Create(model, data.poses, training.seed));
       spdlog::info(
           "baseline: training on {} real frames for {} epochs", data.size(), training.epochs);
@@ -162,13 +196,13 @@ Stage BaselineStage(const RunConfig& config) {
       info["training"] = SummaryJson(summary);
       info["seconds"] = summary.seconds;
     }
-    PredictTest(config, *regressor, context.Output(PredictionsFile(kBaselineLabel)));
+    PredictTest(config, images.get(), *regressor, context.Output(PredictionsFile(kBaselineLabel)));
     WriteFileAtomic(context.Output("finetune/baseline.json"), info.dump(2) + "\n");
   };
   return stage;
 }
 
-Stage ZeroShotStage(const RunConfig& config) {
+Stage ZeroShotStage(const RunConfig& config, const SharedImages& images) {
   const ModelOptions model = ModelSettings(config);
   TrainOptions training = BaselineTraining(config);
   if (config.model.fold_epochs > 0) training.epochs = config.model.fold_epochs;
@@ -183,10 +217,9 @@ Stage ZeroShotStage(const RunConfig& config) {
                     {"fold_block", folds.block_size}};
   AddDatasetInputs(config, &stage);
   stage.outputs = {kZeroShot};
-  stage.run = [config, model, training, folds](const StageContext& context) {
+  stage.run = [images, model, training, folds](const StageContext& context) {
     folds.Check();
-    const DatasetImages data =
-        LoadDatasetImages(config.train, TrainSplit(config), model.input_width, model.input_height);
+    const DatasetImages& data = images->Train(model.input_width, model.input_height);
     spdlog::info("zero_shot: {} models, each trained on {} of {} folds",
                  folds.folds,
                  folds.folds - 1,
@@ -200,7 +233,8 @@ Stage ZeroShotStage(const RunConfig& config) {
 
 AlignMethod AlignSetting(const RunConfig& config) { return ParseAlignMethod(config.align.method); }
 
-Stage AlignStage(const RunConfig& config, const std::vector<Strategy>& strategies) {
+Stage AlignStage(const RunConfig& config) {
+  const std::vector<Strategy> strategies = config.SelectingStrategies();
   Stage stage;
   stage.name = "align";
   Json names = Json::array();
@@ -270,7 +304,7 @@ DatasetImages RankedSynthetic(
   return ranked;
 }
 
-Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
+Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const SharedImages& shared) {
   const TrainOptions training = FinetuneTraining(config);
   const std::string strategy(StrategyName(arm.strategy));
   const bool synthetic = arm.strategy != Strategy::kNone;
@@ -293,13 +327,13 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
   const std::string model_file = fmt::format("models/{}.pt", arm.label);
   const std::string info_file = fmt::format("finetune/{}.json", arm.label);
   stage.outputs = {model_file, PredictionsFile(arm.label), info_file};
-  stage.run = [config, arm, training, strategy, synthetic, folder, model_file, info_file](
+  stage.run = [config, shared, arm, training, strategy, synthetic, folder, model_file, info_file](
                   const StageContext& context) {
     training.Check();
     PoseRegressor regressor = PoseRegressor::Load(BaselinePath(config));
     const int width = regressor.info().input_width;
     const int height = regressor.info().input_height;
-    const DatasetImages real = LoadDatasetImages(config.train, TrainSplit(config), width, height);
+    const DatasetImages& real = shared->Train(width, height);
     const std::vector<int> subset = RealSubset(real.size(), arm.real_fraction, config.seed);
     ImageCache images = real.images.Subset(subset);
     std::vector<Pose> poses;
@@ -307,8 +341,7 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
     size_t synthetic_frames = 0;
     size_t k = 0;
     if (synthetic) {
-      const double base = config.select.k > 0 ? config.select.k : static_cast<double>(real.size());
-      k = static_cast<size_t>(std::llround(arm.budget * base));
+      k = config.BudgetSize(arm.budget, real.size());
       const DatasetImages renders =
           RankedSynthetic(context.Work(fmt::format("selected/{}.csv", strategy)),
                           context.Work(folder),
@@ -326,7 +359,7 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm) {
                  training.epochs);
     const TrainSummary summary = regressor.FinetuneHead(images, poses, training);
     regressor.Save(context.Output(model_file));
-    PredictTest(config, regressor, context.Output(PredictionsFile(arm.label)));
+    PredictTest(config, shared.get(), regressor, context.Output(PredictionsFile(arm.label)));
     const Json info = {{"label", arm.label},
                        {"strategy", strategy},
                        {"align", arm.aligned && synthetic ? config.align.method : "none"},
@@ -402,19 +435,16 @@ RunHooks RegressorHooks(const RunConfig& config) {
   RunHooks hooks;
   if (!config.model.enabled) return hooks;
   config.Check();
-  hooks.early_stages.push_back(BaselineStage(config));
+  const auto images = std::make_shared<RealImages>(config);
+  hooks.early_stages.push_back(BaselineStage(config, images));
   if (config.predictions.empty() && config.model.zero_shot) {
-    hooks.early_stages.push_back(ZeroShotStage(config));
+    hooks.early_stages.push_back(ZeroShotStage(config, images));
     hooks.train_predictions = kZeroShot;
   }
-  std::vector<Strategy> selecting;
-  for (const Strategy strategy : config.select.strategies) {
-    if (strategy != Strategy::kNone) selecting.push_back(strategy);
-  }
-  if (!selecting.empty()) hooks.extra_stages.push_back(AlignStage(config, selecting));
+  if (config.Synthesizes()) hooks.extra_stages.push_back(AlignStage(config));
   hooks.extra_predictions[kBaselineLabel] = PredictionsFile(kBaselineLabel);
   for (const FinetuneArm& arm : FinetuneArms(config)) {
-    hooks.extra_stages.push_back(FinetuneStage(config, arm));
+    hooks.extra_stages.push_back(FinetuneStage(config, arm, images));
     hooks.extra_predictions[arm.label] = PredictionsFile(arm.label);
   }
   return hooks;

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "posecompass/io/readers.h"
@@ -20,9 +19,12 @@ struct FormatName {
   std::string_view name;
 };
 constexpr FormatName kFormatNames[] = {
-    {DatasetFormat::kAuto, "auto"},   {DatasetFormat::kSevenScenes, "7scenes"},
-    {DatasetFormat::kCambridge, "cambridge"}, {DatasetFormat::kColmap, "colmap"},
-    {DatasetFormat::kNerf, "nerf"},   {DatasetFormat::kPoseCsv, "csv"},
+    {DatasetFormat::kAuto, "auto"},
+    {DatasetFormat::kSevenScenes, "7scenes"},
+    {DatasetFormat::kCambridge, "cambridge"},
+    {DatasetFormat::kColmap, "colmap"},
+    {DatasetFormat::kNerf, "nerf"},
+    {DatasetFormat::kPoseCsv, "csv"},
 };
 
 bool IsFile(const fs::path& path) {
@@ -35,8 +37,8 @@ DatasetFormat ParseDatasetFormat(std::string_view name) {
   for (const FormatName& entry : kFormatNames) {
     if (entry.name == name) return entry.format;
   }
-  ThrowInputError("--format: unknown dataset format '{}' (auto, 7scenes, cambridge, colmap, nerf, csv)",
-                  name);
+  ThrowInputError(
+      "--format: unknown dataset format '{}' (auto, 7scenes, cambridge, colmap, nerf, csv)", name);
 }
 
 std::string_view DatasetFormatName(DatasetFormat format) {
@@ -82,7 +84,8 @@ DatasetFormat DetectDatasetFormat(const fs::path& path) {
     return DatasetFormat::kCambridge;
   }
   for (const fs::path& model : {path, path / "sparse" / "0", path / "sparse"}) {
-    if (IsFile(model / "images.txt") && IsFile(model / "cameras.txt")) return DatasetFormat::kColmap;
+    if (IsFile(model / "images.txt") && IsFile(model / "cameras.txt"))
+      return DatasetFormat::kColmap;
   }
   if (IsFile(path / "transforms.json") || IsFile(path / "transforms_train.json")) {
     return DatasetFormat::kNerf;
@@ -119,7 +122,9 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
   }
   dataset.format = format;
   if (format != DatasetFormat::kPoseCsv) dataset.split = options.split;
-  PC_CHECK_INPUT(!dataset.frames.empty(), "{}: the {} split holds no frames", path.string(),
+  PC_CHECK_INPUT(!dataset.frames.empty(),
+                 "{}: the {} split holds no frames",
+                 path.string(),
                  SplitName(options.split));
   return dataset;
 }
@@ -137,7 +142,8 @@ Intrinsics ReadCamera(const fs::path& path) {
     const auto number = [&](const char* key) {
       PC_CHECK_INPUT(json.is_object() && json.contains(key) && json[key].is_number(),
                      "{}: missing number field '{}' (expected width, height, fx, fy, cx, cy)",
-                     path.string(), key);
+                     path.string(),
+                     key);
       return json[key].get<double>();
     };
     camera.width = static_cast<int>(number("width"));
@@ -151,8 +157,18 @@ Intrinsics ReadCamera(const fs::path& path) {
   }
   const Dataset dataset = ReadDataset(path);
   PC_CHECK_INPUT(dataset.intrinsics.has_value(),
-                 "{}: this dataset carries no intrinsics; pass a camera.json", path.string());
+                 "{}: this dataset carries no intrinsics; pass a camera.json",
+                 path.string());
   return *dataset.intrinsics;
+}
+
+std::string PoseMatrixText(const Pose& world_from_cam) {
+  const Eigen::Matrix4d matrix = world_from_cam.ToMatrix();
+  std::string text;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) text += FormatDouble(matrix(r, c)) + (c < 3 ? " " : "\n");
+  }
+  return text;
 }
 
 void WriteCameraJson(const fs::path& path, const Intrinsics& camera) {
@@ -172,12 +188,14 @@ Similarity ReadSimilarity(const fs::path& path) {
   for (std::string_view word : SplitWhitespace(text)) {
     for (std::string_view field : SplitFields(word, ',')) {
       if (Trim(field).empty()) continue;
-      values.push_back(ParseDoubleOrThrow(field, fmt::format("{} value {}", path.string(),
-                                                             values.size() + 1)));
+      values.push_back(
+          ParseDoubleOrThrow(field, fmt::format("{} value {}", path.string(), values.size() + 1)));
     }
   }
-  PC_CHECK_INPUT(values.size() == 16, "{}: expected a 4x4 matrix (16 numbers), found {}",
-                 path.string(), values.size());
+  PC_CHECK_INPUT(values.size() == 16,
+                 "{}: expected a 4x4 matrix (16 numbers), found {}",
+                 path.string(),
+                 values.size());
   Eigen::Matrix4d matrix;
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) matrix(r, c) = values[static_cast<size_t>(4 * r + c)];
@@ -189,9 +207,12 @@ namespace internal {
 
 std::vector<double> ParseNumbers(std::string_view line, size_t count, std::string_view where) {
   const auto words = SplitWhitespace(line);
-  PC_CHECK_INPUT(words.size() >= count, "{}: expected {} numbers, found {}", where, count,
-                 words.size());
-  PC_CHECK_INPUT(words.size() == count, "{}: expected {} numbers, found {} fields", where, count,
+  PC_CHECK_INPUT(
+      words.size() >= count, "{}: expected {} numbers, found {}", where, count, words.size());
+  PC_CHECK_INPUT(words.size() == count,
+                 "{}: expected {} numbers, found {} fields",
+                 where,
+                 count,
                  words.size());
   std::vector<double> values(count);
   for (size_t i = 0; i < count; ++i) {

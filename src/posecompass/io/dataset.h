@@ -33,11 +33,11 @@ struct Frame {
 };
 
 struct Dataset {
-  std::filesystem::path root;               // the folder (or file) that was read
+  std::filesystem::path root;  // the folder (or file) that was read
   DatasetFormat format = DatasetFormat::kAuto;
   Split split = Split::kTrain;
-  std::vector<Frame> frames;                // in the frame order of DESIGN §3
-  std::optional<Intrinsics> intrinsics;     // when the format carries them
+  std::vector<Frame> frames;             // in the frame order of DESIGN §3
+  std::optional<Intrinsics> intrinsics;  // when the format carries them
 
   std::vector<Pose> Poses() const;
 };
@@ -59,6 +59,10 @@ Dataset ReadDataset(const std::filesystem::path& path, const DatasetOptions& opt
 Intrinsics ReadCamera(const std::filesystem::path& path);
 // Writes camera.json atomically.
 void WriteCameraJson(const std::filesystem::path& path, const Intrinsics& intrinsics);
+
+// A pose as the text of a 7-Scenes pose file: the 4x4 world_from_cam matrix,
+// row-major, four numbers a line, each printed so it reads back exactly.
+std::string PoseMatrixText(const Pose& world_from_cam);
 
 // Reads a 4x4 similarity (16 numbers, row-major, whitespace separated, e.g.
 // splat_from_world); throws InputError naming the file for anything else.

@@ -198,15 +198,6 @@ Image GaussianBlur(const Image& image, double sigma) {
   return pass(pass(image, 1, 0), 0, 1);
 }
 
-std::string PoseFileText(const Pose& world_from_cam) {
-  const Eigen::Matrix4d m = world_from_cam.ToMatrix();
-  std::string text;
-  for (int r = 0; r < 4; ++r) {
-    text += fmt::format("{:.17g}\t{:.17g}\t{:.17g}\t{:.17g}\n", m(r, 0), m(r, 1), m(r, 2), m(r, 3));
-  }
-  return text;
-}
-
 }  // namespace
 
 void DemoSceneOptions::Check() const {
@@ -299,7 +290,7 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder,
     CreateDirectories(files.dataset / sequence);
     for (size_t i = 0; i < poses->size(); ++i) {
       const std::string stem = fmt::format("{}/frame-{:06d}", sequence, i);
-      WriteFileAtomic(files.dataset / (stem + ".pose.txt"), PoseFileText((*poses)[i]));
+      WriteFileAtomic(files.dataset / (stem + ".pose.txt"), PoseMatrixText((*poses)[i]));
       const RenderResult render = renderer.Render(prepared, (*poses)[i], scene.camera);
       WritePng(files.dataset / (stem + ".color.png"),
                CaptureFrame(render.rgb, options.effects, options.seed, frame_key++));

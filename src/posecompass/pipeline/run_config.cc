@@ -716,18 +716,26 @@ void RunConfig::Check() const {
   }
 }
 
-bool RunConfig::Synthesizes() const {
-  return std::any_of(select.strategies.begin(), select.strategies.end(), [](Strategy strategy) {
-    return strategy != Strategy::kNone;
-  });
+std::vector<Strategy> RunConfig::SelectingStrategies() const {
+  std::vector<Strategy> strategies;
+  for (const Strategy strategy : select.strategies) {
+    if (strategy != Strategy::kNone) strategies.push_back(strategy);
+  }
+  return strategies;
+}
+
+size_t RunConfig::BudgetSize(double budget, size_t training_frames) const {
+  const double base =
+      select.k > 0 ? static_cast<double>(select.k) : static_cast<double>(training_frames);
+  return static_cast<size_t>(std::llround(budget * base));
+}
+
+double RunConfig::LargestBudget() const {
+  return model.enabled ? *std::max_element(finetune.budgets.begin(), finetune.budgets.end()) : 1.0;
 }
 
 size_t RunConfig::SelectionSize(size_t training_frames) const {
-  const double base =
-      select.k > 0 ? static_cast<double>(select.k) : static_cast<double>(training_frames);
-  double largest = 1.0;
-  if (model.enabled) largest = *std::max_element(finetune.budgets.begin(), finetune.budgets.end());
-  return static_cast<size_t>(std::llround(largest * base));
+  return BudgetSize(LargestBudget(), training_frames);
 }
 
 }  // namespace posecompass

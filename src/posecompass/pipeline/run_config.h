@@ -136,10 +136,16 @@ struct RunConfig {
 
   bool report = true;  // write report.html and results.json
 
-  // The number of poses select keeps per strategy: the largest budget of K.
+  // The synthetic poses of a budget: round(budget * select.k), or * N when select.k is 0.
+  size_t BudgetSize(double budget, size_t training_frames) const;
+  // The largest budget the fine-tunes use (1 without the regressor stages).
+  double LargestBudget() const;
+  // The number of poses select keeps per strategy: BudgetSize(LargestBudget()).
   size_t SelectionSize(size_t training_frames) const;
-  // Whether the strategies include any that selects poses (all but none).
-  bool Synthesizes() const;
+  // The strategies that select (and render) poses: all but none, in config order.
+  std::vector<Strategy> SelectingStrategies() const;
+  // Whether any strategy selects poses.
+  bool Synthesizes() const { return !SelectingStrategies().empty(); }
 
   // The candidate options of the preset with the fields that are set.
   CandidateOptions CandidateSettings() const;

@@ -35,15 +35,6 @@ bool Renders(const RunConfig& config) {
   return !config.splat.empty() && config.render.enabled && config.Synthesizes();
 }
 
-// The strategies that select (and render) poses: all but none.
-std::vector<Strategy> SelectingStrategies(const RunConfig& config) {
-  std::vector<Strategy> strategies;
-  for (const Strategy strategy : config.select.strategies) {
-    if (strategy != Strategy::kNone) strategies.push_back(strategy);
-  }
-  return strategies;
-}
-
 // The zero-shot predictions of the training frames score reads, if any.
 fs::path TrainPredictions(const RunConfig& config, const RunHooks& hooks) {
   if (!config.predictions.empty()) return config.predictions;
@@ -250,13 +241,10 @@ Stage SelectStage(const RunConfig& config) {
   Stage stage;
   stage.name = "select";
   Json strategies = Json::array();
-  for (const Strategy strategy : SelectingStrategies(config))
+  for (const Strategy strategy : config.SelectingStrategies())
     strategies.push_back(StrategyName(strategy));
   stage.settings = {{"k", config.select.k},
-                    {"largest_budget",
-                     config.model.enabled ? Json(*std::max_element(config.finetune.budgets.begin(),
-                                                                   config.finetune.budgets.end()))
-                                          : Json(1.0)},
+                    {"largest_budget", config.LargestBudget()},
                     {"strategies", strategies},
                     {"alpha", config.select.alpha},
                     {"beta", config.select.beta},
@@ -270,7 +258,7 @@ Stage SelectStage(const RunConfig& config) {
     ScoreTable table = ReadScoreTable(context.Work(wf::kScores));
     const size_t k = SelectionSize(config, training, table.size());
     CreateDirectories(context.Output(wf::kSelected));  // empty when only `none` runs
-    for (const Strategy strategy : SelectingStrategies(config)) {
+    for (const Strategy strategy : config.SelectingStrategies()) {
       std::vector<size_t> rows;
       ValueOptions value;
       value.alpha = config.select.alpha;
@@ -393,7 +381,7 @@ Stage RenderStage(const RunConfig& config) {
     options.threads = config.render.threads;
     Renderer renderer(options);
     CreateDirectories(context.Output(wf::kRenders));
-    for (const Strategy strategy : SelectingStrategies(config)) {
+    for (const Strategy strategy : config.SelectingStrategies()) {
       const std::string name(StrategyName(strategy));
       const ScoreTable selected =
           ReadScoreTable(context.Work(fmt::format("{}/{}.csv", wf::kSelected, name)));

@@ -16,19 +16,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string PoseFileText(const Pose& world_from_cam) {
-  const Eigen::Matrix4d matrix = world_from_cam.ToMatrix();
-  std::string text;
-  for (int r = 0; r < 4; ++r) {
-    text += fmt::format("{:.17g}\t{:.17g}\t{:.17g}\t{:.17g}\n",
-                        matrix(r, 0),
-                        matrix(r, 1),
-                        matrix(r, 2),
-                        matrix(r, 3));
-  }
-  return text;
-}
-
 std::vector<Pose> Path(int frames, uint64_t seed) {
   TrajectoryOptions options;
   options.frames = static_cast<size_t>(frames);
@@ -50,7 +37,7 @@ PoseTable WriteSequence(const fs::path& root,
   PoseTable table;
   for (size_t i = 0; i < poses.size(); ++i) {
     const std::string stem = fmt::format("frame-{:06d}", i);
-    WriteFileAtomic(root / folder / (stem + ".pose.txt"), PoseFileText(poses[i]));
+    WriteFileAtomic(root / folder / (stem + ".pose.txt"), PoseMatrixText(poses[i]));
     WritePng(root / folder / (stem + ".color.png"), renderer->Render(scene, poses[i], camera).rgb);
     table.Add(folder + "/" + stem + ".color.png", poses[i]);
   }

@@ -37,15 +37,6 @@ struct Source {
   bool is_synthetic = false;
 };
 
-std::string PoseMatrixText(const Pose& world_from_cam) {
-  const Eigen::Matrix4d matrix = world_from_cam.ToMatrix();
-  std::string text;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) text += FormatDouble(matrix(r, c)) + (c < 3 ? " " : "\n");
-  }
-  return text;
-}
-
 void CopyImage(const Frame& frame, const fs::path& target) {
   std::error_code ec;
   PC_CHECK_INPUT(fs::is_regular_file(frame.image_path, ec),
