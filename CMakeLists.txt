@@ -44,8 +44,8 @@ set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
 include_directories(${CMAKE_SOURCE_DIR}/src)
 
 # Modules, bottom to top; a module links only to those listed before it.
-foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
-                        procedural observability regressor align pipeline experiment)
+foreach(module IN ITEMS util geometry io image candidates ranking eval scene render synth
+                        observability regressor align pipeline experiment)
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt
      AND NOT module IN_LIST POSECOMPASS_SKIP_MODULES)
     add_subdirectory(src/posecompass/${module})

@@ -9,8 +9,8 @@ endforeach()
 add_library(posecompass_cli OBJECT command_registry.cc cli_common.cc ${POSECOMPASS_COMMAND_SOURCES})
 target_compile_options(posecompass_cli PRIVATE ${POSECOMPASS_WARNINGS})
 set(POSECOMPASS_CLI_DEPS CLI11::CLI11 spdlog::spdlog)
-foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
-                        procedural observability regressor align pipeline experiment)
+foreach(module IN ITEMS util geometry io image candidates ranking eval scene render synth
+                        observability regressor align pipeline experiment)
   if(TARGET posecompass_${module})
     list(APPEND POSECOMPASS_CLI_DEPS posecompass_${module})
   endif()

@@ -9,9 +9,9 @@
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
-#include "posecompass/procedural/procedural_scene.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/scene/scene_io.h"
+#include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {
@@ -24,12 +24,14 @@ class ScoreSplatTest : public CliTest {
   void SetUp() override {
     CliTest::SetUp();
     GaussianScene scene;
-    PatchOptions wall;
+    TexturedPatch wall;
     wall.origin = Eigen::Vector3d(-2.0, -1.5, 2.0);
     wall.width = 4.0;
     wall.height = 3.0;
-    wall.spacing = 0.03;
-    AddTexturedPatch(wall, NoiseTexture(Eigen::Vector3f(0.8f, 0.7f, 0.6f), 0.3, 1), &scene);
+    wall.texture = NoiseTexture(Eigen::Vector3f(0.8f, 0.7f, 0.6f), 0.3, 1);
+    SplatOptions splat;
+    splat.spacing = 0.03;
+    AddPatchGaussians(wall, splat, &scene);
     WritePly(dir_ / "wall.ply", scene);
     WriteCameraJson(dir_ / "camera.json", Intrinsics{300, 300, 160, 120, 320, 240});
     PoseTable train;

@@ -5,7 +5,8 @@
 #include <algorithm>
 #include <functional>
 
-#include "posecompass/procedural/procedural_scene.h"
+#include "posecompass/synth/degradations.h"
+#include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/util/random.h"
 
 namespace posecompass {
@@ -16,12 +17,14 @@ namespace {
 // the right half (x > 0).
 GaussianScene WallScene(const std::function<void(GaussianScene*)>& degrade) {
   GaussianScene scene;
-  PatchOptions wall;
+  TexturedPatch wall;
   wall.origin = Eigen::Vector3d(-3.0, -2.0, 1.5);  // wide enough that no view sees an edge
   wall.width = 6.0;
   wall.height = 4.0;
-  wall.spacing = 0.015;
-  AddTexturedPatch(wall, NoiseTexture(Eigen::Vector3f(0.9f, 0.8f, 0.7f), 0.18, 7), &scene);
+  wall.texture = NoiseTexture(Eigen::Vector3f(0.9f, 0.8f, 0.7f), 0.18, 7);
+  SplatOptions splat;
+  splat.spacing = 0.015;
+  AddPatchGaussians(wall, splat, &scene);
   if (degrade) degrade(&scene);
   return scene;
 }
@@ -96,7 +99,7 @@ TEST(Observability, HolesRankLower) {
 TEST(Observability, FloatersRankLower) {
   const SideScores split = ScoreBothSides(WallScene([](GaussianScene* scene) {
     // Dust-like floaters 0.3-1.0 m from the cameras: the offset views disagree (SSIM falls).
-    AddFloaters(Eigen::Vector3d(0.4, -0.8, 0.3), Eigen::Vector3d(2.2, 0.8, 1.0), 3000, 0.012, 5, scene);
+    AddFloaters(Box3d{{0.4, -0.8, 0.3}, {2.2, 0.8, 1.0}}, 3000, 0.012, 5, scene);
   }));
   ExpectDegradedRankLower(split, "floaters");
 }
@@ -106,7 +109,7 @@ TEST(Observability, BlurRankLower) {
     // A strong blur (colours low-passed over 20 cm, about 20 px at the scoring
     // size): gradients and the stereo ratio vanish. A mild blur (8 cm) is not
     // reliably ranked lower: SSIM rises as the gradients fall.
-    Blur(RightHalf, 4.0, 0.2, scene);
+    BlurGaussians(RightHalf, 4.0, 0.2, scene);
   }));
   ExpectDegradedRankLower(split, "blur");
 }
@@ -132,7 +135,7 @@ TEST(Observability, EmptySpaceScoresNearZero) {
 
 TEST(Observability, SameScoresOnAnyThreadCount) {
   const PreparedScene prepared(WallScene([](GaussianScene* scene) {
-    Blur(RightHalf, 3.0, 0.05, scene);
+    BlurGaussians(RightHalf, 3.0, 0.05, scene);
   }));
   auto poses = CamerasFacing(-1.0, 6, 4);
   const auto more = CamerasFacing(1.0, 6, 5);

@@ -3,7 +3,7 @@ pc_add_module(pipeline
           synthetic_dataset.cc demo_scene.cc
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
-       posecompass_observability posecompass_procedural posecompass_synth
+       posecompass_observability posecompass_synth
        nlohmann_json::nlohmann_json spdlog::spdlog)
 
 if(POSECOMPASS_BUILD_TESTS)

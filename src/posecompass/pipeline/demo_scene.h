@@ -13,14 +13,9 @@
 #include "posecompass/geometry/pose.h"
 #include "posecompass/image/image.h"
 #include "posecompass/scene/gaussians.h"
+#include "posecompass/synth/camera_effects.h"
 
 namespace posecompass {
-
-struct CameraEffects {
-  double exposure_sigma = 0.15;  // per-frame gain exp(N(0, sigma)), log units
-  double blur_sigma_px = 0.7;    // Gaussian blur, pixels (0: none)
-  double noise_sigma = 0.01;     // additive Gaussian noise, intensity units in [0, 1]
-};
 
 struct DemoSceneOptions {
   int train_frames = 240;
@@ -47,15 +42,9 @@ struct DemoScene {
   Intrinsics camera;
 };
 
-// Builds the scene, the paths and the degraded reconstruction (deterministic in the seed).
+// Builds the scene (DemoRoom of synth/rooms.h), the paths and the degraded
+// reconstruction (deterministic in the seed).
 DemoScene BuildDemoScene(const DemoSceneOptions& options);
-
-// A "real" frame: the ground-truth render with exposure, blur and noise applied;
-// `frame` keys the random draws.
-Image CaptureFrame(const Image& render,
-                   const CameraEffects& effects,
-                   uint64_t seed,
-                   uint64_t frame);
 
 struct DemoSceneFiles {
   std::filesystem::path dataset;         // 7-Scenes folder: seq-01 train, seq-02 test
@@ -67,7 +56,9 @@ struct DemoSceneFiles {
   std::filesystem::path train_predictions;
 };
 
-// Renders the frames and writes the dataset, both splats and the camera under `folder`.
+// Renders the frames, applies the camera effects (CaptureFrame of
+// synth/camera_effects.h, keyed by the frame's index over both sequences) and
+// writes the dataset, both splats and the camera under `folder`.
 DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
                               const DemoScene& scene,
                               const DemoSceneOptions& options);

@@ -54,19 +54,6 @@ TEST(DemoSceneTest, TestPathIsNearButNotOnTheTrainingPath) {
   }
 }
 
-TEST(DemoSceneTest, CameraEffectsChangeTheFrameDeterministically) {
-  Image render(16, 12, 3, 0.5f);
-  for (int x = 0; x < 16; ++x) render.at(x, 6, 0) = 1.0f;
-  const CameraEffects effects;
-  const Image a = CaptureFrame(render, effects, 1, 5);
-  EXPECT_EQ(a.data, CaptureFrame(render, effects, 1, 5).data);
-  EXPECT_NE(a.data, CaptureFrame(render, effects, 1, 6).data);
-  EXPECT_NE(a.data, render.data);
-  CameraEffects none;
-  none.exposure_sigma = none.blur_sigma_px = none.noise_sigma = 0.0;
-  EXPECT_EQ(CaptureFrame(render, none, 1, 5).data, render.data);
-}
-
 TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
   const fs::path folder = fs::temp_directory_path() / "pc_demo_scene_test";
   fs::remove_all(folder);

@@ -29,8 +29,8 @@ struct SyntheticDatasetFiles {
   std::filesystem::path test_predictions;   // pose CSV for the test frames
 };
 
-// A 5 x 5 x 3 m room centred on the origin (world z up): noise-textured walls,
-// floor and ceiling made of flat Gaussians.
+// The room NoiseRoom(seed) of synth/rooms.h (5 x 5 x 3 m, noise-textured
+// walls, floor and ceiling) as flat Gaussians `spacing` metres apart.
 GaussianScene SyntheticRoom(double spacing, uint64_t seed);
 
 // The camera of the frames: fx = fy = 0.82 * width, centred principal point.

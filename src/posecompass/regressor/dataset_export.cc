@@ -9,6 +9,7 @@
 #include <string>
 
 #include "posecompass/io/pose_table.h"
+#include "posecompass/io/seven_scenes_writer.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
@@ -99,17 +100,9 @@ void WriteAce(const std::vector<Source>& sources,
 }
 
 void WriteSevenScenes(const std::vector<Source>& sources, const fs::path& out) {
-  CreateDirectories(out);
-  std::string train_split, test_split;
-  PoseTable names;  // exported name -> source
-  names.extra_columns = {"source", "source_dataset"};
   const Intrinsics standard = SevenScenesIntrinsics();
-  for (size_t s = 0; s < sources.size(); ++s) {
-    const Source& source = sources[s];
-    const int sequence = static_cast<int>(s) + 1;
-    const std::string folder = fmt::format("seq-{:02d}", sequence);
-    CreateDirectories(out / folder);
-    (source.is_test ? test_split : train_split) += fmt::format("sequence{}\n", sequence);
+  std::vector<SevenScenesSequence> sequences;
+  for (const Source& source : sources) {
     const auto& intrinsics = source.dataset->intrinsics;
     if (intrinsics && (intrinsics->fx != standard.fx || intrinsics->width != standard.width)) {
       spdlog::warn(
@@ -120,22 +113,28 @@ void WriteSevenScenes(const std::vector<Source>& sources, const fs::path& out) {
           intrinsics->width,
           intrinsics->height);
     }
-    for (size_t i = 0; i < source.dataset->frames.size(); ++i) {
-      const Frame& frame = source.dataset->frames[i];
+    for (const Frame& frame : source.dataset->frames) {
       PC_CHECK_INPUT(frame.image_path.extension() == ".png",
                      "frame {}: the 7scenes layout needs PNG images, got {} (use --layout ace)",
                      frame.name,
                      frame.image_path.string());
-      const std::string stem = fmt::format("frame-{:06d}", i);
-      CopyImage(frame, out / folder / (stem + ".color.png"));
-      WriteFileAtomic(out / folder / (stem + ".pose.txt"), PoseMatrixText(frame.world_from_cam));
-      names.Add(folder + "/" + stem + ".color.png",
-                frame.world_from_cam,
-                {frame.name, source.dataset->root.string()});
+    }
+    sequences.push_back({source.is_test ? Split::kTest : Split::kTrain, source.dataset->Poses()});
+  }
+  const std::vector<PoseTable> tables = WriteSevenScenesFolder(
+      out, sequences, [&](size_t sequence, size_t frame, const fs::path& path) {
+        CopyImage(sources[sequence].dataset->frames[frame], path);
+      });
+  PoseTable names;  // exported name -> source
+  names.extra_columns = {"source", "source_dataset"};
+  for (size_t s = 0; s < sources.size(); ++s) {
+    const Dataset& dataset = *sources[s].dataset;
+    for (size_t i = 0; i < dataset.frames.size(); ++i) {
+      names.Add(tables[s].names[i],
+                dataset.frames[i].world_from_cam,
+                {dataset.frames[i].name, dataset.root.string()});
     }
   }
-  WriteFileAtomic(out / "TrainSplit.txt", train_split);
-  WriteFileAtomic(out / "TestSplit.txt", test_split);
   WritePoseTable(out / "names.csv", names);
 }
 

@@ -31,8 +31,9 @@ Intrinsics ToyCamera(int width, int height);
 // about 1.2 m of the origin, yaw within +/-0.7 rad, pitch within +/-0.2 rad).
 std::vector<Pose> ToyTrajectory(int count);
 
-// Ray casts the room (the box [-4, 4] x [-3, 3] x [-4, 4] m) from a pose, with
-// 2x2 samples per pixel. Values in [0, 1], 3 channels.
+// Ray casts the room (ColourCodedRoom of synth/rooms.h, the box
+// [-4, 4] x [-3, 3] x [-4, 4] m) from a pose, with 2x2 samples per pixel.
+// Values in [0, 1], 3 channels.
 Image RenderToyView(const Pose& world_from_cam, const Intrinsics& camera);
 
 // Writes `folder`/train and `folder`/test, each a render folder (poses.csv with

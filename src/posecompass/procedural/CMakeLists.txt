@@ -1,1 +1,0 @@
-pc_add_module(procedural SOURCES procedural_scene.cc DEPS posecompass_geometry)
