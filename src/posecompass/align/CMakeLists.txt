@@ -5,4 +5,4 @@ pc_add_module(align
        posecompass_image posecompass_util nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})
 pc_add_test(align_test
   SOURCES colour_transfer_test.cc neural_alignment_test.cc align_renders_test.cc
-  DEPS posecompass_align)
+  DEPS posecompass_align posecompass_synth)

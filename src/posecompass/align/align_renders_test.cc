@@ -17,6 +17,7 @@
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
+#include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
@@ -132,24 +133,24 @@ TEST_F(AlignRendersTest, ClassicalMethodsMoveRendersTowardsTheRealLook) {
   EXPECT_EQ(ReadDataset(dir_ / "histogram").frames.size(), 20u);
 }
 
-// A wall of coloured Gaussians on the plane z = 3 (in front of cameras looking +z).
+// A wall of coloured Gaussians 0.1 m apart on the plane z = 3 (in front of
+// cameras looking +z), its colours smooth functions of the point.
 GaussianScene WallScene() {
+  TexturedPatch wall;
+  wall.origin = Eigen::Vector3d(-3.05, -2.05, 3.0);
+  wall.width = 6.0;
+  wall.height = 4.0;
+  wall.texture = [](const SurfacePoint& point) {
+    const double x = point.p_in_scene.x(), y = point.p_in_scene.y();
+    return Eigen::Vector3d(0.5 + 0.4 * std::sin(1.7 * x),
+                           0.5 + 0.4 * std::sin(2.3 * y + 1.0),
+                           0.5 + 0.4 * std::sin(1.1 * (x + y)));
+  };
+  SplatOptions splat;
+  splat.spacing = 0.1;
+  splat.opacity = 0.98;
   GaussianScene scene;
-  constexpr float kC0 = 0.28209479f;
-  for (int iy = 0; iy < 40; ++iy) {
-    for (int ix = 0; ix < 60; ++ix) {
-      const float x = -3.0f + 0.1f * ix, y = -2.0f + 0.1f * iy;
-      const float colour[3] = {0.5f + 0.4f * std::sin(1.7f * x),
-                               0.5f + 0.4f * std::sin(2.3f * y + 1.0f),
-                               0.5f + 0.4f * std::sin(1.1f * (x + y))};
-      scene.positions.insert(scene.positions.end(), {x, y, 3.0f});
-      scene.log_scales.insert(scene.log_scales.end(),
-                              {std::log(0.07f), std::log(0.07f), std::log(0.01f)});
-      scene.rotations.insert(scene.rotations.end(), {1.0f, 0.0f, 0.0f, 0.0f});
-      scene.opacity_logits.push_back(4.0f);
-      for (const float c : colour) scene.sh.push_back((c - 0.5f) / kC0);
-    }
-  }
+  AddPatchGaussians(wall, splat, &scene);
   return scene;
 }
 

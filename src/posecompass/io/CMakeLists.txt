@@ -4,4 +4,4 @@ pc_add_module(io
   DEPS posecompass_geometry nlohmann_json::nlohmann_json)
 pc_add_test(io_test
   SOURCES dataset_test.cc pose_table_test.cc seven_scenes_writer_test.cc
-  DEPS posecompass_io)
+  DEPS posecompass_io posecompass_util)

@@ -8,4 +8,4 @@ pc_add_module(synth
 pc_add_test(synth_test
   SOURCES trajectory_test.cc synthetic_scene_test.cc ray_cast_test.cc degradations_test.cc
           camera_effects_test.cc
-  DEPS posecompass_synth posecompass_render)
+  DEPS posecompass_synth posecompass_render posecompass_util)
