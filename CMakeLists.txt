@@ -35,15 +35,17 @@ if(POSECOMPASS_BUILD_BENCH)
 endif()
 
 include(cmake/PoseCompassModule.cmake)
+# The targets, folders, sources and posecompass DEPS that layering_test checks.
+set(POSECOMPASS_LAYERING_JSON ${CMAKE_BINARY_DIR}/layering_targets.json)
 set(POSECOMPASS_SKIP_MODULES "" CACHE STRING "Modules to leave out of the build (a list)")
 
 # Where the real shared data sits; tests that use it skip when it is absent.
 set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
     CACHE PATH "Folder with the real datasets used by tests and benchmarks")
 
-include_directories(${CMAKE_SOURCE_DIR}/src)
-
-# Modules, bottom to top; a module links only to those listed before it.
+# Modules, bottom to top; a module links only to those listed before it. No
+# global include path: each target declares src/ itself and lists the modules
+# it includes (cmake/PoseCompassModule.cmake; layering_test checks it).
 foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
                         procedural observability regressor align pipeline experiment)
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt
@@ -56,3 +58,10 @@ add_subdirectory(src/posecompass/cli)
 if(POSECOMPASS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()
+if(POSECOMPASS_BUILD_TESTS)
+  add_subdirectory(tools/layering)
+  include(cmake/FormatCheck.cmake)
+endif()
+
+# Last: every target is recorded by now.
+pc_write_layering(${POSECOMPASS_LAYERING_JSON})

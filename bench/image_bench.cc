@@ -5,7 +5,6 @@
 //
 // Each figure is per call on one core; "items_per_second" counts images.
 #include <benchmark/benchmark.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +16,7 @@
 #include "posecompass/image/image_maps.h"
 #include "posecompass/image/resize.h"
 #include "posecompass/image/ssim.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -137,8 +137,8 @@ Image ColorFrame() {
 }
 
 std::filesystem::path BenchPngPath() {
-  return std::filesystem::temp_directory_path() /
-         ("posecompass_image_bench_" + std::to_string(::getpid()) + ".png");
+  static const TempFolder folder("image_bench");
+  return folder / "frame.png";
 }
 
 void BM_WritePng(benchmark::State& state) {

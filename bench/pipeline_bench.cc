@@ -10,6 +10,7 @@
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/run_pipeline.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -17,8 +18,8 @@ namespace {
 namespace fs = std::filesystem;
 
 const fs::path& BenchFolder() {
-  static const fs::path folder = fs::temp_directory_path() / "pc_pipeline_bench";
-  return folder;
+  static const TempFolder folder("pipeline_bench");
+  return folder.path();
 }
 
 void BM_HashFile(benchmark::State& state) {

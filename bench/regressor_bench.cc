@@ -3,7 +3,6 @@
 // loader's decode + resize rate for 640x480 PNGs.
 #include <benchmark/benchmark.h>
 #include <spdlog/spdlog.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <random>
@@ -14,6 +13,7 @@
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -86,10 +86,7 @@ BENCHMARK(BM_Finetune5Epochs4000Plus4000)
     ->UseRealTime();
 
 void BM_LoadImages640x480(benchmark::State& state) {
-  const std::filesystem::path folder =
-      std::filesystem::temp_directory_path() /
-      ("posecompass_regressor_bench_" + std::to_string(::getpid()));
-  CreateDirectories(folder);
+  const TempFolder folder("regressor_bench");
   const int count = 64;
   const std::vector<Pose> poses = ToyTrajectory(count);
   std::vector<std::filesystem::path> paths;
@@ -104,7 +101,6 @@ void BM_LoadImages640x480(benchmark::State& state) {
   }
   state.counters["images/s"] =
       benchmark::Counter(static_cast<double>(loaded), benchmark::Counter::kIsRate);
-  std::filesystem::remove_all(folder);
 }
 BENCHMARK(BM_LoadImages640x480)->Unit(benchmark::kMillisecond)->UseRealTime();
 

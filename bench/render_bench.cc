@@ -7,7 +7,6 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
-#include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -18,6 +17,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 namespace {
@@ -129,12 +129,12 @@ void BM_RenderBatch(
   size_t frames = 0;
   double seconds = 0.0;
   for (auto _ : state) {
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch stopwatch;
     renderer.RenderEach(
         loaded->prepared, loaded->poses, camera, [&](size_t, const RenderResult& result) {
           benchmark::DoNotOptimize(result.rgb.data.data());
         });
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    seconds += stopwatch.Seconds();
     frames += loaded->poses.size();
   }
   state.counters["frames/s"] =

@@ -1,19 +1,70 @@
-# pc_add_module(NAME SOURCES a.cc b.cc DEPS other_targets...)
-#   Defines the library target posecompass_<NAME>.
+# pc_add_module(NAME [OBJECT] SOURCES a.cc b.cc DEPS posecompass_x ... other_targets...)
+#   Defines the library target posecompass_<NAME> (static, or an object library
+#   with OBJECT) for the folder src/posecompass/<NAME>/.
 # pc_add_test(NAME SOURCES a_test.cc DEPS ...)
 #   Defines a GoogleTest executable registered with CTest.
+# pc_add_program(NAME SOURCES main.cc DEPS ...)
+#   Defines an executable (a tool that tests run, a benchmark).
+#
+# The DEPS convention: a target lists exactly the posecompass modules that its
+# own files #include (direct edges only; a test lists its own module too), plus
+# the third-party targets it uses. Every target declares src/ as its own
+# include directory; there is no global one. Each call records the target's
+# folder, sources and posecompass DEPS, and pc_write_layering() writes them to
+# a JSON file that layering_test (tools/layering) compares with the includes.
 set(POSECOMPASS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow
     -Wno-maybe-uninitialized)
 
-function(pc_add_module name)
+# Appends {"name", "kind", "module", "folder", "sources", "deps"} for `target`
+# to the global property POSECOMPASS_LAYERING_TARGETS. `kind` is library, test
+# or program; paths are relative to the project's source folder.
+function(pc_record_layering target kind)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  add_library(posecompass_${name} STATIC ${ARG_SOURCES})
+  file(RELATIVE_PATH folder ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  set(module "")
+  if(folder MATCHES "^src/posecompass/([a-z_]+)$")
+    set(module ${CMAKE_MATCH_1})
+  endif()
+  set(sources "")
+  foreach(source IN LISTS ARG_SOURCES)
+    get_filename_component(absolute ${source} ABSOLUTE BASE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+    file(RELATIVE_PATH relative ${PROJECT_SOURCE_DIR} ${absolute})
+    list(APPEND sources "\"${relative}\"")
+  endforeach()
+  set(deps "")
+  foreach(dep IN LISTS ARG_DEPS)
+    if(dep MATCHES "^posecompass_([a-z_]+)$")
+      list(APPEND deps "\"${CMAKE_MATCH_1}\"")
+    endif()
+  endforeach()
+  list(JOIN sources ", " sources)
+  list(JOIN deps ", " deps)
+  set_property(GLOBAL APPEND PROPERTY POSECOMPASS_LAYERING_TARGETS
+    "{\"name\": \"${target}\", \"kind\": \"${kind}\", \"module\": \"${module}\", \"folder\": \"${folder}\", \"sources\": [${sources}], \"deps\": [${deps}]}")
+endfunction()
+
+# Writes the recorded targets to `path` ({"targets": [...]}); the file is
+# rewritten only when its contents change.
+function(pc_write_layering path)
+  get_property(targets GLOBAL PROPERTY POSECOMPASS_LAYERING_TARGETS)
+  list(JOIN targets ",\n  " targets)
+  file(CONFIGURE OUTPUT ${path} CONTENT "{\"targets\": [\n  ${targets}\n]}\n" @ONLY)
+endfunction()
+
+function(pc_add_module name)
+  cmake_parse_arguments(ARG "OBJECT" "" "SOURCES;DEPS" ${ARGN})
+  if(ARG_OBJECT)
+    add_library(posecompass_${name} OBJECT ${ARG_SOURCES})
+  else()
+    add_library(posecompass_${name} STATIC ${ARG_SOURCES})
+  endif()
   target_compile_options(posecompass_${name} PRIVATE ${POSECOMPASS_WARNINGS})
   if(POSECOMPASS_NATIVE)
     target_compile_options(posecompass_${name} PUBLIC -march=native)
   endif()
   target_link_libraries(posecompass_${name} PUBLIC ${ARG_DEPS})
-  target_include_directories(posecompass_${name} PUBLIC ${CMAKE_SOURCE_DIR}/src)
+  target_include_directories(posecompass_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  pc_record_layering(posecompass_${name} library SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
 endfunction()
 
 function(pc_add_test name)
@@ -23,8 +74,19 @@ function(pc_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE ${POSECOMPASS_WARNINGS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
       POSECOMPASS_SHARED_DATA="${POSECOMPASS_SHARED_DATA}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  pc_record_layering(${name} test SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
+endfunction()
+
+function(pc_add_program name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${POSECOMPASS_WARNINGS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  pc_record_layering(${name} program SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
 endfunction()

@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libnanoflann-dev libcli11-dev libspdlog-dev libfmt-dev
   nlohmann-json3-dev libtbb-dev libpng-dev zlib1g-dev libzstd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang libclang-rt-14-dev
+  clang clang-format libclang-rt-14-dev
   libtorch-dev
   chromium
 )

@@ -5,7 +5,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <exception>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -21,6 +20,7 @@
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/progress.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 
@@ -174,7 +174,7 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
   PC_CHECK_INPUT(!fs::equivalent(renders, out, ec),
                  "--out {} is the render folder itself; choose another",
                  out.string());
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   const Dataset synthetic = ReadDataset(renders);
   PC_CHECK_INPUT(!synthetic.frames.empty(), "{}: no renders to align", renders.string());
   PC_CHECK_INPUT(
@@ -276,7 +276,7 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
   if (fs::is_regular_file(synthetic.root / "camera.json", ec)) {
     WriteFileAtomic(out / "camera.json", ReadTextFile(synthetic.root / "camera.json"));
   }
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = stopwatch.Seconds();
   WriteFileAtomic(out / "alignment.json", SummaryJson(summary).dump(2) + "\n");
   spdlog::info("{}", summary.Report());
   return summary;

@@ -4,7 +4,6 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -19,6 +18,7 @@
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -45,14 +45,6 @@ void WriteFolder(const fs::path& folder,
 
 class AlignRendersTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_align_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-            std::to_string(::getpid()));
-    fs::remove_all(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
 
   // Real training frames of the toy room with a camera's cast and blur, and
   // renders (no cast) at 20 other poses.
@@ -87,7 +79,8 @@ class AlignRendersTest : public ::testing::Test {
     return sum / static_cast<double>(table.size());
   }
 
-  fs::path dir_;
+  TempFolder temp_{"align_renders"};
+  fs::path dir_ = temp_.path();
   std::vector<Image> truth_;  // what the real camera would have seen at each render pose
 };
 

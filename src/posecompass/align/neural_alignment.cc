@@ -5,13 +5,13 @@
 #include <torch/torch.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <random>
 
 #include "posecompass/regressor/regressor_options.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 
@@ -149,7 +149,7 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     crop = std::min({crop, render.width, render.height});
     (IsHeldOut(i, n, options) ? heldout : train).push_back(i);
   }
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   torch::set_num_threads(ResolveThreads(options.threads));
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);
@@ -207,8 +207,7 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
     summary->heldout_pairs = static_cast<int>(heldout.size());
     summary->heldout_before = MeasureAlignment(raw, real);
     summary->heldout_after = MeasureAlignment(aligned, real);
-    summary->seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    summary->seconds = stopwatch.Seconds();
   }
   return alignment;
 }

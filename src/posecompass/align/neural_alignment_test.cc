@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 #include <torch/script.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -18,6 +17,7 @@
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -66,12 +66,6 @@ TEST(LearnedAlignmentTest, RejectsTooFewOrMismatchedPairs) {
 
 class ScriptAlignmentTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    folder_ =
-        fs::temp_directory_path() / ("posecompass_script_alignment_" + std::to_string(::getpid()));
-    CreateDirectories(folder_);
-  }
-  void TearDown() override { fs::remove_all(folder_); }
 
   fs::path WriteModule(const std::string& name, const std::string& body) {
     torch::jit::Module module("Align");
@@ -80,7 +74,8 @@ class ScriptAlignmentTest : public ::testing::Test {
     return folder_ / name;
   }
 
-  fs::path folder_;
+  TempFolder temp_{"script_alignment"};
+  fs::path folder_ = temp_.path();
 };
 
 TEST_F(ScriptAlignmentTest, RunsTheModuleOnRenderAndReal) {

@@ -6,19 +6,25 @@ set(POSECOMPASS_SKIP_COMMANDS "" CACHE STRING "Command sources (e.g. render_comm
 foreach(skipped IN LISTS POSECOMPASS_SKIP_COMMANDS)
   list(FILTER POSECOMPASS_COMMAND_SOURCES EXCLUDE REGEX "/${skipped}$")
 endforeach()
-add_library(posecompass_cli OBJECT command_registry.cc cli_common.cc ${POSECOMPASS_COMMAND_SOURCES})
-target_compile_options(posecompass_cli PRIVATE ${POSECOMPASS_WARNINGS})
-set(POSECOMPASS_CLI_DEPS CLI11::CLI11 spdlog::spdlog)
-foreach(module IN ITEMS util geometry io image synth candidates ranking eval scene render
-                        procedural observability regressor align pipeline experiment)
-  if(TARGET posecompass_${module})
-    list(APPEND POSECOMPASS_CLI_DEPS posecompass_${module})
-  endif()
-endforeach()
-target_link_libraries(posecompass_cli PUBLIC ${POSECOMPASS_CLI_DEPS})
+# The modules the commands and the CLI tests include, less any left out with
+# POSECOMPASS_SKIP_MODULES (skip their commands too).
+function(pc_present_modules out)
+  set(present "")
+  foreach(module IN LISTS ARGN)
+    if(TARGET posecompass_${module})
+      list(APPEND present posecompass_${module})
+    endif()
+  endforeach()
+  set(${out} ${present} PARENT_SCOPE)
+endfunction()
+pc_present_modules(POSECOMPASS_CLI_DEPS
+  align candidates eval experiment geometry image io observability pipeline ranking regressor
+  render scene util)
+pc_add_module(cli OBJECT
+  SOURCES command_registry.cc cli_common.cc ${POSECOMPASS_COMMAND_SOURCES}
+  DEPS ${POSECOMPASS_CLI_DEPS} CLI11::CLI11 spdlog::spdlog)
 
-add_executable(posecompass main.cc)
-target_link_libraries(posecompass PRIVATE posecompass_cli)
+pc_add_program(posecompass SOURCES main.cc DEPS posecompass_cli)
 set_target_properties(posecompass PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 file(GLOB POSECOMPASS_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
@@ -27,5 +33,7 @@ foreach(skipped IN LISTS POSECOMPASS_SKIP_COMMANDS)
   list(FILTER POSECOMPASS_CLI_TESTS EXCLUDE REGEX "/${skipped_test}$")
 endforeach()
 if(POSECOMPASS_CLI_TESTS)
-  pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS posecompass_cli)
+  pc_present_modules(POSECOMPASS_CLI_TEST_DEPS
+    cli image io pipeline procedural ranking regressor scene synth util)
+  pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS ${POSECOMPASS_CLI_TEST_DEPS})
 endif()

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -15,20 +14,12 @@
 #include <fmt/ranges.h>
 
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 
 class CliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("pc_cli_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
 
   // A path inside the test's folder.
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
@@ -49,7 +40,8 @@ class CliTest : public ::testing::Test {
     EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
   }
 
-  std::filesystem::path dir_;
+  TempFolder temp_{"cli"};
+  std::filesystem::path dir_ = temp_.path();
   std::string stderr_;
 };
 

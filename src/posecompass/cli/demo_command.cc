@@ -8,7 +8,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
 #include <nlohmann/json.hpp>
 
 #include "posecompass/cli/command_registry.h"
@@ -24,6 +23,8 @@
 #include "posecompass/render/renderer.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/statistics.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 namespace {
@@ -148,12 +149,6 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   return result;
 }
 
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-}
-
 // Median over seeds of each arm's median errors, with the min and max.
 Json Aggregate(const Json& runs) {
   Json arms = Json::object();
@@ -197,7 +192,7 @@ void PrintTable(const Json& arms, size_t seeds) {
 void RunDemo(const DemoArguments& args) {
   PC_CHECK_INPUT(args.seeds >= 1, "--seeds must be at least 1, not {}", args.seeds);
   PC_CHECK_INPUT(args.threads >= 0, "--threads must be >= 0, not {}", args.threads);
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   const fs::path out = fs::absolute(args.out).lexically_normal();
   CreateDirectories(out);
   Json runs = Json::array();
@@ -206,8 +201,7 @@ void RunDemo(const DemoArguments& args) {
     const fs::path folder = args.seeds == 1 ? out : out / fmt::format("seed-{}", seed);
     runs.push_back(RunSeed(args, folder, seed));
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = stopwatch.Seconds();
   const Json arms = Aggregate(runs);
   const Json summary = {{"quick", args.quick},
                         {"seeds", runs.size()},

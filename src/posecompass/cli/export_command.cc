@@ -2,7 +2,7 @@
 // 7-Scenes-style folder or in the DSAC*/ACE layout.
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
-#include "posecompass/regressor/dataset_export.h"
+#include "posecompass/io/dataset_export.h"
 
 namespace posecompass {
 namespace {

@@ -25,6 +25,7 @@
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
 #include "posecompass/util/progress.h"
+#include "posecompass/util/statistics.h"
 
 namespace posecompass {
 namespace {
@@ -144,11 +145,7 @@ void WriteTiming(const fs::path& path,
     blends += s.blends;
     ms.push_back(s.total_ms);
   }
-  std::sort(ms.begin(), ms.end());
-  const double median =
-      ms.empty() ? 0.0
-                 : (ms.size() % 2 == 1 ? ms[ms.size() / 2]
-                                       : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]));
+  const double median = ms.empty() ? 0.0 : Median(ms);
   nlohmann::json summary = {
       {"frames", names.size()},
       {"width", camera.width},

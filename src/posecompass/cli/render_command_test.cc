@@ -14,6 +14,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -46,11 +47,6 @@ GaussianScene TinyScene() {
 class RenderCommandTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_render_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
     WritePly(Path("scene.ply"), TinyScene());
     PoseTable poses;
     for (int i = 0; i < 5; ++i) {
@@ -62,7 +58,6 @@ class RenderCommandTest : public ::testing::Test {
     WriteFileAtomic(Path("camera.json"),
                     R"({"width": 64, "height": 48, "fx": 60, "fy": 60, "cx": 32, "cy": 24})");
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 
@@ -91,7 +86,8 @@ class RenderCommandTest : public ::testing::Test {
     EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
   }
 
-  fs::path dir_;
+  TempFolder temp_{"render_command"};
+  fs::path dir_ = temp_.path();
   std::string stderr_;
 };
 

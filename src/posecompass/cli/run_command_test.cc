@@ -1,7 +1,6 @@
 // posecompass run on a generated 7-Scenes dataset written to disk: a config
 // file, flags over it, a rerun that skips, --from, and bad input.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -12,6 +11,7 @@
 #include "posecompass/pipeline/synthetic_dataset.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -21,9 +21,7 @@ namespace fs = std::filesystem;
 class RunCommandTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ =
-        new fs::path(fs::temp_directory_path() / ("pc_cli_run_test_" + std::to_string(getpid())));
-    fs::remove_all(*root_);
+    root_ = new TempFolder("cli_run_test");
     SyntheticDatasetOptions options;
     options.train_frames = 20;
     options.test_frames = 6;
@@ -43,7 +41,6 @@ class RunCommandTest : public ::testing::Test {
     WriteFileAtomic(*root_ / "input" / "run.json", config.dump(2));
   }
   static void TearDownTestSuite() {
-    fs::remove_all(*root_);
     delete root_;
   }
 
@@ -68,12 +65,12 @@ class RunCommandTest : public ::testing::Test {
     return "absent";
   }
 
-  static fs::path* root_;
+  static TempFolder* root_;
   std::string stdout_;
   std::string stderr_;
 };
 
-fs::path* RunCommandTest::root_ = nullptr;
+TempFolder* RunCommandTest::root_ = nullptr;
 
 TEST_F(RunCommandTest, RunsTheWholePipelineThenSkipsAndHonoursFlagsAndFrom) {
   ASSERT_EQ(Run({"run", Config()}), 0) << stderr_;

@@ -5,8 +5,8 @@
 
 #include <fmt/format.h>
 
-#include "posecompass/ranking/ranking.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/statistics.h"
 
 namespace posecompass {
 

@@ -6,4 +6,5 @@ pc_add_module(experiment
        posecompass_io posecompass_util nlohmann_json::nlohmann_json spdlog::spdlog)
 pc_add_test(experiment_test
   SOURCES regressor_stages_test.cc
-  DEPS posecompass_experiment)
+  DEPS posecompass_experiment posecompass_pipeline posecompass_regressor posecompass_ranking
+       posecompass_io posecompass_util)

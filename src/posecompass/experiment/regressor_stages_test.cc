@@ -5,7 +5,6 @@
 #include "posecompass/experiment/regressor_stages.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
 
@@ -16,6 +15,7 @@
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -106,16 +106,13 @@ TEST(RegressorHooks, NoneNeedsTheModelAndSyntheticStrategiesNeedASplat) {
 class ExperimentRunTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::temp_directory_path() /
-                         ("pc_experiment_test_" + std::to_string(getpid())));
-    fs::remove_all(*root_);
+    root_ = new TempFolder("experiment_test");
     SyntheticDatasetOptions options;
     options.train_frames = 24;
     options.test_frames = 8;
     files_ = new SyntheticDatasetFiles(WriteSyntheticSevenScenes(*root_ / "input", options));
   }
   static void TearDownTestSuite() {
-    fs::remove_all(*root_);
     delete root_;
     delete files_;
   }
@@ -148,11 +145,11 @@ class ExperimentRunTest : public ::testing::Test {
     return config;
   }
 
-  static fs::path* root_;
+  static TempFolder* root_;
   static SyntheticDatasetFiles* files_;
 };
 
-fs::path* ExperimentRunTest::root_ = nullptr;
+TempFolder* ExperimentRunTest::root_ = nullptr;
 SyntheticDatasetFiles* ExperimentRunTest::files_ = nullptr;
 
 TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {

@@ -1,4 +1,5 @@
 pc_add_module(geometry
   SOURCES pose.cc camera.cc similarity.cc
   DEPS posecompass_util Eigen3::Eigen)
-pc_add_test(geometry_test SOURCES pose_test.cc similarity_test.cc DEPS posecompass_geometry)
+pc_add_test(geometry_test SOURCES pose_test.cc similarity_test.cc
+  DEPS posecompass_geometry posecompass_util)

@@ -9,6 +9,7 @@
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -19,17 +20,9 @@ const fs::path kTestData = POSECOMPASS_IMAGE_TESTDATA;
 
 class ImageIoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("posecompass_image_io_" +
-            std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  fs::path dir_;
+  TempFolder temp_{"image_io"};
+  fs::path dir_ = temp_.path();
 };
 
 std::string ReadBytes(const fs::path& path) { return ReadTextFile(path); }

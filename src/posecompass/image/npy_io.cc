@@ -99,12 +99,12 @@ std::string NpyHeader(const std::vector<int>& shape) {
 }
 
 void WriteNpy(const std::filesystem::path& path, const Image& image) {
-  PC_CHECK_INPUT(image.data.size() == image.pixels() * image.channels,
-                 "{}: image buffer does not match its {}x{}x{} shape",
-                 path.string(),
-                 image.width,
-                 image.height,
-                 image.channels);
+  PC_ASSERT(image.data.size() == image.pixels() * image.channels,
+            "{}: image buffer does not match its {}x{}x{} shape",
+            path.string(),
+            image.width,
+            image.height,
+            image.channels);
   std::vector<int> shape = {image.height, image.width};
   if (image.channels != 1) shape.push_back(image.channels);
   std::string bytes = NpyHeader(shape);

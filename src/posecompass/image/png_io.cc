@@ -225,12 +225,12 @@ void WritePng(const std::filesystem::path& path, const Image& image) {
                  "{}: cannot write a PNG with {} channels (expected 1 to 4)",
                  name,
                  image.channels);
-  PC_CHECK_INPUT(image.data.size() == image.pixels() * image.channels,
-                 "{}: image buffer does not match its {}x{}x{} shape",
-                 name,
-                 image.width,
-                 image.height,
-                 image.channels);
+  PC_ASSERT(image.data.size() == image.pixels() * image.channels,
+            "{}: image buffer does not match its {}x{}x{} shape",
+            name,
+            image.width,
+            image.height,
+            image.channels);
   static constexpr int kColorTypes[] = {
       PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB, PNG_COLOR_TYPE_RGBA};
 

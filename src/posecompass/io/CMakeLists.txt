@@ -1,5 +1,6 @@
 pc_add_module(io
   SOURCES dataset.cc pose_table.cc seven_scenes.cc cambridge.cc colmap.cc nerf.cc
-          pose_csv_dataset.cc
-  DEPS posecompass_geometry nlohmann_json::nlohmann_json)
-pc_add_test(io_test SOURCES dataset_test.cc pose_table_test.cc DEPS posecompass_io)
+          pose_csv_dataset.cc dataset_export.cc
+  DEPS posecompass_geometry posecompass_util nlohmann_json::nlohmann_json spdlog::spdlog)
+pc_add_test(io_test SOURCES dataset_test.cc pose_table_test.cc dataset_export_test.cc
+  DEPS posecompass_io posecompass_util)

@@ -10,6 +10,7 @@
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -43,13 +44,6 @@ std::string MatrixText(const Eigen::Matrix4d& m, const char* separator) {
 
 class DatasetTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_dataset_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   void Write(const fs::path& relative, const std::string& text) {
     fs::create_directories((dir_ / relative).parent_path());
     WriteFileAtomic(dir_ / relative, text);
@@ -62,7 +56,8 @@ class DatasetTest : public ::testing::Test {
     }
     return "";
   }
-  fs::path dir_;
+  TempFolder temp_{"dataset"};
+  fs::path dir_ = temp_.path();
   std::mt19937_64 rng_{5};
 };
 

@@ -7,6 +7,7 @@
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -15,12 +16,6 @@ namespace fs = std::filesystem;
 
 class PoseTableTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_pose_table_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   fs::path Write(const std::string& name, const std::string& text) {
     const fs::path path = dir_ / name;
     WriteFileAtomic(path, text);
@@ -34,7 +29,8 @@ class PoseTableTest : public ::testing::Test {
     }
     return "";
   }
-  fs::path dir_;
+  TempFolder temp_{"pose_table"};
+  fs::path dir_ = temp_.path();
 };
 
 TEST_F(PoseTableTest, RoundTripIsExact) {

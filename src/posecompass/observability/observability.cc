@@ -1,6 +1,5 @@
 #include "posecompass/observability/observability.h"
 
-#include <chrono>
 #include <cmath>
 
 #include <tbb/enumerable_thread_specific.h>
@@ -11,14 +10,9 @@
 #include "posecompass/image/ssim.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/progress.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
-
-namespace {
-double SecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-}  // namespace
 
 void ObservabilityOptions::Check() const {
   PC_CHECK_INPUT(scoring_width >= 16 && scoring_width <= 8192,
@@ -68,7 +62,7 @@ ObservabilityScorer::~ObservabilityScorer() = default;
 ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
                                                   const Pose& world_from_cam,
                                                   ObservabilityViews* views) const {
-  auto start = std::chrono::steady_clock::now();
+  Stopwatch stopwatch;
   const Pose poses[3] = {world_from_cam, OffsetView(world_from_cam, +1.0, options_),
                          OffsetView(world_from_cam, -1.0, options_)};
   for (int v = 0; v < 3; ++v) {
@@ -76,8 +70,7 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
                               &workspace.frames[v]);
     workspace.blends += workspace.frames[v].stats.blends;
   }
-  workspace.render_seconds += SecondsSince(start);
-  start = std::chrono::steady_clock::now();
+  workspace.render_seconds += stopwatch.Lap();
   const Image center = Luminance(workspace.frames[0].rgb);
   const Image plus = Luminance(workspace.frames[1].rgb);
   const Image minus = Luminance(workspace.frames[2].rgb);
@@ -88,7 +81,7 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
                                                     views != nullptr, options_.gates);
   score.weighted_mean = maps.weighted_mean;
   score.f_gs = score.ssim * score.weighted_mean;
-  workspace.maps_seconds += SecondsSince(start);
+  workspace.maps_seconds += stopwatch.Seconds();
   if (views != nullptr) {
     views->center = workspace.frames[0];
     views->plus = workspace.frames[1];
@@ -108,7 +101,7 @@ ObservabilityScore ObservabilityScorer::Score(const Pose& world_from_cam,
 
 std::vector<ObservabilityScore> ObservabilityScorer::ScoreAll(const std::vector<Pose>& poses,
                                                               ObservabilitySummary* summary) const {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   RenderOptions render_options;
   render_options.threads = 1;  // parallel across candidates instead
   tbb::enumerable_thread_specific<Workspace> workspaces(render_options);
@@ -135,7 +128,7 @@ std::vector<ObservabilityScore> ObservabilityScorer::ScoreAll(const std::vector<
       summary->maps_seconds += workspace.maps_seconds;
       summary->blends += workspace.blends;
     }
-    summary->seconds = SecondsSince(start);
+    summary->seconds = stopwatch.Seconds();
   }
   return scores;
 }

@@ -3,18 +3,18 @@ pc_add_module(pipeline
           synthetic_dataset.cc demo_scene.cc
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
-       posecompass_observability posecompass_procedural posecompass_synth
+       posecompass_observability posecompass_procedural posecompass_synth posecompass_geometry
        nlohmann_json::nlohmann_json spdlog::spdlog)
 
 if(POSECOMPASS_BUILD_TESTS)
-  add_executable(stage_runner_tool stage_runner_tool.cc)
-  target_compile_options(stage_runner_tool PRIVATE ${POSECOMPASS_WARNINGS})
-  target_link_libraries(stage_runner_tool PRIVATE posecompass_pipeline)
+  pc_add_program(stage_runner_tool SOURCES stage_runner_tool.cc
+    DEPS posecompass_pipeline posecompass_util)
 endif()
 pc_add_test(pipeline_test
   SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_pipeline_test.cc
           demo_scene_test.cc
-  DEPS posecompass_pipeline)
+  DEPS posecompass_pipeline posecompass_image posecompass_io posecompass_ranking posecompass_scene
+       posecompass_util)
 if(TARGET pipeline_test)
   add_dependencies(pipeline_test stage_runner_tool)
   target_compile_definitions(pipeline_test PRIVATE

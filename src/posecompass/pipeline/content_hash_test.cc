@@ -6,6 +6,7 @@
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -21,8 +22,7 @@ TEST(ContentHashTest, KnownFnvValues) {
 }
 
 TEST(ContentHashTest, FilesAndFoldersFollowTheirContent) {
-  const fs::path dir = fs::temp_directory_path() / "pc_content_hash_test";
-  fs::remove_all(dir);
+  const TempFolder dir("content_hash");
   CreateDirectories(dir / "tree" / "sub");
   WriteFileAtomic(dir / "tree" / "a.txt", "alpha");
   WriteFileAtomic(dir / "tree" / "sub" / "b.txt", "beta");
@@ -37,7 +37,6 @@ TEST(ContentHashTest, FilesAndFoldersFollowTheirContent) {
   fs::rename(dir / "tree" / "sub" / "b.txt", dir / "tree" / "sub" / "c.txt");
   EXPECT_NE(HashPath(dir / "tree"), before);  // names count, not only bytes
   EXPECT_THROW(HashPath(dir / "missing"), InputError);
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/scene/scene_io.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -68,10 +69,9 @@ TEST(DemoSceneTest, CameraEffectsChangeTheFrameDeterministically) {
 }
 
 TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
-  const fs::path folder = fs::temp_directory_path() / "pc_demo_scene_test";
-  fs::remove_all(folder);
+  const TempFolder folder("demo_scene");
   const DemoSceneOptions options = SmallOptions();
-  const DemoSceneFiles files = WriteDemoScene(folder, BuildDemoScene(options), options);
+  const DemoSceneFiles files = WriteDemoScene(folder.path(), BuildDemoScene(options), options);
   const Dataset train = ReadDataset(files.dataset);
   DatasetOptions test_split;
   test_split.split = Split::kTest;
@@ -85,7 +85,6 @@ TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
   const RunConfig config = DemoRunConfig(files, folder / "work", 5);
   EXPECT_EQ(config.select.k, 5);
   EXPECT_NO_THROW(config.Check());
-  fs::remove_all(folder);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "posecompass/pipeline/stage_runner.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/statistics.h"
 
 namespace posecompass {
 namespace {
@@ -183,12 +184,7 @@ Json TestCoverage(const std::vector<Pose>& test, const std::vector<Pose>& poses)
     centres.push_back(100.0 * centre);
     angles.push_back(angle * 180.0 / M_PI);
   }
-  const auto median = [](std::vector<double> values) {
-    std::sort(values.begin(), values.end());
-    const size_t n = values.size();
-    return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-  };
-  return {{"median_cm", median(centres)}, {"median_deg", median(angles)}};
+  return {{"median_cm", Median(centres)}, {"median_deg", Median(angles)}};
 }
 
 Json ResultsJson(const ReportData& data) {

@@ -8,6 +8,7 @@
 #include "posecompass/pipeline/report.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -131,8 +132,7 @@ TEST(RunConfigTest, EveryFieldHasAFlagThatSetsIt) {
 }
 
 TEST(RunConfigTest, FilePathsAreRelativeToTheConfigFolder) {
-  const fs::path dir = fs::temp_directory_path() / "pc_run_config_test";
-  fs::remove_all(dir);
+  const TempFolder dir("run_config");
   CreateDirectories(dir / "sub");
   WriteFileAtomic(dir / "sub" / "run.json", R"({"train": "data/train", "work": "out"})");
   const RunConfig parsed = ParseRunConfig(ReadRunConfigJson(dir / "sub" / "run.json"), "run.json");
@@ -140,7 +140,6 @@ TEST(RunConfigTest, FilePathsAreRelativeToTheConfigFolder) {
   EXPECT_EQ(parsed.work, (dir / "sub" / "out").lexically_normal());
   WriteFileAtomic(dir / "bad.json", "{\"train\": ");
   EXPECT_THROW(ReadRunConfigJson(dir / "bad.json"), InputError);
-  fs::remove_all(dir);
 }
 
 TEST(ReportHelpersTest, Base64AndEscaping) {

@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
 #include <unordered_map>
 
 #include "posecompass/eval/evaluation.h"
@@ -19,6 +18,7 @@
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 namespace {
@@ -298,7 +298,7 @@ void RenderSelection(const fs::path& folder,
                      const Similarity& splat_from_world,
                      const Intrinsics& camera,
                      Renderer* renderer) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   CreateDirectories(folder / "images");
   PoseTable table;
   table.extra_columns = {"image"};
@@ -312,8 +312,7 @@ void RenderSelection(const fs::path& folder,
   });
   WritePoseTable(folder / "poses.csv", table);
   WriteCameraJson(folder / "camera.json", camera);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = stopwatch.Seconds();
   const Json info = {{"frames", poses.size()},
                      {"width", camera.width},
                      {"height", camera.height},

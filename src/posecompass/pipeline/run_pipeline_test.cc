@@ -4,7 +4,6 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +15,7 @@
 #include "posecompass/pipeline/synthetic_dataset.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -25,14 +25,11 @@ namespace fs = std::filesystem;
 class RunPipelineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = new fs::path(fs::temp_directory_path() /
-                         ("pc_run_pipeline_test_" + std::to_string(getpid())));
-    fs::remove_all(*root_);
+    root_ = new TempFolder("run_pipeline_test");
     files_ = new SyntheticDatasetFiles(WriteSyntheticSevenScenes(*root_ / "input", {}));
     summary_ = new PipelineSummary(RunPipeline(Config()));
   }
   static void TearDownTestSuite() {
-    fs::remove_all(*root_);
     delete summary_;
     delete files_;
     delete root_;
@@ -59,12 +56,12 @@ class RunPipelineTest : public ::testing::Test {
   }
   static fs::path Work(const std::string& relative) { return *root_ / "work" / relative; }
 
-  static fs::path* root_;
+  static TempFolder* root_;
   static SyntheticDatasetFiles* files_;
   static PipelineSummary* summary_;
 };
 
-fs::path* RunPipelineTest::root_ = nullptr;
+TempFolder* RunPipelineTest::root_ = nullptr;
 SyntheticDatasetFiles* RunPipelineTest::files_ = nullptr;
 PipelineSummary* RunPipelineTest::summary_ = nullptr;
 

@@ -2,12 +2,13 @@
 
 #include <spdlog/spdlog.h>
 
-#include <chrono>
+#include <optional>
 #include <set>
 
 #include "posecompass/pipeline/content_hash.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 namespace {
@@ -29,11 +30,11 @@ Json HashInputs(const Stage& stage) {
   return hashes;
 }
 
-// Why the stage must run, or "" when it is up to date.
-std::string RunReason(const Stage& stage,
-                      const Json& entry,
-                      const Json& hashes,
-                      const fs::path& work) {
+// Why the stage must run; std::nullopt when it is up to date.
+std::optional<std::string> RunReason(const Stage& stage,
+                                     const Json& entry,
+                                     const Json& hashes,
+                                     const fs::path& work) {
   if (stage.always_run) return "always runs";
   if (entry.is_null()) return "not run before";
   if (!entry.value("done", false)) return "interrupted or failed before";
@@ -42,7 +43,7 @@ std::string RunReason(const Stage& stage,
   for (const std::string& output : stage.outputs) {
     if (!fs::exists(work / output)) return "output " + output + " missing";
   }
-  return "";
+  return std::nullopt;
 }
 
 void RemoveAll(const fs::path& path) {
@@ -56,9 +57,7 @@ void PromoteOutputs(const Stage& stage, const StageContext& context) {
   for (const std::string& output : stage.outputs) {
     const fs::path from = context.staging / output;
     const fs::path to = context.work / output;
-    if (!fs::exists(from)) {
-      throw std::logic_error("stage " + stage.name + " did not write its output " + output);
-    }
+    PC_ASSERT(fs::exists(from), "stage {} did not write its output {}", stage.name, output);
     CreateDirectories(to.parent_path());
     std::error_code ec;
     if (fs::is_directory(to)) {
@@ -139,7 +138,7 @@ PipelineSummary RunStages(const fs::path& work,
                           const std::vector<Stage>& stages,
                           const PipelineOptions& options) {
   CheckStages(stages, options);
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   CreateDirectories(work);
   Json manifest = ReadManifest(work);
   manifest["version"] = kManifestVersion;
@@ -152,14 +151,16 @@ PipelineSummary RunStages(const fs::path& work,
     record.name = stage.name;
     const Json hashes = HashInputs(stage);
     Json& entry = manifest["stages"][stage.name];
-    record.reason = forced ? "forced by --from" : RunReason(stage, entry, hashes, work);
-    if (record.reason.empty()) {
+    const std::optional<std::string> reason =
+        forced ? std::optional<std::string>("forced by --from") : RunReason(stage, entry, hashes, work);
+    if (!reason) {
       record.reason = "up to date";
       record.seconds = entry.value("seconds", 0.0);
       spdlog::info("stage {}: up to date, skipped", stage.name);
       summary.stages.push_back(record);
       continue;
     }
+    record.reason = *reason;
     spdlog::info("stage {}: running ({})", stage.name, record.reason);
     if (entry.is_object()) {
       entry["done"] = false;
@@ -168,7 +169,7 @@ PipelineSummary RunStages(const fs::path& work,
     StageContext context{work, work / ".staging" / stage.name};
     RemoveAll(context.staging);
     CreateDirectories(context.staging);
-    const auto stage_start = std::chrono::steady_clock::now();
+    const Stopwatch stage_stopwatch;
     try {
       stage.run(context);
       PromoteOutputs(stage, context);
@@ -177,8 +178,7 @@ PipelineSummary RunStages(const fs::path& work,
       throw;
     }
     RemoveAll(context.staging);
-    record.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start).count();
+    record.seconds = stage_stopwatch.Seconds();
     record.outcome = StageOutcome::kRan;
     entry = Json{{"settings", stage.settings},
                  {"inputs", hashes},
@@ -190,7 +190,7 @@ PipelineSummary RunStages(const fs::path& work,
     summary.stages.push_back(record);
   }
   RemoveAll(work / ".staging");
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = stopwatch.Seconds();
   return summary;
 }
 

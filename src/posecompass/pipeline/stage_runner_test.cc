@@ -11,6 +11,7 @@
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -19,15 +20,7 @@ namespace fs = std::filesystem;
 
 class StageRunnerTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    work_ = fs::temp_directory_path() /
-            ("pc_stage_runner_" +
-             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(work_);
-    fs::create_directories(work_);
-    WriteFileAtomic(work_ / "input.txt", "3");
-  }
-  void TearDown() override { fs::remove_all(work_); }
+  void SetUp() override { WriteFileAtomic(work_ / "input.txt", "3"); }
 
   // Three stages: "copy" doubles the input file's text, "folder" writes a folder
   // from it, "join" reads both; each counts its runs in runs_.
@@ -61,7 +54,8 @@ class StageRunnerTest : public ::testing::Test {
     return stages;
   }
 
-  fs::path work_;
+  TempFolder temp_{"stage_runner"};
+  fs::path work_ = temp_.path();
   std::map<std::string, int> runs_;
 };
 
@@ -171,6 +165,15 @@ TEST_F(StageRunnerTest, AlwaysRunStageRunsEachTime) {
   const PipelineSummary summary = RunStages(work_, stages);
   EXPECT_EQ(summary.Find("copy")->outcome, StageOutcome::kRan);
   EXPECT_EQ(summary.Find("folder")->outcome, StageOutcome::kSkipped);
+}
+
+TEST_F(StageRunnerTest, StageThatSkipsAnOutputIsAnInternalError) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  std::vector<Stage> stages = Stages();
+  stages[1].run = [](const StageContext&) {};
+  EXPECT_EXIT(RunStages(work_, stages),
+              ::testing::ExitedWithCode(kInternalErrorExitStatus),
+              "internal error: stage folder did not write its output parts");
 }
 
 TEST_F(StageRunnerTest, DuplicateNamesAreRejected) {

@@ -1,1 +1,1 @@
-pc_add_module(procedural SOURCES procedural_scene.cc DEPS posecompass_geometry)
+pc_add_module(procedural SOURCES procedural_scene.cc DEPS posecompass_scene posecompass_util)

@@ -1,6 +1,6 @@
 pc_add_module(ranking
   SOURCES pose_index.cc ranking.cc score_table.cc
-  DEPS posecompass_io TBB::tbb nanoflann::nanoflann)
+  DEPS posecompass_io posecompass_geometry posecompass_util TBB::tbb nanoflann::nanoflann)
 pc_add_test(ranking_test
   SOURCES pose_index_test.cc ranking_test.cc score_table_test.cc
-  DEPS posecompass_ranking posecompass_synth)
+  DEPS posecompass_ranking posecompass_io posecompass_synth posecompass_util)

@@ -3,7 +3,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <unordered_map>
@@ -11,14 +10,10 @@
 #include "posecompass/ranking/pose_index.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/random.h"
+#include "posecompass/util/statistics.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
-
-namespace {
-double SecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-}  // namespace
 
 void PoseScoreOptions::Check() const {
   PC_CHECK_INPUT(knn >= 1, "--knn must be at least 1 (got {})", knn);
@@ -28,17 +23,6 @@ void PoseScoreOptions::Check() const {
                    "--diff-bandwidth must be positive (got {})",
                    *diff_bandwidth);
   }
-}
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return std::nan("");
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid), values.end());
-  const double upper = values[mid];
-  if (values.size() % 2 == 1) return upper;
-  const double lower =
-      *std::max_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid));
-  return 0.5 * (lower + upper);
 }
 
 PoseScores ComputePoseScores(const std::vector<Pose>& training,
@@ -55,7 +39,7 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
                  "sigma_t is 0: the training set has fewer than two distinct camera centres");
   const double sigma_t = summary.sigma_t;
   const double lambda = options.lambda;
-  auto start = std::chrono::steady_clock::now();
+  Stopwatch stopwatch;
   const PoseIndex all(training, sigma_t, lambda);
 
   // Difficulty: the training poses that have a prediction, with their errors.
@@ -63,10 +47,10 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
   std::vector<Pose> scored;
   std::vector<double> errors;
   if (has_difficulty) {
-    PC_CHECK_INPUT(predictions.size() == training.size(),
-                   "internal: {} predictions for {} training poses",
-                   predictions.size(),
-                   training.size());
+    PC_ASSERT(predictions.size() == training.size(),
+              "{} predictions for {} training poses",
+              predictions.size(),
+              training.size());
     for (size_t j = 0; j < training.size(); ++j) {
       if (!predictions[j]) continue;
       scored.push_back(training[j]);
@@ -106,9 +90,8 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
                      "--diff-bandwidth");
     }
   }
-  summary.seconds_index = SecondsSince(start);
+  summary.seconds_index = stopwatch.Lap();
 
-  start = std::chrono::steady_clock::now();
   scores.f_nov.resize(candidates.size());
   if (has_difficulty) scores.f_diff.resize(candidates.size());
   const bool same_index = has_difficulty && scored.size() == training.size();
@@ -141,7 +124,7 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
           scores.f_diff[c] = weighted / total;
         }
       });
-  summary.seconds_query = SecondsSince(start);
+  summary.seconds_query = stopwatch.Seconds();
   return scores;
 }
 

@@ -45,9 +45,6 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
                              const std::vector<Pose>& candidates,
                              const PoseScoreOptions& options);
 
-// Median (mean of the two middle values for an even count). Empty input: NaN.
-double Median(std::vector<double> values);
-
 // q(x_i) = rank(x_i) / (n - 1), ranks 0..n-1 ascending, ties given their average
 // rank; q = 1 when n = 1. NaN is an InputError naming `what`.
 std::vector<double> QuantileNormalize(const std::vector<double>& values, std::string_view what);

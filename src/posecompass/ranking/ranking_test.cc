@@ -8,6 +8,7 @@
 #include "posecompass/ranking/pose_index.h"
 #include "posecompass/synth/trajectory.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/statistics.h"
 
 namespace posecompass {
 namespace {
@@ -23,12 +24,6 @@ TEST(Quantile, AverageRanksForTies) {
   EXPECT_EQ(QuantileNormalize({7.0}, "x"), std::vector<double>{1.0});
   EXPECT_EQ(QuantileNormalize({2.0, 2.0}, "x"), (std::vector<double>{0.5, 0.5}));
   EXPECT_THROW(QuantileNormalize({1.0, std::nan("")}, "f_diff"), InputError);
-}
-
-TEST(Median, OddAndEven) {
-  EXPECT_EQ(Median({3, 1, 2}), 2.0);
-  EXPECT_EQ(Median({4, 1, 3, 2}), 2.5);
-  EXPECT_TRUE(std::isnan(Median({})));
 }
 
 // f_diff and f_nov against a direct computation from their definitions.

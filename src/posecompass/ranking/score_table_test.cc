@@ -7,6 +7,7 @@
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -33,16 +34,17 @@ ScoreTable RandomTable(size_t n, bool with_gs) {
 
 TEST(ScoreTable, RoundTripIsByteExact) {
   const ScoreTable table = RandomTable(200, true);
-  const fs::path path = fs::temp_directory_path() / "pc_score_table_roundtrip.csv";
+  const TempFolder dir("score_table");
+  const fs::path path = dir / "roundtrip.csv";
   WriteScoreTable(path, table);
   const ScoreTable back = ReadScoreTable(path);
   EXPECT_EQ(FormatScoreTable(back), ReadTextFile(path));
   EXPECT_EQ(back.raw[kObservability][5], table.raw[kObservability][5]);
-  fs::remove(path);
 }
 
 TEST(ScoreTable, MergedShardsEqualTheWhole) {
   const ScoreTable whole = RandomTable(101, false);
+  const TempFolder dir("score_table");
   ScoreTable merged;
   for (size_t i = 1; i <= 4; ++i) {
     const Shard shard{i, 4};
@@ -51,7 +53,7 @@ TEST(ScoreTable, MergedShardsEqualTheWhole) {
     ScoreTable part = whole.Subset(rows);
     NormalizeScores(&part);  // each shard normalises over itself ...
     merged.Append(ReadScoreTable([&] {
-      const fs::path path = fs::temp_directory_path() / ("pc_shard_" + std::to_string(i) + ".csv");
+      const fs::path path = dir / ("shard_" + std::to_string(i) + ".csv");
       WriteScoreTable(path, part);
       return path;
     }()));

@@ -2,7 +2,6 @@
 #include "posecompass/regressor/image_cache.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -12,6 +11,7 @@
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -20,12 +20,6 @@ namespace fs = std::filesystem;
 
 class ImageCacheTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    folder_ =
-        fs::temp_directory_path() / ("posecompass_image_cache_test_" + std::to_string(::getpid()));
-    CreateDirectories(folder_);
-  }
-  void TearDown() override { fs::remove_all(folder_); }
 
   // A 4:3 image whose left half is `left` and right half `right` (gray).
   fs::path WriteSplitImage(
@@ -38,7 +32,8 @@ class ImageCacheTest : public ::testing::Test {
     return folder_ / name;
   }
 
-  fs::path folder_;
+  TempFolder temp_{"image_cache"};
+  fs::path folder_ = temp_.path();
 };
 
 TEST_F(ImageCacheTest, DecodesResizesAndRepeatsGrayChannels) {

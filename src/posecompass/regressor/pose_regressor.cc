@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -12,6 +11,7 @@
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/progress.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 
@@ -310,18 +310,17 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
   }
   // Frozen and without jitter, the backbone's output never changes: compute it once.
   const bool cache_features = head_only && !options.augment;
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   const torch::Tensor features = cache_features ? Features(images) : torch::Tensor();
   TrainSummary summary;
-  summary.feature_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.feature_seconds = stopwatch.Seconds();
 
   torch::optim::Adam optimizer(
       parameters,
       torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   const int n = static_cast<int>(images.size());
   for (int epoch = 0; epoch < options.epochs; ++epoch) {
-    const auto epoch_start = std::chrono::steady_clock::now();
+    const Stopwatch epoch_stopwatch;
     const double learning_rate =
         options.learning_rate * 0.5 * (1.0 + std::cos(std::numbers::pi * epoch / options.epochs));
     for (auto& group : optimizer.param_groups()) {
@@ -366,8 +365,7 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
       progress.Advance(static_cast<long long>(indices.size()));
     }
     progress.Finish();
-    epoch_summary.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - epoch_start).count();
+    epoch_summary.seconds = epoch_stopwatch.Seconds();
     spdlog::info(
         "{} epoch {}/{}: loss {:.4f} (translation {:.4f}, rotation {:.4f}), {:.0f} images/s",
         head_only ? "fine-tune" : "train",
@@ -380,7 +378,7 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
     summary.epochs.push_back(epoch_summary);
     summary.images += n;
   }
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = stopwatch.Seconds();
   backbone.SetRequiresGrad(true);
   head->eval();
   backbone.SetTraining(false);

@@ -2,7 +2,6 @@
 // toy room of toy_scene.h at 32x24 pixels (small enough for a slow machine).
 #include <gtest/gtest.h>
 #include <torch/script.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +14,8 @@
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/statistics.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -26,12 +27,6 @@ constexpr int kHeight = 24;
 // One libtorch thread: the suite runs beside other tests, and OpenMP threads
 // that spin on a busy machine are slower than one.
 constexpr int kThreads = 1;
-
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const size_t n = values.size();
-  return n % 2 == 1 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
-}
 
 struct MedianErrors {
   double translation = 0.0;  // metres
@@ -81,17 +76,15 @@ def forward(self, x):
 class RegressorTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    folder_ = new fs::path(fs::temp_directory_path() /
-                           ("posecompass_regressor_test_" + std::to_string(::getpid())));
+    folder_ = new TempFolder("regressor_test");
     ToySceneOptions options;
     options.width = kWidth;
     options.height = kHeight;
-    WriteToyDataset(*folder_, options);
+    WriteToyDataset(folder_->path(), options);
     train_ = new DatasetImages(LoadDatasetImages(*folder_ / "train", {}, kWidth, kHeight));
     test_ = new DatasetImages(LoadDatasetImages(*folder_ / "test", {}, kWidth, kHeight));
   }
   static void TearDownTestSuite() {
-    fs::remove_all(*folder_);
     delete train_;
     delete test_;
     delete folder_;
@@ -118,12 +111,12 @@ class RegressorTest : public ::testing::Test {
             std::vector<Pose>(train_->poses.begin(), train_->poses.begin() + count)};
   }
 
-  static fs::path* folder_;
+  static TempFolder* folder_;
   static DatasetImages* train_;
   static DatasetImages* test_;
 };
 
-fs::path* RegressorTest::folder_ = nullptr;
+TempFolder* RegressorTest::folder_ = nullptr;
 DatasetImages* RegressorTest::train_ = nullptr;
 DatasetImages* RegressorTest::test_ = nullptr;
 

@@ -5,12 +5,12 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstring>
 
 #include "posecompass/render/frame_kernels.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 
@@ -255,7 +255,7 @@ void RenderFrame(const PreparedScene& scene,
   const bool parallel = threads > 1;
   GrowTo(&ws.scratch, static_cast<size_t>(threads));
   GrowTo(&ws.sort_scratch, static_cast<size_t>(threads));
-  const auto start = std::chrono::steady_clock::now();
+  Stopwatch stopwatch;
   const FrameCamera frame =
       render_internal::MakeFrameCamera(world_from_cam, camera, options.near_plane);
   const TileGrid grid = ChooseTileGrid(camera, options, threads);
@@ -264,19 +264,12 @@ void RenderFrame(const PreparedScene& scene,
   stats.gaussians = scene.size();
 
   stats.visible = ProjectAll(scene, frame, grid, kernels.project, parallel, ws);
-  const auto projected_at = std::chrono::steady_clock::now();
+  stats.preprocess_ms = 1e3 * stopwatch.Lap();
   stats.tile_entries = BinAndSort(grid, parallel, ws);
-  const auto sorted_at = std::chrono::steady_clock::now();
+  stats.sort_ms = 1e3 * stopwatch.Lap();
   stats.blends = BlendAll(grid, options, kernels.blend, parallel, ws, result);
-  const auto blended_at = std::chrono::steady_clock::now();
-
-  const auto ms = [](auto from, auto to) {
-    return std::chrono::duration<double, std::milli>(to - from).count();
-  };
-  stats.preprocess_ms = ms(start, projected_at);
-  stats.sort_ms = ms(projected_at, sorted_at);
-  stats.blend_ms = ms(sorted_at, blended_at);
-  stats.total_ms = ms(start, blended_at);
+  stats.blend_ms = 1e3 * stopwatch.Lap();
+  stats.total_ms = stats.preprocess_ms + stats.sort_ms + stats.blend_ms;
 }
 
 }  // namespace

@@ -6,7 +6,7 @@ pc_add_module(scene
 pc_add_test(scene_test
   SOURCES scene_test_util.cc ply_reader_test.cc ply_errors_test.cc ply_writer_test.cc
           splat_reader_test.cc spz_reader_test.cc shared_scenes_test.cc
-  DEPS posecompass_scene)
+  DEPS posecompass_scene posecompass_util)
 
 # The fuzzer needs clang++ and libFuzzer and takes a minute to build with the
 # sanitizers, so it joins CTest only on request:

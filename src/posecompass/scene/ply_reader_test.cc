@@ -7,6 +7,7 @@
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/scene/scene_test_util.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -210,12 +211,11 @@ TEST(SceneIo, DetectsTheFormatFromExtensionThenMagic) {
 
 TEST(SceneIo, ReadsFromAFile) {
   const GaussianScene scene = RandomScene(12, 2, 13);
-  const auto dir = testing::MakeTempDir("scene_read");
+  const TempFolder dir("scene_read");
   WritePly(dir / "scene.ply", scene);
   SceneReadSummary summary;
   ExpectScenesEqual(scene, ReadScene(dir / "scene.ply", {}, &summary));
   EXPECT_EQ(summary.gaussians, 12u);
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/scene/scene_test_util.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -46,15 +47,14 @@ TEST(PlyWriter, WritesTheGraphdecoLayout) {
 }
 
 TEST(PlyWriter, WritesAtomicallyToAFile) {
-  const auto dir = testing::MakeTempDir("ply_writer");
+  const TempFolder dir("ply_writer");
   const GaussianScene scene = testing::RandomScene(40, 1, 2);
   WritePly(dir / "out.ply", scene);
   testing::ExpectScenesEqual(scene, ReadScene(dir / "out.ply"));
   size_t files = 0;
-  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir)) ++files;
+  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path())) ++files;
   EXPECT_EQ(files, 1u);  // no temporary left behind
   EXPECT_THROW(WritePly(dir / "missing_folder" / "out.ply", scene), InputError);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(PlyWriter, RejectsInconsistentScenes) {

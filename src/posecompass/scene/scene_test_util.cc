@@ -2,13 +2,11 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 #include <zlib.h>
 #include <zstd.h>
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <bit>
 #include <charconv>
 #include <cmath>
@@ -359,16 +357,6 @@ void ExpectScenesEqual(const GaussianScene& expected, const GaussianScene& actua
   EXPECT_EQ(expected.rotations, actual.rotations);
   EXPECT_EQ(expected.opacity_logits, actual.opacity_logits);
   EXPECT_EQ(expected.sh, actual.sh);
-}
-
-std::filesystem::path MakeTempDir(const std::string& label) {
-  static std::atomic<int> counter{0};
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() /
-      fmt::format("posecompass_{}_{}_{}", label, ::getpid(), counter++);
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
 }
 
 std::filesystem::path SharedData() {

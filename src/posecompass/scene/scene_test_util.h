@@ -62,9 +62,6 @@ std::string ZstdFrame(const std::string& data);
 // Exact equality of every array (NaN never equal).
 void ExpectScenesEqual(const GaussianScene& expected, const GaussianScene& actual);
 
-// A fresh empty folder under the system temp folder.
-std::filesystem::path MakeTempDir(const std::string& label);
-
 // The shared data folder, or empty when it is absent.
 std::filesystem::path SharedData();
 

@@ -6,16 +6,10 @@
 #include <fstream>
 
 #include "posecompass/util/error.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
-
-std::filesystem::path TempDir() {
-  auto dir = std::filesystem::temp_directory_path() /
-             ("pc_files_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
-  std::filesystem::create_directories(dir);
-  return dir;
-}
 
 TEST(Files, SplitHelpers) {
   const auto lines = SplitLines("a\r\nb\n\nc");
@@ -38,7 +32,7 @@ TEST(Files, MissingFileNamesThePath) {
 }
 
 TEST(Files, AtomicWriteLeavesOldFileOnFailure) {
-  const auto dir = TempDir();
+  const TempFolder dir("files_test");
   const auto path = dir / "out.txt";
   WriteFileAtomic(path, "first");
   EXPECT_EQ(ReadTextFile(path), "first");
@@ -50,14 +44,27 @@ TEST(Files, AtomicWriteLeavesOldFileOnFailure) {
   }
   EXPECT_EQ(ReadTextFile(path), "first");
   int entries = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
     (void)entry;
     ++entries;
   }
   EXPECT_EQ(entries, 1);  // no temporary left behind
   WriteFileAtomic(path, "second");
   EXPECT_EQ(ReadTextFile(path), "second");
-  std::filesystem::remove_all(dir);
+}
+
+TEST(TempFolder, IsFreshPerObjectAndRemovedAfterwards) {
+  std::filesystem::path kept;
+  {
+    const TempFolder a("files_test");
+    const TempFolder b("files_test");
+    EXPECT_NE(a.path(), b.path());
+    EXPECT_TRUE(std::filesystem::is_directory(a.path()));
+    EXPECT_TRUE(std::filesystem::is_empty(a.path()));
+    WriteFileAtomic(a / "sub.txt", "x");
+    kept = a.path();
+  }
+  EXPECT_FALSE(std::filesystem::exists(kept));
 }
 
 TEST(Files, AtomicWriteIntoMissingFolderFails) {

@@ -16,19 +16,16 @@ bool ProgressBar::Enabled() {
 ProgressBar::ProgressBar(std::string label, long long total)
     : label_(std::move(label)),
       total_(total),
-      enabled_(Enabled()),
-      start_(std::chrono::steady_clock::now()),
-      last_draw_(start_) {}
+      enabled_(Enabled()) {}
 
 ProgressBar::~ProgressBar() { Finish(); }
 
 void ProgressBar::Advance(long long steps) {
   const long long done = done_.fetch_add(steps) + steps;
   if (!enabled_) return;
-  const auto now = std::chrono::steady_clock::now();
   std::unique_lock lock(mutex_, std::try_to_lock);
-  if (!lock.owns_lock() || now - last_draw_ < std::chrono::milliseconds(100)) return;
-  last_draw_ = now;
+  if (!lock.owns_lock() || since_draw_.Seconds() < 0.1) return;
+  since_draw_.Lap();
   Draw(done, false);
 }
 
@@ -41,8 +38,7 @@ void ProgressBar::Finish() {
 
 void ProgressBar::Draw(long long done, bool final) {
   constexpr int kWidth = 30;
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double seconds = elapsed_.Seconds();
   const double fraction = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const int filled = static_cast<int>(fraction * kWidth);
   const double rate = seconds > 0 ? static_cast<double>(done) / seconds : 0.0;

@@ -2,9 +2,10 @@
 #pragma once
 
 #include <atomic>
-#include <chrono>
 #include <mutex>
 #include <string>
+
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 
@@ -32,8 +33,8 @@ class ProgressBar {
   bool enabled_;
   bool finished_ = false;
   std::atomic<long long> done_{0};
-  std::chrono::steady_clock::time_point start_;
-  std::chrono::steady_clock::time_point last_draw_;
+  Stopwatch elapsed_;     // since construction
+  Stopwatch since_draw_;  // since the last redraw
   std::mutex mutex_;
 };
 

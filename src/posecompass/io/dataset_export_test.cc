@@ -1,43 +1,67 @@
 // Exported layouts read back: the 7-Scenes folder through the project's own
 // reader, the ACE files by their contents.
-#include "posecompass/regressor/dataset_export.h"
+#include "posecompass/io/dataset_export.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <string>
 
-#include "posecompass/regressor/toy_scene.h"
+#include <fmt/format.h>
+
+#include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
 
 namespace fs = std::filesystem;
 
+// The camera of the test folders (32x24 pixels).
+const Intrinsics kCamera{28.8, 28.8, 16.0, 12.0, 32, 24};
+
+// Writes `folder`/train and `folder`/test as render folders (poses.csv with an
+// image column, images/<name>.png, camera.json): frame i of `frames` is a test
+// frame when i % 4 == 2. The exporter copies images byte for byte, so each
+// "PNG" holds only its frame's name.
+void WriteRenderFolders(const fs::path& folder, int frames) {
+  PoseTable tables[2];  // train, test
+  for (PoseTable& table : tables) table.extra_columns = {"image"};
+  for (const char* split : {"train", "test"}) {
+    CreateDirectories(folder / split / "images");
+    WriteCameraJson(folder / split / "camera.json", kCamera);
+  }
+  for (int i = 0; i < frames; ++i) {
+    const bool test = i % 4 == 2;
+    const std::string name = fmt::format("frame-{:06d}", i);
+    const std::string image_name = "images/" + name + ".png";
+    Pose pose;
+    pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitY()));
+    pose.translation = Eigen::Vector3d(0.05 * i, 0.01 * i, -0.02 * i);
+    WriteFileAtomic(folder / (test ? "test" : "train") / image_name, "image of " + name);
+    tables[test ? 1 : 0].Add(name, pose, {image_name});
+  }
+  WritePoseTable(folder / "train" / "poses.csv", tables[0]);
+  WritePoseTable(folder / "test" / "poses.csv", tables[1]);
+}
+
 class DatasetExportTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("pc_export_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
-            std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    ToySceneOptions options;
-    options.frames = 24;  // 18 train, 6 test
-    WriteToyDataset(dir_ / "real", options);
-    options.frames = 12;  // stands for a render folder
-    WriteToyDataset(dir_ / "synthetic", options);
+    WriteRenderFolders(dir_ / "real", 24);       // 18 train, 6 test
+    WriteRenderFolders(dir_ / "synthetic", 12);  // stands for a render folder
     train_ = ReadDataset(dir_ / "real" / "train");
     test_ = ReadDataset(dir_ / "real" / "test");
     synthetic_ = ReadDataset(dir_ / "synthetic" / "train");
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  fs::path dir_;
+  TempFolder temp_{"dataset_export"};
+  fs::path dir_ = temp_.path();
   Dataset train_, test_, synthetic_;
 };
 
@@ -83,10 +107,9 @@ TEST_F(DatasetExportTest, AceLayoutHasImagesPosesAndFocalLengths) {
   const std::string stem = "frame-000000";
   EXPECT_TRUE(fs::exists(train / "rgb" / (stem + ".png")));
   EXPECT_TRUE(fs::exists(train / "rgb" / "syn0-frame-000000.png"));
-  const Intrinsics camera = ToyCamera(32, 24);
   EXPECT_EQ(
       ParseDoubleOrThrow(Trim(ReadTextFile(train / "calibration" / (stem + ".txt"))), "focal"),
-      camera.fx);
+      kCamera.fx);
   const std::string pose_text = ReadTextFile(train / "poses" / (stem + ".txt"));
   const auto numbers = SplitWhitespace(pose_text);
   ASSERT_EQ(numbers.size(), 16u);
@@ -105,7 +128,7 @@ TEST_F(DatasetExportTest, MissingImagesAndIntrinsicsAreInputErrors) {
   no_camera.intrinsics.reset();
   EXPECT_THROW(ExportDataset(no_camera, {}, std::nullopt, dir_ / "a", ExportOptions{}), InputError);
   ExportOptions with_camera;
-  with_camera.camera = ToyCamera(32, 24);
+  with_camera.camera = kCamera;
   EXPECT_NO_THROW(ExportDataset(no_camera, {}, std::nullopt, dir_ / "b", with_camera));
   fs::remove(train_.frames[2].image_path);
   try {

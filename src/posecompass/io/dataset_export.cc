@@ -1,4 +1,4 @@
-#include "posecompass/regressor/dataset_export.h"
+#include "posecompass/io/dataset_export.h"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>

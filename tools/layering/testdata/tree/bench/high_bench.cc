@@ -1,0 +1,3 @@
+#include "posecompass/high/high.h"
+
+int main() { return fixture::High(); }

@@ -1,0 +1,5 @@
+#include "posecompass/high/high.h"
+
+namespace fixture {
+int High() { return Low() + 1; }
+}  // namespace fixture

@@ -1,0 +1,5 @@
+#include "posecompass/low/low.h"
+
+namespace fixture {
+int Low() { return 1; }
+}  // namespace fixture

@@ -1,0 +1,6 @@
+// Fixture for layering_test: the bottom module.
+#pragma once
+
+namespace fixture {
+int Low();
+}  // namespace fixture
