@@ -168,7 +168,6 @@ TEST_F(StageRunnerTest, AlwaysRunStageRunsEachTime) {
 }
 
 TEST_F(StageRunnerTest, StageThatSkipsAnOutputIsAnInternalError) {
-  GTEST_FLAG_SET(death_test_style, "threadsafe");
   std::vector<Stage> stages = Stages();
   stages[1].run = [](const StageContext&) {};
   EXPECT_EXIT(RunStages(work_, stages),

@@ -18,7 +18,6 @@ TEST(CheckInput, ThrowsTheFormattedMessage) {
 }
 
 TEST(AssertDeathTest, ExitsWithStatus3NamingFileAndLine) {
-  GTEST_FLAG_SET(death_test_style, "threadsafe");
   EXPECT_EXIT(PC_ASSERT(1 + 1 == 3, "{} predictions for {} poses", 2, 4),
               ::testing::ExitedWithCode(kInternalErrorExitStatus),
               "internal error: 2 predictions for 4 poses "
