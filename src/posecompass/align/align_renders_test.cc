@@ -45,7 +45,6 @@ void WriteFolder(const fs::path& folder,
 
 class AlignRendersTest : public ::testing::Test {
  protected:
-
   // Real training frames of the toy room with a camera's cast and blur, and
   // renders (no cast) at 20 other poses.
   void WriteToyFolders() {

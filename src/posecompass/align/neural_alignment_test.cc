@@ -66,7 +66,6 @@ TEST(LearnedAlignmentTest, RejectsTooFewOrMismatchedPairs) {
 
 class ScriptAlignmentTest : public ::testing::Test {
  protected:
-
   fs::path WriteModule(const std::string& name, const std::string& body) {
     torch::jit::Module module("Align");
     module.define("def forward(self, render, real):\n    return " + body + "\n");

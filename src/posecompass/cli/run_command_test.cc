@@ -40,9 +40,7 @@ class RunCommandTest : public ::testing::Test {
         {"eval", {{"predictions", {{"posecompass", "test_predictions.csv"}}}}}};
     WriteFileAtomic(*root_ / "input" / "run.json", config.dump(2));
   }
-  static void TearDownTestSuite() {
-    delete root_;
-  }
+  static void TearDownTestSuite() { delete root_; }
 
   int Run(std::vector<std::string> args) {
     args.insert(args.begin(), {"posecompass", "--log-level", "warn"});

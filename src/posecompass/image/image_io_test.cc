@@ -20,7 +20,6 @@ const fs::path kTestData = POSECOMPASS_IMAGE_TESTDATA;
 
 class ImageIoTest : public ::testing::Test {
  protected:
-
   TempFolder temp_{"image_io"};
   fs::path dir_ = temp_.path();
 };

@@ -152,7 +152,7 @@ PipelineSummary RunStages(const fs::path& work,
     const Json hashes = HashInputs(stage);
     Json& entry = manifest["stages"][stage.name];
     const std::optional<std::string> reason =
-        forced ? std::optional<std::string>("forced by --from") : RunReason(stage, entry, hashes, work);
+        forced ? "forced by --from" : RunReason(stage, entry, hashes, work);
     if (!reason) {
       record.reason = "up to date";
       record.seconds = entry.value("seconds", 0.0);

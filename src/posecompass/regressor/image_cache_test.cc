@@ -20,7 +20,6 @@ namespace fs = std::filesystem;
 
 class ImageCacheTest : public ::testing::Test {
  protected:
-
   // A 4:3 image whose left half is `left` and right half `right` (gray).
   fs::path WriteSplitImage(
       const std::string& name, int width, int height, float left, float right) {

@@ -52,7 +52,8 @@ TEST(PlyWriter, WritesAtomicallyToAFile) {
   WritePly(dir / "out.ply", scene);
   testing::ExpectScenesEqual(scene, ReadScene(dir / "out.ply"));
   size_t files = 0;
-  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path())) ++files;
+  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path()))
+    ++files;
   EXPECT_EQ(files, 1u);  // no temporary left behind
   EXPECT_THROW(WritePly(dir / "missing_folder" / "out.ply", scene), InputError);
 }

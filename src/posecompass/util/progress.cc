@@ -14,9 +14,7 @@ bool ProgressBar::Enabled() {
 }
 
 ProgressBar::ProgressBar(std::string label, long long total)
-    : label_(std::move(label)),
-      total_(total),
-      enabled_(Enabled()) {}
+    : label_(std::move(label)), total_(total), enabled_(Enabled()) {}
 
 ProgressBar::~ProgressBar() { Finish(); }
 
