@@ -18,17 +18,24 @@ Dataset ReadCambridge(const fs::path& path, Split split) {
   const fs::path root = is_folder ? path : path.parent_path();
   const fs::path file =
       is_folder ? root / (split == Split::kTrain ? "dataset_train.txt" : "dataset_test.txt") : path;
-  const std::string text = ReadTextFile(file);
-  const auto lines = SplitLines(text);
-  constexpr size_t kHeaderLines = 3;
-  PC_CHECK_INPUT(lines.size() >= kHeaderLines, "{}: expected 3 header lines, the file has {} lines",
-                 file.string(), lines.size());
   Dataset dataset;
   dataset.root = root;
   dataset.split = split;
+  dataset.frames = ParseCambridgeFrames(ReadTextFile(file), file.string(), root);
+  return dataset;
+}
+
+std::vector<Frame> ParseCambridgeFrames(std::string_view text,
+                                        const std::string& file,
+                                        const fs::path& root) {
+  const auto lines = SplitLines(text);
+  constexpr size_t kHeaderLines = 3;
+  PC_CHECK_INPUT(lines.size() >= kHeaderLines, "{}: expected 3 header lines, the file has {} lines",
+                 file, lines.size());
+  std::vector<Frame> frames;
   for (size_t l = kHeaderLines; l < lines.size(); ++l) {
     if (Trim(lines[l]).empty()) continue;
-    const std::string where = fmt::format("{}:{}", file.string(), l + 1);
+    const std::string where = fmt::format("{}:{}", file, l + 1);
     const auto words = SplitWhitespace(lines[l]);
     PC_CHECK_INPUT(words.size() == 8, "{}: expected 'path X Y Z W P Q R' (8 fields), found {}",
                    where, words.size());
@@ -45,9 +52,9 @@ Dataset ReadCambridge(const fs::path& path, Split split) {
     frame.world_from_cam.rotation = cam_from_world.conjugate();
     frame.world_from_cam.translation = Eigen::Vector3d(v[0], v[1], v[2]);
     frame.image_path = root / frame.name;
-    dataset.frames.push_back(std::move(frame));
+    frames.push_back(std::move(frame));
   }
-  return dataset;
+  return frames;
 }
 
 }  // namespace posecompass::internal

@@ -69,38 +69,27 @@ Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::st
 
 }  // namespace
 
-Dataset ReadColmap(const fs::path& path, Split split) {
-  const fs::path model = FindModelFolder(path);
+std::map<long long, Intrinsics> ParseColmapCameras(std::string_view text, const std::string& file) {
   std::map<long long, Intrinsics> cameras;
-  {
-    const fs::path file = model / "cameras.txt";
-    const std::string text = ReadTextFile(file);
-    int line_number = 0;
-    for (std::string_view line : SplitLines(text)) {
-      ++line_number;
-      const std::string_view trimmed = Trim(line);
-      if (trimmed.empty() || trimmed.front() == '#') continue;
-      const std::string where = fmt::format("{}:{}", file.string(), line_number);
-      const auto words = SplitWhitespace(trimmed);
-      PC_CHECK_INPUT(words.size() >= 5, "{}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...'",
-                     where);
-      cameras[ParseIntOrThrow(words[0], where + " CAMERA_ID")] = ParseCamera(words, where);
-    }
+  int line_number = 0;
+  for (std::string_view line : SplitLines(text)) {
+    ++line_number;
+    const std::string_view trimmed = Trim(line);
+    if (trimmed.empty() || trimmed.front() == '#') continue;
+    const std::string where = fmt::format("{}:{}", file, line_number);
+    const auto words = SplitWhitespace(trimmed);
+    PC_CHECK_INPUT(words.size() >= 5, "{}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...'",
+                   where);
+    cameras[ParseIntOrThrow(words[0], where + " CAMERA_ID")] = ParseCamera(words, where);
   }
-  Dataset dataset;
-  dataset.root = model;
-  dataset.split = split;
-  std::error_code ec;
-  fs::path image_folder = model / "images";
-  for (const fs::path& candidate :
-       {model / "images", model.parent_path() / "images", model.parent_path().parent_path() / "images"}) {
-    if (fs::is_directory(candidate, ec)) {
-      image_folder = candidate;
-      break;
-    }
-  }
-  const fs::path file = model / "images.txt";
-  const std::string text = ReadTextFile(file);
+  return cameras;
+}
+
+void ParseColmapImages(std::string_view text,
+                       const std::string& file,
+                       const std::map<long long, Intrinsics>& cameras,
+                       const fs::path& image_folder,
+                       Dataset* dataset) {
   const auto lines = SplitLines(text);
   bool expect_points = false;
   long long first_camera = -1;
@@ -112,7 +101,7 @@ Dataset ReadColmap(const fs::path& path, Split split) {
       continue;
     }
     if (trimmed.empty()) continue;
-    const std::string where = fmt::format("{}:{}", file.string(), l + 1);
+    const std::string where = fmt::format("{}:{}", file, l + 1);
     const auto words = SplitWhitespace(trimmed);
     PC_CHECK_INPUT(words.size() >= 10,
                    "{}: expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME', found {} fields",
@@ -137,10 +126,32 @@ Dataset ReadColmap(const fs::path& path, Split split) {
     frame.name = std::string(Trim(trimmed.substr(name_start)));
     frame.world_from_cam = cam_from_world.Inverse();
     frame.image_path = image_folder / frame.name;
-    dataset.frames.push_back(std::move(frame));
+    dataset->frames.push_back(std::move(frame));
     expect_points = true;
   }
-  if (first_camera >= 0) dataset.intrinsics = cameras[first_camera];
+  if (first_camera >= 0) dataset->intrinsics = cameras.at(first_camera);
+}
+
+Dataset ReadColmap(const fs::path& path, Split split) {
+  const fs::path model = FindModelFolder(path);
+  const fs::path cameras_file = model / "cameras.txt";
+  const std::map<long long, Intrinsics> cameras =
+      ParseColmapCameras(ReadTextFile(cameras_file), cameras_file.string());
+  Dataset dataset;
+  dataset.root = model;
+  dataset.split = split;
+  std::error_code ec;
+  fs::path image_folder = model / "images";
+  for (const fs::path& candidate :
+       {model / "images", model.parent_path() / "images", model.parent_path().parent_path() / "images"}) {
+    if (fs::is_directory(candidate, ec)) {
+      image_folder = candidate;
+      break;
+    }
+  }
+  const fs::path images_file = model / "images.txt";
+  ParseColmapImages(ReadTextFile(images_file), images_file.string(), cameras, image_folder,
+                    &dataset);
   if (cameras.size() > 1) {
     spdlog::warn("{}: {} cameras; the intrinsics of the first image's camera are used",
                  model.string(), cameras.size());

@@ -131,35 +131,38 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
 
 Intrinsics ReadCamera(const fs::path& path) {
   if (path.extension() == ".json" && path.filename().string().rfind("transforms", 0) != 0) {
-    const std::string text = ReadTextFile(path);
-    nlohmann::json json;
-    try {
-      json = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::exception& e) {
-      ThrowInputError("{}: not valid JSON ({})", path.string(), e.what());
-    }
-    Intrinsics camera;
-    const auto number = [&](const char* key) {
-      PC_CHECK_INPUT(json.is_object() && json.contains(key) && json[key].is_number(),
-                     "{}: missing number field '{}' (expected width, height, fx, fy, cx, cy)",
-                     path.string(),
-                     key);
-      return json[key].get<double>();
-    };
-    camera.width = static_cast<int>(number("width"));
-    camera.height = static_cast<int>(number("height"));
-    camera.fx = number("fx");
-    camera.fy = number("fy");
-    camera.cx = number("cx");
-    camera.cy = number("cy");
-    camera.Check(path.string());
-    return camera;
+    return ParseCameraJson(ReadTextFile(path), path.string());
   }
   const Dataset dataset = ReadDataset(path);
   PC_CHECK_INPUT(dataset.intrinsics.has_value(),
                  "{}: this dataset carries no intrinsics; pass a camera.json",
                  path.string());
   return *dataset.intrinsics;
+}
+
+Intrinsics ParseCameraJson(std::string_view text, const std::string& file) {
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    ThrowInputError("{}: not valid JSON ({})", file, e.what());
+  }
+  Intrinsics camera;
+  const auto number = [&](const char* key) {
+    PC_CHECK_INPUT(json.is_object() && json.contains(key) && json[key].is_number(),
+                   "{}: missing number field '{}' (expected width, height, fx, fy, cx, cy)",
+                   file,
+                   key);
+    return json[key].get<double>();
+  };
+  camera.width = static_cast<int>(number("width"));
+  camera.height = static_cast<int>(number("height"));
+  camera.fx = number("fx");
+  camera.fy = number("fy");
+  camera.cx = number("cx");
+  camera.cy = number("cy");
+  camera.Check(file);
+  return camera;
 }
 
 std::string PoseMatrixText(const Pose& world_from_cam) {
@@ -183,24 +186,27 @@ void WriteCameraJson(const fs::path& path, const Intrinsics& camera) {
 }
 
 Similarity ReadSimilarity(const fs::path& path) {
-  const std::string text = ReadTextFile(path);
+  return ParseSimilarity(ReadTextFile(path), path.string());
+}
+
+Similarity ParseSimilarity(std::string_view text, const std::string& file) {
   std::vector<double> values;
   for (std::string_view word : SplitWhitespace(text)) {
     for (std::string_view field : SplitFields(word, ',')) {
       if (Trim(field).empty()) continue;
       values.push_back(
-          ParseDoubleOrThrow(field, fmt::format("{} value {}", path.string(), values.size() + 1)));
+          ParseDoubleOrThrow(field, fmt::format("{} value {}", file, values.size() + 1)));
     }
   }
   PC_CHECK_INPUT(values.size() == 16,
                  "{}: expected a 4x4 matrix (16 numbers), found {}",
-                 path.string(),
+                 file,
                  values.size());
   Eigen::Matrix4d matrix;
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) matrix(r, c) = values[static_cast<size_t>(4 * r + c)];
   }
-  return Similarity::FromMatrix(matrix, path.string());
+  return Similarity::FromMatrix(matrix, file);
 }
 
 namespace internal {

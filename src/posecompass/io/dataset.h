@@ -57,6 +57,8 @@ Dataset ReadDataset(const std::filesystem::path& path, const DatasetOptions& opt
 // Reads a camera: a camera.json ({"width","height","fx","fy","cx","cy"}) or any
 // dataset whose intrinsics are known (7-Scenes, COLMAP, NeRF).
 Intrinsics ReadCamera(const std::filesystem::path& path);
+// The camera.json part of ReadCamera on the file's text; `file` stands for it in messages.
+Intrinsics ParseCameraJson(std::string_view text, const std::string& file);
 // Writes camera.json atomically.
 void WriteCameraJson(const std::filesystem::path& path, const Intrinsics& intrinsics);
 
@@ -67,5 +69,7 @@ std::string PoseMatrixText(const Pose& world_from_cam);
 // Reads a 4x4 similarity (16 numbers, row-major, whitespace separated, e.g.
 // splat_from_world); throws InputError naming the file for anything else.
 Similarity ReadSimilarity(const std::filesystem::path& path);
+// Same as ReadSimilarity on the text of a file; `file` stands for it in messages.
+Similarity ParseSimilarity(std::string_view text, const std::string& file);
 
 }  // namespace posecompass

@@ -17,9 +17,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-nlohmann::json ParseJson(const fs::path& file) {
+nlohmann::json ParseJson(std::string_view text, const fs::path& file) {
   try {
-    return nlohmann::json::parse(ReadTextFile(file));
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     ThrowInputError("{}: not valid JSON ({})", file.string(), e.what());
   }
@@ -54,8 +54,10 @@ std::optional<Intrinsics> ReadIntrinsics(const nlohmann::json& json, const std::
   return camera;
 }
 
-void ReadFrames(const fs::path& file, Dataset* dataset) {
-  const nlohmann::json json = ParseJson(file);
+}  // namespace
+
+void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* dataset) {
+  const nlohmann::json json = ParseJson(text, file);
   const std::string name = file.string();
   PC_CHECK_INPUT(json.is_object() && json.contains("frames") && json["frames"].is_array(),
                  "{}: expected an object with a 'frames' array", name);
@@ -97,6 +99,12 @@ void ReadFrames(const fs::path& file, Dataset* dataset) {
     if (!dataset->intrinsics) dataset->intrinsics = ReadIntrinsics(item, where);
     dataset->frames.push_back(std::move(frame));
   }
+}
+
+namespace {
+
+void ReadFrames(const fs::path& file, Dataset* dataset) {
+  ParseTransformsJson(ReadTextFile(file), file, dataset);
 }
 
 }  // namespace

@@ -31,8 +31,10 @@ void PoseTable::Add(std::string name, const Pose& pose, std::vector<std::string>
 }
 
 PoseTable ReadPoseTable(const std::filesystem::path& path) {
-  const std::string text = ReadTextFile(path);
-  const std::string file = path.string();
+  return ParsePoseTable(ReadTextFile(path), path.string());
+}
+
+PoseTable ParsePoseTable(std::string_view text, const std::string& file) {
   const auto lines = SplitLines(text);
   PC_CHECK_INPUT(!lines.empty(), "{}: empty file, expected a header 'name,tx,ty,tz,qw,qx,qy,qz'",
                  file);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "posecompass/geometry/pose.h"
@@ -27,6 +28,8 @@ struct PoseTable {
 // wrong header, too few fields, a bad number, or a quaternion off unit norm by
 // more than 1e-3 (smaller errors are renormalised).
 PoseTable ReadPoseTable(const std::filesystem::path& path);
+// Same as ReadPoseTable on the text of a file; `file` stands for it in messages.
+PoseTable ParsePoseTable(std::string_view text, const std::string& file);
 
 // Writes a pose CSV atomically: quaternions with qw >= 0, numbers as shortest
 // round-trip decimals.

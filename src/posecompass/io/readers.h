@@ -2,7 +2,11 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "posecompass/io/dataset.h"
 
@@ -13,6 +17,34 @@ Dataset ReadCambridge(const std::filesystem::path& path, Split split);
 Dataset ReadColmap(const std::filesystem::path& path, Split split);
 Dataset ReadNerf(const std::filesystem::path& path, Split split);
 Dataset ReadPoseCsvDataset(const std::filesystem::path& path);
+
+// The parsers behind the readers, on a file's text already in memory (`file`
+// stands for it in messages); the readers add the file system around them.
+
+// A 7-Scenes frame-XXXXXX.pose.txt: the 4x4 world_from_cam matrix, row-major.
+Pose ParseSevenScenesPose(std::string_view text, const std::string& file);
+// Calls `visit(folder, where)` for each `sequenceN` line of a 7-Scenes split
+// file, in file order: folder "seq-0N", where "file:line".
+using SequenceVisitor = std::function<void(const std::string& folder, const std::string& where)>;
+void ForEachSevenScenesSequence(std::string_view text,
+                                const std::string& file,
+                                const SequenceVisitor& visit);
+// The frames of a Cambridge dataset_*.txt; image paths relative to `root`.
+std::vector<Frame> ParseCambridgeFrames(std::string_view text,
+                                        const std::string& file,
+                                        const std::filesystem::path& root);
+// A COLMAP cameras.txt: the intrinsics by CAMERA_ID.
+std::map<long long, Intrinsics> ParseColmapCameras(std::string_view text, const std::string& file);
+// A COLMAP images.txt: appends its frames (image paths under `image_folder`)
+// to `dataset` and sets its intrinsics to the first image's camera.
+void ParseColmapImages(std::string_view text,
+                       const std::string& file,
+                       const std::map<long long, Intrinsics>& cameras,
+                       const std::filesystem::path& image_folder,
+                       Dataset* dataset);
+// A transforms.json: appends its frames to `dataset` (image paths beside
+// `file`) and sets the intrinsics when the dataset has none yet.
+void ParseTransformsJson(std::string_view text, const std::filesystem::path& file, Dataset* dataset);
 
 // Parses exactly `count` whitespace-separated numbers of `line`, naming `where` on error.
 std::vector<double> ParseNumbers(std::string_view line, size_t count, std::string_view where);

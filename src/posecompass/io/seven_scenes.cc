@@ -25,9 +25,9 @@ std::string SequenceFolder(std::string_view entry, std::string_view where) {
   return fmt::format("seq-{:02d}", number);
 }
 
-Pose ReadPoseFile(const fs::path& path) {
-  const std::string text = ReadTextFile(path);
-  const std::string file = path.string();
+}  // namespace
+
+Pose ParseSevenScenesPose(std::string_view text, const std::string& file) {
   std::vector<double> values;
   int line_number = 0;
   for (std::string_view line : SplitLines(text)) {
@@ -49,7 +49,18 @@ Pose ReadPoseFile(const fs::path& path) {
   return pose;
 }
 
-}  // namespace
+void ForEachSevenScenesSequence(std::string_view text,
+                                const std::string& file,
+                                const SequenceVisitor& visit) {
+  int line_number = 0;
+  for (std::string_view line : SplitLines(text)) {
+    ++line_number;
+    const std::string_view entry = Trim(line);
+    if (entry.empty()) continue;
+    const std::string where = fmt::format("{}:{}", file, line_number);
+    visit(SequenceFolder(entry, where), where);
+  }
+}
 
 Dataset ReadSevenScenes(const fs::path& root, Split split) {
   const fs::path split_file = root / (split == Split::kTrain ? "TrainSplit.txt" : "TestSplit.txt");
@@ -58,17 +69,12 @@ Dataset ReadSevenScenes(const fs::path& root, Split split) {
   dataset.root = root;
   dataset.split = split;
   dataset.intrinsics = SevenScenesIntrinsics();
-  int line_number = 0;
-  for (std::string_view line : SplitLines(text)) {
-    ++line_number;
-    const std::string_view entry = Trim(line);
-    if (entry.empty()) continue;
-    const std::string folder =
-        SequenceFolder(entry, fmt::format("{}:{}", split_file.string(), line_number));
+  ForEachSevenScenesSequence(text, split_file.string(), [&](const std::string& folder,
+                                                            const std::string& where) {
     const fs::path sequence = root / folder;
     std::error_code ec;
-    PC_CHECK_INPUT(fs::is_directory(sequence, ec), "{}:{}: sequence folder {} is missing",
-                   split_file.string(), line_number, sequence.string());
+    PC_CHECK_INPUT(fs::is_directory(sequence, ec), "{}: sequence folder {} is missing", where,
+                   sequence.string());
     std::vector<std::string> stems;
     constexpr std::string_view kSuffix = ".pose.txt";
     for (const auto& item : fs::directory_iterator(sequence)) {
@@ -83,11 +89,12 @@ Dataset ReadSevenScenes(const fs::path& root, Split split) {
     for (const std::string& stem : stems) {
       Frame frame;
       frame.name = folder + "/" + stem + ".color.png";
-      frame.world_from_cam = ReadPoseFile(sequence / (stem + ".pose.txt"));
+      const fs::path pose_file = sequence / (stem + ".pose.txt");
+      frame.world_from_cam = ParseSevenScenesPose(ReadTextFile(pose_file), pose_file.string());
       frame.image_path = root / frame.name;
       dataset.frames.push_back(std::move(frame));
     }
-  }
+  });
   return dataset;
 }
 

@@ -99,8 +99,11 @@ void WriteScoreTable(const std::filesystem::path& path, const ScoreTable& table)
 }
 
 ScoreTable ReadScoreTable(const std::filesystem::path& path) {
-  const PoseTable poses = ReadPoseTable(path);
-  const std::string file = path.string();
+  return ParseScoreTable(ReadTextFile(path), path.string());
+}
+
+ScoreTable ParseScoreTable(std::string_view text, const std::string& file) {
+  const PoseTable poses = ParsePoseTable(text, file);
   const auto column = [&](const char* name) {
     const int index = poses.ExtraColumn(name);
     PC_CHECK_INPUT(index >= 0, "{}:1: missing column '{}' (is this a scores.csv?)", file, name);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "posecompass/geometry/pose.h"
@@ -40,6 +41,8 @@ void NormalizeScores(ScoreTable* table, const ValueOptions& value_options = {});
 
 // Reads scores.csv or selected.csv; throws InputError naming file, line and column.
 ScoreTable ReadScoreTable(const std::filesystem::path& path);
+// Same as ReadScoreTable on the text of a file; `file` stands for it in messages.
+ScoreTable ParseScoreTable(std::string_view text, const std::string& file);
 // Writes atomically; the rank column is written when `rank` is filled.
 void WriteScoreTable(const std::filesystem::path& path, const ScoreTable& table);
 std::string FormatScoreTable(const ScoreTable& table);
