@@ -52,6 +52,7 @@ foreach(module IN ITEMS util geometry io image synth candidates ranking eval sce
   endif()
 endforeach()
 add_subdirectory(src/posecompass/cli)
+add_subdirectory(fuzz)
 
 if(POSECOMPASS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)

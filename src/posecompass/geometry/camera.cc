@@ -51,6 +51,15 @@ Intrinsics Intrinsics::Resized(int new_width, int new_height) const {
   return resized;
 }
 
+int ImageSizeFromNumber(double value, const std::string& where) {
+  // Exactly the doubles whose truncation fits in int; NaN fails both tests.
+  PC_CHECK_INPUT(value > -2147483649.0 && value < 2147483648.0,
+                 "{}: image size {} is out of range",
+                 where,
+                 value);
+  return static_cast<int>(value);
+}
+
 Intrinsics SevenScenesIntrinsics() { return Intrinsics{525.0, 525.0, 320.0, 240.0, 640, 480}; }
 
 }  // namespace posecompass

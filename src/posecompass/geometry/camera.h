@@ -23,6 +23,11 @@ struct Intrinsics {
   Intrinsics Resized(int new_width, int new_height) const;
 };
 
+// An image width or height read from a file as a number, truncated to int;
+// throws InputError naming `where` if it is NaN or beyond int's range (the
+// sign is left to Intrinsics::Check).
+int ImageSizeFromNumber(double value, const std::string& where);
+
 // The 7-Scenes default camera: fx = fy = 525, cx = 320, cy = 240, 640x480.
 Intrinsics SevenScenesIntrinsics();
 

@@ -36,8 +36,8 @@ Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::st
   }
   const auto v = ParseNumbers(numbers, words.size() - 2, where);
   Intrinsics camera;
-  camera.width = static_cast<int>(v[0]);
-  camera.height = static_cast<int>(v[1]);
+  camera.width = ImageSizeFromNumber(v[0], where);
+  camera.height = ImageSizeFromNumber(v[1], where);
   const size_t params = v.size() - 2;
   const auto need = [&](size_t count) {
     PC_CHECK_INPUT(params >= count, "{}: camera model {} needs {} parameters, found {}", where,
@@ -121,8 +121,8 @@ void ParseColmapImages(std::string_view text,
         NormalizeQuaternionChecked(Eigen::Quaterniond(v[0], v[1], v[2], v[3]), where);
     cam_from_world.translation = Eigen::Vector3d(v[4], v[5], v[6]);
     Frame frame;
-    // NAME may hold spaces: it is the rest of the line.
-    const size_t name_start = trimmed.find(words[9]);
+    // NAME may hold spaces: it is the rest of the line, from the tenth field on.
+    const auto name_start = static_cast<size_t>(words[9].data() - trimmed.data());
     frame.name = std::string(Trim(trimmed.substr(name_start)));
     frame.world_from_cam = cam_from_world.Inverse();
     frame.image_path = image_folder / frame.name;

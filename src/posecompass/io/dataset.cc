@@ -155,8 +155,8 @@ Intrinsics ParseCameraJson(std::string_view text, const std::string& file) {
                    key);
     return json[key].get<double>();
   };
-  camera.width = static_cast<int>(number("width"));
-  camera.height = static_cast<int>(number("height"));
+  camera.width = ImageSizeFromNumber(number("width"), file);
+  camera.height = ImageSizeFromNumber(number("height"), file);
   camera.fx = number("fx");
   camera.fy = number("fy");
   camera.cx = number("cx");

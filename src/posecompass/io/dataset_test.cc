@@ -153,6 +153,32 @@ TEST_F(DatasetTest, ColmapInvertsAndSplitsEveryEighth) {
   EXPECT_NE(ErrorOf(dir_).find("cameras.txt:1"), std::string::npos);
 }
 
+TEST_F(DatasetTest, ColmapNameIsTheTenthField) {
+  // The NAME "1" also appears earlier in the line (IMAGE_ID, QW, CAMERA_ID).
+  Write("images.txt", "1 1 0 0 0 0 0 0 1 1\n\n2 1 0 0 0 0 0 0 1 0 0\n\n");
+  Write("cameras.txt", "1 PINHOLE 640 480 500 500 320 240\n");
+  const Dataset test = ReadDataset(dir_, {DatasetFormat::kAuto, Split::kTest});
+  ASSERT_EQ(test.frames.size(), 1u);
+  EXPECT_EQ(test.frames[0].name, "1");
+  const Dataset train = ReadDataset(dir_);
+  ASSERT_EQ(train.frames.size(), 1u);
+  EXPECT_EQ(train.frames[0].name, "0 0");
+}
+
+TEST_F(DatasetTest, ImageSizesBeyondIntAreErrors) {
+  Write("images.txt", "1 1 0 0 0 0 0 0 1 a.png\n\n");
+  Write("cameras.txt", "1 PINHOLE 1e10 480 500 500 320 240\n");
+  EXPECT_NE(ErrorOf(dir_).find("cameras.txt:1: image size 10000000000 is out of range"),
+            std::string::npos);
+  Write("camera.json", R"({"width": 640, "height": -3e9, "fx": 1, "fy": 1, "cx": 0, "cy": 0})");
+  try {
+    ReadCamera(dir_ / "camera.json");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("image size -3000000000 is out of range"), std::string::npos);
+  }
+}
+
 TEST_F(DatasetTest, NerfFlipsYAndZ) {
   // A camera at (0,0,2) looking at the origin along -z in OpenGL axes.
   Write("transforms_train.json",

@@ -35,8 +35,8 @@ double Number(const nlohmann::json& json, const char* key, const std::string& wh
 std::optional<Intrinsics> ReadIntrinsics(const nlohmann::json& json, const std::string& where) {
   if (!json.contains("w") || !json.contains("h")) return std::nullopt;
   Intrinsics camera;
-  camera.width = static_cast<int>(Number(json, "w", where));
-  camera.height = static_cast<int>(Number(json, "h", where));
+  camera.width = ImageSizeFromNumber(Number(json, "w", where), where);
+  camera.height = ImageSizeFromNumber(Number(json, "h", where), where);
   if (json.contains("fl_x")) {
     camera.fx = Number(json, "fl_x", where);
     camera.fy = json.contains("fl_y") ? Number(json, "fl_y", where) : camera.fx;
