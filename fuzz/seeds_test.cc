@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <zlib.h>
 
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
@@ -319,6 +320,26 @@ TEST(FuzzSeeds, Splat) {
   WriteSeed("splat", "two.splat", splat);
 }
 
+// The content of a gzip stream.
+std::string Gunzip(const std::string& gzip) {
+  z_stream stream{};
+  EXPECT_EQ(inflateInit2(&stream, 15 + 16), Z_OK);
+  stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(gzip.data()));
+  stream.avail_in = static_cast<uInt>(gzip.size());
+  std::string out;
+  int status = Z_OK;
+  while (status == Z_OK) {
+    char buffer[4096];
+    stream.next_out = reinterpret_cast<Bytef*>(buffer);
+    stream.avail_out = sizeof(buffer);
+    status = inflate(&stream, Z_NO_FLUSH);
+    out.append(buffer, sizeof(buffer) - stream.avail_out);
+  }
+  EXPECT_EQ(status, Z_STREAM_END);
+  inflateEnd(&stream);
+  return out;
+}
+
 TEST(FuzzSeeds, Spz) {
   for (const int version : {2, 3, 4}) {
     const std::string spz = testing::EncodeSpz(testing::RandomScene(2, 1, 10 + version), version);
@@ -326,6 +347,9 @@ TEST(FuzzSeeds, Spz) {
     ReadSpzFromMemory(spz, "two.spz", {}, &summary);
     EXPECT_EQ(summary.gaussians, 2u);
     WriteSeed("spz", fmt::format("v{}.spz", version), spz);
+    // The target also reads an input without magic as the content of a gzip
+    // stream (versions 2 and 3).
+    if (version < 4) WriteSeed("spz", fmt::format("v{}_content.bin", version), Gunzip(spz));
   }
   WriteDictionary("spz", {"NGSP", "\x1f\x8b", std::string("\x02\x00\x00\x00", 4)});
 }

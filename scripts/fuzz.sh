@@ -20,18 +20,18 @@ cd "$(dirname "$0")/.."
 # Runs of each target in --ci mode: about 9 s each, measured on the 2-core
 # development machine (see README "Fuzzing"). Every target must be listed.
 declare -A ci_runs=(
-  [camera_json]=60000
-  [cambridge]=60000
+  [camera_json]=70000
+  [cambridge]=120000
   [colmap]=60000
-  [nerf]=60000
+  [nerf]=40000
   [ply]=60000
-  [pose_csv]=60000
-  [run_config]=15000
-  [score_table]=60000
-  [seven_scenes]=60000
-  [similarity]=60000
-  [splat]=60000
-  [spz]=60000
+  [pose_csv]=100000
+  [run_config]=20000
+  [score_table]=80000
+  [seven_scenes]=80000
+  [similarity]=120000
+  [splat]=150000
+  [spz]=80000
 )
 
 mode=ci
