@@ -23,8 +23,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     internal::ParseColmapImages(images_text, "images.txt", cameras, "images", &dataset);
     posecompass::fuzz::Check(dataset.frames.empty() || dataset.intrinsics.has_value());
     for (const posecompass::Frame& frame : dataset.frames) {
-      posecompass::fuzz::Check(!frame.name.empty() &&
-                               frame.world_from_cam.translation.allFinite());
+      posecompass::fuzz::Check(!frame.name.empty() && frame.world_from_cam.translation.allFinite());
     }
     internal::KeepEveryEighthSplit(&dataset);
   });

@@ -9,8 +9,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const posecompass::PoseTable table =
         posecompass::ParsePoseTable(posecompass::fuzz::Bytes(data, size), "fuzz.csv");
     Check(table.poses.size() == table.size() && table.extras.size() == table.size());
-    const posecompass::PoseTable again = posecompass::fuzz::ExpectNoError(
-        [&] { return posecompass::ParsePoseTable(posecompass::FormatPoseTable(table), "again.csv"); });
+    const posecompass::PoseTable again = posecompass::fuzz::ExpectNoError([&] {
+      return posecompass::ParsePoseTable(posecompass::FormatPoseTable(table), "again.csv");
+    });
     Check(again.names == table.names && again.extra_columns == table.extra_columns &&
           again.extras == table.extras);
     for (size_t i = 0; i < table.size(); ++i) {

@@ -3,19 +3,19 @@
 // with the entry point its target calls. They are written under
 // $POSECOMPASS_FUZZ_SEEDS/<target>/ (a temporary folder when it is unset), with
 // a libFuzzer dictionary <target>.dict beside the folders for some targets.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <zlib.h>
 
-#include <bit>
+#include <array>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
-
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-#include <zlib.h>
 
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
@@ -65,6 +65,13 @@ void WriteDictionary(const std::string& target, const std::set<std::string>& tok
     text += "\"\n";
   }
   WriteFileAtomic(SeedsFolder() / (target + ".dict"), text);
+}
+
+// Dictionary tokens: `list` split at '|', and `more`.
+std::set<std::string> Tokens(std::string_view list, const std::set<std::string>& more = {}) {
+  std::set<std::string> tokens = more;
+  for (const std::string_view token : SplitFields(list, '|')) tokens.emplace(token);
+  return tokens;
 }
 
 std::vector<Pose> Trajectory(size_t frames, uint64_t seed) {
@@ -141,7 +148,9 @@ TEST(FuzzSeeds, SevenScenes) {
   WriteSeed("seven_scenes", "frame-000000.pose.txt", pose);
   // 7-Scenes' own pose files end their lines in tabs.
   std::string tabbed;
-  for (const char c : PoseMatrixText(Trajectory(2, 3)[0])) tabbed += c == '\n' ? "\t\n" : std::string(1, c);
+  for (const char c : PoseMatrixText(Trajectory(2, 3)[0])) {
+    tabbed += c == '\n' ? "\t\n" : std::string(1, c);
+  }
   EXPECT_NO_THROW(internal::ParseSevenScenesPose(tabbed, "tabbed.pose.txt"));
   WriteSeed("seven_scenes", "tabbed.pose.txt", tabbed);
   const std::string split = ReadTextFile(dataset / "TrainSplit.txt") + "sequence12\r\n\n";
@@ -201,9 +210,9 @@ TEST(FuzzSeeds, Colmap) {
   // The target reads cameras.txt, a NUL byte, then images.txt.
   WriteSeed("colmap", "model.txt", cameras + std::string(1, '\0') + images);
   WriteDictionary("colmap",
-                  {"PINHOLE", "SIMPLE_PINHOLE", "SIMPLE_RADIAL", "RADIAL", "OPENCV",
-                   "FULL_OPENCV", "OPENCV_FISHEYE", "SIMPLE_RADIAL_FISHEYE", "RADIAL_FISHEYE",
-                   std::string(1, '\0'), "\n#"});
+                  Tokens("PINHOLE|SIMPLE_PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV|FULL_OPENCV|"
+                         "OPENCV_FISHEYE|SIMPLE_RADIAL_FISHEYE|RADIAL_FISHEYE|\n#",
+                         {std::string(1, '\0')}));
 }
 
 TEST(FuzzSeeds, Nerf) {
@@ -227,7 +236,8 @@ TEST(FuzzSeeds, Nerf) {
     }
     return list;
   };
-  const Json blender = {{"camera_angle_x", 0.69}, {"frames", frames(false)}, {"w", 800}, {"h", 800}};
+  const Json blender = {
+      {"camera_angle_x", 0.69}, {"frames", frames(false)}, {"w", 800}, {"h", 800}};
   const Json nerfstudio = {{"frames", frames(true)}, {"k1", 0.01}, {"camera_model", "OPENCV"}};
   for (const auto& [name, json] :
        {std::pair{"transforms.json", blender}, {"transforms_train.json", nerfstudio}}) {
@@ -238,9 +248,8 @@ TEST(FuzzSeeds, Nerf) {
     WriteSeed("nerf", name, json.dump(1));
   }
   WriteDictionary("nerf",
-                  {"\"frames\"", "\"file_path\"", "\"transform_matrix\"", "\"w\"", "\"h\"",
-                   "\"fl_x\"", "\"fl_y\"", "\"cx\"", "\"cy\"", "\"camera_angle_x\"",
-                   "\"camera_angle_y\"", "[", "]", "{", "}", "1e308", "-0.0", "null"});
+                  Tokens(R"("frames"|"file_path"|"transform_matrix"|"w"|"h"|"fl_x"|"fl_y"|)"
+                         R"("cx"|"cy"|"camera_angle_x"|"camera_angle_y"|[|]|{|}|1e308|-0.0|null)"));
 }
 
 TEST(FuzzSeeds, CameraJson) {
@@ -248,8 +257,7 @@ TEST(FuzzSeeds, CameraJson) {
   EXPECT_NO_THROW(ParseCameraJson(text, "camera.json"));
   WriteSeed("camera_json", "camera.json", text);
   WriteDictionary("camera_json",
-                  {"\"width\"", "\"height\"", "\"fx\"", "\"fy\"", "\"cx\"", "\"cy\"", "1e10",
-                   "-1", "2147483648", "null"});
+                  Tokens(R"("width"|"height"|"fx"|"fy"|"cx"|"cy"|1e10|-1|2147483648|null)"));
 }
 
 TEST(FuzzSeeds, Similarity) {
@@ -312,8 +320,9 @@ std::string SplatRecord(const std::array<float, 6>& position_scale,
 }
 
 TEST(FuzzSeeds, Splat) {
-  const std::string splat = SplatRecord({0.5f, -1, 2, 0.01f, 0.02f, 0.5f}, {200, 60, 128, 255, 255, 128, 128, 128}) +
-                            SplatRecord({1, 1, 1, 1, 1, 1}, {0, 0, 0, 0, 192, 64, 128, 100});
+  const std::string splat =
+      SplatRecord({0.5f, -1, 2, 0.01f, 0.02f, 0.5f}, {200, 60, 128, 255, 255, 128, 128, 128}) +
+      SplatRecord({1, 1, 1, 1, 1, 1}, {0, 0, 0, 0, 192, 64, 128, 100});
   SceneReadSummary summary;
   ReadSplatFromMemory(splat, "two.splat", {}, &summary);
   EXPECT_EQ(summary.gaussians, 2u);
@@ -379,11 +388,10 @@ TEST(FuzzSeeds, Ply) {
     WriteSeed("ply", name, bytes);
   }
   WriteDictionary("ply",
-                  {"ply\n", "format ", "ascii", "binary_little_endian", "binary_big_endian",
-                   " 1.0\n", "element ", "vertex", "face", "property ", "list ", "char ",
-                   "uchar ", "short ", "ushort ", "int ", "uint ", "float ", "double ",
-                   "float32 ", "float64 ", "f_dc_0", "f_rest_0", "f_rest_44", "opacity",
-                   "scale_0", "rot_0", "comment ", "end_header\n", "nan", "inf", "-inf"});
+                  Tokens("ply\n|format |ascii|binary_little_endian|binary_big_endian| 1.0\n|"
+                         "element |vertex|face|property |list |char |uchar |short |ushort |int |"
+                         "uint |float |double |float32 |float64 |f_dc_0|f_rest_0|f_rest_44|"
+                         "opacity|scale_0|rot_0|comment |end_header\n|nan|inf|-inf"));
 }
 
 }  // namespace

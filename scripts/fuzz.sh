@@ -7,7 +7,10 @@
 #
 # --ci (the default): each target runs deterministically, -seed=1 -runs=N with
 #   the N below (about 2 minutes for all of them on a 2-core machine), from its
-#   seeds alone; what it finds is kept in WORK/<target>/.
+#   seeds alone; what it finds is kept in WORK/<target>/. Determinism also
+#   needs -reload=0 (no timed re-reads of the corpus folder) and no address
+#   randomisation (setarch -R): libFuzzer's comparison tracing otherwise
+#   picks up pointer values as mutation tokens.
 # --seconds S: each target runs S seconds from WORK/<target>/corpus, which
 #   keeps growing from one run to the next (not deterministic).
 # --missing REASON: the targets could not be built: fail under CI=true, else
@@ -52,7 +55,7 @@ while (($#)); do
       if [[ "${CI:-}" == "true" ]]; then exit 1; fi
       echo "fuzz: skipped (under CI=true this fails)"
       exit 77 ;;
-    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     -*) echo "fuzz: unknown option $1" >&2; exit 2 ;;
     *) only+=("$1") ;;
   esac
@@ -81,6 +84,14 @@ fi
 
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}"
+runner=()
+if [[ "$mode" == ci ]]; then
+  if setarch "$(uname -m)" -R true 2> /dev/null; then
+    runner=(setarch "$(uname -m)" -R)
+  else
+    echo "fuzz: setarch -R does not work here: runs may differ between invocations"
+  fi
+fi
 summary=()
 failed=0
 now_ms() { local us=${EPOCHREALTIME/./}; echo $((us / 1000)); }
@@ -101,14 +112,15 @@ for name in "${targets[@]}"; do
     # A fresh corpus folder each time: the run depends on the seeds alone.
     rm -rf "$out/corpus"
     mkdir -p "$out/corpus"
-    args+=(-seed=1 -runs="${ci_runs[$name]}")
+    args+=(-seed=1 -runs="${ci_runs[$name]}" -reload=0)
   else
     mkdir -p "$out/corpus"
     args+=(-max_total_time="$seconds")
   fi
   start=$(now_ms)
   rc=0
-  "$bin/${name}_fuzzer" "${args[@]}" "$out/corpus" "$seeds/$name" > "$out/log.txt" 2>&1 || rc=$?
+  "${runner[@]}" "$bin/${name}_fuzzer" "${args[@]}" "$out/corpus" "$seeds/$name" \
+    > "$out/log.txt" 2>&1 || rc=$?
   elapsed=$(seconds_since "$start")
   runs=$(sed -n 's/^Done \([0-9]*\) runs in .*/\1/p' "$out/log.txt" | tail -1)
   if [[ -z "$runs" ]]; then  # stopped early: the last status line has the count
@@ -121,6 +133,7 @@ for name in "${targets[@]}"; do
     failed=1
     echo "fuzz: $name: finding (exit $rc); the end of $out/log.txt:"
     tail -n 40 "$out/log.txt"
+    echo "fuzz: rerun one input with: $bin/${name}_fuzzer FILE (FILE: a crash-* etc. in $out)"
   fi
   summary+=("$(printf '%-14s %10s %8s %9s' "$name" "${runs:-?}" "$elapsed" "$findings")")
 done
