@@ -28,6 +28,7 @@
 #include "posecompass/synth/trajectory.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
+#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
@@ -38,7 +39,9 @@ using Json = nlohmann::json;
 fs::path SeedsFolder() {
   static const fs::path folder = [] {
     const char* env = std::getenv("POSECOMPASS_FUZZ_SEEDS");
-    return env != nullptr && *env != '\0' ? fs::path(env) : testing::MakeTempDir("fuzz_seeds");
+    if (env != nullptr && *env != '\0') return fs::path(env);
+    static const TempFolder temp("fuzz_seeds");
+    return temp.path();
   }();
   return folder;
 }
@@ -99,7 +102,8 @@ const SyntheticDatasetFiles& SyntheticFiles() {
     options.width = 16;
     options.height = 12;
     options.spacing = 1.0;
-    return WriteSyntheticSevenScenes(testing::MakeTempDir("fuzz_seeds_dataset"), options);
+    static const TempFolder temp("fuzz_seeds_dataset");
+    return WriteSyntheticSevenScenes(temp.path(), options);
   }();
   return files;
 }
