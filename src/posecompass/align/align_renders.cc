@@ -14,7 +14,7 @@
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/resize.h"
-#include "posecompass/io/pose_table.h"
+#include "posecompass/io/render_folder.h"
 #include "posecompass/ranking/pose_index.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
@@ -42,16 +42,29 @@ std::string_view AlignMethodName(AlignMethod method) {
   return "none";
 }
 
-AlignMethod ParseAlignMethod(std::string_view name) {
-  for (const AlignMethod method : {AlignMethod::kNone,
-                                   AlignMethod::kReinhard,
-                                   AlignMethod::kHistogram,
-                                   AlignMethod::kLearned,
-                                   AlignMethod::kModel}) {
+namespace {
+constexpr AlignMethod kAlignMethods[] = {AlignMethod::kNone,
+                                         AlignMethod::kReinhard,
+                                         AlignMethod::kHistogram,
+                                         AlignMethod::kLearned,
+                                         AlignMethod::kModel};
+}  // namespace
+
+AlignMethod ParseAlignMethod(std::string_view name, std::string_view where) {
+  for (const AlignMethod method : kAlignMethods) {
     if (AlignMethodName(method) == name) return method;
   }
   ThrowInputError(
-      "unknown alignment method '{}' (expected none, reinhard, histogram, learned or model)", name);
+      "{}{}unknown alignment method '{}' (expected none, reinhard, histogram, learned or model)",
+      where,
+      where.empty() ? "" : ": ",
+      name);
+}
+
+std::vector<std::string> AlignMethodNames() {
+  std::vector<std::string> names;
+  for (const AlignMethod method : kAlignMethods) names.emplace_back(AlignMethodName(method));
+  return names;
 }
 
 void AlignOptions::Check() const {
@@ -61,7 +74,7 @@ void AlignOptions::Check() const {
       method != AlignMethod::kLearned || (!splat.empty() && !camera.empty()),
       "--method learned needs --splat SCENE and --camera FILE to render the training poses");
   PC_CHECK_INPUT(std::isfinite(lambda) && lambda >= 0, "lambda {} must be non-negative", lambda);
-  PC_CHECK_INPUT(max_pairs >= 2, "max pairs {} must be at least 2", max_pairs);
+  PC_CHECK_INPUT(max_pairs >= kMinPairs, "max pairs {} must be at least {}", max_pairs, kMinPairs);
   if (method == AlignMethod::kLearned) learned.Check();
 }
 
@@ -194,11 +207,13 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
   summary.method = options.method;
   summary.images = static_cast<int>(n);
   summary.references = static_cast<int>(std::set<size_t>(nearest.begin(), nearest.end()).size());
-  CreateDirectories(out);
-  std::vector<fs::path> relative(n);
+  RenderFolderWriter writer(out, {"reference"});
+  std::vector<fs::path> outputs(n);  // where each aligned image goes
   for (size_t i = 0; i < n; ++i) {
-    relative[i] = RelativeImagePath(synthetic.frames[i], synthetic.root);
-    CreateDirectories((out / relative[i]).parent_path());
+    outputs[i] = writer.Add(synthetic.frames[i].name,
+                            synthetic.frames[i].world_from_cam,
+                            RelativeImagePath(synthetic.frames[i], synthetic.root).generic_string(),
+                            {real.frames[nearest[i]].name});
   }
 
   std::optional<LearnedAlignment> learned;
@@ -215,7 +230,7 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
     const Frame& frame = synthetic.frames[i];
     if (options.method == AlignMethod::kNone) {
       const Image check = ReadPng(frame.image_path);  // the same error as the other methods
-      WritePng(out / relative[i], check);
+      WritePng(outputs[i], check);
       return;
     }
     const Image render = ReadRgb(frame.image_path);
@@ -236,7 +251,7 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
           break;
       }
     }
-    WritePng(out / relative[i], aligned);
+    WritePng(outputs[i], aligned);
   };
 
   ProgressBar progress(fmt::format("aligning ({})", AlignMethodName(options.method)),
@@ -265,14 +280,8 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
   }
   progress.Finish();
 
-  PoseTable table;
-  table.extra_columns = {"image", "reference"};
-  for (size_t i = 0; i < n; ++i) {
-    table.Add(synthetic.frames[i].name,
-              synthetic.frames[i].world_from_cam,
-              {relative[i].generic_string(), real.frames[nearest[i]].name});
-  }
-  WritePoseTable(out / "poses.csv", table);
+  writer.Write(nullptr);
+  // The renders' camera.json as it is (the aligned images keep their size).
   if (fs::is_regular_file(synthetic.root / "camera.json", ec)) {
     WriteFileAtomic(out / "camera.json", ReadTextFile(synthetic.root / "camera.json"));
   }

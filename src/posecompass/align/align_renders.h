@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "posecompass/align/neural_alignment.h"
 #include "posecompass/io/dataset.h"
@@ -21,9 +22,11 @@ enum class AlignMethod {
   kModel,      // a TorchScript module (render, nearest real) -> aligned
 };
 
-// "none", "reinhard", "histogram", "learned", "model": the one place these names live.
+// "none", "reinhard", "histogram", "learned", "model": the one place these names
+// live. Parsing throws InputError (prefixed with `where` when given) for any other name.
 std::string_view AlignMethodName(AlignMethod method);
-AlignMethod ParseAlignMethod(std::string_view name);
+AlignMethod ParseAlignMethod(std::string_view name, std::string_view where = {});
+std::vector<std::string> AlignMethodNames();
 
 struct AlignOptions {
   AlignMethod method = AlignMethod::kReinhard;
@@ -34,8 +37,11 @@ struct AlignOptions {
   std::filesystem::path
       camera;  // kLearned: camera.json or a dataset with intrinsics (scaled to the renders' size)
   double lambda = 1.0;  // rotation weight (per radian) of the nearest-real distance
-  int max_pairs = 200;  // kLearned: training frames rendered, evenly spaced
+  int max_pairs = 200;  // kLearned: training frames rendered, evenly spaced (>= kMinPairs)
   LearnedAlignmentOptions learned;
+
+  // The fewest pairs `learned` trains on (one is held out).
+  static constexpr int kMinPairs = 2;
 
   // Throws InputError when a method lacks its file or a value is out of range.
   void Check() const;

@@ -1,2 +1,2 @@
-pc_add_module(candidates SOURCES candidates.cc DEPS posecompass_geometry TBB::tbb)
+pc_add_module(candidates SOURCES candidates.cc DEPS posecompass_io posecompass_geometry TBB::tbb)
 pc_add_test(candidates_test SOURCES candidates_test.cc DEPS posecompass_candidates)

@@ -9,6 +9,47 @@
 #include "posecompass/util/random.h"
 
 namespace posecompass {
+namespace {
+
+struct PresetName {
+  CandidatePreset preset;
+  const char* name;
+};
+constexpr PresetName kPresetNames[] = {{CandidatePreset::kIndoor, "indoor"},
+                                       {CandidatePreset::kOutdoor, "outdoor"}};
+
+}  // namespace
+
+std::string_view CandidatePresetName(CandidatePreset preset) {
+  for (const PresetName& entry : kPresetNames) {
+    if (entry.preset == preset) return entry.name;
+  }
+  return "unknown";
+}
+
+CandidatePreset ParseCandidatePreset(std::string_view name, std::string_view where) {
+  for (const PresetName& entry : kPresetNames) {
+    if (name == entry.name) return entry.preset;
+  }
+  ThrowInputError("{}: '{}' is neither indoor nor outdoor", where, name);
+}
+
+std::vector<std::string> CandidatePresetNames() {
+  std::vector<std::string> names;
+  for (const PresetName& entry : kPresetNames) names.emplace_back(entry.name);
+  return names;
+}
+
+CandidateOptions CandidatePoolOptions::Resolve(uint64_t seed) const {
+  CandidateOptions options = CandidateOptions::ForPreset(preset);
+  options.pool_size = pool_size;
+  options.per_pose = per_pose;
+  if (max_translation) options.max_translation = *max_translation;
+  if (max_rotation_deg) options.max_rotation_deg = *max_rotation_deg;
+  if (box_margin) options.box_margin = *box_margin;
+  options.seed = seed;
+  return options;
+}
 
 CandidateOptions CandidateOptions::ForPreset(CandidatePreset preset) {
   CandidateOptions options;
@@ -90,6 +131,16 @@ std::vector<Candidate> GenerateCandidates(const std::vector<Pose>& training,
                       }
                     });
   return pool;
+}
+
+PoseTable CandidateTable(const std::vector<Candidate>& pool,
+                         const std::vector<std::string>& training_names) {
+  PoseTable table;
+  table.extra_columns = {"source"};
+  for (const Candidate& candidate : pool) {
+    table.Add(candidate.name, candidate.world_from_cam, {training_names[candidate.source]});
+  }
+  return table;
 }
 
 }  // namespace posecompass

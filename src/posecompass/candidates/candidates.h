@@ -3,16 +3,25 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "posecompass/geometry/pose.h"
+#include "posecompass/io/pose_table.h"
 
 namespace posecompass {
 
 enum class CandidatePreset { kIndoor, kOutdoor };
+
+// "indoor", "outdoor": the one place these names live. Parsing throws
+// InputError naming `where` for any other name.
+std::string_view CandidatePresetName(CandidatePreset preset);
+CandidatePreset ParseCandidatePreset(std::string_view name, std::string_view where);
+std::vector<std::string> CandidatePresetNames();
 
 struct CandidateOptions {
   int pool_size = 10000;            // target pool size; M = ceil(pool_size / N)
@@ -28,6 +37,20 @@ struct CandidateOptions {
   void Check() const;
   // M for a training set of n poses.
   int PerPose(size_t n) const;
+};
+
+// The pool as a user asks for it: a preset whose dt, dr and margin any value
+// given explicitly overrides (the flags of `candidates`, the config of `run`).
+struct CandidatePoolOptions {
+  CandidatePreset preset = CandidatePreset::kIndoor;  // gives dt, dr and the margin not set below
+  int pool_size = 10000;                   // target pool size; M = ceil(pool_size / N)
+  int per_pose = 0;                        // M directly when > 0 (overrides pool_size)
+  std::optional<double> max_translation;   // dt, metres; unset: the preset's
+  std::optional<double> max_rotation_deg;  // dr, degrees; unset: the preset's
+  std::optional<double> box_margin;        // metres; unset: the preset's
+
+  // The preset's options with the values that are set, drawn from `seed`.
+  CandidateOptions Resolve(uint64_t seed) const;
 };
 
 struct Candidate {
@@ -56,5 +79,10 @@ Candidate MakeCandidate(const Pose& training_pose,
 // identical for any thread count).
 std::vector<Candidate> GenerateCandidates(const std::vector<Pose>& training,
                                           const CandidateOptions& options);
+
+// candidates.csv (DESIGN §4): the pool with a `source` column holding the name
+// of the training frame each candidate perturbs (`training_names[source]`).
+PoseTable CandidateTable(const std::vector<Candidate>& pool,
+                         const std::vector<std::string>& training_names);
 
 }  // namespace posecompass

@@ -46,7 +46,7 @@ void SetUpAlign(CLI::App& app) {
           args->method,
           "none, reinhard (Lab mean/std), histogram (per channel), learned (CNN trained "
           "on this scene; needs --splat and --camera) or model (TorchScript; needs --model)")
-      ->check(CLI::IsMember({"none", "reinhard", "histogram", "learned", "model"}))
+      ->check(CLI::IsMember(AlignMethodNames()))
       ->capture_default_str();
   command->add_option("--model",
                       args->model,

@@ -16,29 +16,22 @@ struct CandidatesArguments {
   std::string out;
 };
 
-PoseTable CandidateTable(const std::vector<Candidate>& pool, const Dataset& train) {
-  PoseTable table;
-  table.extra_columns = {"source"};
-  for (const Candidate& candidate : pool) {
-    table.Add(candidate.name, candidate.world_from_cam, {train.frames[candidate.source].name});
-  }
-  return table;
-}
-
 void RunCandidates(const CandidatesArguments& args, const CLI::App& command) {
   CheckOutputPath(args.out, "--out");
   const Dataset train = args.train.Read();
   // The preset gives dt, dr and the margin; flags given explicitly win.
-  CandidateOptions options = CandidateOptions::ForPreset(
-      args.preset == "outdoor" ? CandidatePreset::kOutdoor : CandidatePreset::kIndoor);
-  options.pool_size = args.options.pool_size;
-  options.per_pose = args.options.per_pose;
-  options.seed = args.options.seed;
-  if (command.count("--max-translation")) options.max_translation = args.options.max_translation;
-  if (command.count("--max-rotation-deg")) options.max_rotation_deg = args.options.max_rotation_deg;
-  if (command.count("--box-margin")) options.box_margin = args.options.box_margin;
+  CandidatePoolOptions pool_options;
+  pool_options.preset = ParseCandidatePreset(args.preset, "--preset");
+  pool_options.pool_size = args.options.pool_size;
+  pool_options.per_pose = args.options.per_pose;
+  if (command.count("--max-translation")) pool_options.max_translation = args.options.max_translation;
+  if (command.count("--max-rotation-deg")) {
+    pool_options.max_rotation_deg = args.options.max_rotation_deg;
+  }
+  if (command.count("--box-margin")) pool_options.box_margin = args.options.box_margin;
+  const CandidateOptions options = pool_options.Resolve(args.options.seed);
   const auto pool = GenerateCandidates(train.Poses(), options);
-  WritePoseTable(args.out, CandidateTable(pool, train));
+  WritePoseTable(args.out, CandidateTable(pool, train.Names()));
   spdlog::info("wrote {} candidates ({} per training pose; dt {} m, dr {} deg, margin {} m) to {}",
                pool.size(), options.PerPose(train.frames.size()), options.max_translation,
                options.max_rotation_deg, options.box_margin, args.out);
@@ -56,7 +49,7 @@ void SetUpCandidates(CLI::App& app) {
       ->excludes(pool);
   command->add_option("--preset", args->preset,
                       "indoor (0.20 m, 10 deg, margin 0.20 m) or outdoor (1.50 m, 4 deg, 1.0 m)")
-      ->check(CLI::IsMember({"indoor", "outdoor"}))
+      ->check(CLI::IsMember(CandidatePresetNames()))
       ->capture_default_str();
   command->add_option("--max-translation", args->options.max_translation,
                       "dt: each centre axis moves by U(-dt, dt), metres (default: from the preset)");

@@ -17,7 +17,7 @@ void DatasetArgument::Add(CLI::App* command,
   command->add_option(flag, path, description)->required();
   command->add_option("--format", format,
                       "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
-      ->check(CLI::IsMember({"auto", "7scenes", "cambridge", "colmap", "nerf", "csv"}))
+      ->check(CLI::IsMember(DatasetFormatNames()))
       ->capture_default_str();
   command->add_option("--split", split, "which split to read: train or test (not for a pose CSV)")
       ->check(CLI::IsMember({"train", "test"}))

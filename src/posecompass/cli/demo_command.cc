@@ -17,6 +17,7 @@
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/io/render_folder.h"
 #include "posecompass/pipeline/demo_scene.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/regressor/dataset_images.h"
@@ -58,16 +59,16 @@ RunConfig DemoConfig(const DemoArguments& args,
   RunConfig config = DemoRunConfig(files, work, 0);
   config.seed = seed;
   config.candidates.pool_size = args.quick ? 2000 : 10000;
-  config.score.threads = args.threads;
+  config.observability.threads = args.threads;
   config.render.threads = args.threads;
-  config.model.threads = args.threads;
-  config.model.epochs = args.quick ? 15 : 40;
-  config.model.folds = args.quick ? 3 : 5;
-  config.model.fold_block = 20;
+  config.model.training.threads = args.threads;
+  config.model.training.epochs = args.quick ? 15 : 40;
+  config.model.folds.folds = args.quick ? 3 : 5;
+  config.model.folds.block_size = 20;
   config.model.fold_epochs = args.quick ? 8 : 20;
   // The run's default (1e-4) suits thousands of frames; with a few hundred,
   // 5 epochs are ~75 steps and leave the head where the baseline put it.
-  config.finetune.learning_rate = 1e-3;
+  config.finetune.training.learning_rate = 1e-3;
   config.Check();
   return config;
 }
@@ -78,20 +79,17 @@ RunConfig DemoConfig(const DemoArguments& args,
 // test poses, and is reported only to show how much any selection could gain.
 Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path& folder) {
   const fs::path renders = folder / "oracle_renders";
-  CreateDirectories(renders / "images");
   const PreparedScene prepared(scene.ground_truth);
   RenderOptions render_options;
   render_options.threads = config.render.threads;
   Renderer renderer(render_options);
-  PoseTable table;
-  table.extra_columns = {"image"};
+  RenderFolderWriter writer(renders);
   for (size_t i = 0; i < scene.test.size(); ++i) {
     const std::string name = fmt::format("oracle{:05d}", i);
-    WritePng(renders / "images" / (name + ".png"),
+    WritePng(writer.Add(name, scene.test[i], RenderImageName(name)),
              renderer.Render(prepared, scene.test[i], scene.camera).rgb);
-    table.Add(name, scene.test[i], {"images/" + name + ".png"});
   }
-  WritePoseTable(renders / "poses.csv", table);
+  writer.Write(nullptr);  // read back only for its images and poses: no camera.json
   PoseRegressor regressor = PoseRegressor::Load(config.work / "models" / "baseline.pt");
   const int width = regressor.info().input_width;
   const int height = regressor.info().input_height;
@@ -101,7 +99,7 @@ Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path&
   DatasetOptions test_split;
   test_split.split = Split::kTest;
   const DatasetImages test = LoadDatasetImages(config.train, test_split, width, height);
-  const std::vector<Pose> predicted = regressor.Predict(test.images, config.model.threads);
+  const std::vector<Pose> predicted = regressor.Predict(test.images, config.model.training.threads);
   PoseTable predictions;
   for (size_t i = 0; i < test.size(); ++i) predictions.Add(test.names[i], predicted[i]);
   const EvalSummary summary =

@@ -44,7 +44,7 @@ void SetUpExport(CLI::App& app) {
       ->add_option("--format",
                    args->format,
                    "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
-      ->check(CLI::IsMember({"auto", "7scenes", "cambridge", "colmap", "nerf", "csv"}))
+      ->check(CLI::IsMember(DatasetFormatNames()))
       ->capture_default_str();
   command->add_option("--synthetic",
                       args->synthetic,

@@ -4,27 +4,23 @@
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <string>
 #include <vector>
 
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
-#include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
-#include "posecompass/io/pose_table.h"
+#include "posecompass/pipeline/render_poses.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/render/prepared_scene.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
-#include "posecompass/util/progress.h"
 
 namespace posecompass {
 namespace {
@@ -90,37 +86,6 @@ Intrinsics RenderCamera(const RenderArguments& args, const Dataset& dataset) {
   return camera;
 }
 
-bool EndsWithImageExtension(const std::string& name, std::string* stem) {
-  for (const std::string extension : {".png", ".jpg", ".jpeg"}) {
-    if (name.size() <= extension.size()) continue;
-    std::string tail = name.substr(name.size() - extension.size());
-    std::transform(tail.begin(), tail.end(), tail.begin(), [](unsigned char c) {
-      return static_cast<char>(std::tolower(c));
-    });
-    if (tail == extension) {
-      *stem = name.substr(0, name.size() - extension.size());
-      return true;
-    }
-  }
-  return false;
-}
-
-// Where frame `name` is written, relative to the output folder, without
-// extension: the name less a trailing image extension. Names that would
-// leave the folder are refused.
-std::string OutputStem(const std::string& name) {
-  PC_CHECK_INPUT(!name.empty(), "--poses: a frame has an empty name");
-  const fs::path path(name);
-  PC_CHECK_INPUT(path.is_relative() && !path.has_root_name(),
-                 "--poses: frame name '{}' is an absolute path",
-                 name);
-  for (const fs::path& part : path) {
-    PC_CHECK_INPUT(part != "..", "--poses: frame name '{}' leaves the output folder", name);
-  }
-  std::string stem;
-  return EndsWithImageExtension(name, &stem) ? stem : name;
-}
-
 void WriteTiming(const fs::path& path,
                  const std::vector<std::string>& names,
                  const std::vector<RenderStats>& stats,
@@ -175,37 +140,27 @@ void RunRender(const RenderArguments& args) {
   const size_t end = shard.End(dataset.frames.size());
   if (!args.timing.empty()) CheckOutputPath(args.timing, "--timing");
 
-  std::vector<std::string> names, stems;
-  std::vector<Pose> poses;
-  std::set<std::string> seen;
-  for (size_t i = begin; i < end; ++i) {
-    const Frame& frame = dataset.frames[i];
-    const std::string stem = OutputStem(frame.name);
-    PC_CHECK_INPUT(seen.insert(stem).second,
-                   "--poses: two frames would both be written as '{}'",
-                   stem + ".png");
-    names.push_back(frame.name);
-    stems.push_back(stem);
-    poses.push_back(frame.world_from_cam);
+  RenderPosesOptions options;
+  options.write_images = !args.no_images;
+  options.npy = args.npy;
+  if (!args.shard.empty()) {
+    options.table_name = fmt::format("poses.shard-{}-of-{}.csv", shard.index, shard.count);
   }
+  std::vector<std::string> names;
+  std::vector<Pose> poses;
+  for (size_t i = begin; i < end; ++i) {
+    names.push_back(dataset.frames[i].name);
+    poses.push_back(dataset.frames[i].world_from_cam);
+  }
+  RenderImageFiles(names, options);  // bad names fail before the scene is read
 
   const GaussianScene scene = args.splat.ReadScene();
   const Similarity splat_from_world = args.splat.ReadSplatFromWorld();
   const PreparedScene prepared(scene);
-  std::vector<Pose> splat_poses;
-  splat_poses.reserve(poses.size());
-  for (const Pose& pose : poses) splat_poses.push_back(splat_from_world.TransformPose(pose));
-
-  const fs::path out(args.out);
-  CreateDirectories(out);
-  if (!args.no_images) {
-    for (const std::string& stem : stems) CreateDirectories((out / stem).parent_path());
-  }
-
-  RenderOptions options;
-  options.threads = args.threads;
-  options.background = background;
-  Renderer renderer(options);
+  RenderOptions render_options;
+  render_options.threads = args.threads;
+  render_options.background = background;
+  Renderer renderer(render_options);
   spdlog::info("render: {} frames [{}, {}) of {} at {}x{}, {} threads",
                poses.size(),
                begin,
@@ -214,59 +169,18 @@ void RunRender(const RenderArguments& args) {
                camera.width,
                camera.height,
                renderer.threads());
-
-  std::vector<RenderStats> stats(poses.size());
-  ProgressBar progress("render", static_cast<long long>(poses.size()));
-  const float depth_scale = static_cast<float>(1.0 / splat_from_world.scale);
-  renderer.RenderEach(prepared, splat_poses, camera, [&](size_t i, const RenderResult& frame) {
-    stats[i] = frame.stats;
-    if (!args.no_images) {
-      const std::string base = (out / stems[i]).string();
-      WritePng(base + ".png", frame.rgb);
-      if (args.npy) {
-        WriteNpy(base + ".rgb.npy", frame.rgb);
-        WriteNpy(base + ".alpha.npy", frame.alpha);
-        if (depth_scale == 1.0f) {
-          WriteNpy(base + ".depth.npy", frame.depth);
-        } else {
-          // Depth in dataset units, as the poses are.
-          Image depth = frame.depth;
-          for (float& value : depth.data) value *= depth_scale;
-          WriteNpy(base + ".depth.npy", depth);
-        }
-      }
-    }
-    progress.Advance();
-  });
-  progress.Finish();
-
-  PoseTable table;
-  table.extra_columns = {"image"};
-  for (size_t i = 0; i < poses.size(); ++i) {
-    table.Add(names[i], poses[i], {args.no_images ? std::string() : stems[i] + ".png"});
-  }
-  const std::string table_name =
-      args.shard.empty() ? std::string("poses.csv")
-                         : fmt::format("poses.shard-{}-of-{}.csv", shard.index, shard.count);
-  WritePoseTable(out / table_name, table);
-  WriteCameraJson(out / "camera.json", camera);
+  const RenderPosesSummary summary = RenderPoses(
+      &renderer, prepared, splat_from_world, names, poses, camera, args.out, options);
   if (!args.timing.empty()) {
-    WriteTiming(args.timing, names, stats, camera, renderer.threads(), prepared.size());
+    WriteTiming(args.timing, names, summary.stats, camera, renderer.threads(), prepared.size());
   }
-
-  double total_ms = 0.0;
-  std::uint64_t blends = 0;
-  for (const RenderStats& s : stats) {
-    total_ms += s.total_ms;
-    blends += s.blends;
-  }
+  const double total_ms = summary.RenderMs();
   spdlog::info("render: {} frames, {:.2f} ms per frame (render only), {:.3g} blends/s; wrote {}",
                poses.size(),
                poses.empty() ? 0.0 : total_ms / static_cast<double>(poses.size()),
-               total_ms > 0 ? static_cast<double>(blends) / (total_ms / 1000.0) : 0.0,
-               (out / table_name).string());
+               total_ms > 0 ? static_cast<double>(summary.Blends()) / (total_ms / 1000.0) : 0.0,
+               (fs::path(args.out) / options.table_name).string());
 }
-
 void SetUpRender(CLI::App& app) {
   auto* command = app.add_subcommand(
       "render", "Render poses with the CPU 3D Gaussian Splatting renderer into a dataset folder");

@@ -8,6 +8,7 @@
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/stage_runner.h"
 #include "posecompass/pipeline/synthetic_dataset.h"
 #include "posecompass/ranking/score_table.h"
@@ -188,6 +189,50 @@ TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
   clash.insert(clash.end(), {"--strategies", "random,posecompass"});
   EXPECT_EQ(Run(clash), 1);
   EXPECT_NE(stderr_.find("'posecompass' given twice"), std::string::npos) << stderr_;
+}
+
+// A training frame without a prediction gives the same error through `score`
+// and through the score stage of `run`.
+TEST_F(RunCommandTest, AMissingPredictionHasOneErrorText) {
+  const fs::path input = *root_ / "input";
+  PoseTable partial = ReadPoseTable(input / "train_predictions.csv");
+  partial.names.erase(partial.names.begin() + 3);
+  partial.poses.erase(partial.poses.begin() + 3);
+  partial.extras.erase(partial.extras.begin() + 3);
+  const fs::path predictions = input / "partial_predictions.csv";
+  WritePoseTable(predictions, partial);
+  const fs::path candidates = *root_ / "partial_candidates.csv";
+  ASSERT_EQ(Run({"candidates",
+                 "--train",
+                 (input / "dataset").string(),
+                 "--pool-size",
+                 "40",
+                 "--out",
+                 candidates.string()}),
+            0)
+      << stderr_;
+  EXPECT_EQ(Run({"score",
+                 "--train",
+                 (input / "dataset").string(),
+                 "--candidates",
+                 candidates.string(),
+                 "--predictions",
+                 predictions.string(),
+                 "--out",
+                 (*root_ / "partial_scores.csv").string()}),
+            1);
+  const std::string from_score = stderr_;
+  EXPECT_NE(from_score.find("no prediction for training frame"), std::string::npos) << from_score;
+  EXPECT_EQ(Run({"run",
+                 Config(),
+                 "--work",
+                 (*root_ / "partial_work").string(),
+                 "--predictions",
+                 predictions.string(),
+                 "--strategies",
+                 "random"}),
+            1);
+  EXPECT_EQ(stderr_, from_score);
 }
 
 TEST_F(RunCommandTest, BadInputIsOneLineNamingTheProblem) {

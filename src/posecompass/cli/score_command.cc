@@ -2,13 +2,13 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <unordered_map>
 
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/observability/observability.h"
+#include "posecompass/ranking/candidate_scores.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/util/error.h"
@@ -60,8 +60,9 @@ void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
                scorer.scoring_camera().width, scorer.scoring_camera().height, table->size());
   ObservabilitySummary summary;
   const auto scores = scorer.ScoreAll(table->poses, &summary);
-  table->raw[kObservability].resize(table->size());
-  for (size_t i = 0; i < scores.size(); ++i) table->raw[kObservability][i] = scores[i].f_gs;
+  std::vector<double> f_gs;
+  for (const ObservabilityScore& score : scores) f_gs.push_back(score.f_gs);
+  SetObservabilityScores(f_gs, table);
   const double busy = summary.render_seconds + summary.maps_seconds;
   spdlog::info(
       "observability: {:.1f} s, {:.1f} candidates/s; renders {:.0f}% and maps {:.0f}% of the "
@@ -93,84 +94,35 @@ void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
   spdlog::info("wrote the views and maps of {} candidates to {}", rows.size(), args.dump_views);
 }
 
-// One prediction per training frame, matched by name (std::nullopt where missing).
-std::vector<std::optional<Pose>> MatchPredictions(const Dataset& train,
-                                                  const std::string& path,
-                                                  bool allow_missing) {
-  const PoseTable table = ReadPoseTable(path);
-  std::unordered_map<std::string, size_t> by_name;
-  for (size_t i = 0; i < table.size(); ++i) by_name.emplace(table.names[i], i);
-  std::vector<std::optional<Pose>> predictions(train.frames.size());
-  size_t missing = 0;
-  for (size_t j = 0; j < train.frames.size(); ++j) {
-    const auto found = by_name.find(train.frames[j].name);
-    if (found != by_name.end()) {
-      predictions[j] = table.poses[found->second];
-    } else if (missing++ == 0) {
-      spdlog::debug("no prediction for training frame {}", train.frames[j].name);
-    }
-  }
-  if (missing > 0) {
-    const auto first = std::find_if(predictions.begin(), predictions.end(),
-                                    [](const auto& p) { return !p.has_value(); }) -
-                       predictions.begin();
-    PC_CHECK_INPUT(missing < train.frames.size(),
-                   "{}: no prediction matches a training frame name (e.g. '{}')", path,
-                   train.frames.front().name);
-    const std::string& first_name = train.frames[static_cast<size_t>(first)].name;
-    PC_CHECK_INPUT(allow_missing,
-                   "{}: no prediction for training frame '{}' ({} of {} missing; pass "
-                   "--allow-missing-predictions to skip them)",
-                   path, first_name, missing, train.frames.size());
-    spdlog::warn("{}: {} of {} training frames have no prediction (first: {}); skipped", path,
-                 missing, train.frames.size(), first_name);
-  }
-  return predictions;
-}
-
 void RunScore(ScoreArguments args, const CLI::App& command) {
   CheckOutputPath(args.out, "--out");
   if (args.splat.given()) args.observability.Check();
   if (command.count("--diff-bandwidth")) args.options.diff_bandwidth = args.diff_bandwidth;
   args.options.Check();
   const Dataset train = args.train.Read();
-  const PoseTable all = ReadPoseTable(args.candidates);
-  const int source_column = all.ExtraColumn("source");
-  PC_CHECK_INPUT(source_column >= 0, "{}:1: missing column 'source' (is this a candidates.csv?)",
-                 args.candidates);
+  const PoseTable candidates = ReadPoseTable(args.candidates);
   const Shard shard = args.shard.empty() ? Shard{} : ParseShard(args.shard);
-  const size_t begin = shard.Begin(all.size());
-  const size_t end = shard.End(all.size());
-  ScoreTable table;
-  std::vector<Pose> candidates;
-  for (size_t i = begin; i < end; ++i) {
-    table.names.push_back(all.names[i]);
-    table.poses.push_back(all.poses[i]);
-    table.sources.push_back(all.extras[i][static_cast<size_t>(source_column)]);
-    candidates.push_back(all.poses[i]);
-  }
   if (!args.shard.empty()) {
-    spdlog::info("shard {}/{}: candidates [{}, {}) of {}", shard.index, shard.count, begin, end,
-                 all.size());
+    spdlog::info("shard {}/{}: candidates [{}, {}) of {}", shard.index, shard.count,
+                 shard.Begin(candidates.size()), shard.End(candidates.size()), candidates.size());
   }
-  const auto predictions = args.predictions.empty()
-                               ? std::vector<std::optional<Pose>>{}
-                               : MatchPredictions(train, args.predictions,
-                                                    args.options.allow_missing_predictions);
+  const auto predictions =
+      args.predictions.empty()
+          ? std::vector<std::optional<Pose>>{}
+          : MatchPredictions(train.Names(), ReadPoseTable(args.predictions), args.predictions,
+                             args.options.allow_missing_predictions);
   if (predictions.empty()) spdlog::info("no --predictions: f_diff is left empty (factor 1 in V)");
-  const PoseScores scores = ComputePoseScores(train.Poses(), predictions, candidates, args.options);
+  CandidateScores scores = ScoreCandidates(train.Poses(), predictions, candidates,
+                                           args.candidates, args.options, shard);
   const auto& summary = scores.summary;
   spdlog::info("sigma_t {:.4g} m, h {:.4g}, {} of {} training frames with predictions", summary.sigma_t,
                summary.bandwidth, summary.with_predictions, summary.training);
-  table.raw[kNovelty].assign(scores.f_nov.begin(), scores.f_nov.end());
-  table.raw[kDifficulty].assign(table.size(), std::nullopt);
-  for (size_t i = 0; i < scores.f_diff.size(); ++i) table.raw[kDifficulty][i] = scores.f_diff[i];
+  ScoreTable& table = scores.table;
   if (args.splat.given()) {
     ScoreObservability(args, &table);
   } else {
     spdlog::info("no --splat: f_gs is left empty (factor 1 in V)");
   }
-  NormalizeScores(&table);
   WriteScoreTable(args.out, table);
   spdlog::info("scored {} candidates in {:.3f} s (index {:.3f} s, queries {:.3f} s) -> {}",
                table.size(), summary.seconds_index + summary.seconds_query, summary.seconds_index,

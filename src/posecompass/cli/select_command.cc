@@ -5,6 +5,7 @@
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
+#include "posecompass/ranking/selection.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass {
@@ -29,41 +30,27 @@ void RunSelect(SelectArguments args) {
   args.value.use_nov = !args.no_nov;
   args.value.use_gs = !args.no_gs;
   args.value.Check();
-  ScoreTable table = ReadScoreTable(args.scores);
+  const ScoreTable table = ReadScoreTable(args.scores);
   PC_CHECK_INPUT(args.k >= 1, "--k must be at least 1 (got {})", args.k);
   PC_CHECK_INPUT(static_cast<size_t>(args.k) <= table.size(),
                  "--k {} is larger than the {} candidates in {}",
                  args.k,
                  table.size(),
                  args.scores);
-  for (size_t i = 0; i < table.size(); ++i) {
-    table.value[i] = CombineValue(table.normalized[kDifficulty][i],
-                                  table.normalized[kNovelty][i],
-                                  table.normalized[kObservability][i],
-                                  args.value);
-  }
-  const size_t k = static_cast<size_t>(args.k);
-  const auto rows = args.random ? SelectRandom(table.size(), k, args.seed)
-                    : args.max_per_source > 0
-                        ? SelectTopKCapped(table.value, table.sources, k, args.max_per_source)
-                        : SelectTopK(table.value, k);
-  ScoreTable selected = table.Subset(rows);
-  selected.rank.resize(selected.size());
-  for (size_t r = 0; r < selected.size(); ++r) selected.rank[r] = static_cast<long long>(r);
-  WriteScoreTable(args.out, selected);
-  std::string used;
-  const char* names[] = {"diff", "nov", "gs"};
-  const bool on[] = {args.value.use_diff, args.value.use_nov, args.value.use_gs};
-  for (int c = 0; c < kCriteria; ++c) {
-    if (on[c] && table.normalized[c].front().has_value())
-      used += std::string(used.empty() ? "" : "+") + names[c];
-  }
-  spdlog::info(
-      "selected {} of {} candidates ({}) -> {}",
-      k,
-      table.size(),
-      args.random ? "uniformly at random" : "top V by " + (used.empty() ? "nothing" : used),
-      args.out);
+  SelectOptions options;
+  options.k = static_cast<size_t>(args.k);
+  options.random = args.random;
+  options.value = args.value;
+  options.max_per_source = args.max_per_source;
+  options.seed = args.seed;
+  const Selection selection = SelectCandidates(table, options);
+  WriteScoreTable(args.out, selection.selected);
+  spdlog::info("selected {} of {} candidates ({}) -> {}",
+               options.k,
+               table.size(),
+               args.random ? "uniformly at random"
+                           : "top V by " + (selection.criteria.empty() ? "nothing" : selection.criteria),
+               args.out);
 }
 
 void SetUpSelect(CLI::App& app) {

@@ -35,31 +35,19 @@ std::string PredictionsFile(const std::string& label) {
   return fmt::format("predictions/{}.csv", label);
 }
 
-ModelOptions ModelSettings(const RunConfig& config) {
-  ModelOptions options;
-  options.input_width = config.model.input_width;
-  options.input_height = config.model.input_height;
-  options.head_hidden = config.model.head_hidden;
-  options.backbone_script = config.model.backbone;
-  return options;
-}
-
 TrainOptions BaselineTraining(const RunConfig& config) {
-  TrainOptions options;
-  options.epochs = config.model.epochs;
-  options.batch_size = config.model.batch_size;
-  options.learning_rate = config.model.learning_rate;
-  options.augment = config.model.augment;
+  TrainOptions options = config.model.training;
   options.seed = config.seed;
-  options.threads = config.model.threads;
   return options;
 }
 
-Json ModelJson(const ModelOptions& model) {
-  return {{"input_width", model.input_width},
-          {"input_height", model.input_height},
-          {"head_hidden", model.head_hidden},
-          {"backbone", model.backbone_script.string()}};
+Json ModelJson(const RunConfig& config) {
+  Json json = Json::object();
+  AddConfigSettings(
+      config,
+      {"model.input_width", "model.input_height", "model.head_hidden", "model.backbone"},
+      &json);
+  return json;
 }
 
 Json TrainingJson(const TrainOptions& options) {
@@ -73,10 +61,7 @@ Json TrainingJson(const TrainOptions& options) {
 }
 
 DatasetOptions TrainSplit(const RunConfig& config) {
-  DatasetOptions options;
-  options.format = ParseDatasetFormat(config.train_format);
-  options.split = Split::kTrain;
-  return options;
+  return DatasetOptions{config.train_format, Split::kTrain};
 }
 
 fs::path TestPath(const RunConfig& config) {
@@ -84,11 +69,8 @@ fs::path TestPath(const RunConfig& config) {
 }
 
 DatasetOptions TestSplit(const RunConfig& config) {
-  DatasetOptions options;
-  options.format =
-      ParseDatasetFormat(config.test.empty() ? config.train_format : config.test_format);
-  options.split = Split::kTest;
-  return options;
+  return DatasetOptions{config.test.empty() ? config.train_format : config.test_format,
+                        Split::kTest};
 }
 
 fs::path BaselinePath(const RunConfig& config) {
@@ -99,7 +81,8 @@ fs::path BaselinePath(const RunConfig& config) {
 void AddDatasetInputs(const RunConfig& config, Stage* stage) {
   stage->inputs.push_back(config.train);
   if (!config.test.empty()) stage->inputs.push_back(config.test);
-  if (!config.model.backbone.empty()) stage->inputs.push_back(config.model.backbone);
+  const fs::path& backbone = config.model.network.backbone_script;
+  if (!backbone.empty()) stage->inputs.push_back(backbone);
 }
 
 void WritePredictions(const fs::path& path,
@@ -161,23 +144,23 @@ void PredictTest(const RunConfig& config,
                  const fs::path& path) {
   const DatasetImages& test =
       images->Test(regressor.info().input_width, regressor.info().input_height);
-  WritePredictions(path, test, regressor.Predict(test.images, config.model.threads));
+  WritePredictions(path, test, regressor.Predict(test.images, config.model.training.threads));
 }
 
 Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
-  const ModelOptions model = ModelSettings(config);
   const TrainOptions training = BaselineTraining(config);
   const bool given = !config.model.baseline.empty();
   Stage stage;
   stage.name = "baseline";
   stage.settings = {{"given", config.model.baseline.string()},
-                    {"model", ModelJson(model)},
+                    {"model", ModelJson(config)},
                     {"training", TrainingJson(training)}};
   AddDatasetInputs(config, &stage);
   if (given) stage.inputs.push_back(config.model.baseline);
   stage.outputs = {PredictionsFile(kBaselineLabel), "finetune/baseline.json"};
   if (!given) stage.outputs.push_back(kBaselineModel);
-  stage.run = [config, images, model, training, given](const StageContext& context) {
+  stage.run = [config, images, training, given](const StageContext& context) {
+    const ModelOptions& model = config.model.network;
     Json info = {{"label", kBaselineLabel}, {"strategy", "baseline"}, {"given", given}};
     std::optional<PoseRegressor> regressor;
     if (given) {
@@ -203,18 +186,14 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
 }
 
 Stage ZeroShotStage(const RunConfig& config, const SharedImages& images) {
-  const ModelOptions model = ModelSettings(config);
+  const ModelOptions model = config.model.network;
   TrainOptions training = BaselineTraining(config);
   if (config.model.fold_epochs > 0) training.epochs = config.model.fold_epochs;
-  OutOfFoldOptions folds;
-  folds.folds = config.model.folds;
-  folds.block_size = config.model.fold_block;
+  const OutOfFoldOptions folds = config.model.folds;
   Stage stage;
   stage.name = "zero_shot";
-  stage.settings = {{"model", ModelJson(model)},
-                    {"training", TrainingJson(training)},
-                    {"folds", folds.folds},
-                    {"fold_block", folds.block_size}};
+  stage.settings = {{"model", ModelJson(config)}, {"training", TrainingJson(training)}};
+  AddConfigSettings(config, {"model.folds", "model.fold_block"}, &stage.settings);
   AddDatasetInputs(config, &stage);
   stage.outputs = {kZeroShot};
   stage.run = [images, model, training, folds](const StageContext& context) {
@@ -231,36 +210,29 @@ Stage ZeroShotStage(const RunConfig& config, const SharedImages& images) {
   return stage;
 }
 
-AlignMethod AlignSetting(const RunConfig& config) { return ParseAlignMethod(config.align.method); }
-
 Stage AlignStage(const RunConfig& config) {
   const std::vector<Strategy> strategies = config.SelectingStrategies();
   Stage stage;
   stage.name = "align";
   Json names = Json::array();
   for (const Strategy strategy : strategies) names.push_back(StrategyName(strategy));
-  stage.settings = {{"method", config.align.method},
-                    {"strategies", names},
-                    {"max_pairs", config.align.max_pairs},
-                    {"lambda", config.score.lambda},
-                    {"seed", config.seed}};
+  AddConfigSettings(config, {"align.method"}, &stage.settings);
+  stage.settings["strategies"] = names;
+  AddConfigSettings(config, {"align.max_pairs", "score.lambda", "seed"}, &stage.settings);
   stage.inputs = {config.work / "renders", config.train};
   if (!config.align.model.empty()) stage.inputs.push_back(config.align.model);
-  if (AlignSetting(config) == AlignMethod::kLearned) {
+  if (config.align.method == AlignMethod::kLearned) {
     stage.inputs.push_back(config.splat);
     if (!config.splat_from_world.empty()) stage.inputs.push_back(config.splat_from_world);
   }
   stage.outputs = {kAligned};
   stage.run = [config, strategies](const StageContext& context) {
-    AlignOptions options;
-    options.method = AlignSetting(config);
-    options.model = config.align.model;
+    AlignOptions options = config.align;
     options.splat = config.splat;
     options.splat_from_world = config.splat_from_world;
     options.drop_invalid = config.drop_invalid;
     options.camera = context.Work("camera.json");
     options.lambda = config.score.lambda;
-    options.max_pairs = config.align.max_pairs;
     options.learned.seed = config.seed;
     options.Check();
     const Dataset real = ReadDataset(config.train, TrainSplit(config));
@@ -309,15 +281,16 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
   const std::string strategy(StrategyName(arm.strategy));
   const bool synthetic = arm.strategy != Strategy::kNone;
   const std::string folder = fmt::format("{}/{}", arm.aligned ? kAligned : "renders", strategy);
+  const std::string align_method(AlignMethodName(config.align.method));
   Stage stage;
   stage.name = "finetune-" + arm.label;
   stage.settings = {{"strategy", strategy},
                     {"aligned", arm.aligned},
-                    {"align", arm.aligned ? config.align.method : "none"},
-                    {"budget", arm.budget},
-                    {"k", config.select.k},
-                    {"real_fraction", arm.real_fraction},
-                    {"training", TrainingJson(training)}};
+                    {"align", arm.aligned ? align_method : "none"},
+                    {"budget", arm.budget}};
+  AddConfigSettings(config, {"select.k"}, &stage.settings);
+  stage.settings["real_fraction"] = arm.real_fraction;
+  stage.settings["training"] = TrainingJson(training);
   stage.inputs = {BaselinePath(config)};
   AddDatasetInputs(config, &stage);
   if (synthetic) {
@@ -327,8 +300,16 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
   const std::string model_file = fmt::format("models/{}.pt", arm.label);
   const std::string info_file = fmt::format("finetune/{}.json", arm.label);
   stage.outputs = {model_file, PredictionsFile(arm.label), info_file};
-  stage.run = [config, shared, arm, training, strategy, synthetic, folder, model_file, info_file](
-                  const StageContext& context) {
+  stage.run = [config,
+               shared,
+               arm,
+               training,
+               strategy,
+               synthetic,
+               folder,
+               align_method,
+               model_file,
+               info_file](const StageContext& context) {
     training.Check();
     PoseRegressor regressor = PoseRegressor::Load(BaselinePath(config));
     const int width = regressor.info().input_width;
@@ -362,7 +343,7 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
     PredictTest(config, shared.get(), regressor, context.Output(PredictionsFile(arm.label)));
     const Json info = {{"label", arm.label},
                        {"strategy", strategy},
-                       {"align", arm.aligned && synthetic ? config.align.method : "none"},
+                       {"align", arm.aligned && synthetic ? align_method : "none"},
                        {"budget", synthetic ? Json(arm.budget) : Json()},
                        {"k", synthetic_frames},
                        {"k_asked", k},
@@ -379,12 +360,9 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
 }  // namespace
 
 TrainOptions FinetuneTraining(const RunConfig& config) {
-  TrainOptions options = FinetuneDefaults();
-  options.epochs = config.finetune.epochs;
-  options.batch_size = config.finetune.batch_size;
-  options.learning_rate = config.finetune.learning_rate;
+  TrainOptions options = config.finetune.training;
   options.seed = config.seed;
-  options.threads = config.model.threads;
+  options.threads = config.model.training.threads;
   return options;
 }
 
@@ -407,7 +385,7 @@ std::vector<int> RealSubset(size_t count, double fraction, uint64_t seed) {
 std::vector<FinetuneArm> FinetuneArms(const RunConfig& config) {
   const bool several_budgets = config.finetune.budgets.size() > 1;
   const bool several_fractions = config.finetune.real_fractions.size() > 1;
-  const bool raw = config.finetune.raw && config.align.method != "none";
+  const bool raw = config.finetune.raw && config.align.method != AlignMethod::kNone;
   std::vector<FinetuneArm> arms;
   for (const Strategy strategy : config.select.strategies) {
     const bool synthetic = strategy != Strategy::kNone;

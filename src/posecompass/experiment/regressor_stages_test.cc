@@ -61,7 +61,7 @@ TEST(FinetuneArms, BudgetsFractionsAndRawRendersNameTheirArms) {
   EXPECT_EQ(labels[3], "random-raw-k0.5-real0.2");
   EXPECT_EQ(labels.back(), "posecompass-raw-k2-real1");
   // Without alignment a raw arm would repeat the aligned one.
-  config.align.method = "none";
+  config.align.method = AlignMethod::kNone;
   EXPECT_EQ(FinetuneArms(config).size(), 2u + 2u * (2u * 2u));
 }
 
@@ -98,9 +98,9 @@ TEST(RegressorHooks, NoneNeedsTheModelAndSyntheticStrategiesNeedASplat) {
   config = ArmsConfig();
   config.finetune.real_fractions = {0.0};
   EXPECT_THROW(config.Check(), InputError);
-  config = ArmsConfig();
-  config.align.method = "difix";
-  EXPECT_THROW(config.Check(), InputError);
+  // An unknown alignment method fails when the config is read.
+  EXPECT_THROW(ParseRunConfig({{"train", "t"}, {"align", {{"method", "difix"}}}}, "config.json"),
+               InputError);
 }
 
 class ExperimentRunTest : public ::testing::Test {
@@ -127,23 +127,23 @@ class ExperimentRunTest : public ::testing::Test {
     config.splat = files_->splat;
     config.camera = files_->camera;
     config.candidates.pool_size = 80;
-    config.score.scoring_width = 32;
-    config.score.threads = 2;
+    config.observability.scoring_width = 32;
+    config.observability.threads = 2;
     config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
     config.render.threads = 2;
     config.render.views = 1;
     config.model.enabled = true;
-    config.model.input_width = 32;
-    config.model.input_height = 24;
-    config.model.head_hidden = 16;
-    config.model.epochs = 2;
-    config.model.batch_size = 8;
-    config.model.folds = 2;
-    config.model.fold_block = 4;
+    config.model.network.input_width = 32;
+    config.model.network.input_height = 24;
+    config.model.network.head_hidden = 16;
+    config.model.training.epochs = 2;
+    config.model.training.batch_size = 8;
+    config.model.folds.folds = 2;
+    config.model.folds.block_size = 4;
     config.model.fold_epochs = 1;
-    config.model.threads = 2;
-    config.finetune.epochs = 1;
-    config.finetune.batch_size = 8;
+    config.model.training.threads = 2;
+    config.finetune.training.epochs = 1;
+    config.finetune.training.batch_size = 8;
     config.finetune.budgets = {0.5, 1.0};
     return config;
   }
@@ -211,7 +211,7 @@ TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {
   // A rerun skips everything; a new fine-tune setting reruns only the fine-tunes and what follows.
   EXPECT_EQ(RunExperiment(config).Ran(), 1u);  // dataset always runs
   RunConfig changed = config;
-  changed.finetune.epochs = 2;
+  changed.finetune.training.epochs = 2;
   const PipelineSummary partial = RunExperiment(changed);
   EXPECT_EQ(partial.Find("baseline")->outcome, StageOutcome::kSkipped);
   EXPECT_EQ(partial.Find("zero_shot")->outcome, StageOutcome::kSkipped);
@@ -233,7 +233,7 @@ TEST_F(ExperimentRunTest, AGivenBaselineAndPredictionsSkipTrainingAndZeroShot) {
   config.select.strategies = {Strategy::kRandom, Strategy::kPoseCompass};
   config.finetune.budgets = {1.0};
   config.finetune.real_fractions = {0.5};
-  config.align.method = "histogram";
+  config.align.method = AlignMethod::kHistogram;
   const PipelineSummary summary = RunExperiment(config);
   EXPECT_EQ(summary.Find("zero_shot"), nullptr);
   EXPECT_FALSE(fs::exists(config.work / "models/baseline.pt"));

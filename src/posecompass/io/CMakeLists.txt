@@ -1,5 +1,5 @@
 pc_add_module(io
   SOURCES dataset.cc pose_table.cc seven_scenes.cc cambridge.cc colmap.cc nerf.cc
-          pose_csv_dataset.cc
+          pose_csv_dataset.cc render_folder.cc
   DEPS posecompass_geometry nlohmann_json::nlohmann_json)
-pc_add_test(io_test SOURCES dataset_test.cc pose_table_test.cc DEPS posecompass_io)
+pc_add_test(io_test SOURCES dataset_test.cc pose_table_test.cc render_folder_test.cc DEPS posecompass_io)

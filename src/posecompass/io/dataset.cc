@@ -33,12 +33,18 @@ bool IsFile(const fs::path& path) {
 }
 }  // namespace
 
-DatasetFormat ParseDatasetFormat(std::string_view name) {
+DatasetFormat ParseDatasetFormat(std::string_view name, std::string_view where) {
   for (const FormatName& entry : kFormatNames) {
     if (entry.name == name) return entry.format;
   }
   ThrowInputError(
-      "--format: unknown dataset format '{}' (auto, 7scenes, cambridge, colmap, nerf, csv)", name);
+      "{}: unknown dataset format '{}' (auto, 7scenes, cambridge, colmap, nerf, csv)", where, name);
+}
+
+std::vector<std::string> DatasetFormatNames() {
+  std::vector<std::string> names;
+  for (const FormatName& entry : kFormatNames) names.emplace_back(entry.name);
+  return names;
 }
 
 std::string_view DatasetFormatName(DatasetFormat format) {
@@ -61,6 +67,13 @@ std::vector<Pose> Dataset::Poses() const {
   poses.reserve(frames.size());
   for (const Frame& frame : frames) poses.push_back(frame.world_from_cam);
   return poses;
+}
+
+std::vector<std::string> Dataset::Names() const {
+  std::vector<std::string> names;
+  names.reserve(frames.size());
+  for (const Frame& frame : frames) names.push_back(frame.name);
+  return names;
 }
 
 DatasetFormat DetectDatasetFormat(const fs::path& path) {

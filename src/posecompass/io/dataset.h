@@ -19,9 +19,11 @@ enum class DatasetFormat { kAuto, kSevenScenes, kCambridge, kColmap, kNerf, kPos
 enum class Split { kTrain, kTest };
 
 // Maps names ("auto", "7scenes", "cambridge", "colmap", "nerf", "csv") to formats
-// and back; the one place these names live.
-DatasetFormat ParseDatasetFormat(std::string_view name);
+// and back; the one place these names live. Parsing throws InputError naming
+// `where` for any other name.
+DatasetFormat ParseDatasetFormat(std::string_view name, std::string_view where = "--format");
 std::string_view DatasetFormatName(DatasetFormat format);
+std::vector<std::string> DatasetFormatNames();
 Split ParseSplit(std::string_view name);
 std::string_view SplitName(Split split);
 
@@ -40,6 +42,7 @@ struct Dataset {
   std::optional<Intrinsics> intrinsics;  // when the format carries them
 
   std::vector<Pose> Poses() const;
+  std::vector<std::string> Names() const;
 };
 
 struct DatasetOptions {

@@ -1,9 +1,11 @@
 pc_add_module(pipeline
-  SOURCES content_hash.cc stage_runner.cc run_config.cc run_pipeline.cc report.cc report_html.cc
+  SOURCES content_hash.cc stage_runner.cc run_config.cc run_config_fields.cc run_pipeline.cc
+          render_poses.cc report.cc report_html.cc
           synthetic_dataset.cc demo_scene.cc
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
        posecompass_observability posecompass_procedural posecompass_synth
+       posecompass_regressor posecompass_align
        nlohmann_json::nlohmann_json spdlog::spdlog)
 
 if(POSECOMPASS_BUILD_TESTS)

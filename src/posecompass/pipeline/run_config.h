@@ -1,79 +1,56 @@
 // The configuration of `posecompass run` (docs/pipeline.md lists every field):
 // a JSON file whose fields can each also be set by a flag. Paths in the file
 // are relative to the file's folder; paths given as flags to the current folder.
+//
+// RunConfig is made of the modules' own option structs; RunConfigFields() is
+// the one table of its fields (JSON key, flag, help, value, range), from which
+// the reader, the writer, the flags of `run`, the range checks and the stage
+// settings all come.
 #pragma once
 
 #include <filesystem>
+#include <functional>
+#include <initializer_list>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "posecompass/align/align_renders.h"
 #include "posecompass/candidates/candidates.h"
+#include "posecompass/eval/evaluation.h"
+#include "posecompass/io/dataset.h"
+#include "posecompass/observability/observability.h"
+#include "posecompass/ranking/ranking.h"
+#include "posecompass/ranking/selection.h"
+#include "posecompass/regressor/regressor_options.h"
 
 namespace posecompass {
-
-// Selection strategies: none (real frames only: nothing is selected or
-// rendered, the regressor is fine-tuned on the real frames), random, the full
-// value V, and its ablations.
-enum class Strategy { kNone, kRandom, kPoseCompass, kDiff, kNov, kGs, kDiffNov, kDiffGs, kNovGs };
-
-// "none", "random", "posecompass" (also "diff+nov+gs"), "diff", "nov", "gs",
-// "diff+nov", "diff+gs", "nov+gs"; the one place these names live. The list
-// name "table3" stands for every strategy (the method's Table 3 rows).
-Strategy ParseStrategy(std::string_view name, std::string_view where);
-std::string_view StrategyName(Strategy strategy);
-// The criteria a strategy multiplies into V (all false for random).
-struct StrategyCriteria {
-  bool diff = false;
-  bool nov = false;
-  bool gs = false;
-};
-StrategyCriteria CriteriaOf(Strategy strategy);
-// Every strategy, in the order of the method's Table 3 (none first).
-std::vector<Strategy> AllStrategies();
 
 struct RunConfig {
   std::filesystem::path work = "work";  // the work folder
   std::filesystem::path train;          // training dataset (required)
-  std::string train_format = "auto";
+  DatasetFormat train_format = DatasetFormat::kAuto;
   std::filesystem::path test;  // test dataset for eval (default: train, test split)
-  std::string test_format = "auto";
-  std::filesystem::path predictions;  // zero-shot predictions for the training frames (f_diff)
-  bool allow_missing_predictions = false;
+  DatasetFormat test_format = DatasetFormat::kAuto;
+  std::filesystem::path predictions;       // zero-shot predictions for the training frames (f_diff)
   std::filesystem::path splat;             // 3DGS scene (f_gs and the render stage)
   std::filesystem::path splat_from_world;  // 4x4 similarity file; identity when empty
   bool drop_invalid = false;               // skip Gaussians with NaN/Inf
   std::filesystem::path camera;  // camera.json or a dataset with intrinsics (default: train)
-  uint64_t seed = 0;             // candidates and the random strategy
+  uint64_t seed = 0;             // candidates, the random strategy and every training
 
-  struct Candidates {
-    int pool_size = 10000;
-    int per_pose = 0;                        // M directly when > 0
-    std::string preset = "indoor";           // indoor or outdoor: defaults of the three below
-    std::optional<double> max_translation;   // dt, metres
-    std::optional<double> max_rotation_deg;  // dr, degrees
-    std::optional<double> box_margin;        // metres
-  } candidates;
-
-  struct Score {
-    int knn = 32;
-    double lambda = 1.0;
-    std::optional<double> diff_bandwidth;
-    int scoring_width = 160;  // pixels
-    double gs_offset = 0.02;  // metres
-    double gs_offset_deg = 2.0;
-    int threads = 0;  // 0: all cores
-  } score;
+  CandidatePoolOptions candidates;
+  // f_diff and f_nov ("score.*"; allow_missing_predictions is the top-level field).
+  PoseScoreOptions score;
+  // f_gs ("score.scoring_width", "score.gs_offset", "score.gs_offset_deg", "score.threads").
+  ObservabilityOptions observability;
 
   struct Select {
     int k = 0;  // poses per strategy; 0: the number of training frames
     std::vector<Strategy> strategies = {Strategy::kRandom, Strategy::kPoseCompass};
-    double alpha = 1.5;
-    double beta = 1.0;
-    double gamma = 2.0;
+    ValueOptions value;  // alpha, beta, gamma of V (each strategy sets the criteria)
     // At most this many poses of one training frame's candidates per ranked
     // strategy (0: no cap, the method's plain top K).
     int max_per_source = 0;
@@ -88,7 +65,7 @@ struct RunConfig {
 
   struct Eval {
     std::map<std::string, std::filesystem::path> predictions;  // label -> test-split pose CSV
-    bool allow_missing_predictions = false;
+    EvalOptions options;
   } eval;
 
   // The pose regressor stages (DESIGN §7-§8): a baseline model, zero-shot
@@ -97,33 +74,24 @@ struct RunConfig {
   struct Model {
     bool enabled = false;
     std::filesystem::path baseline;  // a trained model file; empty: train one on the real frames
-    int input_width = 128;           // network input, pixels (the camera's aspect ratio)
-    int input_height = 96;
-    int head_hidden = 256;
-    std::filesystem::path backbone;  // TorchScript backbone; empty: the built-in CNN
-    int epochs = 40;                 // baseline training
-    int batch_size = 32;
-    double learning_rate = 1e-3;
-    bool augment = true;  // colour jitter while training the baseline
+    ModelOptions network;            // input size, head width, backbone
+    // The baseline's training; its seed is the run's, its threads every
+    // libtorch stage's.
+    TrainOptions training;
     // Without `predictions`: f_diff from out-of-fold predictions of models
     // trained like the baseline (folds of blocks of consecutive frames).
     bool zero_shot = true;
-    int folds = 5;
-    int fold_block = 50;
+    OutOfFoldOptions folds;
     int fold_epochs = 0;  // 0: the baseline's epochs
-    int threads = 0;      // libtorch threads (0: all cores)
   } model;
 
-  struct Align {
-    std::string method = "reinhard";  // none, reinhard, histogram, learned, model
-    std::filesystem::path model;      // TorchScript file of method `model`
-    int max_pairs = 200;              // method `learned`: training frames rendered
-  } align;
+  // method, model and max_pairs; the align stage adds the splat, the camera,
+  // score.lambda and the seed.
+  AlignOptions align;
 
   struct Finetune {
-    int epochs = 5;  // head only, backbone frozen
-    int batch_size = 32;
-    double learning_rate = 1e-4;
+    // Head only, backbone frozen; the seed is the run's, the threads model.training's.
+    TrainOptions training = FinetuneDefaults();
     // Synthetic budgets: K = round(budget * select.k, or * N when select.k is 0).
     std::vector<double> budgets = {1.0};
     // Fractions of the real training frames in the fine-tuning set (a seeded
@@ -147,14 +115,14 @@ struct RunConfig {
   // Whether any strategy selects poses.
   bool Synthesizes() const { return !SelectingStrategies().empty(); }
 
-  // The candidate options of the preset with the fields that are set.
-  CandidateOptions CandidateSettings() const;
-  // Throws InputError naming the field for nonsense.
+  // Throws InputError naming the field for nonsense: every field's range (the
+  // regressor's sections only with model.enabled), then what fields need of each other.
   void Check() const;
 };
 
+// How a field's flag text is read (and whether its paths are relative).
 enum class ConfigFieldType {
-  kString,
+  kString,  // also the enumerations, parsed by name when the config is read
   kPath,
   kInt,
   kDouble,
@@ -164,24 +132,41 @@ enum class ConfigFieldType {
   kPathMap
 };
 
-// One field: its dotted JSON key, its flag and help text.
+// One field of the table.
 struct ConfigField {
-  const char* key;   // e.g. "candidates.pool_size"
+  const char* key;   // dotted JSON key, e.g. "candidates.pool_size"
   const char* flag;  // e.g. "--pool-size"
-  ConfigFieldType type;
   const char* help;
+  ConfigFieldType type;
+  // The field's value as JSON: null for an unset number, a path as its text,
+  // an enumeration as its name.
+  std::function<nlohmann::json(const RunConfig&)> get;
+  // Sets the field from a (non-null) JSON value; throws InputError naming
+  // `where` and the key for a wrong type or an unknown name.
+  std::function<void(const nlohmann::json& value, const std::string& where, RunConfig*)> set;
+  // Throws InputError naming the key for a value out of range (empty: any value).
+  std::function<void(const RunConfig&)> check;
 };
 const std::vector<ConfigField>& RunConfigFields();
+// The field of a dotted key; throws std::logic_error for an unknown one.
+const ConfigField& RunConfigField(std::string_view key);
 
 // Sets `key` (dotted) in `config_json` from flag text, converting it by type;
 // paths are made absolute against the current folder. Throws InputError naming
 // the flag on a bad value.
 void SetConfigField(const ConfigField& field, const std::string& text, nlohmann::json* config_json);
 
+// Appends the values of the given fields to a stage's settings, each under the
+// last part of its key ("score.gs_offset" -> "gs_offset").
+void AddConfigSettings(const RunConfig& config,
+                       std::initializer_list<std::string_view> keys,
+                       nlohmann::ordered_json* settings);
+
 // Reads a config file into JSON with its relative paths resolved against the file's folder.
 nlohmann::json ReadRunConfigJson(const std::filesystem::path& path);
 
-// Parses (and checks) a config; an unknown or mistyped key is an InputError naming it.
+// Parses (and checks) a config; an unknown or mistyped key, or an unknown name
+// of an enumeration, is an InputError naming it.
 RunConfig ParseRunConfig(const nlohmann::json& config_json, const std::string& where);
 
 // The config as JSON that ParseRunConfig reads back to the same config (paths

@@ -29,17 +29,17 @@ TEST(RunConfigTest, ParsesEveryFieldAndKeepsDefaults) {
   EXPECT_EQ(parsed.train, "/data/train");
   EXPECT_EQ(parsed.seed, 7u);
   EXPECT_EQ(parsed.candidates.pool_size, 500);
-  EXPECT_EQ(parsed.score.knn, 8);
+  EXPECT_EQ(parsed.score.knn, 8u);
   EXPECT_EQ(parsed.select.k, 20);
   ASSERT_EQ(parsed.select.strategies.size(), 3u);
   EXPECT_EQ(parsed.select.strategies[1], Strategy::kDiffGs);
   EXPECT_EQ(parsed.select.strategies[2], Strategy::kPoseCompass);
   EXPECT_EQ(parsed.eval.predictions.at("posecompass"), "/data/p.csv");
-  const CandidateOptions candidates = parsed.CandidateSettings();
+  const CandidateOptions candidates = parsed.candidates.Resolve(parsed.seed);
   EXPECT_DOUBLE_EQ(candidates.max_translation, 0.1);
   EXPECT_DOUBLE_EQ(candidates.max_rotation_deg, 10.0);  // the indoor preset
   EXPECT_EQ(candidates.seed, 7u);
-  EXPECT_DOUBLE_EQ(parsed.select.gamma, 2.0);
+  EXPECT_DOUBLE_EQ(parsed.select.value.gamma, 2.0);
 }
 
 TEST(RunConfigTest, ParsesTheRegressorFieldsAndTheTable3List) {
@@ -53,9 +53,9 @@ TEST(RunConfigTest, ParsesTheRegressorFieldsAndTheTable3List) {
   const RunConfig parsed = ParseRunConfig(config, "config.json");
   EXPECT_EQ(parsed.select.strategies, AllStrategies());
   EXPECT_EQ(parsed.select.strategies.front(), Strategy::kNone);
-  EXPECT_EQ(parsed.model.epochs, 12);
-  EXPECT_EQ(parsed.model.folds, 3);
-  EXPECT_EQ(parsed.align.method, "histogram");
+  EXPECT_EQ(parsed.model.training.epochs, 12);
+  EXPECT_EQ(parsed.model.folds.folds, 3);
+  EXPECT_EQ(parsed.align.method, AlignMethod::kHistogram);
   EXPECT_EQ(parsed.finetune.budgets, (std::vector<double>{0.2, 0.5, 1.0, 2.0}));
   EXPECT_EQ(parsed.finetune.real_fractions, (std::vector<double>{0.5}));
   EXPECT_TRUE(parsed.finetune.raw);
@@ -123,7 +123,7 @@ TEST(RunConfigTest, EveryFieldHasAFlagThatSetsIt) {
   const RunConfig parsed = ParseRunConfig(config, "flags");
   EXPECT_EQ(parsed.candidates.pool_size, 321);
   EXPECT_EQ(parsed.select.strategies.back(), Strategy::kNov);
-  EXPECT_DOUBLE_EQ(parsed.select.gamma, 0.5);
+  EXPECT_DOUBLE_EQ(parsed.select.value.gamma, 0.5);
   EXPECT_FALSE(parsed.report);
   EXPECT_EQ(parsed.eval.predictions.at("b"), fs::absolute("y.csv"));
   EXPECT_THROW(SetConfigField(find("--pool-size"), "12x", &config), InputError);
@@ -189,9 +189,9 @@ TEST(RunConfigJson, RoundTripsEveryField) {
   config.eval.predictions["x"] = "/x.csv";
   config.model.enabled = true;
   config.model.baseline = "/b.pt";
-  config.model.backbone = "/bb.pt";
+  config.model.network.backbone_script = "/bb.pt";
   config.model.fold_epochs = 3;
-  config.align.method = "model";
+  config.align.method = AlignMethod::kModel;
   config.align.model = "/a.pt";
   config.finetune.budgets = {0.5, 2.0};
   config.finetune.real_fractions = {0.2};
@@ -228,6 +228,63 @@ TEST(RunConfigDocs, EveryFieldAndFlagIsDocumented) {
     EXPECT_NE(docs.find(fmt::format("| `{}` | `{}` |", field.key, field.flag)), std::string::npos)
         << field.key;
   }
+}
+
+}  // namespace
+}  // namespace posecompass
+
+namespace posecompass {
+namespace {
+
+// Enumerations are parsed when the config is read: a typo fails there, naming
+// the field, even for a section whose stage would not run.
+TEST(RunConfigEnums, ATypoFailsWhenTheConfigIsReadNamingTheField) {
+  ExpectError({{"train", "t"}, {"train_format", "sevenscenes"}}, "config.json: train_format");
+  ExpectError({{"train", "t"}, {"test_format", "colmpa"}}, "config.json: test_format");
+  ExpectError({{"train", "t"}, {"candidates", {{"preset", "space"}}}},
+              "config.json: candidates.preset: 'space'");
+  ExpectError({{"train", "t"}, {"align", {{"method", "difix"}}}},
+              "config.json: align.method: unknown alignment method 'difix'");
+  ExpectError({{"train", "t"}, {"align", {{"method", 3}}}}, "'align.method' must be a string");
+  const RunConfig parsed = ParseRunConfig({{"train", "t"},
+                                           {"train_format", "7scenes"},
+                                           {"candidates", {{"preset", "outdoor"}}},
+                                           {"align", {{"method", "learned"}}}},
+                                          "config.json");
+  EXPECT_EQ(parsed.train_format, DatasetFormat::kSevenScenes);
+  EXPECT_EQ(parsed.candidates.preset, CandidatePreset::kOutdoor);
+  EXPECT_EQ(parsed.align.method, AlignMethod::kLearned);
+  EXPECT_DOUBLE_EQ(parsed.candidates.Resolve(0).max_translation, 1.5);
+  const Json written = RunConfigJson(parsed);
+  EXPECT_EQ(written["train_format"], "7scenes");
+  EXPECT_EQ(written["candidates"]["preset"], "outdoor");
+  EXPECT_EQ(written["align"]["method"], "learned");
+}
+
+// align.max_pairs has the align module's one rule, applied when the config is read.
+TEST(RunConfigAlign, MaxPairsBelowTwoIsRejectedWhenRead) {
+  const Json base = {{"train", "t"}, {"splat", "s.ply"}, {"model", {{"enabled", true}}}};
+  Json one = base;
+  one["align"] = {{"max_pairs", 1}};
+  ExpectError(one, "align.max_pairs must be at least 2, not 1");
+  Json two = base;
+  two["align"] = {{"max_pairs", 2}};
+  EXPECT_EQ(ParseRunConfig(two, "config.json").align.max_pairs, 2);
+  EXPECT_EQ(AlignOptions::kMinPairs, 2);
+}
+
+// A stage's settings take each field's value from the table, under the last part of its key.
+TEST(RunConfigSettings, ComeFromTheFieldTable) {
+  RunConfig config;
+  config.train = "/t";
+  config.observability.offset_deg = 3.5;
+  config.train_format = DatasetFormat::kColmap;
+  nlohmann::ordered_json settings;
+  AddConfigSettings(
+      config, {"score.gs_offset_deg", "score.diff_bandwidth", "train_format", "seed"}, &settings);
+  EXPECT_EQ(settings.dump(),
+            R"({"gs_offset_deg":3.5,"diff_bandwidth":null,"train_format":"colmap","seed":0})");
+  EXPECT_THROW(AddConfigSettings(config, {"score.nothing"}, &settings), std::logic_error);
 }
 
 }  // namespace

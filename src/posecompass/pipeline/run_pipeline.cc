@@ -4,17 +4,18 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
-#include <unordered_map>
 
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/observability/observability.h"
+#include "posecompass/pipeline/render_poses.h"
 #include "posecompass/pipeline/report.h"
+#include "posecompass/ranking/candidate_scores.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
+#include "posecompass/ranking/selection.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/error.h"
@@ -42,8 +43,6 @@ fs::path TrainPredictions(const RunConfig& config, const RunHooks& hooks) {
   return {};
 }
 
-Json OptionalJson(const std::optional<double>& value) { return value ? Json(*value) : Json(); }
-
 PoseTable FramesTable(const Dataset& dataset) {
   PoseTable table;
   for (const Frame& frame : dataset.frames) table.Add(frame.name, frame.world_from_cam);
@@ -54,13 +53,13 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
   Stage stage;
   stage.name = "dataset";
   stage.always_run = true;  // reading poses is cheap; later stages hash what it writes
-  stage.settings = {{"train", config.train.string()}, {"train_format", config.train_format}};
+  AddConfigSettings(config, {"train", "train_format"}, &stage.settings);
   stage.outputs = {wf::kTrain};
   if (evaluates) stage.outputs.push_back(wf::kTest);
   if (!config.splat.empty()) stage.outputs.push_back(wf::kCamera);
   stage.run = [config, evaluates](const StageContext& context) {
     DatasetOptions train_options;
-    train_options.format = ParseDatasetFormat(config.train_format);
+    train_options.format = config.train_format;
     const Dataset train = ReadDataset(config.train, train_options);
     PC_CHECK_INPUT(
         !train.frames.empty(), "{}: the training split has no frames", config.train.string());
@@ -70,7 +69,7 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
       DatasetOptions test_options;
       test_options.split = Split::kTest;
       const bool own = !config.test.empty();
-      test_options.format = ParseDatasetFormat(own ? config.test_format : config.train_format);
+      test_options.format = own ? config.test_format : config.train_format;
       const Dataset test = ReadDataset(own ? config.test : config.train, test_options);
       WritePoseTable(context.Output(wf::kTest), FramesTable(test));
       spdlog::info("dataset: {} test frames", test.frames.size());
@@ -85,7 +84,7 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
 }
 
 Stage CandidatesStage(const RunConfig& config) {
-  const CandidateOptions options = config.CandidateSettings();
+  const CandidateOptions options = config.candidates.Resolve(config.seed);
   Stage stage;
   stage.name = "candidates";
   stage.settings = {{"pool_size", options.pool_size},
@@ -99,54 +98,11 @@ Stage CandidatesStage(const RunConfig& config) {
   stage.run = [options](const StageContext& context) {
     const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
     const std::vector<Candidate> pool = GenerateCandidates(train.poses, options);
-    PoseTable table;
-    table.extra_columns = {"source"};
-    for (const Candidate& candidate : pool) {
-      table.Add(candidate.name, candidate.world_from_cam, {train.names[candidate.source]});
-    }
-    WritePoseTable(context.Output(wf::kCandidates), table);
+    WritePoseTable(context.Output(wf::kCandidates), CandidateTable(pool, train.names));
     spdlog::info(
         "candidates: {} ({} per training pose)", pool.size(), options.PerPose(train.size()));
   };
   return stage;
-}
-
-// One prediction per training frame, matched by name.
-std::vector<std::optional<Pose>> MatchPredictions(const PoseTable& train,
-                                                  const fs::path& path,
-                                                  bool allow_missing) {
-  const PoseTable table = ReadPoseTable(path);
-  std::unordered_map<std::string, size_t> by_name;
-  for (size_t i = 0; i < table.size(); ++i) by_name.emplace(table.names[i], i);
-  std::vector<std::optional<Pose>> predictions(train.size());
-  size_t missing = 0;
-  for (size_t j = 0; j < train.size(); ++j) {
-    const auto found = by_name.find(train.names[j]);
-    if (found != by_name.end()) {
-      predictions[j] = table.poses[found->second];
-      continue;
-    }
-    PC_CHECK_INPUT(allow_missing,
-                   "{}: no prediction for training frame '{}' (set allow_missing_predictions to "
-                   "skip such frames)",
-                   path.string(),
-                   train.names[j]);
-    ++missing;
-  }
-  PC_CHECK_INPUT(
-      missing < train.size(), "{}: no prediction matches a training frame name", path.string());
-  if (missing > 0)
-    spdlog::warn("{}: {} training frames without a prediction", path.string(), missing);
-  return predictions;
-}
-
-ObservabilityOptions ObservabilitySettings(const RunConfig& config) {
-  ObservabilityOptions options;
-  options.scoring_width = config.score.scoring_width;
-  options.offset = config.score.gs_offset;
-  options.offset_deg = config.score.gs_offset_deg;
-  options.threads = config.score.threads;
-  return options;
 }
 
 Similarity SplatFromWorld(const RunConfig& config) {
@@ -170,17 +126,15 @@ void AddSplatInputs(const RunConfig& config, Stage* stage) {
 Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   Stage stage;
   stage.name = "score";
-  stage.settings = {{"knn", config.score.knn},
-                    {"lambda", config.score.lambda},
-                    {"diff_bandwidth", OptionalJson(config.score.diff_bandwidth)},
-                    {"allow_missing_predictions", config.allow_missing_predictions},
-                    {"difficulty", !train_predictions.empty()},
-                    {"observability", !config.splat.empty()},
-                    {"drop_invalid", config.drop_invalid}};
+  AddConfigSettings(config,
+                    {"score.knn", "score.lambda", "score.diff_bandwidth", "allow_missing_predictions"},
+                    &stage.settings);
+  stage.settings["difficulty"] = !train_predictions.empty();
+  stage.settings["observability"] = !config.splat.empty();
+  AddConfigSettings(config, {"drop_invalid"}, &stage.settings);
   if (!config.splat.empty()) {
-    stage.settings["scoring_width"] = config.score.scoring_width;
-    stage.settings["gs_offset"] = config.score.gs_offset;
-    stage.settings["gs_offset_deg"] = config.score.gs_offset_deg;
+    AddConfigSettings(
+        config, {"score.scoring_width", "score.gs_offset", "score.gs_offset_deg"}, &stage.settings);
   }
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kCandidates};
   if (!train_predictions.empty()) stage.inputs.push_back(train_predictions);
@@ -188,43 +142,31 @@ Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   stage.outputs = {wf::kScores};
   stage.run = [config, train_predictions](const StageContext& context) {
     const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
-    const PoseTable candidates = ReadPoseTable(context.Work(wf::kCandidates));
-    PoseScoreOptions options;
-    options.knn = static_cast<size_t>(config.score.knn);
-    options.lambda = config.score.lambda;
-    options.diff_bandwidth = config.score.diff_bandwidth;
-    options.allow_missing_predictions = config.allow_missing_predictions;
-    options.Check();
-    const auto predictions =
-        train_predictions.empty()
-            ? std::vector<std::optional<Pose>>{}
-            : MatchPredictions(train, train_predictions, config.allow_missing_predictions);
-    const PoseScores scores =
-        ComputePoseScores(train.poses, predictions, candidates.poses, options);
-    ScoreTable table;
-    table.names = candidates.names;
-    table.poses = candidates.poses;
-    const int source = candidates.ExtraColumn("source");
-    for (const auto& extra : candidates.extras) {
-      table.sources.push_back(source >= 0 ? extra[static_cast<size_t>(source)] : "");
-    }
-    table.raw[kNovelty].assign(scores.f_nov.begin(), scores.f_nov.end());
-    table.raw[kDifficulty].assign(table.size(), std::nullopt);
-    for (size_t i = 0; i < scores.f_diff.size(); ++i) table.raw[kDifficulty][i] = scores.f_diff[i];
+    const fs::path candidates_csv = context.Work(wf::kCandidates);
+    const auto predictions = train_predictions.empty()
+                                 ? std::vector<std::optional<Pose>>{}
+                                 : MatchPredictions(train.names,
+                                                    ReadPoseTable(train_predictions),
+                                                    train_predictions.string(),
+                                                    config.score.allow_missing_predictions);
+    CandidateScores scores = ScoreCandidates(train.poses,
+                                             predictions,
+                                             ReadPoseTable(candidates_csv),
+                                             candidates_csv.string(),
+                                             config.score);
+    ScoreTable& table = scores.table;
     if (!config.splat.empty()) {
-      const ObservabilityOptions gs = ObservabilitySettings(config);
-      gs.Check();
+      config.observability.Check();
       const GaussianScene scene = ReadSplat(config);
       const PreparedScene prepared(scene);
-      const ObservabilityScorer scorer(
-          prepared, ReadCamera(context.Work(wf::kCamera)), SplatFromWorld(config), gs);
-      const auto observability = scorer.ScoreAll(table.poses);
-      table.raw[kObservability].resize(table.size());
-      for (size_t i = 0; i < observability.size(); ++i) {
-        table.raw[kObservability][i] = observability[i].f_gs;
-      }
+      const ObservabilityScorer scorer(prepared,
+                                       ReadCamera(context.Work(wf::kCamera)),
+                                       SplatFromWorld(config),
+                                       config.observability);
+      std::vector<double> f_gs;
+      for (const ObservabilityScore& score : scorer.ScoreAll(table.poses)) f_gs.push_back(score.f_gs);
+      SetObservabilityScores(f_gs, &table);
     }
-    NormalizeScores(&table);
     WriteScoreTable(context.Output(wf::kScores), table);
     spdlog::info("score: {} candidates, sigma_t {:.4g} m", table.size(), scores.summary.sigma_t);
   };
@@ -243,46 +185,29 @@ Stage SelectStage(const RunConfig& config) {
   Json strategies = Json::array();
   for (const Strategy strategy : config.SelectingStrategies())
     strategies.push_back(StrategyName(strategy));
-  stage.settings = {{"k", config.select.k},
-                    {"largest_budget", config.LargestBudget()},
-                    {"strategies", strategies},
-                    {"alpha", config.select.alpha},
-                    {"beta", config.select.beta},
-                    {"gamma", config.select.gamma},
-                    {"max_per_source", config.select.max_per_source},
-                    {"seed", config.seed}};
+  AddConfigSettings(config, {"select.k"}, &stage.settings);
+  stage.settings["largest_budget"] = config.LargestBudget();
+  stage.settings["strategies"] = strategies;
+  AddConfigSettings(
+      config,
+      {"select.alpha", "select.beta", "select.gamma", "select.max_per_source", "seed"},
+      &stage.settings);
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kScores};
   stage.outputs = {wf::kSelected};
   stage.run = [config](const StageContext& context) {
     const size_t training = ReadPoseTable(context.Work(wf::kTrain)).size();
-    ScoreTable table = ReadScoreTable(context.Work(wf::kScores));
+    const ScoreTable table = ReadScoreTable(context.Work(wf::kScores));
     const size_t k = SelectionSize(config, training, table.size());
     CreateDirectories(context.Output(wf::kSelected));  // empty when only `none` runs
     for (const Strategy strategy : config.SelectingStrategies()) {
-      std::vector<size_t> rows;
-      ValueOptions value;
-      value.alpha = config.select.alpha;
-      value.beta = config.select.beta;
-      value.gamma = config.select.gamma;
-      if (strategy == Strategy::kRandom) {
-        NormalizeScores(&table, value);
-        rows = SelectRandom(table.size(), k, config.seed);
-      } else {
-        const StrategyCriteria criteria = CriteriaOf(strategy);
-        value.use_diff = criteria.diff;
-        value.use_nov = criteria.nov;
-        value.use_gs = criteria.gs;
-        NormalizeScores(&table, value);
-        rows = config.select.max_per_source > 0
-                   ? SelectTopKCapped(table.value,
-                                      table.sources,
-                                      k,
-                                      static_cast<size_t>(config.select.max_per_source))
-                   : SelectTopK(table.value, k);
-      }
-      ScoreTable selected = table.Subset(rows);
-      for (size_t r = 0; r < selected.size(); ++r)
-        selected.rank.push_back(static_cast<long long>(r));
+      const ScoreTable selected =
+          SelectCandidates(table,
+                           SelectOptions::ForStrategy(strategy,
+                                                      k,
+                                                      config.select.value,
+                                                      static_cast<size_t>(config.select.max_per_source),
+                                                      config.seed))
+              .selected;
       const std::string name = fmt::format("{}/{}.csv", wf::kSelected, StrategyName(strategy));
       WriteScoreTable(context.Output(name), selected);
       spdlog::info("select: {} poses by {}", selected.size(), StrategyName(strategy));
@@ -291,33 +216,21 @@ Stage SelectStage(const RunConfig& config) {
   return stage;
 }
 
-// Renders one selection into a render folder that io/dataset.h reads.
+// Renders one selection into a render folder, with render.json (frames, size, seconds).
 void RenderSelection(const fs::path& folder,
                      const ScoreTable& selected,
                      const PreparedScene& scene,
                      const Similarity& splat_from_world,
                      const Intrinsics& camera,
                      Renderer* renderer) {
-  const auto start = std::chrono::steady_clock::now();
-  CreateDirectories(folder / "images");
-  PoseTable table;
-  table.extra_columns = {"image"};
-  std::vector<Pose> poses;
-  for (size_t i = 0; i < selected.size(); ++i) {
-    table.Add(selected.names[i], selected.poses[i], {"images/" + selected.names[i] + ".png"});
-    poses.push_back(splat_from_world.TransformPose(selected.poses[i]));
-  }
-  renderer->RenderEach(scene, poses, camera, [&](size_t index, const RenderResult& frame) {
-    WritePng(folder / table.extras[index][0], frame.rgb);
-  });
-  WritePoseTable(folder / "poses.csv", table);
-  WriteCameraJson(folder / "camera.json", camera);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const Json info = {{"frames", poses.size()},
+  RenderPosesOptions options;
+  options.image_folder = "images/";
+  const RenderPosesSummary summary = RenderPoses(
+      renderer, scene, splat_from_world, selected.names, selected.poses, camera, folder, options);
+  const Json info = {{"frames", selected.size()},
                      {"width", camera.width},
                      {"height", camera.height},
-                     {"seconds", seconds}};
+                     {"seconds", summary.seconds}};
   WriteFileAtomic(folder / "render.json", info.dump(2) + "\n");
 }
 
@@ -362,12 +275,14 @@ void RenderViews(const fs::path& folder,
 Stage RenderStage(const RunConfig& config) {
   Stage stage;
   stage.name = "render";
-  stage.settings = {{"width", config.render.width},
-                    {"views", config.render.views},
-                    {"drop_invalid", config.drop_invalid},
-                    {"scoring_width", config.score.scoring_width},
-                    {"gs_offset", config.score.gs_offset},
-                    {"gs_offset_deg", config.score.gs_offset_deg}};
+  AddConfigSettings(config,
+                    {"render.width",
+                     "render.views",
+                     "drop_invalid",
+                     "score.scoring_width",
+                     "score.gs_offset",
+                     "score.gs_offset_deg"},
+                    &stage.settings);
   stage.inputs = {config.work / wf::kSelected, config.work / wf::kScores};
   AddSplatInputs(config, &stage);
   stage.outputs = {wf::kRenders, wf::kViews};
@@ -394,7 +309,7 @@ Stage RenderStage(const RunConfig& config) {
       spdlog::info(
           "render: {} images of {}x{} for {}", selected.size(), camera.width, camera.height, name);
     }
-    ObservabilityOptions gs = ObservabilitySettings(config);
+    ObservabilityOptions gs = config.observability;
     gs.threads = config.render.threads;
     const ObservabilityScorer scorer(
         prepared, ReadCamera(context.Work(wf::kCamera)), splat_from_world, gs);
@@ -419,18 +334,17 @@ Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
   stage.name = "eval";
   Json labels = Json::array();
   for (const auto& [label, path] : predictions) labels.push_back(label);
-  stage.settings = {{"labels", labels},
-                    {"allow_missing_predictions", config.eval.allow_missing_predictions}};
+  stage.settings["labels"] = labels;
+  AddConfigSettings(config, {"eval.allow_missing_predictions"}, &stage.settings);
   stage.inputs = {config.work / wf::kTest};
   for (const auto& [label, path] : predictions) stage.inputs.push_back(path);
   stage.outputs = {wf::kEval};
   stage.run = [config, predictions](const StageContext& context) {
     const Dataset test = ReadDataset(context.Work(wf::kTest));
-    EvalOptions options;
-    options.allow_missing_predictions = config.eval.allow_missing_predictions;
     Json results = Json::object();
     for (const auto& [label, path] : predictions) {
-      const EvalSummary summary = EvaluatePredictions(test.frames, ReadPoseTable(path), options);
+      const EvalSummary summary =
+          EvaluatePredictions(test.frames, ReadPoseTable(path), config.eval.options);
       results[label] = summary.ToJson();
       spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames",
                    label,
@@ -446,10 +360,8 @@ Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
 Stage ReportStage(const RunConfig& config, const std::vector<Stage>& earlier) {
   Stage stage;
   stage.name = "report";
-  Json strategies = Json::array();
-  for (const Strategy strategy : config.select.strategies)
-    strategies.push_back(StrategyName(strategy));
-  stage.settings = {{"strategies", strategies}, {"version", 1}};
+  AddConfigSettings(config, {"select.strategies"}, &stage.settings);
+  stage.settings["version"] = 1;
   for (const Stage& before : earlier) {
     for (const std::string& output : before.outputs) stage.inputs.push_back(config.work / output);
   }

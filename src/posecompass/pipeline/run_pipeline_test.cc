@@ -46,8 +46,8 @@ class RunPipelineTest : public ::testing::Test {
     config.splat = files_->splat;
     config.camera = files_->camera;
     config.candidates.pool_size = 120;
-    config.score.scoring_width = 48;
-    config.score.threads = 2;
+    config.observability.scoring_width = 48;
+    config.observability.threads = 2;
     config.render.threads = 2;
     config.render.views = 2;
     config.select.k = 8;

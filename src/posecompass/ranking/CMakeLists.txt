@@ -1,6 +1,7 @@
 pc_add_module(ranking
-  SOURCES pose_index.cc ranking.cc score_table.cc
+  SOURCES pose_index.cc ranking.cc score_table.cc candidate_scores.cc selection.cc
   DEPS posecompass_io TBB::tbb nanoflann::nanoflann)
 pc_add_test(ranking_test
-  SOURCES pose_index_test.cc ranking_test.cc score_table_test.cc
+  SOURCES pose_index_test.cc ranking_test.cc score_table_test.cc candidate_scores_test.cc
+          selection_test.cc
   DEPS posecompass_ranking posecompass_synth)

@@ -7,9 +7,7 @@
 #include <numbers>
 
 #include "posecompass/image/image_io.h"
-#include "posecompass/io/dataset.h"
-#include "posecompass/io/pose_table.h"
-#include "posecompass/util/files.h"
+#include "posecompass/io/render_folder.h"
 
 namespace posecompass {
 
@@ -101,16 +99,11 @@ Image RenderToyView(const Pose& world_from_cam, const Intrinsics& camera) {
 void WriteToyDataset(const fs::path& folder, const ToySceneOptions& options) {
   const Intrinsics camera = ToyCamera(options.width, options.height);
   const std::vector<Pose> trajectory = ToyTrajectory(options.frames);
-  PoseTable tables[2];  // train, test
-  for (PoseTable& table : tables) table.extra_columns = {"image"};
-  for (const char* split : {"train", "test"}) {
-    CreateDirectories(folder / split / "images");
-    WriteCameraJson(folder / split / "camera.json", camera);
-  }
+  RenderFolderWriter splits[2] = {RenderFolderWriter(folder / "train"),
+                                  RenderFolderWriter(folder / "test")};
   for (int i = 0; i < options.frames; ++i) {
     const bool test = i % options.test_every == options.test_every / 2;
     const std::string name = fmt::format("frame-{:06d}", i);
-    const std::string image_name = "images/" + name + ".png";
     Image image = RenderToyView(trajectory[static_cast<size_t>(i)], camera);
     for (size_t p = 0; p < image.pixels(); ++p) {
       for (int c = 0; c < 3; ++c) {
@@ -118,11 +111,10 @@ void WriteToyDataset(const fs::path& folder, const ToySceneOptions& options) {
         value = static_cast<float>(options.gain[c] * value + options.offset[c]);
       }
     }
-    WritePng(folder / (test ? "test" : "train") / image_name, image);
-    tables[test ? 1 : 0].Add(name, trajectory[static_cast<size_t>(i)], {image_name});
+    WritePng(splits[test ? 1 : 0].Add(name, trajectory[static_cast<size_t>(i)], RenderImageName(name)),
+             image);
   }
-  WritePoseTable(folder / "train" / "poses.csv", tables[0]);
-  WritePoseTable(folder / "test" / "poses.csv", tables[1]);
+  for (const RenderFolderWriter& split : splits) split.Write(&camera);
 }
 
 }  // namespace posecompass
