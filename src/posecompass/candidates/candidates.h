@@ -43,11 +43,11 @@ struct CandidateOptions {
 // given explicitly overrides (the flags of `candidates`, the config of `run`).
 struct CandidatePoolOptions {
   CandidatePreset preset = CandidatePreset::kIndoor;  // gives dt, dr and the margin not set below
-  int pool_size = 10000;                   // target pool size; M = ceil(pool_size / N)
-  int per_pose = 0;                        // M directly when > 0 (overrides pool_size)
-  std::optional<double> max_translation;   // dt, metres; unset: the preset's
-  std::optional<double> max_rotation_deg;  // dr, degrees; unset: the preset's
-  std::optional<double> box_margin;        // metres; unset: the preset's
+  int pool_size = 10000;                              // target pool size; M = ceil(pool_size / N)
+  int per_pose = 0;                                   // M directly when > 0 (overrides pool_size)
+  std::optional<double> max_translation;              // dt, metres; unset: the preset's
+  std::optional<double> max_rotation_deg;             // dr, degrees; unset: the preset's
+  std::optional<double> box_margin;                   // metres; unset: the preset's
 
   // The preset's options with the values that are set, drawn from `seed`.
   CandidateOptions Resolve(uint64_t seed) const;

@@ -24,7 +24,8 @@ void RunCandidates(const CandidatesArguments& args, const CLI::App& command) {
   pool_options.preset = ParseCandidatePreset(args.preset, "--preset");
   pool_options.pool_size = args.options.pool_size;
   pool_options.per_pose = args.options.per_pose;
-  if (command.count("--max-translation")) pool_options.max_translation = args.options.max_translation;
+  if (command.count("--max-translation"))
+    pool_options.max_translation = args.options.max_translation;
   if (command.count("--max-rotation-deg")) {
     pool_options.max_rotation_deg = args.options.max_rotation_deg;
   }
@@ -47,8 +48,10 @@ void SetUpCandidates(CLI::App& app) {
                    ->capture_default_str();
   command->add_option("--per-pose", args->options.per_pose, "M candidates per training pose")
       ->excludes(pool);
-  command->add_option("--preset", args->preset,
-                      "indoor (0.20 m, 10 deg, margin 0.20 m) or outdoor (1.50 m, 4 deg, 1.0 m)")
+  command
+      ->add_option("--preset",
+                   args->preset,
+                   "indoor (0.20 m, 10 deg, margin 0.20 m) or outdoor (1.50 m, 4 deg, 1.0 m)")
       ->check(CLI::IsMember(CandidatePresetNames()))
       ->capture_default_str();
   command->add_option("--max-translation", args->options.max_translation,

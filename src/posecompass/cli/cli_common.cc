@@ -15,8 +15,10 @@ void DatasetArgument::Add(CLI::App* command,
                           const std::string& default_split) {
   split = default_split;
   command->add_option(flag, path, description)->required();
-  command->add_option("--format", format,
-                      "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
+  command
+      ->add_option("--format",
+                   format,
+                   "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
       ->check(CLI::IsMember(DatasetFormatNames()))
       ->capture_default_str();
   command->add_option("--split", split, "which split to read: train or test (not for a pose CSV)")

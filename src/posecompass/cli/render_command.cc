@@ -169,8 +169,8 @@ void RunRender(const RenderArguments& args) {
                camera.width,
                camera.height,
                renderer.threads());
-  const RenderPosesSummary summary = RenderPoses(
-      &renderer, prepared, splat_from_world, names, poses, camera, args.out, options);
+  const RenderPosesSummary summary =
+      RenderPoses(&renderer, prepared, splat_from_world, names, poses, camera, args.out, options);
   if (!args.timing.empty()) {
     WriteTiming(args.timing, names, summary.stats, camera, renderer.threads(), prepared.size());
   }

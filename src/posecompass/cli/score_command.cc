@@ -103,17 +103,22 @@ void RunScore(ScoreArguments args, const CLI::App& command) {
   const PoseTable candidates = ReadPoseTable(args.candidates);
   const Shard shard = args.shard.empty() ? Shard{} : ParseShard(args.shard);
   if (!args.shard.empty()) {
-    spdlog::info("shard {}/{}: candidates [{}, {}) of {}", shard.index, shard.count,
-                 shard.Begin(candidates.size()), shard.End(candidates.size()), candidates.size());
+    spdlog::info("shard {}/{}: candidates [{}, {}) of {}",
+                 shard.index,
+                 shard.count,
+                 shard.Begin(candidates.size()),
+                 shard.End(candidates.size()),
+                 candidates.size());
   }
-  const auto predictions =
-      args.predictions.empty()
-          ? std::vector<std::optional<Pose>>{}
-          : MatchPredictions(train.Names(), ReadPoseTable(args.predictions), args.predictions,
-                             args.options.allow_missing_predictions);
+  const auto predictions = args.predictions.empty()
+                               ? std::vector<std::optional<Pose>>{}
+                               : MatchPredictions(train.Names(),
+                                                  ReadPoseTable(args.predictions),
+                                                  args.predictions,
+                                                  args.options.allow_missing_predictions);
+  CandidateScores scores =
+      ScoreCandidates(train.Poses(), predictions, candidates, args.candidates, args.options, shard);
   if (predictions.empty()) spdlog::info("no --predictions: f_diff is left empty (factor 1 in V)");
-  CandidateScores scores = ScoreCandidates(train.Poses(), predictions, candidates,
-                                           args.candidates, args.options, shard);
   const auto& summary = scores.summary;
   spdlog::info("sigma_t {:.4g} m, h {:.4g}, {} of {} training frames with predictions", summary.sigma_t,
                summary.bandwidth, summary.with_predictions, summary.training);

@@ -48,8 +48,9 @@ void RunSelect(SelectArguments args) {
   spdlog::info("selected {} of {} candidates ({}) -> {}",
                options.k,
                table.size(),
-               args.random ? "uniformly at random"
-                           : "top V by " + (selection.criteria.empty() ? "nothing" : selection.criteria),
+               args.random
+                   ? "uniformly at random"
+                   : "top V by " + (selection.criteria.empty() ? "nothing" : selection.criteria),
                args.out);
 }
 

@@ -117,8 +117,7 @@ RenderPosesSummary RenderPoses(Renderer* renderer,
   });
   progress.Finish();
   writer.Write(&camera, options.table_name);
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }
 

@@ -37,8 +37,8 @@ struct RenderPosesSummary {
   std::vector<RenderStats> stats;  // [frames], the renderer's own figures (no I/O)
   double seconds = 0.0;            // wall time of the whole call, writing included
 
-  double RenderMs() const;        // summed over frames
-  std::uint64_t Blends() const;   // summed over frames
+  double RenderMs() const;       // summed over frames
+  std::uint64_t Blends() const;  // summed over frames
 };
 
 // Renders names[i] at poses[i] (world_from_cam, dataset frame; the splat sees

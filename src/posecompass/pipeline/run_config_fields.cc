@@ -62,29 +62,24 @@ void Read(const Json& value, const Where& at, fs::path* out) {  // an empty path
   if (!text.empty()) *out = text;
 }
 void Read(const Json& value, const Where& at, std::vector<double>* out) {
-  PC_CHECK_INPUT(
-      value.is_array(), "{}: field '{}' must be a list of numbers", at.where, at.key);
+  PC_CHECK_INPUT(value.is_array(), "{}: field '{}' must be a list of numbers", at.where, at.key);
   out->clear();
   for (const Json& item : value) {
-    PC_CHECK_INPUT(
-        item.is_number(), "{}: field '{}' must be a list of numbers", at.where, at.key);
+    PC_CHECK_INPUT(item.is_number(), "{}: field '{}' must be a list of numbers", at.where, at.key);
     out->push_back(item.get<double>());
   }
 }
 void Read(const Json& value, const Where& at, std::vector<Strategy>* out) {
-  PC_CHECK_INPUT(
-      value.is_array(), "{}: field '{}' must be a list of strings", at.where, at.key);
+  PC_CHECK_INPUT(value.is_array(), "{}: field '{}' must be a list of strings", at.where, at.key);
   std::vector<std::string> names;
   for (const Json& item : value) {
-    PC_CHECK_INPUT(
-        item.is_string(), "{}: field '{}' must be a list of strings", at.where, at.key);
+    PC_CHECK_INPUT(item.is_string(), "{}: field '{}' must be a list of strings", at.where, at.key);
     names.push_back(item.get<std::string>());
   }
   *out = ParseStrategies(names, Context(at));
 }
 void Read(const Json& value, const Where& at, std::map<std::string, fs::path>* out) {
-  PC_CHECK_INPUT(
-      value.is_object(), "{}: field '{}' must map labels to files", at.where, at.key);
+  PC_CHECK_INPUT(value.is_object(), "{}: field '{}' must map labels to files", at.where, at.key);
   for (const auto& [label, path] : value.items()) {
     PC_CHECK_INPUT(
         path.is_string(), "{}: field '{}.{}' must be a file path", at.where, at.key, label);
@@ -206,14 +201,24 @@ ConfigField Field(
 }
 
 // The accessor of a member, const or not: MEMBER(score.lambda). A macro only
-// to keep the table one line a field.
-#define MEMBER(path) [](auto& config) -> auto& { return config.path; }
+// to keep the table short.
+#define MEMBER(path) \
+  [](auto& config) -> auto& { return config.path; }
 
 std::vector<ConfigField> MakeFields() {
   return {
-      Field("work", "--work", "work folder for every stage's outputs and manifest.json", MEMBER(work)),
-      Field("train", "--train", "training dataset (folder or file; any reader format)", MEMBER(train)),
-      Field("train_format", "--train-format", "format of --train (auto, 7scenes, ...)", MEMBER(train_format)),
+      Field("work",
+            "--work",
+            "work folder for every stage's outputs and manifest.json",
+            MEMBER(work)),
+      Field("train",
+            "--train",
+            "training dataset (folder or file; any reader format)",
+            MEMBER(train)),
+      Field("train_format",
+            "--train-format",
+            "format of --train (auto, 7scenes, ...)",
+            MEMBER(train_format)),
       Field("test", "--test", "test dataset for eval (default: --train, test split)", MEMBER(test)),
       Field("test_format", "--test-format", "format of --test", MEMBER(test_format)),
       Field("predictions",
@@ -224,18 +229,25 @@ std::vector<ConfigField> MakeFields() {
             "--allow-missing-predictions",
             "skip training frames without a prediction",
             MEMBER(score.allow_missing_predictions)),
-      Field("splat", "--splat", "3DGS scene (.ply/.splat/.spz): f_gs and the render stage", MEMBER(splat)),
+      Field("splat",
+            "--splat",
+            "3DGS scene (.ply/.splat/.spz): f_gs and the render stage",
+            MEMBER(splat)),
       Field("splat_from_world",
             "--splat-from-world",
             "4x4 similarity mapping dataset coordinates to splat coordinates",
             MEMBER(splat_from_world)),
-      Field("drop_invalid", "--drop-invalid", "skip Gaussians holding NaN/Inf", MEMBER(drop_invalid)),
+      Field(
+          "drop_invalid", "--drop-invalid", "skip Gaussians holding NaN/Inf", MEMBER(drop_invalid)),
       Field("camera",
             "--camera",
             "camera.json or a dataset with intrinsics (default: the training dataset)",
             MEMBER(camera)),
       Field("seed", "--seed", "seed of the candidates and the random strategy", MEMBER(seed)),
-      Field("candidates.pool_size", "--pool-size", "target candidate pool size", MEMBER(candidates.pool_size)),
+      Field("candidates.pool_size",
+            "--pool-size",
+            "target candidate pool size",
+            MEMBER(candidates.pool_size)),
       Field("candidates.per_pose",
             "--per-pose",
             "candidates per training pose M (> 0 overrides the pool size)",
@@ -244,9 +256,18 @@ std::vector<ConfigField> MakeFields() {
             "--preset",
             "indoor or outdoor defaults of dt, dr, margin",
             MEMBER(candidates.preset)),
-      Field("candidates.max_translation", "--max-translation", "dt, metres", MEMBER(candidates.max_translation)),
-      Field("candidates.max_rotation_deg", "--max-rotation-deg", "dr, degrees", MEMBER(candidates.max_rotation_deg)),
-      Field("candidates.box_margin", "--box-margin", "growth of the centre box, metres", MEMBER(candidates.box_margin)),
+      Field("candidates.max_translation",
+            "--max-translation",
+            "dt, metres",
+            MEMBER(candidates.max_translation)),
+      Field("candidates.max_rotation_deg",
+            "--max-rotation-deg",
+            "dr, degrees",
+            MEMBER(candidates.max_rotation_deg)),
+      Field("candidates.box_margin",
+            "--box-margin",
+            "growth of the centre box, metres",
+            MEMBER(candidates.box_margin)),
       // PoseScoreOptions::knn is a size_t; the field is an int so that a
       // negative value reaches the range check (and its message) intact.
       MakeField<int>(
@@ -271,7 +292,10 @@ std::vector<ConfigField> MakeFields() {
             "width of the f_gs renders, pixels",
             MEMBER(observability.scoring_width),
             AtLeast(8)),
-      Field("score.gs_offset", "--gs-offset", "I+/I- offset along camera x, metres", MEMBER(observability.offset)),
+      Field("score.gs_offset",
+            "--gs-offset",
+            "I+/I- offset along camera x, metres",
+            MEMBER(observability.offset)),
       Field("score.gs_offset_deg",
             "--gs-offset-deg",
             "I+/I- turn about camera y, degrees",
@@ -294,15 +318,30 @@ std::vector<ConfigField> MakeFields() {
             [](const std::vector<Strategy>& strategies, const char* key) {
               PC_CHECK_INPUT(!strategies.empty(), "{} must name at least one strategy", key);
             }),
-      Field("select.alpha", "--alpha", "exponent of q_diff in V", MEMBER(select.value.alpha), AtLeast(0.0)),
-      Field("select.beta", "--beta", "exponent of (1 + q_nov) in V", MEMBER(select.value.beta), AtLeast(0.0)),
-      Field("select.gamma", "--gamma", "exponent of q_gs in V", MEMBER(select.value.gamma), AtLeast(0.0)),
+      Field("select.alpha",
+            "--alpha",
+            "exponent of q_diff in V",
+            MEMBER(select.value.alpha),
+            AtLeast(0.0)),
+      Field("select.beta",
+            "--beta",
+            "exponent of (1 + q_nov) in V",
+            MEMBER(select.value.beta),
+            AtLeast(0.0)),
+      Field("select.gamma",
+            "--gamma",
+            "exponent of q_gs in V",
+            MEMBER(select.value.gamma),
+            AtLeast(0.0)),
       Field("select.max_per_source",
             "--max-per-source",
             "ranked strategies keep at most this many candidates of one training frame (0: no cap)",
             MEMBER(select.max_per_source),
             AtLeast(0)),
-      Field("render.enabled", "--render", "render the selected poses (needs --splat)", MEMBER(render.enabled)),
+      Field("render.enabled",
+            "--render",
+            "render the selected poses (needs --splat)",
+            MEMBER(render.enabled)),
       Field("render.width",
             "--render-width",
             "render width, pixels (0: the camera's)",
@@ -313,7 +352,11 @@ std::vector<ConfigField> MakeFields() {
             "best and worst candidates rendered for the report",
             MEMBER(render.views),
             AtLeast(0)),
-      Field("render.threads", "--render-threads", "render threads (0: all)", MEMBER(render.threads), AtLeast(0)),
+      Field("render.threads",
+            "--render-threads",
+            "render threads (0: all)",
+            MEMBER(render.threads),
+            AtLeast(0)),
       Field("eval.predictions",
             "--eval-predictions",
             "label=file,... pose CSVs of test-split predictions to evaluate",
@@ -349,7 +392,11 @@ std::vector<ConfigField> MakeFields() {
             "--backbone",
             "TorchScript backbone (empty: built-in CNN)",
             MEMBER(model.network.backbone_script)),
-      Field("model.epochs", "--epochs", "baseline training epochs", MEMBER(model.training.epochs), AtLeast(1)),
+      Field("model.epochs",
+            "--epochs",
+            "baseline training epochs",
+            MEMBER(model.training.epochs),
+            AtLeast(1)),
       Field("model.batch_size",
             "--batch-size",
             "baseline training batch size",
@@ -360,7 +407,10 @@ std::vector<ConfigField> MakeFields() {
             "baseline Adam learning rate",
             MEMBER(model.training.learning_rate),
             Positive{}),
-      Field("model.augment", "--augment", "colour jitter while training the baseline", MEMBER(model.training.augment)),
+      Field("model.augment",
+            "--augment",
+            "colour jitter while training the baseline",
+            MEMBER(model.training.augment)),
       Field("model.zero_shot",
             "--zero-shot",
             "without --predictions: f_diff from out-of-fold predictions",
@@ -389,7 +439,10 @@ std::vector<ConfigField> MakeFields() {
             "--align",
             "syn2real alignment of the renders: none, reinhard, histogram, learned, model",
             MEMBER(align.method)),
-      Field("align.model", "--align-model", "TorchScript module of --align model", MEMBER(align.model)),
+      Field("align.model",
+            "--align-model",
+            "TorchScript module of --align model",
+            MEMBER(align.model)),
       Field("align.max_pairs",
             "--align-pairs",
             "--align learned: training frames rendered to train it",

@@ -126,9 +126,10 @@ void AddSplatInputs(const RunConfig& config, Stage* stage) {
 Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   Stage stage;
   stage.name = "score";
-  AddConfigSettings(config,
-                    {"score.knn", "score.lambda", "score.diff_bandwidth", "allow_missing_predictions"},
-                    &stage.settings);
+  AddConfigSettings(
+      config,
+      {"score.knn", "score.lambda", "score.diff_bandwidth", "allow_missing_predictions"},
+      &stage.settings);
   stage.settings["difficulty"] = !train_predictions.empty();
   stage.settings["observability"] = !config.splat.empty();
   AddConfigSettings(config, {"drop_invalid"}, &stage.settings);
@@ -164,7 +165,8 @@ Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
                                        SplatFromWorld(config),
                                        config.observability);
       std::vector<double> f_gs;
-      for (const ObservabilityScore& score : scorer.ScoreAll(table.poses)) f_gs.push_back(score.f_gs);
+      for (const ObservabilityScore& score : scorer.ScoreAll(table.poses))
+        f_gs.push_back(score.f_gs);
       SetObservabilityScores(f_gs, &table);
     }
     WriteScoreTable(context.Output(wf::kScores), table);
@@ -201,12 +203,13 @@ Stage SelectStage(const RunConfig& config) {
     CreateDirectories(context.Output(wf::kSelected));  // empty when only `none` runs
     for (const Strategy strategy : config.SelectingStrategies()) {
       const ScoreTable selected =
-          SelectCandidates(table,
-                           SelectOptions::ForStrategy(strategy,
-                                                      k,
-                                                      config.select.value,
-                                                      static_cast<size_t>(config.select.max_per_source),
-                                                      config.seed))
+          SelectCandidates(
+              table,
+              SelectOptions::ForStrategy(strategy,
+                                         k,
+                                         config.select.value,
+                                         static_cast<size_t>(config.select.max_per_source),
+                                         config.seed))
               .selected;
       const std::string name = fmt::format("{}/{}.csv", wf::kSelected, StrategyName(strategy));
       WriteScoreTable(context.Output(name), selected);

@@ -56,8 +56,7 @@ CandidateScores ScoreCandidates(const std::vector<Pose>& training,
                                 const Shard& shard) {
   options.Check();
   const int source = candidates.ExtraColumn("source");
-  PC_CHECK_INPUT(
-      source >= 0, "{}:1: missing column 'source' (is this a candidates.csv?)", where);
+  PC_CHECK_INPUT(source >= 0, "{}:1: missing column 'source' (is this a candidates.csv?)", where);
   CandidateScores scores;
   ScoreTable& table = scores.table;
   for (size_t i = shard.Begin(candidates.size()); i < shard.End(candidates.size()); ++i) {
@@ -77,10 +76,8 @@ CandidateScores ScoreCandidates(const std::vector<Pose>& training,
 }
 
 void SetObservabilityScores(const std::vector<double>& f_gs, ScoreTable* table) {
-  PC_CHECK_INPUT(f_gs.size() == table->size(),
-                 "{} f_gs values for {} candidates",
-                 f_gs.size(),
-                 table->size());
+  PC_CHECK_INPUT(
+      f_gs.size() == table->size(), "{} f_gs values for {} candidates", f_gs.size(), table->size());
   table->raw[kObservability].assign(f_gs.begin(), f_gs.end());
   NormalizeScores(table);
 }

@@ -40,7 +40,9 @@ TEST(MatchPredictions, AMissingPredictionIsOneErrorUnlessAllowed) {
   PoseTable predictions;
   predictions.Add("a", At(1, 0));
   predictions.Add("c", At(3, 0));
-  EXPECT_EQ(ErrorOf([&] { MatchPredictions({"a", "b", "c"}, predictions, "pred.csv", false); }),
+  EXPECT_EQ(ErrorOf([&] {
+              MatchPredictions({"a", "b", "c"}, predictions, "pred.csv", false);
+            }),
             "pred.csv: no prediction for training frame 'b' (1 of 3 missing; pass "
             "--allow-missing-predictions to skip them)");
   const auto matched = MatchPredictions({"a", "b", "c"}, predictions, "pred.csv", true);
@@ -48,7 +50,9 @@ TEST(MatchPredictions, AMissingPredictionIsOneErrorUnlessAllowed) {
   EXPECT_FALSE(matched[1].has_value());
   EXPECT_TRUE(matched[2].has_value());
   // No name at all in common: an error even when missing ones are allowed.
-  EXPECT_EQ(ErrorOf([&] { MatchPredictions({"x", "y"}, predictions, "pred.csv", true); }),
+  EXPECT_EQ(ErrorOf([&] {
+              MatchPredictions({"x", "y"}, predictions, "pred.csv", true);
+            }),
             "pred.csv: no prediction matches a training frame name (e.g. 'x')");
 }
 

@@ -37,7 +37,7 @@ StrategyCriteria CriteriaOf(Strategy strategy);
 std::vector<Strategy> AllStrategies();
 
 struct SelectOptions {
-  size_t k = 0;        // rows to keep (at most the table's)
+  size_t k = 0;         // rows to keep (at most the table's)
   bool random = false;  // K rows uniformly at random with `seed`; else the top K by V
   ValueOptions value;   // V written to the value column, and ranked unless random
   // Top K only: at most this many rows of one source (training frame); 0: no cap.

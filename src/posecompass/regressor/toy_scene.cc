@@ -111,8 +111,9 @@ void WriteToyDataset(const fs::path& folder, const ToySceneOptions& options) {
         value = static_cast<float>(options.gain[c] * value + options.offset[c]);
       }
     }
-    WritePng(splits[test ? 1 : 0].Add(name, trajectory[static_cast<size_t>(i)], RenderImageName(name)),
-             image);
+    WritePng(
+        splits[test ? 1 : 0].Add(name, trajectory[static_cast<size_t>(i)], RenderImageName(name)),
+        image);
   }
   for (const RenderFolderWriter& split : splits) split.Write(&camera);
 }
