@@ -1,5 +1,6 @@
 #include "posecompass/ranking/candidate_scores.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <functional>
@@ -60,9 +61,9 @@ PoseTable Candidates(size_t n) {
   PoseTable table;
   table.extra_columns = {"source"};
   for (size_t i = 0; i < n; ++i) {
-    table.Add("cand-" + std::to_string(i) + "-0",
+    table.Add(fmt::format("cand-{}-0", i),
               At(0.1 * static_cast<double>(i), 0.05),
-              {"f" + std::to_string(i % 3)});
+              {fmt::format("f{}", i % 3)});
   }
   return table;
 }
