@@ -31,7 +31,12 @@ add_link_options(${sanitize})
 # Every library source of these modules (tests and test helpers left out),
 # and the run config from the pipeline module.
 set(modules util geometry io candidates ranking scene)
-set(sources "${src}/posecompass/pipeline/run_config.cc")
+# The run config with its field table, and the option structs it is made of
+# that have no module of their own here (regressor_options.cc needs no libtorch).
+set(sources "${src}/posecompass/pipeline/run_config.cc"
+            "${src}/posecompass/pipeline/run_config_fields.cc"
+            "${src}/posecompass/regressor/regressor_options.cc"
+            "${src}/posecompass/align/align_method.cc")
 foreach(module IN LISTS modules)
   file(GLOB module_sources CONFIGURE_DEPENDS "${src}/posecompass/${module}/*.cc")
   list(FILTER module_sources EXCLUDE REGEX "_test(_util)?\\.cc$")

@@ -1,6 +1,6 @@
 # libtorch is included only by neural_alignment.cc and its test.
 pc_add_module(align
-  SOURCES colour_transfer.cc neural_alignment.cc align_renders.cc
+  SOURCES colour_transfer.cc neural_alignment.cc align_method.cc align_renders.cc
   DEPS posecompass_regressor posecompass_render posecompass_scene posecompass_ranking posecompass_io
        posecompass_image posecompass_geometry posecompass_util nlohmann_json::nlohmann_json TBB::tbb
        ${TORCH_LIBRARIES})

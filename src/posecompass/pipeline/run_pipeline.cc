@@ -228,22 +228,6 @@ void RenderSelection(const fs::path& folder,
                      const Similarity& splat_from_world,
                      const Intrinsics& camera,
                      Renderer* renderer) {
-  const Stopwatch stopwatch;
-  CreateDirectories(folder / "images");
-  PoseTable table;
-  table.extra_columns = {"image"};
-  std::vector<Pose> poses;
-  for (size_t i = 0; i < selected.size(); ++i) {
-    table.Add(selected.names[i], selected.poses[i], {"images/" + selected.names[i] + ".png"});
-    poses.push_back(splat_from_world.TransformPose(selected.poses[i]));
-  }
-  renderer->RenderEach(scene, poses, camera, [&](size_t index, const RenderResult& frame) {
-    WritePng(folder / table.extras[index][0], frame.rgb);
-  });
-  WritePoseTable(folder / "poses.csv", table);
-  WriteCameraJson(folder / "camera.json", camera);
-  const double seconds = stopwatch.Seconds();
-  const Json info = {{"frames", poses.size()},
   RenderPosesOptions options;
   options.image_folder = "images/";
   const RenderPosesSummary summary = RenderPoses(
