@@ -27,13 +27,15 @@ struct Guitar {
 };
 
 const Guitar* LoadGuitar() {
-  static const Guitar* guitar = [] () -> const Guitar* {
+  static const Guitar* guitar = []() -> const Guitar* {
     if (!fs::exists(kSplats / "guitar_full.ply")) return nullptr;
     auto* g = new Guitar{PreparedScene(ReadScene(kSplats / "guitar_full.ply")),
-                         ReadCamera(kSplats / "guitar_camera.json"), {}};
+                         ReadCamera(kSplats / "guitar_camera.json"),
+                         {}};
     const auto orbit = ReadDataset(kSplats / "guitar_orbit.csv").Poses();
     CandidateOptions options;  // the 10,000-candidate pool of `posecompass candidates`
-    for (const Candidate& c : GenerateCandidates(orbit, options)) g->candidates.push_back(c.world_from_cam);
+    for (const Candidate& c : GenerateCandidates(orbit, options))
+      g->candidates.push_back(c.world_from_cam);
     return g;
   }();
   return guitar;
@@ -48,7 +50,8 @@ void BM_Observability(benchmark::State& state) {
   }
   const size_t count = static_cast<size_t>(state.range(0));
   std::vector<Pose> poses;
-  for (size_t i = 0; i < count; ++i) poses.push_back(guitar->candidates[i * guitar->candidates.size() / count]);
+  for (size_t i = 0; i < count; ++i)
+    poses.push_back(guitar->candidates[i * guitar->candidates.size() / count]);
   ObservabilityOptions options;
   options.threads = static_cast<int>(state.range(1));
   const ObservabilityScorer scorer(guitar->scene, guitar->camera, Similarity{}, options);
@@ -58,11 +61,12 @@ void BM_Observability(benchmark::State& state) {
     benchmark::DoNotOptimize(scores.data());
   }
   const double busy = summary.render_seconds + summary.maps_seconds;
-  state.counters["candidates_per_s"] =
-      benchmark::Counter(static_cast<double>(count) * state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["candidates_per_s"] = benchmark::Counter(
+      static_cast<double>(count) * state.iterations(), benchmark::Counter::kIsRate);
   state.counters["render_share"] = summary.render_seconds / busy;
   state.counters["maps_share"] = summary.maps_seconds / busy;
-  state.counters["ms_per_render"] = 1e3 * summary.render_seconds / (3.0 * static_cast<double>(count));
+  state.counters["ms_per_render"] =
+      1e3 * summary.render_seconds / (3.0 * static_cast<double>(count));
   state.counters["ms_maps_per_candidate"] = 1e3 * summary.maps_seconds / static_cast<double>(count);
   state.counters["projected_10k_s"] = 10000.0 / (static_cast<double>(count) / summary.seconds);
 }

@@ -4,11 +4,10 @@
 //   build/bench/ranking_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
-
-#include <map>
-
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+
+#include <map>
 
 #include "posecompass/candidates/candidates.h"
 #include "posecompass/ranking/pose_index.h"
@@ -53,12 +52,13 @@ double PeakRssMegabytes() {
 
 // Args: training poses, candidates, threads.
 void BM_PoseScores(benchmark::State& state) {
-  const Problem& problem = MakeProblem(static_cast<size_t>(state.range(0)), static_cast<size_t>(state.range(1)));
+  const Problem& problem =
+      MakeProblem(static_cast<size_t>(state.range(0)), static_cast<size_t>(state.range(1)));
   tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
                               static_cast<size_t>(state.range(2)));
   for (auto _ : state) {
-    const PoseScores scores =
-        ComputePoseScores(problem.training, problem.predictions, problem.candidates, PoseScoreOptions{});
+    const PoseScores scores = ComputePoseScores(
+        problem.training, problem.predictions, problem.candidates, PoseScoreOptions{});
     benchmark::DoNotOptimize(scores.f_diff.data());
     state.counters["index_s"] = scores.summary.seconds_index;
     state.counters["query_s"] = scores.summary.seconds_query;

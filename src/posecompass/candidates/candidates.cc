@@ -1,9 +1,9 @@
 #include "posecompass/candidates/candidates.h"
 
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 #include <limits>
-
-#include <tbb/parallel_for.h>
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/random.h"
@@ -67,10 +67,13 @@ void CandidateOptions::Check() const {
   PC_CHECK_INPUT(std::isfinite(max_translation) && max_translation >= 0,
                  "--max-translation must be a non-negative number of metres (got {})",
                  max_translation);
-  PC_CHECK_INPUT(std::isfinite(max_rotation_deg) && max_rotation_deg >= 0 && max_rotation_deg <= 180,
-                 "--max-rotation-deg must be in [0, 180] (got {})", max_rotation_deg);
+  PC_CHECK_INPUT(
+      std::isfinite(max_rotation_deg) && max_rotation_deg >= 0 && max_rotation_deg <= 180,
+      "--max-rotation-deg must be in [0, 180] (got {})",
+      max_rotation_deg);
   PC_CHECK_INPUT(std::isfinite(box_margin) && box_margin >= 0,
-                 "--box-margin must be a non-negative number of metres (got {})", box_margin);
+                 "--box-margin must be a non-negative number of metres (got {})",
+                 box_margin);
 }
 
 int CandidateOptions::PerPose(size_t n) const {

@@ -2,13 +2,12 @@
 // pose inside a trajectory-constrained neighbourhood.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "posecompass/geometry/pose.h"
 #include "posecompass/io/pose_table.h"
@@ -24,14 +23,15 @@ CandidatePreset ParseCandidatePreset(std::string_view name, std::string_view whe
 std::vector<std::string> CandidatePresetNames();
 
 struct CandidateOptions {
-  int pool_size = 10000;            // target pool size; M = ceil(pool_size / N)
-  int per_pose = 0;                 // M directly when > 0 (overrides pool_size)
-  double max_translation = 0.20;    // dt: each centre axis moves by U(-dt, dt), metres, world axes
-  double max_rotation_deg = 10.0;   // dr: each Euler angle ~ U(-dr, dr), degrees, camera frame
-  double box_margin = 0.20;         // centres clamped to the training bounding box grown by this, metres
-  uint64_t seed = 0;                // stream seed; candidate (i, m) uses the stream (seed, i, m)
+  int pool_size = 10000;           // target pool size; M = ceil(pool_size / N)
+  int per_pose = 0;                // M directly when > 0 (overrides pool_size)
+  double max_translation = 0.20;   // dt: each centre axis moves by U(-dt, dt), metres, world axes
+  double max_rotation_deg = 10.0;  // dr: each Euler angle ~ U(-dr, dr), degrees, camera frame
+  double box_margin = 0.20;  // centres clamped to the training bounding box grown by this, metres
+  uint64_t seed = 0;         // stream seed; candidate (i, m) uses the stream (seed, i, m)
 
-  // The preset's dt, dr and margin (indoor 0.20 m / 10 deg / 0.20 m, outdoor 1.50 m / 4 deg / 1.0 m).
+  // The preset's dt, dr and margin (indoor 0.20 m / 10 deg / 0.20 m, outdoor 1.50 m / 4 deg / 1.0
+  // m).
   static CandidateOptions ForPreset(CandidatePreset preset);
   // Throws InputError naming the field for nonsense values.
   void Check() const;
@@ -54,10 +54,10 @@ struct CandidatePoolOptions {
 };
 
 struct Candidate {
-  std::string name;       // cand-<i>-<m>
-  Pose world_from_cam;    // OpenCV axes
-  size_t source = 0;      // index i of the training pose it perturbs
-  int draw = 0;           // m
+  std::string name;     // cand-<i>-<m>
+  Pose world_from_cam;  // OpenCV axes
+  size_t source = 0;    // index i of the training pose it perturbs
+  int draw = 0;         // m
 };
 
 // Axis-aligned bounding box of the training centres grown by `margin`.

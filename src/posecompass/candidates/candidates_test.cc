@@ -1,10 +1,9 @@
 #include "posecompass/candidates/candidates.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <random>
-
-#include <tbb/global_control.h>
 
 #include "posecompass/util/error.h"
 

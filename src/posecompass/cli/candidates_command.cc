@@ -34,8 +34,12 @@ void RunCandidates(const CandidatesArguments& args, const CLI::App& command) {
   const auto pool = GenerateCandidates(train.Poses(), options);
   WritePoseTable(args.out, CandidateTable(pool, train.Names()));
   spdlog::info("wrote {} candidates ({} per training pose; dt {} m, dr {} deg, margin {} m) to {}",
-               pool.size(), options.PerPose(train.frames.size()), options.max_translation,
-               options.max_rotation_deg, options.box_margin, args.out);
+               pool.size(),
+               options.PerPose(train.frames.size()),
+               options.max_translation,
+               options.max_rotation_deg,
+               options.box_margin,
+               args.out);
 }
 
 void SetUpCandidates(CLI::App& app) {
@@ -43,9 +47,11 @@ void SetUpCandidates(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "candidates", "Draw the candidate pool: M perturbations of every training pose");
   args->train.Add(command, "--train", "training dataset (folder or file)");
-  auto* pool = command->add_option("--pool-size", args->options.pool_size,
-                                   "target pool size; M = ceil(pool-size / N)")
-                   ->capture_default_str();
+  auto* pool =
+      command
+          ->add_option(
+              "--pool-size", args->options.pool_size, "target pool size; M = ceil(pool-size / N)")
+          ->capture_default_str();
   command->add_option("--per-pose", args->options.per_pose, "M candidates per training pose")
       ->excludes(pool);
   command
@@ -54,11 +60,15 @@ void SetUpCandidates(CLI::App& app) {
                    "indoor (0.20 m, 10 deg, margin 0.20 m) or outdoor (1.50 m, 4 deg, 1.0 m)")
       ->check(CLI::IsMember(CandidatePresetNames()))
       ->capture_default_str();
-  command->add_option("--max-translation", args->options.max_translation,
-                      "dt: each centre axis moves by U(-dt, dt), metres (default: from the preset)");
-  command->add_option("--max-rotation-deg", args->options.max_rotation_deg,
+  command->add_option(
+      "--max-translation",
+      args->options.max_translation,
+      "dt: each centre axis moves by U(-dt, dt), metres (default: from the preset)");
+  command->add_option("--max-rotation-deg",
+                      args->options.max_rotation_deg,
                       "dr: each Euler angle ~ U(-dr, dr), degrees (default: from the preset)");
-  command->add_option("--box-margin", args->options.box_margin,
+  command->add_option("--box-margin",
+                      args->options.box_margin,
                       "clamp centres to the training box grown by this, metres (default: preset)");
   command->add_option("--seed", args->options.seed, "random seed")->capture_default_str();
   command->add_option("--out", args->out, "output candidates.csv")->required();

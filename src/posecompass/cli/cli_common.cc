@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 
 #include "posecompass/scene/scene_io.h"
-
 #include "posecompass/util/error.h"
 
 namespace posecompass {
@@ -32,7 +31,10 @@ DatasetOptions DatasetArgument::Options() const {
 
 Dataset DatasetArgument::Read() const {
   Dataset dataset = ReadDataset(path, Options());
-  spdlog::info("{}: {} {} frames ({})", path, dataset.frames.size(), SplitName(dataset.split),
+  spdlog::info("{}: {} {} frames ({})",
+               path,
+               dataset.frames.size(),
+               SplitName(dataset.split),
                DatasetFormatName(dataset.format));
   return dataset;
 }
@@ -41,9 +43,11 @@ void SplatArgument::Add(CLI::App* command, bool required) {
   auto* option = command->add_option(
       "--splat", path, "3DGS scene: .ply (graphdeco or splat-transform layout), .splat or .spz");
   if (required) option->required();
-  command->add_option("--splat-from-world", splat_from_world,
+  command->add_option("--splat-from-world",
+                      splat_from_world,
                       "4x4 similarity file mapping dataset coordinates to the splat's frame");
-  command->add_flag("--drop-invalid", drop_invalid,
+  command->add_flag("--drop-invalid",
+                    drop_invalid,
                     "skip Gaussians holding NaN/Inf instead of failing (and report how many)");
 }
 
@@ -52,7 +56,10 @@ GaussianScene SplatArgument::ReadScene() const {
   options.drop_invalid = drop_invalid;
   SceneReadSummary summary;
   GaussianScene scene = posecompass::ReadScene(path, options, &summary);
-  spdlog::info("{}: {} Gaussians, SH degree {}{}", path, scene.size(), scene.sh_degree,
+  spdlog::info("{}: {} Gaussians, SH degree {}{}",
+               path,
+               scene.size(),
+               scene.sh_degree,
                summary.dropped > 0 ? fmt::format(" ({} invalid dropped)", summary.dropped) : "");
   return scene;
 }
@@ -66,7 +73,10 @@ void CheckOutputPath(const std::filesystem::path& path, const std::string& flag)
   const auto parent = path.parent_path();
   std::error_code ec;
   PC_CHECK_INPUT(parent.empty() || std::filesystem::is_directory(parent, ec),
-                 "{} {}: folder {} does not exist", flag, path.string(), parent.string());
+                 "{} {}: folder {} does not exist",
+                 flag,
+                 path.string(),
+                 parent.string());
 }
 
 }  // namespace posecompass

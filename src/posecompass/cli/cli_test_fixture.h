@@ -3,15 +3,14 @@
 // captured, and the check that bad input gives exactly one error line.
 #pragma once
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <fmt/format.h>
-#include <fmt/ranges.h>
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/util/temp_folder.h"
@@ -20,7 +19,6 @@ namespace posecompass {
 
 class CliTest : public ::testing::Test {
  protected:
-
   // A path inside the test's folder.
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 

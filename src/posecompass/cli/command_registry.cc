@@ -34,15 +34,17 @@ void SetUpLogging(const std::string& level) {
 }  // namespace
 
 int RunCli(int argc, const char* const* argv) {
-  CLI::App app{"PoseCompass: choose, render and learn from the synthetic views that help an "
-               "absolute pose regressor most."};
+  CLI::App app{
+      "PoseCompass: choose, render and learn from the synthetic views that help an "
+      "absolute pose regressor most."};
   app.require_subcommand(1);
   std::string log_level = "info";
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   auto commands = CommandRegistry();
-  std::sort(commands.begin(), commands.end(),
-            [](const CommandEntry& a, const CommandEntry& b) { return a.name < b.name; });
+  std::sort(commands.begin(), commands.end(), [](const CommandEntry& a, const CommandEntry& b) {
+    return a.name < b.name;
+  });
   for (const CommandEntry& entry : commands) entry.setup(app);
   app.parse_complete_callback([&log_level] { SetUpLogging(log_level); });
   try {
@@ -57,13 +59,16 @@ int RunCli(int argc, const char* const* argv) {
     for (const CLI::App* command : app.get_subcommands()) {
       const auto extras = command->remaining();
       if (!extras.empty()) {
-        std::fprintf(stderr, "posecompass %s: error: unknown argument '%s' (see --help)\n",
-                     command->get_name().c_str(), extras.front().c_str());
+        std::fprintf(stderr,
+                     "posecompass %s: error: unknown argument '%s' (see --help)\n",
+                     command->get_name().c_str(),
+                     extras.front().c_str());
         return 2;
       }
     }
     if (!app.remaining().empty()) {
-      std::fprintf(stderr, "posecompass: error: unknown command '%s' (see --help)\n",
+      std::fprintf(stderr,
+                   "posecompass: error: unknown command '%s' (see --help)\n",
                    app.remaining().front().c_str());
       return 2;
     }

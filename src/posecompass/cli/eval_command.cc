@@ -24,7 +24,8 @@ void RunEval(const EvalArguments& args) {
   const EvalSummary summary = EvaluatePredictions(truth.frames, predictions, args.options);
   if (summary.missing > 0) {
     spdlog::warn("{} ground-truth frames have no prediction; statistics are over the {} matched",
-                 summary.missing, summary.count);
+                 summary.missing,
+                 summary.count);
   }
   fmt::print("{}\n", summary.Report());
   if (!args.json.empty()) WriteFileAtomic(args.json, summary.ToJson().dump(2) + "\n");
@@ -35,7 +36,8 @@ void SetUpEval(CLI::App& app) {
   CLI::App* command = app.add_subcommand("eval", "Median/mean pose errors and recalls");
   args->gt.Add(command, "--gt", "ground-truth dataset (folder or file)", "test");
   command->add_option("--predictions", args->predictions, "pose CSV of predictions")->required();
-  command->add_flag("--allow-missing-predictions", args->options.allow_missing_predictions,
+  command->add_flag("--allow-missing-predictions",
+                    args->options.allow_missing_predictions,
                     "evaluate the matched frames when some have no prediction");
   command->add_option("--json", args->json, "also write the figures as JSON");
   command->callback([args] { RunEval(*args); });

@@ -28,7 +28,8 @@ void RunMerge(const MergeArguments& args) {
   merged.rank.clear();
   NormalizeScores(&merged);
   WriteScoreTable(args.out, merged);
-  spdlog::info("merged {} shards, {} candidates -> {}", args.shards.size(), merged.size(), args.out);
+  spdlog::info(
+      "merged {} shards, {} candidates -> {}", args.shards.size(), merged.size(), args.out);
 }
 
 void SetUpMerge(CLI::App& app) {

@@ -1,10 +1,9 @@
 // End-to-end tests of candidates -> score -> select -> eval and merge-scores,
 // run in-process, and of how each command rejects bad input.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
-
-#include <fmt/format.h>
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/pose_table.h"
@@ -37,50 +36,94 @@ class PoseCommandsTest : public CliTest {
 };
 
 TEST_F(PoseCommandsTest, CandidatesScoreSelectEval) {
-  ASSERT_EQ(Run({"candidates", "--train", Path("train.csv"), "--pool-size", "1000", "--seed", "3",
-                 "--out", Path("candidates.csv")}),
+  ASSERT_EQ(Run({"candidates",
+                 "--train",
+                 Path("train.csv"),
+                 "--pool-size",
+                 "1000",
+                 "--seed",
+                 "3",
+                 "--out",
+                 Path("candidates.csv")}),
             0)
       << stderr_;
   const PoseTable candidates = ReadPoseTable(Path("candidates.csv"));
   EXPECT_EQ(candidates.size(), 1200u);  // M = ceil(1000 / 300) = 4
   EXPECT_EQ(candidates.extra_columns, std::vector<std::string>{"source"});
   EXPECT_EQ(candidates.extras[5][0], "f0001.png");
-  ASSERT_EQ(Run({"score", "--train", Path("train.csv"), "--candidates", Path("candidates.csv"),
-                 "--predictions", Path("pred.csv"), "--out", Path("scores.csv")}),
+  ASSERT_EQ(Run({"score",
+                 "--train",
+                 Path("train.csv"),
+                 "--candidates",
+                 Path("candidates.csv"),
+                 "--predictions",
+                 Path("pred.csv"),
+                 "--out",
+                 Path("scores.csv")}),
             0)
       << stderr_;
   const ScoreTable scores = ReadScoreTable(Path("scores.csv"));
   ASSERT_EQ(scores.size(), 1200u);
   EXPECT_TRUE(scores.raw[kDifficulty][0].has_value());
   EXPECT_FALSE(scores.raw[kObservability][0].has_value());
-  ASSERT_EQ(Run({"select", "--scores", Path("scores.csv"), "--k", "50", "--out", Path("selected.csv")}),
-            0);
+  ASSERT_EQ(
+      Run({"select", "--scores", Path("scores.csv"), "--k", "50", "--out", Path("selected.csv")}),
+      0);
   const ScoreTable selected = ReadScoreTable(Path("selected.csv"));
   ASSERT_EQ(selected.size(), 50u);
   EXPECT_EQ(selected.rank.front(), 0);
   for (size_t i = 1; i < selected.size(); ++i) EXPECT_GE(selected.value[i - 1], selected.value[i]);
   // V of the best candidate equals q_diff^1.5 (1 + q_nov) recomputed by hand.
-  EXPECT_DOUBLE_EQ(selected.value[0], std::pow(*selected.normalized[kDifficulty][0], 1.5) *
-                                          (1.0 + *selected.normalized[kNovelty][0]));
-  ASSERT_EQ(Run({"select", "--scores", Path("scores.csv"), "--k", "50", "--no-diff", "--out",
+  EXPECT_DOUBLE_EQ(selected.value[0],
+                   std::pow(*selected.normalized[kDifficulty][0], 1.5) *
+                       (1.0 + *selected.normalized[kNovelty][0]));
+  ASSERT_EQ(Run({"select",
+                 "--scores",
+                 Path("scores.csv"),
+                 "--k",
+                 "50",
+                 "--no-diff",
+                 "--out",
                  Path("nov.csv")}),
             0);
   EXPECT_DOUBLE_EQ(ReadScoreTable(Path("nov.csv")).value[0], 2.0);  // the most novel: 1 + q_nov = 2
-  ASSERT_EQ(Run({"select", "--scores", Path("scores.csv"), "--k", "50", "--random", "--seed", "4",
-                 "--out", Path("random.csv")}),
+  ASSERT_EQ(Run({"select",
+                 "--scores",
+                 Path("scores.csv"),
+                 "--k",
+                 "50",
+                 "--random",
+                 "--seed",
+                 "4",
+                 "--out",
+                 Path("random.csv")}),
             0);
-  ASSERT_EQ(Run({"eval", "--gt", Path("train.csv"), "--predictions", Path("pred.csv"), "--json",
+  ASSERT_EQ(Run({"eval",
+                 "--gt",
+                 Path("train.csv"),
+                 "--predictions",
+                 Path("pred.csv"),
+                 "--json",
                  Path("eval.json")}),
             0);
   EXPECT_NE(ReadTextFile(Path("eval.json")).find("\"median_translation_cm\""), std::string::npos);
 }
 
 TEST_F(PoseCommandsTest, ShardsMergeToTheUnshardedBytes) {
-  ASSERT_EQ(Run({"candidates", "--train", Path("train.csv"), "--per-pose", "3", "--out",
+  ASSERT_EQ(Run({"candidates",
+                 "--train",
+                 Path("train.csv"),
+                 "--per-pose",
+                 "3",
+                 "--out",
                  Path("candidates.csv")}),
             0);
-  const std::vector<std::string> common = {"--train", Path("train.csv"), "--candidates",
-                                           Path("candidates.csv"), "--predictions", Path("pred.csv")};
+  const std::vector<std::string> common = {"--train",
+                                           Path("train.csv"),
+                                           "--candidates",
+                                           Path("candidates.csv"),
+                                           "--predictions",
+                                           Path("pred.csv")};
   auto score = [&](std::vector<std::string> extra) {
     std::vector<std::string> args = {"score"};
     args.insert(args.end(), common.begin(), common.end());
@@ -101,24 +144,52 @@ TEST_F(PoseCommandsTest, ShardsMergeToTheUnshardedBytes) {
 }
 
 TEST_F(PoseCommandsTest, BadInputGivesOneLineAndKeepsOutputs) {
-  ASSERT_EQ(Run({"candidates", "--train", Path("train.csv"), "--per-pose", "2", "--out",
+  ASSERT_EQ(Run({"candidates",
+                 "--train",
+                 Path("train.csv"),
+                 "--per-pose",
+                 "2",
+                 "--out",
                  Path("candidates.csv")}),
             0);
-  ASSERT_EQ(Run({"score", "--train", Path("train.csv"), "--candidates", Path("candidates.csv"),
-                 "--out", Path("scores.csv")}),
+  ASSERT_EQ(Run({"score",
+                 "--train",
+                 Path("train.csv"),
+                 "--candidates",
+                 Path("candidates.csv"),
+                 "--out",
+                 Path("scores.csv")}),
             0);
   const std::string scores_before = ReadTextFile(Path("scores.csv"));
   // Missing file, unknown flag, --knn 0, K too large.
-  ExpectError({"candidates", "--train", Path("missing.csv"), "--out", Path("x.csv")}, "missing.csv");
+  ExpectError({"candidates", "--train", Path("missing.csv"), "--out", Path("x.csv")},
+              "missing.csv");
   ExpectError({"candidates", "--train", Path("train.csv"), "--out", Path("x.csv"), "--bogus"},
               "--bogus");
-  ExpectError({"score", "--train", Path("train.csv"), "--candidates", Path("candidates.csv"),
-               "--knn", "0", "--out", Path("scores.csv")},
+  ExpectError({"score",
+               "--train",
+               Path("train.csv"),
+               "--candidates",
+               Path("candidates.csv"),
+               "--knn",
+               "0",
+               "--out",
+               Path("scores.csv")},
               "--knn");
-  ExpectError({"select", "--scores", Path("scores.csv"), "--k", "100000", "--out", Path("scores.csv")},
-              "--k 100000");
-  ExpectError({"score", "--train", Path("train.csv"), "--candidates", Path("candidates.csv"),
-               "--predictions", Path("pred.csv"), "--diff-bandwidth", "0", "--out", Path("scores.csv")},
+  ExpectError(
+      {"select", "--scores", Path("scores.csv"), "--k", "100000", "--out", Path("scores.csv")},
+      "--k 100000");
+  ExpectError({"score",
+               "--train",
+               Path("train.csv"),
+               "--candidates",
+               Path("candidates.csv"),
+               "--predictions",
+               Path("pred.csv"),
+               "--diff-bandwidth",
+               "0",
+               "--out",
+               Path("scores.csv")},
               "--diff-bandwidth");
   // A prediction missing for a training frame.
   PoseTable partial = ReadPoseTable(Path("pred.csv"));
@@ -126,28 +197,55 @@ TEST_F(PoseCommandsTest, BadInputGivesOneLineAndKeepsOutputs) {
   partial.poses.pop_back();
   partial.extras.pop_back();
   WritePoseTable(Path("partial.csv"), partial);
-  ExpectError({"score", "--train", Path("train.csv"), "--candidates", Path("candidates.csv"),
-               "--predictions", Path("partial.csv"), "--out", Path("scores.csv")},
+  ExpectError({"score",
+               "--train",
+               Path("train.csv"),
+               "--candidates",
+               Path("candidates.csv"),
+               "--predictions",
+               Path("partial.csv"),
+               "--out",
+               Path("scores.csv")},
               "--allow-missing-predictions");
-  EXPECT_EQ(Run({"score", "--train", Path("train.csv"), "--candidates", Path("candidates.csv"),
-                 "--predictions", Path("partial.csv"), "--allow-missing-predictions", "--out",
+  EXPECT_EQ(Run({"score",
+                 "--train",
+                 Path("train.csv"),
+                 "--candidates",
+                 Path("candidates.csv"),
+                 "--predictions",
+                 Path("partial.csv"),
+                 "--allow-missing-predictions",
+                 "--out",
                  Path("partial_scores.csv")}),
             0);
-  ExpectError({"eval", "--gt", Path("train.csv"), "--predictions", Path("partial.csv")}, "f0299.png");
+  ExpectError({"eval", "--gt", Path("train.csv"), "--predictions", Path("partial.csv")},
+              "f0299.png");
   // A NaN rotation and a line with too few numbers name file and line.
-  WriteFileAtomic(Path("nan.csv"), "name,tx,ty,tz,qw,qx,qy,qz\na,0,0,0,1,0,0,0\nb,1,0,0,nan,0,0,0\n");
+  WriteFileAtomic(Path("nan.csv"),
+                  "name,tx,ty,tz,qw,qx,qy,qz\na,0,0,0,1,0,0,0\nb,1,0,0,nan,0,0,0\n");
   ExpectError({"candidates", "--train", Path("nan.csv"), "--out", Path("x.csv")}, "nan.csv:3");
   WriteFileAtomic(Path("few.csv"), "name,tx,ty,tz,qw,qx,qy,qz\na,0,0,0,1,0,0\n");
   ExpectError({"candidates", "--train", Path("few.csv"), "--out", Path("x.csv")}, "few.csv:2");
   WriteFileAtomic(Path("tilted.csv"), "name,tx,ty,tz,qw,qx,qy,qz\na,0,0,0,1.2,0,0,0\n");
-  ExpectError({"candidates", "--train", Path("tilted.csv"), "--out", Path("x.csv")}, "tilted.csv:2");
+  ExpectError({"candidates", "--train", Path("tilted.csv"), "--out", Path("x.csv")},
+              "tilted.csv:2");
   // sigma_t = 0: every centre the same.
   WriteFileAtomic(Path("still.csv"),
                   "name,tx,ty,tz,qw,qx,qy,qz\na,1,1,1,1,0,0,0\nb,1,1,1,0,1,0,0\n");
-  ExpectError({"score", "--train", Path("still.csv"), "--candidates", Path("candidates.csv"), "--out",
+  ExpectError({"score",
+               "--train",
+               Path("still.csv"),
+               "--candidates",
+               Path("candidates.csv"),
+               "--out",
                Path("scores.csv")},
               "sigma_t");
-  ExpectError({"select", "--scores", Path("scores.csv"), "--k", "5", "--out",
+  ExpectError({"select",
+               "--scores",
+               Path("scores.csv"),
+               "--k",
+               "5",
+               "--out",
                Path("no/such/folder/selected.csv")},
               "does not exist");
   ExpectError({"bogus"}, "bogus");

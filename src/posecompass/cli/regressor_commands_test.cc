@@ -30,7 +30,6 @@ class RegressorCommandsTest : public CliTest {
     WriteToyDataset(dir_ / "room", options);  // room/train: 60 frames, room/test: 20
   }
 
-
   // A quick training run into `model`.
   void Train(const std::string& model) {
     ASSERT_EQ(Run({"train",

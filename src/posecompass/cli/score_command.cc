@@ -35,7 +35,8 @@ struct ScoreArguments {
 
 // The maps as 8-bit images: w and r are in [0, 1]; g_hat (mean 1) is shown as
 // g_hat / 4, so the mean gradient is a dark grey and edges saturate.
-void DumpViews(const std::filesystem::path& folder, const std::string& name,
+void DumpViews(const std::filesystem::path& folder,
+               const std::string& name,
                const ObservabilityViews& views) {
   const std::filesystem::path base = folder / name;
   WritePng(base.string() + "_I0.png", views.center.rgb);
@@ -54,10 +55,12 @@ void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
   const Intrinsics camera = ReadCamera(args.camera);
   const GaussianScene scene = args.splat.ReadScene();
   const PreparedScene prepared(scene);
-  const ObservabilityScorer scorer(prepared, camera, args.splat.ReadSplatFromWorld(),
-                                   args.observability);
+  const ObservabilityScorer scorer(
+      prepared, camera, args.splat.ReadSplatFromWorld(), args.observability);
   spdlog::info("observability: 3 renders of {}x{} per candidate, {} candidates",
-               scorer.scoring_camera().width, scorer.scoring_camera().height, table->size());
+               scorer.scoring_camera().width,
+               scorer.scoring_camera().height,
+               table->size());
   ObservabilitySummary summary;
   const auto scores = scorer.ScoreAll(table->poses, &summary);
   std::vector<double> f_gs;
@@ -67,16 +70,19 @@ void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
   spdlog::info(
       "observability: {:.1f} s, {:.1f} candidates/s; renders {:.0f}% and maps {:.0f}% of the "
       "work, {:.3g} blends",
-      summary.seconds, static_cast<double>(summary.candidates) / std::max(summary.seconds, 1e-9),
+      summary.seconds,
+      static_cast<double>(summary.candidates) / std::max(summary.seconds, 1e-9),
       100.0 * summary.render_seconds / std::max(busy, 1e-12),
-      100.0 * summary.maps_seconds / std::max(busy, 1e-12), static_cast<double>(summary.blends));
+      100.0 * summary.maps_seconds / std::max(busy, 1e-12),
+      static_cast<double>(summary.blends));
   if (args.dump_views.empty()) return;
   CreateDirectories(args.dump_views);
   std::vector<size_t> rows;
   if (!args.dump_candidates.empty()) {
     for (const std::string& name : args.dump_candidates) {
       const auto found = std::find(table->names.begin(), table->names.end(), name);
-      PC_CHECK_INPUT(found != table->names.end(), "--dump-candidates: no candidate named '{}'", name);
+      PC_CHECK_INPUT(
+          found != table->names.end(), "--dump-candidates: no candidate named '{}'", name);
       rows.push_back(static_cast<size_t>(found - table->names.begin()));
     }
   } else {  // the best and the worst by f_gs
@@ -120,8 +126,11 @@ void RunScore(ScoreArguments args, const CLI::App& command) {
       ScoreCandidates(train.Poses(), predictions, candidates, args.candidates, args.options, shard);
   if (predictions.empty()) spdlog::info("no --predictions: f_diff is left empty (factor 1 in V)");
   const auto& summary = scores.summary;
-  spdlog::info("sigma_t {:.4g} m, h {:.4g}, {} of {} training frames with predictions", summary.sigma_t,
-               summary.bandwidth, summary.with_predictions, summary.training);
+  spdlog::info("sigma_t {:.4g} m, h {:.4g}, {} of {} training frames with predictions",
+               summary.sigma_t,
+               summary.bandwidth,
+               summary.with_predictions,
+               summary.training);
   ScoreTable& table = scores.table;
   if (args.splat.given()) {
     ScoreObservability(args, &table);
@@ -130,8 +139,11 @@ void RunScore(ScoreArguments args, const CLI::App& command) {
   }
   WriteScoreTable(args.out, table);
   spdlog::info("scored {} candidates in {:.3f} s (index {:.3f} s, queries {:.3f} s) -> {}",
-               table.size(), summary.seconds_index + summary.seconds_query, summary.seconds_index,
-               summary.seconds_query, args.out);
+               table.size(),
+               summary.seconds_index + summary.seconds_query,
+               summary.seconds_index,
+               summary.seconds_query,
+               args.out);
 }
 
 void SetUpScore(CLI::App& app) {
@@ -141,30 +153,38 @@ void SetUpScore(CLI::App& app) {
   args->train.Add(command, "--train", "training dataset (folder or file)");
   command->add_option("--candidates", args->candidates, "candidates.csv from `candidates`")
       ->required();
-  command->add_option("--predictions", args->predictions,
+  command->add_option("--predictions",
+                      args->predictions,
                       "pose CSV of zero-shot predictions for the training frames (for f_diff)");
   command->add_option("--knn", args->options.knn, "k nearest training poses of f_diff")
       ->capture_default_str();
-  command->add_option("--lambda", args->options.lambda,
-                      "weight of the angle (radians) in the hybrid distance")
+  command
+      ->add_option(
+          "--lambda", args->options.lambda, "weight of the angle (radians) in the hybrid distance")
       ->capture_default_str();
-  command->add_option("--diff-bandwidth", args->diff_bandwidth,
+  command->add_option("--diff-bandwidth",
+                      args->diff_bandwidth,
                       "kernel bandwidth h of f_diff (default: median k-th neighbour distance)");
-  command->add_flag("--allow-missing-predictions", args->options.allow_missing_predictions,
+  command->add_flag("--allow-missing-predictions",
+                    args->options.allow_missing_predictions,
                     "skip training frames without a prediction instead of failing");
-  command->add_option("--shard", args->shard,
+  command->add_option("--shard",
+                      args->shard,
                       "score only slice i of n of the candidates (1-based, e.g. 2/8); join with "
                       "merge-scores");
   args->splat.Add(command, false);
-  command->add_option("--camera", args->camera,
+  command->add_option("--camera",
+                      args->camera,
                       "camera.json ({width,height,fx,fy,cx,cy}) or a dataset with intrinsics; "
                       "needed with --splat");
   auto& gs = args->observability;
-  command->add_option("--scoring-width", gs.scoring_width,
-                      "width of the observability renders, pixels (camera scaled)")
+  command
+      ->add_option("--scoring-width",
+                   gs.scoring_width,
+                   "width of the observability renders, pixels (camera scaled)")
       ->capture_default_str();
-  command->add_option("--gs-offset", gs.offset,
-                      "I+/I- offset along camera x, dataset units (metres)")
+  command
+      ->add_option("--gs-offset", gs.offset, "I+/I- offset along camera x, dataset units (metres)")
       ->capture_default_str();
   command->add_option("--gs-offset-deg", gs.offset_deg, "I+/I- turn about camera y, degrees")
       ->capture_default_str();
@@ -172,18 +192,24 @@ void SetUpScore(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--gate-luminance", gs.gates.luminance, "luminance gate threshold of w")
       ->capture_default_str();
-  command->add_option("--gate-entropy", gs.gates.entropy_bits,
-                      "local entropy gate threshold of w, bits")
+  command
+      ->add_option(
+          "--gate-entropy", gs.gates.entropy_bits, "local entropy gate threshold of w, bits")
       ->capture_default_str();
   command->add_option("--threads", gs.threads, "worker threads for rendering (0: all cores)")
       ->capture_default_str();
-  command->add_option("--dump-views", args->dump_views,
+  command->add_option("--dump-views",
+                      args->dump_views,
                       "write I0, I+, I- and the maps w, g_hat, r of chosen candidates here");
-  command->add_option("--dump-candidates", args->dump_candidates,
-                      "names of the candidates to dump (default: the best and worst by f_gs)")
+  command
+      ->add_option("--dump-candidates",
+                   args->dump_candidates,
+                   "names of the candidates to dump (default: the best and worst by f_gs)")
       ->delimiter(',');
-  command->add_option("--dump-count", args->dump_count,
-                      "without --dump-candidates: how many best and worst to dump")
+  command
+      ->add_option("--dump-count",
+                   args->dump_count,
+                   "without --dump-candidates: how many best and worst to dump")
       ->capture_default_str();
   command->add_option("--out", args->out, "output scores.csv")->required();
   command->callback([args, command] { RunScore(*args, *command); });

@@ -1,10 +1,9 @@
 // `score --splat`: observability through the CLI, sharded runs that merge to
 // the unsharded bytes, and the view dumps.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
-
-#include <fmt/format.h>
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
@@ -43,15 +42,32 @@ class ScoreSplatTest : public CliTest {
     WritePoseTable(dir_ / "train.csv", train);
   }
   std::vector<std::string> ScoreArgs(const std::string& out) const {
-    return {"score",  "--train",     Path("train.csv"), "--candidates", Path("candidates.csv"),
-            "--splat", Path("wall.ply"), "--camera", Path("camera.json"), "--scoring-width", "64",
-            "--out",  Path(out)};
+    return {"score",
+            "--train",
+            Path("train.csv"),
+            "--candidates",
+            Path("candidates.csv"),
+            "--splat",
+            Path("wall.ply"),
+            "--camera",
+            Path("camera.json"),
+            "--scoring-width",
+            "64",
+            "--out",
+            Path(out)};
   }
 };
 
 TEST_F(ScoreSplatTest, ObservabilityShardsAndDumps) {
-  ASSERT_EQ(Run({"candidates", "--train", Path("train.csv"), "--per-pose", "4", "--max-translation",
-                 "0.1", "--out", Path("candidates.csv")}),
+  ASSERT_EQ(Run({"candidates",
+                 "--train",
+                 Path("train.csv"),
+                 "--per-pose",
+                 "4",
+                 "--max-translation",
+                 "0.1",
+                 "--out",
+                 Path("candidates.csv")}),
             0)
       << stderr_;
   auto args = ScoreArgs("whole.csv");
@@ -82,14 +98,21 @@ TEST_F(ScoreSplatTest, ObservabilityShardsAndDumps) {
   ASSERT_EQ(Run(merge), 0) << stderr_;
   EXPECT_EQ(ReadTextFile(Path("merged.csv")), ReadTextFile(Path("whole.csv")));
   // select now weighs all three criteria (difficulty absent: factor 1).
-  ASSERT_EQ(Run({"select", "--scores", Path("whole.csv"), "--k", "3", "--out", Path("top.csv")}), 0);
+  ASSERT_EQ(Run({"select", "--scores", Path("whole.csv"), "--k", "3", "--out", Path("top.csv")}),
+            0);
   const ScoreTable top = ReadScoreTable(Path("top.csv"));
-  EXPECT_DOUBLE_EQ(top.value[0], (1.0 + *top.normalized[kNovelty][0]) *
-                                     std::pow(*top.normalized[kObservability][0], 2.0));
+  EXPECT_DOUBLE_EQ(
+      top.value[0],
+      (1.0 + *top.normalized[kNovelty][0]) * std::pow(*top.normalized[kObservability][0], 2.0));
 }
 
 TEST_F(ScoreSplatTest, BadObservabilityInput) {
-  ASSERT_EQ(Run({"candidates", "--train", Path("train.csv"), "--per-pose", "1", "--out",
+  ASSERT_EQ(Run({"candidates",
+                 "--train",
+                 Path("train.csv"),
+                 "--per-pose",
+                 "1",
+                 "--out",
                  Path("candidates.csv")}),
             0);
   auto no_camera = ScoreArgs("x.csv");

@@ -1,9 +1,9 @@
 #include "posecompass/eval/evaluation.h"
 
+#include <fmt/format.h>
+
 #include <numeric>
 #include <unordered_map>
-
-#include <fmt/format.h>
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/statistics.h"
@@ -12,8 +12,12 @@ namespace posecompass {
 
 const std::vector<RecallThreshold>& RecallThresholds() {
   static const std::vector<RecallThreshold> thresholds = {
-      {"2cm_2deg", 2, 2},    {"5cm_5deg", 5, 5},   {"10cm_5deg", 10, 5},
-      {"25cm_2deg", 25, 2}, {"50cm_5deg", 50, 5}, {"500cm_10deg", 500, 10},
+      {"2cm_2deg", 2, 2},
+      {"5cm_5deg", 5, 5},
+      {"10cm_5deg", 10, 5},
+      {"25cm_2deg", 25, 2},
+      {"50cm_5deg", 50, 5},
+      {"500cm_10deg", 500, 10},
   };
   return thresholds;
 }
@@ -24,8 +28,10 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
   std::unordered_map<std::string, size_t> by_name;
   for (size_t i = 0; i < predictions.size(); ++i) {
     PC_CHECK_INPUT(by_name.emplace(predictions.names[i], i).second,
-                   "predictions: frame '{}' appears twice (rows {} and {})", predictions.names[i],
-                   by_name[predictions.names[i]] + 2, i + 2);
+                   "predictions: frame '{}' appears twice (rows {} and {})",
+                   predictions.names[i],
+                   by_name[predictions.names[i]] + 2,
+                   i + 2);
   }
   EvalSummary summary;
   std::string first_missing;
@@ -39,15 +45,18 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
     summary.names.push_back(frame.name);
     summary.translation_cm.push_back(
         100.0 * (predicted.translation - frame.world_from_cam.translation).norm());
-    summary.rotation_deg.push_back(GeodesicAngle(predicted.rotation, frame.world_from_cam.rotation) *
-                                   180.0 / M_PI);
+    summary.rotation_deg.push_back(
+        GeodesicAngle(predicted.rotation, frame.world_from_cam.rotation) * 180.0 / M_PI);
   }
   PC_CHECK_INPUT(summary.missing == 0 || options.allow_missing_predictions,
                  "predictions: no prediction for ground-truth frame '{}' ({} of {} missing; pass "
                  "--allow-missing-predictions to evaluate the matched ones)",
-                 first_missing, summary.missing, ground_truth.size());
+                 first_missing,
+                 summary.missing,
+                 ground_truth.size());
   summary.count = summary.names.size();
-  PC_CHECK_INPUT(summary.count > 0, "predictions: no frame name matches the ground truth (e.g. '{}')",
+  PC_CHECK_INPUT(summary.count > 0,
+                 "predictions: no frame name matches the ground truth (e.g. '{}')",
                  ground_truth.empty() ? "" : ground_truth.front().name);
   summary.unused = predictions.size() - summary.count;
   const double n = static_cast<double>(summary.count);
@@ -78,7 +87,8 @@ nlohmann::ordered_json EvalSummary::ToJson() const {
   json["mean_translation_cm"] = mean_translation_cm;
   json["mean_rotation_deg"] = mean_rotation_deg;
   nlohmann::ordered_json recalls;
-  for (size_t i = 0; i < RecallThresholds().size(); ++i) recalls[RecallThresholds()[i].key] = recall[i];
+  for (size_t i = 0; i < RecallThresholds().size(); ++i)
+    recalls[RecallThresholds()[i].key] = recall[i];
   json["recall"] = recalls;
   if (missing > 0) json["missing"] = missing;
   return json;
@@ -88,8 +98,12 @@ std::string EvalSummary::Report() const {
   std::string text = fmt::format(
       "frames: {} matched{}\nmedian error: {:.2f} cm, {:.3f} deg\nmean error:   {:.2f} cm, {:.3f} "
       "deg\nrecall:",
-      count, missing > 0 ? fmt::format(", {} without prediction", missing) : "",
-      median_translation_cm, median_rotation_deg, mean_translation_cm, mean_rotation_deg);
+      count,
+      missing > 0 ? fmt::format(", {} without prediction", missing) : "",
+      median_translation_cm,
+      median_rotation_deg,
+      mean_translation_cm,
+      mean_rotation_deg);
   for (size_t i = 0; i < recall.size(); ++i) {
     text += fmt::format(" {} {:.1f}%", RecallThresholds()[i].key, 100.0 * recall[i]);
   }

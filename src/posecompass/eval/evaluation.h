@@ -2,10 +2,9 @@
 // translation (cm) and rotation (deg, 2 acos|<q, q'>|) errors and recalls.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
@@ -18,11 +17,13 @@ struct RecallThreshold {
   double rotation_deg;
 };
 
-// The six recalls always reported: 2cm/2deg, 5cm/5deg, 10cm/5deg, 25cm/2deg, 50cm/5deg, 500cm/10deg.
+// The six recalls always reported: 2cm/2deg, 5cm/5deg, 10cm/5deg, 25cm/2deg, 50cm/5deg,
+// 500cm/10deg.
 const std::vector<RecallThreshold>& RecallThresholds();
 
 struct EvalOptions {
-  bool allow_missing_predictions = false;  // else a ground-truth frame without a prediction is an error
+  bool allow_missing_predictions =
+      false;  // else a ground-truth frame without a prediction is an error
 };
 
 struct EvalSummary {
@@ -33,10 +34,10 @@ struct EvalSummary {
   double median_rotation_deg = 0.0;
   double mean_translation_cm = 0.0;
   double mean_rotation_deg = 0.0;
-  std::vector<double> recall;  // [RecallThresholds().size()], fractions in [0, 1]
-  std::vector<std::string> names;       // [count] matched frames, ground-truth order
-  std::vector<double> translation_cm;   // [count]
-  std::vector<double> rotation_deg;     // [count]
+  std::vector<double> recall;          // [RecallThresholds().size()], fractions in [0, 1]
+  std::vector<std::string> names;      // [count] matched frames, ground-truth order
+  std::vector<double> translation_cm;  // [count]
+  std::vector<double> rotation_deg;    // [count]
 
   // {"count", "median_translation_cm", ..., "recall": {"2cm_2deg": ..}}
   nlohmann::ordered_json ToJson() const;

@@ -34,7 +34,8 @@ TEST(Evaluation, HandComputedErrorsAndRecalls) {
   EXPECT_NEAR(summary.median_rotation_deg, 1.0, 1e-6);
   EXPECT_NEAR(summary.mean_translation_cm, (1 + 4 + 30 + 600) / 4.0, 1e-9);
   EXPECT_NEAR(summary.mean_rotation_deg, 7.0 / 4, 1e-6);
-  // 2cm_2deg: f0; 5cm_5deg: f0 f1; 10cm_5deg: f0 f1; 25cm_2deg: f0; 50cm_5deg: f0..f2; 500cm_10deg: f0..f2
+  // 2cm_2deg: f0; 5cm_5deg: f0 f1; 10cm_5deg: f0 f1; 25cm_2deg: f0; 50cm_5deg: f0..f2; 500cm_10deg:
+  // f0..f2
   const std::vector<double> expected = {0.25, 0.5, 0.5, 0.25, 0.75, 0.75};
   ASSERT_EQ(summary.recall.size(), expected.size());
   for (size_t i = 0; i < expected.size(); ++i) EXPECT_DOUBLE_EQ(summary.recall[i], expected[i]);

@@ -7,12 +7,15 @@
 namespace posecompass {
 
 void Intrinsics::Check(const std::string& where) const {
-  PC_CHECK_INPUT(width > 0 && height > 0, "{}: image size {}x{} must be positive", where, width,
-                 height);
+  PC_CHECK_INPUT(
+      width > 0 && height > 0, "{}: image size {}x{} must be positive", where, width, height);
   PC_CHECK_INPUT(std::isfinite(fx) && std::isfinite(fy) && fx > 0 && fy > 0,
-                 "{}: focal lengths fx={} fy={} must be positive", where, fx, fy);
-  PC_CHECK_INPUT(std::isfinite(cx) && std::isfinite(cy), "{}: principal point is not finite",
-                 where);
+                 "{}: focal lengths fx={} fy={} must be positive",
+                 where,
+                 fx,
+                 fy);
+  PC_CHECK_INPUT(
+      std::isfinite(cx) && std::isfinite(cy), "{}: principal point is not finite", where);
 }
 
 Intrinsics Intrinsics::ScaledToWidth(int new_width) const {

@@ -10,7 +10,7 @@ struct Intrinsics {
   double fy = 0.0;
   double cx = 0.0;  // principal point, pixels (pixel (0,0) covers [0,1)x[0,1))
   double cy = 0.0;
-  int width = 0;    // image size, pixels
+  int width = 0;  // image size, pixels
   int height = 0;
 
   // Throws InputError naming `where` unless sizes and focal lengths are positive and finite.

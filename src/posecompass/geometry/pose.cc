@@ -108,8 +108,8 @@ Eigen::Quaterniond RotationFromMatrixChecked(const Eigen::Matrix3d& rotation,
                  where,
                  error,
                  kRotationTolerance);
-  PC_CHECK_INPUT(rotation.determinant() > 0.0, "{}: rotation has determinant < 0 (a reflection)",
-                 where);
+  PC_CHECK_INPUT(
+      rotation.determinant() > 0.0, "{}: rotation has determinant < 0 (a reflection)", where);
   return Eigen::Quaterniond(rotation).normalized();
 }
 

@@ -92,10 +92,10 @@ TEST(Pose, HybridDistance) {
     const double ab = HybridDistance(a, b, 2.0, 1.5);
     EXPECT_DOUBLE_EQ(ab, HybridDistance(b, a, 2.0, 1.5));
     EXPECT_LE(ab, HybridDistance(a, c, 2.0, 1.5) + HybridDistance(c, b, 2.0, 1.5) + 1e-9);
-    EXPECT_NEAR(ab,
-                (a.translation - b.translation).norm() / 2.0 +
-                    1.5 * GeodesicAngle(a.rotation, b.rotation),
-                1e-12);
+    EXPECT_NEAR(
+        ab,
+        (a.translation - b.translation).norm() / 2.0 + 1.5 * GeodesicAngle(a.rotation, b.rotation),
+        1e-12);
   }
 }
 

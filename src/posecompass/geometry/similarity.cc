@@ -9,7 +9,8 @@ namespace posecompass {
 Similarity Similarity::FromMatrix(const Eigen::Matrix4d& matrix, std::string_view where) {
   PC_CHECK_INPUT(matrix.allFinite(), "{}: matrix holds NaN or Inf", where);
   PC_CHECK_INPUT(matrix.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-9),
-                 "{}: the last row of a similarity must be 0 0 0 1", where);
+                 "{}: the last row of a similarity must be 0 0 0 1",
+                 where);
   const Eigen::Matrix3d scaled = matrix.topLeftCorner<3, 3>();
   const double determinant = scaled.determinant();
   PC_CHECK_INPUT(determinant > 0, "{}: the 3x3 block must have a positive determinant", where);

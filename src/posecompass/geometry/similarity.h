@@ -3,17 +3,16 @@
 // (DESIGN §3 "Scene alignment").
 #pragma once
 
-#include <string_view>
-
 #include <Eigen/Core>
+#include <string_view>
 
 #include "posecompass/geometry/pose.h"
 
 namespace posecompass {
 
 struct Similarity {
-  double scale = 1.0;                    // b units per a unit
-  Pose rotation_translation;             // R and t
+  double scale = 1.0;         // b units per a unit
+  Pose rotation_translation;  // R and t
 
   // From a 4x4 matrix [sR t; 0 1]; throws InputError naming `where` unless the
   // top-left block is a positive scale times a rotation (DESIGN §3 tolerance)

@@ -30,15 +30,19 @@ std::vector<Frame> ParseCambridgeFrames(std::string_view text,
                                         const fs::path& root) {
   const auto lines = SplitLines(text);
   constexpr size_t kHeaderLines = 3;
-  PC_CHECK_INPUT(lines.size() >= kHeaderLines, "{}: expected 3 header lines, the file has {} lines",
-                 file, lines.size());
+  PC_CHECK_INPUT(lines.size() >= kHeaderLines,
+                 "{}: expected 3 header lines, the file has {} lines",
+                 file,
+                 lines.size());
   std::vector<Frame> frames;
   for (size_t l = kHeaderLines; l < lines.size(); ++l) {
     if (Trim(lines[l]).empty()) continue;
     const std::string where = fmt::format("{}:{}", file, l + 1);
     const auto words = SplitWhitespace(lines[l]);
-    PC_CHECK_INPUT(words.size() == 8, "{}: expected 'path X Y Z W P Q R' (8 fields), found {}",
-                   where, words.size());
+    PC_CHECK_INPUT(words.size() == 8,
+                   "{}: expected 'path X Y Z W P Q R' (8 fields), found {}",
+                   where,
+                   words.size());
     std::string rest;
     for (size_t i = 1; i < words.size(); ++i) {
       rest += ' ';

@@ -2,10 +2,10 @@
 // images.txt (IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, then a line of 2D
 // points), poses cam_from_world. Images are looked up in an `images` folder at
 // the model folder or up to two levels above it (project/sparse/0).
-#include <map>
-
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+
+#include <map>
 
 #include "posecompass/io/readers.h"
 #include "posecompass/util/error.h"
@@ -40,8 +40,12 @@ Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::st
   camera.height = ImageSizeFromNumber(v[1], where);
   const size_t params = v.size() - 2;
   const auto need = [&](size_t count) {
-    PC_CHECK_INPUT(params >= count, "{}: camera model {} needs {} parameters, found {}", where,
-                   model, count, params);
+    PC_CHECK_INPUT(params >= count,
+                   "{}: camera model {} needs {} parameters, found {}",
+                   where,
+                   model,
+                   count,
+                   params);
   };
   if (model == "PINHOLE" || model == "OPENCV" || model == "FULL_OPENCV" ||
       model == "OPENCV_FISHEYE") {
@@ -60,8 +64,8 @@ Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::st
     ThrowInputError("{}: unsupported COLMAP camera model '{}'", where, model);
   }
   if (model != "PINHOLE" && model != "SIMPLE_PINHOLE") {
-    spdlog::warn("{}: camera model {} has distortion; it is ignored (renders are pinhole)", where,
-                 model);
+    spdlog::warn(
+        "{}: camera model {} has distortion; it is ignored (renders are pinhole)", where, model);
   }
   camera.Check(where);
   return camera;
@@ -78,8 +82,8 @@ std::map<long long, Intrinsics> ParseColmapCameras(std::string_view text, const 
     if (trimmed.empty() || trimmed.front() == '#') continue;
     const std::string where = fmt::format("{}:{}", file, line_number);
     const auto words = SplitWhitespace(trimmed);
-    PC_CHECK_INPUT(words.size() >= 5, "{}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...'",
-                   where);
+    PC_CHECK_INPUT(
+        words.size() >= 5, "{}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...'", where);
     cameras[ParseIntOrThrow(words[0], where + " CAMERA_ID")] = ParseCamera(words, where);
   }
   return cameras;
@@ -105,7 +109,8 @@ void ParseColmapImages(std::string_view text,
     const auto words = SplitWhitespace(trimmed);
     PC_CHECK_INPUT(words.size() >= 10,
                    "{}: expected 'IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME', found {} fields",
-                   where, words.size());
+                   where,
+                   words.size());
     std::string numbers;
     for (size_t i = 1; i < 8; ++i) {
       numbers += ' ';
@@ -113,8 +118,8 @@ void ParseColmapImages(std::string_view text,
     }
     const auto v = ParseNumbers(numbers, 7, where);
     const long long camera_id = ParseIntOrThrow(words[8], where + " CAMERA_ID");
-    PC_CHECK_INPUT(cameras.count(camera_id) == 1, "{}: CAMERA_ID {} is not in cameras.txt", where,
-                   camera_id);
+    PC_CHECK_INPUT(
+        cameras.count(camera_id) == 1, "{}: CAMERA_ID {} is not in cameras.txt", where, camera_id);
     if (first_camera < 0) first_camera = camera_id;
     Pose cam_from_world;
     cam_from_world.rotation =
@@ -142,19 +147,21 @@ Dataset ReadColmap(const fs::path& path, Split split) {
   dataset.split = split;
   std::error_code ec;
   fs::path image_folder = model / "images";
-  for (const fs::path& candidate :
-       {model / "images", model.parent_path() / "images", model.parent_path().parent_path() / "images"}) {
+  for (const fs::path& candidate : {model / "images",
+                                    model.parent_path() / "images",
+                                    model.parent_path().parent_path() / "images"}) {
     if (fs::is_directory(candidate, ec)) {
       image_folder = candidate;
       break;
     }
   }
   const fs::path images_file = model / "images.txt";
-  ParseColmapImages(ReadTextFile(images_file), images_file.string(), cameras, image_folder,
-                    &dataset);
+  ParseColmapImages(
+      ReadTextFile(images_file), images_file.string(), cameras, image_folder, &dataset);
   if (cameras.size() > 1) {
     spdlog::warn("{}: {} cameras; the intrinsics of the first image's camera are used",
-                 model.string(), cameras.size());
+                 model.string(),
+                 cameras.size());
   }
   KeepEveryEighthSplit(&dataset);
   return dataset;

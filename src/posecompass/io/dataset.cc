@@ -211,10 +211,8 @@ Similarity ParseSimilarity(std::string_view text, const std::string& file) {
           ParseDoubleOrThrow(field, fmt::format("{} value {}", file, values.size() + 1)));
     }
   }
-  PC_CHECK_INPUT(values.size() == 16,
-                 "{}: expected a 4x4 matrix (16 numbers), found {}",
-                 file,
-                 values.size());
+  PC_CHECK_INPUT(
+      values.size() == 16, "{}: expected a 4x4 matrix (16 numbers), found {}", file, values.size());
   Eigen::Matrix4d matrix;
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) matrix(r, c) = values[static_cast<size_t>(4 * r + c)];

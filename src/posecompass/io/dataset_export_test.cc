@@ -2,13 +2,12 @@
 // reader, the ACE files by their contents.
 #include "posecompass/io/dataset_export.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <string>
-
-#include <fmt/format.h>
 
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"

@@ -1,11 +1,10 @@
 #include "posecompass/io/dataset.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <random>
-
-#include <fmt/format.h>
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -22,7 +21,8 @@ const fs::path kSharedData = POSECOMPASS_SHARED_DATA;
 Pose RandomPose(std::mt19937_64& rng) {
   std::normal_distribution<double> normal;
   Pose pose;
-  pose.rotation = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
+  pose.rotation =
+      Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
   pose.translation = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
   return pose;
 }
@@ -68,7 +68,8 @@ TEST_F(DatasetTest, SevenScenes) {
   for (int seq : {1, 2, 3}) {
     for (int f : {1, 0, 2}) {  // written out of order; read ascending
       const Pose pose = RandomPose(rng_);
-      Write(fmt::format("seq-{:02d}/frame-{:06d}.pose.txt", seq, f), MatrixText(pose.ToMatrix(), "\t"));
+      Write(fmt::format("seq-{:02d}/frame-{:06d}.pose.txt", seq, f),
+            MatrixText(pose.ToMatrix(), "\t"));
       if (seq != 3) poses.push_back(pose);
     }
   }
@@ -103,8 +104,13 @@ TEST_F(DatasetTest, CambridgeQuaternionIsWorldToCamera) {
   Write("dataset_train.txt",
         fmt::format("Visual Landmark Dataset V1\nImageFile, Camera Position [X Y Z W P Q R]\n\n"
                     "seq1/frame00001.png {} {} {} {} {} {} {}\t\n",
-                    pose.translation.x(), pose.translation.y(), pose.translation.z(), q.w(), q.x(),
-                    q.y(), q.z()));
+                    pose.translation.x(),
+                    pose.translation.y(),
+                    pose.translation.z(),
+                    q.w(),
+                    q.x(),
+                    q.y(),
+                    q.z()));
   const Dataset dataset = ReadDataset(dir_);
   EXPECT_EQ(dataset.format, DatasetFormat::kCambridge);
   ASSERT_EQ(dataset.frames.size(), 1u);
@@ -126,8 +132,16 @@ TEST_F(DatasetTest, ColmapInvertsAndSplitsEveryEighth) {
     const Pose cam_from_world = pose.Inverse();
     const auto& q = cam_from_world.rotation;
     const auto& t = cam_from_world.translation;
-    images += fmt::format("{} {} {} {} {} {} {} {} 1 img {:03d}.jpg\n1.0 2.0 -1\n", i + 1, q.w(),
-                          q.x(), q.y(), q.z(), t.x(), t.y(), t.z(), i);
+    images += fmt::format("{} {} {} {} {} {} {} {} 1 img {:03d}.jpg\n1.0 2.0 -1\n",
+                          i + 1,
+                          q.w(),
+                          q.x(),
+                          q.y(),
+                          q.z(),
+                          t.x(),
+                          t.y(),
+                          t.z(),
+                          i);
   }
   Write("sparse/0/images.txt", images);
   Write("sparse/0/cameras.txt", "# cams\n1 SIMPLE_RADIAL 640 480 500 320 240 0.01\n");
@@ -170,7 +184,8 @@ TEST_F(DatasetTest, ImageSizesBeyondIntAreErrors) {
     ReadCamera(dir_ / "camera.json");
     ADD_FAILURE() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("image size -3000000000 is out of range"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("image size -3000000000 is out of range"),
+              std::string::npos);
   }
 }
 
@@ -192,7 +207,8 @@ TEST_F(DatasetTest, NerfFlipsYAndZ) {
   ASSERT_TRUE(dataset.intrinsics.has_value());
   EXPECT_NEAR(dataset.intrinsics->fx, 50.0 / std::tan(0.5), 1e-9);
   EXPECT_NE(ErrorOf(dir_, Split::kTest).find("holds no frames"), std::string::npos);
-  Write("transforms_train.json", R"({"frames": [{"file_path": "a", "transform_matrix": [[1,0]]}]})");
+  Write("transforms_train.json",
+        R"({"frames": [{"file_path": "a", "transform_matrix": [[1,0]]}]})");
   EXPECT_NE(ErrorOf(dir_).find("frames[0]"), std::string::npos);
 }
 
@@ -231,8 +247,9 @@ TEST(RealData, SevenScenesHeads) {
     const Pose& a = train.frames[i - 1].world_from_cam;
     const Pose& b = train.frames[i].world_from_cam;
     path += (b.translation - a.translation).norm();
-    alternative_path += ((b.rotation.conjugate() * b.translation) -
-                         (a.rotation.conjugate() * a.translation)).norm();
+    alternative_path +=
+        ((b.rotation.conjugate() * b.translation) - (a.rotation.conjugate() * a.translation))
+            .norm();
   }
   EXPECT_LT(path, 0.9 * alternative_path);
   // The camera is upright: image-down (camera +y) is roughly world +y here.
@@ -244,7 +261,9 @@ TEST(RealData, SevenScenesHeads) {
   // Consecutive frames (30 Hz) move the centre by millimetres to centimetres.
   for (size_t i = 1; i < train.frames.size(); ++i) {
     EXPECT_LT((train.frames[i].world_from_cam.translation -
-               train.frames[i - 1].world_from_cam.translation).norm(), 0.1);
+               train.frames[i - 1].world_from_cam.translation)
+                  .norm(),
+              0.1);
   }
 }
 

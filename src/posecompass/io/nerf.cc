@@ -2,9 +2,9 @@
 // with OpenGL axes (y up, z back), converted to OpenCV by flipping y and z.
 // transforms_train.json / transforms_test.json give the splits; a lone
 // transforms.json is split every 8th frame.
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "posecompass/io/readers.h"
@@ -26,8 +26,8 @@ nlohmann::json ParseJson(std::string_view text, const fs::path& file) {
 }
 
 double Number(const nlohmann::json& json, const char* key, const std::string& where) {
-  PC_CHECK_INPUT(json.contains(key) && json[key].is_number(), "{}: field '{}' must be a number",
-                 where, key);
+  PC_CHECK_INPUT(
+      json.contains(key) && json[key].is_number(), "{}: field '{}' must be a number", where, key);
   return json[key].get<double>();
 }
 
@@ -60,7 +60,8 @@ void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* d
   const nlohmann::json json = ParseJson(text, file);
   const std::string name = file.string();
   PC_CHECK_INPUT(json.is_object() && json.contains("frames") && json["frames"].is_array(),
-                 "{}: expected an object with a 'frames' array", name);
+                 "{}: expected an object with a 'frames' array",
+                 name);
   if (!dataset->intrinsics) dataset->intrinsics = ReadIntrinsics(json, name);
   const fs::path root = file.parent_path();
   const auto& frames = json["frames"];
@@ -68,18 +69,25 @@ void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* d
     const std::string where = fmt::format("{}: frames[{}]", name, i);
     const auto& item = frames[i];
     PC_CHECK_INPUT(item.is_object() && item.contains("file_path") && item["file_path"].is_string(),
-                   "{}: missing 'file_path'", where);
+                   "{}: missing 'file_path'",
+                   where);
     PC_CHECK_INPUT(item.contains("transform_matrix") && item["transform_matrix"].is_array() &&
                        item["transform_matrix"].size() >= 3,
-                   "{}: 'transform_matrix' must be a 4x4 (or 3x4) array", where);
+                   "{}: 'transform_matrix' must be a 4x4 (or 3x4) array",
+                   where);
     Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
     for (int r = 0; r < static_cast<int>(item["transform_matrix"].size()) && r < 4; ++r) {
       const auto& row = item["transform_matrix"][static_cast<size_t>(r)];
-      PC_CHECK_INPUT(row.is_array() && row.size() == 4, "{}: transform_matrix row {} needs 4 numbers",
-                     where, r);
+      PC_CHECK_INPUT(row.is_array() && row.size() == 4,
+                     "{}: transform_matrix row {} needs 4 numbers",
+                     where,
+                     r);
       for (int c = 0; c < 4; ++c) {
         PC_CHECK_INPUT(row[static_cast<size_t>(c)].is_number(),
-                       "{}: transform_matrix[{}][{}] is not a number", where, r, c);
+                       "{}: transform_matrix[{}][{}] is not a number",
+                       where,
+                       r,
+                       c);
         matrix(r, c) = row[static_cast<size_t>(c)].get<double>();
       }
     }

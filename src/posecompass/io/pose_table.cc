@@ -1,9 +1,9 @@
 #include "posecompass/io/pose_table.h"
 
+#include <fmt/format.h>
+
 #include <array>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -12,8 +12,8 @@
 namespace posecompass {
 
 namespace {
-constexpr std::array<std::string_view, 8> kPoseColumns = {"name", "tx", "ty", "tz",
-                                                          "qw",   "qx", "qy", "qz"};
+constexpr std::array<std::string_view, 8> kPoseColumns = {
+    "name", "tx", "ty", "tz", "qw", "qx", "qy", "qz"};
 }  // namespace
 
 int PoseTable::ExtraColumn(const std::string& column) const {
@@ -36,13 +36,15 @@ PoseTable ReadPoseTable(const std::filesystem::path& path) {
 
 PoseTable ParsePoseTable(std::string_view text, const std::string& file) {
   const auto lines = SplitLines(text);
-  PC_CHECK_INPUT(!lines.empty(), "{}: empty file, expected a header 'name,tx,ty,tz,qw,qx,qy,qz'",
-                 file);
+  PC_CHECK_INPUT(
+      !lines.empty(), "{}: empty file, expected a header 'name,tx,ty,tz,qw,qx,qy,qz'", file);
   const auto header = SplitFields(lines[0], ',');
   for (size_t c = 0; c < kPoseColumns.size(); ++c) {
     PC_CHECK_INPUT(c < header.size() && Trim(header[c]) == kPoseColumns[c],
                    "{}:1: header must start with 'name,tx,ty,tz,qw,qx,qy,qz' (column {} is '{}')",
-                   file, c + 1, c < header.size() ? Trim(header[c]) : "");
+                   file,
+                   c + 1,
+                   c < header.size() ? Trim(header[c]) : "");
   }
   PoseTable table;
   for (size_t c = kPoseColumns.size(); c < header.size(); ++c) {
@@ -52,8 +54,12 @@ PoseTable ParsePoseTable(std::string_view text, const std::string& file) {
     if (Trim(lines[l]).empty()) continue;
     const auto fields = SplitFields(lines[l], ',');
     const size_t line_number = l + 1;
-    PC_CHECK_INPUT(fields.size() == header.size(), "{}:{}: expected {} fields, found {}", file,
-                   line_number, header.size(), fields.size());
+    PC_CHECK_INPUT(fields.size() == header.size(),
+                   "{}:{}: expected {} fields, found {}",
+                   file,
+                   line_number,
+                   header.size(),
+                   fields.size());
     const std::string name(Trim(fields[0]));
     PC_CHECK_INPUT(!name.empty(), "{}:{}: empty name", file, line_number);
     std::array<double, 7> values{};
@@ -64,9 +70,9 @@ PoseTable ParsePoseTable(std::string_view text, const std::string& file) {
     }
     Pose pose;
     pose.translation = Eigen::Vector3d(values[0], values[1], values[2]);
-    pose.rotation = NormalizeQuaternionChecked(
-        Eigen::Quaterniond(values[3], values[4], values[5], values[6]),
-        fmt::format("{}:{}", file, line_number));
+    pose.rotation =
+        NormalizeQuaternionChecked(Eigen::Quaterniond(values[3], values[4], values[5], values[6]),
+                                   fmt::format("{}:{}", file, line_number));
     std::vector<std::string> extra;
     extra.reserve(table.extra_columns.size());
     for (size_t c = 8; c < fields.size(); ++c) extra.emplace_back(Trim(fields[c]));
@@ -83,8 +89,13 @@ std::string FormatPoseTable(const PoseTable& table) {
     const Pose& pose = table.poses[i];
     const Eigen::Quaterniond q = CanonicalQuaternion(pose.rotation);
     out += table.names[i];
-    for (double v : {pose.translation.x(), pose.translation.y(), pose.translation.z(), q.w(), q.x(),
-                     q.y(), q.z()}) {
+    for (double v : {pose.translation.x(),
+                     pose.translation.y(),
+                     pose.translation.z(),
+                     q.w(),
+                     q.x(),
+                     q.y(),
+                     q.z()}) {
       out += ',';
       out += FormatDouble(v);
     }

@@ -40,7 +40,8 @@ TEST_F(PoseTableTest, RoundTripIsExact) {
   table.extra_columns = {"source", "score"};
   for (int i = 0; i < 500; ++i) {
     Pose pose;
-    pose.rotation = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
+    pose.rotation =
+        Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
     pose.translation = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)) * 10.0;
     table.Add("frame-" + std::to_string(i), pose, {"src", std::to_string(i)});
   }

@@ -44,7 +44,9 @@ void ParseColmapImages(std::string_view text,
                        Dataset* dataset);
 // A transforms.json: appends its frames to `dataset` (image paths beside
 // `file`) and sets the intrinsics when the dataset has none yet.
-void ParseTransformsJson(std::string_view text, const std::filesystem::path& file, Dataset* dataset);
+void ParseTransformsJson(std::string_view text,
+                         const std::filesystem::path& file,
+                         Dataset* dataset);
 
 // Parses exactly `count` whitespace-separated numbers of `line`, naming `where` on error.
 std::vector<double> ParseNumbers(std::string_view line, size_t count, std::string_view where);

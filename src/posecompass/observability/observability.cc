@@ -1,11 +1,11 @@
 #include "posecompass/observability/observability.h"
 
-#include <cmath>
-
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+
+#include <cmath>
 
 #include "posecompass/image/ssim.h"
 #include "posecompass/util/error.h"
@@ -16,11 +16,13 @@ namespace posecompass {
 
 void ObservabilityOptions::Check() const {
   PC_CHECK_INPUT(scoring_width >= 16 && scoring_width <= 8192,
-                 "--scoring-width must be in [16, 8192] pixels (got {})", scoring_width);
-  PC_CHECK_INPUT(std::isfinite(offset) && offset > 0, "--gs-offset must be positive (got {})",
-                 offset);
+                 "--scoring-width must be in [16, 8192] pixels (got {})",
+                 scoring_width);
+  PC_CHECK_INPUT(
+      std::isfinite(offset) && offset > 0, "--gs-offset must be positive (got {})", offset);
   PC_CHECK_INPUT(std::isfinite(offset_deg) && std::abs(offset_deg) < 90,
-                 "--gs-offset-deg must be in (-90, 90) (got {})", offset_deg);
+                 "--gs-offset-deg must be in (-90, 90) (got {})",
+                 offset_deg);
   PC_CHECK_INPUT(std::isfinite(gates.opacity) && std::isfinite(gates.luminance) &&
                      std::isfinite(gates.entropy_bits),
                  "gate thresholds must be finite");
@@ -63,11 +65,12 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
                                                   const Pose& world_from_cam,
                                                   ObservabilityViews* views) const {
   Stopwatch stopwatch;
-  const Pose poses[3] = {world_from_cam, OffsetView(world_from_cam, +1.0, options_),
+  const Pose poses[3] = {world_from_cam,
+                         OffsetView(world_from_cam, +1.0, options_),
                          OffsetView(world_from_cam, -1.0, options_)};
   for (int v = 0; v < 3; ++v) {
-    workspace.renderer.Render(scene_, splat_from_world_.TransformPose(poses[v]), camera_,
-                              &workspace.frames[v]);
+    workspace.renderer.Render(
+        scene_, splat_from_world_.TransformPose(poses[v]), camera_, &workspace.frames[v]);
     workspace.blends += workspace.frames[v].stats.blends;
   }
   workspace.render_seconds += stopwatch.Lap();
@@ -77,8 +80,8 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
   const auto ssim = SsimAgainst(center, {&plus, &minus});
   ObservabilityScore score;
   score.ssim = std::max(0.0, std::min(ssim[0], ssim[1]));
-  ObservabilityMaps maps = ComputeObservabilityMaps(center, plus, minus, workspace.frames[0].alpha,
-                                                    views != nullptr, options_.gates);
+  ObservabilityMaps maps = ComputeObservabilityMaps(
+      center, plus, minus, workspace.frames[0].alpha, views != nullptr, options_.gates);
   score.weighted_mean = maps.weighted_mean;
   score.f_gs = score.ssim * score.weighted_mean;
   workspace.maps_seconds += stopwatch.Seconds();

@@ -17,11 +17,11 @@
 namespace posecompass {
 
 struct ObservabilityOptions {
-  int scoring_width = 160;    // renders are the camera scaled to this width, pixels
-  double offset = 0.02;       // I+/I- move by +/- this along camera x, dataset units (metres)
-  double offset_deg = 2.0;    // and turn by +/- this about camera y, degrees (+ with +)
-  GateThresholds gates;       // thresholds of the opacity, luminance and entropy gates
-  int threads = 0;            // worker threads; 0 uses every core
+  int scoring_width = 160;  // renders are the camera scaled to this width, pixels
+  double offset = 0.02;     // I+/I- move by +/- this along camera x, dataset units (metres)
+  double offset_deg = 2.0;  // and turn by +/- this about camera y, degrees (+ with +)
+  GateThresholds gates;     // thresholds of the opacity, luminance and entropy gates
+  int threads = 0;          // worker threads; 0 uses every core
 
   void Check() const;
 };
@@ -74,7 +74,8 @@ class ObservabilityScorer {
 
  private:
   struct Workspace;
-  ObservabilityScore ScoreWith(Workspace& workspace, const Pose& world_from_cam,
+  ObservabilityScore ScoreWith(Workspace& workspace,
+                               const Pose& world_from_cam,
                                ObservabilityViews* views) const;
 
   const PreparedScene& scene_;

@@ -39,11 +39,13 @@ std::vector<Pose> CamerasFacing(double x, int count, uint64_t seed) {
   for (int i = 0; i < count; ++i) {
     CounterRng rng(seed, static_cast<uint64_t>(i), 0);
     Pose pose;
-    pose.translation = Eigen::Vector3d(x + rng.NextSymmetric(0.15), rng.NextSymmetric(0.15),
-                                       rng.NextSymmetric(0.1));
+    pose.translation = Eigen::Vector3d(
+        x + rng.NextSymmetric(0.15), rng.NextSymmetric(0.15), rng.NextSymmetric(0.1));
     const double dr = 4.0 * M_PI / 180.0;
-    pose.rotation = Eigen::Quaterniond(PerturbPose(Pose::Identity(), Eigen::Vector3d::Zero(),
-                                                   rng.NextSymmetric(dr), rng.NextSymmetric(dr),
+    pose.rotation = Eigen::Quaterniond(PerturbPose(Pose::Identity(),
+                                                   Eigen::Vector3d::Zero(),
+                                                   rng.NextSymmetric(dr),
+                                                   rng.NextSymmetric(dr),
                                                    rng.NextSymmetric(dr))
                                            .rotation);
     poses.push_back(pose);
@@ -61,7 +63,8 @@ SideScores ScoreBothSides(const GaussianScene& scene) {
   ObservabilityOptions options;
   const ObservabilityScorer scorer(prepared, kCamera, Similarity{}, options);
   SideScores split;
-  for (const auto& score : scorer.ScoreAll(CamerasFacing(-1.3, 12, 1))) split.good.push_back(score.f_gs);
+  for (const auto& score : scorer.ScoreAll(CamerasFacing(-1.3, 12, 1)))
+    split.good.push_back(score.f_gs);
   for (const auto& score : scorer.ScoreAll(CamerasFacing(+1.3, 12, 2))) {
     split.degraded.push_back(score.f_gs);
   }
@@ -77,7 +80,8 @@ void ExpectDegradedRankLower(const SideScores& split, const char* what) {
   EXPECT_LT(best_degraded, worst_good)
       << what << ": worst good f_gs " << worst_good << ", best degraded " << best_degraded;
   ::testing::Test::RecordProperty(std::string(what) + "_worst_good", std::to_string(worst_good));
-  ::testing::Test::RecordProperty(std::string(what) + "_best_degraded", std::to_string(best_degraded));
+  ::testing::Test::RecordProperty(std::string(what) + "_best_degraded",
+                                  std::to_string(best_degraded));
 }
 
 TEST(Observability, BothHalvesIntactScoreAlike) {
@@ -134,9 +138,8 @@ TEST(Observability, EmptySpaceScoresNearZero) {
 }
 
 TEST(Observability, SameScoresOnAnyThreadCount) {
-  const PreparedScene prepared(WallScene([](GaussianScene* scene) {
-    BlurGaussians(RightHalf, 3.0, 0.05, scene);
-  }));
+  const PreparedScene prepared(
+      WallScene([](GaussianScene* scene) { BlurGaussians(RightHalf, 3.0, 0.05, scene); }));
   auto poses = CamerasFacing(-1.0, 6, 4);
   const auto more = CamerasFacing(1.0, 6, 5);
   poses.insert(poses.end(), more.begin(), more.end());
@@ -166,12 +169,17 @@ TEST(Observability, OffsetViewsFollowTheConvention) {
   pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()));
   const Pose plus = OffsetView(pose, +1.0, options);
   // +2 cm along the camera's own x axis ...
-  EXPECT_LT((plus.translation - (pose.translation + pose.rotation * Eigen::Vector3d(0.02, 0, 0))).norm(), 1e-12);
+  EXPECT_LT(
+      (plus.translation - (pose.translation + pose.rotation * Eigen::Vector3d(0.02, 0, 0))).norm(),
+      1e-12);
   // ... and +2 deg about its y axis (right-handed: z turns towards +x).
-  const Eigen::Vector3d forward_in_cam = pose.rotation.conjugate() * (plus.rotation * Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d forward_in_cam =
+      pose.rotation.conjugate() * (plus.rotation * Eigen::Vector3d::UnitZ());
   EXPECT_NEAR(forward_in_cam.x(), std::sin(2.0 * M_PI / 180), 1e-12);
   const Pose minus = OffsetView(pose, -1.0, options);
-  EXPECT_LT((minus.translation - (pose.translation - pose.rotation * Eigen::Vector3d(0.02, 0, 0))).norm(), 1e-12);
+  EXPECT_LT(
+      (minus.translation - (pose.translation - pose.rotation * Eigen::Vector3d(0.02, 0, 0))).norm(),
+      1e-12);
   ObservabilityOptions bad;
   bad.scoring_width = 4;
   EXPECT_ANY_THROW(bad.Check());
@@ -187,15 +195,18 @@ TEST(Observability, SplatFromWorldIsApplied) {
   splat_from_world.rotation_translation.translation = Eigen::Vector3d(1, -2, 3);
   GaussianScene splat_scene = world_scene;
   for (size_t i = 0; i < splat_scene.size(); ++i) {
-    const Eigen::Vector3d p(world_scene.positions[3 * i], world_scene.positions[3 * i + 1],
+    const Eigen::Vector3d p(world_scene.positions[3 * i],
+                            world_scene.positions[3 * i + 1],
                             world_scene.positions[3 * i + 2]);
     const Eigen::Vector3d q = splat_from_world * p;
     for (int a = 0; a < 3; ++a) {
       splat_scene.positions[3 * i + a] = static_cast<float>(q[a]);
       splat_scene.log_scales[3 * i + a] += static_cast<float>(std::log(2.0));
     }
-    const Eigen::Quaterniond r(world_scene.rotations[4 * i], world_scene.rotations[4 * i + 1],
-                               world_scene.rotations[4 * i + 2], world_scene.rotations[4 * i + 3]);
+    const Eigen::Quaterniond r(world_scene.rotations[4 * i],
+                               world_scene.rotations[4 * i + 1],
+                               world_scene.rotations[4 * i + 2],
+                               world_scene.rotations[4 * i + 3]);
     const Eigen::Quaterniond turned = splat_from_world.rotation_translation.rotation * r;
     splat_scene.rotations[4 * i] = static_cast<float>(turned.w());
     splat_scene.rotations[4 * i + 1] = static_cast<float>(turned.x());

@@ -4,7 +4,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-
 #include <nanoflann.hpp>
 
 namespace posecompass {
@@ -52,8 +51,9 @@ class HybridResultSet {
     for (const Neighbor& neighbor : best_) {
       if (neighbor.index == pose_index) return;  // the other sign, or a seed
     }
-    const Neighbor candidate{pose_index, HybridDistance(query_, index_.poses()[pose_index],
-                                                        index_.sigma_t(), index_.lambda())};
+    const Neighbor candidate{
+        pose_index,
+        HybridDistance(query_, index_.poses()[pose_index], index_.sigma_t(), index_.lambda())};
     if (full() && !Before(candidate, best_.back())) return;
     auto position = std::upper_bound(best_.begin(), best_.end(), candidate, Before);
     best_.insert(position, candidate);
@@ -81,8 +81,13 @@ class HybridResultSet {
 std::array<double, kDims> Embed(const Pose& pose, double sigma_t, double lambda, double sign) {
   const auto& q = pose.rotation;
   const double s = 2.0 * lambda * sign;
-  return {pose.translation.x() / sigma_t, pose.translation.y() / sigma_t,
-          pose.translation.z() / sigma_t, s * q.w(), s * q.x(), s * q.y(), s * q.z()};
+  return {pose.translation.x() / sigma_t,
+          pose.translation.y() / sigma_t,
+          pose.translation.z() / sigma_t,
+          s * q.w(),
+          s * q.x(),
+          s * q.y(),
+          s * q.z()};
 }
 
 }  // namespace
@@ -95,14 +100,17 @@ struct PoseIndex::Tree {
 };
 
 PoseIndex::PoseIndex(std::vector<Pose> poses, double sigma_t, double lambda)
-    : poses_(std::move(poses)), sigma_t_(sigma_t), lambda_(lambda), tree_(std::make_unique<Tree>()) {
+    : poses_(std::move(poses)),
+      sigma_t_(sigma_t),
+      lambda_(lambda),
+      tree_(std::make_unique<Tree>()) {
   tree_->cloud.points.reserve(2 * poses_.size());
   for (const Pose& pose : poses_) {
     tree_->cloud.points.push_back(Embed(pose, sigma_t_, lambda_, 1.0));
     tree_->cloud.points.push_back(Embed(pose, sigma_t_, lambda_, -1.0));
   }
-  tree_->tree = std::make_unique<Tree::KdTree>(kDims, tree_->cloud,
-                                               nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree_->tree = std::make_unique<Tree::KdTree>(
+      kDims, tree_->cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   if (!poses_.empty()) tree_->tree->buildIndex();
 }
 

@@ -18,7 +18,8 @@ std::vector<Pose> RandomPoses(size_t n, uint64_t seed) {
   std::normal_distribution<double> normal;
   std::vector<Pose> poses(n);
   for (Pose& pose : poses) {
-    pose.rotation = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
+    pose.rotation =
+        Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
     pose.translation = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
   }
   return poses;
@@ -62,7 +63,8 @@ TEST(PoseIndex, MatchesBruteForceOnATrajectory) {
 
 TEST(PoseIndex, TiesGoToTheLowerIndexAndExcludeWorks) {
   std::vector<Pose> training(6);
-  for (size_t i = 0; i < training.size(); ++i) training[i].translation = Eigen::Vector3d(i % 2, 0, 0);
+  for (size_t i = 0; i < training.size(); ++i)
+    training[i].translation = Eigen::Vector3d(i % 2, 0, 0);
   // Poses 0, 2, 4 coincide at x = 0, poses 1, 3, 5 at x = 1.
   const PoseIndex index(training, 1.0, 1.0);
   const auto nearest = index.Nearest(Pose::Identity(), 4);

@@ -1,8 +1,8 @@
 #include "posecompass/ranking/score_table.h"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "posecompass/io/pose_table.h"
 #include "posecompass/util/error.h"
@@ -33,7 +33,8 @@ void ScoreTable::Append(const ScoreTable& other) {
   sources.insert(sources.end(), other.sources.begin(), other.sources.end());
   for (int c = 0; c < kCriteria; ++c) {
     raw[c].insert(raw[c].end(), other.raw[c].begin(), other.raw[c].end());
-    normalized[c].insert(normalized[c].end(), other.normalized[c].begin(), other.normalized[c].end());
+    normalized[c].insert(
+        normalized[c].end(), other.normalized[c].begin(), other.normalized[c].end());
   }
   value.insert(value.end(), other.value.begin(), other.value.end());
   rank.insert(rank.end(), other.rank.begin(), other.rank.end());
@@ -64,8 +65,11 @@ void NormalizeScores(ScoreTable* table, const ValueOptions& value_options) {
     for (const auto& v : raw) present += v.has_value() ? 1 : 0;
     table->normalized[c].assign(n, std::nullopt);
     if (present == 0) continue;
-    PC_CHECK_INPUT(present == n, "column {}: {} of {} rows are empty (a partial column)",
-                   kRawColumns[c], n - present, n);
+    PC_CHECK_INPUT(present == n,
+                   "column {}: {} of {} rows are empty (a partial column)",
+                   kRawColumns[c],
+                   n - present,
+                   n);
     std::vector<double> values(n);
     for (size_t i = 0; i < n; ++i) values[i] = *raw[i];
     const auto q = QuantileNormalize(values, kRawColumns[c]);
@@ -73,8 +77,10 @@ void NormalizeScores(ScoreTable* table, const ValueOptions& value_options) {
   }
   table->value.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    table->value[i] = CombineValue(table->normalized[kDifficulty][i], table->normalized[kNovelty][i],
-                                   table->normalized[kObservability][i], value_options);
+    table->value[i] = CombineValue(table->normalized[kDifficulty][i],
+                                   table->normalized[kNovelty][i],
+                                   table->normalized[kObservability][i],
+                                   value_options);
   }
 }
 
@@ -147,7 +153,8 @@ Shard ParseShard(const std::string& text) {
   shard.index = static_cast<size_t>(ParseIntOrThrow(parts[0], "--shard i"));
   shard.count = static_cast<size_t>(ParseIntOrThrow(parts[1], "--shard n"));
   PC_CHECK_INPUT(shard.count >= 1 && shard.index >= 1 && shard.index <= shard.count,
-                 "--shard: need 1 <= i <= n, got '{}'", text);
+                 "--shard: need 1 <= i <= n, got '{}'",
+                 text);
   return shard;
 }
 

@@ -19,13 +19,13 @@ enum Criterion { kDifficulty = 0, kNovelty = 1, kObservability = 2 };
 inline constexpr int kCriteria = 3;
 
 struct ScoreTable {
-  std::vector<std::string> names;    // [rows] cand-<i>-<m>
-  std::vector<Pose> poses;           // [rows] world_from_cam
-  std::vector<std::string> sources;  // [rows] training frame names
-  std::array<std::vector<std::optional<double>>, kCriteria> raw;         // f_diff, f_nov, f_gs
+  std::vector<std::string> names;                                 // [rows] cand-<i>-<m>
+  std::vector<Pose> poses;                                        // [rows] world_from_cam
+  std::vector<std::string> sources;                               // [rows] training frame names
+  std::array<std::vector<std::optional<double>>, kCriteria> raw;  // f_diff, f_nov, f_gs
   std::array<std::vector<std::optional<double>>, kCriteria> normalized;  // q_diff, q_nov, q_gs
-  std::vector<double> value;         // [rows] V
-  std::vector<long long> rank;       // [rows] selected.csv only; empty otherwise
+  std::vector<double> value;                                             // [rows] V
+  std::vector<long long> rank;  // [rows] selected.csv only; empty otherwise
 
   size_t size() const { return names.size(); }
   // Appends the rows of `other` (same criteria present).

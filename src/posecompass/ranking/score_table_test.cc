@@ -26,7 +26,8 @@ ScoreTable RandomTable(size_t n, bool with_gs) {
     table.sources.push_back("frame" + std::to_string(i));
     table.raw[kDifficulty].push_back(uniform(rng) * 1e-3);
     table.raw[kNovelty].push_back(std::round(uniform(rng) * 10));  // many ties
-    table.raw[kObservability].push_back(with_gs ? std::optional<double>(uniform(rng)) : std::nullopt);
+    table.raw[kObservability].push_back(with_gs ? std::optional<double>(uniform(rng))
+                                                : std::nullopt);
   }
   NormalizeScores(&table);
   return table;

@@ -43,7 +43,6 @@ class PreparedScene {
     kSh,
   };
 
-
   PreparedScene() = default;
   // Activates `scene`. Throws InputError if its arrays have inconsistent sizes
   // or sh_degree is outside 0..3. A rotation of zero norm counts as identity.

@@ -40,8 +40,8 @@ struct SmoothSignal {
 
 // world_from_cam for a camera looking along yaw/pitch with a roll, OpenCV axes, world z up.
 Eigen::Quaterniond LookRotation(double yaw, double pitch, double roll) {
-  const Eigen::Vector3d forward(std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch),
-                                std::sin(pitch));
+  const Eigen::Vector3d forward(
+      std::cos(yaw) * std::cos(pitch), std::sin(yaw) * std::cos(pitch), std::sin(pitch));
   const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
   const Eigen::Vector3d down = forward.cross(right);
   Eigen::Matrix3d world_from_cam;
@@ -70,15 +70,17 @@ std::vector<Pose> GenerateHandheldTrajectory(const TrajectoryOptions& options) {
     const double angle = 2.0 * M_PI * options.loops * s + phase;
     // An ellipse-like loop deformed by the smooth wobbles.
     const double radius = options.extent * (0.7 + 0.25 * wobble_x(s));
-    Eigen::Vector3d centre(radius * std::cos(angle), 0.8 * radius * std::sin(angle) +
-                                                         0.2 * options.extent * wobble_y(s),
+    Eigen::Vector3d centre(radius * std::cos(angle),
+                           0.8 * radius * std::sin(angle) + 0.2 * options.extent * wobble_y(s),
                            options.height + options.height_range * wobble_z(s));
-    for (int axis = 0; axis < 3; ++axis) centre[axis] += options.jitter * (2.0 * rng.NextUniform() - 1.0);
+    for (int axis = 0; axis < 3; ++axis)
+      centre[axis] += options.jitter * (2.0 * rng.NextUniform() - 1.0);
     // Looking roughly inwards-forward along the path, with a slow sweep.
     const double path_direction = angle + M_PI / 2.0;
     const double yaw = path_direction - 0.6 + options.look_around_deg * kDegree * yaw_sweep(s);
     poses[i].translation = centre;
-    poses[i].rotation = LookRotation(yaw, options.pitch_deg * kDegree * pitch(s) - 10.0 * kDegree,
+    poses[i].rotation = LookRotation(yaw,
+                                     options.pitch_deg * kDegree * pitch(s) - 10.0 * kDegree,
                                      options.roll_deg * kDegree * roll(s));
   }
   return poses;
@@ -97,15 +99,16 @@ std::vector<Pose> SimulatePredictions(const std::vector<Pose>& poses,
     const double level = 0.5 * (1.0 + hardness(s));
     const double error = min_error + (max_error - min_error) * level * level;
     CounterRng draw(seed, i, 1);
-    Eigen::Vector3d direction(draw.NextSymmetric(1.0), draw.NextSymmetric(1.0), draw.NextSymmetric(1.0));
+    Eigen::Vector3d direction(
+        draw.NextSymmetric(1.0), draw.NextSymmetric(1.0), draw.NextSymmetric(1.0));
     if (direction.norm() < 1e-9) direction = Eigen::Vector3d::UnitX();
     Eigen::Vector3d axis(draw.NextSymmetric(1.0), draw.NextSymmetric(1.0), draw.NextSymmetric(1.0));
     if (axis.norm() < 1e-9) axis = Eigen::Vector3d::UnitZ();
     const double magnitude = error * (0.5 + draw.NextUniform());
     predictions[i].translation = poses[i].translation + magnitude * direction.normalized();
     predictions[i].rotation =
-        (poses[i].rotation *
-         Eigen::Quaterniond(Eigen::AngleAxisd(magnitude * degrees_per_metre * kDegree, axis.normalized())))
+        (poses[i].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(
+                                 magnitude * degrees_per_metre * kDegree, axis.normalized())))
             .normalized();
   }
   return predictions;

@@ -10,15 +10,15 @@
 namespace posecompass {
 
 struct TrajectoryOptions {
-  size_t frames = 1000;        // number of poses
-  double extent = 2.0;         // half-size of the region the path wanders in, metres (x, y)
-  double height = 1.4;         // mean camera height, metres (world z up)
-  double height_range = 0.3;   // amplitude of the height variation, metres
-  double loops = 2.0;          // how many times the path circles the region
-  double look_around_deg = 50; // amplitude of the yaw sweep away from the path direction, degrees
-  double pitch_deg = 15;       // amplitude of the pitch variation, degrees
-  double roll_deg = 5;         // amplitude of the roll jitter, degrees
-  double jitter = 0.005;       // hand shake of the centre, metres
+  size_t frames = 1000;         // number of poses
+  double extent = 2.0;          // half-size of the region the path wanders in, metres (x, y)
+  double height = 1.4;          // mean camera height, metres (world z up)
+  double height_range = 0.3;    // amplitude of the height variation, metres
+  double loops = 2.0;           // how many times the path circles the region
+  double look_around_deg = 50;  // amplitude of the yaw sweep away from the path direction, degrees
+  double pitch_deg = 15;        // amplitude of the pitch variation, degrees
+  double roll_deg = 5;          // amplitude of the roll jitter, degrees
+  double jitter = 0.005;        // hand shake of the centre, metres
   uint64_t seed = 0;
 
   void Check() const;

@@ -24,8 +24,8 @@ TEST(Trajectory, SmoothUprightAndVaried) {
     max_step = std::max(max_step, (poses[i].translation - poses[i - 1].translation).norm());
     max_turn = std::max(max_turn, GeodesicAngle(poses[i].rotation, poses[i - 1].rotation));
   }
-  EXPECT_LT(max_step, 0.05);              // hand-held: centimetres per frame
-  EXPECT_LT(max_turn, 3.0 * M_PI / 180);  // a few degrees per frame at most
+  EXPECT_LT(max_step, 0.05);                  // hand-held: centimetres per frame
+  EXPECT_LT(max_turn, 3.0 * M_PI / 180);      // a few degrees per frame at most
   EXPECT_GT(max_angle_from_first, M_PI / 2);  // the orientation varies a lot overall
   EXPECT_EQ(GenerateHandheldTrajectory(options)[17].translation, poses[17].translation);
 }

@@ -15,9 +15,8 @@ namespace posecompass {
 std::string ReadTextFile(const std::filesystem::path& path) {
   std::error_code ec;
   PC_CHECK_INPUT(std::filesystem::exists(path, ec), "{}: no such file", path.string());
-  PC_CHECK_INPUT(!std::filesystem::is_directory(path, ec),
-                 "{}: is a folder, expected a file",
-                 path.string());
+  PC_CHECK_INPUT(
+      !std::filesystem::is_directory(path, ec), "{}: is a folder, expected a file", path.string());
   std::ifstream in(path, std::ios::binary);
   PC_CHECK_INPUT(in.good(), "{}: cannot open for reading", path.string());
   std::ostringstream buffer;

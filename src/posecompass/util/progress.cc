@@ -1,11 +1,10 @@
 #include "posecompass/util/progress.h"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
-
-#include <fmt/format.h>
 
 namespace posecompass {
 
@@ -37,7 +36,8 @@ void ProgressBar::Finish() {
 void ProgressBar::Draw(long long done, bool final) {
   constexpr int kWidth = 30;
   const double seconds = elapsed_.Seconds();
-  const double fraction = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
+  const double fraction =
+      total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const int filled = static_cast<int>(fraction * kWidth);
   const double rate = seconds > 0 ? static_cast<double>(done) / seconds : 0.0;
   const double left = rate > 0 ? static_cast<double>(total_ - done) / rate : 0.0;
