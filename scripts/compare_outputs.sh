@@ -38,6 +38,7 @@ run_side() {
   local heads="$data/7scenes/heads" shop="$data/cambridge/ShopFacade" splats="$data/splats"
   local status=status.txt
   : >"$status"
+  pwd >side.txt  # where this side ran: masked when compared (the folder may move)
   step() {
     local name=$1
     shift
@@ -89,7 +90,12 @@ data = open(path, 'rb').read()
 if path.endswith(('.png', '.npy', '.ply', '.pt', '.spz', '.splat')):
     sys.stdout.buffer.write(data)
     sys.exit(0)
-text = data.decode('utf-8', 'replace').replace(side, '<side>')
+text = data.decode('utf-8', 'replace')
+try:
+    ran_in = open(side + '/side.txt').read().strip()
+except OSError:
+    ran_in = side
+text = text.replace(ran_in, '<side>').replace(side, '<side>')
 timing = re.compile(r'(seconds|_s$|^time|elapsed|per_second)')
 def mask(node):
     if isinstance(node, dict):
@@ -127,6 +133,7 @@ if path.endswith('.html'):
     text = re.sub(r'<table>.*?</table>', table, text, flags=re.S)
 text = re.sub(r'^\[\d\d:\d\d:\d\d\]', '[<clock>]', text, flags=re.M)
 text = re.sub(r'[0-9.]+(e[-+]?\d+)? ?[a-z]+/s\b', '<rate>', text)
+text = re.sub(r'renders \d+% and maps \d+%', 'renders <share> and maps <share>', text)
 text = re.sub(r'\d+(\.\d+)?(e[-+]?\d+)? ?(s|ms|min)\b', '<time>', text)
 sys.stdout.write(text)
 EOF
