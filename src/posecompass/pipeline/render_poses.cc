@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cctype>
-#include <chrono>
 #include <set>
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/render_folder.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/progress.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 namespace {
@@ -81,7 +81,7 @@ RenderPosesSummary RenderPoses(Renderer* renderer,
                                const Intrinsics& camera,
                                const fs::path& folder,
                                const RenderPosesOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch stopwatch;
   const std::vector<std::string> files = RenderImageFiles(names, options);
   RenderFolderWriter writer(folder);
   std::vector<fs::path> images;  // [frames], without extension
@@ -117,7 +117,7 @@ RenderPosesSummary RenderPoses(Renderer* renderer,
   });
   progress.Finish();
   writer.Write(&camera, options.table_name);
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = stopwatch.Seconds();
   return summary;
 }
 
