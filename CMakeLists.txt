@@ -25,6 +25,8 @@ find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(Torch REQUIRED)  # Debian libtorch-dev ships TorchConfig.cmake
+# Only the pnp module links OpenCV (RANSAC-PnP); nothing else may include it.
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
 if(POSECOMPASS_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
@@ -46,7 +48,7 @@ set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
 # Modules, bottom to top; a module links only to those listed before it. No
 # global include path: each target declares src/ itself and lists the modules
 # it includes (cmake/PoseCompassModule.cmake; layering_test checks it).
-foreach(module IN ITEMS util geometry io image candidates ranking eval scene render synth
+foreach(module IN ITEMS util geometry pnp io image candidates ranking eval scene render synth
                         observability regressor align pipeline experiment)
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt
      AND NOT module IN_LIST POSECOMPASS_SKIP_MODULES)
