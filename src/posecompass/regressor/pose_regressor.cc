@@ -93,6 +93,7 @@ std::string MetadataJson(const ModelInfo& info) {
   nlohmann::json json;
   json["format"] = kFormatName;
   json["version"] = kFormatVersion;
+  json["kind"] = "image";
   json["backbone"] = std::string(BackboneKindName(info.backbone));
   json["input_width"] = info.input_width;
   json["input_height"] = info.input_height;
@@ -110,8 +111,18 @@ ModelInfo ParseMetadata(const std::string& text, const fs::path& path) {
   ModelInfo info;
   try {
     const nlohmann::json json = nlohmann::json::parse(text);
-    PC_CHECK_INPUT(json.at("format") == kFormatName && json.at("version") == kFormatVersion,
-                   "{}: unsupported regressor model format",
+    PC_CHECK_INPUT(
+        json.at("format") == kFormatName, "{}: unsupported regressor model format", path.string());
+    PC_CHECK_INPUT(json.contains("kind"),
+                   "{}: the model names no kind (written by an older PoseCompass? retrain it)",
+                   path.string());
+    PC_CHECK_INPUT(json.at("kind") == "image",
+                   "{}: a model of kind '{}', not 'image' (pass --regressor {})",
+                   path.string(),
+                   json.at("kind").get<std::string>(),
+                   json.at("kind").get<std::string>());
+    PC_CHECK_INPUT(json.at("version") == kFormatVersion,
+                   "{}: unsupported regressor model version",
                    path.string());
     info.backbone = ParseBackboneKind(json.at("backbone").get<std::string>());
     info.input_width = json.at("input_width").get<int>();

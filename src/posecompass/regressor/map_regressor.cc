@@ -1,0 +1,947 @@
+#include "posecompass/regressor/map_regressor.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <sstream>
+
+#include "posecompass/regressor/map_network.h"
+#include "posecompass/regressor/network.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
+#include "posecompass/util/progress.h"
+#include "posecompass/util/statistics.h"
+#include "posecompass/util/stopwatch.h"
+
+namespace posecompass {
+
+namespace fs = std::filesystem;
+namespace F = torch::nn::functional;
+
+namespace {
+
+constexpr const char* kMetadataKey = "posecompass_regressor";
+constexpr const char* kFormatName = "posecompass-regressor";
+constexpr int kBatch = 64;
+// A cell is an inlier of its pose when its point lies within this angle of its ray.
+constexpr double kInlierDegrees = 3.0;
+constexpr double kDistanceWeight = 0.1;
+const std::vector<double> kImageMean{0.485, 0.456, 0.406};
+const std::vector<double> kImageStd{0.229, 0.224, 0.225};
+
+nlohmann::json HeadJson(const MapHeadOptions& options) {
+  return {{"cols", options.cols},
+          {"rows", options.rows},
+          {"width", options.width},
+          {"layers", options.layers},
+          {"heads", options.heads},
+          {"solver_iterations", options.solver_iterations}};
+}
+
+MapHeadOptions ParseHeadJson(const nlohmann::json& json) {
+  MapHeadOptions options;
+  options.cols = json.at("cols").get<int>();
+  options.rows = json.at("rows").get<int>();
+  options.width = json.at("width").get<int>();
+  options.layers = json.at("layers").get<int>();
+  options.heads = json.at("heads").get<int>();
+  options.solver_iterations = json.at("solver_iterations").get<int>();
+  return options;
+}
+
+// The archive and its metadata json; throws InputError naming the file.
+std::pair<std::unique_ptr<torch::serialize::InputArchive>, nlohmann::json> ReadArchive(
+    const fs::path& path) {
+  const std::string bytes = ReadTextFile(path);
+  auto archive = std::make_unique<torch::serialize::InputArchive>();
+  try {
+    std::istringstream stream(bytes);
+    archive->load_from(stream, torch::kCPU);
+  } catch (const c10::Error&) {
+    ThrowInputError("{}: not a PoseCompass model (not a torch archive)", path.string());
+  }
+  c10::IValue metadata;
+  PC_CHECK_INPUT(archive->try_read(kMetadataKey, metadata) && metadata.isString(),
+                 "{}: a torch file but not a PoseCompass model (no {} metadata)",
+                 path.string(),
+                 kMetadataKey);
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(metadata.toStringRef());
+  } catch (const nlohmann::json::exception& e) {
+    ThrowInputError("{}: bad model metadata ({})", path.string(), e.what());
+  }
+  PC_CHECK_INPUT(
+      json.value("format", "") == kFormatName, "{}: not a PoseCompass model", path.string());
+  PC_CHECK_INPUT(json.contains("kind") && json["kind"].is_string(),
+                 "{}: the model names no kind (written by an older PoseCompass? retrain it)",
+                 path.string());
+  return {std::move(archive), json};
+}
+
+void RequireKind(const nlohmann::json& json, const fs::path& path, const std::string& wanted) {
+  const std::string kind = json["kind"].get<std::string>();
+  PC_CHECK_INPUT(kind == wanted,
+                 "{}: a model of kind '{}', not '{}' (pass --regressor {})",
+                 path.string(),
+                 kind,
+                 wanted,
+                 kind == "map-head" ? "map-relative and this file as --head" : kind);
+}
+
+void SetLearningRate(torch::optim::Adam& optimizer, double rate) {
+  for (auto& group : optimizer.param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
+  }
+}
+
+double CosineRate(double base, long long step, long long total) {
+  return base * 0.5 * (1.0 + std::cos(std::numbers::pi * static_cast<double>(step) / total));
+}
+
+// Normalised translations [B, 3] and rotations [B, 3, 3] of poses.
+std::pair<torch::Tensor, torch::Tensor> PoseTargets(const std::vector<const Pose*>& poses,
+                                                    const std::vector<MapFrame>& frames) {
+  const int64_t n = static_cast<int64_t>(poses.size());
+  torch::Tensor translation = torch::empty({n, 3}, torch::kFloat32);
+  torch::Tensor rotation = torch::empty({n, 3, 3}, torch::kFloat32);
+  auto t = translation.accessor<float, 2>();
+  auto r = rotation.accessor<float, 3>();
+  for (int64_t i = 0; i < n; ++i) {
+    const Pose& pose = *poses[static_cast<size_t>(i)];
+    const MapFrame& frame = frames[static_cast<size_t>(i)];
+    const Eigen::Vector3d normalised = (pose.translation - frame.mean_t) / frame.sigma_t;
+    const Eigen::Matrix3d matrix = pose.RotationMatrix();
+    for (int k = 0; k < 3; ++k) {
+      t[i][k] = static_cast<float>(normalised[k]);
+      for (int j = 0; j < 3; ++j) r[i][k][j] = static_cast<float>(matrix(k, j));
+    }
+  }
+  return {translation, rotation};
+}
+
+// The head's training loss: today's pose loss, plus per cell the inlier
+// (binary cross-entropy of the weight's logit against "the point lies within
+// kInlierDegrees of the true ray") and distance (L1 to the true distance,
+// on inliers) terms that teach the geometric pooling what to trust.
+torch::Tensor HeadLoss(const internal::HeadOutput& output,
+                       const torch::Tensor& translation,
+                       const torch::Tensor& rotation) {
+  const internal::PoseLoss pose = internal::ComputePoseLoss(output.pose, translation, rotation);
+  const torch::Tensor offset = output.points - translation.unsqueeze(1);
+  const torch::Tensor distance = offset.norm(2, 2, true);
+  const torch::Tensor world_rays = output.rays.matmul(rotation.transpose(1, 2));
+  const torch::Tensor cosine = (world_rays * offset).sum(2, true) / (distance + 1e-8);
+  const torch::Tensor inlier =
+      (cosine > std::cos(kInlierDegrees * std::numbers::pi / 180.0)).to(torch::kFloat32);
+  const torch::Tensor valid = output.valid;
+  const torch::Tensor count = valid.sum().clamp_min(1.0);
+  const torch::Tensor bce =
+      F::binary_cross_entropy_with_logits(
+          output.inlier_logit,
+          inlier,
+          F::BinaryCrossEntropyWithLogitsFuncOptions().weight(valid).reduction(torch::kSum)) /
+      count;
+  const torch::Tensor mask = valid * inlier;
+  const torch::Tensor l1 =
+      ((output.distance - distance).abs() * mask).sum() / mask.sum().clamp_min(1.0);
+  return pose.total + bce + kDistanceWeight * l1;
+}
+
+Pose PoseFromOutput(const torch::TensorAccessor<double, 1>& out,
+                    const Eigen::Matrix3d& rotation,
+                    const MapFrame& frame) {
+  Pose pose;
+  pose.rotation = Eigen::Quaterniond(rotation).normalized();
+  pose.translation = frame.mean_t + frame.sigma_t * Eigen::Vector3d(out[0], out[1], out[2]);
+  return pose;
+}
+
+std::vector<Pose> DecodePoses(const torch::Tensor& output, const std::vector<MapFrame>& frames) {
+  using torch::indexing::Slice;
+  const torch::Tensor out64 = output.to(torch::kFloat64);
+  const torch::Tensor rotation = internal::RotationFrom6d(out64.index({Slice(), Slice(3, 9)}));
+  const auto out = out64.accessor<double, 2>();
+  const auto rot = rotation.accessor<double, 3>();
+  std::vector<Pose> poses;
+  for (int64_t i = 0; i < out64.size(0); ++i) {
+    Eigen::Matrix3d matrix;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) matrix(r, c) = rot[i][r][c];
+    }
+    poses.push_back(PoseFromOutput(out[i], matrix, frames[static_cast<size_t>(i)]));
+  }
+  return poses;
+}
+
+}  // namespace
+
+// ---- options ---------------------------------------------------------------
+
+MapFrame MapFrame::FromPoses(const std::vector<Pose>& training_poses) {
+  PC_CHECK_INPUT(!training_poses.empty(), "no training poses (empty dataset?)");
+  MapFrame frame;
+  frame.sigma_t = ComputeSigmaT(training_poses);
+  PC_CHECK_INPUT(frame.sigma_t > 0,
+                 "the training poses need at least two distinct centres (sigma_t = 0)");
+  frame.mean_t = MeanPose(training_poses).translation;
+  return frame;
+}
+
+void MapHeadOptions::Check() const {
+  PC_CHECK_INPUT(cols >= 2 && rows >= 2 && cols <= 512 && rows <= 512,
+                 "head grid {}x{}: each side must be in [2, 512] cells",
+                 cols,
+                 rows);
+  PC_CHECK_INPUT(width >= 4 && width <= 1024, "head width {} must be in [4, 1024]", width);
+  PC_CHECK_INPUT(heads >= 1 && width % heads == 0,
+                 "head width {} must be a multiple of heads {}",
+                 width,
+                 heads);
+  PC_CHECK_INPUT(layers >= 0 && layers <= 32, "head layers {} must be in [0, 32]", layers);
+  PC_CHECK_INPUT(solver_iterations >= 0 && solver_iterations <= 50,
+                 "head solver iterations {} must be in [0, 50]",
+                 solver_iterations);
+}
+
+double MapHeadOptions::FlopsPerSample() const {
+  const double tokens = std::ceil(cols / 2.0) * std::ceil(rows / 2.0);
+  const double w = width;
+  const double per_layer = tokens * (4 * w * w + 2 * 2 * w * w)  // projections, feed-forward
+                           + 2 * tokens * tokens * w;            // scores and weighted sums
+  const double cells = 4 * tokens;
+  const double solver =
+      (solver_iterations + 1) * cells * 60.0;  // per cell ~60 multiply-adds a round
+  return 2.0 * (tokens * 28 * w + layers * per_layer + tokens * w * 8 + solver);
+}
+
+void SceneCoordinateOptions::Check() const {
+  PC_CHECK_INPUT(input_width >= 16 && input_height >= 16 && input_width <= 4096 &&
+                     input_height <= 4096 && input_width % 8 == 0 && input_height % 8 == 0,
+                 "coordinate network input {}x{}: each side must be a multiple of 8 in [16, 4096]",
+                 input_width,
+                 input_height);
+  PC_CHECK_INPUT(
+      width >= 8 && width <= 1024, "coordinate network width {} must be in [8, 1024]", width);
+}
+
+void HeadPretrainOptions::Check() const {
+  PC_CHECK_INPUT(steps >= 1, "pretraining steps {} must be at least 1", steps);
+  PC_CHECK_INPUT(batch_size >= 1, "pretraining batch size {} must be at least 1", batch_size);
+  PC_CHECK_INPUT(
+      samples_per_scene >= 1, "samples per scene {} must be at least 1", samples_per_scene);
+  PC_CHECK_INPUT(std::isfinite(learning_rate) && learning_rate > 0,
+                 "learning rate {} must be positive",
+                 learning_rate);
+  PC_CHECK_INPUT(validation_scenes >= 1 && validation_samples_per_scene >= 1,
+                 "validation needs at least one scene and one sample per scene");
+  PC_CHECK_INPUT(validate_every >= 1, "validate-every {} must be at least 1", validate_every);
+  PC_CHECK_INPUT(threads >= 0, "threads {} must be non-negative (0 = all cores)", threads);
+}
+
+// ---- the head --------------------------------------------------------------
+
+struct MapPoseHeadModel::Impl {
+  MapHeadOptions options;
+  internal::MapPoseHead net{nullptr};
+};
+
+MapPoseHeadModel::MapPoseHeadModel(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+MapPoseHeadModel::MapPoseHeadModel(MapPoseHeadModel&&) noexcept = default;
+MapPoseHeadModel& MapPoseHeadModel::operator=(MapPoseHeadModel&&) noexcept = default;
+MapPoseHeadModel::~MapPoseHeadModel() = default;
+
+const MapHeadOptions& MapPoseHeadModel::options() const { return impl_->options; }
+
+MapPoseHeadModel MapPoseHeadModel::Create(const MapHeadOptions& options, uint64_t seed) {
+  options.Check();
+  torch::manual_seed(seed);
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  impl->net = internal::MapPoseHead(options);
+  return MapPoseHeadModel(std::move(impl));
+}
+
+MapPoseHeadModel MapPoseHeadModel::Clone() const {
+  auto impl = std::make_unique<Impl>();
+  impl->options = impl_->options;
+  impl->net = std::dynamic_pointer_cast<internal::MapPoseHeadImpl>(impl_->net->clone());
+  return MapPoseHeadModel(std::move(impl));
+}
+
+namespace {
+
+void WriteHead(const internal::MapPoseHead& net, torch::serialize::OutputArchive& archive) {
+  torch::serialize::OutputArchive head;
+  net->save(head);
+  archive.write("head", head);
+}
+
+internal::MapPoseHead ReadHead(torch::serialize::InputArchive& archive,
+                               const MapHeadOptions& options,
+                               const fs::path& path) {
+  internal::MapPoseHead net(options);
+  try {
+    torch::serialize::InputArchive head;
+    archive.read("head", head);
+    net->load(head);
+  } catch (const c10::Error& e) {
+    ThrowInputError("{}: the head's weights do not fit its network ({})",
+                    path.string(),
+                    e.what_without_backtrace());
+  }
+  return net;
+}
+
+std::string SaveArchive(torch::serialize::OutputArchive& archive) {
+  std::ostringstream stream;
+  archive.save_to(stream);
+  return stream.str();
+}
+
+}  // namespace
+
+void MapPoseHeadModel::Save(const fs::path& path) const {
+  torch::serialize::OutputArchive archive;
+  nlohmann::json json = {{"format", kFormatName}, {"version", 2}, {"kind", "map-head"}};
+  json["head"] = HeadJson(impl_->options);
+  archive.write(kMetadataKey, c10::IValue(json.dump()));
+  WriteHead(impl_->net, archive);
+  WriteFileAtomic(path, SaveArchive(archive));
+}
+
+MapPoseHeadModel MapPoseHeadModel::Load(const fs::path& path) {
+  auto [archive, json] = ReadArchive(path);
+  const std::string kind = json["kind"].get<std::string>();
+  PC_CHECK_INPUT(kind == "map-head" || kind == "map-relative",
+                 "{}: a model of kind '{}' holds no map-relative pose head",
+                 path.string(),
+                 kind);
+  auto impl = std::make_unique<Impl>();
+  try {
+    impl->options = ParseHeadJson(json.at("head"));
+  } catch (const nlohmann::json::exception& e) {
+    ThrowInputError("{}: bad head metadata ({})", path.string(), e.what());
+  }
+  impl->options.Check();
+  impl->net = ReadHead(*archive, impl->options, path);
+  impl->net->eval();
+  return MapPoseHeadModel(std::move(impl));
+}
+
+std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& maps,
+                                            const std::vector<Intrinsics>& cameras,
+                                            const MapFrame& frame,
+                                            int threads) const {
+  PC_CHECK_INPUT(
+      maps.size() == cameras.size(), "{} maps but {} cameras", maps.size(), cameras.size());
+  for (const CoordinateMap& map : maps) {
+    PC_CHECK_INPUT(map.cols == impl_->options.cols && map.rows == impl_->options.rows,
+                   "a {}x{} coordinate map, but the pose head was pretrained for a {}x{} cell grid "
+                   "(an input of {}x{} pixels)",
+                   map.cols,
+                   map.rows,
+                   impl_->options.cols,
+                   impl_->options.rows,
+                   impl_->options.cols * 8,
+                   impl_->options.rows * 8);
+  }
+  torch::set_num_threads(ResolveThreads(threads));
+  torch::NoGradGuard no_grad;
+  impl_->net->eval();
+  std::vector<Pose> poses;
+  for (size_t start = 0; start < maps.size(); start += kBatch) {
+    const size_t end = std::min(maps.size(), start + kBatch);
+    std::vector<const CoordinateMap*> batch_maps;
+    std::vector<const Intrinsics*> batch_cameras;
+    for (size_t i = start; i < end; ++i) {
+      batch_maps.push_back(&maps[i]);
+      batch_cameras.push_back(&cameras[i]);
+    }
+    const std::vector<MapFrame> frames(batch_maps.size(), frame);
+    const internal::HeadOutput output =
+        impl_->net->forward(internal::MakeCellBatch(batch_maps, batch_cameras, frames));
+    for (const Pose& pose : DecodePoses(output.pose, frames)) poses.push_back(pose);
+  }
+  return poses;
+}
+
+MapTrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
+                                        const std::vector<Intrinsics>& cameras,
+                                        const std::vector<Pose>& poses,
+                                        const MapFrame& frame,
+                                        const TrainOptions& options) {
+  options.Check();
+  PC_CHECK_INPUT(!maps.empty(), "no maps to train the pose head on");
+  PC_CHECK_INPUT(maps.size() == cameras.size() && maps.size() == poses.size(),
+                 "{} maps, {} cameras and {} poses",
+                 maps.size(),
+                 cameras.size(),
+                 poses.size());
+  torch::set_num_threads(ResolveThreads(options.threads));
+  torch::manual_seed(options.seed);
+  std::mt19937_64 rng(options.seed);
+  torch::optim::Adam optimizer(
+      impl_->net->parameters(),
+      torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
+  const int n = static_cast<int>(maps.size());
+  const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
+  const long long total_steps = steps_per_epoch * options.epochs;
+  long long step = 0;
+  MapTrainSummary summary;
+  const Stopwatch stopwatch;
+  impl_->net->train();
+  for (int epoch = 0; epoch < options.epochs; ++epoch) {
+    const Stopwatch epoch_stopwatch;
+    const std::vector<int> order = internal::SeededPermutation(rng, n);
+    MapEpochSummary epoch_summary;
+    epoch_summary.epoch = epoch + 1;
+    for (int begin = 0; begin < n; begin += options.batch_size, ++step) {
+      SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total_steps));
+      std::vector<const CoordinateMap*> batch_maps;
+      std::vector<const Intrinsics*> batch_cameras;
+      std::vector<const Pose*> batch_poses;
+      for (int k = begin; k < std::min(n, begin + options.batch_size); ++k) {
+        const size_t i = static_cast<size_t>(order[static_cast<size_t>(k)]);
+        batch_maps.push_back(&maps[i]);
+        batch_cameras.push_back(&cameras[i]);
+        batch_poses.push_back(&poses[i]);
+      }
+      const std::vector<MapFrame> frames(batch_maps.size(), frame);
+      const auto [translation, rotation] = PoseTargets(batch_poses, frames);
+      const torch::Tensor loss =
+          HeadLoss(impl_->net->forward(internal::MakeCellBatch(batch_maps, batch_cameras, frames)),
+                   translation,
+                   rotation);
+      optimizer.zero_grad();
+      loss.backward();
+      optimizer.step();
+      epoch_summary.loss += loss.item<double>() * static_cast<double>(batch_maps.size()) / n;
+    }
+    epoch_summary.seconds = epoch_stopwatch.Seconds();
+    spdlog::info("head epoch {}/{}: loss {:.4f}, {:.0f} maps/s",
+                 epoch + 1,
+                 options.epochs,
+                 epoch_summary.loss,
+                 epoch_summary.seconds > 0 ? n / epoch_summary.seconds : 0.0);
+    summary.epochs.push_back(epoch_summary);
+    summary.samples += n;
+  }
+  impl_->net->eval();
+  summary.seconds = stopwatch.Seconds();
+  return summary;
+}
+
+// ---- pretraining -----------------------------------------------------------
+
+namespace {
+
+// Seeds of the training and the held-out scenes never meet.
+constexpr uint64_t kValidationSeedOffset = 1ULL << 48;
+
+PretrainingSceneOptions SceneOptionsFor(const MapHeadOptions& head) {
+  PretrainingSceneOptions options;
+  options.image_sizes = {Eigen::Vector2i(head.cols * 8, head.rows * 8)};
+  return options;
+}
+
+struct GeneratedBatch {
+  std::vector<HeadSample> samples;
+  std::vector<Intrinsics> cameras;
+  std::vector<MapFrame> frames;
+};
+
+void AddScene(uint64_t scene_seed, int count, const MapHeadOptions& head, GeneratedBatch* batch) {
+  const PretrainingScene scene = MakePretrainingScene(scene_seed, SceneOptionsFor(head));
+  MapFrame frame;
+  frame.mean_t = scene.mean_t;
+  frame.sigma_t = scene.sigma_t;
+  for (int k = 0; k < count; ++k) {
+    batch->samples.push_back(
+        MakeHeadSample(scene, scene_seed * 1000003ULL + static_cast<uint64_t>(k)));
+    batch->cameras.push_back(scene.camera);
+    batch->frames.push_back(frame);
+  }
+}
+
+internal::HeadOutput ForwardBatch(internal::MapPoseHead& net,
+                                  const GeneratedBatch& batch,
+                                  size_t begin,
+                                  size_t end,
+                                  std::vector<const Pose*>* poses) {
+  std::vector<const CoordinateMap*> maps;
+  std::vector<const Intrinsics*> cameras;
+  for (size_t i = begin; i < end; ++i) {
+    maps.push_back(&batch.samples[i].map);
+    cameras.push_back(&batch.cameras[i]);
+    if (poses != nullptr) poses->push_back(&batch.samples[i].world_from_cam);
+  }
+  const std::vector<MapFrame> frames(batch.frames.begin() + static_cast<std::ptrdiff_t>(begin),
+                                     batch.frames.begin() + static_cast<std::ptrdiff_t>(end));
+  return net->forward(internal::MakeCellBatch(maps, cameras, frames));
+}
+
+}  // namespace
+
+HeadErrors PoseErrors(const std::vector<Pose>& predicted,
+                      const std::vector<Pose>& truth,
+                      const MapFrame& frame) {
+  PC_ASSERT(predicted.size() == truth.size(),
+            "{} predictions for {} poses",
+            predicted.size(),
+            truth.size());
+  std::vector<double> translation, rotation;
+  for (size_t i = 0; i < predicted.size(); ++i) {
+    translation.push_back((predicted[i].translation - truth[i].translation).norm() / frame.sigma_t);
+    rotation.push_back(GeodesicAngle(predicted[i].rotation, truth[i].rotation) * 180.0 /
+                       std::numbers::pi);
+  }
+  HeadErrors errors;
+  errors.samples = static_cast<int>(predicted.size());
+  errors.median_translation_sigma = Median(translation);
+  errors.median_rotation_deg = Median(rotation);
+  return errors;
+}
+
+HeadErrors ValidateHead(const MapPoseHeadModel& head, const HeadPretrainOptions& options) {
+  options.Check();
+  GeneratedBatch batch;
+  for (int s = 0; s < options.validation_scenes; ++s) {
+    AddScene(options.seed + kValidationSeedOffset + static_cast<uint64_t>(s),
+             options.validation_samples_per_scene,
+             head.options(),
+             &batch);
+  }
+  std::vector<double> translation, rotation;
+  for (size_t i = 0; i < batch.samples.size(); ++i) {
+    const std::vector<Pose> predicted =
+        head.Predict({batch.samples[i].map}, {batch.cameras[i]}, batch.frames[i], options.threads);
+    const HeadErrors one =
+        PoseErrors(predicted, {batch.samples[i].world_from_cam}, batch.frames[i]);
+    translation.push_back(one.median_translation_sigma);
+    rotation.push_back(one.median_rotation_deg);
+  }
+  HeadErrors errors;
+  errors.samples = static_cast<int>(batch.samples.size());
+  errors.median_translation_sigma = Median(translation);
+  errors.median_rotation_deg = Median(rotation);
+  return errors;
+}
+
+PretrainSummary MapPoseHeadModel::Pretrain(const HeadPretrainOptions& options) {
+  options.Check();
+  torch::set_num_threads(ResolveThreads(options.threads));
+  torch::manual_seed(options.seed);
+  internal::MapPoseHead& net = impl_->net;
+  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(options.learning_rate));
+  PretrainSummary summary;
+  const Stopwatch stopwatch;
+  ProgressBar progress("pretraining", options.steps);
+  uint64_t next_scene = options.seed * 1000000007ULL;
+  double loss_sum = 0;
+  int loss_count = 0;
+  for (int step = 0; step < options.steps; ++step) {
+    GeneratedBatch batch;
+    while (static_cast<int>(batch.samples.size()) < options.batch_size) {
+      const int count = std::min(options.samples_per_scene,
+                                 options.batch_size - static_cast<int>(batch.samples.size()));
+      AddScene(next_scene++, count, impl_->options, &batch);
+      ++summary.scenes;
+    }
+    net->train();
+    SetLearningRate(optimizer, CosineRate(options.learning_rate, step, options.steps));
+    std::vector<const Pose*> poses;
+    const internal::HeadOutput output = ForwardBatch(net, batch, 0, batch.samples.size(), &poses);
+    const auto [translation, rotation] = PoseTargets(poses, batch.frames);
+    const torch::Tensor loss = HeadLoss(output, translation, rotation);
+    optimizer.zero_grad();
+    loss.backward();
+    optimizer.step();
+    summary.samples += static_cast<long long>(batch.samples.size());
+    loss_sum += loss.item<double>();
+    ++loss_count;
+    progress.Advance(1);
+    if ((step + 1) % options.validate_every == 0 || step + 1 == options.steps) {
+      net->eval();
+      const HeadErrors errors = ValidateHead(*this, options);
+      spdlog::info(
+          "pretrain step {}/{}: loss {:.4f}; held-out scenes: median {:.3f} sigma_t, {:.2f} deg "
+          "({:.0f} s)",
+          step + 1,
+          options.steps,
+          loss_sum / loss_count,
+          errors.median_translation_sigma,
+          errors.median_rotation_deg,
+          stopwatch.Seconds());
+      loss_sum = 0;
+      loss_count = 0;
+      summary.validation = errors;
+    }
+  }
+  progress.Finish();
+  net->eval();
+  summary.seconds = stopwatch.Seconds();
+  return summary;
+}
+
+// ---- coordinates from depth -------------------------------------------------
+
+CoordinateMap CoordinatesFromDepth(const std::vector<float>& depth,
+                                   const std::vector<float>* alpha,
+                                   const Pose& world_from_cam,
+                                   const Intrinsics& camera,
+                                   int cell) {
+  const size_t pixels = static_cast<size_t>(camera.width) * camera.height;
+  PC_CHECK_INPUT(depth.size() == pixels,
+                 "a depth map of {} values for a {}x{} camera",
+                 depth.size(),
+                 camera.width,
+                 camera.height);
+  PC_CHECK_INPUT(alpha == nullptr || alpha->size() == pixels, "alpha and depth sizes differ");
+  CoordinateMap map;
+  map.cell = cell;
+  map.cols = camera.width / cell;
+  map.rows = camera.height / cell;
+  map.points.assign(static_cast<size_t>(map.cols) * map.rows, Eigen::Vector3f::Zero());
+  map.valid.assign(map.points.size(), 0);
+  const Eigen::Matrix3d rotation = world_from_cam.RotationMatrix();
+  std::vector<double> values;
+  for (int row = 0; row < map.rows; ++row) {
+    for (int col = 0; col < map.cols; ++col) {
+      values.clear();
+      for (int y = row * cell; y < (row + 1) * cell; ++y) {
+        for (int x = col * cell; x < (col + 1) * cell; ++x) {
+          const size_t i = static_cast<size_t>(y) * camera.width + x;
+          const float d = depth[i];
+          if (!(std::isfinite(d) && d > 0)) continue;
+          if (alpha != nullptr && !((*alpha)[i] >= 0.5f)) continue;
+          values.push_back(d);
+        }
+      }
+      if (values.empty()) continue;
+      const double d = Median(values);
+      const Eigen::Vector2d centre = map.CellCentre(col, row);
+      const Eigen::Vector3d in_camera(
+          d * (centre.x() - camera.cx) / camera.fx, d * (centre.y() - camera.cy) / camera.fy, d);
+      const size_t index = map.Index(col, row);
+      map.points[index] = (rotation * in_camera + world_from_cam.translation).cast<float>();
+      map.valid[index] = 1;
+    }
+  }
+  return map;
+}
+
+double MedianCoordinateError(const std::vector<CoordinateMap>& predicted,
+                             const std::vector<CoordinateMap>& targets) {
+  PC_CHECK_INPUT(predicted.size() == targets.size(),
+                 "{} maps against {} targets",
+                 predicted.size(),
+                 targets.size());
+  std::vector<double> errors;
+  for (size_t k = 0; k < predicted.size(); ++k) {
+    PC_CHECK_INPUT(predicted[k].size() == targets[k].size(), "map {}: grids differ", k);
+    for (size_t i = 0; i < targets[k].size(); ++i) {
+      if (predicted[k].valid[i] == 0 || targets[k].valid[i] == 0) continue;
+      errors.push_back((predicted[k].points[i] - targets[k].points[i]).norm());
+    }
+  }
+  PC_CHECK_INPUT(!errors.empty(), "no cell is valid in both the predicted and the target maps");
+  return Median(errors);
+}
+
+std::string ReadModelKind(const fs::path& path) {
+  return ReadArchive(path).second["kind"].get<std::string>();
+}
+
+// ---- the map-relative regressor ---------------------------------------------
+
+struct MapRegressor::Impl {
+  MapModelInfo info;
+  internal::SceneCoordinateNet coordinates{nullptr};
+  MapPoseHeadModel head;
+
+  explicit Impl(MapPoseHeadModel h) : head(std::move(h)) {}
+  std::vector<Intrinsics> Cameras(size_t n) const {
+    return std::vector<Intrinsics>(n, info.camera);
+  }
+};
+
+MapRegressor::MapRegressor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+MapRegressor::MapRegressor(MapRegressor&&) noexcept = default;
+MapRegressor& MapRegressor::operator=(MapRegressor&&) noexcept = default;
+MapRegressor::~MapRegressor() = default;
+
+const MapModelInfo& MapRegressor::info() const { return impl_->info; }
+MapPoseHeadModel& MapRegressor::head() { return impl_->head; }
+
+MapRegressor MapRegressor::Create(const SceneCoordinateOptions& options,
+                                  MapPoseHeadModel head,
+                                  const std::vector<Pose>& training_poses,
+                                  const Intrinsics& camera,
+                                  uint64_t seed) {
+  options.Check();
+  camera.Check("camera");
+  const MapHeadOptions& grid = head.options();
+  PC_CHECK_INPUT(
+      options.input_width / 8 == grid.cols && options.input_height / 8 == grid.rows,
+      "the coordinate network's input {}x{} gives a {}x{} cell grid, but the pose head was "
+      "pretrained for {}x{} (an input of {}x{})",
+      options.input_width,
+      options.input_height,
+      options.input_width / 8,
+      options.input_height / 8,
+      grid.cols,
+      grid.rows,
+      grid.cols * 8,
+      grid.rows * 8);
+  auto impl = std::make_unique<Impl>(std::move(head));
+  impl->info.coordinates = options;
+  impl->info.head = impl->head.options();
+  impl->info.frame = MapFrame::FromPoses(training_poses);
+  impl->info.camera = camera.Resized(options.input_width, options.input_height);
+  torch::manual_seed(seed);
+  impl->coordinates = internal::SceneCoordinateNet(options.width);
+  return MapRegressor(std::move(impl));
+}
+
+void MapRegressor::Save(const fs::path& path) const {
+  const MapModelInfo& info = impl_->info;
+  nlohmann::json json = {{"format", kFormatName}, {"version", 2}, {"kind", "map-relative"}};
+  json["head"] = HeadJson(info.head);
+  json["coordinates"] = {{"input_width", info.coordinates.input_width},
+                         {"input_height", info.coordinates.input_height},
+                         {"width", info.coordinates.width}};
+  json["translation_mean"] = {info.frame.mean_t.x(), info.frame.mean_t.y(), info.frame.mean_t.z()};
+  json["sigma_t"] = info.frame.sigma_t;
+  json["camera"] = {{"width", info.camera.width},
+                    {"height", info.camera.height},
+                    {"fx", info.camera.fx},
+                    {"fy", info.camera.fy},
+                    {"cx", info.camera.cx},
+                    {"cy", info.camera.cy}};
+  torch::serialize::OutputArchive archive;
+  archive.write(kMetadataKey, c10::IValue(json.dump()));
+  WriteHead(impl_->head.impl_->net, archive);
+  torch::serialize::OutputArchive coordinates;
+  impl_->coordinates->save(coordinates);
+  archive.write("coordinates", coordinates);
+  WriteFileAtomic(path, SaveArchive(archive));
+}
+
+MapRegressor MapRegressor::Load(const fs::path& path) {
+  auto [archive, json] = ReadArchive(path);
+  RequireKind(json, path, "map-relative");
+  MapModelInfo info;
+  try {
+    info.head = ParseHeadJson(json.at("head"));
+    const nlohmann::json& c = json.at("coordinates");
+    info.coordinates.input_width = c.at("input_width").get<int>();
+    info.coordinates.input_height = c.at("input_height").get<int>();
+    info.coordinates.width = c.at("width").get<int>();
+    const auto mean = json.at("translation_mean").get<std::array<double, 3>>();
+    info.frame.mean_t = Eigen::Vector3d(mean[0], mean[1], mean[2]);
+    info.frame.sigma_t = json.at("sigma_t").get<double>();
+    const nlohmann::json& k = json.at("camera");
+    info.camera.width = k.at("width").get<int>();
+    info.camera.height = k.at("height").get<int>();
+    info.camera.fx = k.at("fx").get<double>();
+    info.camera.fy = k.at("fy").get<double>();
+    info.camera.cx = k.at("cx").get<double>();
+    info.camera.cy = k.at("cy").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    ThrowInputError("{}: bad map-relative model metadata ({})", path.string(), e.what());
+  }
+  info.head.Check();
+  info.coordinates.Check();
+  info.camera.Check(path.string() + " (camera)");
+  PC_CHECK_INPUT(info.frame.sigma_t > 0, "{}: sigma_t must be positive", path.string());
+  auto head_impl = std::make_unique<MapPoseHeadModel::Impl>();
+  head_impl->options = info.head;
+  head_impl->net = ReadHead(*archive, info.head, path);
+  head_impl->net->eval();
+  auto impl = std::make_unique<Impl>(MapPoseHeadModel(std::move(head_impl)));
+  impl->info = info;
+  impl->coordinates = internal::SceneCoordinateNet(info.coordinates.width);
+  try {
+    torch::serialize::InputArchive coordinates;
+    archive->read("coordinates", coordinates);
+    impl->coordinates->load(coordinates);
+  } catch (const c10::Error& e) {
+    ThrowInputError("{}: the coordinate network's weights do not fit ({})",
+                    path.string(),
+                    e.what_without_backtrace());
+  }
+  impl->coordinates->eval();
+  return MapRegressor(std::move(impl));
+}
+
+namespace {
+
+void CheckInputImages(const ImageCache& images, const MapModelInfo& info) {
+  PC_CHECK_INPUT(images.size() > 0, "no images (empty dataset?)");
+  PC_CHECK_INPUT(images.width == info.coordinates.input_width &&
+                     images.height == info.coordinates.input_height,
+                 "images are {}x{} but the coordinate network's input is {}x{}",
+                 images.width,
+                 images.height,
+                 info.coordinates.input_width,
+                 info.coordinates.input_height);
+}
+
+}  // namespace
+
+MapTrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
+                                               const std::vector<CoordinateMap>& targets,
+                                               const TrainOptions& options) {
+  options.Check();
+  const MapModelInfo& info = impl_->info;
+  CheckInputImages(images, info);
+  PC_CHECK_INPUT(targets.size() == images.size(),
+                 "{} images but {} coordinate targets",
+                 images.size(),
+                 targets.size());
+  const int rows = info.head.rows;
+  const int cols = info.head.cols;
+  const int64_t n = static_cast<int64_t>(images.size());
+  torch::Tensor target = torch::zeros({n, 3, rows, cols}, torch::kFloat32);
+  torch::Tensor mask = torch::zeros({n, 1, rows, cols}, torch::kFloat32);
+  {
+    auto t = target.accessor<float, 4>();
+    auto m = mask.accessor<float, 4>();
+    for (int64_t i = 0; i < n; ++i) {
+      const CoordinateMap& map = targets[static_cast<size_t>(i)];
+      PC_CHECK_INPUT(map.cols == cols && map.rows == rows,
+                     "coordinate target {} is {}x{} cells, not {}x{}",
+                     i,
+                     map.cols,
+                     map.rows,
+                     cols,
+                     rows);
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < cols; ++c) {
+          const size_t index = map.Index(c, r);
+          if (map.valid[index] == 0) continue;
+          const Eigen::Vector3d x =
+              (map.points[index].cast<double>() - info.frame.mean_t) / info.frame.sigma_t;
+          for (int k = 0; k < 3; ++k) t[i][k][r][c] = static_cast<float>(x[k]);
+          m[i][0][r][c] = 1.0f;
+        }
+      }
+    }
+  }
+  PC_CHECK_INPUT(mask.sum().item<double>() > 0,
+                 "no valid cell in the coordinate targets (no depth?)");
+  torch::set_num_threads(ResolveThreads(options.threads));
+  torch::manual_seed(options.seed);
+  std::mt19937_64 rng(options.seed);
+  internal::SceneCoordinateNet& net = impl_->coordinates;
+  torch::optim::Adam optimizer(
+      net->parameters(),
+      torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
+  const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
+  const long long total = steps_per_epoch * options.epochs;
+  long long step = 0;
+  MapTrainSummary summary;
+  const Stopwatch stopwatch;
+  net->train();
+  for (int epoch = 0; epoch < options.epochs; ++epoch) {
+    const Stopwatch epoch_stopwatch;
+    const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(n));
+    MapEpochSummary epoch_summary;
+    epoch_summary.epoch = epoch + 1;
+    for (int64_t begin = 0; begin < n; begin += options.batch_size, ++step) {
+      SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total));
+      const std::vector<int> indices(
+          order.begin() + begin, order.begin() + std::min<int64_t>(n, begin + options.batch_size));
+      internal::JitterFactors jitter;
+      if (options.augment) {
+        for (size_t k = 0; k < indices.size(); ++k) {
+          const auto draw = [&rng](double range) {
+            return static_cast<float>(1.0 + range * (2.0 * internal::UniformDouble(rng) - 1.0));
+          };
+          jitter.brightness.push_back(draw(options.jitter_brightness));
+          jitter.contrast.push_back(draw(options.jitter_contrast));
+          jitter.saturation.push_back(draw(options.jitter_saturation));
+        }
+      }
+      const torch::Tensor batch = internal::MakeBatch(
+          images, indices, kImageMean, kImageStd, options.augment ? &jitter : nullptr);
+      const torch::Tensor index = torch::tensor(indices, torch::kInt64);
+      const torch::Tensor m = mask.index_select(0, index);
+      const torch::Tensor error =
+          (net->forward(batch) - target.index_select(0, index)).norm(2, 1, true);
+      const torch::Tensor loss = (error * m).sum() / m.sum().clamp_min(1.0);
+      optimizer.zero_grad();
+      loss.backward();
+      optimizer.step();
+      epoch_summary.loss +=
+          loss.item<double>() * static_cast<double>(indices.size()) / static_cast<double>(n);
+    }
+    epoch_summary.seconds = epoch_stopwatch.Seconds();
+    spdlog::info("coordinates epoch {}/{}: mean error {:.4f} sigma_t ({:.3f} m), {:.0f} images/s",
+                 epoch + 1,
+                 options.epochs,
+                 epoch_summary.loss,
+                 epoch_summary.loss * info.frame.sigma_t,
+                 epoch_summary.seconds > 0 ? static_cast<double>(n) / epoch_summary.seconds : 0.0);
+    summary.epochs.push_back(epoch_summary);
+    summary.samples += n;
+  }
+  net->eval();
+  summary.seconds = stopwatch.Seconds();
+  return summary;
+}
+
+std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& images,
+                                                            int threads) const {
+  const MapModelInfo& info = impl_->info;
+  CheckInputImages(images, info);
+  torch::set_num_threads(ResolveThreads(threads));
+  torch::NoGradGuard no_grad;
+  impl_->coordinates->eval();
+  const int n = static_cast<int>(images.size());
+  std::vector<CoordinateMap> maps;
+  maps.reserve(images.size());
+  for (int start = 0; start < n; start += kBatch) {
+    std::vector<int> indices;
+    for (int i = start; i < std::min(n, start + kBatch); ++i) indices.push_back(i);
+    const torch::Tensor out =
+        impl_->coordinates
+            ->forward(internal::MakeBatch(images, indices, kImageMean, kImageStd, nullptr))
+            .contiguous();
+    const auto o = out.accessor<float, 4>();
+    for (size_t k = 0; k < indices.size(); ++k) {
+      CoordinateMap map;
+      map.cols = info.head.cols;
+      map.rows = info.head.rows;
+      map.points.resize(static_cast<size_t>(map.cols) * map.rows);
+      map.valid.assign(map.points.size(), 1);
+      const int64_t b = static_cast<int64_t>(k);
+      for (int r = 0; r < map.rows; ++r) {
+        for (int c = 0; c < map.cols; ++c) {
+          const Eigen::Vector3d x(o[b][0][r][c], o[b][1][r][c], o[b][2][r][c]);
+          map.points[map.Index(c, r)] = (info.frame.mean_t + info.frame.sigma_t * x).cast<float>();
+        }
+      }
+      maps.push_back(std::move(map));
+    }
+  }
+  return maps;
+}
+
+MapTrainSummary MapRegressor::FinetuneHead(const ImageCache& images,
+                                           const std::vector<Pose>& poses,
+                                           const TrainOptions& options) {
+  const std::vector<CoordinateMap> maps = PredictCoordinates(images, options.threads);
+  return impl_->head.Train(maps, impl_->Cameras(maps.size()), poses, impl_->info.frame, options);
+}
+
+std::vector<Pose> MapRegressor::Predict(const ImageCache& images, int threads) const {
+  const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
+  return impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads);
+}
+
+}  // namespace posecompass

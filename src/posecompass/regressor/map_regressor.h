@@ -1,0 +1,206 @@
+// The map-relative pose regressor of DESIGN §7 (the CPU analogue of MaRepo):
+// a per-scene scene-coordinate network (image -> one world point per 8x8
+// cell) and a scene-agnostic pose head (coordinate map -> pose), pretrained on
+// procedural rooms (synth/coordinate_maps.h) and fine-tuned per scene with
+// the coordinate network frozen. libtorch stays behind this interface.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "posecompass/geometry/camera.h"
+#include "posecompass/geometry/pose.h"
+#include "posecompass/regressor/image_cache.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/synth/coordinate_maps.h"
+
+namespace posecompass {
+
+// The normalisation that makes the head scene-agnostic: a world point X is
+// read as (X - mean_t) / sigma_t, and the translation is predicted in the
+// same units (DESIGN §5's sigma_t over the training centres).
+struct MapFrame {
+  Eigen::Vector3d mean_t = Eigen::Vector3d::Zero();  // metres, world frame
+  double sigma_t = 1.0;                              // metres
+
+  static MapFrame FromPoses(const std::vector<Pose>& training_poses);
+};
+
+// The pose head's shape (see map_network.h for the network it describes).
+struct MapHeadOptions {
+  int cols = 20;  // the cell grid it reads: a (cols*8) x (rows*8) image
+  int rows = 15;
+  int width = 64;  // token width
+  int layers = 3;  // transformer encoder layers
+  int heads = 4;
+  int solver_iterations = 6;  // re-weighted rounds of the geometric pooling
+
+  void Check() const;
+  // Multiply-adds (x2: FLOPs) of one forward pass, for the documentation.
+  double FlopsPerSample() const;
+};
+
+// The scene-coordinate network's shape.
+struct SceneCoordinateOptions {
+  int input_width = 160;  // pixels; multiples of 8 (the cell grid is a 1/8 of it)
+  int input_height = 120;
+  int width = 96;  // channels at 1/8 resolution
+
+  void Check() const;
+};
+
+// Loss of one pass of head or coordinate training.
+struct MapEpochSummary {
+  int epoch = 0;
+  double loss = 0;
+  double seconds = 0;
+};
+struct MapTrainSummary {
+  std::vector<MapEpochSummary> epochs;
+  long long samples = 0;
+  double seconds = 0;
+};
+
+// Errors of head predictions against known poses.
+struct HeadErrors {
+  int samples = 0;
+  double median_translation_sigma = 0;  // |t - t*| / sigma_t
+  double median_rotation_deg = 0;
+};
+
+class MapPoseHeadModel {
+ public:
+  static MapPoseHeadModel Create(const MapHeadOptions& options, uint64_t seed);
+  // A head file written by Save() (kind "map-head"), or the head inside a
+  // map-relative model file. Throws InputError naming the file otherwise.
+  static MapPoseHeadModel Load(const std::filesystem::path& path);
+  MapPoseHeadModel(MapPoseHeadModel&&) noexcept;
+  MapPoseHeadModel& operator=(MapPoseHeadModel&&) noexcept;
+  ~MapPoseHeadModel();
+  MapPoseHeadModel Clone() const;
+
+  void Save(const std::filesystem::path& path) const;
+  const MapHeadOptions& options() const;
+
+  // Poses (world_from_cam) from maps of the head's grid, each seen by
+  // cameras[i] (the camera of the cols*8 x rows*8 image), in `frame`.
+  std::vector<Pose> Predict(const std::vector<CoordinateMap>& maps,
+                            const std::vector<Intrinsics>& cameras,
+                            const MapFrame& frame,
+                            int threads = 0) const;
+  // Trains on maps with known poses (today's pose loss plus the per-cell
+  // distance and inlier terms); `options.epochs` passes.
+  MapTrainSummary Train(const std::vector<CoordinateMap>& maps,
+                        const std::vector<Intrinsics>& cameras,
+                        const std::vector<Pose>& poses,
+                        const MapFrame& frame,
+                        const TrainOptions& options);
+
+  // Pretraining on procedural scenes (`posecompass pretrain-head`), defined below.
+  struct PretrainSummary Pretrain(const struct HeadPretrainOptions& options);
+
+  struct Impl;
+
+ private:
+  friend class MapRegressor;
+  explicit MapPoseHeadModel(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Pretraining of the head on procedural scenes (`posecompass pretrain-head`).
+struct HeadPretrainOptions {
+  int steps = 6000;             // optimiser steps
+  int batch_size = 64;          // samples per step
+  int samples_per_scene = 16;   // queries drawn from each generated scene
+  double learning_rate = 1e-3;  // Adam, cosine-decayed to 0
+  int validation_scenes = 64;   // held-out scenes (seeds disjoint from training)
+  int validation_samples_per_scene = 8;
+  int validate_every = 500;  // steps
+  uint64_t seed = 0;
+  int threads = 0;
+
+  void Check() const;
+};
+struct PretrainSummary {
+  long long samples = 0;  // training samples drawn
+  long long scenes = 0;   // generated training scenes
+  double seconds = 0;
+  HeadErrors validation;  // on the held-out scenes at the end
+};
+// The head's errors on the held-out procedural scenes of `options`.
+HeadErrors ValidateHead(const MapPoseHeadModel& head, const HeadPretrainOptions& options);
+// Median errors of `predicted` against `truth` in `frame`'s units.
+HeadErrors PoseErrors(const std::vector<Pose>& predicted,
+                      const std::vector<Pose>& truth,
+                      const MapFrame& frame);
+
+// What a map-relative model file records besides its weights.
+struct MapModelInfo {
+  SceneCoordinateOptions coordinates;
+  MapHeadOptions head;
+  MapFrame frame;
+  Intrinsics camera;  // at the network's input size
+};
+
+// The coordinate map of a depth image (metres, 0 = none) seen from
+// world_from_cam through `camera` (the depth image's own camera): per cell the
+// median of the valid depths (> 0, finite, alpha >= 0.5 where `alpha` is
+// given), back-projected through the cell centre: X = R (d K^-1 [u v 1]) + t.
+CoordinateMap CoordinatesFromDepth(const std::vector<float>& depth,
+                                   const std::vector<float>* alpha,
+                                   const Pose& world_from_cam,
+                                   const Intrinsics& camera,
+                                   int cell = 8);
+
+class MapRegressor {
+ public:
+  // A fresh coordinate network (seeded) with `head` and the normalisation of
+  // the training poses; `camera` is the dataset's camera (scaled to the input).
+  static MapRegressor Create(const SceneCoordinateOptions& options,
+                             MapPoseHeadModel head,
+                             const std::vector<Pose>& training_poses,
+                             const Intrinsics& camera,
+                             uint64_t seed);
+  // Reads a map-relative model; throws InputError naming the file for another kind.
+  static MapRegressor Load(const std::filesystem::path& path);
+  MapRegressor(MapRegressor&&) noexcept;
+  MapRegressor& operator=(MapRegressor&&) noexcept;
+  ~MapRegressor();
+
+  void Save(const std::filesystem::path& path) const;
+  const MapModelInfo& info() const;
+  MapPoseHeadModel& head();
+
+  // Fits the coordinate network to targets[i] for images[i] (input size).
+  MapTrainSummary TrainCoordinates(const ImageCache& images,
+                                   const std::vector<CoordinateMap>& targets,
+                                   const TrainOptions& options);
+  std::vector<CoordinateMap> PredictCoordinates(const ImageCache& images, int threads = 0) const;
+  // Fine-tunes the head on the frozen network's maps of `images`.
+  MapTrainSummary FinetuneHead(const ImageCache& images,
+                               const std::vector<Pose>& poses,
+                               const TrainOptions& options);
+  std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
+
+  struct Impl;
+
+ private:
+  explicit MapRegressor(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// The median 3D error (metres) of predicted maps against targets over the
+// cells valid in both.
+double MedianCoordinateError(const std::vector<CoordinateMap>& predicted,
+                             const std::vector<CoordinateMap>& targets);
+
+// The kind a model file records ("image", "map-relative", "map-head");
+// throws InputError naming the file when it is not a model or names no kind.
+std::string ReadModelKind(const std::filesystem::path& path);
+
+}  // namespace posecompass

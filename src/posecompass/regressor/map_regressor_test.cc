@@ -1,0 +1,191 @@
+// The map-relative regressor (DESIGN §7): coordinate targets from depth, the
+// pose head's grid and file checks, a short pretraining that must learn, and
+// the scene-coordinate network fitting a ray-cast room.
+#include "posecompass/regressor/map_regressor.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/synth/ray_cast.h"
+#include "posecompass/synth/rooms.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/temp_folder.h"
+
+namespace posecompass {
+namespace {
+
+constexpr int kThreads = 1;
+
+MapHeadOptions SmallHead() {
+  MapHeadOptions options;
+  options.cols = 8;
+  options.rows = 6;
+  options.width = 32;
+  options.layers = 1;
+  options.heads = 2;
+  return options;
+}
+
+Intrinsics GridCamera(int cols, int rows) {
+  Intrinsics camera;
+  camera.width = cols * 8;
+  camera.height = rows * 8;
+  camera.fx = camera.fy = 0.8 * camera.width;
+  camera.cx = camera.width / 2.0;
+  camera.cy = camera.height / 2.0;
+  return camera;
+}
+
+TEST(CoordinatesFromDepth, BackProjectsTheCellMedianThroughTheCellCentre) {
+  const Intrinsics camera = GridCamera(4, 3);
+  std::vector<float> depth(static_cast<size_t>(camera.width) * camera.height, 2.0f);
+  std::vector<float> alpha(depth.size(), 1.0f);
+  // Cell (1, 0): most pixels at 3 m, so the median is 3; cell (2, 0): no
+  // valid depth; cell (3, 0): transparent.
+  for (int y = 0; y < 8; ++y) {
+    for (int x = 8; x < 16; ++x)
+      depth[static_cast<size_t>(y) * camera.width + x] = (x == 8) ? 9.0f : 3.0f;
+    for (int x = 16; x < 24; ++x) depth[static_cast<size_t>(y) * camera.width + x] = 0.0f;
+    for (int x = 24; x < 32; ++x) alpha[static_cast<size_t>(y) * camera.width + x] = 0.2f;
+  }
+  Pose pose;
+  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()));
+  pose.translation = Eigen::Vector3d(1, 2, 3);
+  const CoordinateMap map = CoordinatesFromDepth(depth, &alpha, pose, camera);
+  ASSERT_EQ(map.cols, 4);
+  ASSERT_EQ(map.rows, 3);
+  EXPECT_EQ(map.valid[map.Index(2, 0)], 0);
+  EXPECT_EQ(map.valid[map.Index(3, 0)], 0);
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 4; ++col) {
+      if (row == 0 && col >= 2) continue;
+      ASSERT_EQ(map.valid[map.Index(col, row)], 1);
+      const double d = (row == 0 && col == 1) ? 3.0 : 2.0;
+      const Eigen::Vector3d in_camera =
+          pose.Inverse() * map.points[map.Index(col, row)].cast<double>();
+      EXPECT_NEAR(in_camera.z(), d, 1e-5);
+      EXPECT_NEAR(camera.fx * in_camera.x() / in_camera.z() + camera.cx, 8 * col + 4, 1e-4);
+      EXPECT_NEAR(camera.fy * in_camera.y() / in_camera.z() + camera.cy, 8 * row + 4, 1e-4);
+    }
+  }
+  std::vector<float> short_depth(10, 1.0f);
+  EXPECT_THROW(CoordinatesFromDepth(short_depth, nullptr, pose, camera), InputError);
+}
+
+TEST(MapPoseHead, RejectsAMapOfAnotherGridAndRoundTripsThroughAFile) {
+  const MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 1);
+  const PretrainingScene scene = MakePretrainingScene(5);
+  const HeadSample sample = MakeHeadSample(scene, 6);  // a 20x15 or other grid, not 8x6
+  MapFrame frame;
+  frame.mean_t = scene.mean_t;
+  frame.sigma_t = scene.sigma_t;
+  try {
+    head.Predict({sample.map}, {scene.camera}, frame, kThreads);
+    FAIL() << "a map of another grid was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("pretrained for a 8x6 cell grid"), std::string::npos)
+        << e.what();
+  }
+
+  PretrainingSceneOptions options;
+  options.image_sizes = {Eigen::Vector2i(64, 48)};
+  const PretrainingScene small = MakePretrainingScene(7, options);
+  const HeadSample query = MakeHeadSample(small, 8);
+  frame.mean_t = small.mean_t;
+  frame.sigma_t = small.sigma_t;
+  const std::vector<Pose> before = head.Predict({query.map}, {small.camera}, frame, kThreads);
+  const TempFolder folder("map_head");
+  head.Save(folder / "head.pt");
+  EXPECT_EQ(ReadModelKind(folder / "head.pt"), "map-head");
+  const MapPoseHeadModel loaded = MapPoseHeadModel::Load(folder / "head.pt");
+  const std::vector<Pose> after = loaded.Predict({query.map}, {small.camera}, frame, kThreads);
+  EXPECT_EQ(before[0].translation, after[0].translation);
+  EXPECT_EQ(before[0].rotation.coeffs(), after[0].rotation.coeffs());
+  // A head file is not a map-relative model, nor an image model.
+  EXPECT_THROW(MapRegressor::Load(folder / "head.pt"), InputError);
+  EXPECT_THROW(PoseRegressor::Load(folder / "head.pt"), InputError);
+}
+
+TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
+  MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 2);
+  HeadPretrainOptions options;
+  options.steps = 300;
+  options.batch_size = 32;
+  options.validation_scenes = 24;
+  options.validation_samples_per_scene = 4;
+  options.validate_every = 1000;
+  options.threads = kThreads;
+  const HeadErrors untrained = ValidateHead(head, options);
+  const PretrainSummary summary = head.Pretrain(options);
+  EXPECT_EQ(summary.samples, 300 * 32);
+  // Measured on a 2-core x86-64 machine: untrained 1.90 sigma_t and 34.9
+  // degrees, after 300 steps 0.78 sigma_t and 12.5 degrees; the bounds leave
+  // room for other CPUs' kernels.
+  EXPECT_GT(untrained.median_translation_sigma, 1.2);
+  EXPECT_LT(summary.validation.median_translation_sigma, 1.1);
+  EXPECT_LT(summary.validation.median_rotation_deg, 20.0);
+  EXPECT_LT(summary.validation.median_rotation_deg, 0.6 * untrained.median_rotation_deg);
+}
+
+TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
+  const MapHeadOptions grid = SmallHead();
+  const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
+  const std::vector<Pose> poses = ToyTrajectory(32);
+  const SyntheticScene room = ColourCodedRoom();
+  ImageCache images;
+  images.width = camera.width;
+  images.height = camera.height;
+  std::vector<CoordinateMap> targets;
+  for (const Pose& pose : poses) {
+    const RayCastImage view = RayCastView(room, pose, camera);
+    for (float value : view.rgb.data) {
+      images.pixels.push_back(
+          static_cast<uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f))));
+    }
+    targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
+  }
+  SceneCoordinateOptions options;
+  options.input_width = camera.width;
+  options.input_height = camera.height;
+  options.width = 32;
+  MapRegressor regressor =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
+  const double untrained =
+      MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
+  TrainOptions training;
+  training.epochs = 150;
+  training.batch_size = 8;
+  training.augment = false;
+  training.threads = kThreads;
+  regressor.TrainCoordinates(images, targets, training);
+  const double trained =
+      MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
+  // Measured: 4.5 m untrained, 0.15 m after 150 epochs (the room is 8 m across).
+  EXPECT_LT(trained, 0.2 * untrained);
+
+  const TempFolder folder("map_regressor");
+  regressor.Save(folder / "model.pt");
+  EXPECT_EQ(ReadModelKind(folder / "model.pt"), "map-relative");
+  const MapRegressor loaded = MapRegressor::Load(folder / "model.pt");
+  EXPECT_EQ(loaded.info().frame.sigma_t, regressor.info().frame.sigma_t);
+  EXPECT_NEAR(
+      MedianCoordinateError(loaded.PredictCoordinates(images, kThreads), targets), trained, 1e-9);
+  try {
+    PoseRegressor::Load(folder / "model.pt");
+    FAIL() << "an image-kind load accepted a map-relative model";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("kind 'map-relative'"), std::string::npos) << e.what();
+  }
+  // A coordinate network whose grid is not the head's.
+  options.input_width = 80;
+  EXPECT_THROW(MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4),
+               InputError);
+}
+
+}  // namespace
+}  // namespace posecompass
