@@ -4,7 +4,7 @@
 pc_add_module(regressor
   SOURCES regressor_options.cc image_cache.cc dataset_images.cc network.cc pose_regressor.cc
           out_of_fold.cc toy_scene.cc map_network.cc map_regressor.cc
-  DEPS posecompass_io posecompass_image posecompass_geometry posecompass_synth posecompass_util
+  DEPS posecompass_io posecompass_image posecompass_geometry posecompass_pnp posecompass_synth posecompass_util
        nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})
 pc_add_test(regressor_test
   SOURCES regressor_test.cc image_cache_test.cc map_regressor_test.cc

@@ -1,7 +1,11 @@
 #include "posecompass/regressor/map_network.h"
 
 #include <Eigen/Core>
+#include <cmath>
+#include <random>
 
+#include "posecompass/pnp/pnp.h"
+#include "posecompass/regressor/network.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass::internal {
@@ -110,6 +114,12 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
   cells.rays = torch::empty({batch, n, 3}, torch::kFloat32);
   auto p = cells.points.accessor<float, 3>();
   auto v = cells.valid.accessor<float, 3>();
+  cells.start_rotation = torch::eye(3, torch::kFloat32).repeat({batch, 1, 1});
+  cells.start_centre = torch::zeros({batch, 3}, torch::kFloat32);
+  cells.start_found = torch::zeros({batch}, torch::kFloat32);
+  auto sr = cells.start_rotation.accessor<float, 3>();
+  auto sc = cells.start_centre.accessor<float, 2>();
+  auto sf = cells.start_found.accessor<float, 1>();
   const Intrinsics* last_camera = nullptr;
   torch::Tensor rays;
   for (int64_t b = 0; b < batch; ++b) {
@@ -125,6 +135,19 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
       v[b][i][0] = 1.0f;
     }
     const Intrinsics* camera = cameras[static_cast<size_t>(b)];
+    Intrinsics grid_camera = *camera;
+    const PnpResult start =
+        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, grid_camera, map.cell);
+    if (start.found) {
+      const Eigen::Matrix3d rotation = start.world_from_cam.RotationMatrix();
+      const Eigen::Vector3d centre =
+          (start.world_from_cam.translation - frame.mean_t) / frame.sigma_t;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) sr[b][r][c] = static_cast<float>(rotation(r, c));
+        sc[b][r] = static_cast<float>(centre[r]);
+      }
+      sf[b] = 1.0f;
+    }
     if (camera != last_camera) {
       rays = CellRays(*camera, map.cols, map.rows, map.cell);
       last_camera = camera;
@@ -135,6 +158,23 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
 }
 
 MapPoseHeadImpl::MapPoseHeadImpl(const MapHeadOptions& options) : options_(options) {
+  // Fixed hypothesis subsets (the same for every head of this grid): one cell
+  // from each quadrant of the padded grid, so each subset spans the image.
+  const int padded_rows = (options.rows + 1) / 2 * 2;
+  const int padded_cols = (options.cols + 1) / 2 * 2;
+  std::mt19937_64 rng(0x9e3779b97f4a7c15ULL);
+  std::vector<int64_t> cells;
+  for (int h = 0; h < kHypotheses; ++h) {
+    for (int q = 0; q < kCellsPerHypothesis; ++q) {
+      const int half_rows = std::max(1, padded_rows / 2);
+      const int half_cols = std::max(1, padded_cols / 2);
+      const int row = (q / 2) * half_rows + static_cast<int>(UniformIndex(rng, half_rows));
+      const int col = (q % 2) * half_cols + static_cast<int>(UniformIndex(rng, half_cols));
+      const int token = (row / 2) * (padded_cols / 2) + col / 2;
+      cells.push_back(static_cast<int64_t>(token) * 4 + (row % 2) * 2 + col % 2);
+    }
+  }
+  hypothesis_cells_ = torch::tensor(cells, torch::kInt64);
   embed_ = register_module("embed", nn::Linear(4 * 7, options.width));
   nn::TransformerEncoderLayerOptions layer(options.width, options.heads);
   layer.dim_feedforward(2 * options.width).dropout(0.0);
@@ -142,6 +182,55 @@ MapPoseHeadImpl::MapPoseHeadImpl(const MapHeadOptions& options) : options_(optio
                              nn::TransformerEncoder(nn::TransformerEncoderOptions(
                                  nn::TransformerEncoderLayer(layer), options.layers)));
   cell_output_ = register_module("cell_output", nn::Linear(options.width, 8));
+}
+
+std::pair<torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(const torch::Tensor& x,
+                                                                   const torch::Tensor& p,
+                                                                   const torch::Tensor& ray,
+                                                                   const torch::Tensor& prior,
+                                                                   const CellBatch& cells) const {
+  // Hypotheses: the weighted Procrustes fit of the camera-frame points
+  // (distance * ray) to the world points over each fixed subset of cells.
+  // The hypotheses only choose where the rounds start: no gradient (a
+  // 4-point fit is often near-degenerate, and its SVD gradient unbounded).
+  torch::NoGradGuard no_grad;
+  const int64_t batch = x.size(0);
+  const int64_t hypotheses = hypothesis_cells_.size(0) / kCellsPerHypothesis;
+  const auto gather = [&](const torch::Tensor& t) {
+    return t.index_select(1, hypothesis_cells_)
+        .view({batch, hypotheses, kCellsPerHypothesis, t.size(2)});
+  };
+  const torch::Tensor xs = gather(x);
+  const torch::Tensor ps = gather(p);
+  const torch::Tensor ws = gather(prior);
+  const torch::Tensor wsum = ws.sum(2, true);
+  const torch::Tensor x_mean = (ws * xs).sum(2, true) / wsum;
+  const torch::Tensor p_mean = (ws * ps).sum(2, true) / wsum;
+  const torch::Tensor cross =
+      ((ps - p_mean) * ws).transpose(2, 3).matmul(xs - x_mean).view({batch * hypotheses, 3, 3});
+  torch::Tensor rotations =
+      Procrustes(cross + 1e-9 * torch::eye(3, cross.options())).view({batch, hypotheses, 3, 3});
+  torch::Tensor centres = x_mean.squeeze(2) - rotations.matmul(p_mean.transpose(2, 3)).squeeze(3);
+  // The RANSAC-PnP pose joins as hypothesis 0 where it was found.
+  rotations = torch::cat({cells.start_rotation.unsqueeze(1), rotations}, 1);
+  centres = torch::cat({cells.start_centre.unsqueeze(1), centres}, 1);
+  // Score each by its soft inlier count over all cells; the best starts the
+  // re-weighted rounds (the choice carries no gradient, the rounds do).
+  torch::Tensor best;
+  {
+    const torch::Tensor world_rays = torch::einsum("bhij,bmj->bhmi", {rotations, ray});
+    const torch::Tensor offsets = x.unsqueeze(1) - centres.unsqueeze(2);
+    const torch::Tensor cosine = (world_rays * offsets).sum(3) / (offsets.norm(2, 3) + 1e-8);
+    const torch::Tensor chord = 2.0 * (1.0 - cosine);
+    const torch::Tensor score =
+        (prior.squeeze(2).unsqueeze(1) * (kScoreScale / (kScoreScale + chord))).sum(2);
+    const torch::Tensor missing = torch::zeros({batch, hypotheses}, score.options());
+    const torch::Tensor penalty =
+        torch::cat({(cells.start_found.unsqueeze(1) - 1.0) * 1e9, missing}, 1);
+    best = std::get<1>((score + penalty).max(1));
+  }
+  const torch::Tensor rows_index = torch::arange(batch, torch::kInt64);
+  return {rotations.index({rows_index, best}), centres.index({rows_index, best})};
 }
 
 HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
@@ -168,27 +257,24 @@ HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
   const torch::Tensor logit = out.slice(2, 4, 8).reshape({batch, tokens * 4, 1});
   const torch::Tensor prior = valid * torch::sigmoid(logit) + 1e-6;
 
-  // Weighted Procrustes of the camera-frame points to the world points.
   const torch::Tensor p = distance * ray;
-  const torch::Tensor total = prior.sum(1, true);
-  const torch::Tensor x_mean = (prior * x).sum(1, true) / total;
-  const torch::Tensor p_mean = (prior * p).sum(1, true) / total;
-  torch::Tensor rotation = Procrustes(((p - p_mean) * prior).transpose(1, 2).matmul(x - x_mean));
+  auto [rotation, centre] = StartPose(x, p, ray, prior, cells);
   torch::Tensor weight = prior;
-  torch::Tensor centre;
-  for (int iteration = 0;; ++iteration) {
+  for (int iteration = 0; iteration < options_.solver_iterations; ++iteration) {
+    // A Cauchy factor of the squared chord between each ray and the direction
+    // to its point, its scale halving every round from ~5.7 degrees.
+    const double scale = std::max(kFinalScale, kScoreScale * std::pow(0.5, iteration));
     const torch::Tensor world_rays = ray.matmul(rotation.transpose(1, 2));
-    centre = RayIntersection(x, world_rays, weight);
-    if (iteration == options_.solver_iterations) break;
     const torch::Tensor direction =
         F::normalize(x - centre.unsqueeze(1), F::NormalizeFuncOptions().dim(2).eps(1e-8));
-    // A Cauchy factor of the squared chord between the ray and the direction,
-    // its scale shrinking from ~8 to ~2.5 degrees over the rounds.
-    const double scale = iteration < options_.solver_iterations / 2 ? 0.02 : 0.002;
     const torch::Tensor residual = 2.0 * (1.0 - (world_rays * direction).sum(2, true));
     weight = prior * (scale / (scale + residual));
-    rotation = Procrustes((ray * weight).transpose(1, 2).matmul(direction));
+    centre = RayIntersection(x, world_rays, weight);
+    const torch::Tensor new_direction =
+        F::normalize(x - centre.unsqueeze(1), F::NormalizeFuncOptions().dim(2).eps(1e-8));
+    rotation = Procrustes((ray * weight).transpose(1, 2).matmul(new_direction));
   }
+  centre = RayIntersection(x, ray.matmul(rotation.transpose(1, 2)), weight);
   HeadOutput result;
   result.pose = torch::cat({centre, rotation.select(2, 0), rotation.select(2, 1)}, 1);
   result.distance = distance;

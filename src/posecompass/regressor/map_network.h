@@ -32,14 +32,19 @@ struct CellBatch {
   torch::Tensor points;  // [B, N, 3] (X - mean_t) / sigma_t, 0 where invalid
   torch::Tensor rays;    // [B, N, 3] unit camera-frame rays K^-1 [u v 1] / norm
   torch::Tensor valid;   // [B, N, 1] 1 or 0
+  // The RANSAC-PnP pose of each map (pnp/pnp.h), in the same units, where
+  // it found one: a candidate start of the head's re-weighted rounds.
+  torch::Tensor start_rotation;  // [B, 3, 3] world_from_cam rotation
+  torch::Tensor start_centre;    // [B, 3] normalised camera centre
+  torch::Tensor start_found;     // [B] 1 or 0
 };
 
 // Unit rays through the cell centres (8c + 4, 8r + 4) of a cols x rows grid
 // seen by `camera` (the camera of the cols*8 x rows*8 image): [N, 3].
 torch::Tensor CellRays(const Intrinsics& camera, int cols, int rows, int cell);
 
-// Cells of `maps[k]` (each cols x rows) with rays from cameras[k] and the
-// normalisation of frames[k].
+// Cells of `maps[k]` (each cols x rows) with rays from cameras[k], the
+// normalisation of frames[k] and the RANSAC-PnP start poses.
 CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
                         const std::vector<const Intrinsics*>& cameras,
                         const std::vector<MapFrame>& frames);
@@ -49,13 +54,16 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
 // ray, valid) = 28 numbers, embedded linearly to `width`, then a transformer
 // encoder (`layers` layers, `heads` heads, feed-forward 2 x width). Pooling is
 // geometric: from each token the head predicts, for its 4 cells, a distance
-// along the ray (softplus) and a weight (sigmoid, times validity); the pose is
-// the weighted Procrustes fit of the camera-frame points distance * ray to the
-// world points, refined by `solver_iterations` rounds of re-weighted
-// alternation (camera centre = weighted least-squares intersection of the
-// world-frame rays through their points; rotation = weighted Procrustes of
-// the rays to the directions from that centre; weights times a Cauchy factor
-// of each ray's angular residual). Output [B, 9]: the normalised translation
+// along the ray (softplus) and a weight (sigmoid, times validity). Each of
+// 128 fixed 4-cell subsets (one cell per image quadrant) gives a pose
+// hypothesis, the weighted Procrustes fit of its camera-frame points
+// (distance * ray) to its world points, and the RANSAC-PnP pose of the map
+// is one more; the hypothesis with the largest soft inlier count over all
+// cells (no gradient flows through the choice) is refined by `solver_iterations` re-weighted
+// rounds (weights times a Cauchy factor of each ray's angular residual;
+// camera centre = weighted least-squares intersection of the world-frame rays
+// through their points; rotation = weighted Procrustes of the rays to the
+// directions from that centre). Output [B, 9]: the normalised translation
 // (3), then the rotation's first two columns (6) as RotationFrom6d reads them.
 struct HeadOutput {
   torch::Tensor pose;  // [B, 9]
@@ -73,7 +81,18 @@ class MapPoseHeadImpl : public torch::nn::Module {
   HeadOutput forward(const CellBatch& cells);
 
  private:
+  // The best hypothesis (rotation [B, 3, 3], centre [B, 3]), without gradient.
+  std::pair<torch::Tensor, torch::Tensor> StartPose(const torch::Tensor& x,
+                                                    const torch::Tensor& p,
+                                                    const torch::Tensor& ray,
+                                                    const torch::Tensor& prior,
+                                                    const CellBatch& cells) const;
+  static constexpr int kHypotheses = 128;
+  static constexpr int kCellsPerHypothesis = 4;
+  static constexpr double kScoreScale = 0.01;    // squared chord, ~5.7 degrees
+  static constexpr double kFinalScale = 0.0005;  // ~1.3 degrees
   MapHeadOptions options_;
+  torch::Tensor hypothesis_cells_;  // [kHypotheses * kCellsPerHypothesis] cell indices, token order
   torch::nn::Linear embed_{nullptr};
   torch::nn::TransformerEncoder encoder_{nullptr};
   torch::nn::Linear cell_output_{nullptr};

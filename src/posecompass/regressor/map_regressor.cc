@@ -92,6 +92,22 @@ void RequireKind(const nlohmann::json& json, const fs::path& path, const std::st
                  kind == "map-head" ? "map-relative and this file as --head" : kind);
 }
 
+// One optimiser step, skipped when the loss is not finite; non-finite
+// gradient entries (an SVD of a near-degenerate fit) are zeroed. Returns the loss.
+double GuardedStep(torch::optim::Adam& optimizer, const torch::Tensor& loss) {
+  const double value = loss.item<double>();
+  optimizer.zero_grad();
+  if (!std::isfinite(value)) return value;
+  loss.backward();
+  for (auto& group : optimizer.param_groups()) {
+    for (auto& parameter : group.params()) {
+      if (parameter.grad().defined()) parameter.mutable_grad().nan_to_num_(0.0, 0.0, 0.0);
+    }
+  }
+  optimizer.step();
+  return value;
+}
+
 void SetLearningRate(torch::optim::Adam& optimizer, double rate) {
   for (auto& group : optimizer.param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
@@ -416,10 +432,8 @@ MapTrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
           HeadLoss(impl_->net->forward(internal::MakeCellBatch(batch_maps, batch_cameras, frames)),
                    translation,
                    rotation);
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
-      epoch_summary.loss += loss.item<double>() * static_cast<double>(batch_maps.size()) / n;
+      epoch_summary.loss +=
+          GuardedStep(optimizer, loss) * static_cast<double>(batch_maps.size()) / n;
     }
     epoch_summary.seconds = epoch_stopwatch.Seconds();
     spdlog::info("head epoch {}/{}: loss {:.4f}, {:.0f} maps/s",
@@ -556,12 +570,9 @@ PretrainSummary MapPoseHeadModel::Pretrain(const HeadPretrainOptions& options) {
     std::vector<const Pose*> poses;
     const internal::HeadOutput output = ForwardBatch(net, batch, 0, batch.samples.size(), &poses);
     const auto [translation, rotation] = PoseTargets(poses, batch.frames);
-    const torch::Tensor loss = HeadLoss(output, translation, rotation);
-    optimizer.zero_grad();
-    loss.backward();
-    optimizer.step();
+    const double loss = GuardedStep(optimizer, HeadLoss(output, translation, rotation));
     summary.samples += static_cast<long long>(batch.samples.size());
-    loss_sum += loss.item<double>();
+    if (std::isfinite(loss)) loss_sum += loss;
     ++loss_count;
     progress.Advance(1);
     if ((step + 1) % options.validate_every == 0 || step + 1 == options.steps) {

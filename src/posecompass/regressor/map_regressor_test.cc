@@ -14,6 +14,7 @@
 #include "posecompass/synth/ray_cast.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/statistics.h"
 #include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
@@ -120,16 +121,45 @@ TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
   options.validation_samples_per_scene = 4;
   options.validate_every = 1000;
   options.threads = kThreads;
-  const HeadErrors untrained = ValidateHead(head, options);
   const PretrainSummary summary = head.Pretrain(options);
   EXPECT_EQ(summary.samples, 300 * 32);
-  // Measured on a 2-core x86-64 machine: untrained 1.90 sigma_t and 34.9
-  // degrees, after 300 steps 0.78 sigma_t and 12.5 degrees; the bounds leave
-  // room for other CPUs' kernels.
-  EXPECT_GT(untrained.median_translation_sigma, 1.2);
-  EXPECT_LT(summary.validation.median_translation_sigma, 1.1);
-  EXPECT_LT(summary.validation.median_rotation_deg, 20.0);
-  EXPECT_LT(summary.validation.median_rotation_deg, 0.6 * untrained.median_rotation_deg);
+  // Measured on a 2-core x86-64 machine: 0.08 sigma_t and 1.3 degrees on the
+  // held-out rooms (RANSAC-PnP alone on the same maps: 0.05 sigma_t, 0.7
+  // degrees); the bounds leave room for other CPUs' kernels.
+  EXPECT_LT(summary.validation.median_translation_sigma, 0.15);
+  EXPECT_LT(summary.validation.median_rotation_deg, 2.5);
+}
+
+TEST(MapPoseHead, ErrorHoldsWhenTheWorldFrameTurns) {
+  const MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 9);
+  PretrainingSceneOptions scene_options;
+  scene_options.image_sizes = {Eigen::Vector2i(64, 48)};
+  std::vector<Pose> truth, turned_truth, predicted, turned_predicted;
+  std::vector<double> plain_errors, turned_errors;
+  for (int s = 0; s < 12; ++s) {
+    const PretrainingScene scene = MakePretrainingScene(100 + s, scene_options);
+    HeadSample sample = MakeHeadSample(scene, 200 + s);
+    MapFrame frame{scene.mean_t, scene.sigma_t};
+    const Pose plain = head.Predict({sample.map}, {scene.camera}, frame, kThreads)[0];
+    // The same scene in a world frame turned by 120 degrees about (1, 1, 1) and moved.
+    Pose turn;
+    turn.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(2.0944, Eigen::Vector3d(1, 1, 1).normalized()));
+    turn.translation = Eigen::Vector3d(5, -2, 1);
+    for (size_t i = 0; i < sample.map.size(); ++i) {
+      if (sample.map.valid[i] != 0)
+        sample.map.points[i] = (turn * sample.map.points[i].cast<double>()).cast<float>();
+    }
+    frame.mean_t = turn * frame.mean_t;
+    const Pose turned = head.Predict({sample.map}, {scene.camera}, frame, kThreads)[0];
+    const Pose turned_true = turn * sample.world_from_cam;
+    plain_errors.push_back((plain.translation - sample.world_from_cam.translation).norm() /
+                           scene.sigma_t);
+    turned_errors.push_back((turned.translation - turned_true.translation).norm() / scene.sigma_t);
+  }
+  EXPECT_LT(Median(plain_errors), 0.3);
+  EXPECT_LT(Median(turned_errors), 0.3);
+  EXPECT_LT(std::abs(Median(turned_errors) - Median(plain_errors)), 0.1);
 }
 
 TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
