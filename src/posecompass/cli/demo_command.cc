@@ -19,6 +19,7 @@
 #include "posecompass/io/render_folder.h"
 #include "posecompass/pipeline/demo_scene.h"
 #include "posecompass/pipeline/run_config.h"
+#include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/render/renderer.h"
@@ -39,9 +40,11 @@ struct DemoArguments {
   uint64_t seed = 0;
   int seeds = 1;
   int threads = 0;
+  std::string regressor = "map-relative";
 };
 
-constexpr const char* kArms[] = {"baseline", "none", "random", "posecompass", "oracle"};
+constexpr const char* kArms[] = {
+    "baseline", "none", "random", "posecompass", "oracle", "ransac-pnp"};
 
 DemoSceneOptions SceneOptions(const DemoArguments& args, uint64_t seed) {
   DemoSceneOptions options;
@@ -67,6 +70,8 @@ RunConfig DemoConfig(const DemoArguments& args,
   config.model.folds.folds = args.quick ? 3 : 5;
   config.model.folds.block_size = 20;
   config.model.fold_epochs = args.quick ? 8 : 20;
+  config.model.kind = ParseRegressorKind(args.regressor, "--regressor");
+  if (args.quick) config.model.coordinate_training.epochs = 12;
   // The run's default (1e-4) suits thousands of frames; with a few hundred,
   // 5 epochs are ~75 steps and leave the head where the baseline put it.
   config.finetune.training.learning_rate = 1e-3;
@@ -91,9 +96,9 @@ Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path&
              renderer.Render(prepared, scene.test[i], scene.camera).rgb);
   }
   writer.Write(nullptr);  // read back only for its images and poses: no camera.json
-  PoseRegressor regressor = PoseRegressor::Load(config.work / "models" / "baseline.pt");
-  const int width = regressor.info().input_width;
-  const int height = regressor.info().input_height;
+  AnyRegressor regressor = AnyRegressor::Load(config.work / "models" / "baseline.pt");
+  const int width = regressor.input_width();
+  const int height = regressor.input_height();
   DatasetImages data = LoadDatasetImages(config.train, DatasetOptions{}, width, height);
   data.Append(LoadDatasetImages(renders, DatasetOptions{}, width, height));
   regressor.FinetuneHead(data.images, data.poses, FinetuneTraining(config));
@@ -226,7 +231,8 @@ void RunDemo(const DemoArguments& args) {
   fmt::print(
       "\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
       " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
-      "selection)\n"
+      "selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the baseline's coordinate maps, "
+      "not a strategy)\n"
       "took {:.1f} s; summary in {}\n",
       seconds,
       (out / "demo.json").string());
@@ -244,6 +250,11 @@ void SetUpDemo(CLI::App& app) {
   command->add_option("--seeds", args->seeds, "repeat over this many seeds (seed, seed + 1, ...)")
       ->capture_default_str();
   command->add_option("--threads", args->threads, "threads (0: all cores)")->capture_default_str();
+  command
+      ->add_option("--regressor",
+                   args->regressor,
+                   "map-relative (scene coordinates + pretrained pose head) or image (a CNN APR)")
+      ->capture_default_str();
   command->callback([args] { RunDemo(*args); });
 }
 

@@ -5,6 +5,7 @@
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/cli/regressor_flags.h"
+#include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/regressor/pose_regressor.h"
 
@@ -13,6 +14,7 @@ namespace {
 
 struct FinetuneArguments {
   std::string model;
+  std::string regressor;
   DatasetArgument data;
   std::vector<std::string> synthetic;
   TrainingFlags training;
@@ -22,9 +24,12 @@ struct FinetuneArguments {
 void RunFinetune(const FinetuneArguments& args) {
   CheckOutputPath(args.out, "--out");
   args.training.options.Check();
-  PoseRegressor regressor = PoseRegressor::Load(args.model);
-  const int width = regressor.info().input_width;
-  const int height = regressor.info().input_height;
+  AnyRegressor regressor = AnyRegressor::Load(
+      args.model,
+      args.regressor.empty() ? std::nullopt
+                             : std::optional(ParseRegressorKind(args.regressor, "--regressor")));
+  const int width = regressor.input_width();
+  const int height = regressor.input_height();
   DatasetImages data = LoadDatasetImages(args.data.path, args.data.Options(), width, height);
   const size_t real = data.size();
   for (const std::string& folder : args.synthetic) {
@@ -46,6 +51,10 @@ void SetUpFinetune(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "finetune", "Fine-tune a model's head (backbone frozen) on real + synthetic images");
   command->add_option("--model", args->model, "model file written by train")->required();
+  command->add_option(
+      "--regressor",
+      args->regressor,
+      "image or map-relative: checked against the model's kind (default: the model's)");
   args->data.Add(command, "--data", "real training dataset (folder or file)", "train");
   command->add_option("--synthetic",
                       args->synthetic,

@@ -6,6 +6,7 @@
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/cli/regressor_flags.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/util/error.h"
@@ -15,6 +16,8 @@ namespace {
 
 struct PredictArguments {
   std::string model;
+  std::string regressor;
+  bool pnp = false;
   DatasetArgument data;
   bool split_given = false;
   OutOfFoldOptions folds{0, OutOfFoldOptions{}.block_size};
@@ -33,6 +36,10 @@ void RunPredict(PredictArguments args) {
   DatasetImages data;
   std::vector<Pose> predicted;
   if (out_of_fold) {
+    PC_CHECK_INPUT(
+        args.regressor.empty() || args.regressor == "image",
+        "--out-of-fold trains image-kind models; the map-relative regressor's zero-shot "
+        "difficulty is its pretrained head's predictions (predict --model on the train split)");
     args.folds.Check();
     const ModelOptions model = args.new_model.Options();
     args.training.options.Check();
@@ -40,12 +47,23 @@ void RunPredict(PredictArguments args) {
         args.data.path, args.data.Options(), model.input_width, model.input_height);
     predicted = PredictOutOfFold(data.images, data.poses, model, args.training.options, args.folds);
   } else {
-    const PoseRegressor regressor = PoseRegressor::Load(args.model);
-    data = LoadDatasetImages(args.data.path,
-                             args.data.Options(),
-                             regressor.info().input_width,
-                             regressor.info().input_height);
-    predicted = regressor.Predict(data.images, args.training.options.threads);
+    AnyRegressor regressor = AnyRegressor::Load(
+        args.model,
+        args.regressor.empty() ? std::nullopt
+                               : std::optional(ParseRegressorKind(args.regressor, "--regressor")));
+    PC_CHECK_INPUT(!args.pnp || regressor.map() != nullptr,
+                   "--pnp needs a map-relative model; {} is of kind image",
+                   args.model);
+    data = LoadDatasetImages(
+        args.data.path, args.data.Options(), regressor.input_width(), regressor.input_height());
+    if (args.pnp) {
+      int failures = 0;
+      predicted =
+          regressor.map()->PredictPnp(data.images, args.training.options.threads, &failures);
+      spdlog::info("RANSAC-PnP found no pose for {} of {} frames", failures, data.size());
+    } else {
+      predicted = regressor.Predict(data.images, args.training.options.threads);
+    }
   }
   PoseTable table;
   for (size_t i = 0; i < data.size(); ++i) table.Add(data.names[i], predicted[i]);
@@ -58,6 +76,14 @@ void SetUpPredict(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "predict", "Predict poses with a model, or out-of-fold poses of the training frames");
   command->add_option("--model", args->model, "model file written by train or finetune");
+  command->add_option(
+      "--regressor",
+      args->regressor,
+      "image or map-relative: checked against the model's kind (default: the model's)");
+  command->add_flag(
+      "--pnp",
+      args->pnp,
+      "map-relative: RANSAC-PnP poses from the coordinate maps instead of the pose head");
   args->data.Add(command, "--data", "dataset to predict (folder or file)", "test");
   command->add_option("--out-of-fold",
                       args->folds.folds,

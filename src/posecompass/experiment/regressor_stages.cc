@@ -16,6 +16,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
+#include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/util/error.h"
@@ -30,6 +31,13 @@ using Json = nlohmann::ordered_json;
 constexpr const char* kBaselineModel = "models/baseline.pt";
 constexpr const char* kZeroShot = "zero_shot.csv";
 constexpr const char* kAligned = "aligned";  // <strategy>/ inside
+constexpr const char* kPnpLabel = "ransac-pnp";
+
+bool MapKind(const RunConfig& config) { return config.model.kind == RegressorKind::kMapRelative; }
+
+fs::path HeadPath(const RunConfig& config) {
+  return config.model.head.empty() ? DefaultHeadPath() : config.model.head;
+}
 
 std::string PredictionsFile(const std::string& label) {
   return fmt::format("predictions/{}.csv", label);
@@ -43,6 +51,10 @@ TrainOptions BaselineTraining(const RunConfig& config) {
 
 Json ModelJson(const RunConfig& config) {
   Json json = Json::object();
+  if (MapKind(config)) {
+    AddConfigSettings(config, {"model.regressor", "model.head", "model.coordinate_width"}, &json);
+    return json;
+  }
   AddConfigSettings(
       config,
       {"model.input_width", "model.input_height", "model.head_hidden", "model.backbone"},
@@ -82,7 +94,18 @@ void AddDatasetInputs(const RunConfig& config, Stage* stage) {
   stage->inputs.push_back(config.train);
   if (!config.test.empty()) stage->inputs.push_back(config.test);
   const fs::path& backbone = config.model.network.backbone_script;
-  if (!backbone.empty()) stage->inputs.push_back(backbone);
+  if (!backbone.empty() && !MapKind(config)) stage->inputs.push_back(backbone);
+}
+
+// The input size of the run's regressor: the image network's, or the
+// pretrained head's grid times 8 (or the given baseline's).
+std::pair<int, int> InputSize(const RunConfig& config) {
+  if (!config.model.baseline.empty()) {
+    const AnyRegressor baseline = AnyRegressor::Load(config.model.baseline, config.model.kind);
+    return {baseline.input_width(), baseline.input_height()};
+  }
+  if (MapKind(config)) return MapInputSize(HeadPath(config));
+  return {config.model.network.input_width, config.model.network.input_height};
 }
 
 void WritePredictions(const fs::path& path,
@@ -140,11 +163,62 @@ using SharedImages = std::shared_ptr<RealImages>;
 // Test-split predictions of a model into `path`.
 void PredictTest(const RunConfig& config,
                  RealImages* images,
-                 const PoseRegressor& regressor,
+                 const AnyRegressor& regressor,
                  const fs::path& path) {
-  const DatasetImages& test =
-      images->Test(regressor.info().input_width, regressor.info().input_height);
+  const DatasetImages& test = images->Test(regressor.input_width(), regressor.input_height());
   WritePredictions(path, test, regressor.Predict(test.images, config.model.training.threads));
+}
+
+// The map-relative baseline: the scene-coordinate network trained on the
+// splat's depth at the training frames, beside the pretrained head; its
+// RANSAC-PnP predictions and the network's 3D errors go with it.
+AnyRegressor TrainMapBaseline(const RunConfig& config,
+                              RealImages* images,
+                              const StageContext& context,
+                              Json* info) {
+  MapTrainingOptions options;
+  options.head = HeadPath(config);
+  options.width = config.model.coordinate_width;
+  options.training = config.model.coordinate_training;
+  options.training.seed = config.seed;
+  options.training.threads = config.model.training.threads;
+  options.training.Check();
+  const auto [width, height] = MapInputSize(options.head);
+  const DatasetImages& data = images->Train(width, height);
+  const GaussianScene splat = ReadSplat(config);
+  const Similarity splat_from_world = SplatFromWorld(config);
+  const Intrinsics camera = ReadCamera(context.Work(work_files::kCamera));
+  spdlog::info("baseline: training the scene-coordinate network on {} real frames for {} epochs",
+               data.size(),
+               options.training.epochs);
+  MapTrainingReport report;
+  MapRegressor regressor =
+      TrainMapRegressor(data.images, data.poses, camera, splat, splat_from_world, options, &report);
+  const DatasetImages& test = images->Test(width, height);
+  const std::vector<CoordinateMap> test_targets = SplatCoordinateTargets(
+      splat, splat_from_world, test.poses, regressor.info().camera, options.training.threads);
+  const double test_error = MedianCoordinateError(
+      regressor.PredictCoordinates(test.images, options.training.threads), test_targets);
+  int failures = 0;
+  WritePredictions(context.Output(PredictionsFile(kPnpLabel)),
+                   test,
+                   regressor.PredictPnp(test.images, options.training.threads, &failures));
+  spdlog::info(
+      "baseline: coordinate network median 3D error {:.3f} m on the test frames (against "
+      "the splat's depth); RANSAC-PnP found no pose for {} of {} test frames",
+      test_error,
+      failures,
+      test.size());
+  (*info)["real_frames"] = data.size();
+  (*info)["coordinates"] = {{"train_median_error_m", report.train_error_m},
+                            {"test_median_error_m", test_error},
+                            {"target_seconds", report.target_seconds},
+                            {"seconds", report.summary.seconds},
+                            {"epochs", report.summary.epochs.size()}};
+  (*info)["pnp_failures"] = failures;
+  (*info)["seconds"] = report.summary.seconds + report.target_seconds;
+  regressor.Save(context.Output(kBaselineModel));
+  return AnyRegressor(std::move(regressor));
 }
 
 Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
@@ -159,22 +233,43 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
   if (given) stage.inputs.push_back(config.model.baseline);
   stage.outputs = {PredictionsFile(kBaselineLabel), "finetune/baseline.json"};
   if (!given) stage.outputs.push_back(kBaselineModel);
-  stage.run = [config, images, training, given](const StageContext& context) {
+  const bool map_kind = MapKind(config);
+  if (map_kind) {
+    AddConfigSettings(config,
+                      {"model.coordinate_epochs",
+                       "model.coordinate_batch_size",
+                       "model.coordinate_learning_rate"},
+                      &stage.settings);
+    stage.settings["regressor"] = "map-relative";
+    if (!given) {
+      stage.inputs.push_back(HeadPath(config));
+      stage.inputs.push_back(config.splat);
+      if (!config.splat_from_world.empty()) stage.inputs.push_back(config.splat_from_world);
+      stage.outputs.push_back(PredictionsFile(kPnpLabel));
+    }
+  }
+  stage.run = [config, images, training, given, map_kind](const StageContext& context) {
     const ModelOptions& model = config.model.network;
-    Json info = {{"label", kBaselineLabel}, {"strategy", "baseline"}, {"given", given}};
-    std::optional<PoseRegressor> regressor;
+    Json info = {{"label", kBaselineLabel},
+                 {"strategy", "baseline"},
+                 {"given", given},
+                 {"regressor", std::string(RegressorKindName(config.model.kind))}};
+    std::optional<AnyRegressor> regressor;
     if (given) {
-      regressor.emplace(PoseRegressor::Load(config.model.baseline));
+      regressor.emplace(AnyRegressor::Load(config.model.baseline, config.model.kind));
       spdlog::info("baseline: {} (given)", config.model.baseline.string());
+    } else if (map_kind) {
+      regressor.emplace(TrainMapBaseline(config, images.get(), context, &info));
     } else {
       model.Check();
       training.Check();
       const DatasetImages& data = images->Train(model.input_width, model.input_height);
-      regressor.emplace(PoseRegressor::Create(model, data.poses, training.seed));
+      PoseRegressor image = PoseRegressor::Create(model, data.poses, training.seed);
       spdlog::info(
           "baseline: training on {} real frames for {} epochs", data.size(), training.epochs);
-      const TrainSummary summary = regressor->Train(data.images, data.poses, training);
-      regressor->Save(context.Output(kBaselineModel));
+      const TrainSummary summary = image.Train(data.images, data.poses, training);
+      image.Save(context.Output(kBaselineModel));
+      regressor.emplace(std::move(image));
       info["real_frames"] = data.size();
       info["training"] = SummaryJson(summary);
       info["seconds"] = summary.seconds;
@@ -206,6 +301,25 @@ Stage ZeroShotStage(const RunConfig& config, const SharedImages& images) {
     const std::vector<Pose> predicted =
         PredictOutOfFold(data.images, data.poses, model, training, folds);
     WritePredictions(context.Output(kZeroShot), data, predicted);
+  };
+  return stage;
+}
+
+// Map-relative zero-shot difficulty (DESIGN §7): the pretrained head's
+// predictions for the training frames, through the baseline's coordinate maps.
+Stage MapZeroShotStage(const RunConfig& config, const SharedImages& images) {
+  Stage stage;
+  stage.name = "zero_shot";
+  stage.settings = {{"model", ModelJson(config)}, {"source", "pretrained head"}};
+  stage.inputs = {BaselinePath(config), config.train};
+  stage.outputs = {kZeroShot};
+  stage.run = [config, images](const StageContext& context) {
+    const AnyRegressor regressor = AnyRegressor::Load(BaselinePath(config), config.model.kind);
+    const DatasetImages& data = images->Train(regressor.input_width(), regressor.input_height());
+    spdlog::info("zero_shot: the pretrained head on the {} training frames", data.size());
+    WritePredictions(context.Output(kZeroShot),
+                     data,
+                     regressor.Predict(data.images, config.model.training.threads));
   };
   return stage;
 }
@@ -311,9 +425,9 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                model_file,
                info_file](const StageContext& context) {
     training.Check();
-    PoseRegressor regressor = PoseRegressor::Load(BaselinePath(config));
-    const int width = regressor.info().input_width;
-    const int height = regressor.info().input_height;
+    AnyRegressor regressor = AnyRegressor::Load(BaselinePath(config), config.model.kind);
+    const int width = regressor.input_width();
+    const int height = regressor.input_height();
     const DatasetImages& real = shared->Train(width, height);
     const std::vector<int> subset = RealSubset(real.size(), arm.real_fraction, config.seed);
     ImageCache images = real.images.Subset(subset);
@@ -416,11 +530,15 @@ RunHooks RegressorHooks(const RunConfig& config) {
   const auto images = std::make_shared<RealImages>(config);
   hooks.early_stages.push_back(BaselineStage(config, images));
   if (config.predictions.empty() && config.model.zero_shot) {
-    hooks.early_stages.push_back(ZeroShotStage(config, images));
+    hooks.early_stages.push_back(MapKind(config) ? MapZeroShotStage(config, images)
+                                                 : ZeroShotStage(config, images));
     hooks.train_predictions = kZeroShot;
   }
   if (config.Synthesizes()) hooks.extra_stages.push_back(AlignStage(config));
   hooks.extra_predictions[kBaselineLabel] = PredictionsFile(kBaselineLabel);
+  if (MapKind(config) && config.model.baseline.empty()) {
+    hooks.extra_predictions[kPnpLabel] = PredictionsFile(kPnpLabel);
+  }
   for (const FinetuneArm& arm : FinetuneArms(config)) {
     hooks.extra_stages.push_back(FinetuneStage(config, arm, images));
     hooks.extra_predictions[arm.label] = PredictionsFile(arm.label);

@@ -12,6 +12,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/synthetic_dataset.h"
 #include "posecompass/ranking/score_table.h"
+#include "posecompass/regressor/map_regressor.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -94,6 +95,10 @@ TEST(RegressorHooks, NoneNeedsTheModelAndSyntheticStrategiesNeedASplat) {
   config.splat.clear();
   EXPECT_THROW(config.Check(), InputError);
   config.select.strategies = {Strategy::kNone};
+  // The map-relative regressor's coordinate targets come from the splat.
+  config.model.kind = RegressorKind::kMapRelative;
+  EXPECT_THROW(config.Check(), InputError);
+  config.model.kind = RegressorKind::kImage;
   EXPECT_NO_THROW(config.Check());
   config = ArmsConfig();
   config.finetune.real_fractions = {0.0};
@@ -130,6 +135,7 @@ class ExperimentRunTest : public ::testing::Test {
     config.render.threads = 2;
     config.render.views = 1;
     config.model.enabled = true;
+    config.model.kind = RegressorKind::kImage;
     config.model.network.input_width = 32;
     config.model.network.input_height = 24;
     config.model.network.head_hidden = 16;
@@ -241,6 +247,40 @@ TEST_F(ExperimentRunTest, AGivenBaselineAndPredictionsSkipTrainingAndZeroShot) {
   // The given baseline's own predictions are evaluated too, identical to the trained run's.
   EXPECT_EQ(ReadTextFile(config.work / "predictions/baseline.csv"),
             ReadTextFile(trained.work / "predictions/baseline.csv"));
+}
+
+// The map-relative kind end to end, with a small untrained head (8x6 cells,
+// a 64x48 input): the coordinate network trains on the splat's depth, the
+// zero-shot difficulty is the head's, RANSAC-PnP is evaluated beside it.
+TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
+  RunConfig config = Config("map_work");
+  config.model.kind = RegressorKind::kMapRelative;
+  MapHeadOptions head;
+  head.cols = 8;
+  head.rows = 6;
+  head.width = 16;
+  head.layers = 1;
+  head.heads = 2;
+  config.model.head = config.work.parent_path() / "small_head.pt";
+  MapPoseHeadModel::Create(head, 1).Save(config.model.head);
+  config.model.coordinate_width = 16;
+  config.model.coordinate_training.epochs = 2;
+  config.finetune.budgets = {1.0};
+  const PipelineSummary summary = RunExperiment(config);
+  EXPECT_EQ(summary.Skipped(), 0u);
+  EXPECT_EQ(ReadModelKind(config.work / "models/baseline.pt"), "map-relative");
+  EXPECT_EQ(ReadModelKind(config.work / "models/random.pt"), "map-relative");
+  EXPECT_EQ(ReadPoseTable(config.work / "zero_shot.csv").size(),
+            ReadPoseTable(config.work / "train.csv").size());
+  const Json eval = ReadJson(config.work / "eval.json");
+  for (const char* label : {"baseline", "ransac-pnp", "none", "random", "posecompass"}) {
+    EXPECT_TRUE(eval.contains(label)) << label;
+  }
+  const Json baseline = ReadJson(config.work / "finetune/baseline.json");
+  EXPECT_GT(baseline["coordinates"]["test_median_error_m"].get<double>(), 0.0);
+  EXPECT_EQ(baseline["regressor"], "map-relative");
+  // A rerun finds every stage done.
+  EXPECT_EQ(RunExperiment(config).Ran(), 1u);  // dataset always runs
 }
 
 }  // namespace

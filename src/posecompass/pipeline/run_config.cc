@@ -242,6 +242,10 @@ void RunConfig::Check() const {
   PC_CHECK_INPUT(!Synthesizes() || (!splat.empty() && render.enabled),
                  "the regressor stages fine-tune on renders: give 'splat' (or use only the "
                  "strategy none)");
+  PC_CHECK_INPUT(
+      model.kind != RegressorKind::kMapRelative || !splat.empty() || !model.baseline.empty(),
+      "model.regressor map-relative trains its scene-coordinate network on the splat's "
+      "depth: give 'splat' (or a trained model.baseline, or model.regressor image)");
 }
 
 std::vector<Strategy> RunConfig::SelectingStrategies() const {

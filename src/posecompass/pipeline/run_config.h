@@ -73,8 +73,16 @@ struct RunConfig {
   // strategy from the same baseline, predictions on the test split.
   struct Model {
     bool enabled = false;
+    // Which regressor: map-relative needs `splat` (its coordinate targets are
+    // the splat's depth at the training poses).
+    RegressorKind kind = RegressorKind::kMapRelative;
     std::filesystem::path baseline;  // a trained model file; empty: train one on the real frames
-    ModelOptions network;            // input size, head width, backbone
+    ModelOptions network;            // image kind: input size, head width, backbone
+    // Map-relative kind: the pretrained pose head (empty: the shipped one),
+    // the coordinate network's channels and its training (seed: the run's).
+    std::filesystem::path head;
+    int coordinate_width = 96;
+    TrainOptions coordinate_training = CoordinateTrainingDefaults();
     // The baseline's training; its seed is the run's, its threads every
     // libtorch stage's.
     TrainOptions training;

@@ -95,6 +95,9 @@ void Read(const Json& value, const Where& at, CandidatePreset* out) {
 void Read(const Json& value, const Where& at, AlignMethod* out) {
   *out = ParseAlignMethod(ReadString(value, at), Context(at));
 }
+void Read(const Json& value, const Where& at, RegressorKind* out) {
+  *out = ParseRegressorKind(ReadString(value, at), Context(at));
+}
 
 // ToJson(value): what the writer and the stage settings hold.
 template <typename T>
@@ -116,6 +119,7 @@ Json ToJson(const std::map<std::string, fs::path>& value) {
 Json ToJson(DatasetFormat value) { return std::string(DatasetFormatName(value)); }
 Json ToJson(CandidatePreset value) { return std::string(CandidatePresetName(value)); }
 Json ToJson(AlignMethod value) { return std::string(AlignMethodName(value)); }
+Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value)); }
 
 template <typename T>
 constexpr Type TypeOf() {
@@ -369,6 +373,34 @@ std::vector<ConfigField> MakeFields() {
             "--model",
             "run the regressor stages: baseline, zero-shot, align, fine-tune, predict",
             MEMBER(model.enabled)),
+      Field("model.regressor",
+            "--regressor",
+            "image or map-relative (needs the splat for its coordinate targets)",
+            MEMBER(model.kind)),
+      Field("model.head",
+            "--head",
+            "map-relative: pretrained pose head (empty: the shipped one)",
+            MEMBER(model.head)),
+      Field("model.coordinate_width",
+            "--coordinate-width",
+            "map-relative: scene-coordinate network channels",
+            MEMBER(model.coordinate_width),
+            AtLeast(8)),
+      Field("model.coordinate_epochs",
+            "--coordinate-epochs",
+            "map-relative: scene-coordinate network training epochs",
+            MEMBER(model.coordinate_training.epochs),
+            AtLeast(1)),
+      Field("model.coordinate_batch_size",
+            "--coordinate-batch-size",
+            "map-relative: scene-coordinate network batch size",
+            MEMBER(model.coordinate_training.batch_size),
+            AtLeast(1)),
+      Field("model.coordinate_learning_rate",
+            "--coordinate-learning-rate",
+            "map-relative: scene-coordinate network Adam learning rate",
+            MEMBER(model.coordinate_training.learning_rate),
+            Positive{}),
       Field("model.baseline",
             "--baseline",
             "a trained model file (empty: train one on the real training frames)",

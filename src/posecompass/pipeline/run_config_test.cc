@@ -188,6 +188,7 @@ TEST(RunConfigJson, RoundTripsEveryField) {
   config.eval.predictions["x"] = "/x.csv";
   config.model.enabled = true;
   config.model.baseline = "/b.pt";
+  config.model.head = "/h.pt";
   config.model.network.backbone_script = "/bb.pt";
   config.model.fold_epochs = 3;
   config.align.method = AlignMethod::kModel;

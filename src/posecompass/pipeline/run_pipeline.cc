@@ -107,16 +107,6 @@ Stage CandidatesStage(const RunConfig& config) {
   return stage;
 }
 
-Similarity SplatFromWorld(const RunConfig& config) {
-  return config.splat_from_world.empty() ? Similarity{} : ReadSimilarity(config.splat_from_world);
-}
-
-GaussianScene ReadSplat(const RunConfig& config) {
-  SceneReadOptions options;
-  options.drop_invalid = config.drop_invalid;
-  return ReadScene(config.splat, options);
-}
-
 // The splat, its alignment and the camera, when a splat is given.
 void AddSplatInputs(const RunConfig& config, Stage* stage) {
   if (config.splat.empty()) return;
@@ -380,6 +370,16 @@ Stage ReportStage(const RunConfig& config, const std::vector<Stage>& earlier) {
 }
 
 }  // namespace
+
+Similarity SplatFromWorld(const RunConfig& config) {
+  return config.splat_from_world.empty() ? Similarity{} : ReadSimilarity(config.splat_from_world);
+}
+
+GaussianScene ReadSplat(const RunConfig& config) {
+  SceneReadOptions options;
+  options.drop_invalid = config.drop_invalid;
+  return ReadScene(config.splat, options);
+}
 
 std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks) {
   config.Check();

@@ -16,8 +16,10 @@
 #include <string>
 #include <vector>
 
+#include "posecompass/geometry/similarity.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/stage_runner.h"
+#include "posecompass/scene/gaussians.h"
 
 namespace posecompass {
 
@@ -51,6 +53,11 @@ inline constexpr const char* kEval = "eval.json";
 inline constexpr const char* kReport = "report.html";
 inline constexpr const char* kResults = "results.json";
 }  // namespace work_files
+
+// The config's splat (read with config.drop_invalid) and splat_from_world
+// (identity when not given).
+GaussianScene ReadSplat(const RunConfig& config);
+Similarity SplatFromWorld(const RunConfig& config);
 
 // The stages for a config (checked), in run order.
 std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks = {});

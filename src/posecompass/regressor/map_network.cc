@@ -72,14 +72,18 @@ SceneCoordinateNetImpl::SceneCoordinateNetImpl(int width) {
   AddConv(layers_, 64, width, 2);
   AddConv(layers_, width, width, 1);
   AddConv(layers_, width, width, 1, /*dilation=*/2);
-  layers_->push_back(nn::Conv2d(nn::Conv2dOptions(width, width, 1)));
-  layers_->push_back(nn::ReLU(nn::ReLUOptions(true)));
-  layers_->push_back(nn::Conv2d(nn::Conv2dOptions(width, 3, 1)));
   register_module("layers", layers_);
+  context_ = register_module("context", nn::Linear(width, width));
+  output_->push_back(nn::Conv2d(nn::Conv2dOptions(width, width, 1)));
+  output_->push_back(nn::ReLU(nn::ReLUOptions(true)));
+  output_->push_back(nn::Conv2d(nn::Conv2dOptions(width, 3, 1)));
+  register_module("output", output_);
 }
 
 torch::Tensor SceneCoordinateNetImpl::forward(const torch::Tensor& images) {
-  return layers_->forward(images);
+  const torch::Tensor features = layers_->forward(images);
+  const torch::Tensor context = torch::relu(context_->forward(features.mean({2, 3})));
+  return output_->forward(features + context.unsqueeze(2).unsqueeze(3));
 }
 
 torch::Tensor CellRays(const Intrinsics& camera, int cols, int rows, int cell) {

@@ -15,7 +15,9 @@ namespace posecompass::internal {
 
 // Image -> normalised world coordinates at 1/8 resolution: three stride-2
 // 3x3 conv stages (32, 64, `width` channels), two more 3x3 layers at 1/8 (the
-// second dilated, for context), then two 1x1 layers to 3 channels:
+// second dilated, for context), a global context (the mean feature through a
+// linear layer, added to every cell: where in the scene the view is, for
+// cells whose own patch is ambiguous), then two 1x1 layers to 3 channels:
 // [B, 3, H, W] -> [B, 3, H/8, W/8], in units of (X - mean_t) / sigma_t.
 class SceneCoordinateNetImpl : public torch::nn::Module {
  public:
@@ -24,6 +26,8 @@ class SceneCoordinateNetImpl : public torch::nn::Module {
 
  private:
   torch::nn::Sequential layers_;
+  torch::nn::Linear context_{nullptr};
+  torch::nn::Sequential output_;
 };
 TORCH_MODULE(SceneCoordinateNet);
 

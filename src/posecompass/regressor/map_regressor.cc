@@ -8,6 +8,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/map_network.h"
 #include "posecompass/regressor/network.h"
 #include "posecompass/util/error.h"
@@ -61,11 +62,11 @@ std::pair<std::unique_ptr<torch::serialize::InputArchive>, nlohmann::json> ReadA
     std::istringstream stream(bytes);
     archive->load_from(stream, torch::kCPU);
   } catch (const c10::Error&) {
-    ThrowInputError("{}: not a PoseCompass model (not a torch archive)", path.string());
+    ThrowInputError("{}: not a PoseCompass regressor model (not a torch archive)", path.string());
   }
   c10::IValue metadata;
   PC_CHECK_INPUT(archive->try_read(kMetadataKey, metadata) && metadata.isString(),
-                 "{}: a torch file but not a PoseCompass model (no {} metadata)",
+                 "{}: a torch file but not a PoseCompass regressor model (no {} metadata)",
                  path.string(),
                  kMetadataKey);
   nlohmann::json json;
@@ -75,7 +76,7 @@ std::pair<std::unique_ptr<torch::serialize::InputArchive>, nlohmann::json> ReadA
     ThrowInputError("{}: bad model metadata ({})", path.string(), e.what());
   }
   PC_CHECK_INPUT(
-      json.value("format", "") == kFormatName, "{}: not a PoseCompass model", path.string());
+      json.value("format", "") == kFormatName, "{}: not a PoseCompass regressor model", path.string());
   PC_CHECK_INPUT(json.contains("kind") && json["kind"].is_string(),
                  "{}: the model names no kind (written by an older PoseCompass? retrain it)",
                  path.string());
@@ -385,11 +386,11 @@ std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& ma
   return poses;
 }
 
-MapTrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
-                                        const std::vector<Intrinsics>& cameras,
-                                        const std::vector<Pose>& poses,
-                                        const MapFrame& frame,
-                                        const TrainOptions& options) {
+TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
+                                     const std::vector<Intrinsics>& cameras,
+                                     const std::vector<Pose>& poses,
+                                     const MapFrame& frame,
+                                     const TrainOptions& options) {
   options.Check();
   PC_CHECK_INPUT(!maps.empty(), "no maps to train the pose head on");
   PC_CHECK_INPUT(maps.size() == cameras.size() && maps.size() == poses.size(),
@@ -407,13 +408,13 @@ MapTrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
   const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
   const long long total_steps = steps_per_epoch * options.epochs;
   long long step = 0;
-  MapTrainSummary summary;
+  TrainSummary summary;
   const Stopwatch stopwatch;
   impl_->net->train();
   for (int epoch = 0; epoch < options.epochs; ++epoch) {
     const Stopwatch epoch_stopwatch;
     const std::vector<int> order = internal::SeededPermutation(rng, n);
-    MapEpochSummary epoch_summary;
+    EpochSummary epoch_summary;
     epoch_summary.epoch = epoch + 1;
     for (int begin = 0; begin < n; begin += options.batch_size, ++step) {
       SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total_steps));
@@ -442,7 +443,7 @@ MapTrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
                  epoch_summary.loss,
                  epoch_summary.seconds > 0 ? n / epoch_summary.seconds : 0.0);
     summary.epochs.push_back(epoch_summary);
-    summary.samples += n;
+    summary.images += n;
   }
   impl_->net->eval();
   summary.seconds = stopwatch.Seconds();
@@ -804,9 +805,9 @@ void CheckInputImages(const ImageCache& images, const MapModelInfo& info) {
 
 }  // namespace
 
-MapTrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
-                                               const std::vector<CoordinateMap>& targets,
-                                               const TrainOptions& options) {
+TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
+                                            const std::vector<CoordinateMap>& targets,
+                                            const TrainOptions& options) {
   options.Check();
   const MapModelInfo& info = impl_->info;
   CheckInputImages(images, info);
@@ -855,13 +856,13 @@ MapTrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
   const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
   const long long total = steps_per_epoch * options.epochs;
   long long step = 0;
-  MapTrainSummary summary;
+  TrainSummary summary;
   const Stopwatch stopwatch;
   net->train();
   for (int epoch = 0; epoch < options.epochs; ++epoch) {
     const Stopwatch epoch_stopwatch;
     const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(n));
-    MapEpochSummary epoch_summary;
+    EpochSummary epoch_summary;
     epoch_summary.epoch = epoch + 1;
     for (int64_t begin = 0; begin < n; begin += options.batch_size, ++step) {
       SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total));
@@ -899,7 +900,7 @@ MapTrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                  epoch_summary.loss * info.frame.sigma_t,
                  epoch_summary.seconds > 0 ? static_cast<double>(n) / epoch_summary.seconds : 0.0);
     summary.epochs.push_back(epoch_summary);
-    summary.samples += n;
+    summary.images += n;
   }
   net->eval();
   summary.seconds = stopwatch.Seconds();
@@ -943,16 +944,44 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
   return maps;
 }
 
-MapTrainSummary MapRegressor::FinetuneHead(const ImageCache& images,
-                                           const std::vector<Pose>& poses,
-                                           const TrainOptions& options) {
+TrainSummary MapRegressor::FinetuneHead(const ImageCache& images,
+                                        const std::vector<Pose>& poses,
+                                        const TrainOptions& options) {
+  const Stopwatch stopwatch;
   const std::vector<CoordinateMap> maps = PredictCoordinates(images, options.threads);
-  return impl_->head.Train(maps, impl_->Cameras(maps.size()), poses, impl_->info.frame, options);
+  const double map_seconds = stopwatch.Seconds();
+  TrainSummary summary =
+      impl_->head.Train(maps, impl_->Cameras(maps.size()), poses, impl_->info.frame, options);
+  summary.feature_seconds = map_seconds;
+  summary.seconds += map_seconds;
+  return summary;
 }
 
 std::vector<Pose> MapRegressor::Predict(const ImageCache& images, int threads) const {
   const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
   return impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads);
+}
+
+std::vector<Pose> MapRegressor::PredictPnp(const ImageCache& images,
+                                           int threads,
+                                           int* failures) const {
+  const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
+  std::vector<Pose> poses;
+  int missed = 0;
+  for (const CoordinateMap& map : maps) {
+    const PnpResult result =
+        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, impl_->info.camera, map.cell);
+    if (result.found) {
+      poses.push_back(result.world_from_cam);
+    } else {
+      Pose fallback;
+      fallback.translation = impl_->info.frame.mean_t;
+      poses.push_back(fallback);
+      ++missed;
+    }
+  }
+  if (failures != nullptr) *failures = missed;
+  return poses;
 }
 
 }  // namespace posecompass

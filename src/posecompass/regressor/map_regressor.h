@@ -54,18 +54,6 @@ struct SceneCoordinateOptions {
   void Check() const;
 };
 
-// Loss of one pass of head or coordinate training.
-struct MapEpochSummary {
-  int epoch = 0;
-  double loss = 0;
-  double seconds = 0;
-};
-struct MapTrainSummary {
-  std::vector<MapEpochSummary> epochs;
-  long long samples = 0;
-  double seconds = 0;
-};
-
 // Errors of head predictions against known poses.
 struct HeadErrors {
   int samples = 0;
@@ -95,11 +83,11 @@ class MapPoseHeadModel {
                             int threads = 0) const;
   // Trains on maps with known poses (today's pose loss plus the per-cell
   // distance and inlier terms); `options.epochs` passes.
-  MapTrainSummary Train(const std::vector<CoordinateMap>& maps,
-                        const std::vector<Intrinsics>& cameras,
-                        const std::vector<Pose>& poses,
-                        const MapFrame& frame,
-                        const TrainOptions& options);
+  TrainSummary Train(const std::vector<CoordinateMap>& maps,
+                     const std::vector<Intrinsics>& cameras,
+                     const std::vector<Pose>& poses,
+                     const MapFrame& frame,
+                     const TrainOptions& options);
 
   // Pretraining on procedural scenes (`posecompass pretrain-head`), defined below.
   struct PretrainSummary Pretrain(const struct HeadPretrainOptions& options);
@@ -177,15 +165,21 @@ class MapRegressor {
   MapPoseHeadModel& head();
 
   // Fits the coordinate network to targets[i] for images[i] (input size).
-  MapTrainSummary TrainCoordinates(const ImageCache& images,
-                                   const std::vector<CoordinateMap>& targets,
-                                   const TrainOptions& options);
+  TrainSummary TrainCoordinates(const ImageCache& images,
+                                const std::vector<CoordinateMap>& targets,
+                                const TrainOptions& options);
   std::vector<CoordinateMap> PredictCoordinates(const ImageCache& images, int threads = 0) const;
   // Fine-tunes the head on the frozen network's maps of `images`.
-  MapTrainSummary FinetuneHead(const ImageCache& images,
-                               const std::vector<Pose>& poses,
-                               const TrainOptions& options);
+  TrainSummary FinetuneHead(const ImageCache& images,
+                            const std::vector<Pose>& poses,
+                            const TrainOptions& options);
   std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
+  // The geometric reference (DESIGN §7): RANSAC-PnP (pnp/pnp.h) on the
+  // network's maps. A frame where PnP finds no pose gets the training centre
+  // and the identity rotation (a failure, counted in `failures`).
+  std::vector<Pose> PredictPnp(const ImageCache& images,
+                               int threads = 0,
+                               int* failures = nullptr) const;
 
   struct Impl;
 

@@ -24,6 +24,16 @@ BackboneKind ParseBackboneKind(std::string_view name) {
   ThrowInputError("unknown backbone kind '{}' (expected builtin or torchscript)", name);
 }
 
+std::string_view RegressorKindName(RegressorKind kind) {
+  return kind == RegressorKind::kMapRelative ? "map-relative" : "image";
+}
+
+RegressorKind ParseRegressorKind(std::string_view name, std::string_view where) {
+  if (name == "image") return RegressorKind::kImage;
+  if (name == "map-relative") return RegressorKind::kMapRelative;
+  ThrowInputError("{}: unknown regressor '{}' (expected image or map-relative)", where, name);
+}
+
 void ModelOptions::Check() const {
   PC_CHECK_INPUT(
       input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,
@@ -56,6 +66,15 @@ TrainOptions FinetuneDefaults() {
   TrainOptions options;
   options.epochs = 5;
   options.learning_rate = 1e-4;
+  options.augment = false;
+  return options;
+}
+
+TrainOptions CoordinateTrainingDefaults() {
+  TrainOptions options;
+  options.epochs = 30;
+  options.batch_size = 8;
+  options.learning_rate = 2e-3;
   options.augment = false;
   return options;
 }

@@ -18,6 +18,17 @@ enum class BackboneKind {
 std::string_view BackboneKindName(BackboneKind kind);
 BackboneKind ParseBackboneKind(std::string_view name);
 
+// Which pose regressor (DESIGN §7): the image APR of pose_regressor.h, or the
+// map-relative regressor of map_regressor.h.
+enum class RegressorKind {
+  kImage,        // image -> CNN features -> MLP head
+  kMapRelative,  // image -> scene coordinates -> scene-agnostic pose head
+};
+
+// "image" / "map-relative": the one place these names live; `where` prefixes errors.
+std::string_view RegressorKindName(RegressorKind kind);
+RegressorKind ParseRegressorKind(std::string_view name, std::string_view where);
+
 struct ModelOptions {
   // Network input size in pixels; images are resized (area-averaged) to it and
   // must have the same aspect ratio (within 2%).
@@ -55,6 +66,10 @@ struct TrainOptions {
 // The defaults of `finetune`: 5 epochs at a lower learning rate, no jitter (so
 // the frozen backbone's features are computed once and cached).
 TrainOptions FinetuneDefaults();
+
+// The defaults of the map-relative regressor's scene-coordinate network
+// training: small batches (many steps from a few hundred frames), no jitter.
+TrainOptions CoordinateTrainingDefaults();
 
 // Out-of-fold ("zero-shot") predictions for the training frames (DESIGN §7):
 // the frames are cut into blocks of `block_size` consecutive frames, block b

@@ -1,0 +1,152 @@
+#include "posecompass/regressor/any_regressor.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cstdlib>
+
+#include "posecompass/render/renderer.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/stopwatch.h"
+
+#ifndef POSECOMPASS_SOURCE_DIR
+#define POSECOMPASS_SOURCE_DIR "."
+#endif
+
+namespace posecompass {
+
+namespace fs = std::filesystem;
+
+AnyRegressor::AnyRegressor(PoseRegressor image) : image_(std::move(image)) {}
+AnyRegressor::AnyRegressor(MapRegressor map) : map_(std::move(map)) {}
+
+AnyRegressor AnyRegressor::Load(const fs::path& path, std::optional<RegressorKind> expected) {
+  const std::string kind = ReadModelKind(path);
+  if (expected) {
+    const std::string_view wanted = RegressorKindName(*expected);
+    PC_CHECK_INPUT(kind == wanted,
+                   "{}: a model of kind '{}', not '{}' (pass --regressor {})",
+                   path.string(),
+                   kind,
+                   wanted,
+                   kind);
+  }
+  if (kind == "image") return AnyRegressor(PoseRegressor::Load(path));
+  if (kind == "map-relative") return AnyRegressor(MapRegressor::Load(path));
+  ThrowInputError(
+      "{}: a model of kind '{}' is not a pose regressor (a pretrained head goes to --head)",
+      path.string(),
+      kind);
+}
+
+RegressorKind AnyRegressor::kind() const {
+  return map_ ? RegressorKind::kMapRelative : RegressorKind::kImage;
+}
+
+int AnyRegressor::input_width() const {
+  return map_ ? map_->info().coordinates.input_width : image_->info().input_width;
+}
+
+int AnyRegressor::input_height() const {
+  return map_ ? map_->info().coordinates.input_height : image_->info().input_height;
+}
+
+std::vector<Pose> AnyRegressor::Predict(const ImageCache& images, int threads) const {
+  return map_ ? map_->Predict(images, threads) : image_->Predict(images, threads);
+}
+
+TrainSummary AnyRegressor::FinetuneHead(const ImageCache& images,
+                                        const std::vector<Pose>& poses,
+                                        const TrainOptions& options) {
+  return map_ ? map_->FinetuneHead(images, poses, options)
+              : image_->FinetuneHead(images, poses, options);
+}
+
+void AnyRegressor::Save(const fs::path& path) const {
+  if (map_) {
+    map_->Save(path);
+  } else {
+    image_->Save(path);
+  }
+}
+
+fs::path DefaultHeadPath() {
+  if (const char* path = std::getenv("POSECOMPASS_MAP_HEAD"); path != nullptr && *path != 0) {
+    return path;
+  }
+  return fs::path(POSECOMPASS_SOURCE_DIR) / "models" / "map_head.pt";
+}
+
+std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
+                                                  const Similarity& splat_from_world,
+                                                  const std::vector<Pose>& poses,
+                                                  const Intrinsics& camera,
+                                                  int threads) {
+  RenderOptions options;
+  options.threads = threads;
+  Renderer renderer(options);
+  const PreparedScene prepared(splat);
+  const float depth_scale = static_cast<float>(1.0 / splat_from_world.scale);
+  std::vector<CoordinateMap> targets;
+  targets.reserve(poses.size());
+  RenderResult result;
+  for (const Pose& pose : poses) {
+    renderer.Render(prepared, splat_from_world.TransformPose(pose), camera, &result);
+    std::vector<float> depth(result.depth.data.begin(), result.depth.data.end());
+    for (float& d : depth) d *= depth_scale;
+    targets.push_back(CoordinatesFromDepth(depth, &result.alpha.data, pose, camera));
+  }
+  return targets;
+}
+
+std::pair<int, int> MapInputSize(const fs::path& head_path) {
+  const MapPoseHeadModel head =
+      MapPoseHeadModel::Load(head_path.empty() ? DefaultHeadPath() : head_path);
+  return {head.options().cols * 8, head.options().rows * 8};
+}
+
+MapRegressor TrainMapRegressor(const ImageCache& images,
+                               const std::vector<Pose>& poses,
+                               const Intrinsics& camera,
+                               const GaussianScene& splat,
+                               const Similarity& splat_from_world,
+                               const MapTrainingOptions& options,
+                               MapTrainingReport* report) {
+  const fs::path head_path = options.head.empty() ? DefaultHeadPath() : options.head;
+  PC_CHECK_INPUT(fs::exists(head_path),
+                 "{}: no pretrained pose head (run posecompass pretrain-head, or pass --head)",
+                 head_path.string());
+  MapPoseHeadModel head = MapPoseHeadModel::Load(head_path);
+  SceneCoordinateOptions coordinates;
+  coordinates.input_width = head.options().cols * 8;
+  coordinates.input_height = head.options().rows * 8;
+  coordinates.width = options.width;
+  PC_CHECK_INPUT(
+      images.width == coordinates.input_width && images.height == coordinates.input_height,
+      "images are {}x{} but the pose head {} reads a {}x{} input",
+      images.width,
+      images.height,
+      head_path.string(),
+      coordinates.input_width,
+      coordinates.input_height);
+  const Intrinsics input_camera = camera.Resized(coordinates.input_width, coordinates.input_height);
+  const Stopwatch targets_watch;
+  const std::vector<CoordinateMap> targets = SplatCoordinateTargets(
+      splat, splat_from_world, poses, input_camera, options.training.threads);
+  MapTrainingReport local;
+  local.target_seconds = targets_watch.Seconds();
+  spdlog::info(
+      "coordinate targets: {} depth renders in {:.1f} s", targets.size(), local.target_seconds);
+  MapRegressor regressor =
+      MapRegressor::Create(coordinates, std::move(head), poses, camera, options.training.seed);
+  local.summary = regressor.TrainCoordinates(images, targets, options.training);
+  local.train_error_m = MedianCoordinateError(
+      regressor.PredictCoordinates(images, options.training.threads), targets);
+  spdlog::info("coordinate network: median 3D error {:.3f} m on the {} training frames ({:.0f} s)",
+               local.train_error_m,
+               targets.size(),
+               local.summary.seconds);
+  if (report != nullptr) *report = local;
+  return regressor;
+}
+
+}  // namespace posecompass

@@ -1,0 +1,86 @@
+// Either pose regressor behind one interface, for the stages and commands
+// that do the same with both (load, predict, fine-tune the head, save), and
+// the map-relative regressor's training from a dataset and a splat.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "posecompass/geometry/camera.h"
+#include "posecompass/geometry/similarity.h"
+#include "posecompass/regressor/map_regressor.h"
+#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/scene/gaussians.h"
+
+namespace posecompass {
+
+class AnyRegressor {
+ public:
+  explicit AnyRegressor(PoseRegressor image);
+  explicit AnyRegressor(MapRegressor map);
+  // Reads a model of either kind; with `expected`, throws InputError naming
+  // the file when the file is of the other kind.
+  static AnyRegressor Load(const std::filesystem::path& path,
+                           std::optional<RegressorKind> expected = std::nullopt);
+
+  RegressorKind kind() const;
+  int input_width() const;  // pixels: images are loaded at this size
+  int input_height() const;
+  PoseRegressor* image() { return image_ ? &*image_ : nullptr; }
+  MapRegressor* map() { return map_ ? &*map_ : nullptr; }
+
+  std::vector<Pose> Predict(const ImageCache& images, int threads) const;
+  // The head on real + synthetic images, the rest frozen.
+  TrainSummary FinetuneHead(const ImageCache& images,
+                            const std::vector<Pose>& poses,
+                            const TrainOptions& options);
+  void Save(const std::filesystem::path& path) const;
+
+ private:
+  std::optional<PoseRegressor> image_;
+  std::optional<MapRegressor> map_;
+};
+
+// The shipped pretrained pose head (models/map_head.pt of the source tree),
+// or $POSECOMPASS_MAP_HEAD when set.
+std::filesystem::path DefaultHeadPath();
+
+// The coordinate targets of DESIGN §7 from a splat: its depth render at each
+// pose (splat_from_world * pose, depth back in dataset units) through
+// `camera`, valid where alpha >= 0.5.
+std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
+                                                  const Similarity& splat_from_world,
+                                                  const std::vector<Pose>& poses,
+                                                  const Intrinsics& camera,
+                                                  int threads);
+
+struct MapTrainingOptions {
+  std::filesystem::path head;  // pretrained head; empty: DefaultHeadPath()
+  int width = 96;              // coordinate network channels
+  TrainOptions training;       // of the coordinate network
+};
+struct MapTrainingReport {
+  TrainSummary summary;
+  double train_error_m = 0;   // median 3D error on the training frames after training
+  double target_seconds = 0;  // rendering the depth targets
+};
+
+// A map-relative regressor for `images` (at the head's input size, cols*8 x
+// rows*8) with poses `poses`: loads the pretrained head, renders the splat's
+// depth targets and trains the coordinate network on them. `camera` is the
+// dataset's camera (any size with the input's aspect ratio).
+MapRegressor TrainMapRegressor(const ImageCache& images,
+                               const std::vector<Pose>& poses,
+                               const Intrinsics& camera,
+                               const GaussianScene& splat,
+                               const Similarity& splat_from_world,
+                               const MapTrainingOptions& options,
+                               MapTrainingReport* report);
+
+// The input size the map-relative regressor needs with `head_path` (empty: the shipped head).
+std::pair<int, int> MapInputSize(const std::filesystem::path& head_path);
+
+}  // namespace posecompass
