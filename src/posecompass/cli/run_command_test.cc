@@ -164,12 +164,13 @@ TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
   EXPECT_EQ(Outcome("zero_shot"), "absent") << stdout_;  // the predictions file gives f_diff
   EXPECT_EQ(Outcome("finetune-posecompass"), "ran") << stdout_;
   const nlohmann::json eval = nlohmann::json::parse(ReadTextFile(work / "eval.json"));
-  for (const char* label : {"baseline", "none", "random", "posecompass"}) {
+  // The default regressor is map-relative: its RANSAC-PnP row comes too.
+  for (const char* label : {"baseline", "ransac-pnp", "none", "random", "posecompass"}) {
     ASSERT_TRUE(eval.contains(label)) << label;
     EXPECT_EQ(eval[label]["count"].get<int>(), 6) << label;
   }
   // The config's own eval.predictions are evaluated beside the arms.
-  EXPECT_TRUE(eval.contains("given") && eval.size() == 5u) << eval.dump();
+  EXPECT_TRUE(eval.contains("given") && eval.size() == 6u) << eval.dump();
   EXPECT_EQ(ReadDataset(work / "aligned" / "random").frames.size(), 5u);
   const std::string html = ReadTextFile(work / "report.html");
   EXPECT_NE(html.find("<td>none</td>"), std::string::npos);

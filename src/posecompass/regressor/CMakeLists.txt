@@ -9,5 +9,5 @@ pc_add_module(regressor
        nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})
 pc_add_test(regressor_test
   SOURCES regressor_test.cc image_cache_test.cc map_regressor_test.cc
-  DEPS posecompass_regressor posecompass_image posecompass_synth posecompass_geometry posecompass_util)
+  DEPS posecompass_regressor posecompass_image posecompass_synth posecompass_util)
 target_compile_definitions(posecompass_regressor PRIVATE POSECOMPASS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -75,8 +75,9 @@ std::pair<std::unique_ptr<torch::serialize::InputArchive>, nlohmann::json> ReadA
   } catch (const nlohmann::json::exception& e) {
     ThrowInputError("{}: bad model metadata ({})", path.string(), e.what());
   }
-  PC_CHECK_INPUT(
-      json.value("format", "") == kFormatName, "{}: not a PoseCompass regressor model", path.string());
+  PC_CHECK_INPUT(json.value("format", "") == kFormatName,
+                 "{}: not a PoseCompass regressor model",
+                 path.string());
   PC_CHECK_INPUT(json.contains("kind") && json["kind"].is_string(),
                  "{}: the model names no kind (written by an older PoseCompass? retrain it)",
                  path.string());
