@@ -15,6 +15,7 @@ namespace {
 struct FinetuneArguments {
   std::string model;
   std::string regressor;
+  std::string scope = "head";
   DatasetArgument data;
   std::vector<std::string> synthetic;
   TrainingFlags training;
@@ -35,9 +36,19 @@ void RunFinetune(const FinetuneArguments& args) {
   for (const std::string& folder : args.synthetic) {
     data.Append(LoadDatasetImages(folder, DatasetOptions{}, width, height));
   }
-  spdlog::info("fine-tuning the head on {} real + {} synthetic images", real, data.size() - real);
+  spdlog::info("fine-tuning the {} on {} real + {} synthetic images",
+               args.scope == "all" ? "whole network" : "head",
+               real,
+               data.size() - real);
+  PC_CHECK_INPUT(
+      args.scope == "head" || args.scope == "all", "--scope {}: expected head or all", args.scope);
+  PC_CHECK_INPUT(args.scope == "head" || regressor.image() != nullptr,
+                 "--scope all trains every layer of an image-kind model; {} is map-relative (its "
+                 "coordinate network stays frozen)",
+                 args.model);
   const TrainSummary summary =
-      regressor.FinetuneHead(data.images, data.poses, args.training.options);
+      args.scope == "all" ? regressor.image()->Train(data.images, data.poses, args.training.options)
+                          : regressor.FinetuneHead(data.images, data.poses, args.training.options);
   regressor.Save(args.out);
   spdlog::info("fine-tuned for {} epochs in {:.1f} s, final loss {:.4f}; wrote {}",
                summary.epochs.size(),
@@ -59,6 +70,12 @@ void SetUpFinetune(CLI::App& app) {
   command->add_option("--synthetic",
                       args->synthetic,
                       "synthetic dataset, e.g. a render folder with poses.csv (repeatable)");
+  command
+      ->add_option("--scope",
+                   args->scope,
+                   "head (the backbone or coordinate network frozen) or all (image kind: every "
+                   "layer trained)")
+      ->capture_default_str();
   args->training.Add(command, FinetuneDefaults());
   command->add_option("--out", args->out, "fine-tuned model file to write (.pt)")->required();
   command->callback([args] { RunFinetune(*args); });

@@ -10,6 +10,7 @@
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/regressor/map_regressor.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/regressor/toy_scene.h"
 #include "posecompass/util/files.h"
@@ -95,6 +96,75 @@ TEST_F(RegressorCommandsTest, FinetuneOnRealAndSyntheticKeepsTheBackbone) {
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(a[i].bytes == b[i].bytes) << a[i].name;
   EXPECT_FALSE(base.HeadState()[0].bytes == tuned.HeadState()[0].bytes);
+}
+
+TEST_F(RegressorCommandsTest, FinetuneScopeAllTrainsTheBackboneToo) {
+  Train("model.pt");
+  ASSERT_EQ(Run({"finetune",
+                 "--model",
+                 Path("model.pt"),
+                 "--data",
+                 Path("room/train"),
+                 "--scope",
+                 "all",
+                 "--epochs",
+                 "1",
+                 "--threads",
+                 "1",
+                 "--out",
+                 Path("all.pt")}),
+            0)
+      << stderr_;
+  const auto a = PoseRegressor::Load(Path("model.pt")).BackboneState();
+  const auto b = PoseRegressor::Load(Path("all.pt")).BackboneState();
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_FALSE(a[0].bytes == b[0].bytes);
+  ExpectError({"finetune",
+               "--model",
+               Path("model.pt"),
+               "--data",
+               Path("room/train"),
+               "--scope",
+               "backbone",
+               "--out",
+               Path("x.pt")},
+              "--scope backbone");
+}
+
+TEST_F(RegressorCommandsTest, MapRelativeBadInputIsOneErrorLine) {
+  Train("model.pt");
+  const std::string train = Path("room/train");
+  // No depth source for the coordinate targets.
+  ExpectError({"train", "--data", train, "--regressor", "map-relative", "--out", Path("m.pt")},
+              "pass --splat");
+  ExpectError({"train", "--data", train, "--regressor", "scene", "--out", Path("m.pt")},
+              "unknown regressor 'scene'");
+  // A model of the other kind.
+  ExpectError({"predict",
+               "--model",
+               Path("model.pt"),
+               "--regressor",
+               "map-relative",
+               "--data",
+               train,
+               "--out",
+               Path("p.csv")},
+              "a model of kind 'image', not 'map-relative'");
+  ExpectError(
+      {"predict", "--model", Path("model.pt"), "--pnp", "--data", train, "--out", Path("p.csv")},
+      "--pnp needs a map-relative model");
+  // A pretrained head is not a pose regressor.
+  MapHeadOptions head;
+  head.cols = 4;
+  head.rows = 3;
+  head.width = 8;
+  head.layers = 1;
+  head.heads = 2;
+  MapPoseHeadModel::Create(head, 0).Save(Path("head.pt"));
+  ExpectError({"predict", "--model", Path("head.pt"), "--data", train, "--out", Path("p.csv")},
+              "kind 'map-head'");
+  EXPECT_FALSE(fs::exists(dir_ / "m.pt"));
+  EXPECT_FALSE(fs::exists(dir_ / "p.csv"));
 }
 
 TEST_F(RegressorCommandsTest, OutOfFoldPredictsTheTrainingFrames) {
