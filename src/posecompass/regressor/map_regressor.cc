@@ -869,17 +869,9 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
       SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total));
       const std::vector<int> indices(
           order.begin() + begin, order.begin() + std::min<int64_t>(n, begin + options.batch_size));
-      internal::JitterFactors jitter;
-      if (options.augment) {
-        for (size_t k = 0; k < indices.size(); ++k) {
-          const auto draw = [&rng](double range) {
-            return static_cast<float>(1.0 + range * (2.0 * internal::UniformDouble(rng) - 1.0));
-          };
-          jitter.brightness.push_back(draw(options.jitter_brightness));
-          jitter.contrast.push_back(draw(options.jitter_contrast));
-          jitter.saturation.push_back(draw(options.jitter_saturation));
-        }
-      }
+      const internal::JitterFactors jitter =
+          options.augment ? internal::DrawJitter(rng, indices.size(), options)
+                          : internal::JitterFactors{};
       const torch::Tensor batch = internal::MakeBatch(
           images, indices, kImageMean, kImageStd, options.augment ? &jitter : nullptr);
       const torch::Tensor index = torch::tensor(indices, torch::kInt64);

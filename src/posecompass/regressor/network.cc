@@ -210,4 +210,17 @@ std::vector<std::uint8_t> TensorBytes(const torch::Tensor& tensor) {
   return std::vector<std::uint8_t>(data, data + dense.numel() * dense.element_size());
 }
 
+JitterFactors DrawJitter(std::mt19937_64& rng, size_t count, const TrainOptions& options) {
+  JitterFactors jitter;
+  const auto draw = [&rng](double range) {
+    return static_cast<float>(1.0 + range * (2.0 * UniformDouble(rng) - 1.0));
+  };
+  for (size_t k = 0; k < count; ++k) {
+    jitter.brightness.push_back(draw(options.jitter_brightness));
+    jitter.contrast.push_back(draw(options.jitter_contrast));
+    jitter.saturation.push_back(draw(options.jitter_saturation));
+  }
+  return jitter;
+}
+
 }  // namespace posecompass::internal

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "posecompass/regressor/image_cache.h"
+#include "posecompass/regressor/regressor_options.h"
 
 namespace posecompass::internal {
 
@@ -88,6 +89,9 @@ PoseLoss ComputePoseLoss(const torch::Tensor& output,
 struct JitterFactors {
   std::vector<float> brightness, contrast, saturation;  // [B] each
 };
+
+// Jitter factors for `count` images from the ranges of `options`.
+JitterFactors DrawJitter(std::mt19937_64& rng, size_t count, const TrainOptions& options);
 
 // The images at `indices` as a float batch [B, 3, H, W]: bytes / 255, then the
 // jitter (when given), then (x - mean) / std per channel.

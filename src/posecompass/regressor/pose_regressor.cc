@@ -60,21 +60,6 @@ std::pair<torch::Tensor, torch::Tensor> MakeTargets(const std::vector<Pose>& pos
   return {translation, rotation};
 }
 
-internal::JitterFactors DrawJitter(std::mt19937_64& rng,
-                                   size_t count,
-                                   const TrainOptions& options) {
-  internal::JitterFactors jitter;
-  const auto draw = [&rng](double range) {
-    return static_cast<float>(1.0 + range * (2.0 * internal::UniformDouble(rng) - 1.0));
-  };
-  for (size_t k = 0; k < count; ++k) {
-    jitter.brightness.push_back(draw(options.jitter_brightness));
-    jitter.contrast.push_back(draw(options.jitter_contrast));
-    jitter.saturation.push_back(draw(options.jitter_saturation));
-  }
-  return jitter;
-}
-
 void CheckImages(const ImageCache& images, const std::vector<Pose>* poses, const ModelInfo& info) {
   PC_CHECK_INPUT(images.size() > 0, "no images to train on or predict (empty dataset?)");
   PC_CHECK_INPUT(images.width == info.input_width && images.height == info.input_height,
@@ -352,7 +337,8 @@ TrainSummary PoseRegressor::Impl::Fit(const ImageCache& images,
         batch_features = features.index_select(0, index);
       } else {
         const internal::JitterFactors jitter =
-            options.augment ? DrawJitter(rng, indices.size(), options) : internal::JitterFactors{};
+            options.augment ? internal::DrawJitter(rng, indices.size(), options)
+                            : internal::JitterFactors{};
         const torch::Tensor batch =
             internal::MakeBatch(images, indices, mean, std, options.augment ? &jitter : nullptr);
         if (head_only) {
