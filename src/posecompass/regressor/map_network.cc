@@ -15,6 +15,9 @@ namespace F = torch::nn::functional;
 
 namespace {
 
+constexpr int64_t kContextCols = 4;  // the global context's pooled grid
+constexpr int64_t kContextRows = 3;
+
 void AddConv(nn::Sequential& layers, int in, int out, int stride, int dilation = 1) {
   layers->push_back(nn::Conv2d(nn::Conv2dOptions(in, out, 3)
                                    .stride(stride)
@@ -66,24 +69,53 @@ torch::Tensor Blocks(const torch::Tensor& grid) {
 }  // namespace
 
 SceneCoordinateNetImpl::SceneCoordinateNetImpl(int width) {
-  AddConv(layers_, 3, 32, 2);
-  AddConv(layers_, 32, 64, 2);
-  AddConv(layers_, 64, 64, 1);
-  AddConv(layers_, 64, width, 2);
-  AddConv(layers_, width, width, 1);
-  AddConv(layers_, width, width, 1, /*dilation=*/2);
-  register_module("layers", layers_);
-  context_ = register_module("context", nn::Linear(width, width));
-  output_->push_back(nn::Conv2d(nn::Conv2dOptions(width, width, 1)));
+  AddConv(stem_, 3, 32, 2);
+  AddConv(stem_, 32, 64, 2);
+  AddConv(stem_, 64, 64, 1);
+  AddConv(stem_, 64, width, 2);
+  register_module("stem", stem_);
+  for (const int dilation : {1, 2, 4, 1}) {
+    nn::Sequential block;
+    AddConv(block, width, width, 1, dilation);
+    block->push_back(nn::Conv2d(nn::Conv2dOptions(width, width, 3).padding(1).bias(false)));
+    block->push_back(nn::BatchNorm2d(width));
+    blocks_->push_back(block);
+  }
+  register_module("blocks", blocks_);
+  context_->push_back(nn::Linear(width * kContextCols * kContextRows, 256));
+  context_->push_back(nn::ReLU(nn::ReLUOptions(true)));
+  context_->push_back(nn::Linear(256, 2 * width));
+  register_module("context", context_);
+  output_->push_back(nn::Conv2d(nn::Conv2dOptions(width + 2, 2 * width, 1)));
+  output_->push_back(nn::ReLU(nn::ReLUOptions(true)));
+  output_->push_back(nn::Conv2d(nn::Conv2dOptions(2 * width, width, 1)));
   output_->push_back(nn::ReLU(nn::ReLUOptions(true)));
   output_->push_back(nn::Conv2d(nn::Conv2dOptions(width, 3, 1)));
   register_module("output", output_);
 }
 
 torch::Tensor SceneCoordinateNetImpl::forward(const torch::Tensor& images) {
-  const torch::Tensor features = layers_->forward(images);
-  const torch::Tensor context = torch::relu(context_->forward(features.mean({2, 3})));
-  return output_->forward(features + context.unsqueeze(2).unsqueeze(3));
+  const torch::Tensor mean = images.mean({2, 3}, /*keepdim=*/true);
+  const torch::Tensor std = images.std({2, 3}, /*unbiased=*/true, /*keepdim=*/true) + 1e-3;
+  torch::Tensor x = stem_->forward((images - mean) / std);
+  for (const auto& block : *blocks_) {
+    x = torch::relu(x + block->as<nn::Sequential>()->forward(x));
+  }
+  const int64_t batch = x.size(0);
+  const int64_t width = x.size(1);
+  const int64_t rows = x.size(2);
+  const int64_t cols = x.size(3);
+  const torch::Tensor pooled =
+      F::adaptive_avg_pool2d(x, F::AdaptiveAvgPool2dFuncOptions({kContextRows, kContextCols}));
+  const torch::Tensor film = context_->forward(pooled.flatten(1)).view({batch, 2 * width, 1, 1});
+  x = torch::relu(x * (1 + film.slice(1, 0, width)) + film.slice(1, width, 2 * width));
+  const torch::Tensor u = torch::linspace(-1, 1, cols, x.options())
+                              .view({1, 1, 1, cols})
+                              .expand({batch, 1, rows, cols});
+  const torch::Tensor v = torch::linspace(-1, 1, rows, x.options())
+                              .view({1, 1, rows, 1})
+                              .expand({batch, 1, rows, cols});
+  return output_->forward(torch::cat({x, u, v}, 1));
 }
 
 torch::Tensor CellRays(const Intrinsics& camera, int cols, int rows, int cell) {

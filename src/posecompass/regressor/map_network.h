@@ -13,20 +13,28 @@
 
 namespace posecompass::internal {
 
-// Image -> normalised world coordinates at 1/8 resolution: three stride-2
-// 3x3 conv stages (32, 64, `width` channels), two more 3x3 layers at 1/8 (the
-// second dilated, for context), a global context (the mean feature through a
-// linear layer, added to every cell: where in the scene the view is, for
-// cells whose own patch is ambiguous), then two 1x1 layers to 3 channels:
-// [B, 3, H, W] -> [B, 3, H/8, W/8], in units of (X - mean_t) / sigma_t.
+// Image -> normalised world coordinates at 1/8 resolution [B, 3, H, W] ->
+// [B, 3, H/8, W/8], in units of (X - mean_t) / sigma_t:
+// - the image standardised per image and channel (exposure changes between
+//   frames become a no-op);
+// - three stride-2 3x3 conv stages (32, 64, `width` channels) and a 3x3
+//   layer at 1/4;
+// - four residual blocks at 1/8 (two 3x3 convs each, the first dilated 1, 2,
+//   4, 1: a receptive field over most of a 160x120 view);
+// - a global context: the features average-pooled to a 4x3 grid, through a
+//   two-layer MLP to a per-channel scale and shift of every cell (FiLM): where
+//   in the scene the view is, for cells whose own patch is ambiguous;
+// - three 1x1 layers to 3 channels on the features and the cell's position in
+//   the image (x, y in [-1, 1]).
 class SceneCoordinateNetImpl : public torch::nn::Module {
  public:
   explicit SceneCoordinateNetImpl(int width);
   torch::Tensor forward(const torch::Tensor& images);
 
  private:
-  torch::nn::Sequential layers_;
-  torch::nn::Linear context_{nullptr};
+  torch::nn::Sequential stem_;
+  torch::nn::ModuleList blocks_;
+  torch::nn::Sequential context_;
   torch::nn::Sequential output_;
 };
 TORCH_MODULE(SceneCoordinateNet);

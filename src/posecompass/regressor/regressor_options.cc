@@ -72,7 +72,7 @@ TrainOptions FinetuneDefaults() {
 
 TrainOptions CoordinateTrainingDefaults() {
   TrainOptions options;
-  options.epochs = 30;
+  options.epochs = 40;
   options.batch_size = 8;
   options.learning_rate = 2e-3;
   options.augment = false;
