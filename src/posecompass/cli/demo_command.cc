@@ -2,8 +2,9 @@
 // (DESIGN §8). It writes the room's "real" frames, ground-truth and degraded
 // splats, then runs the whole pipeline (baseline, zero-shot difficulty,
 // candidates, score, select, render, align, fine-tune, predict, eval, report)
-// comparing none / random / PoseCompass at K = N; --seeds repeats it and
-// reports the spread.
+// comparing none / random / PoseCompass at K = N; with the map-relative kind
+// (the default) the image kind runs on the same room beside it; --seeds
+// repeats it and reports the spread.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -41,10 +42,27 @@ struct DemoArguments {
   int seeds = 1;
   int threads = 0;
   std::string regressor = "map-relative";
+  bool compare_image = true;  // map-relative: also the image kind's arms
 };
 
-constexpr const char* kArms[] = {
-    "baseline", "none", "random", "posecompass", "oracle", "ransac-pnp"};
+constexpr const char* kArms[] = {"baseline",
+                                 "none",
+                                 "random",
+                                 "posecompass",
+                                 "oracle",
+                                 "ransac-pnp",
+                                 "image baseline",
+                                 "image none",
+                                 "image random",
+                                 "image posecompass"};
+constexpr const char* kImagePrefix = "image ";
+
+Json ArmJson(const Json& entry) {
+  return {{"median_translation_cm", entry["median_translation_cm"]},
+          {"median_rotation_deg", entry["median_rotation_deg"]},
+          {"mean_translation_cm", entry["mean_translation_cm"]},
+          {"mean_rotation_deg", entry["mean_rotation_deg"]}};
+}
 
 DemoSceneOptions SceneOptions(const DemoArguments& args, uint64_t seed) {
   DemoSceneOptions options;
@@ -131,11 +149,23 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   eval["oracle"] = OracleEval(config, scene, folder);
   Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
   for (const char* label : kArms) {
-    if (!eval.contains(label)) continue;
-    result["arms"][label] = {{"median_translation_cm", eval[label]["median_translation_cm"]},
-                             {"median_rotation_deg", eval[label]["median_rotation_deg"]},
-                             {"mean_translation_cm", eval[label]["mean_translation_cm"]},
-                             {"mean_rotation_deg", eval[label]["mean_rotation_deg"]}};
+    if (eval.contains(label)) result["arms"][label] = ArmJson(eval[label]);
+  }
+  if (config.model.kind == RegressorKind::kMapRelative && args.compare_image) {
+    // The same room, pool and seed with the image kind, in its own work
+    // folder, for the comparison the map-relative kind exists to win.
+    DemoArguments image_args = args;
+    image_args.regressor = "image";
+    const RunConfig image = DemoConfig(image_args, files, folder / "work-image", seed);
+    WriteFileAtomic(folder / "run-image.json", RunConfigJson(image).dump(2) + "\n");
+    spdlog::info("demo: the image kind on the same room, for comparison");
+    RunExperiment(image);
+    const Json image_eval = Json::parse(ReadTextFile(image.work / "eval.json"));
+    for (const char* label : {"baseline", "none", "random", "posecompass"}) {
+      if (image_eval.contains(label)) {
+        result["arms"][std::string(kImagePrefix) + label] = ArmJson(image_eval[label]);
+      }
+    }
   }
   // How close each selection comes to the test poses (a diagnostic).
   const Json results = Json::parse(ReadTextFile(config.work / "results.json"));
@@ -172,7 +202,7 @@ Json Aggregate(const Json& runs) {
 }
 
 void PrintTable(const Json& arms, size_t seeds) {
-  fmt::print("\n{:<12} {:>26} {:>26}\n",
+  fmt::print("\n{:<18} {:>26} {:>26}\n",
              "model",
              seeds > 1 ? "median cm [min, max]" : "median cm",
              seeds > 1 ? "median deg [min, max]" : "median deg");
@@ -185,7 +215,7 @@ void PrintTable(const Json& arms, size_t seeds) {
                          value["min"].get<double>(),
                          value["max"].get<double>());
     };
-    fmt::print("{:<12} {:>26} {:>26}\n",
+    fmt::print("{:<18} {:>26} {:>26}\n",
                label,
                cell("median_translation_cm"),
                cell("median_rotation_deg"));
@@ -232,7 +262,7 @@ void RunDemo(const DemoArguments& args) {
       "\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
       " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
       "selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the baseline's coordinate maps, "
-      "not a strategy)\n"
+      "not a strategy;\n image ...: the image kind (a CNN APR) on the same room, pool and seed)\n"
       "took {:.1f} s; summary in {}\n",
       seconds,
       (out / "demo.json").string());
@@ -254,6 +284,12 @@ void SetUpDemo(CLI::App& app) {
       ->add_option("--regressor",
                    args->regressor,
                    "map-relative (scene coordinates + pretrained pose head) or image (a CNN APR)")
+      ->capture_default_str();
+  command
+      ->add_option("--compare-image",
+                   args->compare_image,
+                   "map-relative: also run the image kind on the same room (work-image/) and "
+                   "report its arms beside: true or false")
       ->capture_default_str();
   command->callback([args] { RunDemo(*args); });
 }

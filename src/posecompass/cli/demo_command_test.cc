@@ -20,7 +20,15 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
   EXPECT_NE(out.find("posecompass"), std::string::npos) << out;
   const Json demo = Json::parse(ReadTextFile(dir_ / "demo" / "demo.json"));
   EXPECT_EQ(demo["seeds"], 1);
-  for (const char* arm : {"baseline", "none", "random", "posecompass"}) {
+  // The map-relative arms (the default kind) and the image kind's beside them.
+  for (const char* arm : {"baseline",
+                          "none",
+                          "random",
+                          "posecompass",
+                          "ransac-pnp",
+                          "image none",
+                          "image random",
+                          "image posecompass"}) {
     ASSERT_TRUE(demo["arms"].contains(arm)) << arm;
     const double cm = demo["arms"][arm]["median_translation_cm"]["median"].get<double>();
     const double deg = demo["arms"][arm]["median_rotation_deg"]["median"].get<double>();
@@ -42,6 +50,9 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
   EXPECT_EQ(results["finetune"]["posecompass"]["synthetic_frames"],
             results["training_frames"]);  // K = N
   EXPECT_EQ(results["finetune"]["none"]["synthetic_frames"], 0);
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "demo" / "work-image" / "models" / "none.pt"));
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "demo" / "run-image.json"));
+  EXPECT_NE(out.find("image posecompass"), std::string::npos) << out;
   const std::string html = ReadTextFile(work / "report.html");
   EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
 
