@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libnanoflann-dev libcli11-dev libspdlog-dev libfmt-dev
-  nlohmann-json3-dev libtbb-dev libpng-dev zlib1g-dev libzstd-dev
+  nlohmann-json3-dev libtbb-dev libpng-dev libjpeg62-turbo-dev zlib1g-dev libzstd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang clang-format libclang-rt-14-dev
   libtorch-dev

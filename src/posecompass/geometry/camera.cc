@@ -18,6 +18,31 @@ void Intrinsics::Check(const std::string& where) const {
       std::isfinite(cx) && std::isfinite(cy), "{}: principal point is not finite", where);
 }
 
+bool Distortion::IsZero() const {
+  return k1 == 0.0 && k2 == 0.0 && p1 == 0.0 && p2 == 0.0 && k3 == 0.0;
+}
+
+void Distortion::Check(const std::string& where) const {
+  PC_CHECK_INPUT(std::isfinite(k1) && std::isfinite(k2) && std::isfinite(p1) && std::isfinite(p2) &&
+                     std::isfinite(k3),
+                 "{}: distortion coefficients k1={} k2={} p1={} p2={} k3={} must be finite",
+                 where,
+                 k1,
+                 k2,
+                 p1,
+                 p2,
+                 k3);
+}
+
+Eigen::Vector2d Distortion::Distort(const Eigen::Vector2d& undistorted) const {
+  const double x = undistorted.x();
+  const double y = undistorted.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  return {x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+          y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y};
+}
+
 Intrinsics Intrinsics::ScaledToWidth(int new_width) const {
   const double s = static_cast<double>(new_width) / width;
   Intrinsics scaled = *this;

@@ -1,6 +1,8 @@
-// Pinhole intrinsics. Pixel centres sit at integer + 0.5: u = fx * x / z + cx.
+// Pinhole intrinsics (pixel centres at integer + 0.5: u = fx * x / z + cx) and
+// the lens distortion of a real capture.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 
 namespace posecompass {
@@ -21,6 +23,27 @@ struct Intrinsics {
   Intrinsics Scaled(double scale) const;
   // An explicit size: fx, cx scaled by W/width, fy, cy by H/height.
   Intrinsics Resized(int new_width, int new_height) const;
+};
+
+// Lens distortion, OpenCV's model (COLMAP's OPENCV; RADIAL and SIMPLE_RADIAL
+// are its special cases), on normalised coordinates (x, y) = (X / Z, Y / Z):
+//   r2 = x^2 + y^2,  radial = 1 + k1 r2 + k2 r2^2 + k3 r2^3,
+//   x_d = x radial + 2 p1 x y + p2 (r2 + 2 x^2),
+//   y_d = y radial + p1 (r2 + 2 y^2) + 2 p2 x y.
+// The distorted pixel is then u = fx x_d + cx, v = fy y_d + cy.
+struct Distortion {
+  double k1 = 0.0;  // radial coefficients (dimensionless)
+  double k2 = 0.0;
+  double p1 = 0.0;  // tangential coefficients
+  double p2 = 0.0;
+  double k3 = 0.0;
+
+  // True when every coefficient is 0 (the pinhole camera).
+  bool IsZero() const;
+  // Throws InputError naming `where` unless every coefficient is finite.
+  void Check(const std::string& where) const;
+  // (x_d, y_d) of the undistorted normalised point `undistorted`.
+  Eigen::Vector2d Distort(const Eigen::Vector2d& undistorted) const;
 };
 
 // An image width or height read from a file as a number, truncated to int;

@@ -1,8 +1,10 @@
-// Image files: PNG (8-bit and 16-bit, gray, RGB, RGBA) and NumPy .npy.
+// Image files: PNG (8-bit and 16-bit, gray, RGB, RGBA), JPEG (baseline and
+// progressive, gray or colour) and NumPy .npy.
 #pragma once
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "posecompass/image/image.h"
@@ -16,6 +18,26 @@ namespace posecompass {
 // 2 or 4 channels). Throws InputError naming the file if it does not decode
 // (missing, not a PNG, corrupt, cut short).
 Image ReadPng(const std::filesystem::path& path, bool keep_alpha = false);
+
+// ReadPng on a file's bytes already in memory; `name` stands for the file in messages.
+Image DecodePng(std::string_view bytes, const std::string& name, bool keep_alpha = false);
+
+// Reads a JPEG as RGB floats in [0, 1] (sample / 255, no colour profile
+// applied); gray JPEGs become 3 channels (the gray value repeated). Throws
+// InputError naming the file if it does not decode (missing, not a JPEG,
+// corrupt, cut short, CMYK).
+Image ReadJpeg(const std::filesystem::path& path);
+// ReadJpeg on a file's bytes already in memory; `name` stands for the file in messages.
+Image DecodeJpeg(std::string_view bytes, const std::string& name);
+
+// Writes an 8-bit baseline JPEG (1 channel as gray, 3 as RGB; no chroma
+// subsampling) of `quality` in [1, 100], atomically. Values as WritePng.
+void WriteJpeg(const std::filesystem::path& path, const Image& image, int quality = 95);
+
+// Reads a camera image: PNG (as ReadPng) or JPEG (as ReadJpeg), chosen by the
+// file's signature bytes, not its extension. Throws InputError naming the file
+// for anything else.
+Image ReadImage(const std::filesystem::path& path);
 
 // Writes an 8-bit PNG (1, 3 or 4 channels; 2 is written as gray+alpha):
 // round(255 * clamp(v, 0, 1)), NaN as 0, atomically.

@@ -154,8 +154,10 @@ unsigned char ToByte(float value) {
 }  // namespace
 
 Image ReadPng(const std::filesystem::path& path, bool keep_alpha) {
-  const std::string bytes = ReadTextFile(path);
-  const std::string name = path.string();
+  return DecodePng(ReadTextFile(path), path.string(), keep_alpha);
+}
+
+Image DecodePng(std::string_view bytes, const std::string& name, bool keep_alpha) {
   PC_CHECK_INPUT(
       bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0,
       "{}: not a PNG file (bad signature)",
