@@ -14,8 +14,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view cameras_text = bytes.substr(0, nul);
   const std::string_view images_text =
       nul == std::string_view::npos ? bytes : bytes.substr(nul + 1);
-  std::map<long long, posecompass::Intrinsics> cameras = {
-      {1, posecompass::Intrinsics{500, 500, 320, 240, 640, 480}}};
+  std::map<long long, internal::ColmapCamera> cameras = {
+      {1, {posecompass::Intrinsics{500, 500, 320, 240, 640, 480}, std::nullopt}}};
   posecompass::fuzz::ExpectOnlyInputError(
       [&] { cameras = internal::ParseColmapCameras(cameras_text, "cameras.txt"); });
   posecompass::fuzz::ExpectOnlyInputError([&] {

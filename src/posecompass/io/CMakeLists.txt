@@ -1,8 +1,10 @@
 pc_add_module(io
   SOURCES dataset.cc pose_table.cc seven_scenes.cc cambridge.cc colmap.cc nerf.cc
           pose_csv_dataset.cc seven_scenes_writer.cc dataset_export.cc render_folder.cc
-  DEPS posecompass_geometry posecompass_util nlohmann_json::nlohmann_json spdlog::spdlog)
+          frame_image.cc
+  DEPS posecompass_geometry posecompass_image posecompass_util nlohmann_json::nlohmann_json
+       spdlog::spdlog)
 pc_add_test(io_test
   SOURCES dataset_test.cc pose_table_test.cc seven_scenes_writer_test.cc dataset_export_test.cc
-          render_folder_test.cc
-  DEPS posecompass_io posecompass_util)
+          render_folder_test.cc camera_distortion_test.cc
+  DEPS posecompass_io posecompass_geometry posecompass_image posecompass_util)

@@ -1,6 +1,8 @@
 // COLMAP text models: cameras.txt (CAMERA_ID MODEL WIDTH HEIGHT PARAMS...) and
 // images.txt (IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, then a line of 2D
-// points), poses cam_from_world. Images are looked up in an `images` folder at
+// points), poses cam_from_world. OPENCV, RADIAL and SIMPLE_RADIAL keep their
+// distortion (the images are undistorted when read); the fisheye models and
+// FULL_OPENCV are read as pinhole with a warning. Images are looked up in an `images` folder at
 // the model folder or up to two levels above it (project/sparse/0).
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -27,7 +29,7 @@ fs::path FindModelFolder(const fs::path& path) {
   ThrowInputError("{}: no COLMAP images.txt found (looked in ., sparse/0, sparse)", path.string());
 }
 
-Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::string& where) {
+ColmapCamera ParseCamera(const std::vector<std::string_view>& words, const std::string& where) {
   const std::string model(words[1]);
   std::string numbers;
   for (size_t i = 2; i < words.size(); ++i) {
@@ -35,7 +37,8 @@ Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::st
     numbers += words[i];
   }
   const auto v = ParseNumbers(numbers, words.size() - 2, where);
-  Intrinsics camera;
+  ColmapCamera result;
+  Intrinsics& camera = result.intrinsics;
   camera.width = ImageSizeFromNumber(v[0], where);
   camera.height = ImageSizeFromNumber(v[1], where);
   const size_t params = v.size() - 2;
@@ -47,34 +50,52 @@ Intrinsics ParseCamera(const std::vector<std::string_view>& words, const std::st
                    count,
                    params);
   };
-  if (model == "PINHOLE" || model == "OPENCV" || model == "FULL_OPENCV" ||
-      model == "OPENCV_FISHEYE") {
+  // Parameters after WIDTH HEIGHT, as COLMAP's models order them.
+  Distortion distortion;
+  bool undistorted_on_load = true;  // the model is pinhole or undistorted when the images are read
+  if (model == "PINHOLE") {         // fx fy cx cy
     need(4);
-    camera.fx = v[2];
-    camera.fy = v[3];
-    camera.cx = v[4];
-    camera.cy = v[5];
-  } else if (model == "SIMPLE_PINHOLE" || model == "SIMPLE_RADIAL" || model == "RADIAL" ||
-             model == "SIMPLE_RADIAL_FISHEYE" || model == "RADIAL_FISHEYE") {
+  } else if (model == "OPENCV") {  // fx fy cx cy k1 k2 p1 p2
+    need(8);
+    distortion = Distortion{v[6], v[7], v[8], v[9], 0.0};
+  } else if (model == "FULL_OPENCV" || model == "OPENCV_FISHEYE") {
+    need(4);
+    undistorted_on_load = false;
+  } else if (model == "SIMPLE_PINHOLE") {  // f cx cy
     need(3);
-    camera.fx = camera.fy = v[2];
-    camera.cx = v[3];
-    camera.cy = v[4];
+  } else if (model == "SIMPLE_RADIAL") {  // f cx cy k1
+    need(4);
+    distortion = Distortion{v[5], 0.0, 0.0, 0.0, 0.0};
+  } else if (model == "RADIAL") {  // f cx cy k1 k2
+    need(5);
+    distortion = Distortion{v[5], v[6], 0.0, 0.0, 0.0};
+  } else if (model == "SIMPLE_RADIAL_FISHEYE" || model == "RADIAL_FISHEYE") {
+    need(3);
+    undistorted_on_load = false;
   } else {
     ThrowInputError("{}: unsupported COLMAP camera model '{}'", where, model);
   }
-  if (model != "PINHOLE" && model != "SIMPLE_PINHOLE") {
+  const bool two_focals = model == "PINHOLE" || model == "OPENCV" || model == "FULL_OPENCV" ||
+                          model == "OPENCV_FISHEYE";
+  camera.fx = v[2];
+  camera.fy = two_focals ? v[3] : v[2];
+  camera.cx = two_focals ? v[4] : v[3];
+  camera.cy = two_focals ? v[5] : v[4];
+  if (!undistorted_on_load) {
     spdlog::warn(
         "{}: camera model {} has distortion; it is ignored (renders are pinhole)", where, model);
   }
   camera.Check(where);
-  return camera;
+  distortion.Check(where);
+  if (!distortion.IsZero()) result.distortion = distortion;
+  return result;
 }
 
 }  // namespace
 
-std::map<long long, Intrinsics> ParseColmapCameras(std::string_view text, const std::string& file) {
-  std::map<long long, Intrinsics> cameras;
+std::map<long long, ColmapCamera> ParseColmapCameras(std::string_view text,
+                                                     const std::string& file) {
+  std::map<long long, ColmapCamera> cameras;
   int line_number = 0;
   for (std::string_view line : SplitLines(text)) {
     ++line_number;
@@ -91,7 +112,7 @@ std::map<long long, Intrinsics> ParseColmapCameras(std::string_view text, const 
 
 void ParseColmapImages(std::string_view text,
                        const std::string& file,
-                       const std::map<long long, Intrinsics>& cameras,
+                       const std::map<long long, ColmapCamera>& cameras,
                        const fs::path& image_folder,
                        Dataset* dataset) {
   const auto lines = SplitLines(text);
@@ -134,13 +155,16 @@ void ParseColmapImages(std::string_view text,
     dataset->frames.push_back(std::move(frame));
     expect_points = true;
   }
-  if (first_camera >= 0) dataset->intrinsics = cameras.at(first_camera);
+  if (first_camera >= 0) {
+    dataset->intrinsics = cameras.at(first_camera).intrinsics;
+    dataset->distortion = cameras.at(first_camera).distortion;
+  }
 }
 
 Dataset ReadColmap(const fs::path& path, Split split) {
   const fs::path model = FindModelFolder(path);
   const fs::path cameras_file = model / "cameras.txt";
-  const std::map<long long, Intrinsics> cameras =
+  const std::map<long long, ColmapCamera> cameras =
       ParseColmapCameras(ReadTextFile(cameras_file), cameras_file.string());
   Dataset dataset;
   dataset.root = model;

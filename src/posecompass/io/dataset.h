@@ -39,7 +39,11 @@ struct Dataset {
   DatasetFormat format = DatasetFormat::kAuto;
   Split split = Split::kTrain;
   std::vector<Frame> frames;             // in the frame order of DESIGN §3
-  std::optional<Intrinsics> intrinsics;  // when the format carries them
+  std::optional<Intrinsics> intrinsics;  // when the format carries them; the pinhole K
+  // The lens distortion of the captured images (COLMAP OPENCV / RADIAL /
+  // SIMPLE_RADIAL, transforms.json k1 k2 p1 p2 k3), when not zero: ReadFrameImage
+  // undistorts them to the pinhole camera `intrinsics`.
+  std::optional<Distortion> distortion;
 
   std::vector<Pose> Poses() const;
   std::vector<std::string> Names() const;

@@ -1,8 +1,11 @@
 // NeRF / nerfstudio transforms.json: per-frame `transform_matrix`, camera-to-world
 // with OpenGL axes (y up, z back), converted to OpenCV by flipping y and z.
 // transforms_train.json / transforms_test.json give the splits; a lone
-// transforms.json is split every 8th frame.
+// transforms.json is split every 8th frame. The camera (intrinsics and the
+// OpenCV distortion k1 k2 p1 p2 k3) comes from the top level, else the first
+// frame that has one.
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -54,6 +57,38 @@ std::optional<Intrinsics> ReadIntrinsics(const nlohmann::json& json, const std::
   return camera;
 }
 
+// nerfstudio's OpenCV distortion k1 k2 p1 p2 [k3] on the object that holds the
+// intrinsics (coefficients left out are 0); nullopt when all are zero.
+std::optional<Distortion> ReadDistortion(const nlohmann::json& json, const std::string& where) {
+  if (json.contains("camera_model") && json["camera_model"] == "OPENCV_FISHEYE") {
+    spdlog::warn(
+        "{}: camera model OPENCV_FISHEYE has distortion; it is ignored (renders are pinhole)",
+        where);
+    return std::nullopt;
+  }
+  const auto coefficient = [&](const char* key) {
+    if (!json.contains(key)) return 0.0;
+    const double value = Number(json, key, where);
+    PC_CHECK_INPUT(std::isfinite(value), "{}: field '{}' must be finite", where, key);
+    return value;
+  };
+  const Distortion distortion{coefficient("k1"),
+                              coefficient("k2"),
+                              coefficient("p1"),
+                              coefficient("p2"),
+                              coefficient("k3")};
+  if (distortion.IsZero()) return std::nullopt;
+  return distortion;
+}
+
+// The intrinsics of `json` (top level or a frame) and their distortion, when
+// the dataset has none yet.
+void ReadCamera(const nlohmann::json& json, const std::string& where, Dataset* dataset) {
+  if (dataset->intrinsics) return;
+  dataset->intrinsics = ReadIntrinsics(json, where);
+  if (dataset->intrinsics) dataset->distortion = ReadDistortion(json, where);
+}
+
 }  // namespace
 
 void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* dataset) {
@@ -62,7 +97,7 @@ void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* d
   PC_CHECK_INPUT(json.is_object() && json.contains("frames") && json["frames"].is_array(),
                  "{}: expected an object with a 'frames' array",
                  name);
-  if (!dataset->intrinsics) dataset->intrinsics = ReadIntrinsics(json, name);
+  ReadCamera(json, name, dataset);
   const fs::path root = file.parent_path();
   const auto& frames = json["frames"];
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -102,9 +137,12 @@ void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* d
     frame.image_path = root / frame.name;
     std::error_code ec;
     if (!frame.image_path.has_extension() && !fs::exists(frame.image_path, ec)) {
-      frame.image_path += ".png";
+      // Blender-style paths leave the extension out: PNG, or a JPEG that is there.
+      fs::path jpeg = frame.image_path;
+      jpeg += ".jpg";
+      frame.image_path += fs::exists(jpeg, ec) ? ".jpg" : ".png";
     }
-    if (!dataset->intrinsics) dataset->intrinsics = ReadIntrinsics(item, where);
+    ReadCamera(item, where, dataset);
     dataset->frames.push_back(std::move(frame));
   }
 }

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,13 +34,19 @@ void ForEachSevenScenesSequence(std::string_view text,
 std::vector<Frame> ParseCambridgeFrames(std::string_view text,
                                         const std::string& file,
                                         const std::filesystem::path& root);
-// A COLMAP cameras.txt: the intrinsics by CAMERA_ID.
-std::map<long long, Intrinsics> ParseColmapCameras(std::string_view text, const std::string& file);
+// One camera of a COLMAP cameras.txt.
+struct ColmapCamera {
+  Intrinsics intrinsics;                 // fx, fy, cx, cy of the model
+  std::optional<Distortion> distortion;  // OPENCV, RADIAL, SIMPLE_RADIAL, when not zero
+};
+// A COLMAP cameras.txt: the cameras by CAMERA_ID.
+std::map<long long, ColmapCamera> ParseColmapCameras(std::string_view text,
+                                                     const std::string& file);
 // A COLMAP images.txt: appends its frames (image paths under `image_folder`)
-// to `dataset` and sets its intrinsics to the first image's camera.
+// to `dataset` and sets its intrinsics and distortion to the first image's camera.
 void ParseColmapImages(std::string_view text,
                        const std::string& file,
-                       const std::map<long long, Intrinsics>& cameras,
+                       const std::map<long long, ColmapCamera>& cameras,
                        const std::filesystem::path& image_folder,
                        Dataset* dataset);
 // A transforms.json: appends its frames to `dataset` (image paths beside
