@@ -13,6 +13,7 @@
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/resize.h"
+#include "posecompass/io/frame_image.h"
 #include "posecompass/io/render_folder.h"
 #include "posecompass/ranking/pose_index.h"
 #include "posecompass/render/renderer.h"
@@ -57,15 +58,22 @@ std::string AlignSummary::Report() const {
 
 namespace {
 
-// Reads an image as 3-channel sRGB floats (gray repeated).
-Image ReadRgb(const fs::path& path) {
-  Image image = ReadPng(path);
+// An image as 3-channel sRGB floats (gray repeated).
+Image ToRgb(Image image) {
   if (image.channels == 3) return image;
   Image rgb(image.width, image.height, 3);
   for (size_t p = 0; p < image.pixels(); ++p) {
     for (int c = 0; c < 3; ++c) rgb.data[3 * p + static_cast<size_t>(c)] = image.data[p];
   }
   return rgb;
+}
+
+// A render (PNG or JPEG; pinhole) as RGB.
+Image ReadRgb(const fs::path& path) { return ToRgb(ReadImage(path)); }
+
+// A real frame of `dataset` as RGB, undistorted to its pinhole camera.
+Image ReadRealRgb(const Dataset& dataset, const Frame& frame) {
+  return ToRgb(ReadFrameImage(dataset, frame));
 }
 
 Image ResizeTo(const Image& image, int width, int height) {
@@ -110,7 +118,7 @@ LearnedAlignment TrainLearned(const Dataset& real,
         renderer.Render(prepared, splat_from_world.TransformPose(frame.world_from_cam), camera).rgb;
     for (float& v : render.data) v = std::clamp(v, 0.0f, 1.0f);
     renders.push_back(std::move(render));
-    reals.push_back(ResizeTo(ReadRgb(frame.image_path), width, height));
+    reals.push_back(ResizeTo(ReadRealRgb(real, frame), width, height));
     progress.Advance();
   }
   progress.Finish();
@@ -188,7 +196,7 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
   const auto align_one = [&](size_t i) {
     const Frame& frame = synthetic.frames[i];
     if (options.method == AlignMethod::kNone) {
-      const Image check = ReadPng(frame.image_path);  // the same error as the other methods
+      const Image check = ReadImage(frame.image_path);  // the same error as the other methods
       WritePng(outputs[i], check);
       return;
     }
@@ -197,7 +205,7 @@ AlignSummary AlignRenderFolder(const fs::path& renders,
     if (options.method == AlignMethod::kLearned) {
       aligned = learned->Apply(render);
     } else {
-      const Image reference = ReadRgb(real.frames[nearest[i]].image_path);
+      const Image reference = ReadRealRgb(real, real.frames[nearest[i]]);
       switch (options.method) {
         case AlignMethod::kReinhard:
           aligned = ReinhardTransfer(render, reference);

@@ -10,6 +10,7 @@
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/undistort.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/io/dataset_export.h"
 #include "posecompass/io/frame_image.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -177,6 +178,15 @@ TEST_F(CameraDistortionTest, ReadFrameImageUndistortsJpegAndPngFrames) {
       UndistortImage(
           ReadImage(dir_ / "images" / "half.png"), camera.Resized(32, 24), *dataset.distortion)
           .data);
+  // The export writes the undistorted frames as PNG beside the pinhole calibration.
+  ExportOptions options;
+  options.layout = ExportLayout::kAce;
+  ExportDataset(dataset, {}, std::nullopt, dir_ / "ace", options);
+  const Image exported = ReadImage(dir_ / "ace" / "train" / "rgb" / "images-a.png");
+  ASSERT_EQ(exported.data.size(), from_jpeg.data.size());
+  for (size_t i = 0; i < exported.data.size(); ++i) {
+    ASSERT_NEAR(exported.data[i], from_jpeg.data[i], 0.5 / 255 + 1e-6);
+  }
   // Without distortion the file is read as it is.
   Dataset pinhole = dataset;
   pinhole.distortion.reset();

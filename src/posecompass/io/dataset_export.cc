@@ -8,6 +8,8 @@
 #include <set>
 #include <string>
 
+#include "posecompass/image/image_io.h"
+#include "posecompass/io/frame_image.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/seven_scenes_writer.h"
 #include "posecompass/util/error.h"
@@ -38,7 +40,14 @@ struct Source {
   bool is_synthetic = false;
 };
 
-void CopyImage(const Frame& frame, const fs::path& target) {
+// Copies a frame's image byte for byte; a distorted camera's frame is written
+// undistorted (ReadFrameImage) as PNG instead, so that the files match the
+// pinhole calibration written beside them.
+void CopyImage(const Dataset& dataset, const Frame& frame, const fs::path& target) {
+  if (dataset.distortion) {
+    WritePng(target, ReadFrameImage(dataset, frame));
+    return;
+  }
   std::error_code ec;
   PC_CHECK_INPUT(fs::is_regular_file(frame.image_path, ec),
                  "frame {}: image {} is missing",
@@ -92,7 +101,9 @@ void WriteAce(const std::vector<Source>& sources,
                      "frame {}: its exported name {} is taken by another frame",
                      frame.name,
                      stem);
-      CopyImage(frame, split / "rgb" / (stem + frame.image_path.extension().string()));
+      const std::string extension =
+          source.dataset->distortion ? ".png" : frame.image_path.extension().string();
+      CopyImage(*source.dataset, frame, split / "rgb" / (stem + extension));
       WriteFileAtomic(split / "poses" / (stem + ".txt"), PoseMatrixText(frame.world_from_cam));
       WriteFileAtomic(split / "calibration" / (stem + ".txt"), focal);
     }
@@ -114,7 +125,7 @@ void WriteSevenScenes(const std::vector<Source>& sources, const fs::path& out) {
           intrinsics->height);
     }
     for (const Frame& frame : source.dataset->frames) {
-      PC_CHECK_INPUT(frame.image_path.extension() == ".png",
+      PC_CHECK_INPUT(frame.image_path.extension() == ".png" || source.dataset->distortion,
                      "frame {}: the 7scenes layout needs PNG images, got {} (use --layout ace)",
                      frame.name,
                      frame.image_path.string());
@@ -123,7 +134,8 @@ void WriteSevenScenes(const std::vector<Source>& sources, const fs::path& out) {
   }
   const std::vector<PoseTable> tables = WriteSevenScenesFolder(
       out, sequences, [&](size_t sequence, size_t frame, const fs::path& path) {
-        CopyImage(sources[sequence].dataset->frames[frame], path);
+        const Dataset& dataset = *sources[sequence].dataset;
+        CopyImage(dataset, dataset.frames[frame], path);
       });
   PoseTable names;  // exported name -> source
   names.extra_columns = {"source", "source_dataset"};

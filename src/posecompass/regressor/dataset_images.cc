@@ -22,15 +22,17 @@ DatasetImages LoadDatasetImages(const std::filesystem::path& path,
                  path.string(),
                  SplitName(options.split));
   DatasetImages result;
-  std::vector<std::filesystem::path> image_paths;
   for (const Frame& frame : dataset.frames) {
     result.names.push_back(frame.name);
     result.poses.push_back(frame.world_from_cam);
-    image_paths.push_back(frame.image_path);
   }
-  spdlog::info(
-      "{}: {} frames, decoding at {}x{}", path.string(), dataset.frames.size(), width, height);
-  result.images = LoadImageCache(image_paths, width, height);
+  spdlog::info("{}: {} frames, decoding at {}x{}{}",
+               path.string(),
+               dataset.frames.size(),
+               width,
+               height,
+               dataset.distortion ? " (undistorted)" : "");
+  result.images = LoadImageCache(dataset, width, height);
   return result;
 }
 

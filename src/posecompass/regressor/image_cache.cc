@@ -10,6 +10,7 @@
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/resize.h"
+#include "posecompass/io/frame_image.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/progress.h"
 
@@ -45,9 +46,9 @@ void ImageCache::Append(const ImageCache& other) {
 
 namespace {
 
-// Decodes and resizes one image into `out` ([height, width, 3] bytes).
-void LoadOne(const fs::path& path, int width, int height, std::uint8_t* out) {
-  const Image decoded = ReadPng(path);
+// Resizes one decoded image into `out` ([height, width, 3] bytes).
+void StoreOne(
+    const Image& decoded, const fs::path& path, int width, int height, std::uint8_t* out) {
   PC_CHECK_INPUT(decoded.width > 0 && decoded.height > 0, "{}: empty image", path.string());
   const double aspect = static_cast<double>(decoded.width) / decoded.height;
   const double wanted = static_cast<double>(width) / height;
@@ -76,22 +77,20 @@ void LoadOne(const fs::path& path, int width, int height, std::uint8_t* out) {
   }
 }
 
-}  // namespace
-
-ImageCache LoadImageCache(const std::vector<fs::path>& paths,
-                          int width,
-                          int height,
-                          const char* label) {
+// Reads image i of `count` with `read(i, out)` in parallel, then throws the
+// first error in index order.
+template <typename Read>
+ImageCache LoadInParallel(size_t count, int width, int height, const char* label, Read read) {
   PC_CHECK_INPUT(width > 0 && height > 0, "image size {}x{} must be positive", width, height);
   ImageCache cache;
   cache.width = width;
   cache.height = height;
-  cache.pixels.resize(paths.size() * cache.ImageBytes());
-  std::vector<std::optional<std::string>> errors(paths.size());
-  ProgressBar progress(label, static_cast<long long>(paths.size()));
-  tbb::parallel_for(size_t{0}, paths.size(), [&](size_t i) {
+  cache.pixels.resize(count * cache.ImageBytes());
+  std::vector<std::optional<std::string>> errors(count);
+  ProgressBar progress(label, static_cast<long long>(count));
+  tbb::parallel_for(size_t{0}, count, [&](size_t i) {
     try {
-      LoadOne(paths[i], width, height, cache.image(i));
+      read(i, cache.image(i));
     } catch (const std::exception& e) {
       errors[i] = e.what();
     }
@@ -102,6 +101,25 @@ ImageCache LoadImageCache(const std::vector<fs::path>& paths,
     if (error) throw InputError(*error);
   }
   return cache;
+}
+
+}  // namespace
+
+ImageCache LoadImageCache(const std::vector<fs::path>& paths,
+                          int width,
+                          int height,
+                          const char* label) {
+  return LoadInParallel(paths.size(), width, height, label, [&](size_t i, std::uint8_t* out) {
+    StoreOne(ReadImage(paths[i]), paths[i], width, height, out);
+  });
+}
+
+ImageCache LoadImageCache(const Dataset& dataset, int width, int height, const char* label) {
+  return LoadInParallel(
+      dataset.frames.size(), width, height, label, [&](size_t i, std::uint8_t* out) {
+        const Frame& frame = dataset.frames[i];
+        StoreOne(ReadFrameImage(dataset, frame), frame.image_path, width, height, out);
+      });
 }
 
 }  // namespace posecompass

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "posecompass/io/dataset.h"
+
 namespace posecompass {
 
 struct ImageCache {
@@ -31,11 +33,18 @@ struct ImageCache {
 // Aspect ratios (width / height) closer than this relative amount count as equal.
 inline constexpr double kAspectTolerance = 0.02;
 
-// Decodes every PNG and resizes it to width x height (gray images become RGB).
-// Throws InputError naming the first bad file (in list order): one that does not
-// decode, or whose aspect ratio differs from width / height by more than
-// kAspectTolerance. `label` names the progress bar.
+// Decodes every image (PNG or JPEG, ReadImage) and resizes it to width x
+// height (gray images become RGB). Throws InputError naming the first bad file
+// (in list order): one that does not decode, or whose aspect ratio differs from
+// width / height by more than kAspectTolerance. `label` names the progress bar.
 ImageCache LoadImageCache(const std::vector<std::filesystem::path>& paths,
+                          int width,
+                          int height,
+                          const char* label = "loading images");
+
+// The same for every frame of `dataset`, in frame order, each read with
+// ReadFrameImage (undistorted to the dataset's pinhole camera).
+ImageCache LoadImageCache(const Dataset& dataset,
                           int width,
                           int height,
                           const char* label = "loading images");

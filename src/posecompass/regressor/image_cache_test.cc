@@ -8,6 +8,7 @@
 #include <string>
 
 #include "posecompass/image/image_io.h"
+#include "posecompass/regressor/dataset_images.h"
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -73,6 +74,40 @@ TEST_F(ImageCacheTest, NamesTheFirstBadFile) {
     EXPECT_NE(std::string(e.what()).find("square.png"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("aspect"), std::string::npos) << e.what();
   }
+}
+
+// A nerfstudio-style capture: JPEG frames of a distorted camera.
+TEST_F(ImageCacheTest, LoadsANerfFolderOfDistortedJpegFrames) {
+  const std::string matrix = R"("transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,2],[0,0,0,1]])";
+  std::string frames;
+  Image image(64, 48, 3);
+  for (int y = 0; y < 48; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      for (int c = 0; c < 3; ++c) image.at(x, y, c) = 0.2f + 0.01f * x + 0.1f * c;
+    }
+  }
+  CreateDirectories(folder_ / "capture" / "images");
+  for (int i = 0; i < 9; ++i) {
+    const std::string name = "images/frame_" + std::to_string(i) + ".jpg";
+    WriteJpeg(folder_ / "capture" / name, image);
+    frames +=
+        std::string(i == 0 ? "" : ", ") + R"({"file_path": ")" + name + R"(", )" + matrix + "}";
+  }
+  WriteFileAtomic(folder_ / "capture" / "transforms.json",
+                  R"({"w": 64, "h": 48, "fl_x": 60, "cx": 32, "cy": 24, "k1": 0.3, "p1": 0.001,
+                      "camera_model": "OPENCV", "frames": [)" +
+                      frames + "]}");
+  const DatasetImages train = LoadDatasetImages(folder_ / "capture", {}, 32, 24);
+  ASSERT_EQ(train.size(), 8u);  // frame 0 is the every-8th test frame
+  EXPECT_EQ(train.names[0], "images/frame_1.jpg");
+  ASSERT_EQ(train.images.size(), 8u);
+  const auto pixel = [&](int x, int y, int c) {
+    return static_cast<int>(train.images.image(0)[(static_cast<size_t>(y) * 32 + x) * 3 + c]);
+  };
+  // The centre keeps its colour (a horizontal ramp); undoing the pincushion
+  // distortion samples the corners outside the captured image: black.
+  EXPECT_NEAR(pixel(16, 12, 0), std::lround(255 * (0.2 + 0.01 * 32)), 4);
+  EXPECT_EQ(pixel(0, 0, 1), 0);
 }
 
 TEST(AssignFoldsTest, BlocksOfConsecutiveFramesGoRoundRobin) {
