@@ -19,6 +19,8 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
@@ -29,8 +31,8 @@ add_compile_options(-O1 -gline-tables-only -fno-omit-frame-pointer ${sanitize})
 add_link_options(${sanitize})
 
 # Every library source of these modules (tests and test helpers left out),
-# and the run config from the pipeline module.
-set(modules util geometry io candidates ranking scene)
+# and the run config from the pipeline module (image: io reads frame images).
+set(modules util geometry image io candidates ranking scene)
 # The run config with its field table, and the option structs it is made of
 # that have no module of their own here (regressor_options.cc needs no libtorch).
 set(sources "${src}/posecompass/pipeline/run_config.cc"
@@ -47,7 +49,7 @@ target_compile_options(posecompass_readers PRIVATE -fsanitize=fuzzer-no-link)
 target_include_directories(posecompass_readers PUBLIC "${src}" "${POSECOMPASS_SOURCE_DIR}")
 target_link_libraries(posecompass_readers PUBLIC
     Eigen3::Eigen nanoflann::nanoflann fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json
-    TBB::tbb ZLIB::ZLIB PkgConfig::ZSTD)
+    TBB::tbb ZLIB::ZLIB PNG::PNG JPEG::JPEG PkgConfig::ZSTD)
 
 # One binary per fuzz/<format>_fuzzer.cc.
 file(GLOB targets CONFIGURE_DEPENDS "${POSECOMPASS_SOURCE_DIR}/fuzz/*_fuzzer.cc")
