@@ -45,8 +45,9 @@ struct ExportSummary {
 // Writes `out` from the real training split, any synthetic datasets (render
 // folders) and, when given, the real test split. Images are copied byte for
 // byte (the 7-Scenes layout needs PNG), except a distorted camera's, which are
-// written undistorted as PNG (`<stem>.png` in the ACE layout). Throws InputError naming the frame for
-// a missing image, a dataset without intrinsics (ACE) or a name collision.
+// written undistorted as PNG (`<stem>.png` in the ACE layout). Throws
+// InputError naming the frame for a missing image, a dataset without
+// intrinsics (ACE) or a name collision.
 ExportSummary ExportDataset(const Dataset& train,
                             const std::vector<Dataset>& synthetic,
                             const std::optional<Dataset>& test,
