@@ -98,9 +98,9 @@ TEST_F(ImageCacheTest, LoadsANerfFolderOfDistortedJpegFrames) {
                       "camera_model": "OPENCV", "frames": [)" +
                       frames + "]}");
   const DatasetImages train = LoadDatasetImages(folder_ / "capture", {}, 32, 24);
-  ASSERT_EQ(train.size(), 8u);  // frame 0 is the every-8th test frame
+  ASSERT_EQ(train.size(), 7u);  // frames 0 and 8 are the every-8th test frames
   EXPECT_EQ(train.names[0], "images/frame_1.jpg");
-  ASSERT_EQ(train.images.size(), 8u);
+  ASSERT_EQ(train.images.size(), 7u);
   const auto pixel = [&](int x, int y, int c) {
     return static_cast<int>(train.images.image(0)[(static_cast<size_t>(y) * 32 + x) * 3 + c]);
   };
