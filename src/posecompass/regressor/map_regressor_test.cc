@@ -195,7 +195,7 @@ TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
   regressor.TrainCoordinates(images, targets, training);
   const double trained =
       MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
-  // Measured: 4.5 m untrained, 0.15 m after 150 epochs (the room is 8 m across).
+  // Measured: 0.10 m after 150 epochs (the room is 8 m across).
   EXPECT_LT(trained, 0.2 * untrained);
 
   const TempFolder folder("map_regressor");
