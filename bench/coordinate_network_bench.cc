@@ -11,8 +11,10 @@
 #include <filesystem>
 #include <vector>
 
+#include "posecompass/eval/evaluation.h"
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/io/pose_table.h"
 #include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/scene/scene_io.h"
@@ -20,29 +22,6 @@
 
 namespace posecompass {
 namespace {
-
-struct Medians {
-  double translation_cm = 0;
-  double rotation_deg = 0;
-};
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
-}
-
-Medians PoseMedians(const std::vector<Pose>& predicted, const std::vector<Pose>& truth) {
-  std::vector<double> translation;
-  std::vector<double> rotation;
-  for (size_t i = 0; i < predicted.size(); ++i) {
-    translation.push_back(100.0 * (predicted[i].translation - truth[i].translation).norm());
-    const Eigen::Matrix3d r = predicted[i].RotationMatrix().transpose() * truth[i].RotationMatrix();
-    const double c = std::clamp((r.trace() - 1.0) / 2.0, -1.0, 1.0);
-    rotation.push_back(std::acos(c) * 180.0 / 3.14159265358979323846);
-  }
-  return {Median(translation), Median(rotation)};
-}
 
 int Main(int argc, char** argv) {
   CLI::App app{"Scene-coordinate network figures on a scene folder"};
@@ -92,10 +71,15 @@ int Main(int argc, char** argv) {
                errors.begin(), errors.end(), [limit](double e) { return e < limit; })) /
            static_cast<double>(std::max<size_t>(1, errors.size()));
   };
+  const std::vector<Frame> test_frames = ReadDataset(scene / "dataset", test_split).frames;
+  const auto evaluate = [&](const std::vector<Pose>& predicted) {
+    PoseTable table;
+    for (size_t i = 0; i < test.size(); ++i) table.Add(test.names[i], predicted[i]);
+    return EvaluatePredictions(test_frames, table);
+  };
   int failures = 0;
-  const Medians pnp =
-      PoseMedians(regressor.PredictPnp(test.images, threads, &failures), test.poses);
-  const Medians head = PoseMedians(regressor.Predict(test.images, threads), test.poses);
+  const EvalSummary pnp = evaluate(regressor.PredictPnp(test.images, threads, &failures));
+  const EvalSummary head = evaluate(regressor.Predict(test.images, threads));
   fmt::print(
       "frames: {} train, {} test; epochs {}, width {}, threads {}\n"
       "coordinate network: {:.1f} s ({:.1f} s depth targets), {:.0f} images/s\n"
@@ -118,11 +102,11 @@ int Main(int argc, char** argv) {
       within(0.10),
       within(0.25),
       within(0.50),
-      pnp.translation_cm,
-      pnp.rotation_deg,
+      pnp.median_translation_cm,
+      pnp.median_rotation_deg,
       failures,
-      head.translation_cm,
-      head.rotation_deg);
+      head.median_translation_cm,
+      head.median_rotation_deg);
   return 0;
 }
 
