@@ -15,6 +15,8 @@ packages=(
   libopenblas0-openmp
   libopencv-dev
   chromium
+  # The Slurm test (scripts/slurm/slurm_test.sh) starts its own one-node cluster.
+  slurm-wlm munge
 )
 if [[ -n "${POSECOMPASS_EXTRA_PACKAGES:-}" ]]; then
   read -r -a extra <<<"${POSECOMPASS_EXTRA_PACKAGES}"

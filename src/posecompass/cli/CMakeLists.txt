@@ -37,3 +37,12 @@ if(POSECOMPASS_CLI_TESTS)
     cli image io pipeline ranking regressor scene synth util)
   pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS ${POSECOMPASS_CLI_TEST_DEPS})
 endif()
+
+# The Slurm scripts (scripts/slurm, docs/cluster.md) on a one-node cluster the
+# test starts itself; it skips (77) where munge or Slurm cannot run, unless CI=true.
+if(POSECOMPASS_BUILD_TESTS)
+  add_test(NAME slurm_sharded_score
+           COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/slurm/slurm_test.sh $<TARGET_FILE:posecompass>)
+  set_tests_properties(slurm_sharded_score PROPERTIES
+    LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
