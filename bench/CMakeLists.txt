@@ -10,7 +10,7 @@ endfunction()
 pc_add_bench(ranking_bench SOURCES ranking_bench.cc
   DEPS posecompass_ranking posecompass_candidates posecompass_synth)
 if(TARGET posecompass_image)
-  pc_add_bench(image_bench SOURCES image_bench.cc DEPS posecompass_image posecompass_util)
+  pc_add_bench(image_bench SOURCES image_bench.cc DEPS posecompass_image posecompass_util TBB::tbb)
 endif()
 if(TARGET posecompass_render AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/render_bench.cc)
   pc_add_bench(render_bench SOURCES render_bench.cc

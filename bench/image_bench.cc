@@ -1,10 +1,13 @@
 // Speed of the image maps used by the observability score, at the scoring
-// resolution (160x120) and at full 7-Scenes resolution (640x480).
+// resolution (160x120) and at full 7-Scenes resolution (640x480), and of the
+// 3DGS training loss (L1 + D-SSIM with its gradient) from 160x120 to 640x480.
 //
 //   image_bench [--benchmark_filter=Ssim]
 //
-// Each figure is per call on one core; "items_per_second" counts images.
+// Each figure is per call on one core, except TrainingLossWithGradient (wall
+// time on all cores); "items_per_second" counts images.
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
@@ -16,6 +19,7 @@
 #include "posecompass/image/image_maps.h"
 #include "posecompass/image/resize.h"
 #include "posecompass/image/ssim.h"
+#include "posecompass/image/ssim_loss.h"
 #include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
@@ -66,6 +70,53 @@ void BM_SsimMap(benchmark::State& state) {
   const Image a = TestImage(w, h, 1);
   const Image b = TestImage(w, h, 2);
   for (auto _ : state) benchmark::DoNotOptimize(SsimMap(a, b));
+  SetSize(state);
+}
+
+// A colour render and target for the training loss.
+Image ColorTestImage(int width, int height, unsigned seed) {
+  const Image gray = TestImage(width, height, seed);
+  Image color(width, height, 3);
+  for (size_t i = 0; i < gray.data.size(); ++i) {
+    for (int c = 0; c < 3; ++c) color.data[i * 3 + c] = gray.data[i] * (0.6f + 0.2f * c);
+  }
+  return color;
+}
+
+// graphdeco's training loss (L1 + D-SSIM, RGB) with its gradient, as one
+// training iteration needs it, in the default TBB arena (all cores).
+void BM_TrainingLossWithGradient(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image render = ColorTestImage(w, h, 1);
+  const Image target = ColorTestImage(w, h, 2);
+  TrainingLossWorkspace workspace;
+  Image gradient;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        ComputeTrainingLoss(render, target, kGraphdecoLambdaDssim, &gradient, &workspace));
+  }
+  SetSize(state);
+}
+
+// The same on one thread.
+void BM_TrainingLossWithGradientOneThread(benchmark::State& state) {
+  const tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+  BM_TrainingLossWithGradient(state);
+}
+
+// The loss value alone (no gradient), on one thread.
+void BM_TrainingLossValueOneThread(benchmark::State& state) {
+  const tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Image render = ColorTestImage(w, h, 1);
+  const Image target = ColorTestImage(w, h, 2);
+  TrainingLossWorkspace workspace;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        ComputeTrainingLoss(render, target, kGraphdecoLambdaDssim, nullptr, &workspace));
+  }
   SetSize(state);
 }
 
@@ -127,14 +178,7 @@ void BM_ResizeBilinear(benchmark::State& state) {
 }
 
 // A 640x480 RGB frame written to and read back from a temporary PNG.
-Image ColorFrame() {
-  const Image gray = TestImage(640, 480, 4);
-  Image color(640, 480, 3);
-  for (size_t i = 0; i < gray.data.size(); ++i) {
-    for (int c = 0; c < 3; ++c) color.data[i * 3 + c] = gray.data[i] * (0.6f + 0.2f * c);
-  }
-  return color;
-}
+Image ColorFrame() { return ColorTestImage(640, 480, 4); }
 
 std::filesystem::path BenchPngPath() {
   static const TempFolder folder("image_bench");
@@ -162,6 +206,11 @@ void BM_ReadPng(benchmark::State& state) {
 BENCHMARK(BM_Ssim)->PC_IMAGE_SIZES;
 BENCHMARK(BM_SsimPairAgainstCenter)->PC_IMAGE_SIZES;
 BENCHMARK(BM_SsimMap)->PC_IMAGE_SIZES;
+#define PC_LOSS_SIZES \
+  Args({160, 120})->Args({320, 240})->Args({640, 480})->Unit(benchmark::kMillisecond)
+BENCHMARK(BM_TrainingLossWithGradient)->PC_LOSS_SIZES->UseRealTime();
+BENCHMARK(BM_TrainingLossWithGradientOneThread)->PC_LOSS_SIZES;
+BENCHMARK(BM_TrainingLossValueOneThread)->PC_LOSS_SIZES;
 BENCHMARK(BM_Sobel)->PC_IMAGE_SIZES;
 BENCHMARK(BM_LocalEntropy)->PC_IMAGE_SIZES;
 BENCHMARK(BM_ObservabilityMaps)->PC_IMAGE_SIZES;
