@@ -100,6 +100,23 @@ double LaneSum(const float* __restrict values, int n) {
   return sum;
 }
 
+// Sum of |a - b| over [n] in double (each term exact), in the same fixed
+// order as LaneSum: a serial double sum would cost an add latency per value.
+double AbsDifferenceSum(const float* __restrict a, const float* __restrict b, int n) {
+  constexpr int kLanes = 8;
+  std::array<double, kLanes> lanes{};
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    for (int l = 0; l < kLanes; ++l) {
+      lanes[l] += std::abs(static_cast<double>(a[i + l]) - static_cast<double>(b[i + l]));
+    }
+  }
+  double sum = 0.0;
+  for (double lane : lanes) sum += lane;
+  for (; i < n; ++i) sum += std::abs(static_cast<double>(a[i]) - static_cast<double>(b[i]));
+  return sum;
+}
+
 void CheckPair(const Image& a, const Image& b) {
   PC_CHECK_INPUT(a.width == b.width && a.height == b.height && a.channels == b.channels,
                  "training loss: the render is {}x{}x{} and the target {}x{}x{} (width x height "
@@ -202,13 +219,11 @@ void LoadAndFilterRow(const Image& render, const Image& target, int c, int row, 
   const float* __restrict target_row = target.data.data() + first;
   float* __restrict xp = b.PaddedRow(b.x, row) + kRadius;
   float* __restrict yp = b.PaddedRow(b.y, row) + kRadius;
-  double l1 = 0.0;
   for (int i = 0; i < w; ++i) {
     xp[i] = render_row[static_cast<size_t>(i) * channels];
     yp[i] = target_row[static_cast<size_t>(i) * channels];
-    l1 += std::abs(static_cast<double>(xp[i]) - yp[i]);
   }
-  b.l1_rows[row] = l1;
+  b.l1_rows[row] = AbsDifferenceSum(xp, yp, w);
 
   const float* x_in = b.PaddedRow(b.x, row);
   const float* y_in = b.PaddedRow(b.y, row);
@@ -231,8 +246,8 @@ void LoadAndFilterRow(const Image& render, const Image& target, int c, int row, 
   }
 }
 
-// Filters row `row` vertically, sums the SSIM map over it into ssim_rows and,
-// when `scale` (-lambda / N) is not null, stores scale times the map's partial
+// Filters row `row` vertically and sums the SSIM map over it into ssim_rows.
+// With kGradient, also stores `scale` (-lambda / N) times the map's partial
 // derivatives with respect to mu_x, E[x^2] and E[xy] in d_mu, d_xx, d_xy.
 template <bool kGradient>
 void SsimRow(int row, float scale, Buffers& b) {

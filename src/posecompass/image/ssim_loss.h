@@ -36,9 +36,11 @@
 // means are accumulated in double, per row and then the rows in order. Float's
 // weak spot is sigma^2 = E[x^2] - mu^2 where the image is flat: its rounding
 // (about 1e-7 for values in [0, 1]) against C2 = 9e-4 changes the map there by
-// up to about 1e-4 relative; graphdeco's float32 SSIM has the same error. On
-// the tests' images the loss agrees with a double-precision implementation to
-// about 1e-7 and the gradient to about 1e-6 of its largest component.
+// up to about 1e-4 relative; graphdeco's float32 SSIM has the same error. In
+// the tests, against a double-precision implementation, the loss is within
+// 1e-8 and the gradient within 3e-7 of its largest component on random
+// images; on smooth images with flat areas, within 4e-7 and 6e-5, a little
+// closer than torch's own float32 (5e-7 and 1.1e-4 there).
 //
 // Filtering is separable (11 + 11 taps instead of 121), on planes of one channel
 // with the zero padding stored beside each row; rows are processed in
