@@ -21,9 +21,8 @@ struct Splat {
   size_t index;
 };
 
-}  // namespace
-
-std::array<double, 3> ReferenceShColor(int degree, const float* sh, const double dir[3]) {
+template <typename Scalar>
+std::array<double, 3> ShColor(int degree, const Scalar* sh, const double dir[3]) {
   const int k = (degree + 1) * (degree + 1);
   const double x = dir[0], y = dir[1], z = dir[2];
   std::vector<double> basis(static_cast<size_t>(k));
@@ -58,7 +57,40 @@ std::array<double, 3> ReferenceShColor(int degree, const float* sh, const double
   return color;
 }
 
+}  // namespace
+
+std::array<double, 3> ReferenceShColor(int degree, const float* sh, const double dir[3]) {
+  return ShColor(degree, sh, dir);
+}
+
+std::array<double, 3> ReferenceShColor(int degree, const double* sh, const double dir[3]) {
+  return ShColor(degree, sh, dir);
+}
+
+ReferenceGaussians ToReferenceGaussians(const GaussianScene& scene) {
+  const auto to_double = [](const std::vector<float>& values) {
+    return std::vector<double>(values.begin(), values.end());
+  };
+  ReferenceGaussians copy;
+  copy.sh_degree = scene.sh_degree;
+  copy.positions = to_double(scene.positions);
+  copy.log_scales = to_double(scene.log_scales);
+  copy.rotations = to_double(scene.rotations);
+  copy.opacity_logits = to_double(scene.opacity_logits);
+  copy.sh = to_double(scene.sh);
+  return copy;
+}
+
 ReferenceImage ReferenceRender(const GaussianScene& scene,
+                               const Pose& world_from_cam,
+                               const Intrinsics& camera,
+                               const std::array<double, 3>& background,
+                               double near_plane) {
+  return ReferenceRender(
+      ToReferenceGaussians(scene), world_from_cam, camera, background, near_plane);
+}
+
+ReferenceImage ReferenceRender(const ReferenceGaussians& scene,
                                const Pose& world_from_cam,
                                const Intrinsics& camera,
                                const std::array<double, 3>& background,
@@ -71,7 +103,7 @@ ReferenceImage ReferenceRender(const GaussianScene& scene,
 
   std::vector<Splat> splats;
   for (size_t i = 0; i < scene.size(); ++i) {
-    const double opacity = 1.0 / (1.0 + std::exp(-double{scene.opacity_logits[i]}));
+    const double opacity = 1.0 / (1.0 + std::exp(-scene.opacity_logits[i]));
     if (opacity < 1.0 / 255.0) continue;
     const Eigen::Vector3d p(
         scene.positions[3 * i], scene.positions[3 * i + 1], scene.positions[3 * i + 2]);
@@ -82,9 +114,9 @@ ReferenceImage ReferenceRender(const GaussianScene& scene,
                          scene.rotations[4 * i + 2],
                          scene.rotations[4 * i + 3]);
     q = q.norm() > 0 ? q.normalized() : Eigen::Quaterniond::Identity();
-    const Eigen::Vector3d s(std::exp(double{scene.log_scales[3 * i]}),
-                            std::exp(double{scene.log_scales[3 * i + 1]}),
-                            std::exp(double{scene.log_scales[3 * i + 2]}));
+    const Eigen::Vector3d s(std::exp(scene.log_scales[3 * i]),
+                            std::exp(scene.log_scales[3 * i + 1]),
+                            std::exp(scene.log_scales[3 * i + 2]));
     const Eigen::Matrix3d rs = q.toRotationMatrix() * s.asDiagonal();
     const Eigen::Matrix3d sigma = rs * rs.transpose();
     const double tx = std::clamp(v.x() / v.z(), -limit_x, limit_x) * v.z();
