@@ -49,8 +49,8 @@ set(POSECOMPASS_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data"
 # Modules, bottom to top; a module links only to those listed before it. No
 # global include path: each target declares src/ itself and lists the modules
 # it includes (cmake/PoseCompassModule.cmake; layering_test checks it).
-foreach(module IN ITEMS util geometry pnp io image candidates ranking eval scene render synth
-                        observability regressor align pipeline experiment)
+foreach(module IN ITEMS util geometry pnp io image candidates ranking eval scene render reconstruct
+                        synth observability regressor align pipeline experiment)
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/posecompass/${module}/CMakeLists.txt
      AND NOT module IN_LIST POSECOMPASS_SKIP_MODULES)
     add_subdirectory(src/posecompass/${module})
