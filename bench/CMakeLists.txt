@@ -37,3 +37,7 @@ if(TARGET posecompass_regressor)
       posecompass_geometry posecompass_util CLI11::CLI11 spdlog::spdlog)
   set_target_properties(coordinate_network_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endif()
+if(TARGET posecompass_reconstruct)
+  pc_add_bench(reconstruct_bench SOURCES reconstruct_bench.cc
+    DEPS posecompass_reconstruct posecompass_io posecompass_scene)
+endif()

@@ -18,8 +18,8 @@ function(pc_present_modules out)
   set(${out} ${present} PARENT_SCOPE)
 endfunction()
 pc_present_modules(POSECOMPASS_CLI_DEPS
-  align candidates eval experiment geometry image io observability pipeline ranking regressor
-  render scene util)
+  align candidates eval experiment geometry image io observability pipeline ranking reconstruct
+  regressor render scene util)
 pc_add_module(cli OBJECT
   SOURCES command_registry.cc cli_common.cc ${POSECOMPASS_COMMAND_SOURCES}
   DEPS ${POSECOMPASS_CLI_DEPS} CLI11::CLI11 spdlog::spdlog)

@@ -10,8 +10,8 @@ target_compile_options(posecompass_reconstruct PRIVATE -ffp-contract=off)
 # test source that no library holds.
 pc_add_test(reconstruct_test
   SOURCES raster_test.cc trainer_test.cc ../render/reference_renderer.cc
-  DEPS posecompass_reconstruct posecompass_render posecompass_geometry posecompass_image
-       posecompass_scene posecompass_util)
+  DEPS posecompass_reconstruct posecompass_render posecompass_geometry posecompass_scene
+       posecompass_util)
 # The libtorch-autograd reference renderer (torch_reference_render.cc): a
 # gradient oracle for the rasterizer's hand-written backward pass.
 pc_add_test(reconstruct_torch_test

@@ -26,6 +26,11 @@ void ProgressBar::Advance(long long steps) {
   Draw(done, false);
 }
 
+void ProgressBar::SetStatus(std::string status) {
+  std::lock_guard lock(status_mutex_);
+  status_ = std::move(status);
+}
+
 void ProgressBar::Finish() {
   std::lock_guard lock(mutex_);
   if (finished_) return;
@@ -41,10 +46,15 @@ void ProgressBar::Draw(long long done, bool final) {
   const int filled = static_cast<int>(fraction * kWidth);
   const double rate = seconds > 0 ? static_cast<double>(done) / seconds : 0.0;
   const double left = rate > 0 ? static_cast<double>(total_ - done) / rate : 0.0;
+  std::string status;
+  {
+    std::lock_guard lock(status_mutex_);
+    status = status_;
+  }
   std::string bar(static_cast<size_t>(filled), '#');
   bar.resize(kWidth, '.');
   fmt::print(stderr,
-             "\r{} [{}] {}/{} {:.1f}/s {}{:.0f}s   {}",
+             "\r{} [{}] {}/{} {:.1f}/s {}{:.0f}s {}  {}",
              label_,
              bar,
              done,
@@ -52,6 +62,7 @@ void ProgressBar::Draw(long long done, bool final) {
              rate,
              final ? "took " : "left ",
              final ? seconds : left,
+             status,
              final ? "\n" : "");
   std::fflush(stderr);
 }

@@ -19,6 +19,9 @@ class ProgressBar {
 
   // Adds `steps` done; thread safe, redraws at most ten times a second.
   void Advance(long long steps = 1);
+  // Text shown after the bar from the next redraw on (e.g. "loss 0.041");
+  // thread safe.
+  void SetStatus(std::string status);
   // Draws the final state and ends the line.
   void Finish();
 
@@ -36,6 +39,8 @@ class ProgressBar {
   Stopwatch elapsed_;     // since construction
   Stopwatch since_draw_;  // since the last redraw
   std::mutex mutex_;
+  std::mutex status_mutex_;
+  std::string status_;
 };
 
 }  // namespace posecompass
