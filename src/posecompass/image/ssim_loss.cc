@@ -155,8 +155,8 @@ struct TrainingLossWorkspace::Buffers {
   int stride = 0;                       // width + 2 kRadius
   std::vector<float> x, y;              // padded: render and target
   std::vector<float> d_mu, d_xx, d_xy;  // padded: -lambda/N dS/dmu_x, dS/dE[x^2], dS/dE[xy]
-  // Horizontally filtered x, y, x^2, y^2, xy; the backward pass reuses the
-  // first, fourth and fifth for d_mu, d_xx and d_xy.
+  // Horizontally filtered x, y, x^2, y^2, xy [height, width]; the backward
+  // pass reuses the first, third and fifth for d_mu, d_xx and d_xy.
   std::array<std::vector<float>, 5> h;
   std::vector<float> zero_row;             // [width]: the rows above and below the image
   std::vector<double> l1_rows, ssim_rows;  // [height]: per-row sums of one channel
@@ -194,6 +194,7 @@ TrainingLossWorkspace::TrainingLossWorkspace(TrainingLossWorkspace&&) noexcept =
 TrainingLossWorkspace& TrainingLossWorkspace::operator=(TrainingLossWorkspace&&) noexcept = default;
 
 TrainingLossWorkspace::Buffers& WorkspaceBuffers(TrainingLossWorkspace* workspace) {
+  PC_ASSERT(workspace->buffers_ != nullptr, "a moved-from TrainingLossWorkspace was used");
   return *workspace->buffers_;
 }
 
