@@ -60,6 +60,7 @@ void BM_TrainingIteration(benchmark::State& state) {
   }
   const int width = static_cast<int>(state.range(0));
   const int threads = static_cast<int>(state.range(1));
+  const bool visible_adam = state.range(2) != 0;
   TrainingViews views;
   views.camera = ReadCamera(kData / "splats/guitar_camera.json").ScaledToWidth(width);
   const PoseTable table = ReadPoseTable(kData / "splats/guitar_orbit.csv");
@@ -77,6 +78,7 @@ void BM_TrainingIteration(benchmark::State& state) {
   options.max_gaussians = static_cast<int>(kGaussians);
   options.sh_degree = scene.sh_degree;
   options.threads = threads;
+  options.visible_adam = visible_adam;
   Reconstruction training(views, scene, options);
   // Warm up past graphdeco's first densification (iteration 500 on this schedule
   // comes later; warm the buffers only).
@@ -101,10 +103,12 @@ void BM_TrainingIteration(benchmark::State& state) {
   state.counters["it_per_s"] = benchmark::Counter(iterations, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_TrainingIteration)
-    ->ArgNames({"width", "threads"})
-    ->Args({160, 2})
-    ->Args({320, 2})
-    ->Args({160, 1})
+    ->ArgNames({"width", "threads", "visible_adam"})
+    ->Args({160, 2, 0})
+    ->Args({160, 2, 1})
+    ->Args({320, 2, 0})
+    ->Args({320, 2, 1})
+    ->Args({160, 1, 0})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(5.0);

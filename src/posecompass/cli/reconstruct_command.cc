@@ -229,6 +229,10 @@ void SetUpReconstruct(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--sh-degree", args->options.sh_degree, "final SH degree (0..3)")
       ->capture_default_str();
+  command->add_flag("--visible-adam",
+                    args->options.visible_adam,
+                    "step Adam only for the Gaussians visible in each iteration's view (faster; "
+                    "graphdeco steps all)");
   command->add_option("--threads", args->options.threads, "worker threads (0: every core)")
       ->capture_default_str();
   command->add_option("--seed", args->options.seed, "random seed")->capture_default_str();

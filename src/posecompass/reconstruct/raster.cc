@@ -118,9 +118,9 @@ struct Projection {
   bool color_clamped[3];
 };
 
-// Projects Gaussian i; false when it is culled (opacity < 1/255, z <= near,
-// det <= 0).
-bool Project(const GaussianScene& scene, size_t i, int degree, const Camera& cam, Projection* out) {
+// Projects Gaussian i (everything but the colour); false when it is culled
+// (opacity < 1/255, z <= near, det <= 0).
+bool Project(const GaussianScene& scene, size_t i, const Camera& cam, Projection* out) {
   Projection& p = *out;
   p.opacity = 1.0 / (1.0 + std::exp(-double{scene.opacity_logits[i]}));
   if (!(p.opacity >= 1.0 / 255.0)) return false;
@@ -128,6 +128,25 @@ bool Project(const GaussianScene& scene, size_t i, int degree, const Camera& cam
       scene.positions[3 * i], scene.positions[3 * i + 1], scene.positions[3 * i + 2]);
   p.view = cam.rotation * position + cam.translation;
   if (p.view.z() <= cam.near_plane) return false;
+  {
+    // Off screen for sure: the centre lies farther outside the image than a
+    // bound on the alpha circle's radius (lambda_max(Sigma2d) <= |J|_F^2
+    // max scale^2 + 0.3), so the covariance and colour need not be formed.
+    const double vz = p.view.z();
+    const double u = std::clamp(p.view.x() / vz, -cam.limit_x, cam.limit_x);
+    const double v = std::clamp(p.view.y() / vz, -cam.limit_y, cam.limit_y);
+    const double max_log_scale = std::max({double{scene.log_scales[3 * i]},
+                                           double{scene.log_scales[3 * i + 1]},
+                                           double{scene.log_scales[3 * i + 2]}});
+    const double s2 = std::exp(2.0 * max_log_scale);
+    const double j2 = (cam.fx * cam.fx * (1 + u * u) + cam.fy * cam.fy * (1 + v * v)) / (vz * vz);
+    const double bound =
+        std::sqrt((2.0 * std::log(255.0 * p.opacity) + 0.01) * (j2 * s2 + kLowPass) * 1.01) + 1.0;
+    const double mx = cam.fx * p.view.x() / vz + cam.cx, my = cam.fy * p.view.y() / vz + cam.cy;
+    if (mx + bound < 0.0 || mx - bound > cam.width || my + bound < 0.0 || my - bound > cam.height) {
+      return false;
+    }
+  }
 
   const Eigen::Vector4d q(scene.rotations[4 * i],
                           scene.rotations[4 * i + 1],
@@ -164,7 +183,15 @@ bool Project(const GaussianScene& scene, size_t i, int degree, const Camera& cam
   const double mid = 0.5 * (p.cov(0, 0) + p.cov(1, 1));
   const double lambda_max = mid + std::sqrt(std::max(0.0, mid * mid - det));
   p.radius = std::sqrt((2.0 * std::log(255.0 * p.opacity) + 0.01) * lambda_max * 1.01);
+  return true;
+}
 
+// The SH colour of a projected Gaussian (after Project returned true).
+void ProjectColor(
+    const GaussianScene& scene, size_t i, int degree, const Camera& cam, Projection* out) {
+  Projection& p = *out;
+  const Eigen::Vector3d position(
+      scene.positions[3 * i], scene.positions[3 * i + 1], scene.positions[3 * i + 2]);
   p.direction_raw = position - cam.centre;
   p.direction_norm = p.direction_raw.norm();
   const Eigen::Vector3d direction = p.direction_norm > 0
@@ -180,7 +207,6 @@ bool Project(const GaussianScene& scene, size_t i, int degree, const Camera& cam
     p.color_clamped[c] = sum + 0.5 < 0.0;
     p.color[c] = std::max(0.0, sum + 0.5);
   }
-  return true;
 }
 
 // What the blend reads of a Gaussian.
@@ -188,6 +214,9 @@ struct Splat {
   double mean_x, mean_y;
   double conic_a, conic_b, conic_c;  // Sigma2d^-1 = [a b; b c]
   double opacity;
+  // Below this power alpha < 1/255 for sure (ln(1/(255 opacity)) less a
+  // margin): the exponential is skipped there.
+  double min_power;
   double color[3];
   double depth;
   std::int32_t x0, x1, y0, y1;  // inclusive pixel box of the alpha >= 1/255 circle
@@ -219,12 +248,29 @@ inline bool Evaluate(const Splat& g, int x, int y, Sample* s) {
   s->dy = g.mean_y - (y + 0.5);
   s->power =
       -0.5 * (g.conic_a * s->dx * s->dx + g.conic_c * s->dy * s->dy) - g.conic_b * s->dx * s->dy;
-  if (s->power > 0.0) return false;
+  if (s->power > 0.0 || s->power < g.min_power) return false;
   s->gauss = std::exp(s->power);
   const double raw = g.opacity * s->gauss;
   s->clamped = raw > kMaxAlpha;
   s->alpha = s->clamped ? kMaxAlpha : raw;
   return s->alpha >= kMinAlpha;
+}
+
+// The pixels of row y, within [x_lo, x_hi], that can reach alpha 1/255: the
+// chord of the ellipse power >= min_power (widened by 1e-3 px; every pixel
+// in it still goes through Evaluate's exact tests). False when empty.
+inline bool RowSpan(const Splat& g, int y, int x_lo, int x_hi, int* x0, int* x1) {
+  const double dy = g.mean_y - (y + 0.5);
+  const double r2 = -2.0 * g.min_power;
+  const double half_b = g.conic_b * dy;
+  const double disc = half_b * half_b - g.conic_a * (g.conic_c * dy * dy - r2);
+  if (disc < 0.0) return false;
+  const double root = std::sqrt(disc);
+  // dx = mean_x - (x + 0.5) in [(-half_b - root) / a, (-half_b + root) / a].
+  const double dx_lo = (-half_b - root) / g.conic_a, dx_hi = (-half_b + root) / g.conic_a;
+  *x0 = std::max(x_lo, static_cast<int>(std::ceil(g.mean_x - dx_hi - 0.5 - 1e-3)));
+  *x1 = std::min(x_hi, static_cast<int>(std::floor(g.mean_x - dx_lo - 0.5 + 1e-3)));
+  return *x0 <= *x1;
 }
 
 // LSD radix sort of (key, value) pairs by key, stable.
@@ -278,12 +324,19 @@ struct DifferentiableRasterizer::Impl {
   int degree = 0;
   Camera cam{};
   int tiles_x = 0, tiles_y = 0;
-  std::vector<Splat> splats;             // [N]
-  std::vector<std::uint8_t> visible;     // [N]
-  std::vector<float> radii;              // [N] pixels, 0 if not visible
-  std::vector<std::uint32_t> order;      // visible Gaussians front to back
+  std::vector<Splat> splats;          // [N]
+  std::vector<std::uint8_t> visible;  // [N]
+  std::vector<float> radii;           // [N] pixels, 0 if not visible
+  // [N] tiles each visible Gaussian touches: a compact copy of the boxes, so
+  // that binning in depth order reads 8 bytes a Gaussian, not a whole Splat.
+  struct TileRange {
+    std::uint16_t x0, x1, y0, y1;
+  };
+  std::vector<TileRange> ranges;
+  std::vector<std::uint32_t> order;      // visible Gaussians (indices) front to back
   std::vector<size_t> tile_offsets;      // [tiles + 1]
-  std::vector<std::uint32_t> tile_list;  // Gaussian indices, tile-major, front to back
+  std::vector<Splat> sorted;             // the visible ones, front to back
+  std::vector<std::uint32_t> tile_list;  // positions in `sorted`, tile-major, front to back
   std::vector<double> final_t;           // [pixels]
   std::vector<double> depth_sum;         // [pixels] D
   std::vector<std::uint32_t> last;       // [pixels] 1 + position in the tile list of the last blend
@@ -355,26 +408,33 @@ void DifferentiableRasterizer::Forward(const GaussianScene& scene,
   s.splats.resize(n);
   s.visible.assign(n, 0);
   s.radii.assign(n, 0.0f);
+  s.ranges.resize(n);
   s.arena.execute([&] {
     ParallelFor(n, 256, [&](size_t i) {
       Projection p;
-      if (!Project(scene, i, active_sh_degree, s.cam, &p)) return;
+      if (!Project(scene, i, s.cam, &p)) return;
       Splat& g = s.splats[i];
       g.x0 = std::max(0, static_cast<int>(std::ceil(p.mean_x - p.radius - 0.5)));
       g.x1 = std::min(camera.width - 1, static_cast<int>(std::floor(p.mean_x + p.radius - 0.5)));
       g.y0 = std::max(0, static_cast<int>(std::ceil(p.mean_y - p.radius - 0.5)));
       g.y1 = std::min(camera.height - 1, static_cast<int>(std::floor(p.mean_y + p.radius - 0.5)));
       if (g.x0 > g.x1 || g.y0 > g.y1) return;
+      ProjectColor(scene, i, active_sh_degree, s.cam, &p);
       g.mean_x = p.mean_x;
       g.mean_y = p.mean_y;
       g.conic_a = p.conic(0, 0);
       g.conic_b = p.conic(0, 1);
       g.conic_c = p.conic(1, 1);
       g.opacity = p.opacity;
+      g.min_power = std::log(1.0 / (255.0 * p.opacity)) - 1e-9;
       for (int c = 0; c < 3; ++c) g.color[c] = p.color[c];
       g.depth = p.view.z();
       s.visible[i] = 1;
       s.radii[i] = static_cast<float>(p.radius);
+      s.ranges[i] = {static_cast<std::uint16_t>(g.x0 / kTile),
+                     static_cast<std::uint16_t>(g.x1 / kTile),
+                     static_cast<std::uint16_t>(g.y0 / kTile),
+                     static_cast<std::uint16_t>(g.y1 / kTile)};
     });
   });
 
@@ -391,23 +451,26 @@ void DifferentiableRasterizer::Forward(const GaussianScene& scene,
     s.order.push_back(static_cast<std::uint32_t>(i));
   }
   RadixSort(&s.keys, &s.order, &s.key_scratch, &s.value_scratch);
+  // The visible splats in depth order: a tile walks its list through
+  // ascending addresses.
+  s.sorted.resize(s.order.size());
+  for (size_t j = 0; j < s.order.size(); ++j) s.sorted[j] = s.splats[s.order[j]];
 
   s.tile_offsets.assign(static_cast<size_t>(tiles) + 1, 0);
   for (const std::uint32_t i : s.order) {
-    const Splat& g = s.splats[i];
-    for (int ty = g.y0 / kTile; ty <= g.y1 / kTile; ++ty) {
-      for (int tx = g.x0 / kTile; tx <= g.x1 / kTile; ++tx)
-        ++s.tile_offsets[ty * s.tiles_x + tx + 1];
+    const Impl::TileRange r = s.ranges[i];
+    for (int ty = r.y0; ty <= r.y1; ++ty) {
+      for (int tx = r.x0; tx <= r.x1; ++tx) ++s.tile_offsets[ty * s.tiles_x + tx + 1];
     }
   }
   for (int t = 0; t < tiles; ++t) s.tile_offsets[t + 1] += s.tile_offsets[t];
   s.tile_list.resize(s.tile_offsets[tiles]);
   s.cursor.assign(s.tile_offsets.begin(), s.tile_offsets.end() - 1);
-  for (const std::uint32_t i : s.order) {
-    const Splat& g = s.splats[i];
-    for (int ty = g.y0 / kTile; ty <= g.y1 / kTile; ++ty) {
-      for (int tx = g.x0 / kTile; tx <= g.x1 / kTile; ++tx) {
-        s.tile_list[s.cursor[ty * s.tiles_x + tx]++] = i;
+  for (size_t j = 0; j < s.order.size(); ++j) {
+    const Impl::TileRange r = s.ranges[s.order[j]];
+    for (int ty = r.y0; ty <= r.y1; ++ty) {
+      for (int tx = r.x0; tx <= r.x1; ++tx) {
+        s.tile_list[s.cursor[ty * s.tiles_x + tx]++] = static_cast<std::uint32_t>(j);
       }
     }
   }
@@ -451,11 +514,13 @@ void DifferentiableRasterizer::Impl::ForwardTile(int tile,
   std::uint64_t count = 0;
   const size_t begin = tile_offsets[tile], end = tile_offsets[tile + 1];
   for (size_t e = begin; e < end && active > 0; ++e) {
-    const Splat& g = splats[tile_list[e]];
+    const Splat& g = sorted[tile_list[e]];
     const int gx0 = std::max(g.x0, x_begin), gx1 = std::min(g.x1, x_end - 1);
     const int gy0 = std::max(g.y0, y_begin), gy1 = std::min(g.y1, y_end - 1);
     for (int y = gy0; y <= gy1; ++y) {
-      for (int x = gx0; x <= gx1; ++x) {
+      int x0, x1;
+      if (!RowSpan(g, y, gx0, gx1, &x0, &x1)) continue;
+      for (int x = x0; x <= x1; ++x) {
         const int p = (y - y_begin) * kTile + (x - x_begin);
         if (done[p]) continue;
         Sample sample;
@@ -504,7 +569,7 @@ void DifferentiableRasterizer::Backward(const float* d_rgb,
   if (d_rgb == nullptr) throw InputError("rasterizer: Backward needs the colour gradient");
   const GaussianScene& scene = *s.scene;
   const int tiles = s.tiles_x * s.tiles_y;
-  s.entry_grads.assign(s.tile_list.size() * kGrad2d, 0.0);
+  s.entry_grads.resize(s.tile_list.size() * kGrad2d);  // every entry is written by its tile
   s.arena.execute([&] {
     ParallelFor(static_cast<size_t>(tiles), 1, [&](size_t t) {
       s.BackwardTile(static_cast<int>(t), d_rgb, d_alpha, d_depth);
@@ -513,7 +578,7 @@ void DifferentiableRasterizer::Backward(const float* d_rgb,
   // Per Gaussian, in tile order: the same sums for any thread count.
   s.grads2d.assign(scene.size() * kGrad2d, 0.0);
   for (size_t e = 0; e < s.tile_list.size(); ++e) {
-    double* target = &s.grads2d[s.tile_list[e] * static_cast<size_t>(kGrad2d)];
+    double* target = &s.grads2d[s.order[s.tile_list[e]] * static_cast<size_t>(kGrad2d)];
     const double* source = &s.entry_grads[e * kGrad2d];
     for (int f = 0; f < kGrad2d; ++f) target[f] += source[f];
   }
@@ -565,15 +630,21 @@ void DifferentiableRasterizer::Impl::BackwardTile(int tile,
     }
   }
   const size_t begin = tile_offsets[tile];
+  // Entries behind every pixel's last blend get nothing.
+  std::fill(entry_grads.begin() + static_cast<std::ptrdiff_t>((begin + max_last) * kGrad2d),
+            entry_grads.begin() + static_cast<std::ptrdiff_t>(tile_offsets[tile + 1] * kGrad2d),
+            0.0);
   for (std::uint32_t k = max_last; k-- > 0;) {
     const size_t e = begin + k;
-    const Splat& g = splats[tile_list[e]];
+    const Splat& g = sorted[tile_list[e]];
     const int gx0 = std::max(g.x0, x_begin), gx1 = std::min(g.x1, x_end - 1);
     const int gy0 = std::max(g.y0, y_begin), gy1 = std::min(g.y1, y_end - 1);
     const double color[4] = {g.color[0], g.color[1], g.color[2], g.depth};
     double acc[kGrad2d] = {};
     for (int y = gy0; y <= gy1; ++y) {
-      for (int x = gx0; x <= gx1; ++x) {
+      int x0, x1;
+      if (!RowSpan(g, y, gx0, gx1, &x0, &x1)) continue;
+      for (int x = x0; x <= x1; ++x) {
         const int p = (y - y_begin) * kTile + (x - x_begin);
         if (k >= last_state[p]) continue;
         Sample sample;
@@ -606,7 +677,8 @@ void DifferentiableRasterizer::Impl::BackwardTile(int tile,
 void DifferentiableRasterizer::Impl::BackwardGaussian(size_t i, SceneGradients* out) const {
   const GaussianScene& sc = *scene;
   Projection p;
-  Project(sc, i, degree, cam, &p);
+  Project(sc, i, cam, &p);
+  ProjectColor(sc, i, degree, cam, &p);
   const double* g2 = &grads2d[i * kGrad2d];
   out->mean2d[2 * i] = static_cast<float>(g2[kGMeanX]);
   out->mean2d[2 * i + 1] = static_cast<float>(g2[kGMeanY]);

@@ -230,10 +230,16 @@ INSTANTIATE_TEST_SUITE_P(ShDegrees,
                          RasterGradientTest,
                          ::testing::Combine(::testing::Values(0, 1, 2, 3), ::testing::Bool()));
 
-TEST(RasterTest, ForwardMatchesTheReferenceRenderer) {
+// Plain and dense scenes (the dense ones hold Gaussians centred outside the
+// view that reach into it, which the early cull and the per-row spans must
+// keep): the same pixels blend as in the reference.
+class RasterForwardTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RasterForwardTest, MatchesTheReferenceRenderer) {
+  const bool dense = GetParam();
   const Intrinsics camera = SmallCamera(40, 30);
   const Pose pose = TiltedPose();
-  const GaussianScene scene = RandomScene(3, 200, 3, pose);
+  const GaussianScene scene = RandomScene(3, 200, 3, pose, dense);
   RasterOptions options;
   options.background = {0.1f, 0.2f, 0.3f};
   DifferentiableRasterizer raster(options);
@@ -251,6 +257,8 @@ TEST(RasterTest, ForwardMatchesTheReferenceRenderer) {
   EXPECT_LT(max_alpha, 1e-4);
   EXPECT_EQ(raster.stats().blends, reference.total_blends);
 }
+
+INSTANTIATE_TEST_SUITE_P(Scenes, RasterForwardTest, ::testing::Bool());
 
 TEST(RasterTest, CulledAndClampedValuesGetExactlyZeroGradient) {
   const Intrinsics camera = SmallCamera(24, 18);

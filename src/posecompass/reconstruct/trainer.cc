@@ -302,6 +302,8 @@ void Reconstruction::Impl::AdamStep() {
       extent * std::exp((1.0 - progress) * std::log(options.position_lr_init) +
                         progress * std::log(options.position_lr_final));
   const size_t k = static_cast<size_t>(scene.sh_coefficients());
+  const bool visible_only = options.visible_adam;
+  const std::vector<float>& radii = raster.radii();
   const auto update = [&](std::vector<float>& p,
                           std::vector<float>& m,
                           std::vector<float>& v,
@@ -311,6 +313,7 @@ void Reconstruction::Impl::AdamStep() {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, p.size(), 4096),
                       [&](const tbb::blocked_range<size_t>& r) {
                         for (size_t i = r.begin(); i != r.end(); ++i) {
+                          if (visible_only && radii[i / width] <= 0.0f) continue;
                           const double gi = g[i];
                           const double mi = kAdamBeta1 * m[i] + (1.0 - kAdamBeta1) * gi;
                           const double vi = kAdamBeta2 * v[i] + (1.0 - kAdamBeta2) * gi * gi;
@@ -503,7 +506,7 @@ IterationStats Reconstruction::Step() {
   s.AdamStep();
   s.timing.optimizer += watch.Lap();
 
-  if (it <= s.schedule.densify_until) {
+  if (it < s.schedule.densify_until) {
     const double half_w = 0.5 * s.views.camera.width, half_h = 0.5 * s.views.camera.height;
     const std::vector<float>& radii = s.raster.radii();
     for (size_t i = 0; i < s.scene.size(); ++i) {
@@ -539,9 +542,10 @@ std::string RunIdentity(const ReconstructOptions& o, const TrainingViews& views)
        << ' ' << o.position_lr_init << ' ' << o.position_lr_final << ' ' << o.sh_dc_lr << ' '
        << o.opacity_lr << ' ' << o.scale_lr << ' ' << o.rotation_lr << ' '
        << o.densify_gradient_threshold << ' ' << o.percent_dense << ' ' << o.min_opacity << ' '
-       << o.max_screen_radius << ' ' << o.max_world_scale << ' ' << o.background[0] << ' '
-       << o.background[1] << ' ' << o.background[2] << ' ' << o.seed << " views "
-       << views.images.size() << ' ' << views.camera.width << 'x' << views.camera.height;
+       << o.max_screen_radius << ' ' << o.max_world_scale << ' ' << o.visible_adam << ' '
+       << o.background[0] << ' ' << o.background[1] << ' ' << o.background[2] << ' ' << o.seed
+       << " views " << views.images.size() << ' ' << views.camera.width << 'x'
+       << views.camera.height;
   // A digest of the images and poses: resuming on other frames is refused.
   std::uint64_t digest = 0;
   for (size_t v = 0; v < views.images.size(); ++v) {

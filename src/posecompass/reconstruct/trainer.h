@@ -30,7 +30,7 @@ namespace posecompass {
 struct ReconstructOptions {
   int iterations = 6000;
   // The most Gaussians densification may create.
-  int max_gaussians = 200000;
+  int max_gaussians = 100000;
   int sh_degree = 3;  // the final degree, reached stepwise (+1 every 1000 scaled)
   double lambda_dssim = 0.2;
   // Learning rates (positions scale with the scene extent and decay
@@ -47,6 +47,10 @@ struct ReconstructOptions {
   double min_opacity = 0.005;                // pruned below
   double max_screen_radius = 20.0;           // pixels, pruned above after the first reset
   double max_world_scale = 0.1;              // x extent, pruned above after the first reset
+  // Adam steps only the Gaussians visible in the iteration's view (their
+  // moments and values; the others stay as they are), as gsplat's selective
+  // Adam; false steps every Gaussian every iteration, as graphdeco.
+  bool visible_adam = false;
   // Linear RGB of the background the renders composite onto.
   std::array<float, 3> background = {0.0f, 0.0f, 0.0f};
   int threads = 0;
@@ -62,7 +66,7 @@ struct ReconstructOptions {
 struct ReconstructSchedule {
   int sh_interval = 0;       // active SH degree = min(sh_degree, (iteration - 1) / sh_interval)
   int densify_from = 0;      // density control after this iteration...
-  int densify_until = 0;     // ... up to this one
+  int densify_until = 0;     // ... and before this one (also the opacity resets)
   int densify_interval = 0;  // every this many iterations
   int opacity_reset_interval = 0;
   static ReconstructSchedule For(const ReconstructOptions& options);
