@@ -16,7 +16,6 @@
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
-#include "posecompass/util/progress.h"
 #include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
@@ -105,74 +104,42 @@ void RunReconstruct(const ReconstructArguments& args) {
     initial = GaussiansFromPoints(ChooseInitialPoints(dataset, views, init, &description),
                                   args.options.sh_degree);
   }
-  Reconstruction training(views, initial, args.options);
-  if (resume) training.LoadCheckpoint(checkpoint);
-  spdlog::info(
-      "reconstructing from {} training frames at {}x{}, {} iterations, start {} ({} Gaussians{})",
-      views.images.size(),
-      views.camera.width,
-      views.camera.height,
-      args.options.iterations,
-      description,
-      training.scene().size(),
-      resume ? fmt::format(", iteration {}", training.iteration()) : "");
+  spdlog::info("reconstructing from {} training frames at {}x{}, {} iterations, start {}",
+               views.images.size(),
+               views.camera.width,
+               views.camera.height,
+               args.options.iterations,
+               description);
 
   std::ofstream curve;
   if (!args.curve.empty()) {
     curve.open(args.curve, resume ? std::ios::app : std::ios::trunc);
     PC_CHECK_INPUT(curve.good(), "--curve: cannot write {}", args.curve);
-    if (!resume) curve << "iteration,gaussians,train_psnr,test_psnr,test_ssim,seconds\n";
+    if (!resume) curve << "iteration,gaussians,test_psnr,test_ssim,seconds\n";
   }
-  ProgressBar progress("reconstruct", args.options.iterations - training.iteration());
   Stopwatch clock;
-  double psnr_sum = 0;
-  int psnr_count = 0;
-  const int log_every = std::max(1, args.options.iterations / 10);
-  while (!training.done()) {
-    const IterationStats stats = training.Step();
-    psnr_sum += stats.psnr;
-    ++psnr_count;
-    progress.SetStatus(fmt::format(
-        "loss {:.4f} PSNR {:.2f} dB, {} Gaussians", stats.loss, stats.psnr, stats.gaussians));
-    progress.Advance();
-    const int it = stats.iteration;
-    if (it % log_every == 0 || (args.eval_every > 0 && it % args.eval_every == 0)) {
-      std::string test_text;
-      EvalResult eval;
-      if (test && args.eval_every > 0 && it % args.eval_every == 0) {
-        eval = Evaluate(training.scene(), args.options.sh_degree, *test, args.options);
-        test_text = fmt::format(", test PSNR {:.2f} dB SSIM {:.3f}", eval.psnr, eval.ssim);
-        if (curve.is_open()) {
-          curve << it << ',' << stats.gaussians << ',' << psnr_sum / psnr_count << ',' << eval.psnr
-                << ',' << eval.ssim << ',' << clock.Seconds() << '\n';
-          curve.flush();
-        }
-      }
-      if (it % log_every == 0) {
-        spdlog::info("iteration {}: {} Gaussians, training PSNR {:.2f} dB (mean of the last {}){}",
-                     it,
-                     stats.gaussians,
-                     psnr_sum / psnr_count,
-                     psnr_count,
-                     test_text);
-        psnr_sum = 0;
-        psnr_count = 0;
-      }
+  TrainingRun run;
+  run.checkpoint = checkpoint;
+  run.checkpoint_every = args.checkpoint_every;
+  run.on_iteration = [&](const IterationStats& stats, const Reconstruction& training) {
+    if (!test || args.eval_every <= 0 || stats.iteration % args.eval_every != 0) return;
+    const EvalResult eval = Evaluate(training.scene(), args.options.sh_degree, *test, args.options);
+    spdlog::info(
+        "iteration {}: test PSNR {:.2f} dB, SSIM {:.4f}", stats.iteration, eval.psnr, eval.ssim);
+    if (curve.is_open()) {
+      curve << stats.iteration << ',' << stats.gaussians << ',' << eval.psnr << ',' << eval.ssim
+            << ',' << clock.Seconds() << '\n';
+      curve.flush();
     }
-    if (args.checkpoint_every > 0 && it % args.checkpoint_every == 0 && !training.done()) {
-      training.SaveCheckpoint(checkpoint);
-    }
-  }
-  progress.Finish();
-  WritePly(args.out, training.scene());
-  std::error_code ec;
-  fs::remove(checkpoint, ec);
-  const Reconstruction::Timing& t = training.timing();
+  };
+  Reconstruction::Timing t;
+  const GaussianScene scene = RunReconstruction(views, initial, args.options, run, &t);
+  WritePly(args.out, scene);
   spdlog::info(
       "wrote {} ({} Gaussians) in {:.1f} s: forward {:.1f} s, loss {:.1f} s, backward {:.1f} s, "
       "Adam {:.1f} s, density control {:.1f} s",
       args.out,
-      training.scene().size(),
+      scene.size(),
       clock.Seconds(),
       t.forward,
       t.loss,
@@ -180,7 +147,7 @@ void RunReconstruct(const ReconstructArguments& args) {
       t.optimizer,
       t.density);
   if (args.eval) {
-    const EvalResult eval = Evaluate(training.scene(), args.options.sh_degree, *test, args.options);
+    const EvalResult eval = Evaluate(scene, args.options.sh_degree, *test, args.options);
     fmt::print("test split: {} frames, PSNR {:.2f} dB, SSIM {:.4f}\n",
                test->images.size(),
                eval.psnr,

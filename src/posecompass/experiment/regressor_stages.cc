@@ -97,17 +97,6 @@ void AddDatasetInputs(const RunConfig& config, Stage* stage) {
   if (!backbone.empty() && !MapKind(config)) stage->inputs.push_back(backbone);
 }
 
-// The input size of the run's regressor: the image network's, or the
-// pretrained head's grid times 8 (or the given baseline's).
-std::pair<int, int> InputSize(const RunConfig& config) {
-  if (!config.model.baseline.empty()) {
-    const AnyRegressor baseline = AnyRegressor::Load(config.model.baseline, config.model.kind);
-    return {baseline.input_width(), baseline.input_height()};
-  }
-  if (MapKind(config)) return MapInputSize(HeadPath(config));
-  return {config.model.network.input_width, config.model.network.input_height};
-}
-
 void WritePredictions(const fs::path& path,
                       const DatasetImages& data,
                       const std::vector<Pose>& poses) {
@@ -546,7 +535,9 @@ RunHooks RegressorHooks(const RunConfig& config) {
   return hooks;
 }
 
-PipelineSummary RunExperiment(const RunConfig& config, const PipelineOptions& options) {
+PipelineSummary RunExperiment(const RunConfig& given, const PipelineOptions& options) {
+  // The regressor's stages read the splat the reconstruct stage writes.
+  const RunConfig config = given.WithReconstruction();
   return RunPipeline(config, options, RegressorHooks(config));
 }
 

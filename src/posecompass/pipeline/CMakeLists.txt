@@ -5,7 +5,7 @@ pc_add_module(pipeline
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
        posecompass_observability posecompass_synth posecompass_geometry
-       posecompass_regressor posecompass_align
+       posecompass_regressor posecompass_align posecompass_reconstruct
        nlohmann_json::nlohmann_json spdlog::spdlog)
 
 if(POSECOMPASS_BUILD_TESTS)
@@ -14,7 +14,7 @@ if(POSECOMPASS_BUILD_TESTS)
 endif()
 pc_add_test(pipeline_test
   SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_pipeline_test.cc
-          demo_scene_test.cc
+          demo_scene_test.cc reconstruct_stage_test.cc
   DEPS posecompass_pipeline posecompass_image posecompass_io posecompass_ranking posecompass_scene
        posecompass_util)
 if(TARGET pipeline_test)

@@ -208,10 +208,22 @@ void AddConfigSettings(const RunConfig& config,
   }
 }
 
+RunConfig RunConfig::WithReconstruction() const {
+  RunConfig resolved = *this;
+  if (reconstruct.enabled) {
+    resolved.splat = work / kReconstructionFile;
+    resolved.splat_from_world.clear();  // the reconstruction is in the dataset's frame
+  }
+  return resolved;
+}
+
 void RunConfig::Check() const {
   PC_CHECK_INPUT(!train.empty(),
                  "train: no training dataset given (config field 'train' or --train)");
   PC_CHECK_INPUT(!work.empty(), "work: the work folder must not be empty");
+  PC_CHECK_INPUT(!reconstruct.enabled || splat.empty() || splat == work / kReconstructionFile,
+                 "reconstruct.enabled trains the splat from the frames: leave 'splat' (--splat) "
+                 "empty, or turn reconstruction off");
   // The regressor's sections matter only when its stages run.
   const auto regressor_section = [](std::string_view key) {
     return key.starts_with("model.") || key.starts_with("align.") || key.starts_with("finetune.");

@@ -24,9 +24,14 @@
 #include "posecompass/observability/observability.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/selection.h"
+#include "posecompass/reconstruct/trainer.h"
+#include "posecompass/reconstruct/views.h"
 #include "posecompass/regressor/regressor_options.h"
 
 namespace posecompass {
+
+// The splat the reconstruct stage writes, in the work folder.
+inline constexpr const char* kReconstructionFile = "reconstruction.ply";
 
 struct RunConfig {
   std::filesystem::path work = "work";  // the work folder
@@ -40,6 +45,19 @@ struct RunConfig {
   bool drop_invalid = false;               // skip Gaussians with NaN/Inf
   std::filesystem::path camera;  // camera.json or a dataset with intrinsics (default: train)
   uint64_t seed = 0;             // candidates, the random strategy and every training
+
+  // Train the 3DGS model on the training frames' images (DESIGN §6
+  // "Reconstruction") in the reconstruct stage and use it as `splat`
+  // (work/reconstruction.ply): leave `splat` empty. Off by default, so pose-only
+  // runs need no images.
+  struct Reconstruct {
+    bool enabled = false;
+    int width = 0;               // training width, pixels (0: the camera's)
+    std::string init = "auto";   // auto, points, depth, random
+    InitOptions init_options;    // random points and depths (the seed is the run's)
+    ReconstructOptions options;  // iterations, cap, SH degree, Adam (the seed is the run's)
+    int checkpoint_every = 500;  // iterations between checkpoints (work/reconstruction.checkpoint)
+  } reconstruct;
 
   CandidatePoolOptions candidates;
   // f_diff and f_nov ("score.*"; allow_missing_predictions is the top-level field).
@@ -122,6 +140,10 @@ struct RunConfig {
   std::vector<Strategy> SelectingStrategies() const;
   // Whether any strategy selects poses.
   bool Synthesizes() const { return !SelectingStrategies().empty(); }
+
+  // This config with `splat` set to the reconstruction when reconstruct.enabled
+  // (the same config otherwise): what every stage after reconstruct reads.
+  RunConfig WithReconstruction() const;
 
   // Throws InputError naming the field for nonsense: every field's range (the
   // regressor's sections only with model.enabled), then what fields need of each other.

@@ -98,6 +98,9 @@ void Read(const Json& value, const Where& at, AlignMethod* out) {
 void Read(const Json& value, const Where& at, RegressorKind* out) {
   *out = ParseRegressorKind(ReadString(value, at), Context(at));
 }
+void Read(const Json& value, const Where& at, InitMode* out) {
+  *out = ParseInitMode(ReadString(value, at), Context(at));
+}
 
 // ToJson(value): what the writer and the stage settings hold.
 template <typename T>
@@ -120,6 +123,7 @@ Json ToJson(DatasetFormat value) { return std::string(DatasetFormatName(value));
 Json ToJson(CandidatePreset value) { return std::string(CandidatePresetName(value)); }
 Json ToJson(AlignMethod value) { return std::string(AlignMethodName(value)); }
 Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value)); }
+Json ToJson(InitMode value) { return std::string(InitModeName(value)); }
 
 template <typename T>
 constexpr Type TypeOf() {
@@ -237,6 +241,50 @@ std::vector<ConfigField> MakeFields() {
             "--splat",
             "3DGS scene (.ply/.splat/.spz): f_gs and the render stage",
             MEMBER(splat)),
+      Field("reconstruct.enabled",
+            "--reconstruct",
+            "train the splat on the training frames (work/reconstruction.ply) instead of --splat",
+            MEMBER(reconstruct.enabled)),
+      Field("reconstruct.iterations",
+            "--reconstruct-iterations",
+            "reconstruction: training iterations (schedules scale with it)",
+            MEMBER(reconstruct.options.iterations),
+            AtLeast(1)),
+      Field("reconstruct.max_gaussians",
+            "--reconstruct-max-gaussians",
+            "reconstruction: cap on the Gaussian count",
+            MEMBER(reconstruct.options.max_gaussians),
+            AtLeast(1)),
+      Field("reconstruct.sh_degree",
+            "--reconstruct-sh-degree",
+            "reconstruction: final SH degree (0..3)",
+            MEMBER(reconstruct.options.sh_degree),
+            [](int value, const char* key) {
+              PC_CHECK_INPUT(value >= 0 && value <= 3, "{} must be 0..3, not {}", key, value);
+            }),
+      Field("reconstruct.width",
+            "--reconstruct-width",
+            "reconstruction: training width, pixels (0: the camera's)",
+            MEMBER(reconstruct.width),
+            AtLeast(0)),
+      Field("reconstruct.init",
+            "--reconstruct-init",
+            "reconstruction: auto (COLMAP points, else depth images), points, depth or random",
+            MEMBER(reconstruct.init_options.mode)),
+      Field("reconstruct.random_points",
+            "--reconstruct-random-points",
+            "reconstruction: random initial points",
+            MEMBER(reconstruct.init_options.random_points),
+            AtLeast(1)),
+      Field("reconstruct.visible_adam",
+            "--reconstruct-visible-adam",
+            "reconstruction: step Adam only for the Gaussians each view sees",
+            MEMBER(reconstruct.options.visible_adam)),
+      Field("reconstruct.threads",
+            "--reconstruct-threads",
+            "reconstruction threads (0: all)",
+            MEMBER(reconstruct.options.threads),
+            AtLeast(0)),
       Field("splat_from_world",
             "--splat-from-world",
             "4x4 similarity mapping dataset coordinates to splat coordinates",

@@ -17,6 +17,8 @@
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/ranking/selection.h"
+#include "posecompass/reconstruct/trainer.h"
+#include "posecompass/reconstruct/views.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/error.h"
@@ -81,6 +83,54 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
       camera.Check("camera");
       WriteCameraJson(context.Output(wf::kCamera), camera);
     }
+  };
+  return stage;
+}
+
+// Trains the splat on the training frames (DESIGN §6 "Reconstruction"),
+// resuming from work/reconstruction.checkpoint after an interruption.
+Stage ReconstructStage(const RunConfig& config) {
+  Stage stage;
+  stage.name = "reconstruct";
+  AddConfigSettings(config,
+                    {"train_format",
+                     "reconstruct.iterations",
+                     "reconstruct.max_gaussians",
+                     "reconstruct.sh_degree",
+                     "reconstruct.width",
+                     "reconstruct.init",
+                     "reconstruct.random_points",
+                     "reconstruct.visible_adam",
+                     "seed"},
+                    &stage.settings);
+  stage.inputs = {config.train, config.work / wf::kCamera};
+  stage.outputs = {wf::kReconstruction};
+  stage.run = [config](const StageContext& context) {
+    DatasetOptions options;
+    options.format = config.train_format;
+    Dataset dataset = ReadDataset(config.train, options);
+    dataset.intrinsics = ReadCamera(context.Work(wf::kCamera));
+    const TrainingViews views = LoadTrainingViews(dataset, config.reconstruct.width);
+    InitOptions init = config.reconstruct.init_options;
+    init.seed = config.seed;
+    ReconstructOptions training = config.reconstruct.options;
+    training.seed = config.seed;
+    std::string description;
+    const GaussianScene initial = GaussiansFromPoints(
+        ChooseInitialPoints(dataset, views, init, &description), training.sh_degree);
+    spdlog::info("reconstruct: {} frames at {}x{}, {} iterations, start {}",
+                 views.images.size(),
+                 views.camera.width,
+                 views.camera.height,
+                 training.iterations,
+                 description);
+    TrainingRun run;
+    run.checkpoint = context.work / "reconstruction.checkpoint";
+    run.checkpoint_every = config.reconstruct.checkpoint_every;
+    run.restart_foreign = true;
+    const GaussianScene scene = RunReconstruction(views, initial, training, run);
+    WritePly(context.Output(wf::kReconstruction), scene);
+    spdlog::info("reconstruct: {} Gaussians", scene.size());
   };
   return stage;
 }
@@ -381,11 +431,13 @@ GaussianScene ReadSplat(const RunConfig& config) {
   return ReadScene(config.splat, options);
 }
 
-std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks) {
+std::vector<Stage> BuildRunStages(const RunConfig& given, const RunHooks& hooks) {
+  const RunConfig config = given.WithReconstruction();
   config.Check();
   const bool evaluates = Evaluates(config, hooks);
   std::vector<Stage> stages;
   stages.push_back(DatasetStage(config, evaluates));
+  if (config.reconstruct.enabled) stages.push_back(ReconstructStage(config));
   for (const Stage& early : hooks.early_stages) stages.push_back(early);
   stages.push_back(CandidatesStage(config));
   stages.push_back(ScoreStage(config, TrainPredictions(config, hooks)));

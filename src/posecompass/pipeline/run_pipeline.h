@@ -1,6 +1,8 @@
 // The stages of `posecompass run` (DESIGN §8) on the stage runner:
 //
 //   dataset    -> train.csv, test.csv (when eval runs), camera.json (with a splat)
+//   reconstruct -> reconstruction.ply (with reconstruct.enabled: the splat of
+//                 every later stage)
 //   [early stages from RunHooks, e.g. the baseline model and zero-shot predictions]
 //   candidates -> candidates.csv
 //   score      -> scores.csv (f_diff with predictions, f_nov, f_gs with a splat)
@@ -44,6 +46,7 @@ namespace work_files {
 inline constexpr const char* kTrain = "train.csv";
 inline constexpr const char* kTest = "test.csv";
 inline constexpr const char* kCamera = "camera.json";
+inline constexpr const char* kReconstruction = kReconstructionFile;
 inline constexpr const char* kCandidates = "candidates.csv";
 inline constexpr const char* kScores = "scores.csv";
 inline constexpr const char* kSelected = "selected";  // <strategy>.csv inside

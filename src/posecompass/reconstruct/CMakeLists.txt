@@ -3,7 +3,7 @@
 pc_add_module(reconstruct
   SOURCES raster.cc trainer.cc views.cc
   DEPS posecompass_geometry posecompass_image posecompass_io posecompass_scene posecompass_util
-       Eigen3::Eigen TBB::tbb nanoflann::nanoflann)
+       Eigen3::Eigen TBB::tbb nanoflann::nanoflann fmt::fmt spdlog::spdlog)
 # The rasterizer's forward and backward must make the same decisions.
 target_compile_options(posecompass_reconstruct PRIVATE -ffp-contract=off)
 # Both tests borrow the render folder's double-precision reference renderer, a

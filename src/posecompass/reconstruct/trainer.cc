@@ -1,5 +1,7 @@
 #include "posecompass/reconstruct/trainer.h"
 
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -17,6 +19,7 @@
 #include "posecompass/reconstruct/raster.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/progress.h"
 #include "posecompass/util/random.h"
 #include "posecompass/util/stopwatch.h"
 
@@ -666,6 +669,60 @@ void Reconstruction::LoadCheckpoint(const std::filesystem::path& path) {
   s.adam_v = std::move(restored[2]);
   s.iteration = static_cast<int>(iteration);
   s.reset_done = reset_done != 0;
+}
+
+GaussianScene RunReconstruction(const TrainingViews& views,
+                                const GaussianScene& initial,
+                                const ReconstructOptions& options,
+                                const TrainingRun& run,
+                                Reconstruction::Timing* timing) {
+  Reconstruction training(views, initial, options);
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!run.checkpoint.empty() && fs::exists(run.checkpoint, ec)) {
+    try {
+      training.LoadCheckpoint(run.checkpoint);
+      spdlog::info("reconstruct: resuming from {} at iteration {}",
+                   run.checkpoint.string(),
+                   training.iteration());
+    } catch (const InputError& e) {
+      if (!run.restart_foreign) throw;
+      spdlog::warn("reconstruct: {}; starting over", e.what());
+      fs::remove(run.checkpoint, ec);
+    }
+  }
+  ProgressBar progress("reconstruct", options.iterations - training.iteration());
+  double psnr_sum = 0;
+  int psnr_count = 0;
+  const int log_every = std::max(1, options.iterations / 10);
+  while (!training.done()) {
+    const IterationStats stats = training.Step();
+    psnr_sum += stats.psnr;
+    ++psnr_count;
+    progress.SetStatus(fmt::format(
+        "loss {:.4f} PSNR {:.2f} dB, {} Gaussians", stats.loss, stats.psnr, stats.gaussians));
+    progress.Advance();
+    if (stats.iteration % log_every == 0) {
+      spdlog::info(
+          "reconstruct: iteration {}: {} Gaussians, training PSNR {:.2f} dB (mean of the "
+          "last {})",
+          stats.iteration,
+          stats.gaussians,
+          psnr_sum / psnr_count,
+          psnr_count);
+      psnr_sum = 0;
+      psnr_count = 0;
+    }
+    if (run.on_iteration) run.on_iteration(stats, training);
+    if (!run.checkpoint.empty() && run.checkpoint_every > 0 &&
+        stats.iteration % run.checkpoint_every == 0 && !training.done()) {
+      training.SaveCheckpoint(run.checkpoint);
+    }
+  }
+  progress.Finish();
+  if (!run.checkpoint.empty()) fs::remove(run.checkpoint, ec);
+  if (timing != nullptr) *timing = training.timing();
+  return training.scene();
 }
 
 }  // namespace posecompass

@@ -144,6 +144,25 @@ class Reconstruction {
   std::unique_ptr<Impl> impl_;
 };
 
+// The whole training run, shared by `posecompass reconstruct` and the run's
+// reconstruct stage: resumes from `checkpoint` when it exists (or, with
+// restart_foreign, starts over when it belongs to other settings), saves it
+// every checkpoint_every iterations (0: never), shows a progress bar with the
+// loss and PSNR, logs ten times over the run, calls `on_iteration` (if set)
+// after each one, and removes the checkpoint when done. Returns the trained
+// Gaussians.
+struct TrainingRun {
+  std::filesystem::path checkpoint;  // empty: no checkpoints
+  int checkpoint_every = 500;
+  bool restart_foreign = false;
+  std::function<void(const IterationStats&, const Reconstruction&)> on_iteration;
+};
+GaussianScene RunReconstruction(const TrainingViews& views,
+                                const GaussianScene& initial,
+                                const ReconstructOptions& options,
+                                const TrainingRun& run,
+                                Reconstruction::Timing* timing = nullptr);
+
 // PSNR (data range 1) of `render` clamped to [0, 1] against `target`.
 double Psnr(const Image& render, const Image& target);
 
