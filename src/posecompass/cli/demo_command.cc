@@ -1,6 +1,7 @@
 // posecompass demo: the method end to end on a generated room, no download
-// (DESIGN §8). It writes the room's "real" frames, ground-truth and degraded
-// splats, then runs the whole pipeline (baseline, zero-shot difficulty,
+// (DESIGN §8). It writes the room's "real" frames and ground-truth splat,
+// then runs the whole pipeline (reconstruction of the splat from the frames,
+// baseline, zero-shot difficulty,
 // candidates, score, select, render, align, fine-tune, predict, eval, report)
 // comparing none / random / PoseCompass at K = N; with the map-relative kind
 // (the default) the image kind runs on the same room beside it; --seeds
@@ -90,10 +91,16 @@ RunConfig DemoConfig(const DemoArguments& args,
   config.model.fold_epochs = args.quick ? 8 : 20;
   config.model.kind = ParseRegressorKind(args.regressor, "--regressor");
   if (args.quick) config.model.coordinate_training.epochs = 12;
+  config.reconstruct.options.threads = args.threads;
+  if (args.quick) {
+    config.reconstruct.options.iterations = 300;
+    config.reconstruct.options.max_gaussians = 30000;
+    config.reconstruct.init_options.random_points = 20000;
+  }
   // The run's default (1e-4) suits thousands of frames; with a few hundred,
   // 5 epochs are ~75 steps and leave the head where the baseline put it.
   config.finetune.training.learning_rate = 1e-3;
-  config.Check();
+  config.WithReconstruction().Check();
   return config;
 }
 
@@ -156,7 +163,10 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
     // folder, for the comparison the map-relative kind exists to win.
     DemoArguments image_args = args;
     image_args.regressor = "image";
-    const RunConfig image = DemoConfig(image_args, files, folder / "work-image", seed);
+    RunConfig image = DemoConfig(image_args, files, folder / "work-image", seed);
+    // Scored and rendered with the same reconstruction, not a second one.
+    image.reconstruct.enabled = false;
+    image.splat = config.work / kReconstructionFile;
     WriteFileAtomic(folder / "run-image.json", RunConfigJson(image).dump(2) + "\n");
     spdlog::info("demo: the image kind on the same room, for comparison");
     RunExperiment(image);

@@ -10,7 +10,6 @@
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
-#include "posecompass/synth/degradations.h"
 #include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/synth/trajectory.h"
@@ -64,10 +63,6 @@ void DemoSceneOptions::Check() const {
   PC_CHECK_INPUT(
       spacing >= 0.01 && spacing <= 0.5, "demo scene: spacing in [0.01, 0.5] m, not {}", spacing);
   effects.Check();
-  PC_CHECK_INPUT(poorly_seen_fraction >= 0 && rarely_seen_fraction >= poorly_seen_fraction &&
-                     rarely_seen_fraction <= 1,
-                 "demo scene: 0 <= poorly_seen_fraction <= rarely_seen_fraction <= 1");
-  PC_CHECK_INPUT(floaters >= 0, "demo scene: floaters must be >= 0");
 }
 
 DemoScene BuildDemoScene(const DemoSceneOptions& options) {
@@ -84,20 +79,6 @@ DemoScene BuildDemoScene(const DemoSceneOptions& options) {
   demo.ground_truth = MakeGaussians(room, splat);
   demo.train = TrainingPath(options);
   demo.test = TestPath(options);
-  demo.reconstruction = demo.ground_truth;
-  const ViewCoverage coverage(demo.train, demo.camera);
-  const double poorly = options.poorly_seen_fraction;
-  const double rarely = options.rarely_seen_fraction;
-  const auto rarely_seen = [&](const Vector3f& p) { return coverage(p) < rarely; };
-  const auto poorly_seen = [&](const Vector3f& p) { return coverage(p) < poorly; };
-  GaussianScene& reconstruction = demo.reconstruction;
-  BlurGaussians(rarely_seen, 1.6, 0.12, &reconstruction);
-  PunchHoles(poorly_seen, 0.35, 0.25, options.seed + 11, &reconstruction);
-  FadeOpacity(poorly_seen, 0.45, &reconstruction);
-  Box3d floaters = Bounds(room);  // inside the room, 0.2 m off the floor and ceiling
-  floaters.min.z() += 0.2;
-  floaters.max.z() -= 0.2;
-  AddFloaters(floaters, options.floaters, 0.12, options.seed + 12, &reconstruction);
   return demo;
 }
 
@@ -107,12 +88,10 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder,
   DemoSceneFiles files;
   files.dataset = folder / "dataset";
   files.ground_truth = folder / "ground_truth.ply";
-  files.reconstruction = folder / "reconstruction.ply";
   files.camera = folder / "camera.json";
   files.train_predictions = folder / "train_predictions.csv";
   CreateDirectories(folder);
   WritePly(files.ground_truth, scene.ground_truth);
-  WritePly(files.reconstruction, scene.reconstruction);
   WriteCameraJson(files.camera, scene.camera);
   const PreparedScene prepared(scene.ground_truth);
   Renderer renderer;
@@ -137,8 +116,10 @@ RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k
   RunConfig config;
   config.work = work;
   config.train = files.dataset;
-  config.splat = files.reconstruction;
   config.camera = files.camera;
+  config.reconstruct.enabled = true;
+  config.reconstruct.init_options.mode = InitMode::kRandom;
+  config.reconstruct.options.iterations = 3000;
   config.select.k = k;
   config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
   config.model.enabled = true;  // baseline, zero-shot difficulty, fine-tunes, predictions

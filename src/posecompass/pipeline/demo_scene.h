@@ -1,8 +1,8 @@
 // The demo's procedural world (DESIGN §8): a room with richly textured,
 // repetitive and texture-less surfaces and a few objects, a ground-truth splat,
 // hand-held training and test paths, "real" frames rendered from the ground
-// truth with camera effects, and a reconstruction that is degraded where the
-// training views saw little (so observability matters).
+// truth with camera effects. The splat the method scores and renders with is
+// not given: the run reconstructs it from those frames (reconstruct stage).
 #pragma once
 
 #include <cstdint>
@@ -25,32 +25,26 @@ struct DemoSceneOptions {
   double spacing = 0.03;      // Gaussian spacing on the surfaces, metres
   double test_offset = 0.12;  // distance of the test path from the training path, metres
   CameraEffects effects;
-  // Degradation of the reconstruction where few training frames see a Gaussian.
-  double poorly_seen_fraction = 0.05;  // seen by fewer than this fraction of frames: holes, fading
-  double rarely_seen_fraction = 0.15;  // fewer than this: blurred
-  int floaters = 60;
   uint64_t seed = 0;
 
   void Check() const;
 };
 
 struct DemoScene {
-  GaussianScene ground_truth;    // the room as it is
-  GaussianScene reconstruction;  // what a 3DGS fit from the training frames would give
-  std::vector<Pose> train;       // world_from_cam, OpenCV axes, world z up
+  GaussianScene ground_truth;  // the room as it is (makes the frames; the oracle's renders)
+  std::vector<Pose> train;     // world_from_cam, OpenCV axes, world z up
   std::vector<Pose> test;
   Intrinsics camera;
 };
 
-// Builds the scene (DemoRoom of synth/rooms.h), the paths and the degraded
-// reconstruction (deterministic in the seed).
+// Builds the scene (DemoRoom of synth/rooms.h) and the paths (deterministic
+// in the seed).
 DemoScene BuildDemoScene(const DemoSceneOptions& options);
 
 struct DemoSceneFiles {
-  std::filesystem::path dataset;         // 7-Scenes folder: seq-01 train, seq-02 test
-  std::filesystem::path ground_truth;    // ground_truth.ply
-  std::filesystem::path reconstruction;  // reconstruction.ply (what the pipeline scores with)
-  std::filesystem::path camera;          // camera.json
+  std::filesystem::path dataset;       // 7-Scenes folder: seq-01 train, seq-02 test
+  std::filesystem::path ground_truth;  // ground_truth.ply
+  std::filesystem::path camera;        // camera.json
   // Simulated zero-shot predictions for the training frames (a stand-in for
   // the baseline regressor's out-of-fold predictions).
   std::filesystem::path train_predictions;
@@ -58,15 +52,17 @@ struct DemoSceneFiles {
 
 // Renders the frames, applies the camera effects (CaptureFrame of
 // synth/camera_effects.h, keyed by the frame's index over both sequences) and
-// writes the dataset, both splats and the camera under `folder`.
+// writes the dataset, the ground-truth splat and the camera under `folder`.
 DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
                               const DemoScene& scene,
                               const DemoSceneOptions& options);
 
-// A `posecompass run` config over the written files: the regressor stages on
-// (baseline, zero-shot difficulty from its out-of-fold predictions), candidates,
-// scores with all three criteria, the none / random / PoseCompass arms at K
-// poses (0: N), renders, alignment, fine-tunes, eval and the report in `work`.
+// A `posecompass run` config over the written files: the reconstruction of
+// the splat from the training frames (random initialisation, 3000
+// iterations), the regressor stages on (baseline, zero-shot difficulty from
+// its out-of-fold predictions), candidates, scores with all three criteria,
+// the none / random / PoseCompass arms at K poses (0: N), renders,
+// alignment, fine-tunes, eval and the report in `work`.
 struct RunConfig;
 RunConfig DemoRunConfig(const DemoSceneFiles& files, const std::filesystem::path& work, int k);
 

@@ -24,18 +24,14 @@ DemoSceneOptions SmallOptions() {
   options.width = 64;
   options.height = 48;
   options.spacing = 0.12;
-  options.floaters = 10;
   return options;
 }
 
-TEST(DemoSceneTest, DeterministicAndDegradedWhereTrainingSawLittle) {
+TEST(DemoSceneTest, DeterministicInTheSeed) {
   const DemoScene a = BuildDemoScene(SmallOptions());
   const DemoScene b = BuildDemoScene(SmallOptions());
-  EXPECT_EQ(EncodePly(a.reconstruction), EncodePly(b.reconstruction));
+  EXPECT_EQ(EncodePly(a.ground_truth), EncodePly(b.ground_truth));
   EXPECT_GT(a.ground_truth.size(), 5000u);
-  // Holes remove Gaussians and floaters add 10: the counts differ.
-  EXPECT_NE(a.reconstruction.size(), a.ground_truth.size());
-  EXPECT_NE(EncodePly(a.reconstruction), EncodePly(a.ground_truth));
   DemoSceneOptions other = SmallOptions();
   other.seed = 3;
   EXPECT_NE(EncodePly(BuildDemoScene(other).ground_truth), EncodePly(a.ground_truth));
@@ -55,7 +51,7 @@ TEST(DemoSceneTest, TestPathIsNearButNotOnTheTrainingPath) {
   }
 }
 
-TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
+TEST(DemoSceneTest, WritesASevenScenesDatasetAndAConfigThatReconstructs) {
   const TempFolder folder("demo_scene");
   const DemoSceneOptions options = SmallOptions();
   const DemoSceneFiles files = WriteDemoScene(folder.path(), BuildDemoScene(options), options);
@@ -66,12 +62,14 @@ TEST(DemoSceneTest, WritesASevenScenesDatasetAndBothSplats) {
   EXPECT_EQ(ReadDataset(files.dataset, test_split).frames.size(), 8u);
   const Image frame = ReadPng(files.dataset / train.frames[0].name);
   EXPECT_EQ(frame.width, 64);
-  EXPECT_GT(ReadScene(files.reconstruction).size(), 0u);
+  EXPECT_GT(ReadScene(files.ground_truth).size(), 0u);
   EXPECT_EQ(ReadCamera(files.camera).width, 64);
   EXPECT_EQ(ReadPoseTable(files.train_predictions).names[3], train.frames[3].name);
   const RunConfig config = DemoRunConfig(files, folder / "work", 5);
   EXPECT_EQ(config.select.k, 5);
-  EXPECT_NO_THROW(config.Check());
+  EXPECT_TRUE(config.reconstruct.enabled);
+  EXPECT_TRUE(config.splat.empty());
+  EXPECT_NO_THROW(config.WithReconstruction().Check());
 }
 
 }  // namespace

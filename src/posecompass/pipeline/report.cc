@@ -144,6 +144,14 @@ ReportData LoadReportData(const fs::path& work) {
     }
   }
   if (fs::exists(work / "eval.json")) data.eval = ParseJsonFile(work / "eval.json");
+  if (fs::exists(work / "reconstruction.json")) {
+    data.reconstruction = ParseJsonFile(work / "reconstruction.json");
+    if (fs::is_directory(work / "reconstruction_views")) {
+      for (const auto& entry : fs::directory_iterator(work / "reconstruction_views")) {
+        data.reconstruction_images[entry.path().filename().string()] = ReadTextFile(entry.path());
+      }
+    }
+  }
   if (fs::is_directory(work / "renders")) {
     for (const auto& entry : fs::directory_iterator(work / "renders")) {
       const fs::path info = entry.path() / "render.json";
@@ -230,6 +238,7 @@ Json ResultsJson(const ReportData& data) {
   Json finetune = Json::object();
   for (const auto& [label, info] : data.finetune) finetune[label] = info;
   results["finetune"] = finetune;
+  if (!data.reconstruction.is_null()) results["reconstruction"] = data.reconstruction;
   Json views = Json::array();
   for (const auto& view : data.views) {
     views.push_back({{"kind", view["kind"]},

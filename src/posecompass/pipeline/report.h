@@ -25,6 +25,9 @@ struct ReportData {
   std::map<std::string, nlohmann::ordered_json> renders;      // strategy -> render.json
   std::map<std::string, nlohmann::ordered_json> finetune;     // label -> finetune/<label>.json
   std::vector<std::pair<std::string, double>> stage_seconds;  // from manifest.json, run order
+  nlohmann::ordered_json reconstruction;  // reconstruction.json (the reconstruct stage), or null
+  // reconstruction_views/ file name -> PNG bytes: test renders beside their frames.
+  std::map<std::string, std::string> reconstruction_images;
 };
 
 // Counts of values in `bins` equal bins over [min, max] (the top bin is closed).

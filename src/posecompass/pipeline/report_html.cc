@@ -217,6 +217,45 @@ std::string ImageTag(const ReportData& data, const Json& view, const char* key) 
       "<img alt=\"{}\" src=\"data:image/png;base64,{}\"/>", key, Base64(found->second));
 }
 
+// The reconstruct stage's figures and its test renders beside the frames.
+std::string ReconstructionSection(const ReportData& data) {
+  const Json& r = data.reconstruction;
+  std::string html =
+      fmt::format("<p>Trained on {} frames at {}x{} for {} iterations ({}), {} Gaussians, {} s.",
+                  r.value("frames", 0),
+                  r.value("width", 0),
+                  r.value("height", 0),
+                  r.value("iterations", 0),
+                  EscapeHtml(r.value("init", std::string())),
+                  r.value("gaussians", 0),
+                  Number(r.value("seconds", 0.0)));
+  if (r.contains("test_psnr")) {
+    html += fmt::format(" Test split ({} frames): PSNR {} dB, SSIM {}.",
+                        r.value("test_frames", 0),
+                        Number(r["test_psnr"].get<double>()),
+                        Number(r["test_ssim"].get<double>()));
+  }
+  html += "</p>\n";
+  std::string rows;
+  for (int i = 0;; ++i) {
+    const auto render = data.reconstruction_images.find(fmt::format("test{}_render.png", i));
+    const auto frame = data.reconstruction_images.find(fmt::format("test{}_frame.png", i));
+    if (render == data.reconstruction_images.end() || frame == data.reconstruction_images.end()) {
+      break;
+    }
+    rows += fmt::format(
+        "<tr><td><img alt=\"render\" src=\"data:image/png;base64,{}\"/></td>"
+        "<td><img alt=\"frame\" src=\"data:image/png;base64,{}\"/></td></tr>\n",
+        Base64(render->second),
+        Base64(frame->second));
+  }
+  if (!rows.empty()) {
+    html += "<table class=\"views\"><tr><th>reconstruction</th><th>test frame</th></tr>\n" + rows +
+            "</table>\n";
+  }
+  return html;
+}
+
 std::string ViewsSection(const ReportData& data) {
   if (data.views.empty()) return "<p>No renders (the run had no splat).</p>\n";
   std::string html =
@@ -365,6 +404,9 @@ std::string RenderReportHtml(const ReportData& data) {
       data.test.size(),
       data.scores.size(),
       data.selected.size());
+  if (!data.reconstruction.is_null()) {
+    html += "<h2>Reconstruction</h2>\n" + ReconstructionSection(data);
+  }
   html += "<h2>The scene from above</h2>\n" + PlanSvg(data);
   html += "<h2>Ranking criteria</h2>\n<div>\n";
   bool any = false;

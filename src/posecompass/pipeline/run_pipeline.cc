@@ -8,6 +8,7 @@
 
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/image/image_io.h"
+#include "posecompass/image/ssim_loss.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/observability/observability.h"
@@ -17,6 +18,7 @@
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/ranking/selection.h"
+#include "posecompass/reconstruct/raster.h"
 #include "posecompass/reconstruct/trainer.h"
 #include "posecompass/reconstruct/views.h"
 #include "posecompass/render/renderer.h"
@@ -104,7 +106,7 @@ Stage ReconstructStage(const RunConfig& config) {
                      "seed"},
                     &stage.settings);
   stage.inputs = {config.train, config.work / wf::kCamera};
-  stage.outputs = {wf::kReconstruction};
+  stage.outputs = {wf::kReconstruction, wf::kReconstructionSummary, wf::kReconstructionViews};
   stage.run = [config](const StageContext& context) {
     DatasetOptions options;
     options.format = config.train_format;
@@ -128,8 +130,59 @@ Stage ReconstructStage(const RunConfig& config) {
     run.checkpoint = context.work / "reconstruction.checkpoint";
     run.checkpoint_every = config.reconstruct.checkpoint_every;
     run.restart_foreign = true;
+    const Stopwatch clock;
     const GaussianScene scene = RunReconstruction(views, initial, training, run);
     WritePly(context.Output(wf::kReconstruction), scene);
+    Json summary = {{"frames", views.images.size()},
+                    {"width", views.camera.width},
+                    {"height", views.camera.height},
+                    {"iterations", training.iterations},
+                    {"init", description},
+                    {"gaussians", scene.size()},
+                    {"seconds", clock.Seconds()}};
+    // The test split's frames, when the dataset has them with images: PSNR /
+    // SSIM of the reconstruction's renders against them, and a few side by side.
+    const fs::path views_folder = context.Output(wf::kReconstructionViews);
+    CreateDirectories(views_folder);
+    DatasetOptions test_options = options;
+    test_options.split = Split::kTest;
+    std::optional<TrainingViews> test;
+    try {
+      Dataset test_set =
+          ReadDataset(config.test.empty() ? config.train : config.test, test_options);
+      test_set.intrinsics = dataset.intrinsics;
+      if (!test_set.frames.empty()) test = LoadTrainingViews(test_set, views.camera.width);
+    } catch (const InputError& e) {
+      spdlog::info("reconstruct: no test frames to evaluate on ({})", e.what());
+    }
+    if (test) {
+      RasterOptions raster_options;
+      raster_options.threads = training.threads;
+      DifferentiableRasterizer raster(raster_options);
+      RasterImages images;
+      double psnr = 0.0, ssim = 0.0;
+      const size_t shown = std::min<size_t>(3, test->images.size());
+      for (size_t i = 0; i < test->images.size(); ++i) {
+        raster.Forward(scene, scene.sh_degree, test->poses[i], test->camera, &images);
+        for (float& v : images.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
+        psnr += Psnr(images.rgb, test->images[i]);
+        ssim += GraphdecoSsim(images.rgb, test->images[i]);
+        // Evenly spaced test frames: the render beside the frame.
+        const size_t step = std::max<size_t>(1, test->images.size() / shown);
+        if (i % step == 0 && i / step < shown) {
+          WritePng(views_folder / fmt::format("test{}_render.png", i / step), images.rgb);
+          WritePng(views_folder / fmt::format("test{}_frame.png", i / step), test->images[i]);
+        }
+      }
+      summary["test_frames"] = test->images.size();
+      summary["test_psnr"] = psnr / static_cast<double>(test->images.size());
+      summary["test_ssim"] = ssim / static_cast<double>(test->images.size());
+      spdlog::info("reconstruct: test split PSNR {:.2f} dB, SSIM {:.3f} over {} frames",
+                   summary["test_psnr"].get<double>(),
+                   summary["test_ssim"].get<double>(),
+                   test->images.size());
+    }
+    WriteFileAtomic(context.Output(wf::kReconstructionSummary), summary.dump(2) + "\n");
     spdlog::info("reconstruct: {} Gaussians", scene.size());
   };
   return stage;

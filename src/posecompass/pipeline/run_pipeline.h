@@ -2,7 +2,8 @@
 //
 //   dataset    -> train.csv, test.csv (when eval runs), camera.json (with a splat)
 //   reconstruct -> reconstruction.ply (with reconstruct.enabled: the splat of
-//                 every later stage)
+//                 every later stage), reconstruction.json (its test-split
+//                 PSNR / SSIM), reconstruction_views/ (test renders and frames)
 //   [early stages from RunHooks, e.g. the baseline model and zero-shot predictions]
 //   candidates -> candidates.csv
 //   score      -> scores.csv (f_diff with predictions, f_nov, f_gs with a splat)
@@ -47,6 +48,8 @@ inline constexpr const char* kTrain = "train.csv";
 inline constexpr const char* kTest = "test.csv";
 inline constexpr const char* kCamera = "camera.json";
 inline constexpr const char* kReconstruction = kReconstructionFile;
+inline constexpr const char* kReconstructionSummary = "reconstruction.json";
+inline constexpr const char* kReconstructionViews = "reconstruction_views";  // test renders, frames
 inline constexpr const char* kCandidates = "candidates.csv";
 inline constexpr const char* kScores = "scores.csv";
 inline constexpr const char* kSelected = "selected";  // <strategy>.csv inside

@@ -307,57 +307,65 @@ void Reconstruction::Impl::AdamStep() {
   const size_t k = static_cast<size_t>(scene.sh_coefficients());
   const bool visible_only = options.visible_adam;
   const std::vector<float>& radii = raster.radii();
+  // PyTorch's form: p -= (lr / c1) m / (sqrt(v) / sqrt(c2) + eps), in float,
+  // one Gaussian's `width` values at a time with a learning rate per column.
+  const float b1 = static_cast<float>(kAdamBeta1), b2 = static_cast<float>(kAdamBeta2);
+  const float inv_sqrt_c2 = static_cast<float>(1.0 / std::sqrt(correction2));
+  const float eps = static_cast<float>(kAdamEpsilon);
   const auto update = [&](std::vector<float>& p,
                           std::vector<float>& m,
                           std::vector<float>& v,
                           const std::vector<float>& g,
                           size_t width,
-                          const auto& lr_of) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, p.size(), 4096),
+                          const std::vector<double>& lr) {
+    std::vector<float> step(width);
+    for (size_t j = 0; j < width; ++j) step[j] = static_cast<float>(lr[j] / correction1);
+    const size_t n = p.size() / width;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024),
                       [&](const tbb::blocked_range<size_t>& r) {
-                        for (size_t i = r.begin(); i != r.end(); ++i) {
-                          if (visible_only && radii[i / width] <= 0.0f) continue;
-                          const double gi = g[i];
-                          const double mi = kAdamBeta1 * m[i] + (1.0 - kAdamBeta1) * gi;
-                          const double vi = kAdamBeta2 * v[i] + (1.0 - kAdamBeta2) * gi * gi;
-                          m[i] = static_cast<float>(mi);
-                          v[i] = static_cast<float>(vi);
-                          const double step = lr_of(i % width) * (mi / correction1) /
-                                              (std::sqrt(vi / correction2) + kAdamEpsilon);
-                          p[i] = static_cast<float>(p[i] - step);
+                        for (size_t gaussian = r.begin(); gaussian != r.end(); ++gaussian) {
+                          if (visible_only && radii[gaussian] <= 0.0f) continue;
+                          const size_t base = gaussian * width;
+                          for (size_t j = 0; j < width; ++j) {
+                            const size_t i = base + j;
+                            const float gi = g[i];
+                            const float mi = b1 * m[i] + (1.0f - b1) * gi;
+                            const float vi = b2 * v[i] + (1.0f - b2) * gi * gi;
+                            m[i] = mi;
+                            v[i] = vi;
+                            p[i] -= step[j] * mi / (std::sqrt(vi) * inv_sqrt_c2 + eps);
+                          }
                         }
                       });
   };
-  const auto constant = [](double lr) { return [lr](size_t) { return lr; }; };
+  std::vector<double> sh_lr(3 * k, options.sh_dc_lr / 20.0);
+  for (size_t c = 0; c < 3; ++c) sh_lr[c * k] = options.sh_dc_lr;
   arena.execute([&] {
     update(scene.positions,
            adam_m.positions,
            adam_v.positions,
            gradients.positions,
            3,
-           constant(position_lr));
+           std::vector<double>(3, position_lr));
     update(scene.log_scales,
            adam_m.log_scales,
            adam_v.log_scales,
            gradients.log_scales,
            3,
-           constant(options.scale_lr));
+           std::vector<double>(3, options.scale_lr));
     update(scene.rotations,
            adam_m.rotations,
            adam_v.rotations,
            gradients.rotations,
            4,
-           constant(options.rotation_lr));
+           std::vector<double>(4, options.rotation_lr));
     update(scene.opacity_logits,
            adam_m.opacity_logits,
            adam_v.opacity_logits,
            gradients.opacity_logits,
            1,
-           constant(options.opacity_lr));
-    const double dc = options.sh_dc_lr, rest = options.sh_dc_lr / 20.0;
-    update(scene.sh, adam_m.sh, adam_v.sh, gradients.sh, k, [dc, rest](size_t j) {
-      return j == 0 ? dc : rest;
-    });
+           std::vector<double>(1, options.opacity_lr));
+    update(scene.sh, adam_m.sh, adam_v.sh, gradients.sh, 3 * k, sh_lr);
   });
 }
 
