@@ -38,7 +38,8 @@ set(modules util geometry image io candidates ranking scene)
 set(sources "${src}/posecompass/pipeline/run_config.cc"
             "${src}/posecompass/pipeline/run_config_fields.cc"
             "${src}/posecompass/regressor/regressor_options.cc"
-            "${src}/posecompass/align/align_method.cc")
+            "${src}/posecompass/align/align_method.cc"
+            "${src}/posecompass/reconstruct/init_mode.cc")
 foreach(module IN LISTS modules)
   file(GLOB module_sources CONFIGURE_DEPENDS "${src}/posecompass/${module}/*.cc")
   list(FILTER module_sources EXCLUDE REGEX "_test(_util)?\\.cc$")

@@ -20,6 +20,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/render_folder.h"
 #include "posecompass/pipeline/demo_scene.h"
+#include "posecompass/pipeline/report.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
@@ -152,9 +153,26 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   // table3
   WriteFileAtomic(folder / "run.json", RunConfigJson(config).dump(2) + "\n");
   const PipelineSummary summary = RunExperiment(config);
+  // Does observability find the views the reconstruction gets wrong? The
+  // measured answer goes into the report (rewritten with it).
+  const Json check = ReconstructionCheck(
+      config.work, scene.ground_truth, scene.test, scene.camera, 2000, args.threads);
+  WriteFileAtomic(config.work / "reconstruction_check.json", check.dump(2) + "\n");
+  const ReportData report = LoadReportData(config.work);
+  WriteFileAtomic(config.work / "report.html", RenderReportHtml(report));
+  WriteFileAtomic(config.work / "results.json", ResultsJson(report).dump(2) + "\n");
+  spdlog::info(
+      "demo: reconstruction vs ground truth: test PSNR {:.2f} dB; Spearman(f_gs, PSNR) over {} "
+      "candidates {:.3f}",
+      check["test_psnr_vs_ground_truth"].get<double>(),
+      check["candidates"].get<size_t>(),
+      check["spearman_f_gs_psnr"].get<double>());
   Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
   eval["oracle"] = OracleEval(config, scene, folder);
   Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
+  result["reconstruction_check"] = check;
+  const Json reconstruction = Json::parse(ReadTextFile(config.work / "reconstruction.json"));
+  result["reconstruction"] = reconstruction;
   for (const char* label : kArms) {
     if (eval.contains(label)) result["arms"][label] = ArmJson(eval[label]);
   }

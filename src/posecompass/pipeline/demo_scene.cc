@@ -1,5 +1,6 @@
 #include "posecompass/pipeline/demo_scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -8,6 +9,8 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/seven_scenes_writer.h"
 #include "posecompass/pipeline/run_config.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/reconstruct/trainer.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/synth/gaussian_patches.h"
@@ -15,6 +18,7 @@
 #include "posecompass/synth/trajectory.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/statistics.h"
 
 namespace posecompass {
 namespace {
@@ -124,6 +128,48 @@ RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k
   config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
   config.model.enabled = true;  // baseline, zero-shot difficulty, fine-tunes, predictions
   return config;
+}
+
+nlohmann::ordered_json ReconstructionCheck(const fs::path& work,
+                                           const GaussianScene& ground_truth,
+                                           const std::vector<Pose>& test,
+                                           const Intrinsics& camera,
+                                           size_t max_candidates,
+                                           int threads) {
+  const PreparedScene truth(ground_truth);
+  const PreparedScene reconstruction(ReadScene(work / kReconstructionFile));
+  RenderOptions options;
+  options.threads = threads;
+  Renderer renderer(options);
+  const auto psnr_at = [&](const Pose& pose) {
+    RenderResult a = renderer.Render(truth, pose, camera);
+    RenderResult b = renderer.Render(reconstruction, pose, camera);
+    for (float& v : a.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
+    return Psnr(b.rgb, a.rgb);
+  };
+  double test_psnr = 0.0;
+  for (const Pose& pose : test) test_psnr += psnr_at(pose);
+  const ScoreTable scores = ReadScoreTable(work / "scores.csv");
+  const auto& f_gs = scores.raw[kObservability];
+  std::vector<double> gs, psnr;
+  const size_t n = scores.size();
+  const size_t count = std::min(n, max_candidates);
+  for (size_t j = 0; j < count && !f_gs.empty(); ++j) {
+    const size_t row = j * n / count;
+    if (!f_gs[row]) continue;
+    gs.push_back(*f_gs[row]);
+    psnr.push_back(psnr_at(scores.poses[row]));
+  }
+  nlohmann::ordered_json check = {
+      {"width", camera.width},
+      {"height", camera.height},
+      {"test_frames", test.size()},
+      {"test_psnr_vs_ground_truth",
+       test.empty() ? 0.0 : test_psnr / static_cast<double>(test.size())},
+      {"candidates", gs.size()},
+      {"candidate_psnr_median", psnr.empty() ? 0.0 : Median(psnr)},
+      {"spearman_f_gs_psnr", gs.size() >= 2 ? SpearmanCorrelation(gs, psnr) : 0.0}};
+  return check;
 }
 
 }  // namespace posecompass

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -65,5 +66,19 @@ DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
 // alignment, fine-tunes, eval and the report in `work`.
 struct RunConfig;
 RunConfig DemoRunConfig(const DemoSceneFiles& files, const std::filesystem::path& work, int k);
+
+// The demo's measured answer to "does observability find the bad views":
+// the run's reconstruction (work/reconstruction.ply) against the ground
+// truth, rendered at `camera`: the mean PSNR over the test poses, and over
+// up to `max_candidates` rows of work/scores.csv (evenly spaced) the Spearman
+// correlation between each candidate's f_gs and the PSNR of the
+// reconstruction's render against the ground truth's. The report shows it
+// when written to work/reconstruction_check.json.
+nlohmann::ordered_json ReconstructionCheck(const std::filesystem::path& work,
+                                           const GaussianScene& ground_truth,
+                                           const std::vector<Pose>& test,
+                                           const Intrinsics& camera,
+                                           size_t max_candidates,
+                                           int threads);
 
 }  // namespace posecompass

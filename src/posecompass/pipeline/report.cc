@@ -144,6 +144,9 @@ ReportData LoadReportData(const fs::path& work) {
     }
   }
   if (fs::exists(work / "eval.json")) data.eval = ParseJsonFile(work / "eval.json");
+  if (fs::exists(work / "reconstruction_check.json")) {
+    data.reconstruction_check = ParseJsonFile(work / "reconstruction_check.json");
+  }
   if (fs::exists(work / "reconstruction.json")) {
     data.reconstruction = ParseJsonFile(work / "reconstruction.json");
     if (fs::is_directory(work / "reconstruction_views")) {
@@ -239,6 +242,9 @@ Json ResultsJson(const ReportData& data) {
   for (const auto& [label, info] : data.finetune) finetune[label] = info;
   results["finetune"] = finetune;
   if (!data.reconstruction.is_null()) results["reconstruction"] = data.reconstruction;
+  if (!data.reconstruction_check.is_null()) {
+    results["reconstruction_check"] = data.reconstruction_check;
+  }
   Json views = Json::array();
   for (const auto& view : data.views) {
     views.push_back({{"kind", view["kind"]},

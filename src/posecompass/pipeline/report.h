@@ -26,6 +26,8 @@ struct ReportData {
   std::map<std::string, nlohmann::ordered_json> finetune;     // label -> finetune/<label>.json
   std::vector<std::pair<std::string, double>> stage_seconds;  // from manifest.json, run order
   nlohmann::ordered_json reconstruction;  // reconstruction.json (the reconstruct stage), or null
+  // reconstruction_check.json (the demo: the reconstruction against the ground truth), or null
+  nlohmann::ordered_json reconstruction_check;
   // reconstruction_views/ file name -> PNG bytes: test renders beside their frames.
   std::map<std::string, std::string> reconstruction_images;
 };

@@ -236,6 +236,20 @@ std::string ReconstructionSection(const ReportData& data) {
                         Number(r["test_ssim"].get<double>()));
   }
   html += "</p>\n";
+  const Json& c = data.reconstruction_check;
+  if (!c.is_null()) {
+    html += fmt::format(
+        "<p>Against the ground truth at {}x{}: PSNR {} dB over the {} test poses; over {} "
+        "candidates (median PSNR {} dB), Spearman's rank correlation between f_gs and the PSNR "
+        "of the reconstruction's render: {}.</p>\n",
+        c.value("width", 0),
+        c.value("height", 0),
+        Number(c.value("test_psnr_vs_ground_truth", 0.0)),
+        c.value("test_frames", 0),
+        c.value("candidates", 0),
+        Number(c.value("candidate_psnr_median", 0.0)),
+        Number(c.value("spearman_f_gs_psnr", 0.0)));
+  }
   std::string rows;
   for (int i = 0;; ++i) {
     const auto render = data.reconstruction_images.find(fmt::format("test{}_render.png", i));

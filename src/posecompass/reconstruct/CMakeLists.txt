@@ -1,7 +1,7 @@
 # 3DGS reconstruction: the differentiable rasterizer, the training loop (Adam,
 # density control, checkpoints) and what it starts from (views, initial points).
 pc_add_module(reconstruct
-  SOURCES raster.cc trainer.cc views.cc
+  SOURCES raster.cc trainer.cc views.cc init_mode.cc
   DEPS posecompass_geometry posecompass_image posecompass_io posecompass_scene posecompass_util
        Eigen3::Eigen TBB::tbb nanoflann::nanoflann fmt::fmt spdlog::spdlog)
 # The rasterizer's forward and backward must make the same decisions.

@@ -80,28 +80,6 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
   return views;
 }
 
-InitMode ParseInitMode(std::string_view name, std::string_view where) {
-  if (name == "auto") return InitMode::kAuto;
-  if (name == "points") return InitMode::kPoints;
-  if (name == "depth") return InitMode::kDepth;
-  if (name == "random") return InitMode::kRandom;
-  ThrowInputError("{}: unknown initialisation '{}' (auto, points, depth, random)", where, name);
-}
-
-std::string_view InitModeName(InitMode mode) {
-  switch (mode) {
-    case InitMode::kAuto:
-      return "auto";
-    case InitMode::kPoints:
-      return "points";
-    case InitMode::kDepth:
-      return "depth";
-    case InitMode::kRandom:
-      return "random";
-  }
-  return "auto";
-}
-
 InitialPoints ReadColmapPoints(const Dataset& dataset) {
   InitialPoints points;
   if (dataset.format != DatasetFormat::kColmap) return points;
