@@ -70,6 +70,20 @@ TEST(ReconstructStageTest, TrainsTheSplatThatLaterStagesRead) {
   EXPECT_EQ(third.Find("score")->outcome, StageOutcome::kRan);
 }
 
+TEST(ReconstructStageTest, AConfigThatReconstructsChecksAsIfItHadTheSplat) {
+  // The regressor stages and f_gs ablations need a splat: the reconstruction is one.
+  const TempFolder root("reconstruct_stage_check");
+  RunConfig config;
+  config.work = root / "work";
+  config.train = root / "train";
+  config.model.enabled = true;
+  config.select.strategies = {Strategy::kNone, Strategy::kGs};
+  EXPECT_THROW(config.Check(), InputError);
+  config.reconstruct.enabled = true;
+  EXPECT_NO_THROW(config.Check());
+  EXPECT_EQ(ParseRunConfig(RunConfigJson(config), "written").reconstruct.enabled, true);
+}
+
 TEST(ReconstructStageTest, ASplatAndReconstructionTogetherAreRefused) {
   const TempFolder root("reconstruct_stage_conflict");
   RunConfig config;

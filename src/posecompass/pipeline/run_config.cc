@@ -224,6 +224,11 @@ void RunConfig::Check() const {
   PC_CHECK_INPUT(!reconstruct.enabled || splat.empty() || splat == work / kReconstructionFile,
                  "reconstruct.enabled trains the splat from the frames: leave 'splat' (--splat) "
                  "empty, or turn reconstruction off");
+  // What the stages after reconstruct see: the reconstruction as the splat.
+  if (reconstruct.enabled && splat.empty()) {
+    WithReconstruction().Check();
+    return;
+  }
   // The regressor's sections matter only when its stages run.
   const auto regressor_section = [](std::string_view key) {
     return key.starts_with("model.") || key.starts_with("align.") || key.starts_with("finetune.");
