@@ -8,9 +8,7 @@
 
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
-#include "posecompass/image/ssim_loss.h"
 #include "posecompass/io/dataset.h"
-#include "posecompass/reconstruct/raster.h"
 #include "posecompass/reconstruct/trainer.h"
 #include "posecompass/reconstruct/views.h"
 #include "posecompass/scene/scene_io.h"
@@ -37,31 +35,6 @@ struct ReconstructArguments {
   int eval_every = 0;
   std::string curve;
 };
-
-struct EvalResult {
-  double psnr = 0, ssim = 0;
-};
-
-EvalResult Evaluate(const GaussianScene& scene,
-                    int sh_degree,
-                    const TrainingViews& test,
-                    const ReconstructOptions& options) {
-  RasterOptions raster_options;
-  raster_options.threads = options.threads;
-  raster_options.background = options.background;
-  DifferentiableRasterizer raster(raster_options);
-  EvalResult result;
-  RasterImages images;
-  for (size_t i = 0; i < test.images.size(); ++i) {
-    raster.Forward(scene, sh_degree, test.poses[i], test.camera, &images);
-    for (float& v : images.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
-    result.psnr += Psnr(images.rgb, test.images[i]);
-    result.ssim += GraphdecoSsim(images.rgb, test.images[i]);
-  }
-  result.psnr /= static_cast<double>(test.images.size());
-  result.ssim /= static_cast<double>(test.images.size());
-  return result;
-}
 
 void RunReconstruct(const ReconstructArguments& args) {
   CheckOutputPath(args.out, "--out");
@@ -123,7 +96,8 @@ void RunReconstruct(const ReconstructArguments& args) {
   run.checkpoint_every = args.checkpoint_every;
   run.on_iteration = [&](const IterationStats& stats, const Reconstruction& training) {
     if (!test || args.eval_every <= 0 || stats.iteration % args.eval_every != 0) return;
-    const EvalResult eval = Evaluate(training.scene(), args.options.sh_degree, *test, args.options);
+    const ViewQuality eval =
+        EvaluateViews(training.scene(), *test, args.options.background, args.options.threads);
     spdlog::info(
         "iteration {}: test PSNR {:.2f} dB, SSIM {:.4f}", stats.iteration, eval.psnr, eval.ssim);
     if (curve.is_open()) {
@@ -147,7 +121,8 @@ void RunReconstruct(const ReconstructArguments& args) {
       t.optimizer,
       t.density);
   if (args.eval) {
-    const EvalResult eval = Evaluate(scene, args.options.sh_degree, *test, args.options);
+    const ViewQuality eval =
+        EvaluateViews(scene, *test, args.options.background, args.options.threads);
     fmt::print("test split: {} frames, PSNR {:.2f} dB, SSIM {:.4f}\n",
                test->images.size(),
                eval.psnr,

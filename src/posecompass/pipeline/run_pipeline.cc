@@ -156,30 +156,21 @@ Stage ReconstructStage(const RunConfig& config) {
       spdlog::info("reconstruct: no test frames to evaluate on ({})", e.what());
     }
     if (test) {
-      RasterOptions raster_options;
-      raster_options.threads = training.threads;
-      DifferentiableRasterizer raster(raster_options);
-      RasterImages images;
-      double psnr = 0.0, ssim = 0.0;
+      // Evenly spaced test frames: the render beside the frame.
       const size_t shown = std::min<size_t>(3, test->images.size());
-      for (size_t i = 0; i < test->images.size(); ++i) {
-        raster.Forward(scene, scene.sh_degree, test->poses[i], test->camera, &images);
-        for (float& v : images.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
-        psnr += Psnr(images.rgb, test->images[i]);
-        ssim += GraphdecoSsim(images.rgb, test->images[i]);
-        // Evenly spaced test frames: the render beside the frame.
-        const size_t step = std::max<size_t>(1, test->images.size() / shown);
-        if (i % step == 0 && i / step < shown) {
-          WritePng(views_folder / fmt::format("test{}_render.png", i / step), images.rgb);
-          WritePng(views_folder / fmt::format("test{}_frame.png", i / step), test->images[i]);
-        }
-      }
+      const size_t step = std::max<size_t>(1, test->images.size() / shown);
+      const ViewQuality quality = EvaluateViews(
+          scene, *test, training.background, training.threads, [&](size_t i, const Image& render) {
+            if (i % step != 0 || i / step >= shown) return;
+            WritePng(views_folder / fmt::format("test{}_render.png", i / step), render);
+            WritePng(views_folder / fmt::format("test{}_frame.png", i / step), test->images[i]);
+          });
       summary["test_frames"] = test->images.size();
-      summary["test_psnr"] = psnr / static_cast<double>(test->images.size());
-      summary["test_ssim"] = ssim / static_cast<double>(test->images.size());
+      summary["test_psnr"] = quality.psnr;
+      summary["test_ssim"] = quality.ssim;
       spdlog::info("reconstruct: test split PSNR {:.2f} dB, SSIM {:.3f} over {} frames",
-                   summary["test_psnr"].get<double>(),
-                   summary["test_ssim"].get<double>(),
+                   quality.psnr,
+                   quality.ssim,
                    test->images.size());
     }
     WriteFileAtomic(context.Output(wf::kReconstructionSummary), summary.dump(2) + "\n");

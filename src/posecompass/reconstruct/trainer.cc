@@ -733,4 +733,26 @@ GaussianScene RunReconstruction(const TrainingViews& views,
   return training.scene();
 }
 
+ViewQuality EvaluateViews(const GaussianScene& scene,
+                          const TrainingViews& views,
+                          const std::array<float, 3>& background,
+                          int threads,
+                          const std::function<void(size_t, const Image&)>& on_render) {
+  DifferentiableRasterizer raster(RasterOptions{threads, background, 0.2});
+  RasterImages images;
+  ViewQuality quality;
+  for (size_t i = 0; i < views.images.size(); ++i) {
+    raster.Forward(scene, scene.sh_degree, views.poses[i], views.camera, &images);
+    for (float& v : images.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
+    quality.psnr += Psnr(images.rgb, views.images[i]);
+    quality.ssim += GraphdecoSsim(images.rgb, views.images[i]);
+    if (on_render) on_render(i, images.rgb);
+  }
+  if (!views.images.empty()) {
+    quality.psnr /= static_cast<double>(views.images.size());
+    quality.ssim /= static_cast<double>(views.images.size());
+  }
+  return quality;
+}
+
 }  // namespace posecompass

@@ -163,6 +163,19 @@ GaussianScene RunReconstruction(const TrainingViews& views,
                                 const TrainingRun& run,
                                 Reconstruction::Timing* timing = nullptr);
 
+// The mean PSNR and graphdeco SSIM of the scene's renders (all its SH
+// degrees, clamped to [0, 1]) against the views' images; `on_render` (if
+// set) sees each view's index and clamped render.
+struct ViewQuality {
+  double psnr = 0.0;
+  double ssim = 0.0;
+};
+ViewQuality EvaluateViews(const GaussianScene& scene,
+                          const TrainingViews& views,
+                          const std::array<float, 3>& background,
+                          int threads,
+                          const std::function<void(size_t, const Image&)>& on_render = {});
+
 // PSNR (data range 1) of `render` clamped to [0, 1] against `target`.
 double Psnr(const Image& render, const Image& target);
 
