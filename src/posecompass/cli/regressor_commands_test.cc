@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "posecompass/cli/cli_test_fixture.h"
+#include "posecompass/cli/regressor_flags.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/regressor/map_regressor.h"
 #include "posecompass/regressor/pose_regressor.h"
@@ -48,6 +49,31 @@ class RegressorCommandsTest : public CliTest {
         << stderr_;
   }
 };
+
+// `train --regressor map-relative` starts from the scene-coordinate network's
+// defaults (the ones run uses); flags the user gives still win.
+TEST(TrainingFlagsTest, ResolveKeepsGivenFlagsOverTheKindsDefaults) {
+  const TrainOptions coordinate = CoordinateTrainingDefaults();
+  const auto parse = [](const std::vector<std::string>& arguments) {
+    CLI::App app;
+    TrainingFlags flags;
+    flags.Add(&app, TrainOptions{});
+    std::vector<std::string> reversed(arguments.rbegin(), arguments.rend());
+    app.parse(reversed);
+    return flags.Resolve(CoordinateTrainingDefaults());
+  };
+  const TrainOptions untouched = parse({});
+  EXPECT_EQ(untouched.epochs, coordinate.epochs);
+  EXPECT_EQ(untouched.batch_size, coordinate.batch_size);
+  EXPECT_EQ(untouched.learning_rate, coordinate.learning_rate);
+  EXPECT_EQ(untouched.augment, coordinate.augment);
+  EXPECT_NE(coordinate.batch_size, TrainOptions{}.batch_size);  // else the test shows nothing
+  const TrainOptions given = parse({"--batch-size", "32", "--seed", "7", "--threads", "1"});
+  EXPECT_EQ(given.batch_size, 32);
+  EXPECT_EQ(given.epochs, coordinate.epochs);
+  EXPECT_EQ(given.seed, 7u);
+  EXPECT_EQ(given.threads, 1);
+}
 
 TEST_F(RegressorCommandsTest, TrainPredictEval) {
   Train("model.pt");

@@ -51,29 +51,31 @@ struct ModelFlags {
 };
 
 // Optimiser, augmentation, seed and threads; `defaults` differ between train
-// and finetune.
+// and finetune (and, through Resolve, between the regressor kinds).
 struct TrainingFlags {
   TrainOptions options;
 
   void Add(CLI::App* command, const TrainOptions& defaults) {
     options = defaults;
-    command->add_option("--epochs", options.epochs, "passes over the training images")
-        ->capture_default_str();
-    command->add_option("--batch-size", options.batch_size, "images per optimiser step")
-        ->capture_default_str();
-    command
-        ->add_option("--lr",
-                     options.learning_rate,
-                     "Adam learning rate (cosine-decayed to 0 over the epochs)")
-        ->capture_default_str();
-    command->add_option("--weight-decay", options.weight_decay, "Adam L2 weight decay")
-        ->capture_default_str();
-    command
-        ->add_option("--augment",
-                     options.augment,
-                     "colour jitter (brightness, contrast, saturation; never geometric): "
-                     "true or false")
-        ->capture_default_str();
+    epochs_ = command->add_option("--epochs", options.epochs, "passes over the training images")
+                  ->capture_default_str();
+    batch_size_ =
+        command->add_option("--batch-size", options.batch_size, "images per optimiser step")
+            ->capture_default_str();
+    learning_rate_ = command
+                         ->add_option("--lr",
+                                      options.learning_rate,
+                                      "Adam learning rate (cosine-decayed to 0 over the epochs)")
+                         ->capture_default_str();
+    weight_decay_ =
+        command->add_option("--weight-decay", options.weight_decay, "Adam L2 weight decay")
+            ->capture_default_str();
+    augment_ = command
+                   ->add_option("--augment",
+                                options.augment,
+                                "colour jitter (brightness, contrast, saturation; never "
+                                "geometric): true or false")
+                   ->capture_default_str();
     command
         ->add_option("--seed",
                      options.seed,
@@ -83,6 +85,29 @@ struct TrainingFlags {
     command->add_option("--threads", options.threads, "libtorch threads (0 = all cores)")
         ->capture_default_str();
   }
+
+  // `kind_defaults` with the optimiser flags the user gave on the command
+  // line (seed and threads always come from the flags): how `train
+  // --regressor map-relative` starts from the scene-coordinate network's own
+  // defaults, the ones `run` uses, instead of the image kind's.
+  TrainOptions Resolve(const TrainOptions& kind_defaults) const {
+    TrainOptions resolved = kind_defaults;
+    if (epochs_->count() > 0) resolved.epochs = options.epochs;
+    if (batch_size_->count() > 0) resolved.batch_size = options.batch_size;
+    if (learning_rate_->count() > 0) resolved.learning_rate = options.learning_rate;
+    if (weight_decay_->count() > 0) resolved.weight_decay = options.weight_decay;
+    if (augment_->count() > 0) resolved.augment = options.augment;
+    resolved.seed = options.seed;
+    resolved.threads = options.threads;
+    return resolved;
+  }
+
+ private:
+  CLI::Option* epochs_ = nullptr;
+  CLI::Option* batch_size_ = nullptr;
+  CLI::Option* learning_rate_ = nullptr;
+  CLI::Option* weight_decay_ = nullptr;
+  CLI::Option* augment_ = nullptr;
 };
 
 }  // namespace posecompass

@@ -1,6 +1,7 @@
 // posecompass train: fits a pose regressor on a dataset's images: the image
 // kind's whole network, or the map-relative kind's scene-coordinate network
 // (on depth targets rendered from --splat) beside the pretrained pose head.
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "posecompass/cli/cli_common.h"
@@ -64,7 +65,8 @@ void TrainMap(const TrainArguments& args) {
   MapTrainingOptions options;
   options.head = args.head;
   options.width = args.coordinate_width;
-  options.training = args.training.options;
+  options.training = args.training.Resolve(CoordinateTrainingDefaults());
+  options.training.Check();
   MapTrainingReport report;
   const MapRegressor regressor = TrainMapRegressor(data.images,
                                                    data.poses,
@@ -97,6 +99,16 @@ void RunTrain(const TrainArguments& args) {
 void SetUpTrain(CLI::App& app) {
   auto args = std::make_shared<TrainArguments>();
   CLI::App* command = app.add_subcommand("train", "Train a pose regressor on a dataset");
+  const TrainOptions coordinate = CoordinateTrainingDefaults();
+  command->footer(fmt::format(
+      "The defaults shown are the image kind's. With --regressor map-relative, --epochs, "
+      "--batch-size, --lr, --weight-decay and --augment default to the scene-coordinate "
+      "network's ({} epochs, batches of {}, lr {}, weight decay {}, augment {}), as in run.",
+      coordinate.epochs,
+      coordinate.batch_size,
+      coordinate.learning_rate,
+      coordinate.weight_decay,
+      coordinate.augment));
   args->data.Add(command, "--data", "training dataset (folder or file)", "train");
   command
       ->add_option("--regressor",
