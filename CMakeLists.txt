@@ -12,6 +12,10 @@ endif()
 option(POSECOMPASS_BUILD_TESTS "Build the unit tests" ON)
 option(POSECOMPASS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(POSECOMPASS_NATIVE "Compile for the host CPU (-march=native)" ON)
+option(POSECOMPASS_BUILD_PYTHON "Build the Python module posecompass (pybind11)" ON)
+# The Python extension (a shared object) links the module libraries, so every
+# static library is compiled as position-independent code.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
@@ -57,6 +61,9 @@ foreach(module IN ITEMS util geometry pnp io image candidates ranking eval scene
   endif()
 endforeach()
 add_subdirectory(src/posecompass/cli)
+if(POSECOMPASS_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 add_subdirectory(fuzz)
 
 if(POSECOMPASS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)

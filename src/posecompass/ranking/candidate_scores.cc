@@ -64,15 +64,25 @@ CandidateScores ScoreCandidates(const std::vector<Pose>& training,
     table.poses.push_back(candidates.poses[i]);
     table.sources.push_back(candidates.extras[i][static_cast<size_t>(source)]);
   }
-  const PoseScores pose_scores = ComputePoseScores(training, predictions, table.poses, options);
-  scores.summary = pose_scores.summary;
-  table.raw[kNovelty].assign(pose_scores.f_nov.begin(), pose_scores.f_nov.end());
-  table.raw[kDifficulty].assign(table.size(), std::nullopt);
-  for (size_t i = 0; i < pose_scores.f_diff.size(); ++i) {
-    table.raw[kDifficulty][i] = pose_scores.f_diff[i];
-  }
-  NormalizeScores(&table);
+  const auto errors = predictions.empty() ? std::vector<std::optional<double>>{}
+                                          : PredictionErrors(training, predictions, options.lambda);
+  scores.summary = ScoreRows(training, errors, options, &table);
   return scores;
+}
+
+PoseScoreSummary ScoreRows(const std::vector<Pose>& training,
+                           const std::vector<std::optional<double>>& errors,
+                           const PoseScoreOptions& options,
+                           ScoreTable* table) {
+  const PoseScores pose_scores =
+      ComputePoseScoresFromErrors(training, errors, table->poses, options);
+  table->raw[kNovelty].assign(pose_scores.f_nov.begin(), pose_scores.f_nov.end());
+  table->raw[kDifficulty].assign(table->size(), std::nullopt);
+  for (size_t i = 0; i < pose_scores.f_diff.size(); ++i) {
+    table->raw[kDifficulty][i] = pose_scores.f_diff[i];
+  }
+  NormalizeScores(table);
+  return pose_scores.summary;
 }
 
 void SetObservabilityScores(const std::vector<double>& f_gs, ScoreTable* table) {

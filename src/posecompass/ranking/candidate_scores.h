@@ -38,6 +38,15 @@ CandidateScores ScoreCandidates(const std::vector<Pose>& training,
                                 const PoseScoreOptions& options,
                                 const Shard& shard = {});
 
+// f_diff (from the errors e_j of the training frames, in units of the hybrid
+// distance d as PredictionErrors gives them; empty: no difficulty) and f_nov for
+// the rows of `table` (its names, poses and sources filled), then the q columns
+// and V over them. ScoreCandidates does this after reading its rows.
+PoseScoreSummary ScoreRows(const std::vector<Pose>& training,
+                           const std::vector<std::optional<double>>& errors,
+                           const PoseScoreOptions& options,
+                           ScoreTable* table);
+
 // Sets the f_gs column ([rows]) and recomputes the q columns and V.
 void SetObservabilityScores(const std::vector<double>& f_gs, ScoreTable* table);
 

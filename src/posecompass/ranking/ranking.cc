@@ -25,10 +25,39 @@ void PoseScoreOptions::Check() const {
   }
 }
 
+std::vector<std::optional<double>> PredictionErrors(
+    const std::vector<Pose>& training,
+    const std::vector<std::optional<Pose>>& predictions,
+    double lambda) {
+  PC_ASSERT(predictions.size() == training.size(),
+            "{} predictions for {} training poses",
+            predictions.size(),
+            training.size());
+  const double sigma_t = ComputeSigmaT(training);
+  PC_CHECK_INPUT(sigma_t > 0,
+                 "sigma_t is 0: the training set has fewer than two distinct camera centres");
+  std::vector<std::optional<double>> errors(training.size());
+  for (size_t j = 0; j < training.size(); ++j) {
+    if (predictions[j]) errors[j] = HybridDistance(*predictions[j], training[j], sigma_t, lambda);
+  }
+  return errors;
+}
+
 PoseScores ComputePoseScores(const std::vector<Pose>& training,
                              const std::vector<std::optional<Pose>>& predictions,
                              const std::vector<Pose>& candidates,
                              const PoseScoreOptions& options) {
+  options.Check();
+  PC_CHECK_INPUT(!training.empty(), "the training set is empty");
+  const auto errors = predictions.empty() ? std::vector<std::optional<double>>{}
+                                          : PredictionErrors(training, predictions, options.lambda);
+  return ComputePoseScoresFromErrors(training, errors, candidates, options);
+}
+
+PoseScores ComputePoseScoresFromErrors(const std::vector<Pose>& training,
+                                       const std::vector<std::optional<double>>& given_errors,
+                                       const std::vector<Pose>& candidates,
+                                       const PoseScoreOptions& options) {
   options.Check();
   PC_CHECK_INPUT(!training.empty(), "the training set is empty");
   PoseScores scores;
@@ -42,19 +71,23 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
   Stopwatch stopwatch;
   const PoseIndex all(training, sigma_t, lambda);
 
-  // Difficulty: the training poses that have a prediction, with their errors.
-  const bool has_difficulty = !predictions.empty();
+  // Difficulty: the training poses that have an error.
+  const bool has_difficulty = !given_errors.empty();
   std::vector<Pose> scored;
   std::vector<double> errors;
   if (has_difficulty) {
-    PC_ASSERT(predictions.size() == training.size(),
-              "{} predictions for {} training poses",
-              predictions.size(),
-              training.size());
+    PC_CHECK_INPUT(given_errors.size() == training.size(),
+                   "difficulty: {} errors for {} training poses",
+                   given_errors.size(),
+                   training.size());
     for (size_t j = 0; j < training.size(); ++j) {
-      if (!predictions[j]) continue;
+      if (!given_errors[j]) continue;
+      PC_CHECK_INPUT(std::isfinite(*given_errors[j]) && *given_errors[j] >= 0,
+                     "difficulty: error {} is {} (expected a finite number >= 0)",
+                     j,
+                     *given_errors[j]);
       scored.push_back(training[j]);
-      errors.push_back(HybridDistance(*predictions[j], training[j], sigma_t, lambda));
+      errors.push_back(*given_errors[j]);
     }
     summary.with_predictions = scored.size();
     PC_CHECK_INPUT(scored.size() == training.size() || options.allow_missing_predictions,

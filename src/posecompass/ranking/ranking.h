@@ -45,6 +45,25 @@ PoseScores ComputePoseScores(const std::vector<Pose>& training,
                              const std::vector<Pose>& candidates,
                              const PoseScoreOptions& options);
 
+// The localization errors e_j = d(P_pred_j, P_gt_j) of DESIGN §5 (hybrid
+// distance with sigma_t of `training` and `lambda`), std::nullopt where a frame
+// has no prediction. `predictions` holds one entry per training pose.
+// Throws InputError for sigma_t = 0.
+std::vector<std::optional<double>> PredictionErrors(
+    const std::vector<Pose>& training,
+    const std::vector<std::optional<Pose>>& predictions,
+    double lambda);
+
+// ComputePoseScores with the errors e_j given directly ([training] in units of
+// the hybrid distance d, std::nullopt: no prediction; empty: no difficulty), for
+// callers that measure difficulty their own way. An error that is NaN, infinite
+// or negative, or a count other than the training poses', is an InputError
+// naming the index.
+PoseScores ComputePoseScoresFromErrors(const std::vector<Pose>& training,
+                                       const std::vector<std::optional<double>>& errors,
+                                       const std::vector<Pose>& candidates,
+                                       const PoseScoreOptions& options);
+
 // q(x_i) = rank(x_i) / (n - 1), ranks 0..n-1 ascending, ties given their average
 // rank; q = 1 when n = 1. NaN is an InputError naming `what`.
 std::vector<double> QuantileNormalize(const std::vector<double>& values, std::string_view what);

@@ -86,6 +86,48 @@ TEST(PoseScores, DifficultyFollowsTheErrors) {
   EXPECT_NEAR(scores.f_nov[0], 0.05 / scores.summary.sigma_t, 1e-12);
 }
 
+// Errors given directly score exactly as the predictions they come from.
+TEST(PoseScores, ErrorsGivenDirectlyMatchPredictions) {
+  TrajectoryOptions options;
+  options.frames = 200;
+  const auto training = GenerateHandheldTrajectory(options);
+  const auto predicted = SimulatePredictions(training, 0.02, 0.4, 10.0, 5);
+  std::vector<std::optional<Pose>> predictions(predicted.begin(), predicted.end());
+  options.seed = 8;
+  options.frames = 50;
+  const auto candidates = GenerateHandheldTrajectory(options);
+  PoseScoreOptions score_options;
+  score_options.knn = 8;
+  const auto errors = PredictionErrors(training, predictions, score_options.lambda);
+  const double sigma_t = ComputeSigmaT(training);
+  ASSERT_EQ(errors.size(), training.size());
+  EXPECT_EQ(*errors[3], HybridDistance(predicted[3], training[3], sigma_t, 1.0));
+  const PoseScores from_poses = ComputePoseScores(training, predictions, candidates, score_options);
+  const PoseScores from_errors =
+      ComputePoseScoresFromErrors(training, errors, candidates, score_options);
+  EXPECT_EQ(from_errors.f_diff, from_poses.f_diff);
+  EXPECT_EQ(from_errors.f_nov, from_poses.f_nov);
+  EXPECT_EQ(from_errors.summary.bandwidth, from_poses.summary.bandwidth);
+
+  auto bad = errors;
+  bad[7] = std::nan("");
+  try {
+    ComputePoseScoresFromErrors(training, bad, candidates, score_options);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "difficulty: error 7 is nan (expected a finite number >= 0)");
+  }
+  bad[7] = -1.0;
+  EXPECT_THROW(ComputePoseScoresFromErrors(training, bad, candidates, score_options), InputError);
+  bad.pop_back();
+  try {
+    ComputePoseScoresFromErrors(training, bad, candidates, score_options);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "difficulty: 199 errors for 200 training poses");
+  }
+}
+
 TEST(PoseScores, BadInputs) {
   std::vector<Pose> training(3);
   for (size_t i = 0; i < 3; ++i) training[i].translation.x() = static_cast<double>(i);
