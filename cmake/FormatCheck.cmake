@@ -1,4 +1,4 @@
-# format_check: every .h/.cc under src/, bench/, tools/ and fuzz/ is formatted as
+# format_check: every .h/.cc under src/, bench/, tools/, fuzz/ and python/ is formatted as
 # .clang-format says (clang-format --dry-run --Werror). Registered only when
 # clang-format is installed (scripts/setup.sh installs it).
 find_program(POSECOMPASS_CLANG_FORMAT NAMES clang-format clang-format-14)

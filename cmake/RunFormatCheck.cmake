@@ -2,7 +2,8 @@
 # Lists the files when the test runs, so a new file is checked without reconfiguring.
 file(GLOB_RECURSE files LIST_DIRECTORIES false
      ${ROOT}/src/*.h ${ROOT}/src/*.cc ${ROOT}/bench/*.h ${ROOT}/bench/*.cc
-     ${ROOT}/tools/*.h ${ROOT}/tools/*.cc ${ROOT}/fuzz/*.h ${ROOT}/fuzz/*.cc)
+     ${ROOT}/tools/*.h ${ROOT}/tools/*.cc ${ROOT}/fuzz/*.h ${ROOT}/fuzz/*.cc
+     ${ROOT}/python/*.h ${ROOT}/python/*.cc)
 list(SORT files)
 list(LENGTH files count)
 execute_process(COMMAND ${CLANG_FORMAT} --dry-run --Werror ${files}
