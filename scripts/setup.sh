@@ -14,6 +14,8 @@ packages=(
   # BLAS behind libblas.so.3: libtorch's matrix products run ~15x faster.
   libopenblas0-openmp
   libopencv-dev
+  # The Python module (python/): built for and tested with Debian's /usr/bin/python3.
+  python3-dev python3-numpy python3-pybind11 python3-pytest python3-torch
   chromium
   # The Slurm test (scripts/slurm/slurm_test.sh) starts its own one-node cluster.
   slurm-wlm munge
