@@ -85,18 +85,22 @@ def test_score_and_select_bytes(tmp_path, cli, pipeline):
     assert list(top) == list(np.argsort(-scores["value"], kind="stable")[:5])
 
 
-def test_score_errors_name_the_index(tmp_path, pipeline):
-    train, pool = pipeline
+def test_score_errors_name_the_index(train_csv):
+    train = pc.read_dataset(train_csv)
+    pool, _ = pc.candidates(train.poses, per_pose=4)
     with pytest.raises(pc.InputError, match="expected 40 values"):
-        pc.score(train.poses, pool.poses, difficulty=np.ones(39))
+        pc.score(train.poses, pool, difficulty=np.ones(39))
     errors = np.ones(40)
     errors[17] = np.nan
     with pytest.raises(pc.InputError, match="difficulty: value 17 is nan"):
-        pc.score(train.poses, pool.poses, difficulty=errors)
+        pc.score(train.poses, pool, difficulty=errors)
     with pytest.raises(pc.InputError, match="predictions: 3 poses for 40"):
-        pc.score(train.poses, pool.poses, predictions=train.poses[:3])
+        pc.score(train.poses, pool, predictions=train.poses[:3])
+    scores = pc.score(train.poses, pool, difficulty=np.linspace(0, 1, 40))
+    assert scores["name"][:2] == ["cand-0", "cand-1"] and scores["f_gs"] is None
+    assert np.all(np.diff(scores["value"][pc.select(scores, 10)]) <= 0)
     with pytest.raises(pc.InputError, match="k = 1000"):
-        pc.select(pc.score(train.poses, pool.poses), 1000)
+        pc.select(scores, 1000)
 
 
 def test_score_observability_bytes(tmp_path, cli, pipeline, splat_file, camera_json):
