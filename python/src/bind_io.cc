@@ -80,11 +80,11 @@ void CopySceneArray(const py::handle& object,
   out->assign(array.data(), array.data() + array.size());
 }
 
-std::shared_ptr<Splat> SplatFromArrays(const py::handle& positions,
-                                       const py::handle& log_scales,
-                                       const py::handle& rotations,
-                                       const py::handle& opacity_logits,
-                                       const py::handle& sh) {
+std::shared_ptr<Splat> SplatFromArrays(const py::object& positions,
+                                       const py::object& log_scales,
+                                       const py::object& rotations,
+                                       const py::object& opacity_logits,
+                                       const py::object& sh) {
   GaussianScene scene;
   CopySceneArray(positions, {-1, 3}, "positions", &scene.positions);
   const long n = static_cast<long>(scene.positions.size() / 3);
@@ -109,7 +109,7 @@ std::shared_ptr<Splat> SplatFromArrays(const py::handle& positions,
 }
 
 // The pose table of `poses` with `names` and one extra column per entry of `columns`.
-PoseTable MakePoseTable(const py::handle& poses_object,
+PoseTable MakePoseTable(const py::object& poses_object,
                         const std::vector<std::string>& names,
                         const std::map<std::string, std::vector<std::string>>& columns) {
   const std::vector<Pose> poses = PosesFromArray(poses_object, "poses");
@@ -280,7 +280,7 @@ void BindIo(py::module_& m) {
   m.def(
       "write_poses",
       [](const std::filesystem::path& path,
-         const py::handle& poses,
+         const py::object& poses,
          const std::vector<std::string>& names,
          const std::map<std::string, std::vector<std::string>>& columns) {
         WritePoseTable(path, MakePoseTable(poses, names, columns));
@@ -294,12 +294,12 @@ void BindIo(py::module_& m) {
 
   m.def(
       "pose_matrices",
-      [](const py::handle& poses) { return PosesToMatrices(PosesFromArray(poses, "poses")); },
+      [](const py::object& poses) { return PosesToMatrices(PosesFromArray(poses, "poses")); },
       py::arg("poses"),
       "Poses ([N, 4, 4] or [N, 7]) as checked [N, 4, 4] world_from_cam matrices.");
   m.def(
       "pose_vectors",
-      [](const py::handle& poses) { return PosesToVectors(PosesFromArray(poses, "poses")); },
+      [](const py::object& poses) { return PosesToVectors(PosesFromArray(poses, "poses")); },
       py::arg("poses"),
       "Poses ([N, 4, 4] or [N, 7]) as [N, 7] rows tx, ty, tz, qw, qx, qy, qz (qw >= 0).");
   m.def(

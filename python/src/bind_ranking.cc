@@ -25,7 +25,7 @@ namespace {
 constexpr const char* kRawKeys[kCriteria] = {"f_diff", "f_nov", "f_gs"};
 constexpr const char* kNormalizedKeys[kCriteria] = {"q_diff", "q_nov", "q_gs"};
 
-py::tuple Candidates(const py::handle& train_poses,
+py::tuple Candidates(const py::object& train_poses,
                      int pool_size,
                      std::optional<int> per_pose,
                      const std::string& preset,
@@ -171,19 +171,19 @@ void NameRows(const std::optional<std::vector<long long>>& sources,
   }
 }
 
-py::dict Score(const py::handle& train_poses,
-               const py::handle& candidate_poses,
-               const py::handle& difficulty,
-               const py::handle& predictions,
+py::dict Score(const py::object& train_poses,
+               const py::object& candidate_poses,
+               const py::object& difficulty,
+               const py::object& predictions,
                const std::shared_ptr<Splat>& splat,
-               const py::handle& camera,
+               const py::object& camera,
                size_t knn,
                double lambda,
                std::optional<double> diff_bandwidth,
                const std::optional<std::vector<long long>>& sources,
                const std::optional<std::vector<std::string>>& names,
                const std::optional<std::vector<std::string>>& train_names,
-               const py::handle& splat_from_world,
+               const py::object& splat_from_world,
                int scoring_width,
                int threads) {
   const std::vector<Pose> training = PosesFromArray(train_poses, "train_poses");
@@ -282,8 +282,8 @@ py::object Select(const py::dict& scores,
   return py::make_tuple(indices, TableToDict(selection.selected));
 }
 
-py::dict Evaluate(const py::handle& gt_poses,
-                  const py::handle& predicted_poses,
+py::dict Evaluate(const py::object& gt_poses,
+                  const py::object& predicted_poses,
                   const std::optional<std::vector<std::string>>& gt_names,
                   const std::optional<std::vector<std::string>>& predicted_names,
                   bool allow_missing) {

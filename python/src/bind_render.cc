@@ -76,7 +76,7 @@ class PyRenderer {
   }
 
   // Poses in the dataset frame, as numpy.
-  py::dict RenderPoses(const py::handle& poses_object) {
+  py::dict RenderPoses(const py::object& poses_object) {
     std::vector<Pose> poses = PosesFromArray(poses_object, "poses");
     for (Pose& pose : poses) pose = splat_from_world_.TransformPose(pose);
     return RenderSplatPoses(poses);
@@ -120,12 +120,12 @@ class RenderIterator {
 
 // The renderer of render() and posecompass.Renderer: camera resized, options checked.
 std::shared_ptr<PyRenderer> MakeRenderer(std::shared_ptr<Splat> splat,
-                                         const py::handle& camera_object,
+                                         const py::object& camera_object,
                                          int threads,
                                          std::optional<int> width,
                                          std::optional<int> height,
                                          std::array<float, 3> background,
-                                         const py::handle& splat_from_world) {
+                                         const py::object& splat_from_world) {
   PC_CHECK_INPUT(splat != nullptr, "render: splat is None");
   PC_CHECK_INPUT(threads >= 0, "render: threads must be >= 0 (got {})", threads);
   Intrinsics camera = CameraFromObject(camera_object);
@@ -148,15 +148,15 @@ std::shared_ptr<PyRenderer> MakeRenderer(std::shared_ptr<Splat> splat,
 }
 
 RenderIterator Render(std::shared_ptr<Splat> splat,
-                      const py::handle& poses_object,
-                      const py::handle& camera_object,
+                      const py::object& poses_object,
+                      const py::object& camera_object,
                       int threads,
                       long long batch,
                       std::optional<int> width,
                       std::optional<int> height,
                       std::array<float, 3> background,
                       long long max_batch_bytes,
-                      const py::handle& splat_from_world) {
+                      const py::object& splat_from_world) {
   PC_CHECK_INPUT(batch >= 1, "render: batch must be at least 1 (got {})", batch);
   PC_CHECK_INPUT(max_batch_bytes > 0, "render: max_batch_bytes must be positive");
   auto renderer = MakeRenderer(
