@@ -1,6 +1,7 @@
 // posecompass demo: the method end to end on a generated room, no download
-// (DESIGN §8). It writes the room's "real" frames, ground-truth and degraded
-// splats, then runs the whole pipeline (baseline, zero-shot difficulty,
+// (DESIGN §8). It writes the room's "real" frames and ground-truth splat,
+// then runs the whole pipeline (reconstruction of the splat from the frames,
+// baseline, zero-shot difficulty,
 // candidates, score, select, render, align, fine-tune, predict, eval, report)
 // comparing none / random / PoseCompass at K = N; with the map-relative kind
 // (the default) the image kind runs on the same room beside it; --seeds
@@ -19,6 +20,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/render_folder.h"
 #include "posecompass/pipeline/demo_scene.h"
+#include "posecompass/pipeline/report.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
@@ -90,10 +92,16 @@ RunConfig DemoConfig(const DemoArguments& args,
   config.model.fold_epochs = args.quick ? 8 : 20;
   config.model.kind = ParseRegressorKind(args.regressor, "--regressor");
   if (args.quick) config.model.coordinate_training.epochs = 12;
+  config.reconstruct.options.threads = args.threads;
+  if (args.quick) {
+    config.reconstruct.options.iterations = 300;
+    config.reconstruct.options.max_gaussians = 30000;
+    config.reconstruct.init_options.random_points = 20000;
+  }
   // The run's default (1e-4) suits thousands of frames; with a few hundred,
   // 5 epochs are ~75 steps and leave the head where the baseline put it.
   config.finetune.training.learning_rate = 1e-3;
-  config.Check();
+  config.WithReconstruction().Check();
   return config;
 }
 
@@ -145,9 +153,26 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   // table3
   WriteFileAtomic(folder / "run.json", RunConfigJson(config).dump(2) + "\n");
   const PipelineSummary summary = RunExperiment(config);
+  // Does observability find the views the reconstruction gets wrong? The
+  // measured answer goes into the report (rewritten with it).
+  const Json check = ReconstructionCheck(
+      config.work, scene.ground_truth, scene.test, scene.camera, 2000, args.threads);
+  WriteFileAtomic(config.work / "reconstruction_check.json", check.dump(2) + "\n");
+  const ReportData report = LoadReportData(config.work);
+  WriteFileAtomic(config.work / "report.html", RenderReportHtml(report));
+  WriteFileAtomic(config.work / "results.json", ResultsJson(report).dump(2) + "\n");
+  spdlog::info(
+      "demo: reconstruction vs ground truth: test PSNR {:.2f} dB; Spearman(f_gs, PSNR) over {} "
+      "candidates {:.3f}",
+      check["test_psnr_vs_ground_truth"].get<double>(),
+      check["candidates"].get<size_t>(),
+      check["spearman_f_gs_psnr"].get<double>());
   Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
   eval["oracle"] = OracleEval(config, scene, folder);
   Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
+  result["reconstruction_check"] = check;
+  const Json reconstruction = Json::parse(ReadTextFile(config.work / "reconstruction.json"));
+  result["reconstruction"] = reconstruction;
   for (const char* label : kArms) {
     if (eval.contains(label)) result["arms"][label] = ArmJson(eval[label]);
   }
@@ -156,7 +181,10 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
     // folder, for the comparison the map-relative kind exists to win.
     DemoArguments image_args = args;
     image_args.regressor = "image";
-    const RunConfig image = DemoConfig(image_args, files, folder / "work-image", seed);
+    RunConfig image = DemoConfig(image_args, files, folder / "work-image", seed);
+    // Scored and rendered with the same reconstruction, not a second one.
+    image.reconstruct.enabled = false;
+    image.splat = config.work / kReconstructionFile;
     WriteFileAtomic(folder / "run-image.json", RunConfigJson(image).dump(2) + "\n");
     spdlog::info("demo: the image kind on the same room, for comparison");
     RunExperiment(image);

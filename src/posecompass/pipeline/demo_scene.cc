@@ -1,5 +1,6 @@
 #include "posecompass/pipeline/demo_scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -8,14 +9,16 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/seven_scenes_writer.h"
 #include "posecompass/pipeline/run_config.h"
+#include "posecompass/ranking/score_table.h"
+#include "posecompass/reconstruct/trainer.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
-#include "posecompass/synth/degradations.h"
 #include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/synth/trajectory.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/statistics.h"
 
 namespace posecompass {
 namespace {
@@ -64,10 +67,6 @@ void DemoSceneOptions::Check() const {
   PC_CHECK_INPUT(
       spacing >= 0.01 && spacing <= 0.5, "demo scene: spacing in [0.01, 0.5] m, not {}", spacing);
   effects.Check();
-  PC_CHECK_INPUT(poorly_seen_fraction >= 0 && rarely_seen_fraction >= poorly_seen_fraction &&
-                     rarely_seen_fraction <= 1,
-                 "demo scene: 0 <= poorly_seen_fraction <= rarely_seen_fraction <= 1");
-  PC_CHECK_INPUT(floaters >= 0, "demo scene: floaters must be >= 0");
 }
 
 DemoScene BuildDemoScene(const DemoSceneOptions& options) {
@@ -84,20 +83,6 @@ DemoScene BuildDemoScene(const DemoSceneOptions& options) {
   demo.ground_truth = MakeGaussians(room, splat);
   demo.train = TrainingPath(options);
   demo.test = TestPath(options);
-  demo.reconstruction = demo.ground_truth;
-  const ViewCoverage coverage(demo.train, demo.camera);
-  const double poorly = options.poorly_seen_fraction;
-  const double rarely = options.rarely_seen_fraction;
-  const auto rarely_seen = [&](const Vector3f& p) { return coverage(p) < rarely; };
-  const auto poorly_seen = [&](const Vector3f& p) { return coverage(p) < poorly; };
-  GaussianScene& reconstruction = demo.reconstruction;
-  BlurGaussians(rarely_seen, 1.6, 0.12, &reconstruction);
-  PunchHoles(poorly_seen, 0.35, 0.25, options.seed + 11, &reconstruction);
-  FadeOpacity(poorly_seen, 0.45, &reconstruction);
-  Box3d floaters = Bounds(room);  // inside the room, 0.2 m off the floor and ceiling
-  floaters.min.z() += 0.2;
-  floaters.max.z() -= 0.2;
-  AddFloaters(floaters, options.floaters, 0.12, options.seed + 12, &reconstruction);
   return demo;
 }
 
@@ -107,12 +92,10 @@ DemoSceneFiles WriteDemoScene(const fs::path& folder,
   DemoSceneFiles files;
   files.dataset = folder / "dataset";
   files.ground_truth = folder / "ground_truth.ply";
-  files.reconstruction = folder / "reconstruction.ply";
   files.camera = folder / "camera.json";
   files.train_predictions = folder / "train_predictions.csv";
   CreateDirectories(folder);
   WritePly(files.ground_truth, scene.ground_truth);
-  WritePly(files.reconstruction, scene.reconstruction);
   WriteCameraJson(files.camera, scene.camera);
   const PreparedScene prepared(scene.ground_truth);
   Renderer renderer;
@@ -137,12 +120,56 @@ RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k
   RunConfig config;
   config.work = work;
   config.train = files.dataset;
-  config.splat = files.reconstruction;
   config.camera = files.camera;
+  config.reconstruct.enabled = true;
+  config.reconstruct.init_options.mode = InitMode::kRandom;
+  config.reconstruct.options.iterations = 3000;
   config.select.k = k;
   config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
   config.model.enabled = true;  // baseline, zero-shot difficulty, fine-tunes, predictions
   return config;
+}
+
+nlohmann::ordered_json ReconstructionCheck(const fs::path& work,
+                                           const GaussianScene& ground_truth,
+                                           const std::vector<Pose>& test,
+                                           const Intrinsics& camera,
+                                           size_t max_candidates,
+                                           int threads) {
+  const PreparedScene truth(ground_truth);
+  const PreparedScene reconstruction(ReadScene(work / kReconstructionFile));
+  RenderOptions options;
+  options.threads = threads;
+  Renderer renderer(options);
+  const auto psnr_at = [&](const Pose& pose) {
+    RenderResult a = renderer.Render(truth, pose, camera);
+    RenderResult b = renderer.Render(reconstruction, pose, camera);
+    for (float& v : a.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
+    return Psnr(b.rgb, a.rgb);
+  };
+  double test_psnr = 0.0;
+  for (const Pose& pose : test) test_psnr += psnr_at(pose);
+  const ScoreTable scores = ReadScoreTable(work / "scores.csv");
+  const auto& f_gs = scores.raw[kObservability];
+  std::vector<double> gs, psnr;
+  const size_t n = scores.size();
+  const size_t count = std::min(n, max_candidates);
+  for (size_t j = 0; j < count && !f_gs.empty(); ++j) {
+    const size_t row = j * n / count;
+    if (!f_gs[row]) continue;
+    gs.push_back(*f_gs[row]);
+    psnr.push_back(psnr_at(scores.poses[row]));
+  }
+  nlohmann::ordered_json check = {
+      {"width", camera.width},
+      {"height", camera.height},
+      {"test_frames", test.size()},
+      {"test_psnr_vs_ground_truth",
+       test.empty() ? 0.0 : test_psnr / static_cast<double>(test.size())},
+      {"candidates", gs.size()},
+      {"candidate_psnr_median", psnr.empty() ? 0.0 : Median(psnr)},
+      {"spearman_f_gs_psnr", gs.size() >= 2 ? SpearmanCorrelation(gs, psnr) : 0.0}};
+  return check;
 }
 
 }  // namespace posecompass
