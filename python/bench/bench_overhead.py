@@ -7,7 +7,8 @@
 Times `render` of 100 frames at 160x120 (batches of 16) and `score` of 10,000
 candidates (f_diff from given errors, f_nov) from Python, and the same library
 calls in C++ (overhead_bench) on the same files; prints the medians over
-repeats and their ratio (target: Python at most 5% slower). Uses the shared
+repeats, in alternating rounds, and the median of the rounds' ratios (target:
+Python at most 5% slower). Uses the shared
 guitar splat when present, else a synthetic splat of 20,000 Gaussians.
 """
 
@@ -71,6 +72,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cpp", default="build/bench/overhead_bench", help="the overhead_bench binary")
     parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--frames", type=int, default=100)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
@@ -92,27 +94,45 @@ def main() -> int:
             for _ in pc.render(splat, frames, camera, width=160, batch=16):
                 pass
 
-        def score():
-            pc.score(train.pose_vectors, pool.pose_vectors, difficulty=errors)
+        split = []  # (whole call, the library's part of it), seconds
 
-        py = {
-            "render_s": median_seconds(render, args.repeats),
-            "render_iterator_s": median_seconds(render_iterator, args.repeats),
-            "score_s": median_seconds(score, args.repeats),
-        }
-        result = subprocess.run(
-            [args.cpp, splat_path, train_path, candidates_path, camera_path, str(args.frames), "160",
-             str(args.repeats)], capture_output=True, text=True, check=True)
-        cpp = json.loads(result.stdout)
+        def score():
+            start = time.perf_counter()
+            result = pc.score(train.pose_vectors, pool.pose_vectors, difficulty=errors)
+            split.append((time.perf_counter() - start, result["summary"]["library_seconds"]))
+
+        # Rounds alternate the Python and the C++ measurements, so that a drift
+        # of the machine's speed (this VM's is up to 30% between minutes)
+        # lands on both; the ratio is taken per round and its median printed.
+        rounds = []
+        for _ in range(args.rounds):
+            py = {
+                "render_s": median_seconds(render, args.repeats),
+                "render_iterator_s": median_seconds(render_iterator, args.repeats),
+                "score_s": median_seconds(score, 3 * args.repeats),
+            }
+            result = subprocess.run(
+                [args.cpp, splat_path, train_path, candidates_path, camera_path, str(args.frames), "160",
+                 str(args.repeats)], capture_output=True, text=True, check=True)
+            rounds.append((py, json.loads(result.stdout)))
     print(f"inputs: {splat_path.name}, {len(train)} training poses, {len(pool)} candidates, "
-          f"{len(frames)} frames at {renderer.camera.width}x{renderer.camera.height}")
+          f"{len(frames)} frames at {renderer.camera.width}x{renderer.camera.height}; "
+          f"{args.rounds} rounds of {args.repeats} repeats (score: {3 * args.repeats})")
     for key, label in [("render_s", "render (Renderer.render, batches of 16)"),
                        ("render_iterator_s", "render (render() iterator, new renderer)"),
                        ("score_s", "score (f_diff from errors + f_nov)")]:
         cpp_key = "render_s" if key.startswith("render") else key
-        ratio = py[key] / cpp[cpp_key]
-        print(f"{label:45s} python {1e3 * py[key]:8.2f} ms   C++ {1e3 * cpp[cpp_key]:8.2f} ms   "
-              f"ratio {ratio:.3f}")
+        ratios = sorted(py[key] / cpp[cpp_key] for py, cpp in rounds)
+        py_ms = statistics.median(1e3 * py[key] for py, _ in rounds)
+        cpp_ms = statistics.median(1e3 * cpp[cpp_key] for _, cpp in rounds)
+        print(f"{label:45s} python {py_ms:8.2f} ms   C++ {cpp_ms:8.2f} ms   "
+              f"ratio {statistics.median(ratios):.3f} [{ratios[0]:.3f}, {ratios[-1]:.3f}]")
+    # The same call timed from inside: no other process, no drift between the
+    # two figures. Overhead = conversions in and out, names, the dict.
+    overheads = sorted(whole / library for whole, library in split)
+    print(f"{'score, whole call / its library part':45s} "
+          f"ratio {statistics.median(overheads):.3f} over {len(overheads)} calls "
+          f"[quartiles {overheads[len(overheads) // 4]:.3f}, {overheads[3 * len(overheads) // 4]:.3f}]")
     return 0
 
 

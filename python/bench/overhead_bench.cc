@@ -68,7 +68,7 @@ int Run(int argc, char** argv) {
   std::vector<std::optional<double>> errors(training.size());
   for (size_t j = 0; j < training.size(); ++j) errors[j] = 0.1 * static_cast<double>(j % 7);
   std::vector<double> score_s;
-  for (int r = 0; r < repeats + 1; ++r) {
+  for (int r = 0; r < 3 * repeats + 1; ++r) {  // score is short: 3x the repeats
     const double s = Seconds([&] {
       ScoreTable table;
       table.names = candidates.names;

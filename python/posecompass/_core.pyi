@@ -91,7 +91,6 @@ def candidates(train_poses: Poses, *, pool_size: int = 10000, per_pose: Optional
                max_rotation_deg: Optional[float] = None, box_margin: Optional[float] = None,
                vectors: bool = False) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """The candidate pool (poses, source training index)."""
-def candidates(train_poses: Poses, **kwargs: object) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]: ...
 def score(train_poses: Poses, candidate_poses: Poses, *,
           difficulty: Optional[npt.ArrayLike] = None, predictions: Optional[Poses] = None,
           splat: Optional[Splat] = None, camera: Optional[CameraLike] = None, knn: int = 32,

@@ -3,6 +3,9 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <charconv>
+#include <chrono>
+#include <limits>
 #include <unordered_map>
 
 #include "bindings.h"
@@ -66,15 +69,29 @@ py::object Column(const std::vector<std::optional<double>>& column) {
   if (column.empty() || !column.front()) return py::none();
   py::array_t<double> array(static_cast<py::ssize_t>(column.size()));
   double* data = array.mutable_data();
-  for (size_t i = 0; i < column.size(); ++i) data[i] = column[i].value_or(std::nan(""));
+  const double missing = std::numeric_limits<double>::quiet_NaN();
+  for (size_t i = 0; i < column.size(); ++i) data[i] = column[i].value_or(missing);
   return array;
+}
+
+// A list of Python strings; a value equal to the previous one shares its
+// object (a pool's sources repeat in runs: one training frame's candidates).
+py::list StringList(const std::vector<std::string>& values) {
+  py::list list(values.size());
+  py::str previous;
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (i == 0 || values[i] != values[i - 1]) previous = py::str(values[i]);
+    list[i] = previous;
+  }
+  return list;
 }
 
 py::dict TableToDict(const ScoreTable& table) {
   py::dict d;
-  d["name"] = table.names;
-  d["source"] = table.sources;
-  d["poses"] = PosesToMatrices(table.poses);
+  d["name"] = StringList(table.names);
+  d["source"] = StringList(table.sources);
+  // The poses as scores.csv holds them ([M, 7], exact); no [M, 4, 4] copy beside
+  // them (pose_matrices() makes one): it was most of score()'s overhead.
   d["pose_vectors"] = PosesToVectors(table.poses);
   for (int c = 0; c < kCriteria; ++c) {
     d[kRawKeys[c]] = Column(table.raw[c]);
@@ -149,6 +166,8 @@ void NameRows(const std::optional<std::vector<long long>>& sources,
                    training);
   }
   std::unordered_map<long long, int> draws;
+  table->names.reserve(n);
+  table->sources.reserve(n);
   for (size_t i = 0; i < n; ++i) {
     std::string source;
     if (sources) {
@@ -161,7 +180,10 @@ void NameRows(const std::optional<std::vector<long long>>& sources,
       source = train_names ? (*train_names)[static_cast<size_t>(s)] : std::to_string(s);
       table->names.push_back(fmt::format("cand-{}-{}", s, draws[s]++));
     } else {
-      table->names.push_back(fmt::format("cand-{}", i));
+      // "cand-<i>" without a format call per row (10,000 rows are common).
+      char buffer[32] = "cand-";
+      const auto end = std::to_chars(buffer + 5, buffer + sizeof(buffer), i).ptr;
+      table->names.emplace_back(buffer, end);
     }
     table->sources.push_back(source);
   }
@@ -212,10 +234,13 @@ py::dict Score(const py::object& train_poses,
   table.poses = PosesFromArray(candidate_poses, "candidate_poses");
   NameRows(sources, names, train_names, training.size(), &table);
   PoseScoreSummary summary;
+  const auto library_start = std::chrono::steady_clock::now();
   {
     py::gil_scoped_release release;
     summary = ScoreRows(training, errors, options, &table);
   }
+  const double library_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - library_start).count();
   if (splat) {
     ObservabilityOptions gs;
     gs.scoring_width = scoring_width;
@@ -242,6 +267,9 @@ py::dict Score(const py::object& train_poses,
   s["with_predictions"] = summary.with_predictions;
   s["sigma_t"] = summary.sigma_t;
   s["bandwidth"] = summary.bandwidth;
+  // The library's f_diff + f_nov time inside this call (what the overhead
+  // benchmark compares the whole call with).
+  s["library_seconds"] = library_seconds;
   d["summary"] = s;
   return d;
 }
@@ -375,7 +403,7 @@ void BindRanking(py::module_& m) {
         "units of the hybrid distance d, or predictions: [N, 4, 4] / [N, 7] zero-shot\n"
         "predicted poses (e_j = d(pred_j, gt_j)); neither: no f_diff. splat and camera add\n"
         "f_gs. sources (training index per candidate) and train_names name the rows as\n"
-        "candidates.csv does. Returns a dict: name, source, poses, pose_vectors, f_diff,\n"
+        "candidates.csv does. Returns a dict: name, source, pose_vectors ([M, 7]), f_diff,\n"
         "f_nov, f_gs, q_diff, q_nov, q_gs (float64 [M] or None) and value [M], summary.");
   m.def("select",
         &Select,

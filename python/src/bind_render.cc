@@ -55,18 +55,22 @@ class PyRenderer {
       py::gil_scoped_release release;
       std::lock_guard<std::mutex> lock(mutex_);
       if (!renderer_) renderer_ = std::make_unique<Renderer>(options_);
-      renderer_->RenderBatch(splat_->Prepared(), poses, camera_, &results_);
+      // Each frame is copied into the arrays by the thread that rendered it,
+      // while it is still in that core's cache (a copy after the batch would
+      // stream the whole batch through memory once more: 7% of a 160x120
+      // render).
       const size_t pixels = static_cast<size_t>(h) * static_cast<size_t>(w);
-      for (size_t i = 0; i < poses.size(); ++i) {
-        const RenderResult& frame = results_[i];
-        std::memcpy(rgb_out + 3 * pixels * i, frame.rgb.data.data(), 3 * pixels * sizeof(float));
-        std::memcpy(alpha_out + pixels * i, frame.alpha.data.data(), pixels * sizeof(float));
-        float* depth_frame = depth_out + pixels * i;
-        std::memcpy(depth_frame, frame.depth.data.data(), pixels * sizeof(float));
-        if (depth_scale != 1.0f) {
-          for (size_t p = 0; p < pixels; ++p) depth_frame[p] *= depth_scale;
-        }
-      }
+      renderer_->RenderEach(
+          splat_->Prepared(), poses, camera_, [&](size_t i, const RenderResult& frame) {
+            std::memcpy(
+                rgb_out + 3 * pixels * i, frame.rgb.data.data(), 3 * pixels * sizeof(float));
+            std::memcpy(alpha_out + pixels * i, frame.alpha.data.data(), pixels * sizeof(float));
+            float* depth_frame = depth_out + pixels * i;
+            std::memcpy(depth_frame, frame.depth.data.data(), pixels * sizeof(float));
+            if (depth_scale != 1.0f) {
+              for (size_t p = 0; p < pixels; ++p) depth_frame[p] *= depth_scale;
+            }
+          });
     }
     py::dict out;
     out["rgb"] = rgb;
@@ -89,7 +93,6 @@ class PyRenderer {
   Similarity splat_from_world_;
   std::mutex mutex_;  // one caller at a time per Renderer
   std::unique_ptr<Renderer> renderer_;
-  std::vector<RenderResult> results_;
 };
 
 // Iterates over the poses in batches of one PyRenderer.

@@ -28,21 +28,32 @@ std::vector<Pose> PosesFromArray(const py::handle& object, const std::string& wh
   const auto n = static_cast<size_t>(array.shape(0));
   const double* data = array.data();
   std::vector<Pose> poses(n);
+  // The row's name is formatted only for an error message (formatting it for
+  // every row was most of the module's overhead on 10,000 candidates).
+  const auto where = [&](size_t i) { return fmt::format("{}[{}]", what, i); };
   for (size_t i = 0; i < n; ++i) {
-    const std::string where = fmt::format("{}[{}]", what, i);
     Pose& pose = poses[i];
     if (matrices) {
       const Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> m(data + 16 * i);
-      PC_CHECK_INPUT(m.allFinite(), "{}: the matrix holds NaN or Inf", where);
-      pose.rotation = RotationFromMatrixChecked(m.topLeftCorner<3, 3>(), where);
+      PC_CHECK_INPUT(m.allFinite(), "{}: the matrix holds NaN or Inf", where(i));
+      try {
+        pose.rotation = RotationFromMatrixChecked(m.topLeftCorner<3, 3>(), what);
+      } catch (const InputError&) {
+        pose.rotation = RotationFromMatrixChecked(m.topLeftCorner<3, 3>(), where(i));  // throws
+      }
       pose.translation = m.topRightCorner<3, 1>();
     } else {
       const double* v = data + 7 * i;
       for (int c = 0; c < 7; ++c) {
-        PC_CHECK_INPUT(std::isfinite(v[c]), "{}: value {} is not finite", where, c);
+        PC_CHECK_INPUT(std::isfinite(v[c]), "{}: value {} is not finite", where(i), c);
       }
       pose.translation = Eigen::Vector3d(v[0], v[1], v[2]);
-      pose.rotation = NormalizeQuaternionChecked(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), where);
+      const Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
+      try {
+        pose.rotation = NormalizeQuaternionChecked(q, what);
+      } catch (const InputError&) {
+        pose.rotation = NormalizeQuaternionChecked(q, where(i));  // throws
+      }
     }
   }
   return poses;

@@ -63,10 +63,12 @@ def test_score_and_select_bytes(tmp_path, cli, pipeline):
 
     # The same errors e_j given directly give the same bytes.
     sigma_t = scores["summary"]["sigma_t"]
-    gt, pred = train.poses, pc.pose_matrices(predicted)
-    errors = np.linalg.norm(gt[:, :3, 3] - pred[:, :3, 3], axis=1) / sigma_t
-    cos = np.clip((np.einsum("nij,nij->n", gt[:, :3, :3], pred[:, :3, :3]) - 1) / 2, -1, 1)
-    errors += np.arccos(cos)
+    # DESIGN §5's hybrid distance as the library computes it: the angle from
+    # the quaternions' dot product (the matrices' trace loses ~1e-8 near 0).
+    gt, pred = train.pose_vectors, pc.pose_vectors(predicted)
+    errors = np.linalg.norm(gt[:, :3] - pred[:, :3], axis=1) / sigma_t
+    dot = np.minimum(1.0, np.abs(np.einsum("ni,ni->n", gt[:, 3:], pred[:, 3:])))
+    errors += 2.0 * np.arccos(dot)
     from_errors = pc.score(train.pose_vectors, pool.pose_vectors, difficulty=errors, knn=8,
                            sources=np.repeat(np.arange(40), 8), train_names=train.names)
     np.testing.assert_allclose(from_errors["f_diff"], scores["f_diff"], rtol=1e-9)
