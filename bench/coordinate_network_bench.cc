@@ -3,7 +3,8 @@
 // training and test frames against the splat's depth, and the median test pose
 // error of RANSAC-PnP and of the pretrained head on its maps.
 //
-//   coordinate_network_bench --scene demo_out/scene [--epochs 30] [--threads 2]
+//   coordinate_network_bench --scene demo_out/scene [--epochs 40] [--refine-epochs 60]
+//                            [--refine-lr 0.003] [--threads 2]
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -35,6 +36,8 @@ int Main(int argc, char** argv) {
   app.add_option("--batch-size", options.training.batch_size);
   app.add_option("--lr", options.training.learning_rate);
   app.add_option("--width", options.width);
+  app.add_option("--refine-epochs", options.refine.epochs);
+  app.add_option("--refine-lr", options.refine.learning_rate);
   app.add_option("--threads", options.training.threads);
   app.add_option("--seed", options.training.seed);
   CLI11_PARSE(app, argc, argv);
@@ -81,7 +84,7 @@ int Main(int argc, char** argv) {
   const EvalSummary pnp = evaluate(regressor.PredictPnp(test.images, threads, &failures));
   const EvalSummary head = evaluate(regressor.Predict(test.images, threads));
   fmt::print(
-      "frames: {} train, {} test; epochs {}, width {}, threads {}\n"
+      "frames: {} train, {} test; epochs {}, refine epochs {} (lr {}), width {}, threads {}\n"
       "coordinate network: {:.1f} s ({:.1f} s depth targets), {:.0f} images/s\n"
       "median 3D error: train {:.3f} m, test {:.3f} m; test cells within 10/25/50 cm: "
       "{:.1f}/{:.1f}/{:.1f}%\n"
@@ -90,6 +93,8 @@ int Main(int argc, char** argv) {
       train.size(),
       test.size(),
       options.training.epochs,
+      options.refine.epochs,
+      options.refine.learning_rate,
       options.width,
       threads,
       train_seconds,

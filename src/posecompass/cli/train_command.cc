@@ -24,6 +24,7 @@ struct TrainArguments {
   std::string camera;
   std::string head;
   int coordinate_width = MapTrainingOptions{}.width;
+  CellRefineOptions refine;
   std::string out;
 };
 
@@ -65,6 +66,7 @@ void TrainMap(const TrainArguments& args) {
   MapTrainingOptions options;
   options.head = args.head;
   options.width = args.coordinate_width;
+  options.refine = args.refine;
   options.training = args.training.Resolve(CoordinateTrainingDefaults());
   options.training.Check();
   MapTrainingReport report;
@@ -126,6 +128,16 @@ void SetUpTrain(CLI::App& app) {
   command
       ->add_option(
           "--coordinate-width", args->coordinate_width, "map-relative: coordinate network channels")
+      ->capture_default_str();
+  command
+      ->add_option("--refine-epochs",
+                   args->refine.epochs,
+                   "map-relative: epochs refitting the coordinate network's output layers on "
+                   "shuffled cells of every frame after its image epochs (0: none)")
+      ->capture_default_str();
+  command
+      ->add_option(
+          "--refine-lr", args->refine.learning_rate, "map-relative: that refit's learning rate")
       ->capture_default_str();
   command->add_option("--out", args->out, "model file to write (.pt)")->required();
   command->callback([args] { RunTrain(*args); });

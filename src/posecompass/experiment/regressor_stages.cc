@@ -169,6 +169,7 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
   options.head = HeadPath(config);
   options.width = config.model.coordinate_width;
   options.training = config.model.coordinate_training;
+  options.refine = config.model.coordinate_refine;
   options.training.seed = config.seed;
   options.training.threads = config.model.training.threads;
   options.training.Check();
@@ -227,7 +228,9 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
     AddConfigSettings(config,
                       {"model.coordinate_epochs",
                        "model.coordinate_batch_size",
-                       "model.coordinate_learning_rate"},
+                       "model.coordinate_learning_rate",
+                       "model.coordinate_refine_epochs",
+                       "model.coordinate_refine_learning_rate"},
                       &stage.settings);
     stage.settings["regressor"] = "map-relative";
     if (!given) {

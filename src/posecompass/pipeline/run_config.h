@@ -101,6 +101,7 @@ struct RunConfig {
     std::filesystem::path head;
     int coordinate_width = 96;
     TrainOptions coordinate_training = CoordinateTrainingDefaults();
+    CellRefineOptions coordinate_refine;
     // The baseline's training; its seed is the run's, its threads every
     // libtorch stage's.
     TrainOptions training;

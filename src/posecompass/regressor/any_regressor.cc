@@ -138,7 +138,7 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
       "coordinate targets: {} depth renders in {:.1f} s", targets.size(), local.target_seconds);
   MapRegressor regressor =
       MapRegressor::Create(coordinates, std::move(head), poses, camera, options.training.seed);
-  local.summary = regressor.TrainCoordinates(images, targets, options.training);
+  local.summary = regressor.TrainCoordinates(images, targets, options.training, options.refine);
   local.train_error_m = MedianCoordinateError(
       regressor.PredictCoordinates(images, options.training.threads), targets);
   spdlog::info("coordinate network: median 3D error {:.3f} m on the {} training frames ({:.0f} s)",

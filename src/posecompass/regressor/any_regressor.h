@@ -61,6 +61,7 @@ struct MapTrainingOptions {
   std::filesystem::path head;  // pretrained head; empty: DefaultHeadPath()
   int width = 96;              // coordinate network channels
   TrainOptions training;       // of the coordinate network
+  CellRefineOptions refine;    // its output layers refit on cells afterwards
 };
 struct MapTrainingReport {
   TrainSummary summary;

@@ -95,6 +95,14 @@ SceneCoordinateNetImpl::SceneCoordinateNetImpl(int width) {
 }
 
 torch::Tensor SceneCoordinateNetImpl::forward(const torch::Tensor& images) {
+  return Output(Features(images));
+}
+
+torch::Tensor SceneCoordinateNetImpl::Output(const torch::Tensor& features) {
+  return output_->forward(features);
+}
+
+torch::Tensor SceneCoordinateNetImpl::Features(const torch::Tensor& images) {
   const torch::Tensor mean = images.mean({2, 3}, /*keepdim=*/true);
   const torch::Tensor std = images.std({2, 3}, /*unbiased=*/true, /*keepdim=*/true) + 1e-3;
   torch::Tensor x = stem_->forward((images - mean) / std);
@@ -115,7 +123,7 @@ torch::Tensor SceneCoordinateNetImpl::forward(const torch::Tensor& images) {
   const torch::Tensor v = torch::linspace(-1, 1, rows, x.options())
                               .view({1, 1, rows, 1})
                               .expand({batch, 1, rows, cols});
-  return output_->forward(torch::cat({x, u, v}, 1));
+  return torch::cat({x, u, v}, 1);
 }
 
 torch::Tensor CellRays(const Intrinsics& camera, int cols, int rows, int cell) {

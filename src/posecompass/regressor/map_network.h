@@ -30,6 +30,12 @@ class SceneCoordinateNetImpl : public torch::nn::Module {
  public:
   explicit SceneCoordinateNetImpl(int width);
   torch::Tensor forward(const torch::Tensor& images);
+  // forward() in two parts: the per-cell features [B, width + 2, H/8, W/8]
+  // (after the context, with the cell's image position) and the three 1x1
+  // output layers on them (any [M, width + 2, h, w]).
+  torch::Tensor Features(const torch::Tensor& images);
+  torch::Tensor Output(const torch::Tensor& features);
+  torch::nn::Sequential& output_layers() { return output_; }
 
  private:
   torch::nn::Sequential stem_;

@@ -808,8 +808,10 @@ void CheckInputImages(const ImageCache& images, const MapModelInfo& info) {
 
 TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                                             const std::vector<CoordinateMap>& targets,
-                                            const TrainOptions& options) {
+                                            const TrainOptions& options,
+                                            const CellRefineOptions& refine_options) {
   options.Check();
+  refine_options.Check();
   const MapModelInfo& info = impl_->info;
   CheckInputImages(images, info);
   PC_CHECK_INPUT(targets.size() == images.size(),
@@ -896,6 +898,74 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
     summary.images += n;
   }
   net->eval();
+  if (refine_options.epochs > 0) {
+    const int refine_epochs = refine_options.epochs;
+    const double refine_lr = refine_options.learning_rate;
+    const int64_t refine_batch = refine_options.batch_cells;
+    const Stopwatch refine_watch;
+    std::vector<torch::Tensor> parts;
+    {
+      torch::NoGradGuard no_grad;
+      for (int64_t begin = 0; begin < n; begin += kBatch) {
+        std::vector<int> indices;
+        for (int64_t i = begin; i < std::min<int64_t>(n, begin + kBatch); ++i) {
+          indices.push_back(static_cast<int>(i));
+        }
+        parts.push_back(
+            net->Features(internal::MakeBatch(images, indices, kImageMean, kImageStd, nullptr)));
+      }
+    }
+    const torch::Tensor features = torch::cat(parts, 0);
+    const int64_t channels = features.size(1);
+    const torch::Tensor valid = mask.permute({0, 2, 3, 1}).reshape({-1}).nonzero().squeeze(1);
+    const torch::Tensor cells = features.permute({0, 2, 3, 1})
+                                    .reshape({-1, channels})
+                                    .index_select(0, valid)
+                                    .view({-1, channels, 1, 1})
+                                    .contiguous();
+    const torch::Tensor cell_targets =
+        target.permute({0, 2, 3, 1}).reshape({-1, 3}).index_select(0, valid).contiguous();
+    const int64_t m = cells.size(0);
+    torch::optim::Adam refine(net->output_layers()->parameters(),
+                              torch::optim::AdamOptions(refine_lr));
+    const long long refine_steps = (m + refine_batch - 1) / refine_batch * refine_epochs;
+    long long refine_step = 0;
+    double first_error = 0;
+    double last_error = 0;
+    for (int epoch = 0; epoch < refine_epochs; ++epoch) {
+      const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(m));
+      const torch::Tensor permutation = torch::tensor(order, torch::kInt64);
+      double total = 0;
+      for (int64_t begin = 0; begin < m; begin += refine_batch, ++refine_step) {
+        SetLearningRate(refine, CosineRate(refine_lr, refine_step, refine_steps));
+        const torch::Tensor index = permutation.slice(0, begin, std::min(m, begin + refine_batch));
+        const torch::Tensor error = (net->Output(cells.index_select(0, index)).view({-1, 3}) -
+                                     cell_targets.index_select(0, index))
+                                        .norm(2, 1);
+        const torch::Tensor loss = error.mean();
+        refine.zero_grad();
+        loss.backward();
+        refine.step();
+        total += loss.item<double>() * static_cast<double>(index.size(0));
+      }
+      const double mean = total / static_cast<double>(m);
+      if (epoch == 0) first_error = mean;
+      last_error = mean;
+      spdlog::debug("coordinates refine epoch {}/{}: mean error {:.4f} sigma_t",
+                    epoch + 1,
+                    refine_epochs,
+                    mean);
+    }
+    spdlog::info(
+        "coordinates: output layers refit on {} cells for {} epochs, mean error {:.4f} -> "
+        "{:.4f} sigma_t ({:.3f} m), {:.1f} s",
+        m,
+        refine_epochs,
+        first_error,
+        last_error,
+        last_error * info.frame.sigma_t,
+        refine_watch.Seconds());
+  }
   summary.seconds = stopwatch.Seconds();
   return summary;
 }

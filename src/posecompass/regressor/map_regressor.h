@@ -164,10 +164,12 @@ class MapRegressor {
   const MapModelInfo& info() const;
   MapPoseHeadModel& head();
 
-  // Fits the coordinate network to targets[i] for images[i] (input size).
+  // Fits the coordinate network to targets[i] for images[i] (input size):
+  // `options.epochs` over the images, then `refine` (CellRefineOptions).
   TrainSummary TrainCoordinates(const ImageCache& images,
                                 const std::vector<CoordinateMap>& targets,
-                                const TrainOptions& options);
+                                const TrainOptions& options,
+                                const CellRefineOptions& refine = {});
   std::vector<CoordinateMap> PredictCoordinates(const ImageCache& images, int threads = 0) const;
   // Fine-tunes the head on the frozen network's maps of `images`.
   TrainSummary FinetuneHead(const ImageCache& images,

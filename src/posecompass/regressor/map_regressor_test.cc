@@ -217,5 +217,56 @@ TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
                InputError);
 }
 
+// The cell refit only moves the output layers, after the same image epochs:
+// from one seed, the refit network fits its frames better than the one
+// without, and bad refit options are refused.
+TEST(MapRegressor, CellRefitLowersTheTrainingError) {
+  const MapHeadOptions grid = SmallHead();
+  const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
+  const std::vector<Pose> poses = ToyTrajectory(32);
+  const SyntheticScene room = ColourCodedRoom();
+  ImageCache images;
+  images.width = camera.width;
+  images.height = camera.height;
+  std::vector<CoordinateMap> targets;
+  for (const Pose& pose : poses) {
+    const RayCastImage view = RayCastView(room, pose, camera);
+    for (float value : view.rgb.data) {
+      images.pixels.push_back(
+          static_cast<uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f))));
+    }
+    targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
+  }
+  SceneCoordinateOptions options;
+  options.input_width = camera.width;
+  options.input_height = camera.height;
+  options.width = 32;
+  TrainOptions training;
+  training.epochs = 30;
+  training.batch_size = 8;
+  training.augment = false;
+  training.threads = kThreads;
+  const auto train = [&](int refine_epochs) {
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
+    CellRefineOptions refine;
+    refine.epochs = refine_epochs;
+    regressor.TrainCoordinates(images, targets, training, refine);
+    return MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
+  };
+  const double plain = train(0);
+  const double refit = train(60);
+  EXPECT_LT(refit, 0.9 * plain) << "plain " << plain << " m, refit " << refit << " m";
+
+  MapRegressor regressor =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
+  CellRefineOptions bad;
+  bad.epochs = -1;
+  EXPECT_THROW(regressor.TrainCoordinates(images, targets, training, bad), InputError);
+  bad.epochs = 1;
+  bad.learning_rate = 0;
+  EXPECT_THROW(regressor.TrainCoordinates(images, targets, training, bad), InputError);
+}
+
 }  // namespace
 }  // namespace posecompass

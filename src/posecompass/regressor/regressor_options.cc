@@ -79,6 +79,14 @@ TrainOptions CoordinateTrainingDefaults() {
   return options;
 }
 
+void CellRefineOptions::Check() const {
+  PC_CHECK_INPUT(epochs >= 0, "coordinate refine epochs {} must be >= 0", epochs);
+  PC_CHECK_INPUT(std::isfinite(learning_rate) && learning_rate > 0,
+                 "coordinate refine learning rate {} must be positive",
+                 learning_rate);
+  PC_CHECK_INPUT(batch_cells >= 1, "coordinate refine batch {} must be >= 1", batch_cells);
+}
+
 void OutOfFoldOptions::Check() const {
   PC_CHECK_INPUT(folds >= 2, "out-of-fold needs at least 2 folds, got {}", folds);
   PC_CHECK_INPUT(block_size >= 1, "fold block size {} must be at least 1", block_size);

@@ -71,6 +71,21 @@ TrainOptions FinetuneDefaults();
 // training: small batches (many steps from a few hundred frames), no jitter.
 TrainOptions CoordinateTrainingDefaults();
 
+// After the epochs over whole images, the coordinate network's three 1x1
+// output layers are refit on the cells of every training frame: the features
+// are computed once (inference mode, so the layers fit the features that
+// prediction sees, not batch-statistics ones) and the cells drawn in
+// shuffled batches across frames, many more steps than the image epochs give.
+// On the demo room (seed 0) this took the median test error of the head from
+// 19.9 to 13.1 cm (README, Benchmarks). 0 epochs: no refit.
+struct CellRefineOptions {
+  int epochs = 60;
+  double learning_rate = 3e-3;  // Adam, cosine-decayed to 0
+  int batch_cells = 1024;
+
+  void Check() const;
+};
+
 // Out-of-fold ("zero-shot") predictions for the training frames (DESIGN §7):
 // the frames are cut into blocks of `block_size` consecutive frames, block b
 // goes to fold b % folds; each fold is predicted by a model trained on the others.
