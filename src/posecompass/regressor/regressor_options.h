@@ -76,8 +76,8 @@ TrainOptions CoordinateTrainingDefaults();
 // are computed once (inference mode, so the layers fit the features that
 // prediction sees, not batch-statistics ones) and the cells drawn in
 // shuffled batches across frames, many more steps than the image epochs give.
-// On the demo room (seed 0) this took the median test error of the head from
-// 19.9 to 13.1 cm (README, Benchmarks). 0 epochs: no refit.
+// Its effect on the demo room is measured in the README ("The map-relative
+// regressor"). 0 epochs: no refit.
 struct CellRefineOptions {
   int epochs = 60;
   double learning_rate = 3e-3;  // Adam, cosine-decayed to 0
