@@ -935,7 +935,7 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
     for (int epoch = 0; epoch < refine_epochs; ++epoch) {
       const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(m));
       const torch::Tensor permutation = torch::tensor(order, torch::kInt64);
-      double total = 0;
+      double error_sum = 0;
       for (int64_t begin = 0; begin < m; begin += refine_batch, ++refine_step) {
         SetLearningRate(refine, CosineRate(refine_lr, refine_step, refine_steps));
         const torch::Tensor index = permutation.slice(0, begin, std::min(m, begin + refine_batch));
@@ -946,9 +946,9 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
         refine.zero_grad();
         loss.backward();
         refine.step();
-        total += loss.item<double>() * static_cast<double>(index.size(0));
+        error_sum += loss.item<double>() * static_cast<double>(index.size(0));
       }
-      const double mean = total / static_cast<double>(m);
+      const double mean = error_sum / static_cast<double>(m);
       if (epoch == 0) first_error = mean;
       last_error = mean;
       spdlog::debug("coordinates refine epoch {}/{}: mean error {:.4f} sigma_t",

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <utility>
 
 #include "posecompass/regressor/pose_regressor.h"
 #include "posecompass/regressor/toy_scene.h"
@@ -162,10 +163,10 @@ TEST(MapPoseHead, ErrorHoldsWhenTheWorldFrameTurns) {
   EXPECT_LT(std::abs(Median(turned_errors) - Median(plain_errors)), 0.1);
 }
 
-TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
-  const MapHeadOptions grid = SmallHead();
-  const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
-  const std::vector<Pose> poses = ToyTrajectory(32);
+// The colour-coded room ray cast at `poses`: 8-bit images and exact
+// coordinate targets.
+std::pair<ImageCache, std::vector<CoordinateMap>> RayCastTrainingSet(const std::vector<Pose>& poses,
+                                                                     const Intrinsics& camera) {
   const SyntheticScene room = ColourCodedRoom();
   ImageCache images;
   images.width = camera.width;
@@ -179,6 +180,14 @@ TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
     }
     targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
   }
+  return {std::move(images), std::move(targets)};
+}
+
+TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
+  const MapHeadOptions grid = SmallHead();
+  const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
+  const std::vector<Pose> poses = ToyTrajectory(32);
+  const auto [images, targets] = RayCastTrainingSet(poses, camera);
   SceneCoordinateOptions options;
   options.input_width = camera.width;
   options.input_height = camera.height;
@@ -224,19 +233,7 @@ TEST(MapRegressor, CellRefitLowersTheTrainingError) {
   const MapHeadOptions grid = SmallHead();
   const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
   const std::vector<Pose> poses = ToyTrajectory(32);
-  const SyntheticScene room = ColourCodedRoom();
-  ImageCache images;
-  images.width = camera.width;
-  images.height = camera.height;
-  std::vector<CoordinateMap> targets;
-  for (const Pose& pose : poses) {
-    const RayCastImage view = RayCastView(room, pose, camera);
-    for (float value : view.rgb.data) {
-      images.pixels.push_back(
-          static_cast<uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f))));
-    }
-    targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
-  }
+  const auto [images, targets] = RayCastTrainingSet(poses, camera);
   SceneCoordinateOptions options;
   options.input_width = camera.width;
   options.input_height = camera.height;
