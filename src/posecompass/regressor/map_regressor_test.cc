@@ -183,15 +183,21 @@ std::pair<ImageCache, std::vector<CoordinateMap>> RayCastTrainingSet(const std::
   return {std::move(images), std::move(targets)};
 }
 
+// A 32-channel coordinate network reading `camera`'s images.
+SceneCoordinateOptions SmallCoordinateNetwork(const Intrinsics& camera) {
+  SceneCoordinateOptions options;
+  options.input_width = camera.width;
+  options.input_height = camera.height;
+  options.width = 32;
+  return options;
+}
+
 TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
   const MapHeadOptions grid = SmallHead();
   const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
   const std::vector<Pose> poses = ToyTrajectory(32);
   const auto [images, targets] = RayCastTrainingSet(poses, camera);
-  SceneCoordinateOptions options;
-  options.input_width = camera.width;
-  options.input_height = camera.height;
-  options.width = 32;
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
   MapRegressor regressor =
       MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
   const double untrained =
@@ -234,10 +240,7 @@ TEST(MapRegressor, CellRefitLowersTheTrainingError) {
   const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
   const std::vector<Pose> poses = ToyTrajectory(32);
   const auto [images, targets] = RayCastTrainingSet(poses, camera);
-  SceneCoordinateOptions options;
-  options.input_width = camera.width;
-  options.input_height = camera.height;
-  options.width = 32;
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
   TrainOptions training;
   training.epochs = 30;
   training.batch_size = 8;
