@@ -346,14 +346,16 @@ struct DifferentiableRasterizer::Impl {
   std::vector<std::uint32_t> keys, key_scratch, value_scratch;
   std::vector<size_t> cursor;
   std::vector<double> entry_grads;  // [entries, kGrad2d]
-  std::vector<double> grads2d;      // [N, kGrad2d]
+  std::vector<double> grads2d;      // [visible, kGrad2d] by position in `sorted`
+  std::vector<size_t> chunk_counts;  // [chunks, tiles] binning scratch
 
   explicit Impl(const RasterOptions& o)
       : options(o), arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic) {}
 
   void ForwardTile(int tile, RasterImages* out, std::uint64_t* blends);
   void BackwardTile(int tile, const float* d_rgb, const float* d_alpha, const float* d_depth);
-  void BackwardGaussian(size_t i, SceneGradients* g) const;
+  // The scene gradients of the Gaussian at `position` in depth order.
+  void BackwardGaussian(size_t position, SceneGradients* g) const;
 };
 
 DifferentiableRasterizer::DifferentiableRasterizer(const RasterOptions& options)
@@ -453,27 +455,53 @@ void DifferentiableRasterizer::Forward(const GaussianScene& scene,
   RadixSort(&s.keys, &s.order, &s.key_scratch, &s.value_scratch);
   // The visible splats in depth order: a tile walks its list through
   // ascending addresses.
-  s.sorted.resize(s.order.size());
-  for (size_t j = 0; j < s.order.size(); ++j) s.sorted[j] = s.splats[s.order[j]];
+  const size_t visible = s.order.size();
+  s.sorted.resize(visible);
+  s.arena.execute([&] {
+    ParallelFor(visible, 1024, [&](size_t j) { s.sorted[j] = s.splats[s.order[j]]; });
+  });
 
-  s.tile_offsets.assign(static_cast<size_t>(tiles) + 1, 0);
-  for (const std::uint32_t i : s.order) {
-    const Impl::TileRange r = s.ranges[i];
-    for (int ty = r.y0; ty <= r.y1; ++ty) {
-      for (int tx = r.x0; tx <= r.x1; ++tx) ++s.tile_offsets[ty * s.tiles_x + tx + 1];
-    }
-  }
-  for (int t = 0; t < tiles; ++t) s.tile_offsets[t + 1] += s.tile_offsets[t];
-  s.tile_list.resize(s.tile_offsets[tiles]);
-  s.cursor.assign(s.tile_offsets.begin(), s.tile_offsets.end() - 1);
-  for (size_t j = 0; j < s.order.size(); ++j) {
+  // Binning in fixed chunks of depth order: each chunk counts its entries
+  // per tile, the counts' prefix sums (tile-major, then chunk) give every
+  // chunk its own cursors, and the list is the one a serial pass writes.
+  const size_t chunk = 4096;
+  const size_t chunks = (visible + chunk - 1) / chunk;
+  const size_t tile_count = static_cast<size_t>(tiles);
+  s.chunk_counts.assign(chunks * tile_count, 0);
+  const auto for_each_tile = [&](size_t j, const auto& body) {
     const Impl::TileRange r = s.ranges[s.order[j]];
     for (int ty = r.y0; ty <= r.y1; ++ty) {
-      for (int tx = r.x0; tx <= r.x1; ++tx) {
-        s.tile_list[s.cursor[ty * s.tiles_x + tx]++] = static_cast<std::uint32_t>(j);
+      for (int tx = r.x0; tx <= r.x1; ++tx) body(static_cast<size_t>(ty * s.tiles_x + tx));
+    }
+  };
+  s.arena.execute([&] {
+    ParallelFor(chunks, 1, [&](size_t c) {
+      size_t* counts = &s.chunk_counts[c * tile_count];
+      for (size_t j = c * chunk; j < std::min(visible, (c + 1) * chunk); ++j) {
+        for_each_tile(j, [&](size_t t) { ++counts[t]; });
       }
+    });
+  });
+  s.tile_offsets.assign(tile_count + 1, 0);
+  size_t total = 0;
+  for (size_t t = 0; t < tile_count; ++t) {
+    s.tile_offsets[t] = total;
+    for (size_t c = 0; c < chunks; ++c) {
+      const size_t count = s.chunk_counts[c * tile_count + t];
+      s.chunk_counts[c * tile_count + t] = total;  // now the chunk's cursor in tile t
+      total += count;
     }
   }
+  s.tile_offsets[tile_count] = total;
+  s.tile_list.resize(total);
+  s.arena.execute([&] {
+    ParallelFor(chunks, 1, [&](size_t c) {
+      size_t* cursor = &s.chunk_counts[c * tile_count];
+      for (size_t j = c * chunk; j < std::min(visible, (c + 1) * chunk); ++j) {
+        for_each_tile(j, [&](size_t t) { s.tile_list[cursor[t]++] = static_cast<std::uint32_t>(j); });
+      }
+    });
+  });
 
   const size_t pixels = static_cast<size_t>(camera.width) * camera.height;
   out->rgb = Image(camera.width, camera.height, 3);
@@ -575,17 +603,29 @@ void DifferentiableRasterizer::Backward(const float* d_rgb,
       s.BackwardTile(static_cast<int>(t), d_rgb, d_alpha, d_depth);
     });
   });
-  // Per Gaussian, in tile order: the same sums for any thread count.
-  s.grads2d.assign(scene.size() * kGrad2d, 0.0);
-  for (size_t e = 0; e < s.tile_list.size(); ++e) {
-    double* target = &s.grads2d[s.order[s.tile_list[e]] * static_cast<size_t>(kGrad2d)];
-    const double* source = &s.entry_grads[e * kGrad2d];
-    for (int f = 0; f < kGrad2d; ++f) target[f] += source[f];
-  }
+  // Per Gaussian, in tile order: the same sums for any thread count. A
+  // tile's list ascends in depth position, so a range of positions is one
+  // run of every tile's list.
+  const size_t visible = s.order.size();
+  s.grads2d.resize(visible * kGrad2d);
   gradients->Reset(scene);
   s.arena.execute([&] {
-    ParallelFor(scene.size(), 256, [&](size_t i) {
-      if (s.visible[i]) s.BackwardGaussian(i, gradients);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, visible, 2048),
+                      [&](const tbb::blocked_range<size_t>& range) {
+      const size_t j0 = range.begin(), j1 = range.end();
+      std::fill(s.grads2d.begin() + static_cast<std::ptrdiff_t>(j0 * kGrad2d),
+                s.grads2d.begin() + static_cast<std::ptrdiff_t>(j1 * kGrad2d), 0.0);
+      for (int t = 0; t < tiles; ++t) {
+        const auto first = s.tile_list.begin() + static_cast<std::ptrdiff_t>(s.tile_offsets[t]);
+        const auto last = s.tile_list.begin() + static_cast<std::ptrdiff_t>(s.tile_offsets[t + 1]);
+        for (auto it = std::lower_bound(first, last, static_cast<std::uint32_t>(j0));
+             it != last && *it < j1; ++it) {
+          double* target = &s.grads2d[*it * static_cast<size_t>(kGrad2d)];
+          const double* source = &s.entry_grads[static_cast<size_t>(it - s.tile_list.begin()) * kGrad2d];
+          for (int f = 0; f < kGrad2d; ++f) target[f] += source[f];
+        }
+      }
+      for (size_t j = j0; j < j1; ++j) s.BackwardGaussian(j, gradients);
     });
   });
 }
@@ -674,12 +714,19 @@ void DifferentiableRasterizer::Impl::BackwardTile(int tile,
   }
 }
 
-void DifferentiableRasterizer::Impl::BackwardGaussian(size_t i, SceneGradients* out) const {
+void DifferentiableRasterizer::Impl::BackwardGaussian(size_t position, SceneGradients* out) const {
+  const size_t i = order[position];
+  const double* g2 = &grads2d[position * kGrad2d];
+  // A Gaussian no pixel's gradient reached (hidden behind saturated pixels,
+  // or only in pixels with zero gradient) keeps the zeros Reset wrote: every
+  // gradient below is linear in g2.
+  bool reached = false;
+  for (int f = 0; f < kGrad2d; ++f) reached = reached || g2[f] != 0.0;
+  if (!reached) return;
   const GaussianScene& sc = *scene;
   Projection p;
   Project(sc, i, cam, &p);
   ProjectColor(sc, i, degree, cam, &p);
-  const double* g2 = &grads2d[i * kGrad2d];
   out->mean2d[2 * i] = static_cast<float>(g2[kGMeanX]);
   out->mean2d[2 * i + 1] = static_cast<float>(g2[kGMeanY]);
 

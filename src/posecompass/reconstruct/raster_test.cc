@@ -233,13 +233,15 @@ INSTANTIATE_TEST_SUITE_P(ShDegrees,
 // Plain and dense scenes (the dense ones hold Gaussians centred outside the
 // view that reach into it, which the early cull and the per-row spans must
 // keep): the same pixels blend as in the reference.
-class RasterForwardTest : public ::testing::TestWithParam<bool> {};
+// (dense, Gaussians): 10,000 spans several of the binning's chunks of depth
+// order.
+class RasterForwardTest : public ::testing::TestWithParam<std::tuple<bool, int>> {};
 
 TEST_P(RasterForwardTest, MatchesTheReferenceRenderer) {
-  const bool dense = GetParam();
+  const auto [dense, count] = GetParam();
   const Intrinsics camera = SmallCamera(40, 30);
   const Pose pose = TiltedPose();
-  const GaussianScene scene = RandomScene(3, 200, 3, pose, dense);
+  const GaussianScene scene = RandomScene(3, count, 3, pose, dense);
   RasterOptions options;
   options.background = {0.1f, 0.2f, 0.3f};
   DifferentiableRasterizer raster(options);
@@ -258,7 +260,9 @@ TEST_P(RasterForwardTest, MatchesTheReferenceRenderer) {
   EXPECT_EQ(raster.stats().blends, reference.total_blends);
 }
 
-INSTANTIATE_TEST_SUITE_P(Scenes, RasterForwardTest, ::testing::Bool());
+INSTANTIATE_TEST_SUITE_P(Scenes,
+                         RasterForwardTest,
+                         ::testing::Combine(::testing::Bool(), ::testing::Values(200, 10000)));
 
 TEST(RasterTest, CulledAndClampedValuesGetExactlyZeroGradient) {
   const Intrinsics camera = SmallCamera(24, 18);
@@ -314,10 +318,13 @@ TEST(RasterTest, ActiveDegreeLeavesHigherCoefficientsWithoutGradient) {
   EXPECT_TRUE(low_nonzero);
 }
 
-TEST(RasterTest, GradientsAreTheSameBytesForAnyThreadCount) {
+// 12,000 Gaussians: several binning chunks and reduction ranges.
+class RasterThreadsTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(RasterThreadsTest, GradientsAreTheSameBytesForAnyThreadCount) {
   const Intrinsics camera = SmallCamera(80, 60);
   const Pose pose = TiltedPose();
-  const GaussianScene scene = RandomScene(13, 400, 2, pose);
+  const GaussianScene scene = RandomScene(13, GetParam(), 2, pose);
   const Weights w = RandomWeights(4, camera);
   std::vector<SceneGradients> results;
   for (const int threads : {1, 2, 4}) {
@@ -339,6 +346,8 @@ TEST(RasterTest, GradientsAreTheSameBytesForAnyThreadCount) {
     EXPECT_EQ(results[r].mean2d, results[0].mean2d);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Scenes, RasterThreadsTest, ::testing::Values(400, 12000));
 
 }  // namespace
 }  // namespace posecompass
