@@ -36,6 +36,11 @@ if(POSECOMPASS_CLI_TESTS)
   pc_present_modules(POSECOMPASS_CLI_TEST_DEPS
     cli image io pipeline ranking regressor scene synth util)
   pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS ${POSECOMPASS_CLI_TEST_DEPS})
+  if(TARGET cli_test)
+    # The killed-run test starts the binary as a process of its own.
+    add_dependencies(cli_test posecompass)
+    target_compile_definitions(cli_test PRIVATE POSECOMPASS_BINARY="$<TARGET_FILE:posecompass>")
+  endif()
 endif()
 
 # The Slurm scripts (scripts/slurm, docs/cluster.md) on a one-node cluster the

@@ -26,7 +26,11 @@ void DatasetArgument::Add(CLI::App* command,
 }
 
 DatasetOptions DatasetArgument::Options() const {
-  return DatasetOptions{ParseDatasetFormat(format), ParseSplit(split)};
+  DatasetOptions options;
+  options.format = ParseDatasetFormat(format);
+  options.split = ParseSplit(split);
+  options.pinhole_images = pinhole_images;
+  return options;
 }
 
 Dataset DatasetArgument::Read() const {

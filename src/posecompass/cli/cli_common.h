@@ -16,6 +16,7 @@ struct DatasetArgument {
   std::string path;
   std::string format = "auto";
   std::string split = "train";
+  bool pinhole_images = false;  // DatasetOptions::pinhole_images
 
   // Adds `flag` (required), --format and --split to the command.
   void Add(CLI::App* command,

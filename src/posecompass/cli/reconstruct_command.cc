@@ -135,6 +135,7 @@ void SetUpReconstruct(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "reconstruct", "Train a 3DGS model of the scene on the CPU from the training frames");
   args->data.Add(command, "--data", "dataset with posed images (folder or file)", "train");
+  args->data.pinhole_images = true;
   command->add_option(
       "--camera", args->camera, "camera.json of the images (default: the dataset's intrinsics)");
   command->add_option("--out", args->out, "PLY to write")->required();

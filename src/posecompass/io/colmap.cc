@@ -81,10 +81,7 @@ ColmapCamera ParseCamera(const std::vector<std::string_view>& words, const std::
   camera.fy = two_focals ? v[3] : v[2];
   camera.cx = two_focals ? v[4] : v[3];
   camera.cy = two_focals ? v[5] : v[4];
-  if (!undistorted_on_load) {
-    spdlog::warn(
-        "{}: camera model {} has distortion; it is ignored (renders are pinhole)", where, model);
-  }
+  if (!undistorted_on_load) result.unmodelled_distortion = model;
   camera.Check(where);
   distortion.Check(where);
   if (!distortion.IsZero()) result.distortion = distortion;
@@ -158,6 +155,7 @@ void ParseColmapImages(std::string_view text,
   if (first_camera >= 0) {
     dataset->intrinsics = cameras.at(first_camera).intrinsics;
     dataset->distortion = cameras.at(first_camera).distortion;
+    dataset->unmodelled_distortion = cameras.at(first_camera).unmodelled_distortion;
   }
 }
 

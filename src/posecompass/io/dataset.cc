@@ -1,5 +1,7 @@
 #include "posecompass/io/dataset.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -139,6 +141,17 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
                  "{}: the {} split holds no frames",
                  path.string(),
                  SplitName(options.split));
+  if (!dataset.unmodelled_distortion.empty()) {
+    PC_CHECK_INPUT(!options.pinhole_images,
+                   "{}: camera model {} has a distortion that is not undone on load; "
+                   "reconstruction needs pinhole images (undistort them first, e.g. COLMAP's "
+                   "image_undistorter)",
+                   path.string(),
+                   dataset.unmodelled_distortion);
+    spdlog::warn("{}: camera model {} has distortion; it is ignored (renders are pinhole)",
+                 path.string(),
+                 dataset.unmodelled_distortion);
+  }
   return dataset;
 }
 

@@ -44,6 +44,10 @@ struct Dataset {
   // SIMPLE_RADIAL, transforms.json k1 k2 p1 p2 k3), when not zero: ReadFrameImage
   // undistorts them to the pinhole camera `intrinsics`.
   std::optional<Distortion> distortion;
+  // The camera model whose distortion the reader keeps no model of (COLMAP
+  // FULL_OPENCV and the fisheye models, transforms.json OPENCV_FISHEYE): its
+  // images are read as they are, not undistorted. Empty otherwise.
+  std::string unmodelled_distortion;
 
   std::vector<Pose> Poses() const;
   std::vector<std::string> Names() const;
@@ -52,6 +56,10 @@ struct Dataset {
 struct DatasetOptions {
   DatasetFormat format = DatasetFormat::kAuto;  // kAuto: detected from the path
   Split split = Split::kTrain;                  // ignored for a pose CSV
+  // A camera model whose distortion is not undone on load (Dataset::
+  // unmodelled_distortion) is an error rather than a warning: for readers of
+  // the images that need them pinhole (reconstruction).
+  bool pinhole_images = false;
 };
 
 // Detects the format of `path` (a folder or a file); throws InputError if none fits.

@@ -5,7 +5,6 @@
 // OpenCV distortion k1 k2 p1 p2 k3) comes from the top level, else the first
 // frame that has one.
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -61,10 +60,7 @@ std::optional<Intrinsics> ReadIntrinsics(const nlohmann::json& json, const std::
 // intrinsics (coefficients left out are 0); nullopt when all are zero.
 std::optional<Distortion> ReadDistortion(const nlohmann::json& json, const std::string& where) {
   if (json.contains("camera_model") && json["camera_model"] == "OPENCV_FISHEYE") {
-    spdlog::warn(
-        "{}: camera model OPENCV_FISHEYE has distortion; it is ignored (renders are pinhole)",
-        where);
-    return std::nullopt;
+    return std::nullopt;  // not modelled: ReadDataset warns or refuses
   }
   const auto coefficient = [&](const char* key) {
     if (!json.contains(key)) return 0.0;
@@ -86,7 +82,12 @@ std::optional<Distortion> ReadDistortion(const nlohmann::json& json, const std::
 void ReadCamera(const nlohmann::json& json, const std::string& where, Dataset* dataset) {
   if (dataset->intrinsics) return;
   dataset->intrinsics = ReadIntrinsics(json, where);
-  if (dataset->intrinsics) dataset->distortion = ReadDistortion(json, where);
+  if (dataset->intrinsics) {
+    dataset->distortion = ReadDistortion(json, where);
+    if (json.contains("camera_model") && json["camera_model"] == "OPENCV_FISHEYE") {
+      dataset->unmodelled_distortion = "OPENCV_FISHEYE";
+    }
+  }
 }
 
 }  // namespace

@@ -38,6 +38,7 @@ std::vector<Frame> ParseCambridgeFrames(std::string_view text,
 struct ColmapCamera {
   Intrinsics intrinsics;                 // fx, fy, cx, cy of the model
   std::optional<Distortion> distortion;  // OPENCV, RADIAL, SIMPLE_RADIAL, when not zero
+  std::string unmodelled_distortion;     // FULL_OPENCV and the fisheye models: the model's name
 };
 // A COLMAP cameras.txt: the cameras by CAMERA_ID.
 std::map<long long, ColmapCamera> ParseColmapCameras(std::string_view text,

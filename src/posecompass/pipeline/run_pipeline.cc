@@ -110,6 +110,7 @@ Stage ReconstructStage(const RunConfig& config) {
   stage.run = [config](const StageContext& context) {
     DatasetOptions options;
     options.format = config.train_format;
+    options.pinhole_images = true;
     Dataset dataset = ReadDataset(config.train, options);
     dataset.intrinsics = ReadCamera(context.Work(wf::kCamera));
     const TrainingViews views = LoadTrainingViews(dataset, config.reconstruct.width);

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/resize.h"
@@ -54,14 +56,30 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
                  "{}: reconstruction needs the camera intrinsics and this dataset carries none",
                  dataset.root.string());
   PC_CHECK_INPUT(width >= 0, "--width must be >= 0 (got {})", width);
+  PC_CHECK_INPUT(dataset.unmodelled_distortion.empty(),
+                 "{}: camera model {} has a distortion that is not undone on load; reconstruction "
+                 "needs pinhole images (undistort them first, e.g. COLMAP's image_undistorter)",
+                 dataset.root.string(),
+                 dataset.unmodelled_distortion);
+  std::error_code ec;
+  for (const Frame& frame : dataset.frames) {
+    const fs::path path = FrameImagePath(dataset, frame);
+    PC_CHECK_INPUT(fs::is_regular_file(path, ec),
+                   "{}: frame '{}' has no image; reconstruction needs the training frames' images "
+                   "(poses alone cannot be reconstructed)",
+                   path.string(),
+                   frame.name);
+  }
   TrainingViews views;
   const Intrinsics full = *dataset.intrinsics;
   views.camera = width > 0 ? full.ScaledToWidth(width) : full;
   views.poses = dataset.Poses();
   views.images.resize(dataset.frames.size());
+  std::vector<std::pair<int, int>> stored_sizes(dataset.frames.size());
   ProgressBar progress("loading images", static_cast<long long>(dataset.frames.size()));
   tbb::parallel_for(size_t{0}, dataset.frames.size(), [&](size_t i) {
     Image image = AsRgb(ReadFrameImage(dataset, dataset.frames[i]));
+    stored_sizes[i] = {image.width, image.height};
     PC_CHECK_INPUT(std::abs(image.width * full.height - image.height * full.width) <=
                        0.02 * full.width * full.height,
                    "{}: the image is {}x{}, the camera {}x{}",
@@ -76,6 +94,19 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
     views.images[i] = std::move(image);
     progress.Advance();
   });
+  // One camera for every frame: images of several sizes are refused, the
+  // first one that differs named.
+  for (size_t i = 1; i < stored_sizes.size(); ++i) {
+    PC_CHECK_INPUT(stored_sizes[i] == stored_sizes[0],
+                   "{}: the image is {}x{}, the first frame's ({}) {}x{}; every frame must have "
+                   "the same size",
+                   FrameImagePath(dataset, dataset.frames[i]).string(),
+                   stored_sizes[i].first,
+                   stored_sizes[i].second,
+                   FrameImagePath(dataset, dataset.frames[0]).string(),
+                   stored_sizes[0].first,
+                   stored_sizes[0].second);
+  }
   progress.Finish();
   return views;
 }
