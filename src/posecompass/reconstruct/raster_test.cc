@@ -122,7 +122,9 @@ double ReferenceLoss(const GaussianScene& scene,
 
 struct Comparison {
   int compared = 0;
-  int passed = 0;
+  int zero = 0;      // a derivative that vanishes: both below 1e-9 (e.g. an isotropic Gaussian's rotation)
+  int relative = 0;  // within 1e-3 relative
+  int passed = 0;    // within 1e-3 relative or 1e-5 absolute
   int near_threshold = 0;  // left out: a step changed which pairs blend
   std::string worst;
 };
@@ -138,27 +140,45 @@ void CompareWithFiniteDifferences(GaussianScene* scene,
                                   const LossFunction& loss,
                                   Comparison* result) {
   double worst_error = 0.0;
-  std::vector<int> blends, blends_up, blends_down;
+  std::vector<int> blends, blends_step;
   loss(&blends);
   for (size_t i = 0; i < values->size(); ++i) {
     const float original = (*values)[i];
-    const float up = static_cast<float>(original + step);
-    const float down = static_cast<float>(original - step);
-    (*values)[i] = up;
-    const double loss_up = loss(&blends_up);
-    (*values)[i] = down;
-    const double loss_down = loss(&blends_down);
-    (*values)[i] = original;
+    // The central difference over +-h (h the float-rounded step actually
+    // taken), and false when the step changed which pairs blend.
+    bool same_blends = true;
+    const auto central = [&](double step_size, double* h) {
+      const float up = static_cast<float>(original + step_size);
+      const float down = static_cast<float>(original - step_size);
+      (*values)[i] = up;
+      const double loss_up = loss(&blends_step);
+      same_blends = same_blends && blends_step == blends;
+      (*values)[i] = down;
+      const double loss_down = loss(&blends_step);
+      same_blends = same_blends && blends_step == blends;
+      (*values)[i] = original;
+      *h = 0.5 * (double{up} - double{down});
+      return (loss_up - loss_down) / (double{up} - double{down});
+    };
+    // Richardson's extrapolation of the steps h and h / 2: the O(h^2) term
+    // of the central difference cancels.
+    double h_full = 0.0, h_half = 0.0;
+    const double full = central(step, &h_full);
+    const double half = central(0.5 * step, &h_half);
     // A parameter this close to a threshold (alpha 1/255, the 1e-4 stop, the
     // near plane) has no derivative to compare with.
-    if (blends_up != blends || blends_down != blends) {
+    if (!same_blends) {
       ++result->near_threshold;
       continue;
     }
-    const double numeric = (loss_up - loss_down) / (double{up} - double{down});
+    const double ratio = (h_full / h_half) * (h_full / h_half);
+    const double numeric = half + (half - full) / (ratio - 1.0);
     const double error = std::abs(numeric - analytic[i]);
-    const bool ok = error <= 1e-3 * std::abs(numeric) || error <= 1e-5;
+    const bool within_relative = error <= 1e-3 * std::abs(numeric);
+    const bool ok = within_relative || error <= 1e-5;
     ++result->compared;
+    if (std::abs(numeric) < 1e-9 && std::abs(analytic[i]) < 1e-9) ++result->zero;
+    if (within_relative) ++result->relative;
     if (ok) ++result->passed;
     if (!ok && error > worst_error) {
       worst_error = error;
@@ -213,13 +233,21 @@ TEST_P(RasterGradientTest, MatchesCentralDifferencesOfTheReferenceRenderer) {
   for (const Kind& kind : kinds) {
     Comparison result;
     CompareWithFiniteDifferences(&scene, kind.values, *kind.analytic, kind.step, loss, &result);
-    EXPECT_GE(result.passed, 0.99 * result.compared)
+    // At least 99% of the non-vanishing ones within 1e-3 relative, and every
+    // other one within 1e-5.
+    EXPECT_GE(result.relative, 0.99 * (result.compared - result.zero))
+        << kind.name << ": " << result.relative << " of " << result.compared - result.zero
+        << " non-vanishing within 1e-3 relative";
+    EXPECT_EQ(result.passed, result.compared)
         << kind.name << ": " << result.passed << " of " << result.compared
-        << " within tolerance; worst " << result.worst;
-    std::printf("%s: %d of %d within tolerance, %d left out near a threshold\n",
+        << " within 1e-3 relative or 1e-5 absolute; worst " << result.worst;
+    std::printf("%s: %d of %d within 1e-3 relative (%d vanishing), %d within 1e-3 relative or "
+                "1e-5 absolute, %d left out near a threshold\n",
                 kind.name,
-                result.passed,
+                result.relative,
                 result.compared,
+                result.zero,
+                result.passed,
                 result.near_threshold);
     EXPECT_LE(result.near_threshold, result.compared / 10)
         << kind.name << ": " << result.near_threshold << " components near a threshold";
