@@ -76,12 +76,20 @@ py::object Column(const std::vector<std::optional<double>>& column) {
 
 // A list of Python strings; a value equal to the previous one shares its
 // object (a pool's sources repeat in runs: one training frame's candidates).
+// The C API directly: 10,000 names are common, and pybind11's item
+// assignment costs about as much again as making the strings.
 py::list StringList(const std::vector<std::string>& values) {
   py::list list(values.size());
-  py::str previous;
+  PyObject* previous = nullptr;
   for (size_t i = 0; i < values.size(); ++i) {
-    if (i == 0 || values[i] != values[i - 1]) previous = py::str(values[i]);
-    list[i] = previous;
+    if (i == 0 || values[i] != values[i - 1]) {
+      previous = PyUnicode_DecodeUTF8(
+          values[i].data(), static_cast<Py_ssize_t>(values[i].size()), "strict");
+      if (previous == nullptr) throw py::error_already_set();
+    } else {
+      Py_INCREF(previous);
+    }
+    PyList_SET_ITEM(list.ptr(), static_cast<Py_ssize_t>(i), previous);  // steals the reference
   }
   return list;
 }
