@@ -1,7 +1,12 @@
 // The scene-coordinate network on a scene folder (a demo's `scene/`: dataset/,
 // camera.json, reconstruction.ply): training time, median 3D error on the
 // training and test frames against the splat's depth, and the median test pose
-// error of RANSAC-PnP and of the pretrained head on its maps.
+// error of RANSAC-PnP and of the pretrained head on its maps. Then where the
+// maps' error lies: RANSAC-PnP on the exact target maps, and on them with
+// independent noise of the network's median 3D error (and on a grid of
+// twice the resolution: four times the cells); the network's error
+// split into each frame's mean offset and the rest; and the test frames'
+// errors by their distance to the nearest training pose.
 //
 //   coordinate_network_bench --scene demo_out/scene [--epochs 40] [--refine-epochs 60]
 //                            [--refine-lr 0.003] [--threads 2]
@@ -9,13 +14,16 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <random>
 #include <vector>
 
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/scene/scene_io.h"
@@ -23,6 +31,141 @@
 
 namespace posecompass {
 namespace {
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+// Per frame: the translation error (cm) of RANSAC-PnP on `maps`; a frame
+// where PnP finds no pose counts as the distance to the training centre.
+std::vector<double> PnpErrorsCm(const std::vector<CoordinateMap>& maps,
+                                const std::vector<Pose>& truth,
+                                const Intrinsics& camera,
+                                const Eigen::Vector3d& centre,
+                                double threshold_px = PnpOptions{}.inlier_threshold_px) {
+  PnpOptions options;
+  options.inlier_threshold_px = threshold_px;
+  std::vector<double> errors;
+  for (size_t i = 0; i < maps.size(); ++i) {
+    const CoordinateMap& map = maps[i];
+    const PnpResult r =
+        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, camera, map.cell, options);
+    const Eigen::Vector3d t = r.found ? r.world_from_cam.translation : centre;
+    errors.push_back(100.0 * (t - truth[i].translation).norm());
+  }
+  return errors;
+}
+
+// Where the maps' error lies (see the file comment).
+void PrintDiagnosis(const std::vector<CoordinateMap>& test_maps,
+                    const std::vector<CoordinateMap>& test_targets,
+                    const std::vector<CoordinateMap>& fine_targets,
+                    const std::vector<Pose>& test_poses,
+                    const std::vector<Pose>& train_poses,
+                    const Intrinsics& camera,
+                    const Eigen::Vector3d& centre,
+                    double median_error_m) {
+  const std::vector<double> network = PnpErrorsCm(test_maps, test_poses, camera, centre);
+  const std::vector<double> exact = PnpErrorsCm(test_targets, test_poses, camera, centre);
+  // Isotropic Gaussian noise whose 3D norm has the network's median: the
+  // median of a chi distribution with 3 degrees of freedom is 1.5382 sigma.
+  std::mt19937 rng(7);
+  std::normal_distribution<float> normal(0.0f, static_cast<float>(median_error_m / 1.5382));
+  const auto add_noise = [&](std::vector<CoordinateMap> maps) {
+    for (CoordinateMap& map : maps) {
+      for (Eigen::Vector3f& p : map.points) {
+        p += Eigen::Vector3f(normal(rng), normal(rng), normal(rng));
+      }
+    }
+    return maps;
+  };
+  // RANSAC's inlier threshold (pixels of the grid's camera) as given, and
+  // twice it; the finer grid's camera has twice the focal length, so its
+  // thresholds are doubled to keep the same angles.
+  const double threshold = PnpOptions{}.inlier_threshold_px;
+  const Intrinsics fine_camera = camera.Resized(2 * camera.width, 2 * camera.height);
+  const std::vector<CoordinateMap> noisy = add_noise(test_targets);
+  const std::vector<CoordinateMap> noisy_fine = add_noise(fine_targets);
+  const std::vector<double> independent = PnpErrorsCm(noisy, test_poses, camera, centre);
+  const std::vector<double> independent_fine =
+      PnpErrorsCm(noisy_fine, test_poses, fine_camera, centre, 2 * threshold);
+  const std::vector<double> network_wide =
+      PnpErrorsCm(test_maps, test_poses, camera, centre, 2 * threshold);
+  const std::vector<double> independent_wide =
+      PnpErrorsCm(noisy, test_poses, camera, centre, 2 * threshold);
+  const std::vector<double> independent_fine_wide =
+      PnpErrorsCm(noisy_fine, test_poses, fine_camera, centre, 4 * threshold);
+  // Each frame's error: its mean over the frame's cells (an offset shared by
+  // the view) and what is left per cell.
+  std::vector<double> offsets, residuals;
+  for (size_t i = 0; i < test_maps.size(); ++i) {
+    Eigen::Vector3d sum(0, 0, 0);
+    int count = 0;
+    for (size_t c = 0; c < test_maps[i].size(); ++c) {
+      if (!test_maps[i].valid[c] || !test_targets[i].valid[c]) continue;
+      sum += (test_maps[i].points[c] - test_targets[i].points[c]).cast<double>();
+      ++count;
+    }
+    if (count == 0) continue;
+    const Eigen::Vector3d mean = sum / count;
+    offsets.push_back(mean.norm());
+    for (size_t c = 0; c < test_maps[i].size(); ++c) {
+      if (!test_maps[i].valid[c] || !test_targets[i].valid[c]) continue;
+      residuals.push_back(
+          ((test_maps[i].points[c] - test_targets[i].points[c]).cast<double>() - mean).norm());
+    }
+  }
+  fmt::print(
+      "diagnosis, test pose by RANSAC-PnP (median cm): network maps {:.2f}; the target maps (the splat's depth) "
+      "{:.2f}; exact maps + independent noise of the same median 3D error ({:.3f} m) {:.2f}, "
+      "the same on twice the resolution ({} cells a frame) {:.2f}\n"
+      "diagnosis, the same with RANSAC's inlier threshold doubled ({} px): network maps {:.2f}; "
+      "independent noise {:.2f}, on twice the resolution {:.2f}\n"
+      "diagnosis, network 3D error split per test frame: median |mean offset| {:.3f} m, median "
+      "per-cell rest {:.3f} m\n",
+      Median(network),
+      Median(exact),
+      median_error_m,
+      Median(independent),
+      fine_targets.empty() ? 0 : fine_targets[0].size(),
+      Median(independent_fine),
+      2 * threshold,
+      Median(network_wide),
+      Median(independent_wide),
+      Median(independent_fine_wide),
+      Median(offsets),
+      Median(residuals));
+  // By the distance to the nearest training position, in thirds.
+  std::vector<std::pair<double, size_t>> by_distance;
+  for (size_t i = 0; i < test_poses.size(); ++i) {
+    double nearest = 1e30;
+    for (const Pose& t : train_poses) {
+      nearest = std::min(nearest, (t.translation - test_poses[i].translation).norm());
+    }
+    by_distance.push_back({nearest, i});
+  }
+  std::sort(by_distance.begin(), by_distance.end());
+  for (int third = 0; third < 3; ++third) {
+    const size_t begin = by_distance.size() * third / 3, end = by_distance.size() * (third + 1) / 3;
+    std::vector<double> distance, pnp, map_error;
+    for (size_t k = begin; k < end; ++k) {
+      const size_t i = by_distance[k].second;
+      distance.push_back(100.0 * by_distance[k].first);
+      pnp.push_back(network[i]);
+      map_error.push_back(MedianCoordinateError({test_maps[i]}, {test_targets[i]}));
+    }
+    fmt::print(
+        "diagnosis, test frames {}/3 by distance to the nearest training position (median {:.1f} "
+        "cm): median 3D error {:.3f} m, RANSAC-PnP {:.2f} cm\n",
+        third + 1,
+        Median(distance),
+        Median(map_error),
+        Median(pnp));
+  }
+}
 
 int Main(int argc, char** argv) {
   CLI::App app{"Scene-coordinate network figures on a scene folder"};
@@ -112,6 +255,21 @@ int Main(int argc, char** argv) {
       failures,
       head.median_translation_cm,
       head.median_rotation_deg);
+  const Intrinsics map_camera = regressor.info().camera;
+  const std::vector<CoordinateMap> fine_targets =
+      SplatCoordinateTargets(splat,
+                             identity,
+                             test.poses,
+                             map_camera.Resized(2 * map_camera.width, 2 * map_camera.height),
+                             threads);
+  PrintDiagnosis(test_maps,
+                 test_targets,
+                 fine_targets,
+                 test.poses,
+                 train.poses,
+                 regressor.info().camera,
+                 regressor.info().frame.mean_t,
+                 test_error);
   return 0;
 }
 
