@@ -119,7 +119,8 @@ void PrintDiagnosis(const std::vector<CoordinateMap>& test_maps,
     }
   }
   fmt::print(
-      "diagnosis, test pose by RANSAC-PnP (median cm): network maps {:.2f}; the target maps (the splat's depth) "
+      "diagnosis, test pose by RANSAC-PnP (median cm): network maps {:.2f}; the target maps (the "
+      "splat's depth) "
       "{:.2f}; exact maps + independent noise of the same median 3D error ({:.3f} m) {:.2f}, "
       "the same on twice the resolution ({} cells a frame) {:.2f}\n"
       "diagnosis, the same with RANSAC's inlier threshold doubled ({} px): network maps {:.2f}; "

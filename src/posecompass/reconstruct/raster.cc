@@ -10,6 +10,7 @@
 #include <cstring>
 #include <string>
 
+#include "posecompass/scene/sh_basis.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass {
@@ -21,22 +22,6 @@ constexpr double kMinAlpha = 1.0 / 255.0;
 constexpr double kMaxAlpha = 0.99;
 constexpr double kMinTransmittance = 1e-4;
 constexpr double kLowPass = 0.3;
-
-// Real spherical harmonics constants, signs included (graphdeco-inria's).
-constexpr double kSh0 = 0.28209479177387814;
-constexpr double kSh1 = 0.4886025119029199;
-constexpr double kSh2[5] = {1.0925484305920792,
-                            -1.0925484305920792,
-                            0.31539156525252005,
-                            -1.0925484305920792,
-                            0.5462742152960396};
-constexpr double kSh3[7] = {-0.5900435899266435,
-                            2.890611442640554,
-                            -0.4570457994644658,
-                            0.3731763325901154,
-                            -0.4570457994644658,
-                            1.445305721320277,
-                            -0.5900435899266435};
 
 // The SH basis at unit direction d and, when `gradient` is non-null, its
 // derivatives: gradient[3 k + a] = d basis_k / d d_a.
@@ -50,38 +35,50 @@ void ShBasis(int degree, const Eigen::Vector3d& d, double* basis, double* gradie
       gradient[3 * k + 2] = gz;
     }
   };
-  set(0, kSh0, 0, 0, 0);
+  set(0, sh::kC0, 0, 0, 0);
   if (degree < 1) return;
-  set(1, -kSh1 * y, 0, -kSh1, 0);
-  set(2, kSh1 * z, 0, 0, kSh1);
-  set(3, -kSh1 * x, -kSh1, 0, 0);
+  set(1, -sh::kC1 * y, 0, -sh::kC1, 0);
+  set(2, sh::kC1 * z, 0, 0, sh::kC1);
+  set(3, -sh::kC1 * x, -sh::kC1, 0, 0);
   if (degree < 2) return;
   const double xx = x * x, yy = y * y, zz = z * z;
-  set(4, kSh2[0] * x * y, kSh2[0] * y, kSh2[0] * x, 0);
-  set(5, kSh2[1] * y * z, 0, kSh2[1] * z, kSh2[1] * y);
-  set(6, kSh2[2] * (2 * zz - xx - yy), -2 * kSh2[2] * x, -2 * kSh2[2] * y, 4 * kSh2[2] * z);
-  set(7, kSh2[3] * x * z, kSh2[3] * z, 0, kSh2[3] * x);
-  set(8, kSh2[4] * (xx - yy), 2 * kSh2[4] * x, -2 * kSh2[4] * y, 0);
+  set(4, sh::kC2[0] * x * y, sh::kC2[0] * y, sh::kC2[0] * x, 0);
+  set(5, sh::kC2[1] * y * z, 0, sh::kC2[1] * z, sh::kC2[1] * y);
+  set(6,
+      sh::kC2[2] * (2 * zz - xx - yy),
+      -2 * sh::kC2[2] * x,
+      -2 * sh::kC2[2] * y,
+      4 * sh::kC2[2] * z);
+  set(7, sh::kC2[3] * x * z, sh::kC2[3] * z, 0, sh::kC2[3] * x);
+  set(8, sh::kC2[4] * (xx - yy), 2 * sh::kC2[4] * x, -2 * sh::kC2[4] * y, 0);
   if (degree < 3) return;
-  set(9, kSh3[0] * y * (3 * xx - yy), 6 * kSh3[0] * x * y, kSh3[0] * (3 * xx - 3 * yy), 0);
-  set(10, kSh3[1] * x * y * z, kSh3[1] * y * z, kSh3[1] * x * z, kSh3[1] * x * y);
+  set(9, sh::kC3[0] * y * (3 * xx - yy), 6 * sh::kC3[0] * x * y, sh::kC3[0] * (3 * xx - 3 * yy), 0);
+  set(10, sh::kC3[1] * x * y * z, sh::kC3[1] * y * z, sh::kC3[1] * x * z, sh::kC3[1] * x * y);
   set(11,
-      kSh3[2] * y * (4 * zz - xx - yy),
-      -2 * kSh3[2] * x * y,
-      kSh3[2] * (4 * zz - xx - 3 * yy),
-      8 * kSh3[2] * y * z);
+      sh::kC3[2] * y * (4 * zz - xx - yy),
+      -2 * sh::kC3[2] * x * y,
+      sh::kC3[2] * (4 * zz - xx - 3 * yy),
+      8 * sh::kC3[2] * y * z);
   set(12,
-      kSh3[3] * z * (2 * zz - 3 * xx - 3 * yy),
-      -6 * kSh3[3] * x * z,
-      -6 * kSh3[3] * y * z,
-      kSh3[3] * (6 * zz - 3 * xx - 3 * yy));
+      sh::kC3[3] * z * (2 * zz - 3 * xx - 3 * yy),
+      -6 * sh::kC3[3] * x * z,
+      -6 * sh::kC3[3] * y * z,
+      sh::kC3[3] * (6 * zz - 3 * xx - 3 * yy));
   set(13,
-      kSh3[4] * x * (4 * zz - xx - yy),
-      kSh3[4] * (4 * zz - 3 * xx - yy),
-      -2 * kSh3[4] * x * y,
-      8 * kSh3[4] * x * z);
-  set(14, kSh3[5] * z * (xx - yy), 2 * kSh3[5] * x * z, -2 * kSh3[5] * y * z, kSh3[5] * (xx - yy));
-  set(15, kSh3[6] * x * (xx - 3 * yy), kSh3[6] * (3 * xx - 3 * yy), -6 * kSh3[6] * x * y, 0);
+      sh::kC3[4] * x * (4 * zz - xx - yy),
+      sh::kC3[4] * (4 * zz - 3 * xx - yy),
+      -2 * sh::kC3[4] * x * y,
+      8 * sh::kC3[4] * x * z);
+  set(14,
+      sh::kC3[5] * z * (xx - yy),
+      2 * sh::kC3[5] * x * z,
+      -2 * sh::kC3[5] * y * z,
+      sh::kC3[5] * (xx - yy));
+  set(15,
+      sh::kC3[6] * x * (xx - 3 * yy),
+      sh::kC3[6] * (3 * xx - 3 * yy),
+      -6 * sh::kC3[6] * x * y,
+      0);
 }
 
 struct Camera {
@@ -345,8 +342,8 @@ struct DifferentiableRasterizer::Impl {
   // Scratch.
   std::vector<std::uint32_t> keys, key_scratch, value_scratch;
   std::vector<size_t> cursor;
-  std::vector<double> entry_grads;  // [entries, kGrad2d]
-  std::vector<double> grads2d;      // [visible, kGrad2d] by position in `sorted`
+  std::vector<double> entry_grads;   // [entries, kGrad2d]
+  std::vector<double> grads2d;       // [visible, kGrad2d] by position in `sorted`
   std::vector<size_t> chunk_counts;  // [chunks, tiles] binning scratch
 
   explicit Impl(const RasterOptions& o)
@@ -457,9 +454,8 @@ void DifferentiableRasterizer::Forward(const GaussianScene& scene,
   // ascending addresses.
   const size_t visible = s.order.size();
   s.sorted.resize(visible);
-  s.arena.execute([&] {
-    ParallelFor(visible, 1024, [&](size_t j) { s.sorted[j] = s.splats[s.order[j]]; });
-  });
+  s.arena.execute(
+      [&] { ParallelFor(visible, 1024, [&](size_t j) { s.sorted[j] = s.splats[s.order[j]]; }); });
 
   // Binning in fixed chunks of depth order: each chunk counts its entries
   // per tile, the counts' prefix sums (tile-major, then chunk) give every
@@ -498,7 +494,8 @@ void DifferentiableRasterizer::Forward(const GaussianScene& scene,
     ParallelFor(chunks, 1, [&](size_t c) {
       size_t* cursor = &s.chunk_counts[c * tile_count];
       for (size_t j = c * chunk; j < std::min(visible, (c + 1) * chunk); ++j) {
-        for_each_tile(j, [&](size_t t) { s.tile_list[cursor[t]++] = static_cast<std::uint32_t>(j); });
+        for_each_tile(j,
+                      [&](size_t t) { s.tile_list[cursor[t]++] = static_cast<std::uint32_t>(j); });
       }
     });
   });
@@ -610,23 +607,27 @@ void DifferentiableRasterizer::Backward(const float* d_rgb,
   s.grads2d.resize(visible * kGrad2d);
   gradients->Reset(scene);
   s.arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, visible, 2048),
-                      [&](const tbb::blocked_range<size_t>& range) {
-      const size_t j0 = range.begin(), j1 = range.end();
-      std::fill(s.grads2d.begin() + static_cast<std::ptrdiff_t>(j0 * kGrad2d),
-                s.grads2d.begin() + static_cast<std::ptrdiff_t>(j1 * kGrad2d), 0.0);
-      for (int t = 0; t < tiles; ++t) {
-        const auto first = s.tile_list.begin() + static_cast<std::ptrdiff_t>(s.tile_offsets[t]);
-        const auto last = s.tile_list.begin() + static_cast<std::ptrdiff_t>(s.tile_offsets[t + 1]);
-        for (auto it = std::lower_bound(first, last, static_cast<std::uint32_t>(j0));
-             it != last && *it < j1; ++it) {
-          double* target = &s.grads2d[*it * static_cast<size_t>(kGrad2d)];
-          const double* source = &s.entry_grads[static_cast<size_t>(it - s.tile_list.begin()) * kGrad2d];
-          for (int f = 0; f < kGrad2d; ++f) target[f] += source[f];
-        }
-      }
-      for (size_t j = j0; j < j1; ++j) s.BackwardGaussian(j, gradients);
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, visible, 2048), [&](const tbb::blocked_range<size_t>& range) {
+          const size_t j0 = range.begin(), j1 = range.end();
+          std::fill(s.grads2d.begin() + static_cast<std::ptrdiff_t>(j0 * kGrad2d),
+                    s.grads2d.begin() + static_cast<std::ptrdiff_t>(j1 * kGrad2d),
+                    0.0);
+          for (int t = 0; t < tiles; ++t) {
+            const auto first = s.tile_list.begin() + static_cast<std::ptrdiff_t>(s.tile_offsets[t]);
+            const auto last =
+                s.tile_list.begin() + static_cast<std::ptrdiff_t>(s.tile_offsets[t + 1]);
+            for (auto it = std::lower_bound(first, last, static_cast<std::uint32_t>(j0));
+                 it != last && *it < j1;
+                 ++it) {
+              double* target = &s.grads2d[*it * static_cast<size_t>(kGrad2d)];
+              const double* source =
+                  &s.entry_grads[static_cast<size_t>(it - s.tile_list.begin()) * kGrad2d];
+              for (int f = 0; f < kGrad2d; ++f) target[f] += source[f];
+            }
+          }
+          for (size_t j = j0; j < j1; ++j) s.BackwardGaussian(j, gradients);
+        });
   });
 }
 

@@ -122,9 +122,10 @@ double ReferenceLoss(const GaussianScene& scene,
 
 struct Comparison {
   int compared = 0;
-  int zero = 0;      // a derivative that vanishes: both below 1e-9 (e.g. an isotropic Gaussian's rotation)
-  int relative = 0;  // within 1e-3 relative
-  int passed = 0;    // within 1e-3 relative or 1e-5 absolute
+  int zero =
+      0;  // a derivative that vanishes: both below 1e-9 (e.g. an isotropic Gaussian's rotation)
+  int relative = 0;        // within 1e-3 relative
+  int passed = 0;          // within 1e-3 relative or 1e-5 absolute
   int near_threshold = 0;  // left out: a step changed which pairs blend
   std::string worst;
 };
@@ -241,14 +242,15 @@ TEST_P(RasterGradientTest, MatchesCentralDifferencesOfTheReferenceRenderer) {
     EXPECT_EQ(result.passed, result.compared)
         << kind.name << ": " << result.passed << " of " << result.compared
         << " within 1e-3 relative or 1e-5 absolute; worst " << result.worst;
-    std::printf("%s: %d of %d within 1e-3 relative (%d vanishing), %d within 1e-3 relative or "
-                "1e-5 absolute, %d left out near a threshold\n",
-                kind.name,
-                result.relative,
-                result.compared,
-                result.zero,
-                result.passed,
-                result.near_threshold);
+    std::printf(
+        "%s: %d of %d within 1e-3 relative (%d vanishing), %d within 1e-3 relative or "
+        "1e-5 absolute, %d left out near a threshold\n",
+        kind.name,
+        result.relative,
+        result.compared,
+        result.zero,
+        result.passed,
+        result.near_threshold);
     EXPECT_LE(result.near_threshold, result.compared / 10)
         << kind.name << ": " << result.near_threshold << " components near a threshold";
   }

@@ -7,25 +7,27 @@
 
 #include "posecompass/render/frame_kernels.h"
 #include "posecompass/render/simd.h"
+#include "posecompass/scene/sh_basis.h"
 
 namespace posecompass::render_internal {
 namespace {
 
-// Real spherical harmonics constants (graphdeco-inria's forward pass).
-constexpr float kSh0 = 0.28209479177387814f;
-constexpr float kSh1 = 0.4886025119029199f;
-constexpr float kSh2[5] = {1.0925484305920792f,
-                           -1.0925484305920792f,
-                           0.31539156525252005f,
-                           -1.0925484305920792f,
-                           0.5462742152960396f};
-constexpr float kSh3[7] = {-0.5900435899266435f,
-                           2.890611442640554f,
-                           -0.4570457994644658f,
-                           0.3731763325901154f,
-                           -0.4570457994644658f,
-                           1.445305721320277f,
-                           -0.5900435899266435f};
+// The SH constants (scene/sh_basis.h) in float: each rounds to the float
+// nearest the decimal constant, as a float literal of it would.
+constexpr float kSh0 = static_cast<float>(sh::kC0);
+constexpr float kSh1 = static_cast<float>(sh::kC1);
+constexpr float kSh2[5] = {static_cast<float>(sh::kC2[0]),
+                           static_cast<float>(sh::kC2[1]),
+                           static_cast<float>(sh::kC2[2]),
+                           static_cast<float>(sh::kC2[3]),
+                           static_cast<float>(sh::kC2[4])};
+constexpr float kSh3[7] = {static_cast<float>(sh::kC3[0]),
+                           static_cast<float>(sh::kC3[1]),
+                           static_cast<float>(sh::kC3[2]),
+                           static_cast<float>(sh::kC3[3]),
+                           static_cast<float>(sh::kC3[4]),
+                           static_cast<float>(sh::kC3[5]),
+                           static_cast<float>(sh::kC3[6])};
 
 constexpr float kLowPass = 0.3f;
 constexpr float kMinOpacity = 1.0f / 255.0f;

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <numeric>
 
+#include "posecompass/scene/sh_basis.h"
+
 namespace posecompass {
 namespace {
 
@@ -26,28 +28,7 @@ std::array<double, 3> ShColor(int degree, const Scalar* sh, const double dir[3])
   const int k = (degree + 1) * (degree + 1);
   const double x = dir[0], y = dir[1], z = dir[2];
   std::vector<double> basis(static_cast<size_t>(k));
-  basis[0] = 0.28209479177387814;
-  if (degree >= 1) {
-    basis[1] = -0.4886025119029199 * y;
-    basis[2] = 0.4886025119029199 * z;
-    basis[3] = -0.4886025119029199 * x;
-  }
-  if (degree >= 2) {
-    basis[4] = 1.0925484305920792 * x * y;
-    basis[5] = -1.0925484305920792 * y * z;
-    basis[6] = 0.31539156525252005 * (2 * z * z - x * x - y * y);
-    basis[7] = -1.0925484305920792 * x * z;
-    basis[8] = 0.5462742152960396 * (x * x - y * y);
-  }
-  if (degree >= 3) {
-    basis[9] = -0.5900435899266435 * y * (3 * x * x - y * y);
-    basis[10] = 2.890611442640554 * x * y * z;
-    basis[11] = -0.4570457994644658 * y * (4 * z * z - x * x - y * y);
-    basis[12] = 0.3731763325901154 * z * (2 * z * z - 3 * x * x - 3 * y * y);
-    basis[13] = -0.4570457994644658 * x * (4 * z * z - x * x - y * y);
-    basis[14] = 1.445305721320277 * z * (x * x - y * y);
-    basis[15] = -0.5900435899266435 * x * (x * x - 3 * y * y);
-  }
+  sh::Basis(degree, x, y, z, basis.data());
   std::array<double, 3> color{};
   for (int c = 0; c < 3; ++c) {
     double sum = 0.0;
