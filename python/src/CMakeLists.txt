@@ -10,7 +10,7 @@ pybind11_add_module(posecompass_python MODULE NO_EXTRAS ${POSECOMPASS_PYTHON_SOU
 target_compile_options(posecompass_python PRIVATE ${POSECOMPASS_WARNINGS})
 target_include_directories(posecompass_python PRIVATE ${PROJECT_SOURCE_DIR}/src
                                                       ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(posecompass_python PRIVATE ${POSECOMPASS_PYTHON_DEPS})
+target_link_libraries(posecompass_python PRIVATE ${POSECOMPASS_PYTHON_DEPS} TBB::tbb)
 set_target_properties(posecompass_python PROPERTIES
     OUTPUT_NAME _core
     LIBRARY_OUTPUT_DIRECTORY ${POSECOMPASS_PYTHON_DIR})

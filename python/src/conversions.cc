@@ -1,8 +1,12 @@
 #include "conversions.h"
 
 #include <fmt/format.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 
@@ -10,6 +14,20 @@
 #include "posecompass/util/error.h"
 
 namespace posecompass::python {
+namespace {
+
+// From this many rows on, poses are converted on every core.
+constexpr size_t kParallelRows = 4096;
+
+template <class Body>
+void ParallelRows(size_t n, const Body& body) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1024),
+                    [&](const tbb::blocked_range<size_t>& range) {
+                      for (size_t i = range.begin(); i != range.end(); ++i) body(i);
+                    });
+}
+
+}  // namespace
 
 std::vector<Pose> PosesFromArray(const py::handle& object, const std::string& what) {
   PC_CHECK_INPUT(!object.is_none(), "{}: expected an array of poses, got None", what);
@@ -31,7 +49,7 @@ std::vector<Pose> PosesFromArray(const py::handle& object, const std::string& wh
   // The row's name is formatted only for an error message (formatting it for
   // every row was most of the module's overhead on 10,000 candidates).
   const auto where = [&](size_t i) { return fmt::format("{}[{}]", what, i); };
-  for (size_t i = 0; i < n; ++i) {
+  const auto convert = [&](size_t i) {
     Pose& pose = poses[i];
     if (matrices) {
       const Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> m(data + 16 * i);
@@ -55,6 +73,23 @@ std::vector<Pose> PosesFromArray(const py::handle& object, const std::string& wh
         pose.rotation = NormalizeQuaternionChecked(q, where(i));  // throws
       }
     }
+  };
+  // Large arrays in parallel (no Python object is touched); on a bad row the
+  // rows are converted again in order, so the error names the first one.
+  bool failed = false;
+  if (n >= kParallelRows) {
+    std::vector<std::uint8_t> bad(n, 0);
+    ParallelRows(n, [&](size_t i) {
+      try {
+        convert(i);
+      } catch (const InputError&) {
+        bad[i] = 1;
+      }
+    });
+    failed = std::find(bad.begin(), bad.end(), 1) != bad.end();
+  }
+  if (n < kParallelRows || failed) {
+    for (size_t i = 0; i < n; ++i) convert(i);
   }
   return poses;
 }
@@ -71,11 +106,16 @@ DoubleArray PosesToMatrices(const std::vector<Pose>& poses) {
 DoubleArray PosesToVectors(const std::vector<Pose>& poses) {
   DoubleArray array({static_cast<py::ssize_t>(poses.size()), py::ssize_t{7}});
   double* data = array.mutable_data();
-  for (size_t i = 0; i < poses.size(); ++i) {
+  const auto convert = [&](size_t i) {
     const Eigen::Quaterniond q = CanonicalQuaternion(poses[i].rotation);
     const Eigen::Vector3d& t = poses[i].translation;
     const double row[7] = {t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z()};
     std::memcpy(data + 7 * i, row, sizeof(row));
+  };
+  if (poses.size() >= kParallelRows) {
+    ParallelRows(poses.size(), convert);
+  } else {
+    for (size_t i = 0; i < poses.size(); ++i) convert(i);
   }
   return array;
 }

@@ -35,6 +35,19 @@ def test_input_error_carries_the_message(tmp_path):
     poses[1, 0, 0] = np.nan
     with pytest.raises(pc.InputError, match=r"train_poses\[1\]"):
         pc.candidates(poses, per_pose=2)
+    # Large arrays are converted in parallel: the message still names the
+    # first bad row, for matrices and for [N, 7] vectors.
+    many = np.tile(np.eye(4), (10000, 1, 1))
+    many[9000, 1, 1] = np.inf
+    many[7000, 0, 0] = np.nan
+    with pytest.raises(pc.InputError, match=r"candidate_poses\[7000\]"):
+        pc.score(poses[[0, 2]], many, difficulty=np.ones(2))
+    vectors = np.zeros((10000, 7))
+    vectors[:, 3] = 1.0
+    vectors[8000, 3:] = 0.0  # no rotation
+    vectors[6000, 0] = np.nan
+    with pytest.raises(pc.InputError, match=r"candidate_poses\[6000\]"):
+        pc.score(poses[[0, 2]], vectors, difficulty=np.ones(2))
 
 
 def test_splat_round_trip(tmp_path):
