@@ -142,17 +142,21 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
                  path.string(),
                  SplitName(options.split));
   if (!dataset.unmodelled_distortion.empty()) {
-    PC_CHECK_INPUT(!options.pinhole_images,
-                   "{}: camera model {} has a distortion that is not undone on load; "
-                   "reconstruction needs pinhole images (undistort them first, e.g. COLMAP's "
-                   "image_undistorter)",
-                   path.string(),
-                   dataset.unmodelled_distortion);
+    if (options.pinhole_images) CheckPinholeImages(dataset);
     spdlog::warn("{}: camera model {} has distortion; it is ignored (renders are pinhole)",
                  path.string(),
                  dataset.unmodelled_distortion);
   }
   return dataset;
+}
+
+void CheckPinholeImages(const Dataset& dataset) {
+  PC_CHECK_INPUT(dataset.unmodelled_distortion.empty(),
+                 "{}: camera model {} has a distortion that is not undone on load; "
+                 "reconstruction needs pinhole images (undistort them first, e.g. COLMAP's "
+                 "image_undistorter)",
+                 dataset.root.string(),
+                 dataset.unmodelled_distortion);
 }
 
 Intrinsics ReadCamera(const fs::path& path) {

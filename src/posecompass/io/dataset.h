@@ -69,6 +69,11 @@ DatasetFormat DetectDatasetFormat(const std::filesystem::path& path);
 // for anything malformed (too few numbers, NaN, non-orthonormal rotations, ...).
 Dataset ReadDataset(const std::filesystem::path& path, const DatasetOptions& options = {});
 
+// Throws InputError naming the dataset when its camera model has a
+// distortion that is not undone on load (Dataset::unmodelled_distortion):
+// for readers of its images that need them pinhole.
+void CheckPinholeImages(const Dataset& dataset);
+
 // Reads a camera: a camera.json ({"width","height","fx","fy","cx","cy"}) or any
 // dataset whose intrinsics are known (7-Scenes, COLMAP, NeRF).
 Intrinsics ReadCamera(const std::filesystem::path& path);

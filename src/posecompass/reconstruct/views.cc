@@ -56,11 +56,7 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
                  "{}: reconstruction needs the camera intrinsics and this dataset carries none",
                  dataset.root.string());
   PC_CHECK_INPUT(width >= 0, "--width must be >= 0 (got {})", width);
-  PC_CHECK_INPUT(dataset.unmodelled_distortion.empty(),
-                 "{}: camera model {} has a distortion that is not undone on load; reconstruction "
-                 "needs pinhole images (undistort them first, e.g. COLMAP's image_undistorter)",
-                 dataset.root.string(),
-                 dataset.unmodelled_distortion);
+  CheckPinholeImages(dataset);
   std::error_code ec;
   for (const Frame& frame : dataset.frames) {
     const fs::path path = FrameImagePath(dataset, frame);

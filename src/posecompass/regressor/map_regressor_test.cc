@@ -163,25 +163,29 @@ TEST(MapPoseHead, ErrorHoldsWhenTheWorldFrameTurns) {
   EXPECT_LT(std::abs(Median(turned_errors) - Median(plain_errors)), 0.1);
 }
 
-// The colour-coded room ray cast at `poses`: 8-bit images and exact
-// coordinate targets.
-std::pair<ImageCache, std::vector<CoordinateMap>> RayCastTrainingSet(const std::vector<Pose>& poses,
-                                                                     const Intrinsics& camera) {
-  const SyntheticScene room = ColourCodedRoom();
+// The colour-coded room ray cast along a 32-pose trajectory at the small
+// head's grid: 8-bit images and exact coordinate targets.
+struct RayCastRoom {
+  MapHeadOptions grid = SmallHead();
+  Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
+  std::vector<Pose> poses = ToyTrajectory(32);
   ImageCache images;
-  images.width = camera.width;
-  images.height = camera.height;
   std::vector<CoordinateMap> targets;
-  for (const Pose& pose : poses) {
-    const RayCastImage view = RayCastView(room, pose, camera);
-    for (float value : view.rgb.data) {
-      images.pixels.push_back(
-          static_cast<uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f))));
+
+  RayCastRoom() {
+    const SyntheticScene room = ColourCodedRoom();
+    images.width = camera.width;
+    images.height = camera.height;
+    for (const Pose& pose : poses) {
+      const RayCastImage view = RayCastView(room, pose, camera);
+      for (float value : view.rgb.data) {
+        images.pixels.push_back(
+            static_cast<uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f))));
+      }
+      targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
     }
-    targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
   }
-  return {std::move(images), std::move(targets)};
-}
+};
 
 // A 32-channel coordinate network reading `camera`'s images.
 SceneCoordinateOptions SmallCoordinateNetwork(const Intrinsics& camera) {
@@ -192,22 +196,25 @@ SceneCoordinateOptions SmallCoordinateNetwork(const Intrinsics& camera) {
   return options;
 }
 
+// Whole-image epochs in batches of 8, no augmentation.
+TrainOptions CoordinateTraining(int epochs) {
+  TrainOptions training;
+  training.epochs = epochs;
+  training.batch_size = 8;
+  training.augment = false;
+  training.threads = kThreads;
+  return training;
+}
+
 TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
-  const MapHeadOptions grid = SmallHead();
-  const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
-  const std::vector<Pose> poses = ToyTrajectory(32);
-  const auto [images, targets] = RayCastTrainingSet(poses, camera);
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
   SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
   MapRegressor regressor =
       MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
   const double untrained =
       MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
-  TrainOptions training;
-  training.epochs = 150;
-  training.batch_size = 8;
-  training.augment = false;
-  training.threads = kThreads;
-  regressor.TrainCoordinates(images, targets, training);
+  regressor.TrainCoordinates(images, targets, CoordinateTraining(150));
   const double trained =
       MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
   // Measured: 0.10 m after 150 epochs (the room is 8 m across).
@@ -236,16 +243,10 @@ TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
 // from one seed, the refit network fits its frames better than the one
 // without, and bad refit options are refused.
 TEST(MapRegressor, CellRefitLowersTheTrainingError) {
-  const MapHeadOptions grid = SmallHead();
-  const Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
-  const std::vector<Pose> poses = ToyTrajectory(32);
-  const auto [images, targets] = RayCastTrainingSet(poses, camera);
-  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
-  TrainOptions training;
-  training.epochs = 30;
-  training.batch_size = 8;
-  training.augment = false;
-  training.threads = kThreads;
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  const SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  const TrainOptions training = CoordinateTraining(30);
   const auto train = [&](int refine_epochs) {
     MapRegressor regressor =
         MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
