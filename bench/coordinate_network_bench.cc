@@ -5,11 +5,15 @@
 // maps' error lies: RANSAC-PnP on the exact target maps, and on them with
 // independent noise of the network's median 3D error (and on a grid of
 // twice the resolution: four times the cells); the network's error
-// split into each frame's mean offset and the rest; and the test frames'
-// errors by their distance to the nearest training pose.
+// split into each frame's mean offset and the rest, and along and across the
+// true viewing ray; RANSAC-PnP on the training frames' own maps; how near a
+// training position PnP's estimates land; and the test frames' errors by
+// their distance to the nearest training pose. `--coordinates patch-index`
+// measures the patch index instead of the network.
 //
-//   coordinate_network_bench --scene demo_out/scene [--epochs 40] [--refine-epochs 60]
-//                            [--refine-lr 0.003] [--threads 2]
+//   coordinate_network_bench --scene demo_out/scene [--coordinates network|patch-index]
+//                            [--epochs 40] [--refine-epochs 60] [--refine-lr 0.003]
+//                            [--threads 2] [--save model.pt | --load model.pt]
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -139,6 +143,30 @@ void PrintDiagnosis(const std::vector<CoordinateMap>& test_maps,
       Median(independent_fine_wide),
       Median(offsets),
       Median(residuals));
+  // Each cell's error along the true viewing ray (depth) and across it, and
+  // the angle it subtends at the true camera centre (what PnP's threshold sees).
+  std::vector<double> along, across, angle_deg;
+  for (size_t i = 0; i < test_maps.size(); ++i) {
+    const Eigen::Vector3d centre_i = test_poses[i].translation;
+    for (size_t c = 0; c < test_maps[i].size(); ++c) {
+      if (!test_maps[i].valid[c] || !test_targets[i].valid[c]) continue;
+      const Eigen::Vector3d target = test_targets[i].points[c].cast<double>();
+      const Eigen::Vector3d ray = (target - centre_i).normalized();
+      const Eigen::Vector3d error = test_maps[i].points[c].cast<double>() - target;
+      along.push_back(std::abs(error.dot(ray)));
+      across.push_back((error - error.dot(ray) * ray).norm());
+      const Eigen::Vector3d predicted = test_maps[i].points[c].cast<double>() - centre_i;
+      angle_deg.push_back(std::acos(std::clamp(predicted.normalized().dot(ray), -1.0, 1.0)) *
+                          180.0 / M_PI);
+    }
+  }
+  fmt::print(
+      "diagnosis, network 3D error along / across the true ray: median {:.3f} / {:.3f} m; "
+      "angle at the true camera centre: median {:.2f} deg (a cell is {:.2f} deg)\n",
+      Median(along),
+      Median(across),
+      Median(angle_deg),
+      2.0 * std::atan(0.5 * test_maps[0].cell / camera.fx) * 180.0 / M_PI);
   // By the distance to the nearest training position, in thirds.
   std::vector<std::pair<double, size_t>> by_distance;
   for (size_t i = 0; i < test_poses.size(); ++i) {
@@ -184,7 +212,13 @@ int Main(int argc, char** argv) {
   app.add_option("--refine-lr", options.refine.learning_rate);
   app.add_option("--threads", options.training.threads);
   app.add_option("--seed", options.training.seed);
+  std::filesystem::path save_path, load_path;
+  std::string source = "network";
+  app.add_option("--coordinates", source, "network or patch-index");
+  app.add_option("--save", save_path, "write the trained model here");
+  app.add_option("--load", load_path, "read this model instead of training one");
   CLI11_PARSE(app, argc, argv);
+  options.source = ParseCoordinateSource(source, "--coordinates");
 
   const Intrinsics camera = ReadCamera(scene / "camera.json");
   const GaussianScene splat = ReadScene(scene / "reconstruction.ply");
@@ -198,8 +232,11 @@ int Main(int argc, char** argv) {
   MapTrainingReport report;
   const Stopwatch stopwatch;
   MapRegressor regressor =
-      TrainMapRegressor(train.images, train.poses, camera, splat, identity, options, &report);
+      load_path.empty()
+          ? TrainMapRegressor(train.images, train.poses, camera, splat, identity, options, &report)
+          : MapRegressor::Load(load_path);
   const double train_seconds = stopwatch.Seconds();
+  if (!save_path.empty()) regressor.Save(save_path);
   const int threads = options.training.threads;
   const std::vector<CoordinateMap> test_targets =
       SplatCoordinateTargets(splat, identity, test.poses, regressor.info().camera, threads);
@@ -225,7 +262,8 @@ int Main(int argc, char** argv) {
     return EvaluatePredictions(test_frames, table);
   };
   int failures = 0;
-  const EvalSummary pnp = evaluate(regressor.PredictPnp(test.images, threads, &failures));
+  const std::vector<Pose> pnp_poses = regressor.PredictPnp(test.images, threads, &failures);
+  const EvalSummary pnp = evaluate(pnp_poses);
   const EvalSummary head = evaluate(regressor.Predict(test.images, threads));
   fmt::print(
       "frames: {} train, {} test; epochs {}, refine epochs {} (lr {}), width {}, threads {}\n"
@@ -256,6 +294,38 @@ int Main(int argc, char** argv) {
       failures,
       head.median_translation_cm,
       head.median_rotation_deg);
+  {
+    // Does PnP's estimate land near a training position rather than the truth?
+    std::vector<double> estimate_to_train, truth_to_train;
+    int snapped = 0;
+    for (size_t i = 0; i < pnp_poses.size(); ++i) {
+      double e_near = 1e30, t_near = 1e30;
+      for (const Pose& t : train.poses) {
+        e_near = std::min(e_near, (t.translation - pnp_poses[i].translation).norm());
+        t_near = std::min(t_near, (t.translation - test.poses[i].translation).norm());
+      }
+      const double to_truth = (pnp_poses[i].translation - test.poses[i].translation).norm();
+      estimate_to_train.push_back(100 * e_near);
+      truth_to_train.push_back(100 * t_near);
+      if (e_near < to_truth) ++snapped;
+    }
+    const std::vector<CoordinateMap> train_maps =
+        regressor.PredictCoordinates(train.images, threads);
+    const std::vector<CoordinateMap> train_targets =
+        SplatCoordinateTargets(splat, identity, train.poses, regressor.info().camera, threads);
+    fmt::print(
+        "diagnosis, on the training frames: median 3D error {:.3f} m, RANSAC-PnP {:.2f} cm\n",
+        MedianCoordinateError(train_maps, train_targets),
+        Median(PnpErrorsCm(
+            train_maps, train.poses, regressor.info().camera, regressor.info().frame.mean_t)));
+    fmt::print(
+        "diagnosis, RANSAC-PnP estimate to the nearest training position: median {:.2f} cm (the "
+        "truth's: {:.2f} cm); {} of {} estimates nearer a training position than the truth\n",
+        Median(estimate_to_train),
+        Median(truth_to_train),
+        snapped,
+        pnp_poses.size());
+  }
   const Intrinsics map_camera = regressor.info().camera;
   const std::vector<CoordinateMap> fine_targets =
       SplatCoordinateTargets(splat,

@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -76,17 +77,15 @@ std::vector<Pose> PosesFromArray(const py::handle& object, const std::string& wh
   };
   // Large arrays in parallel (no Python object is touched); on a bad row the
   // rows are converted again in order, so the error names the first one.
-  bool failed = false;
+  std::atomic<bool> failed{false};
   if (n >= kParallelRows) {
-    std::vector<std::uint8_t> bad(n, 0);
     ParallelRows(n, [&](size_t i) {
       try {
         convert(i);
       } catch (const InputError&) {
-        bad[i] = 1;
+        failed.store(true, std::memory_order_relaxed);
       }
     });
-    failed = std::find(bad.begin(), bad.end(), 1) != bad.end();
   }
   if (n < kParallelRows || failed) {
     for (size_t i = 0; i < n; ++i) convert(i);

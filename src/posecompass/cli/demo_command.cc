@@ -44,7 +44,8 @@ struct DemoArguments {
   int seeds = 1;
   int threads = 0;
   std::string regressor = "map-relative";
-  bool compare_image = true;  // map-relative: also the image kind's arms
+  std::string coordinates = "network";  // map-relative: the coordinate source
+  bool compare_image = true;            // map-relative: also the image kind's arms
 };
 
 constexpr const char* kArms[] = {"baseline",
@@ -91,6 +92,7 @@ RunConfig DemoConfig(const DemoArguments& args,
   config.model.folds.block_size = 20;
   config.model.fold_epochs = args.quick ? 8 : 20;
   config.model.kind = ParseRegressorKind(args.regressor, "--regressor");
+  config.model.coordinate_source = ParseCoordinateSource(args.coordinates, "--coordinates");
   if (args.quick) config.model.coordinate_training.epochs = 12;
   config.reconstruct.options.threads = args.threads;
   if (args.quick) {
@@ -312,6 +314,13 @@ void SetUpDemo(CLI::App& app) {
       ->add_option("--regressor",
                    args->regressor,
                    "map-relative (scene coordinates + pretrained pose head) or image (a CNN APR)")
+      ->capture_default_str();
+  command
+      ->add_option("--coordinates",
+                   args->coordinates,
+                   "map-relative: network (the trained scene-coordinate network) or patch-index "
+                   "(nearest training patches; nothing trained)")
+      ->check(CLI::IsMember({"network", "patch-index"}))
       ->capture_default_str();
   command
       ->add_option("--compare-image",

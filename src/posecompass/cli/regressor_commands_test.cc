@@ -165,6 +165,16 @@ TEST_F(RegressorCommandsTest, MapRelativeBadInputIsOneErrorLine) {
               "pass --splat");
   ExpectError({"train", "--data", train, "--regressor", "scene", "--out", Path("m.pt")},
               "unknown regressor 'scene'");
+  ExpectError({"train",
+               "--data",
+               train,
+               "--regressor",
+               "map-relative",
+               "--coordinates",
+               "forest",
+               "--out",
+               Path("m.pt")},
+              "--coordinates");
   // A model of the other kind.
   ExpectError({"predict",
                "--model",

@@ -24,6 +24,7 @@ struct TrainArguments {
   std::string camera;
   std::string head;
   int coordinate_width = MapTrainingOptions{}.width;
+  std::string coordinates = "network";
   CellRefineOptions refine;
   std::string out;
 };
@@ -66,6 +67,7 @@ void TrainMap(const TrainArguments& args) {
   MapTrainingOptions options;
   options.head = args.head;
   options.width = args.coordinate_width;
+  options.source = ParseCoordinateSource(args.coordinates, "--coordinates");
   options.refine = args.refine;
   options.training = args.training.Resolve(CoordinateTrainingDefaults());
   options.training.Check();
@@ -125,6 +127,13 @@ void SetUpTrain(CLI::App& app) {
       "--camera", args->camera, "map-relative: camera.json (default: the dataset's)");
   command->add_option(
       "--head", args->head, "map-relative: pretrained pose head (default: the shipped one)");
+  command
+      ->add_option("--coordinates",
+                   args->coordinates,
+                   "map-relative: network (train the scene-coordinate network) or patch-index "
+                   "(a nearest-neighbour index of the training patches; nothing trained)")
+      ->check(CLI::IsMember({"network", "patch-index"}))
+      ->capture_default_str();
   command
       ->add_option(
           "--coordinate-width", args->coordinate_width, "map-relative: coordinate network channels")

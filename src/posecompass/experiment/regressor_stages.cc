@@ -52,7 +52,10 @@ TrainOptions BaselineTraining(const RunConfig& config) {
 Json ModelJson(const RunConfig& config) {
   Json json = Json::object();
   if (MapKind(config)) {
-    AddConfigSettings(config, {"model.regressor", "model.head", "model.coordinate_width"}, &json);
+    AddConfigSettings(
+        config,
+        {"model.regressor", "model.head", "model.coordinates", "model.coordinate_width"},
+        &json);
     return json;
   }
   AddConfigSettings(
@@ -168,6 +171,7 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
   MapTrainingOptions options;
   options.head = HeadPath(config);
   options.width = config.model.coordinate_width;
+  options.source = config.model.coordinate_source;
   options.training = config.model.coordinate_training;
   options.refine = config.model.coordinate_refine;
   options.training.seed = config.seed;
@@ -200,7 +204,8 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
       failures,
       test.size());
   (*info)["real_frames"] = data.size();
-  (*info)["coordinates"] = {{"train_median_error_m", report.train_error_m},
+  (*info)["coordinates"] = {{"source", std::string(CoordinateSourceName(options.source))},
+                            {"train_median_error_m", report.train_error_m},
                             {"test_median_error_m", test_error},
                             {"target_seconds", report.target_seconds},
                             {"seconds", report.summary.seconds},

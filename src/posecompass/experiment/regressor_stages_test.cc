@@ -279,8 +279,18 @@ TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
   const Json baseline = ReadJson(config.work / "finetune/baseline.json");
   EXPECT_GT(baseline["coordinates"]["test_median_error_m"].get<double>(), 0.0);
   EXPECT_EQ(baseline["regressor"], "map-relative");
+  EXPECT_EQ(baseline["coordinates"]["source"], "network");
   // A rerun finds every stage done.
   EXPECT_EQ(RunExperiment(config).Ran(), 1u);  // dataset always runs
+  // The patch index instead of the network: the baseline runs again, with it.
+  config.model.coordinate_source = CoordinateSource::kPatchIndex;
+  const PipelineSummary indexed = RunExperiment(config);
+  ASSERT_NE(indexed.Find("baseline"), nullptr);
+  EXPECT_EQ(indexed.Find("baseline")->outcome, StageOutcome::kRan);
+  EXPECT_EQ(ReadJson(config.work / "finetune/baseline.json")["coordinates"]["source"],
+            "patch-index");
+  EXPECT_EQ(MapRegressor::Load(config.work / "models/random.pt").info().coordinates.source,
+            CoordinateSource::kPatchIndex);
 }
 
 }  // namespace

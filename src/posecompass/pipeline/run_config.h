@@ -99,6 +99,7 @@ struct RunConfig {
     // Map-relative kind: the pretrained pose head (empty: the shipped one),
     // the coordinate network's channels and its training (seed: the run's).
     std::filesystem::path head;
+    CoordinateSource coordinate_source = CoordinateSource::kNetwork;
     int coordinate_width = 96;
     TrainOptions coordinate_training = CoordinateTrainingDefaults();
     CellRefineOptions coordinate_refine;

@@ -98,6 +98,9 @@ void Read(const Json& value, const Where& at, AlignMethod* out) {
 void Read(const Json& value, const Where& at, RegressorKind* out) {
   *out = ParseRegressorKind(ReadString(value, at), Context(at));
 }
+void Read(const Json& value, const Where& at, CoordinateSource* out) {
+  *out = ParseCoordinateSource(ReadString(value, at), Context(at));
+}
 void Read(const Json& value, const Where& at, InitMode* out) {
   *out = ParseInitMode(ReadString(value, at), Context(at));
 }
@@ -124,6 +127,7 @@ Json ToJson(CandidatePreset value) { return std::string(CandidatePresetName(valu
 Json ToJson(AlignMethod value) { return std::string(AlignMethodName(value)); }
 Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value)); }
 Json ToJson(InitMode value) { return std::string(InitModeName(value)); }
+Json ToJson(CoordinateSource value) { return std::string(CoordinateSourceName(value)); }
 
 template <typename T>
 constexpr Type TypeOf() {
@@ -429,6 +433,11 @@ std::vector<ConfigField> MakeFields() {
             "--head",
             "map-relative: pretrained pose head (empty: the shipped one)",
             MEMBER(model.head)),
+      Field("model.coordinates",
+            "--coordinates",
+            "map-relative: where the coordinate maps come from: network (the trained "
+            "scene-coordinate network) or patch-index (nearest training patches; nothing trained)",
+            MEMBER(model.coordinate_source)),
       Field("model.coordinate_width",
             "--coordinate-width",
             "map-relative: scene-coordinate network channels",

@@ -120,6 +120,7 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
   coordinates.input_width = head.options().cols * 8;
   coordinates.input_height = head.options().rows * 8;
   coordinates.width = options.width;
+  coordinates.source = options.source;
   PC_CHECK_INPUT(
       images.width == coordinates.input_width && images.height == coordinates.input_height,
       "images are {}x{} but the pose head {} reads a {}x{} input",

@@ -62,6 +62,8 @@ struct MapTrainingOptions {
   int width = 96;              // coordinate network channels
   TrainOptions training;       // of the coordinate network
   CellRefineOptions refine;    // its output layers refit on cells afterwards
+  // The network, or the patch index (nothing trained; the above unused).
+  CoordinateSource source = CoordinateSource::kNetwork;
 };
 struct MapTrainingReport {
   TrainSummary summary;

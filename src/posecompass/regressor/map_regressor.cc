@@ -11,6 +11,7 @@
 #include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/map_network.h"
 #include "posecompass/regressor/network.h"
+#include "posecompass/regressor/patch_index.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/progress.h"
@@ -674,6 +675,7 @@ std::string ReadModelKind(const fs::path& path) {
 struct MapRegressor::Impl {
   MapModelInfo info;
   internal::SceneCoordinateNet coordinates{nullptr};
+  internal::PatchIndex index;  // CoordinateSource::kPatchIndex
   MapPoseHeadModel head;
 
   explicit Impl(MapPoseHeadModel h) : head(std::move(h)) {}
@@ -726,7 +728,8 @@ void MapRegressor::Save(const fs::path& path) const {
   json["head"] = HeadJson(info.head);
   json["coordinates"] = {{"input_width", info.coordinates.input_width},
                          {"input_height", info.coordinates.input_height},
-                         {"width", info.coordinates.width}};
+                         {"width", info.coordinates.width},
+                         {"source", CoordinateSourceName(info.coordinates.source)}};
   json["translation_mean"] = {info.frame.mean_t.x(), info.frame.mean_t.y(), info.frame.mean_t.z()};
   json["sigma_t"] = info.frame.sigma_t;
   json["camera"] = {{"width", info.camera.width},
@@ -741,6 +744,11 @@ void MapRegressor::Save(const fs::path& path) const {
   torch::serialize::OutputArchive coordinates;
   impl_->coordinates->save(coordinates);
   archive.write("coordinates", coordinates);
+  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
+    torch::serialize::OutputArchive index;
+    impl_->index.Save(index);
+    archive.write("patch_index", index);
+  }
   WriteFileAtomic(path, SaveArchive(archive));
 }
 
@@ -754,6 +762,8 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
     info.coordinates.input_width = c.at("input_width").get<int>();
     info.coordinates.input_height = c.at("input_height").get<int>();
     info.coordinates.width = c.at("width").get<int>();
+    info.coordinates.source = ParseCoordinateSource(c.value("source", std::string("network")),
+                                                    path.string() + " (coordinates.source)");
     const auto mean = json.at("translation_mean").get<std::array<double, 3>>();
     info.frame.mean_t = Eigen::Vector3d(mean[0], mean[1], mean[2]);
     info.frame.sigma_t = json.at("sigma_t").get<double>();
@@ -788,6 +798,15 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
                     e.what_without_backtrace());
   }
   impl->coordinates->eval();
+  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
+    torch::serialize::InputArchive index;
+    try {
+      archive->read("patch_index", index);
+    } catch (const c10::Error&) {
+      ThrowInputError("{}: a patch-index model without its patch index", path.string());
+    }
+    impl->index = internal::PatchIndex::Load(index, path.string());
+  }
   return MapRegressor(std::move(impl));
 }
 
@@ -849,6 +868,19 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
   }
   PC_CHECK_INPUT(mask.sum().item<double>() > 0,
                  "no valid cell in the coordinate targets (no depth?)");
+  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
+    const Stopwatch index_watch;
+    torch::set_num_threads(ResolveThreads(options.threads));
+    impl_->index = internal::PatchIndex::Build(images, targets);
+    TrainSummary summary;
+    summary.images = n;
+    summary.seconds = index_watch.Seconds();
+    spdlog::info("coordinates: a patch index of {} cells from {} frames ({:.1f} s)",
+                 impl_->index.entries(),
+                 n,
+                 summary.seconds);
+    return summary;
+  }
   torch::set_num_threads(ResolveThreads(options.threads));
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);
@@ -975,6 +1007,7 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
   const MapModelInfo& info = impl_->info;
   CheckInputImages(images, info);
   torch::set_num_threads(ResolveThreads(threads));
+  if (info.coordinates.source == CoordinateSource::kPatchIndex) return impl_->index.Query(images);
   torch::NoGradGuard no_grad;
   impl_->coordinates->eval();
   const int n = static_cast<int>(images.size());

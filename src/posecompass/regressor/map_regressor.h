@@ -50,6 +50,7 @@ struct SceneCoordinateOptions {
   int input_width = 160;  // pixels; multiples of 8 (the cell grid is a 1/8 of it)
   int input_height = 120;
   int width = 96;  // channels at 1/8 resolution
+  CoordinateSource source = CoordinateSource::kNetwork;
 
   void Check() const;
 };
@@ -166,6 +167,8 @@ class MapRegressor {
 
   // Fits the coordinate network to targets[i] for images[i] (input size):
   // `options.epochs` over the images, then `refine` (CellRefineOptions).
+  // With CoordinateSource::kPatchIndex, builds the patch index from them
+  // instead (no training; the options are checked but unused).
   TrainSummary TrainCoordinates(const ImageCache& images,
                                 const std::vector<CoordinateMap>& targets,
                                 const TrainOptions& options,

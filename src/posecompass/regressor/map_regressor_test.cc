@@ -269,5 +269,82 @@ TEST(MapRegressor, CellRefitLowersTheTrainingError) {
   EXPECT_THROW(regressor.TrainCoordinates(images, targets, training, bad), InputError);
 }
 
+// The patch index: held-out frames of the ray-cast room get their points from
+// the training frames' patches; a training frame never matches its own cells
+// (a one-byte change makes it a new image, which does); the model file keeps
+// the index.
+TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  std::vector<int> train_ids, test_ids;
+  for (int i = 0; i < static_cast<int>(poses.size()); ++i)
+    (i % 4 == 2 ? test_ids : train_ids).push_back(i);
+  const auto pick = [](const auto& all, const std::vector<int>& ids) {
+    std::decay_t<decltype(all)> out;
+    for (const int i : ids) out.push_back(all[static_cast<size_t>(i)]);
+    return out;
+  };
+  const ImageCache train_images = images.Subset(train_ids);
+  const ImageCache test_images = images.Subset(test_ids);
+  const std::vector<CoordinateMap> train_targets = pick(targets, train_ids);
+  const std::vector<CoordinateMap> test_targets = pick(targets, test_ids);
+
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  options.source = CoordinateSource::kPatchIndex;
+  MapRegressor regressor = MapRegressor::Create(
+      options, MapPoseHeadModel::Create(grid, 3), pick(poses, train_ids), camera, 4);
+  regressor.TrainCoordinates(train_images, train_targets, CoordinateTraining(1));
+  const double held_out =
+      MedianCoordinateError(regressor.PredictCoordinates(test_images, kThreads), test_targets);
+  // Against the scene's mean point for every cell. Measured: 0.32 m against
+  // 2.34 m (the room is 8 m across, a frame 8x6 cells).
+  Eigen::Vector3d mean(0, 0, 0);
+  int count = 0;
+  for (const CoordinateMap& map : train_targets) {
+    for (size_t c = 0; c < map.size(); ++c) {
+      if (map.valid[c] == 0) continue;
+      mean += map.points[c].cast<double>();
+      ++count;
+    }
+  }
+  std::vector<CoordinateMap> constant = test_targets;
+  for (CoordinateMap& map : constant) {
+    map.points.assign(map.size(), (mean / count).cast<float>());
+    map.valid.assign(map.size(), 1);
+  }
+  const double baseline = MedianCoordinateError(constant, test_targets);
+  EXPECT_LT(held_out, 0.25 * baseline) << held_out << " m against " << baseline << " m";
+
+  // Training frame 0 queried as it is, then with one byte changed.
+  const CoordinateMap& own = train_targets[0];
+  ImageCache frame = train_images.Subset({0});
+  const CoordinateMap itself = regressor.PredictCoordinates(frame, kThreads)[0];
+  frame.pixels[0] ^= 1;
+  const CoordinateMap changed = regressor.PredictCoordinates(frame, kThreads)[0];
+  int valid = 0, own_in_itself = 0, own_in_changed = 0;
+  for (size_t c = 0; c < own.size(); ++c) {
+    if (own.valid[c] == 0) continue;
+    ++valid;
+    own_in_itself += itself.points[c] == own.points[c];
+    own_in_changed += changed.points[c] == own.points[c];
+  }
+  EXPECT_EQ(own_in_itself, 0);
+  EXPECT_GT(own_in_changed, valid * 9 / 10) << own_in_changed << " of " << valid;
+
+  const TempFolder folder("patch_index");
+  regressor.Save(folder / "model.pt");
+  const MapRegressor loaded = MapRegressor::Load(folder / "model.pt");
+  EXPECT_EQ(loaded.info().coordinates.source, CoordinateSource::kPatchIndex);
+  const std::vector<CoordinateMap> before = regressor.PredictCoordinates(test_images, kThreads);
+  const std::vector<CoordinateMap> after = loaded.PredictCoordinates(test_images, kThreads);
+  for (size_t i = 0; i < before.size(); ++i) EXPECT_EQ(before[i].points, after[i].points);
+  // Images of another size, and no valid target.
+  EXPECT_THROW(regressor.PredictCoordinates(ImageCache{}, kThreads), InputError);
+  std::vector<CoordinateMap> empty = train_targets;
+  for (CoordinateMap& map : empty) map.valid.assign(map.valid.size(), 0);
+  EXPECT_THROW(regressor.TrainCoordinates(train_images, empty, CoordinateTraining(1)), InputError);
+  EXPECT_THROW(ParseCoordinateSource("forest", "--coordinates"), InputError);
+}
+
 }  // namespace
 }  // namespace posecompass

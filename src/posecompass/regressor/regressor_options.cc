@@ -34,6 +34,17 @@ RegressorKind ParseRegressorKind(std::string_view name, std::string_view where) 
   ThrowInputError("{}: unknown regressor '{}' (expected image or map-relative)", where, name);
 }
 
+std::string_view CoordinateSourceName(CoordinateSource source) {
+  return source == CoordinateSource::kPatchIndex ? "patch-index" : "network";
+}
+
+CoordinateSource ParseCoordinateSource(std::string_view name, std::string_view where) {
+  if (name == "network") return CoordinateSource::kNetwork;
+  if (name == "patch-index") return CoordinateSource::kPatchIndex;
+  ThrowInputError(
+      "{}: unknown coordinate source '{}' (expected network or patch-index)", where, name);
+}
+
 void ModelOptions::Check() const {
   PC_CHECK_INPUT(
       input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,

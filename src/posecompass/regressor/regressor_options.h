@@ -29,6 +29,13 @@ enum class RegressorKind {
 std::string_view RegressorKindName(RegressorKind kind);
 RegressorKind ParseRegressorKind(std::string_view name, std::string_view where);
 
+// Where a map-relative model's coordinate maps come from: the trained
+// scene-coordinate network, or a nearest-neighbour index of the training
+// frames' patches (regressor/patch_index.h; nothing trained).
+enum class CoordinateSource { kNetwork, kPatchIndex };
+std::string_view CoordinateSourceName(CoordinateSource source);
+CoordinateSource ParseCoordinateSource(std::string_view name, std::string_view where);
+
 struct ModelOptions {
   // Network input size in pixels; images are resized (area-averaged) to it and
   // must have the same aspect ratio (within 2%).

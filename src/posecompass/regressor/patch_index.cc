@@ -1,0 +1,257 @@
+#include "posecompass/regressor/patch_index.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "posecompass/util/error.h"
+
+namespace posecompass::internal {
+
+namespace F = torch::nn::functional;
+
+namespace {
+
+constexpr int kCell = 8;
+constexpr int64_t kBatch = 32;       // images per pass while building
+constexpr int64_t kQueryImages = 4;  // images per query block
+constexpr int64_t kChunk = 4096;     // index entries per similarity block
+
+std::uint64_t HashBytes(const std::uint8_t* data, size_t size) {
+  std::uint64_t hash = 14695981039346656037ull;  // FNV-1a, 64 bits
+  for (size_t i = 0; i < size; ++i) {
+    hash ^= data[i];
+    hash *= 1099511628211ull;
+  }
+  return hash;
+}
+
+}  // namespace
+
+torch::Tensor PatchIndex::Patches(const ImageCache& images, int64_t begin, int64_t end) const {
+  const int64_t batch = end - begin;
+  const torch::Tensor bytes =
+      torch::from_blob(const_cast<std::uint8_t*>(images.image(static_cast<size_t>(begin))),
+                       {batch, images.height, images.width, 3},
+                       torch::kUInt8);
+  const torch::Tensor x = bytes.permute({0, 3, 1, 2}).to(torch::kFloat32);  // [B, 3, H, W]
+  const torch::Tensor standard =
+      (x - x.mean({2, 3}, true)) / (x.std({2, 3}, /*unbiased=*/true, /*keepdim=*/true) + 1e-3);
+  const torch::Tensor pooled = F::avg_pool2d(standard, F::AvgPool2dFuncOptions(kPool));
+  constexpr int kSide = kPatch / kPool;                   // 16
+  constexpr int kStride = kCell / kPool;                  // 4
+  constexpr int kPadding = (kPatch - kCell) / 2 / kPool;  // 6: the patch centred on the cell
+  const torch::Tensor columns =
+      F::unfold(pooled, F::UnfoldFuncOptions({kSide, kSide}).stride(kStride).padding(kPadding));
+  return columns.view({batch, columns.size(1), images.height / kCell, images.width / kCell});
+}
+
+PatchIndex PatchIndex::Build(const ImageCache& images, const std::vector<CoordinateMap>& targets) {
+  PC_CHECK_INPUT(images.size() == targets.size(),
+                 "{} images but {} coordinate targets",
+                 images.size(),
+                 targets.size());
+  PC_CHECK_INPUT(images.width % kCell == 0 && images.height % kCell == 0 && images.size() > 0,
+                 "the patch index needs images whose sides are multiples of {} pixels",
+                 kCell);
+  PatchIndex index;
+  index.width_ = images.width;
+  index.height_ = images.height;
+  const int cols = images.width / kCell;
+  const int rows = images.height / kCell;
+  const int64_t n = static_cast<int64_t>(images.size());
+  // The valid cells of each frame, in frame order.
+  std::vector<int64_t> begin(static_cast<size_t>(n) + 1, 0);
+  std::vector<int64_t> cells;
+  std::vector<float> points;
+  for (int64_t i = 0; i < n; ++i) {
+    const CoordinateMap& map = targets[static_cast<size_t>(i)];
+    PC_CHECK_INPUT(map.cols == cols && map.rows == rows && map.cell == kCell,
+                   "coordinate target {} is {}x{} cells of {} px, not {}x{} of {}",
+                   i,
+                   map.cols,
+                   map.rows,
+                   map.cell,
+                   cols,
+                   rows,
+                   kCell);
+    for (size_t c = 0; c < map.size(); ++c) {
+      if (map.valid[c] == 0) continue;
+      cells.push_back(i * cols * rows + static_cast<int64_t>(c));
+      for (int k = 0; k < 3; ++k) points.push_back(map.points[c][k]);
+    }
+    begin[static_cast<size_t>(i) + 1] = static_cast<int64_t>(cells.size());
+    index.hashes_.push_back(HashBytes(images.image(static_cast<size_t>(i)), images.ImageBytes()));
+  }
+  const int64_t m = static_cast<int64_t>(cells.size());
+  PC_CHECK_INPUT(m > 0, "no valid cell in the coordinate targets (no depth?)");
+  const torch::Tensor all_cells = torch::tensor(cells, torch::kInt64);
+  torch::NoGradGuard no_grad;
+  // The valid cells' patch vectors of images[b, e): [cells, 768].
+  const auto valid_patches = [&](int64_t b, int64_t e) {
+    const torch::Tensor p = index.Patches(images, b, e);
+    const torch::Tensor flat = p.permute({0, 2, 3, 1}).reshape({-1, p.size(1)});
+    const torch::Tensor chosen =
+        all_cells.slice(0, begin[static_cast<size_t>(b)], begin[static_cast<size_t>(e)]) -
+        b * cols * rows;
+    return flat.index_select(0, chosen);
+  };
+  // Pass 1: mean and covariance (accumulated in double); pass 2: projection.
+  const int64_t dims = 3 * (kPatch / kPool) * (kPatch / kPool);
+  torch::Tensor sum = torch::zeros({dims}, torch::kFloat64);
+  torch::Tensor outer = torch::zeros({dims, dims}, torch::kFloat64);
+  for (int64_t b = 0; b < n; b += kBatch) {
+    const torch::Tensor x = valid_patches(b, std::min(n, b + kBatch));
+    sum += x.sum(0).to(torch::kFloat64);
+    outer += x.t().matmul(x).to(torch::kFloat64);
+  }
+  const torch::Tensor mean = sum / static_cast<double>(m);
+  const torch::Tensor covariance = outer / static_cast<double>(m) - torch::outer(mean, mean);
+  const auto [values, vectors] = torch::linalg::eigh(covariance, "L");  // ascending
+  index.mean_ = mean.to(torch::kFloat32);
+  index.basis_ = vectors.slice(1, dims - kDimensions, dims).to(torch::kFloat32).contiguous();
+  std::vector<torch::Tensor> features;
+  for (int64_t b = 0; b < n; b += kBatch) {
+    const torch::Tensor f =
+        (valid_patches(b, std::min(n, b + kBatch)) - index.mean_).matmul(index.basis_);
+    features.push_back(f / (f.norm(2, 1, true) + 1e-6));
+  }
+  index.features_ = torch::cat(features, 0).contiguous();
+  index.points_ = torch::from_blob(points.data(), {m, 3}, torch::kFloat32).clone();
+  index.frame_begin_ = torch::tensor(begin, torch::kInt64);
+  return index;
+}
+
+std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
+  PC_CHECK_INPUT(!empty(), "the patch index is empty");
+  PC_CHECK_INPUT(images.width == width_ && images.height == height_,
+                 "images are {}x{} but the patch index was built from {}x{} frames",
+                 images.width,
+                 images.height,
+                 width_,
+                 height_);
+  torch::NoGradGuard no_grad;
+  const int cols = width_ / kCell;
+  const int rows = height_ / kCell;
+  const int64_t cells = static_cast<int64_t>(cols) * rows;
+  const int64_t m = entries();
+  const auto begin = frame_begin_.accessor<int64_t, 1>();
+  const auto point = points_.accessor<float, 2>();
+  const torch::Tensor entries_t = features_.t();  // [64, M] view
+  std::vector<CoordinateMap> maps;
+  maps.reserve(images.size());
+  const int64_t n = static_cast<int64_t>(images.size());
+  for (int64_t first = 0; first < n; first += kQueryImages) {
+    const int64_t last = std::min(n, first + kQueryImages);
+    const torch::Tensor p = Patches(images, first, last);
+    torch::Tensor q = (p.permute({0, 2, 3, 1}).reshape({-1, p.size(1)}) - mean_).matmul(basis_);
+    q = (q / (q.norm(2, 1, true) + 1e-6)).contiguous();  // [B * cells, 64]
+    // (query rows, index entries) that must not match: a query image equal
+    // to a training frame against that frame's own cells.
+    struct Exclusion {
+      int64_t row_begin, row_end, entry_begin, entry_end;
+    };
+    std::vector<Exclusion> exclusions;
+    for (int64_t k = first; k < last; ++k) {
+      const std::uint64_t hash =
+          HashBytes(images.image(static_cast<size_t>(k)), images.ImageBytes());
+      for (size_t f = 0; f < hashes_.size(); ++f) {
+        if (hashes_[f] != hash) continue;
+        const int64_t row = (k - first) * cells;
+        exclusions.push_back(
+            {row, row + cells, begin[static_cast<int64_t>(f)], begin[static_cast<int64_t>(f) + 1]});
+      }
+    }
+    // The best entry over chunks of the index (the earliest of equal ones).
+    std::vector<float> best_value(static_cast<size_t>(q.size(0)),
+                                  -std::numeric_limits<float>::infinity());
+    std::vector<int64_t> best_entry(static_cast<size_t>(q.size(0)), 0);
+    for (int64_t start = 0; start < m; start += kChunk) {
+      const int64_t length = std::min(kChunk, m - start);
+      torch::Tensor similarity = q.matmul(entries_t.narrow(1, start, length)).contiguous();
+      for (const Exclusion& e : exclusions) {
+        const int64_t lo = std::max(e.entry_begin, start);
+        const int64_t hi = std::min(e.entry_end, start + length);
+        if (lo >= hi) continue;
+        similarity.narrow(0, e.row_begin, e.row_end - e.row_begin)
+            .narrow(1, lo - start, hi - lo)
+            .fill_(-std::numeric_limits<float>::infinity());
+      }
+      // The rows' maxima (vectorised), then, only in rows this chunk
+      // improves, the first entry reaching it.
+      const torch::Tensor maxima = similarity.amax(1).contiguous();
+      const float* row_max = maxima.data_ptr<float>();
+      const float* values = similarity.data_ptr<float>();
+      at::parallel_for(0, similarity.size(0), 64, [&](int64_t row_begin, int64_t row_end) {
+        for (int64_t r = row_begin; r < row_end; ++r) {
+          if (!(row_max[r] > best_value[static_cast<size_t>(r)])) continue;
+          const float* row = values + r * length;
+          const int64_t j = std::find(row, row + length, row_max[r]) - row;
+          best_value[static_cast<size_t>(r)] = row_max[r];
+          best_entry[static_cast<size_t>(r)] = start + j;
+        }
+      });
+    }
+    const std::vector<int64_t>& b = best_entry;
+    for (int64_t k = first; k < last; ++k) {
+      CoordinateMap map;
+      map.cols = cols;
+      map.rows = rows;
+      map.cell = kCell;
+      map.points.resize(static_cast<size_t>(cells));
+      map.valid.assign(map.points.size(), 1);
+      for (int64_t c = 0; c < cells; ++c) {
+        const int64_t e = b[static_cast<size_t>((k - first) * cells + c)];
+        map.points[static_cast<size_t>(c)] = Eigen::Vector3f(point[e][0], point[e][1], point[e][2]);
+      }
+      maps.push_back(std::move(map));
+    }
+  }
+  return maps;
+}
+
+void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
+  std::vector<int64_t> hashes(hashes_.begin(), hashes_.end());
+  archive.write("size",
+                torch::tensor({static_cast<int64_t>(width_), static_cast<int64_t>(height_)}));
+  archive.write("mean", mean_);
+  archive.write("basis", basis_);
+  archive.write("features", features_);
+  archive.write("points", points_);
+  archive.write("frame_begin", frame_begin_);
+  archive.write("hashes", torch::tensor(hashes, torch::kInt64));
+}
+
+PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::string& where) {
+  PatchIndex index;
+  torch::Tensor size, hashes;
+  try {
+    archive.read("size", size);
+    archive.read("mean", index.mean_);
+    archive.read("basis", index.basis_);
+    archive.read("features", index.features_);
+    archive.read("points", index.points_);
+    archive.read("frame_begin", index.frame_begin_);
+    archive.read("hashes", hashes);
+  } catch (const c10::Error& e) {
+    ThrowInputError("{}: no readable patch index ({})", where, e.what_without_backtrace());
+  }
+  const int64_t dims = 3 * (kPatch / kPool) * (kPatch / kPool);
+  const int64_t m = index.points_.dim() == 2 ? index.points_.size(0) : -1;
+  const bool valid = size.numel() == 2 && index.mean_.numel() == dims && index.basis_.dim() == 2 &&
+                     index.basis_.size(0) == dims && index.basis_.size(1) == kDimensions && m > 0 &&
+                     index.points_.size(1) == 3 && index.features_.dim() == 2 &&
+                     index.features_.size(0) == m && index.features_.size(1) == kDimensions &&
+                     index.frame_begin_.dim() == 1 &&
+                     index.frame_begin_.size(0) == hashes.numel() + 1 &&
+                     index.frame_begin_[-1].item<int64_t>() == m;
+  PC_CHECK_INPUT(valid, "{}: the patch index's tensors do not fit together", where);
+  index.width_ = static_cast<int>(size[0].item<int64_t>());
+  index.height_ = static_cast<int>(size[1].item<int64_t>());
+  const torch::Tensor h = hashes.to(torch::kInt64).contiguous();
+  for (int64_t i = 0; i < h.numel(); ++i) {
+    index.hashes_.push_back(static_cast<std::uint64_t>(h[i].item<int64_t>()));
+  }
+  return index;
+}
+
+}  // namespace posecompass::internal
