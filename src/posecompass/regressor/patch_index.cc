@@ -191,7 +191,6 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
         }
       });
     }
-    const std::vector<int64_t>& b = best_entry;
     for (int64_t k = first; k < last; ++k) {
       CoordinateMap map;
       map.cols = cols;
@@ -200,7 +199,7 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
       map.points.resize(static_cast<size_t>(cells));
       map.valid.assign(map.points.size(), 1);
       for (int64_t c = 0; c < cells; ++c) {
-        const int64_t e = b[static_cast<size_t>((k - first) * cells + c)];
+        const int64_t e = best_entry[static_cast<size_t>((k - first) * cells + c)];
         map.points[static_cast<size_t>(c)] = Eigen::Vector3f(point[e][0], point[e][1], point[e][2]);
       }
       maps.push_back(std::move(map));
@@ -237,17 +236,30 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
   }
   const int64_t dims = 3 * (kPatch / kPool) * (kPatch / kPool);
   const int64_t m = index.points_.dim() == 2 ? index.points_.size(0) : -1;
-  const bool valid = size.numel() == 2 && index.mean_.numel() == dims && index.basis_.dim() == 2 &&
-                     index.basis_.size(0) == dims && index.basis_.size(1) == kDimensions && m > 0 &&
-                     index.points_.size(1) == 3 && index.features_.dim() == 2 &&
-                     index.features_.size(0) == m && index.features_.size(1) == kDimensions &&
-                     index.frame_begin_.dim() == 1 &&
+  const bool typed = index.mean_.scalar_type() == torch::kFloat32 &&
+                     index.basis_.scalar_type() == torch::kFloat32 &&
+                     index.features_.scalar_type() == torch::kFloat32 &&
+                     index.points_.scalar_type() == torch::kFloat32 &&
+                     index.frame_begin_.scalar_type() == torch::kInt64 &&
+                     hashes.scalar_type() == torch::kInt64;
+  const bool valid = typed && size.numel() == 2 && index.mean_.numel() == dims &&
+                     index.basis_.dim() == 2 && index.basis_.size(0) == dims &&
+                     index.basis_.size(1) == kDimensions && m > 0 && index.points_.size(1) == 3 &&
+                     index.features_.dim() == 2 && index.features_.size(0) == m &&
+                     index.features_.size(1) == kDimensions && index.frame_begin_.dim() == 1 &&
                      index.frame_begin_.size(0) == hashes.numel() + 1 &&
                      index.frame_begin_[-1].item<int64_t>() == m;
   PC_CHECK_INPUT(valid, "{}: the patch index's tensors do not fit together", where);
   index.width_ = static_cast<int>(size[0].item<int64_t>());
   index.height_ = static_cast<int>(size[1].item<int64_t>());
-  const torch::Tensor h = hashes.to(torch::kInt64).contiguous();
+  PC_CHECK_INPUT(index.width_ > 0 && index.height_ > 0 && index.width_ % kCell == 0 &&
+                     index.height_ % kCell == 0,
+                 "{}: the patch index's frame size {}x{} is not a multiple of {} pixels",
+                 where,
+                 index.width_,
+                 index.height_,
+                 kCell);
+  const torch::Tensor h = hashes.contiguous();
   for (int64_t i = 0; i < h.numel(); ++i) {
     index.hashes_.push_back(static_cast<std::uint64_t>(h[i].item<int64_t>()));
   }
