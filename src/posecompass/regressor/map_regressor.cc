@@ -837,9 +837,23 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                  "{} images but {} coordinate targets",
                  images.size(),
                  targets.size());
+  const int64_t n = static_cast<int64_t>(images.size());
+  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
+    // Build() checks the targets' grid and that some cell is valid.
+    const Stopwatch index_watch;
+    torch::set_num_threads(ResolveThreads(options.threads));
+    impl_->index = internal::PatchIndex::Build(images, targets);
+    TrainSummary summary;
+    summary.images = n;
+    summary.seconds = index_watch.Seconds();
+    spdlog::info("coordinates: a patch index of {} cells from {} frames ({:.1f} s)",
+                 impl_->index.entries(),
+                 n,
+                 summary.seconds);
+    return summary;
+  }
   const int rows = info.head.rows;
   const int cols = info.head.cols;
-  const int64_t n = static_cast<int64_t>(images.size());
   torch::Tensor target = torch::zeros({n, 3, rows, cols}, torch::kFloat32);
   torch::Tensor mask = torch::zeros({n, 1, rows, cols}, torch::kFloat32);
   {
@@ -868,19 +882,6 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
   }
   PC_CHECK_INPUT(mask.sum().item<double>() > 0,
                  "no valid cell in the coordinate targets (no depth?)");
-  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
-    const Stopwatch index_watch;
-    torch::set_num_threads(ResolveThreads(options.threads));
-    impl_->index = internal::PatchIndex::Build(images, targets);
-    TrainSummary summary;
-    summary.images = n;
-    summary.seconds = index_watch.Seconds();
-    spdlog::info("coordinates: a patch index of {} cells from {} frames ({:.1f} s)",
-                 impl_->index.entries(),
-                 n,
-                 summary.seconds);
-    return summary;
-  }
   torch::set_num_threads(ResolveThreads(options.threads));
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);
