@@ -43,6 +43,14 @@ double Median(std::vector<double> values) {
   return *middle;
 }
 
+// The percentage of values below `limit`.
+double Percent(const std::vector<double>& values, double limit) {
+  const auto below =
+      std::count_if(values.begin(), values.end(), [limit](double v) { return v < limit; });
+  return 100.0 * static_cast<double>(below) /
+         static_cast<double>(std::max<size_t>(1, values.size()));
+}
+
 // Per frame: the translation error (cm) of RANSAC-PnP on `maps`; a frame
 // where PnP finds no pose counts as the distance to the training centre.
 std::vector<double> PnpErrorsCm(const std::vector<CoordinateMap>& maps,
@@ -162,11 +170,16 @@ void PrintDiagnosis(const std::vector<CoordinateMap>& test_maps,
   }
   fmt::print(
       "diagnosis, network 3D error along / across the true ray: median {:.3f} / {:.3f} m; "
-      "angle at the true camera centre: median {:.2f} deg (a cell is {:.2f} deg)\n",
+      "angle at the true camera centre: median {:.2f} deg (a cell is {:.2f} deg); "
+      "cells within 0.5 / 1 / 2 / 3 deg: {:.1f} / {:.1f} / {:.1f} / {:.1f}%\n",
       Median(along),
       Median(across),
       Median(angle_deg),
-      2.0 * std::atan(0.5 * test_maps[0].cell / camera.fx) * 180.0 / M_PI);
+      2.0 * std::atan(0.5 * test_maps[0].cell / camera.fx) * 180.0 / M_PI,
+      Percent(angle_deg, 0.5),
+      Percent(angle_deg, 1.0),
+      Percent(angle_deg, 2.0),
+      Percent(angle_deg, 3.0));
   // By the distance to the nearest training position, in thirds.
   std::vector<std::pair<double, size_t>> by_distance;
   for (size_t i = 0; i < test_poses.size(); ++i) {
@@ -240,7 +253,9 @@ int Main(int argc, char** argv) {
   const int threads = options.training.threads;
   const std::vector<CoordinateMap> test_targets =
       SplatCoordinateTargets(splat, identity, test.poses, regressor.info().camera, threads);
+  const Stopwatch maps_watch;
   const std::vector<CoordinateMap> test_maps = regressor.PredictCoordinates(test.images, threads);
+  const double map_ms = 1000.0 * maps_watch.Seconds() / static_cast<double>(test.size());
   const double test_error = MedianCoordinateError(test_maps, test_targets);
   std::vector<double> errors;
   for (size_t i = 0; i < test_maps.size(); ++i) {
@@ -267,7 +282,8 @@ int Main(int argc, char** argv) {
   const EvalSummary head = evaluate(regressor.Predict(test.images, threads));
   fmt::print(
       "frames: {} train, {} test; epochs {}, refine epochs {} (lr {}), width {}, threads {}\n"
-      "coordinate network: {:.1f} s ({:.1f} s depth targets), {:.0f} images/s\n"
+      "coordinate network: {:.1f} s ({:.1f} s depth targets), {:.0f} images/s; "
+      "test maps {:.1f} ms each\n"
       "median 3D error: train {:.3f} m, test {:.3f} m; test cells within 10/25/50 cm: "
       "{:.1f}/{:.1f}/{:.1f}%\n"
       "test pose, RANSAC-PnP: {:.2f} cm, {:.2f} deg ({} failures)\n"
@@ -284,6 +300,7 @@ int Main(int argc, char** argv) {
       report.summary.seconds > 0
           ? static_cast<double>(report.summary.images) / report.summary.seconds
           : 0.0,
+      map_ms,
       report.train_error_m,
       test_error,
       within(0.10),

@@ -80,7 +80,8 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   const Similarity& splat_from_world,
                                                   const std::vector<Pose>& poses,
                                                   const Intrinsics& camera,
-                                                  int threads) {
+                                                  int threads,
+                                                  int cell) {
   RenderOptions options;
   options.threads = threads;
   Renderer renderer(options);
@@ -93,7 +94,7 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
     renderer.Render(prepared, splat_from_world.TransformPose(pose), camera, &result);
     std::vector<float> depth(result.depth.data.begin(), result.depth.data.end());
     for (float& d : depth) d *= depth_scale;
-    targets.push_back(CoordinatesFromDepth(depth, &result.alpha.data, pose, camera));
+    targets.push_back(CoordinatesFromDepth(depth, &result.alpha.data, pose, camera, cell));
   }
   return targets;
 }
@@ -133,13 +134,20 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
   const Stopwatch targets_watch;
   const std::vector<CoordinateMap> targets = SplatCoordinateTargets(
       splat, splat_from_world, poses, input_camera, options.training.threads);
+  // The patch index's sub-cell refinement reads a point per 2x2 pixels.
+  const std::vector<CoordinateMap> fine_targets =
+      options.source == CoordinateSource::kPatchIndex
+          ? SplatCoordinateTargets(
+                splat, splat_from_world, poses, input_camera, options.training.threads, 2)
+          : std::vector<CoordinateMap>{};
   MapTrainingReport local;
   local.target_seconds = targets_watch.Seconds();
   spdlog::info(
       "coordinate targets: {} depth renders in {:.1f} s", targets.size(), local.target_seconds);
   MapRegressor regressor =
       MapRegressor::Create(coordinates, std::move(head), poses, camera, options.training.seed);
-  local.summary = regressor.TrainCoordinates(images, targets, options.training, options.refine);
+  local.summary =
+      regressor.TrainCoordinates(images, targets, options.training, options.refine, fine_targets);
   local.train_error_m = MedianCoordinateError(
       regressor.PredictCoordinates(images, options.training.threads), targets);
   spdlog::info("coordinate network: median 3D error {:.3f} m on the {} training frames ({:.0f} s)",

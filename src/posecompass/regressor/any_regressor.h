@@ -50,12 +50,13 @@ std::filesystem::path DefaultHeadPath();
 
 // The coordinate targets of DESIGN §7 from a splat: its depth render at each
 // pose (splat_from_world * pose, depth back in dataset units) through
-// `camera`, valid where alpha >= 0.5.
+// `camera`, valid where alpha >= 0.5, one point per cell x cell pixels.
 std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   const Similarity& splat_from_world,
                                                   const std::vector<Pose>& poses,
                                                   const Intrinsics& camera,
-                                                  int threads);
+                                                  int threads,
+                                                  int cell = 8);
 
 struct MapTrainingOptions {
   std::filesystem::path head;  // pretrained head; empty: DefaultHeadPath()

@@ -828,7 +828,8 @@ void CheckInputImages(const ImageCache& images, const MapModelInfo& info) {
 TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                                             const std::vector<CoordinateMap>& targets,
                                             const TrainOptions& options,
-                                            const CellRefineOptions& refine_options) {
+                                            const CellRefineOptions& refine_options,
+                                            const std::vector<CoordinateMap>& fine_targets) {
   options.Check();
   refine_options.Check();
   const MapModelInfo& info = impl_->info;
@@ -842,7 +843,7 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
     // Build() checks the targets' grid and that some cell is valid.
     const Stopwatch index_watch;
     torch::set_num_threads(ResolveThreads(options.threads));
-    impl_->index = internal::PatchIndex::Build(images, targets);
+    impl_->index = internal::PatchIndex::Build(images, targets, fine_targets);
     TrainSummary summary;
     summary.images = n;
     summary.seconds = index_watch.Seconds();

@@ -168,11 +168,13 @@ class MapRegressor {
   // Fits the coordinate network to targets[i] for images[i] (input size):
   // `options.epochs` over the images, then `refine` (CellRefineOptions).
   // With CoordinateSource::kPatchIndex, builds the patch index from them
-  // instead (no training; the options are checked but unused).
+  // instead (no training; the options are checked but unused), refined below
+  // a cell with fine_targets (maps of cell 2, one per image) when given.
   TrainSummary TrainCoordinates(const ImageCache& images,
                                 const std::vector<CoordinateMap>& targets,
                                 const TrainOptions& options,
-                                const CellRefineOptions& refine = {});
+                                const CellRefineOptions& refine = {},
+                                const std::vector<CoordinateMap>& fine_targets = {});
   std::vector<CoordinateMap> PredictCoordinates(const ImageCache& images, int threads = 0) const;
   // Fine-tunes the head on the frozen network's maps of `images`.
   TrainSummary FinetuneHead(const ImageCache& images,

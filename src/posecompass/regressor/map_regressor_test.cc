@@ -346,5 +346,84 @@ TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
   EXPECT_THROW(ParseCoordinateSource("forest", "--coordinates"), InputError);
 }
 
+// The median angle (degrees) at each frame's camera centre between a map's
+// points and the target points, over cells valid in both.
+double MedianAngleDeg(const std::vector<CoordinateMap>& maps,
+                      const std::vector<CoordinateMap>& targets,
+                      const std::vector<Pose>& poses) {
+  std::vector<double> angles;
+  for (size_t i = 0; i < maps.size(); ++i) {
+    for (size_t c = 0; c < maps[i].size(); ++c) {
+      if (maps[i].valid[c] == 0 || targets[i].valid[c] == 0) continue;
+      const Eigen::Vector3d a = maps[i].points[c].cast<double>() - poses[i].translation;
+      const Eigen::Vector3d b = targets[i].points[c].cast<double>() - poses[i].translation;
+      angles.push_back(std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) *
+                       180.0 / std::numbers::pi);
+    }
+  }
+  return Median(angles);
+}
+
+TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  std::vector<int> train_ids, test_ids;
+  for (int i = 0; i < static_cast<int>(poses.size()); ++i)
+    (i % 4 == 2 ? test_ids : train_ids).push_back(i);
+  const SyntheticScene room = ColourCodedRoom();
+  std::vector<Pose> train_poses, test_poses;
+  std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
+  for (const int i : train_ids) {
+    const Pose& pose = poses[static_cast<size_t>(i)];
+    train_poses.push_back(pose);
+    train_targets.push_back(targets[static_cast<size_t>(i)]);
+    fine_targets.push_back(
+        CoordinatesFromDepth(RayCastView(room, pose, camera).depth.data, nullptr, pose, camera, 2));
+  }
+  for (const int i : test_ids) {
+    test_poses.push_back(poses[static_cast<size_t>(i)]);
+    test_targets.push_back(targets[static_cast<size_t>(i)]);
+  }
+  const ImageCache train_images = images.Subset(train_ids);
+  const ImageCache test_images = images.Subset(test_ids);
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  options.source = CoordinateSource::kPatchIndex;
+  const auto build = [&](const std::vector<CoordinateMap>& fine) {
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+    regressor.TrainCoordinates(train_images, train_targets, CoordinateTraining(1), {}, fine);
+    return regressor;
+  };
+  const MapRegressor coarse = build({});
+  const MapRegressor refined = build(fine_targets);
+  const std::vector<CoordinateMap> refined_maps = refined.PredictCoordinates(test_images, kThreads);
+  const double coarse_deg =
+      MedianAngleDeg(coarse.PredictCoordinates(test_images, kThreads), test_targets, test_poses);
+  const double refined_deg = MedianAngleDeg(refined_maps, test_targets, test_poses);
+  // A cell subtends about 2 * atan(4 / 57.6) = 7.9 degrees here. Measured:
+  // 1.34 degrees against 3.49.
+  EXPECT_LT(refined_deg, 0.6 * coarse_deg) << refined_deg << " deg against " << coarse_deg;
+
+  // The refinement travels with the model file.
+  const TempFolder folder("patch_index_refined");
+  refined.Save(folder / "model.pt");
+  const std::vector<CoordinateMap> loaded =
+      MapRegressor::Load(folder / "model.pt").PredictCoordinates(test_images, kThreads);
+  for (size_t i = 0; i < loaded.size(); ++i) EXPECT_EQ(loaded[i].points, refined_maps[i].points);
+  // Fine targets of another cell size, or too few of them.
+  std::vector<CoordinateMap> wrong = fine_targets;
+  wrong[1] = train_targets[1];
+  MapRegressor fresh =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+  EXPECT_THROW(
+      fresh.TrainCoordinates(train_images, train_targets, CoordinateTraining(1), {}, wrong),
+      InputError);
+  wrong = fine_targets;
+  wrong.pop_back();
+  EXPECT_THROW(
+      fresh.TrainCoordinates(train_images, train_targets, CoordinateTraining(1), {}, wrong),
+      InputError);
+}
+
 }  // namespace
 }  // namespace posecompass

@@ -9,6 +9,15 @@
 // largest cosine similarity; a query image byte-identical to a training frame
 // never matches that frame's own cells (so the training frames' maps are
 // those of their neighbours, as a held-out view would see them).
+//
+// Given fine targets (one point per 2x2 pixels of every training frame), each
+// match is then refined below a cell: the query cell's 16x16-pixel patch is
+// compared (normalised cross-correlation, channel means removed) with the
+// matched frame's patches centred up to half a cell (4 px) away in whole
+// pixels, a parabola through the best score and its neighbours places the
+// centre to a fraction of a pixel per axis, and the point is the fine points
+// interpolated there (bilinear over the valid ones). Without fine targets,
+// or where no fine point is valid, the point is the matched cell's target.
 // Internal to the regressor module, like map_network.h.
 #pragma once
 
@@ -27,13 +36,20 @@ class PatchIndex {
   static constexpr int kPatch = 32;       // pixels of the input image
   static constexpr int kPool = 2;         // 2x2 averaging before the patch is cut
   static constexpr int kDimensions = 64;  // principal directions kept
+  static constexpr int kRefineSide = 16;  // refinement: patch side, pixels
+  static constexpr int kRefineReach = 4;  // refinement: shifts each way, pixels
 
   PatchIndex() = default;
-  // One entry per valid cell of targets[i] (a cell grid of images[i], cell 8).
-  // Throws InputError when no cell is valid or sizes disagree.
-  static PatchIndex Build(const ImageCache& images, const std::vector<CoordinateMap>& targets);
+  // One entry per valid cell of targets[i] (a cell grid of images[i], cell 8);
+  // fine_targets, empty or one map of cell 2 (kPool) per image, turn on the
+  // sub-cell refinement. Throws InputError when no cell is valid or sizes
+  // disagree.
+  static PatchIndex Build(const ImageCache& images,
+                          const std::vector<CoordinateMap>& targets,
+                          const std::vector<CoordinateMap>& fine_targets = {});
 
   bool empty() const { return points_.numel() == 0; }
+  bool refines() const { return fine_points_.numel() > 0; }
   int64_t entries() const { return points_.size(0); }
   // The coordinate map of each image (its size must be the training frames').
   std::vector<CoordinateMap> Query(const ImageCache& images) const;
@@ -43,8 +59,17 @@ class PatchIndex {
   static PatchIndex Load(torch::serialize::InputArchive& archive, const std::string& where);
 
  private:
-  // [B, 768, rows, cols] patch vectors of images[begin, end).
-  torch::Tensor Patches(const ImageCache& images, int64_t begin, int64_t end) const;
+  // [B, 3, H / 2, W / 2]: images[begin, end) standardised and averaged 2x2.
+  static torch::Tensor Pooled(const ImageCache& images, int64_t begin, int64_t end);
+  // [B, 768, rows, cols] patch vectors of pooled images.
+  static torch::Tensor Patches(const torch::Tensor& pooled);
+  // Moves each query cell's matched point below a cell (see the file
+  // comment): images[first_image, ...) are the query images of `block`, and
+  // best_entry[r] the match of cell r % cells of block[r / cells].
+  void Refine(const ImageCache& images,
+              int64_t first_image,
+              const std::vector<int64_t>& best_entry,
+              CoordinateMap* block) const;
 
   int width_ = 0;  // image size of the training frames
   int height_ = 0;
@@ -54,6 +79,11 @@ class PatchIndex {
   torch::Tensor points_;       // [M, 3] world points, metres
   torch::Tensor frame_begin_;  // [N + 1] int64: entries of frame i are [begin[i], begin[i+1])
   std::vector<std::uint64_t> hashes_;  // per training frame, FNV-1a of its bytes
+  // The refinement's data (empty without fine targets).
+  torch::Tensor entry_cells_;  // [M] int64: the cell of each entry in its frame
+  torch::Tensor images_;       // [N, H, W, 3] uint8: the training frames
+  torch::Tensor fine_points_;  // [N, H / 2, W / 2, 3] world points, metres
+  torch::Tensor fine_valid_;   // [N, H / 2, W / 2] uint8
 };
 
 }  // namespace posecompass::internal
