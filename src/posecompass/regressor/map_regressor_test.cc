@@ -330,6 +330,18 @@ TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
   }
   EXPECT_EQ(own_in_itself, 0);
   EXPECT_GT(own_in_changed, valid * 9 / 10) << own_in_changed << " of " << valid;
+  // Training frames (their maps kept from the build) mixed with held-out
+  // frames (searched) come back in order, each as when queried alone.
+  ImageCache mixed = train_images.Subset({0});
+  mixed.Append(test_images.Subset({0}));
+  mixed.Append(train_images.Subset({1}));
+  const std::vector<CoordinateMap> parts = regressor.PredictCoordinates(mixed, kThreads);
+  ASSERT_EQ(parts.size(), 3u);
+  EXPECT_EQ(parts[0].points, itself.points);
+  EXPECT_EQ(parts[1].points,
+            regressor.PredictCoordinates(test_images.Subset({0}), kThreads)[0].points);
+  EXPECT_EQ(parts[2].points,
+            regressor.PredictCoordinates(train_images.Subset({1}), kThreads)[0].points);
 
   const TempFolder folder("patch_index");
   regressor.Save(folder / "model.pt");

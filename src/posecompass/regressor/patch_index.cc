@@ -167,6 +167,19 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
       }
     }
   }
+  // The training frames' own maps (from their neighbours), computed once:
+  // the head's fine-tunes and the zero-shot difficulty ask for them again.
+  const std::vector<CoordinateMap> own = index.Compute(images);
+  index.training_maps_ = torch::empty({n, cols * rows, 3}, torch::kFloat32);
+  float* kept = index.training_maps_.data_ptr<float>();
+  for (int64_t i = 0; i < n; ++i) {
+    for (int64_t c = 0; c < cols * rows; ++c) {
+      for (int k = 0; k < 3; ++k) {
+        kept[(i * cols * rows + c) * 3 + k] =
+            own[static_cast<size_t>(i)].points[static_cast<size_t>(c)][k];
+      }
+    }
+  }
   return index;
 }
 
@@ -178,6 +191,41 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
                  images.height,
                  width_,
                  height_);
+  if (!training_maps_.defined()) return Compute(images);
+  // Training frames get their kept maps; the rest are computed.
+  const int64_t cells = static_cast<int64_t>(width_ / kCell) * (height_ / kCell);
+  const auto kept = training_maps_.accessor<float, 3>();
+  std::vector<CoordinateMap> maps(images.size());
+  std::vector<int> missing;
+  for (size_t k = 0; k < images.size(); ++k) {
+    const std::uint64_t hash = HashBytes(images.image(k), images.ImageBytes());
+    const auto frame = std::find(hashes_.begin(), hashes_.end(), hash);
+    if (frame == hashes_.end()) {
+      missing.push_back(static_cast<int>(k));
+      continue;
+    }
+    const int64_t f = frame - hashes_.begin();
+    CoordinateMap& map = maps[k];
+    map.cols = width_ / kCell;
+    map.rows = height_ / kCell;
+    map.cell = kCell;
+    map.points.resize(static_cast<size_t>(cells));
+    map.valid.assign(map.points.size(), 1);
+    for (int64_t c = 0; c < cells; ++c) {
+      map.points[static_cast<size_t>(c)] =
+          Eigen::Vector3f(kept[f][c][0], kept[f][c][1], kept[f][c][2]);
+    }
+  }
+  if (missing.empty()) return maps;
+  std::vector<CoordinateMap> computed =
+      missing.size() == images.size() ? Compute(images) : Compute(images.Subset(missing));
+  for (size_t i = 0; i < missing.size(); ++i) {
+    maps[static_cast<size_t>(missing[i])] = std::move(computed[i]);
+  }
+  return maps;
+}
+
+std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
   torch::NoGradGuard no_grad;
   const int cols = width_ / kCell;
   const int rows = height_ / kCell;
@@ -418,6 +466,7 @@ void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
   archive.write("points", points_);
   archive.write("frame_begin", frame_begin_);
   archive.write("hashes", torch::tensor(hashes, torch::kInt64));
+  if (training_maps_.defined()) archive.write("training_maps", training_maps_);
   if (refines()) {
     archive.write("entry_cells", entry_cells_);
     archive.write("images", images_);
@@ -465,6 +514,24 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
                  index.width_,
                  index.height_,
                  kCell);
+  // The training frames' kept maps (absent in files of earlier versions:
+  // then computed when asked for).
+  try {
+    archive.read("training_maps", index.training_maps_);
+  } catch (const c10::Error&) {
+    index.training_maps_ = torch::Tensor();
+  }
+  if (index.training_maps_.defined() && index.training_maps_.numel() > 0) {
+    const int64_t cells = static_cast<int64_t>(index.width_ / kCell) * (index.height_ / kCell);
+    PC_CHECK_INPUT(
+        index.training_maps_.scalar_type() == torch::kFloat32 &&
+            index.training_maps_.sizes() == torch::IntArrayRef({hashes.numel(), cells, int64_t{3}}),
+        "{}: the patch index's training maps do not fit its frames",
+        where);
+    index.training_maps_ = index.training_maps_.contiguous();
+  } else {
+    index.training_maps_ = torch::Tensor();
+  }
   // The refinement's tensors: all four or none (an index built without fine targets).
   bool has_fine = true;
   try {

@@ -52,6 +52,8 @@ class PatchIndex {
   bool refines() const { return fine_points_.numel() > 0; }
   int64_t entries() const { return points_.size(0); }
   // The coordinate map of each image (its size must be the training frames').
+  // A training frame's own map (from its neighbours) is computed once, when
+  // the index is built, and kept with it.
   std::vector<CoordinateMap> Query(const ImageCache& images) const;
 
   void Save(torch::serialize::OutputArchive& archive) const;
@@ -63,6 +65,8 @@ class PatchIndex {
   static torch::Tensor Pooled(const ImageCache& images, int64_t begin, int64_t end);
   // [B, 768, rows, cols] patch vectors of pooled images.
   static torch::Tensor Patches(const torch::Tensor& pooled);
+  // The maps of `images`, searched (Query without the kept maps).
+  std::vector<CoordinateMap> Compute(const ImageCache& images) const;
   // Moves each query cell's matched point below a cell (see the file
   // comment): images[first_image, ...) are the query images of `block`, and
   // best_entry[r] the match of cell r % cells of block[r / cells].
@@ -79,6 +83,7 @@ class PatchIndex {
   torch::Tensor points_;       // [M, 3] world points, metres
   torch::Tensor frame_begin_;  // [N + 1] int64: entries of frame i are [begin[i], begin[i+1])
   std::vector<std::uint64_t> hashes_;  // per training frame, FNV-1a of its bytes
+  torch::Tensor training_maps_;  // [N, cells, 3]: each training frame's map, as Compute gives it
   // The refinement's data (empty without fine targets).
   torch::Tensor entry_cells_;  // [M] int64: the cell of each entry in its frame
   torch::Tensor images_;       // [N, H, W, 3] uint8: the training frames
