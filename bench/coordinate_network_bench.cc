@@ -264,12 +264,6 @@ int Main(int argc, char** argv) {
       errors.push_back((test_maps[i].points[c] - test_targets[i].points[c]).norm());
     }
   }
-  const auto within = [&errors](double limit) {
-    return 100.0 *
-           static_cast<double>(std::count_if(
-               errors.begin(), errors.end(), [limit](double e) { return e < limit; })) /
-           static_cast<double>(std::max<size_t>(1, errors.size()));
-  };
   const std::vector<Frame> test_frames = ReadDataset(scene / "dataset", test_split).frames;
   const auto evaluate = [&](const std::vector<Pose>& predicted) {
     PoseTable table;
@@ -303,9 +297,9 @@ int Main(int argc, char** argv) {
       map_ms,
       report.train_error_m,
       test_error,
-      within(0.10),
-      within(0.25),
-      within(0.50),
+      Percent(errors, 0.10),
+      Percent(errors, 0.25),
+      Percent(errors, 0.50),
       pnp.median_translation_cm,
       pnp.median_rotation_deg,
       failures,

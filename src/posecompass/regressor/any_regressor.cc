@@ -76,27 +76,43 @@ fs::path DefaultHeadPath() {
   return fs::path(POSECOMPASS_SOURCE_DIR) / "models" / "map_head.pt";
 }
 
+namespace {
+
+// SplatCoordinateTargets at each of `cells` from one depth render per pose.
+std::vector<std::vector<CoordinateMap>> SplatTargetsAt(const GaussianScene& splat,
+                                                       const Similarity& splat_from_world,
+                                                       const std::vector<Pose>& poses,
+                                                       const Intrinsics& camera,
+                                                       int threads,
+                                                       const std::vector<int>& cells) {
+  RenderOptions options;
+  options.threads = threads;
+  Renderer renderer(options);
+  const PreparedScene prepared(splat);
+  const float depth_scale = static_cast<float>(1.0 / splat_from_world.scale);
+  std::vector<std::vector<CoordinateMap>> targets(cells.size());
+  for (auto& maps : targets) maps.reserve(poses.size());
+  RenderResult result;
+  for (const Pose& pose : poses) {
+    renderer.Render(prepared, splat_from_world.TransformPose(pose), camera, &result);
+    std::vector<float> depth(result.depth.data.begin(), result.depth.data.end());
+    for (float& d : depth) d *= depth_scale;
+    for (size_t k = 0; k < cells.size(); ++k) {
+      targets[k].push_back(CoordinatesFromDepth(depth, &result.alpha.data, pose, camera, cells[k]));
+    }
+  }
+  return targets;
+}
+
+}  // namespace
+
 std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   const Similarity& splat_from_world,
                                                   const std::vector<Pose>& poses,
                                                   const Intrinsics& camera,
                                                   int threads,
                                                   int cell) {
-  RenderOptions options;
-  options.threads = threads;
-  Renderer renderer(options);
-  const PreparedScene prepared(splat);
-  const float depth_scale = static_cast<float>(1.0 / splat_from_world.scale);
-  std::vector<CoordinateMap> targets;
-  targets.reserve(poses.size());
-  RenderResult result;
-  for (const Pose& pose : poses) {
-    renderer.Render(prepared, splat_from_world.TransformPose(pose), camera, &result);
-    std::vector<float> depth(result.depth.data.begin(), result.depth.data.end());
-    for (float& d : depth) d *= depth_scale;
-    targets.push_back(CoordinatesFromDepth(depth, &result.alpha.data, pose, camera, cell));
-  }
-  return targets;
+  return std::move(SplatTargetsAt(splat, splat_from_world, poses, camera, threads, {cell}).front());
 }
 
 std::pair<int, int> MapInputSize(const fs::path& head_path) {
@@ -132,14 +148,18 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
       coordinates.input_height);
   const Intrinsics input_camera = camera.Resized(coordinates.input_width, coordinates.input_height);
   const Stopwatch targets_watch;
-  const std::vector<CoordinateMap> targets = SplatCoordinateTargets(
-      splat, splat_from_world, poses, input_camera, options.training.threads);
-  // The patch index's sub-cell refinement reads a point per 2x2 pixels.
+  // The patch index's sub-cell refinement also reads a point per 2x2 pixels.
+  const bool fine = options.source == CoordinateSource::kPatchIndex;
+  std::vector<std::vector<CoordinateMap>> rendered =
+      SplatTargetsAt(splat,
+                     splat_from_world,
+                     poses,
+                     input_camera,
+                     options.training.threads,
+                     fine ? std::vector<int>{8, 2} : std::vector<int>{8});
+  const std::vector<CoordinateMap> targets = std::move(rendered[0]);
   const std::vector<CoordinateMap> fine_targets =
-      options.source == CoordinateSource::kPatchIndex
-          ? SplatCoordinateTargets(
-                splat, splat_from_world, poses, input_camera, options.training.threads, 2)
-          : std::vector<CoordinateMap>{};
+      fine ? std::move(rendered[1]) : std::vector<CoordinateMap>{};
   MapTrainingReport local;
   local.target_seconds = targets_watch.Seconds();
   spdlog::info(

@@ -187,6 +187,13 @@ struct RayCastRoom {
   }
 };
 
+// Frame indices [0, n): every fourth (2, 6, 10, ...) held out, the rest training.
+std::pair<std::vector<int>, std::vector<int>> EveryFourthHeldOut(int n) {
+  std::vector<int> train, test;
+  for (int i = 0; i < n; ++i) (i % 4 == 2 ? test : train).push_back(i);
+  return {train, test};
+}
+
 // A 32-channel coordinate network reading `camera`'s images.
 SceneCoordinateOptions SmallCoordinateNetwork(const Intrinsics& camera) {
   SceneCoordinateOptions options;
@@ -276,9 +283,7 @@ TEST(MapRegressor, CellRefitLowersTheTrainingError) {
 TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
   const RayCastRoom toy;
   const auto& [grid, camera, poses, images, targets] = toy;
-  std::vector<int> train_ids, test_ids;
-  for (int i = 0; i < static_cast<int>(poses.size()); ++i)
-    (i % 4 == 2 ? test_ids : train_ids).push_back(i);
+  const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(poses.size()));
   const auto pick = [](const auto& all, const std::vector<int>& ids) {
     std::decay_t<decltype(all)> out;
     for (const int i : ids) out.push_back(all[static_cast<size_t>(i)]);
@@ -379,9 +384,7 @@ double MedianAngleDeg(const std::vector<CoordinateMap>& maps,
 TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
   const RayCastRoom toy;
   const auto& [grid, camera, poses, images, targets] = toy;
-  std::vector<int> train_ids, test_ids;
-  for (int i = 0; i < static_cast<int>(poses.size()); ++i)
-    (i % 4 == 2 ? test_ids : train_ids).push_back(i);
+  const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(poses.size()));
   const SyntheticScene room = ColourCodedRoom();
   std::vector<Pose> train_poses, test_poses;
   std::vector<CoordinateMap> train_targets, test_targets, fine_targets;

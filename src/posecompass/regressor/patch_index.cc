@@ -29,6 +29,17 @@ std::uint64_t HashBytes(const std::uint8_t* data, size_t size) {
   return hash;
 }
 
+// A map of cols x rows cells of kCell px, every cell valid, points zero.
+CoordinateMap ValidGrid(int cols, int rows) {
+  CoordinateMap map;
+  map.cols = cols;
+  map.rows = rows;
+  map.cell = kCell;
+  map.points.assign(static_cast<size_t>(cols) * rows, Eigen::Vector3f::Zero());
+  map.valid.assign(map.points.size(), 1);
+  return map;
+}
+
 }  // namespace
 
 torch::Tensor PatchIndex::Pooled(const ImageCache& images, int64_t begin, int64_t end) {
@@ -40,7 +51,7 @@ torch::Tensor PatchIndex::Pooled(const ImageCache& images, int64_t begin, int64_
   const torch::Tensor x = bytes.permute({0, 3, 1, 2}).to(torch::kFloat32);  // [B, 3, H, W]
   const torch::Tensor standard =
       (x - x.mean({2, 3}, true)) / (x.std({2, 3}, /*unbiased=*/true, /*keepdim=*/true) + 1e-3);
-  return F::avg_pool2d(standard, F::AvgPool2dFuncOptions(kPool)).contiguous();
+  return F::avg_pool2d(standard, F::AvgPool2dFuncOptions(kPool));
 }
 
 torch::Tensor PatchIndex::Patches(const torch::Tensor& pooled) {
@@ -152,19 +163,14 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
                                      torch::kUInt8)
                         .clone();
     const int64_t fine_cells = static_cast<int64_t>(fine_cols) * fine_rows;
-    index.fine_points_ = torch::zeros({n, fine_rows, fine_cols, 3}, torch::kFloat32);
-    index.fine_valid_ = torch::zeros({n, fine_rows, fine_cols}, torch::kUInt8);
+    index.fine_points_ = torch::empty({n, fine_rows, fine_cols, 3}, torch::kFloat32);
+    index.fine_valid_ = torch::empty({n, fine_rows, fine_cols}, torch::kUInt8);
     float* fine_point = index.fine_points_.data_ptr<float>();
     std::uint8_t* fine_valid = index.fine_valid_.data_ptr<std::uint8_t>();
     for (int64_t i = 0; i < n; ++i) {
       const CoordinateMap& map = fine_targets[static_cast<size_t>(i)];
-      for (int64_t c = 0; c < fine_cells; ++c) {
-        if (map.valid[static_cast<size_t>(c)] == 0) continue;
-        for (int k = 0; k < 3; ++k) {
-          fine_point[(i * fine_cells + c) * 3 + k] = map.points[static_cast<size_t>(c)][k];
-        }
-        fine_valid[i * fine_cells + c] = 1;
-      }
+      std::copy_n(map.points.data()->data(), 3 * fine_cells, fine_point + 3 * i * fine_cells);
+      std::copy_n(map.valid.data(), fine_cells, fine_valid + i * fine_cells);
     }
   }
   // The training frames' own maps (from their neighbours), computed once:
@@ -173,12 +179,9 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   index.training_maps_ = torch::empty({n, cols * rows, 3}, torch::kFloat32);
   float* kept = index.training_maps_.data_ptr<float>();
   for (int64_t i = 0; i < n; ++i) {
-    for (int64_t c = 0; c < cols * rows; ++c) {
-      for (int k = 0; k < 3; ++k) {
-        kept[(i * cols * rows + c) * 3 + k] =
-            own[static_cast<size_t>(i)].points[static_cast<size_t>(c)][k];
-      }
-    }
+    std::copy_n(own[static_cast<size_t>(i)].points.data()->data(),
+                3 * cols * rows,
+                kept + 3 * i * cols * rows);
   }
   return index;
 }
@@ -194,7 +197,7 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
   if (!training_maps_.defined()) return Compute(images);
   // Training frames get their kept maps; the rest are computed.
   const int64_t cells = static_cast<int64_t>(width_ / kCell) * (height_ / kCell);
-  const auto kept = training_maps_.accessor<float, 3>();
+  const float* kept = training_maps_.data_ptr<float>();
   std::vector<CoordinateMap> maps(images.size());
   std::vector<int> missing;
   for (size_t k = 0; k < images.size(); ++k) {
@@ -205,16 +208,8 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
       continue;
     }
     const int64_t f = frame - hashes_.begin();
-    CoordinateMap& map = maps[k];
-    map.cols = width_ / kCell;
-    map.rows = height_ / kCell;
-    map.cell = kCell;
-    map.points.resize(static_cast<size_t>(cells));
-    map.valid.assign(map.points.size(), 1);
-    for (int64_t c = 0; c < cells; ++c) {
-      map.points[static_cast<size_t>(c)] =
-          Eigen::Vector3f(kept[f][c][0], kept[f][c][1], kept[f][c][2]);
-    }
+    maps[k] = ValidGrid(width_ / kCell, height_ / kCell);
+    std::copy_n(kept + 3 * f * cells, 3 * cells, maps[k].points.data()->data());
   }
   if (missing.empty()) return maps;
   std::vector<CoordinateMap> computed =
@@ -290,12 +285,7 @@ std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
     }
     const size_t block_begin = maps.size();
     for (int64_t k = first; k < last; ++k) {
-      CoordinateMap map;
-      map.cols = cols;
-      map.rows = rows;
-      map.cell = kCell;
-      map.points.resize(static_cast<size_t>(cells));
-      map.valid.assign(map.points.size(), 1);
+      CoordinateMap map = ValidGrid(cols, rows);
       for (int64_t c = 0; c < cells; ++c) {
         const int64_t e = best_entry[static_cast<size_t>((k - first) * cells + c)];
         map.points[static_cast<size_t>(c)] = Eigen::Vector3f(point[e][0], point[e][1], point[e][2]);
@@ -521,7 +511,7 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
   } catch (const c10::Error&) {
     index.training_maps_ = torch::Tensor();
   }
-  if (index.training_maps_.defined() && index.training_maps_.numel() > 0) {
+  if (index.training_maps_.defined()) {
     const int64_t cells = static_cast<int64_t>(index.width_ / kCell) * (index.height_ / kCell);
     PC_CHECK_INPUT(
         index.training_maps_.scalar_type() == torch::kFloat32 &&
@@ -529,8 +519,6 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
         "{}: the patch index's training maps do not fit its frames",
         where);
     index.training_maps_ = index.training_maps_.contiguous();
-  } else {
-    index.training_maps_ = torch::Tensor();
   }
   // The refinement's tensors: all four or none (an index built without fine targets).
   bool has_fine = true;
