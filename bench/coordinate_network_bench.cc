@@ -9,11 +9,15 @@
 // true viewing ray; RANSAC-PnP on the training frames' own maps; how near a
 // training position PnP's estimates land; and the test frames' errors by
 // their distance to the nearest training pose. `--coordinates patch-index`
-// measures the patch index instead of the network.
+// measures the patch index instead of the network. `--extra DIR` adds the
+// views of a render folder (a run's aligned/<strategy>/, a demo's
+// oracle_renders/) to the training frames, with the splat's depth at their
+// poses as targets: do synthetic views improve the maps themselves?
 //
 //   coordinate_network_bench --scene demo_out/scene [--coordinates network|patch-index]
 //                            [--epochs 40] [--refine-epochs 60] [--refine-lr 0.003]
 //                            [--threads 2] [--save model.pt | --load model.pt]
+//                            [--extra DIR [--extra-count N]]
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -230,6 +234,10 @@ int Main(int argc, char** argv) {
   app.add_option("--coordinates", source, "network or patch-index");
   app.add_option("--save", save_path, "write the trained model here");
   app.add_option("--load", load_path, "read this model instead of training one");
+  std::filesystem::path extra_path;
+  size_t extra_count = 0;
+  app.add_option("--extra", extra_path, "render folder whose views join the training frames");
+  app.add_option("--extra-count", extra_count, "the first N of --extra (0: all)");
   CLI11_PARSE(app, argc, argv);
   options.source = ParseCoordinateSource(source, "--coordinates");
 
@@ -242,11 +250,24 @@ int Main(int argc, char** argv) {
   test_split.split = Split::kTest;
   const DatasetImages train = LoadDatasetImages(scene / "dataset", train_split, width, height);
   const DatasetImages test = LoadDatasetImages(scene / "dataset", test_split, width, height);
+  DatasetImages fit = train;
+  if (!extra_path.empty()) {
+    DatasetImages extra = LoadDatasetImages(extra_path, DatasetOptions{}, width, height);
+    if (extra_count > 0 && extra_count < extra.size()) {
+      std::vector<int> rows(extra_count);
+      for (size_t i = 0; i < extra_count; ++i) rows[i] = static_cast<int>(i);
+      extra.images = extra.images.Subset(rows);
+      extra.names.resize(extra_count);
+      extra.poses.resize(extra_count);
+    }
+    fmt::print("extra views: {} from {}\n", extra.size(), extra_path.string());
+    fit.Append(extra);
+  }
   MapTrainingReport report;
   const Stopwatch stopwatch;
   MapRegressor regressor =
       load_path.empty()
-          ? TrainMapRegressor(train.images, train.poses, camera, splat, identity, options, &report)
+          ? TrainMapRegressor(fit.images, fit.poses, camera, splat, identity, options, &report)
           : MapRegressor::Load(load_path);
   const double train_seconds = stopwatch.Seconds();
   if (!save_path.empty()) regressor.Save(save_path);
