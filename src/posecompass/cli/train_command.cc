@@ -26,6 +26,7 @@ struct TrainArguments {
   int coordinate_width = MapTrainingOptions{}.width;
   std::string coordinates = "network";
   CellRefineOptions refine;
+  int refine_frames = FrameRefineOptions{}.frames;
   std::string out;
 };
 
@@ -69,6 +70,7 @@ void TrainMap(const TrainArguments& args) {
   options.width = args.coordinate_width;
   options.source = ParseCoordinateSource(args.coordinates, "--coordinates");
   options.refine = args.refine;
+  options.frame_refine.frames = args.refine_frames;
   options.training = args.training.Resolve(CoordinateTrainingDefaults());
   options.training.Check();
   MapTrainingReport report;
@@ -147,6 +149,13 @@ void SetUpTrain(CLI::App& app) {
   command
       ->add_option(
           "--refine-lr", args->refine.learning_rate, "map-relative: that refit's learning rate")
+      ->capture_default_str();
+  command
+      ->add_option("--refine-frames",
+                   args->refine_frames,
+                   "map-relative network: refine each map against this many training frames "
+                   "nearest its RANSAC-PnP pose (0: off)")
+      ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   command->add_option("--out", args->out, "model file to write (.pt)")->required();
   command->callback([args] { RunTrain(*args); });

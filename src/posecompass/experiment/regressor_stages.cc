@@ -174,6 +174,7 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
   options.source = config.model.coordinate_source;
   options.training = config.model.coordinate_training;
   options.refine = config.model.coordinate_refine;
+  options.frame_refine = config.model.frame_refine;
   options.training.seed = config.seed;
   options.training.threads = config.model.training.threads;
   options.training.Check();
@@ -235,7 +236,8 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
                        "model.coordinate_batch_size",
                        "model.coordinate_learning_rate",
                        "model.coordinate_refine_epochs",
-                       "model.coordinate_refine_learning_rate"},
+                       "model.coordinate_refine_learning_rate",
+                       "model.refine_frames"},
                       &stage.settings);
     stage.settings["regressor"] = "map-relative";
     if (!given) {

@@ -103,6 +103,7 @@ struct RunConfig {
     int coordinate_width = 96;
     TrainOptions coordinate_training = CoordinateTrainingDefaults();
     CellRefineOptions coordinate_refine;
+    FrameRefineOptions frame_refine;  // the network's maps against the training frames
     // The baseline's training; its seed is the run's, its threads every
     // libtorch stage's.
     TrainOptions training;

@@ -469,6 +469,12 @@ std::vector<ConfigField> MakeFields() {
             "map-relative: Adam learning rate of that refit",
             MEMBER(model.coordinate_refine.learning_rate),
             Positive{}),
+      Field("model.refine_frames",
+            "--refine-frames",
+            "map-relative network: refine each map against this many training frames nearest "
+            "its RANSAC-PnP pose (0: off)",
+            MEMBER(model.frame_refine.frames),
+            AtLeast(0)),
       Field("model.baseline",
             "--baseline",
             "a trained model file (empty: train one on the real training frames)",

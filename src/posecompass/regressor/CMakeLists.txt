@@ -3,7 +3,7 @@
 # pose_regressor.h.
 pc_add_module(regressor
   SOURCES regressor_options.cc image_cache.cc dataset_images.cc network.cc pose_regressor.cc
-          out_of_fold.cc toy_scene.cc map_network.cc patch_index.cc map_regressor.cc any_regressor.cc
+          out_of_fold.cc toy_scene.cc map_network.cc frame_matcher.cc patch_index.cc map_regressor.cc any_regressor.cc
   DEPS posecompass_io posecompass_image posecompass_geometry posecompass_pnp posecompass_render posecompass_scene
        posecompass_synth posecompass_util
        nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})

@@ -138,6 +138,9 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
   coordinates.input_height = head.options().rows * 8;
   coordinates.width = options.width;
   coordinates.source = options.source;
+  coordinates.frame_refine = options.source == CoordinateSource::kNetwork
+                                 ? options.frame_refine
+                                 : FrameRefineOptions::Off();
   PC_CHECK_INPUT(
       images.width == coordinates.input_width && images.height == coordinates.input_height,
       "images are {}x{} but the pose head {} reads a {}x{} input",
@@ -148,8 +151,10 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
       coordinates.input_height);
   const Intrinsics input_camera = camera.Resized(coordinates.input_width, coordinates.input_height);
   const Stopwatch targets_watch;
-  // The patch index's sub-cell refinement also reads a point per 2x2 pixels.
-  const bool fine = options.source == CoordinateSource::kPatchIndex;
+  // The patch index's sub-cell refinement and the frame refinement also read
+  // a point per 2x2 pixels.
+  const bool fine =
+      options.source == CoordinateSource::kPatchIndex || coordinates.frame_refine.enabled();
   std::vector<std::vector<CoordinateMap>> rendered =
       SplatTargetsAt(splat,
                      splat_from_world,
@@ -166,8 +171,8 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
       "coordinate targets: {} depth renders in {:.1f} s", targets.size(), local.target_seconds);
   MapRegressor regressor =
       MapRegressor::Create(coordinates, std::move(head), poses, camera, options.training.seed);
-  local.summary =
-      regressor.TrainCoordinates(images, targets, options.training, options.refine, fine_targets);
+  local.summary = regressor.TrainCoordinates(
+      images, targets, options.training, options.refine, fine_targets, poses);
   local.train_error_m = MedianCoordinateError(
       regressor.PredictCoordinates(images, options.training.threads), targets);
   spdlog::info("coordinate network: median 3D error {:.3f} m on the {} training frames ({:.0f} s)",

@@ -65,6 +65,8 @@ struct MapTrainingOptions {
   CellRefineOptions refine;    // its output layers refit on cells afterwards
   // The network, or the patch index (nothing trained; the above unused).
   CoordinateSource source = CoordinateSource::kNetwork;
+  // The network's maps refined against the training frames (ignored with the patch index).
+  FrameRefineOptions frame_refine;
 };
 struct MapTrainingReport {
   TrainSummary summary;

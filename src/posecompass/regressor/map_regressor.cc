@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "posecompass/pnp/pnp.h"
+#include "posecompass/regressor/frame_matcher.h"
 #include "posecompass/regressor/map_network.h"
 #include "posecompass/regressor/network.h"
 #include "posecompass/regressor/patch_index.h"
@@ -245,6 +246,9 @@ void SceneCoordinateOptions::Check() const {
                  input_height);
   PC_CHECK_INPUT(
       width >= 8 && width <= 1024, "coordinate network width {} must be in [8, 1024]", width);
+  frame_refine.Check();
+  PC_CHECK_INPUT(source == CoordinateSource::kNetwork || !frame_refine.enabled(),
+                 "the frame refinement is for the coordinate network, not the patch index");
 }
 
 void HeadPretrainOptions::Check() const {
@@ -676,6 +680,10 @@ struct MapRegressor::Impl {
   MapModelInfo info;
   internal::SceneCoordinateNet coordinates{nullptr};
   internal::PatchIndex index;  // CoordinateSource::kPatchIndex
+  // The frame refinement's training frames, and their refined maps
+  // ([N, cells, 3], each against the other frames), when it is on.
+  internal::FrameMatcher frames;
+  torch::Tensor training_maps;
   MapPoseHeadModel head;
 
   explicit Impl(MapPoseHeadModel h) : head(std::move(h)) {}
@@ -730,6 +738,13 @@ void MapRegressor::Save(const fs::path& path) const {
                          {"input_height", info.coordinates.input_height},
                          {"width", info.coordinates.width},
                          {"source", CoordinateSourceName(info.coordinates.source)}};
+  const FrameRefineOptions& refine = info.coordinates.frame_refine;
+  if (refine.enabled()) {
+    json["coordinates"]["frame_refine"] = {{"frames", refine.frames},
+                                           {"reach", refine.reach},
+                                           {"rounds", refine.rounds},
+                                           {"metres_per_radian", refine.metres_per_radian}};
+  }
   json["translation_mean"] = {info.frame.mean_t.x(), info.frame.mean_t.y(), info.frame.mean_t.z()};
   json["sigma_t"] = info.frame.sigma_t;
   json["camera"] = {{"width", info.camera.width},
@@ -749,6 +764,12 @@ void MapRegressor::Save(const fs::path& path) const {
     impl_->index.Save(index);
     archive.write("patch_index", index);
   }
+  if (info.coordinates.frame_refine.enabled()) {
+    torch::serialize::OutputArchive frames;
+    impl_->frames.Save(frames);
+    frames.write("training_maps", impl_->training_maps);
+    archive.write("frame_refine", frames);
+  }
   WriteFileAtomic(path, SaveArchive(archive));
 }
 
@@ -764,6 +785,14 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
     info.coordinates.width = c.at("width").get<int>();
     info.coordinates.source = ParseCoordinateSource(c.value("source", std::string("network")),
                                                     path.string() + " (coordinates.source)");
+    // Absent in files without the frame refinement (and those of earlier versions).
+    if (c.contains("frame_refine")) {
+      const nlohmann::json& r = c.at("frame_refine");
+      info.coordinates.frame_refine.frames = r.at("frames").get<int>();
+      info.coordinates.frame_refine.reach = r.at("reach").get<int>();
+      info.coordinates.frame_refine.rounds = r.at("rounds").get<int>();
+      info.coordinates.frame_refine.metres_per_radian = r.at("metres_per_radian").get<double>();
+    }
     const auto mean = json.at("translation_mean").get<std::array<double, 3>>();
     info.frame.mean_t = Eigen::Vector3d(mean[0], mean[1], mean[2]);
     info.frame.sigma_t = json.at("sigma_t").get<double>();
@@ -807,6 +836,25 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
     }
     impl->index = internal::PatchIndex::Load(index, path.string());
   }
+  if (info.coordinates.frame_refine.enabled()) {
+    torch::serialize::InputArchive frames;
+    torch::Tensor kept;
+    try {
+      archive->read("frame_refine", frames);
+      frames.read("training_maps", kept);
+    } catch (const c10::Error&) {
+      ThrowInputError("{}: a model with the frame refinement without its frames", path.string());
+    }
+    impl->frames = internal::FrameMatcher::Load(frames, path.string(), /*need_poses=*/true);
+    const int64_t cells = static_cast<int64_t>(info.head.cols) * info.head.rows;
+    PC_CHECK_INPUT(impl->frames.width() == info.coordinates.input_width &&
+                       impl->frames.height() == info.coordinates.input_height &&
+                       kept.scalar_type() == torch::kFloat32 &&
+                       kept.sizes() == torch::IntArrayRef({impl->frames.frames(), cells, 3}),
+                   "{}: the frame refinement's frames do not fit the network's input",
+                   path.string());
+    impl->training_maps = kept.contiguous();
+  }
   return MapRegressor(std::move(impl));
 }
 
@@ -829,7 +877,8 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                                             const std::vector<CoordinateMap>& targets,
                                             const TrainOptions& options,
                                             const CellRefineOptions& refine_options,
-                                            const std::vector<CoordinateMap>& fine_targets) {
+                                            const std::vector<CoordinateMap>& fine_targets,
+                                            const std::vector<Pose>& poses) {
   options.Check();
   refine_options.Check();
   const MapModelInfo& info = impl_->info;
@@ -1000,6 +1049,26 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
         last_error * info.frame.sigma_t,
         refine_watch.Seconds());
   }
+  if (info.coordinates.frame_refine.enabled()) {
+    // Build() checks the fine targets and poses against the images.
+    PC_CHECK_INPUT(!fine_targets.empty() && !poses.empty(),
+                   "the frame refinement needs the fine targets and poses of the training frames");
+    const Stopwatch frames_watch;
+    impl_->frames = internal::FrameMatcher::Build(images, fine_targets, poses);
+    impl_->training_maps = torch::Tensor();
+    const std::vector<CoordinateMap> own = PredictCoordinates(images, options.threads);
+    const int64_t cells = static_cast<int64_t>(cols) * rows;
+    torch::Tensor kept = torch::empty({n, cells, 3}, torch::kFloat32);
+    for (int64_t i = 0; i < n; ++i) {
+      std::copy_n(own[static_cast<size_t>(i)].points.data()->data(),
+                  3 * cells,
+                  kept.data_ptr<float>() + 3 * i * cells);
+    }
+    impl_->training_maps = kept;
+    spdlog::info("coordinates: the {} training frames' maps refined against the others ({:.1f} s)",
+                 n,
+                 frames_watch.Seconds());
+  }
   summary.seconds = stopwatch.Seconds();
   return summary;
 }
@@ -1038,6 +1107,30 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
       }
       maps.push_back(std::move(map));
     }
+  }
+  if (!info.coordinates.frame_refine.enabled() || impl_->frames.empty()) return maps;
+  // Training frames get their kept maps; the rest are refined.
+  std::vector<int> others;
+  for (size_t k = 0; k < images.size(); ++k) {
+    const int64_t frame =
+        impl_->training_maps.defined() ? impl_->frames.FrameOf(images.image(k)) : -1;
+    if (frame < 0) {
+      others.push_back(static_cast<int>(k));
+      continue;
+    }
+    std::copy_n(impl_->training_maps.data_ptr<float>() + 3 * frame * maps[k].size(),
+                3 * maps[k].size(),
+                maps[k].points.data()->data());
+  }
+  if (others.empty()) return maps;
+  std::vector<CoordinateMap> refined;
+  for (const int k : others) refined.push_back(maps[static_cast<size_t>(k)]);
+  impl_->frames.RefineMaps(others.size() == images.size() ? images : images.Subset(others),
+                           info.camera,
+                           info.coordinates.frame_refine,
+                           &refined);
+  for (size_t j = 0; j < others.size(); ++j) {
+    maps[static_cast<size_t>(others[j])] = std::move(refined[j]);
   }
   return maps;
 }

@@ -51,6 +51,9 @@ struct SceneCoordinateOptions {
   int input_height = 120;
   int width = 96;  // channels at 1/8 resolution
   CoordinateSource source = CoordinateSource::kNetwork;
+  // The network's maps refined against the training frames (network only;
+  // off here, on in MapTrainingOptions and the pipeline).
+  FrameRefineOptions frame_refine = FrameRefineOptions::Off();
 
   void Check() const;
 };
@@ -170,11 +173,18 @@ class MapRegressor {
   // With CoordinateSource::kPatchIndex, builds the patch index from them
   // instead (no training; the options are checked but unused), refined below
   // a cell with fine_targets (maps of cell 2, one per image) when given.
+  // With the frame refinement on, fine_targets and poses (the images'
+  // world_from_cam) are kept for it, and the training frames' refined maps
+  // (each against the other frames) computed once and kept.
   TrainSummary TrainCoordinates(const ImageCache& images,
                                 const std::vector<CoordinateMap>& targets,
                                 const TrainOptions& options,
                                 const CellRefineOptions& refine = {},
-                                const std::vector<CoordinateMap>& fine_targets = {});
+                                const std::vector<CoordinateMap>& fine_targets = {},
+                                const std::vector<Pose>& poses = {});
+  // The maps of `images`: the patch index's, or the network's (refined
+  // against the training frames when the model does; a training frame gets
+  // its kept map).
   std::vector<CoordinateMap> PredictCoordinates(const ImageCache& images, int threads = 0) const;
   // Fine-tunes the head on the frozen network's maps of `images`.
   TrainSummary FinetuneHead(const ImageCache& images,

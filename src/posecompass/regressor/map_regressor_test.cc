@@ -440,5 +440,96 @@ TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
       InputError);
 }
 
+// The frame refinement: the network's maps, refined against the training
+// frames nearest their RANSAC-PnP pose, point much closer along the true
+// rays; a training frame gets its kept map (never matched against itself),
+// alone or among other images; the frames travel with the model file.
+TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(poses.size()));
+  const SyntheticScene room = ColourCodedRoom();
+  std::vector<Pose> train_poses, test_poses;
+  std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
+  for (const int i : train_ids) {
+    const Pose& pose = poses[static_cast<size_t>(i)];
+    train_poses.push_back(pose);
+    train_targets.push_back(targets[static_cast<size_t>(i)]);
+    fine_targets.push_back(
+        CoordinatesFromDepth(RayCastView(room, pose, camera).depth.data, nullptr, pose, camera, 2));
+  }
+  for (const int i : test_ids) {
+    test_poses.push_back(poses[static_cast<size_t>(i)]);
+    test_targets.push_back(targets[static_cast<size_t>(i)]);
+  }
+  const ImageCache train_images = images.Subset(train_ids);
+  const ImageCache test_images = images.Subset(test_ids);
+  const auto train = [&](const FrameRefineOptions& refine) {
+    SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+    options.frame_refine = refine;
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+    regressor.TrainCoordinates(
+        train_images, train_targets, CoordinateTraining(60), {}, fine_targets, train_poses);
+    return regressor;
+  };
+  FrameRefineOptions refine;
+  refine.frames = 3;
+  const MapRegressor plain = train(FrameRefineOptions::Off());
+  const MapRegressor refined = train(refine);
+  const std::vector<CoordinateMap> refined_maps = refined.PredictCoordinates(test_images, kThreads);
+  const double plain_deg =
+      MedianAngleDeg(plain.PredictCoordinates(test_images, kThreads), test_targets, test_poses);
+  const double refined_deg = MedianAngleDeg(refined_maps, test_targets, test_poses);
+  // Measured: 1.13 degrees against 2.74 (a cell subtends about 7.9 here).
+  EXPECT_LT(refined_deg, 0.6 * plain_deg) << refined_deg << " deg against " << plain_deg;
+
+  // A training frame's kept map: not its own targets (it never matches
+  // itself), the same alone and among other images.
+  ImageCache frame = train_images.Subset({0});
+  const CoordinateMap itself = refined.PredictCoordinates(frame, kThreads)[0];
+  frame.pixels[0] ^= 1;  // now another image, which may match frame 0
+  const CoordinateMap changed = refined.PredictCoordinates(frame, kThreads)[0];
+  const double itself_deg = MedianAngleDeg({itself}, {train_targets[0]}, {train_poses[0]});
+  const double changed_deg = MedianAngleDeg({changed}, {train_targets[0]}, {train_poses[0]});
+  // Measured: 0.98 degrees against 0.03 (the changed copy finds frame 0).
+  EXPECT_GT(itself_deg, 2 * changed_deg) << itself_deg << " deg against " << changed_deg;
+  ImageCache mixed = test_images.Subset({0});
+  mixed.Append(train_images.Subset({0}));
+  const std::vector<CoordinateMap> parts = refined.PredictCoordinates(mixed, kThreads);
+  ASSERT_EQ(parts.size(), 2u);
+  // (The network's batch of one and of two may differ in the last bits.)
+  const auto farthest = [](const CoordinateMap& a, const CoordinateMap& b) {
+    float most = 0.0f;
+    for (size_t c = 0; c < a.size(); ++c) most = std::max(most, (a.points[c] - b.points[c]).norm());
+    return most;
+  };
+  EXPECT_LT(farthest(parts[0], refined_maps[0]), 1e-4f);
+  EXPECT_EQ(parts[1].points, itself.points);
+
+  const TempFolder folder("frame_refine");
+  refined.Save(folder / "model.pt");
+  const MapRegressor loaded = MapRegressor::Load(folder / "model.pt");
+  EXPECT_EQ(loaded.info().coordinates.frame_refine.frames, 3);
+  const std::vector<CoordinateMap> after = loaded.PredictCoordinates(mixed, kThreads);
+  for (size_t i = 0; i < after.size(); ++i) EXPECT_EQ(after[i].points, parts[i].points);
+  // A model without the refinement loads without it.
+  plain.Save(folder / "plain.pt");
+  EXPECT_FALSE(MapRegressor::Load(folder / "plain.pt").info().coordinates.frame_refine.enabled());
+
+  // No fine targets or poses; options out of range; the patch index.
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  options.frame_refine = refine;
+  MapRegressor fresh =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+  EXPECT_THROW(fresh.TrainCoordinates(train_images, train_targets, CoordinateTraining(1)),
+               InputError);
+  refine.reach = 0;
+  EXPECT_THROW(refine.Check(), InputError);
+  options.frame_refine = FrameRefineOptions{};
+  options.source = CoordinateSource::kPatchIndex;
+  EXPECT_THROW(options.Check(), InputError);
+}
+
 }  // namespace
 }  // namespace posecompass

@@ -20,15 +20,6 @@ constexpr int kSide = PatchIndex::kPatch / PatchIndex::kPool;  // 16
 constexpr int kStride = kCell / PatchIndex::kPool;             // 4
 constexpr int kPadding = (PatchIndex::kPatch - kCell) / 2 / PatchIndex::kPool;  // 6: centred
 
-std::uint64_t HashBytes(const std::uint8_t* data, size_t size) {
-  std::uint64_t hash = 14695981039346656037ull;  // FNV-1a, 64 bits
-  for (size_t i = 0; i < size; ++i) {
-    hash ^= data[i];
-    hash *= 1099511628211ull;
-  }
-  return hash;
-}
-
 // A map of cols x rows cells of kCell px, every cell valid, points zero.
 CoordinateMap ValidGrid(int cols, int rows) {
   CoordinateMap map;
@@ -100,28 +91,11 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
       for (int k = 0; k < 3; ++k) points.push_back(map.points[c][k]);
     }
     begin[static_cast<size_t>(i) + 1] = static_cast<int64_t>(cells.size());
-    index.hashes_.push_back(HashBytes(images.image(static_cast<size_t>(i)), images.ImageBytes()));
+    index.hashes_.push_back(
+        HashImageBytes(images.image(static_cast<size_t>(i)), images.ImageBytes()));
   }
   const int64_t m = static_cast<int64_t>(cells.size());
   PC_CHECK_INPUT(m > 0, "no valid cell in the coordinate targets (no depth?)");
-  PC_CHECK_INPUT(fine_targets.empty() || fine_targets.size() == images.size(),
-                 "{} images but {} fine coordinate targets",
-                 images.size(),
-                 fine_targets.size());
-  const int fine_cols = images.width / kPool;
-  const int fine_rows = images.height / kPool;
-  for (size_t i = 0; i < fine_targets.size(); ++i) {
-    const CoordinateMap& map = fine_targets[i];
-    PC_CHECK_INPUT(map.cols == fine_cols && map.rows == fine_rows && map.cell == kPool,
-                   "fine coordinate target {} is {}x{} cells of {} px, not {}x{} of {}",
-                   i,
-                   map.cols,
-                   map.rows,
-                   map.cell,
-                   fine_cols,
-                   fine_rows,
-                   kPool);
-  }
   const torch::Tensor all_cells = torch::tensor(cells, torch::kInt64);
   torch::NoGradGuard no_grad;
   // The valid cells' patch vectors of images[b, e): [cells, 768].
@@ -157,21 +131,9 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   index.points_ = torch::from_blob(points.data(), {m, 3}, torch::kFloat32).clone();
   index.frame_begin_ = torch::tensor(begin, torch::kInt64);
   if (!fine_targets.empty()) {
+    // Build() checks the fine targets' count and grid.
+    index.matcher_ = FrameMatcher::Build(images, fine_targets);
     index.entry_cells_ = all_cells.remainder(cols * rows);
-    index.images_ = torch::from_blob(const_cast<std::uint8_t*>(images.pixels.data()),
-                                     {n, images.height, images.width, 3},
-                                     torch::kUInt8)
-                        .clone();
-    const int64_t fine_cells = static_cast<int64_t>(fine_cols) * fine_rows;
-    index.fine_points_ = torch::empty({n, fine_rows, fine_cols, 3}, torch::kFloat32);
-    index.fine_valid_ = torch::empty({n, fine_rows, fine_cols}, torch::kUInt8);
-    float* fine_point = index.fine_points_.data_ptr<float>();
-    std::uint8_t* fine_valid = index.fine_valid_.data_ptr<std::uint8_t>();
-    for (int64_t i = 0; i < n; ++i) {
-      const CoordinateMap& map = fine_targets[static_cast<size_t>(i)];
-      std::copy_n(map.points.data()->data(), 3 * fine_cells, fine_point + 3 * i * fine_cells);
-      std::copy_n(map.valid.data(), fine_cells, fine_valid + i * fine_cells);
-    }
   }
   // The training frames' own maps (from their neighbours), computed once:
   // the head's fine-tunes and the zero-shot difficulty ask for them again.
@@ -201,7 +163,7 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
   std::vector<CoordinateMap> maps(images.size());
   std::vector<int> missing;
   for (size_t k = 0; k < images.size(); ++k) {
-    const std::uint64_t hash = HashBytes(images.image(k), images.ImageBytes());
+    const std::uint64_t hash = HashImageBytes(images.image(k), images.ImageBytes());
     const auto frame = std::find(hashes_.begin(), hashes_.end(), hash);
     if (frame == hashes_.end()) {
       missing.push_back(static_cast<int>(k));
@@ -245,7 +207,7 @@ std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
     std::vector<Exclusion> exclusions;
     for (int64_t k = first; k < last; ++k) {
       const std::uint64_t hash =
-          HashBytes(images.image(static_cast<size_t>(k)), images.ImageBytes());
+          HashImageBytes(images.image(static_cast<size_t>(k)), images.ImageBytes());
       for (size_t f = 0; f < hashes_.size(); ++f) {
         if (hashes_[f] != hash) continue;
         const int64_t row = (k - first) * cells;
@@ -302,146 +264,28 @@ void PatchIndex::Refine(const ImageCache& images,
                         const std::vector<int64_t>& best_entry,
                         CoordinateMap* block) const {
   const int cols = width_ / kCell;
-  const int rows = height_ / kCell;
-  const int64_t cells = static_cast<int64_t>(cols) * rows;
-  const int fine_cols = width_ / kPool;
-  const int fine_rows = height_ / kPool;
-  const int64_t fine_cells = static_cast<int64_t>(fine_cols) * fine_rows;
-  constexpr int side = kRefineSide;
-  constexpr int reach = kRefineReach;
-  const int64_t dims = static_cast<int64_t>(side) * side * 3;
-  const int span = 2 * reach + 1;
-  const std::uint8_t* training = images_.data_ptr<std::uint8_t>();
-  const float* fine_point = fine_points_.data_ptr<float>();
-  const std::uint8_t* fine_valid = fine_valid_.data_ptr<std::uint8_t>();
+  const int64_t cells = static_cast<int64_t>(cols) * (height_ / kCell);
   const int64_t* entry_cell = entry_cells_.data_ptr<int64_t>();
   const int64_t* begin = frame_begin_.data_ptr<int64_t>();
   const int64_t frames = frame_begin_.size(0) - 1;
-  const int64_t rows_total = static_cast<int64_t>(best_entry.size());
-  // The side x side x 3 patch of `image` centred on pixel corner (x, y),
-  // edge pixels repeated outside, its channel means removed and scaled to unit
-  // length (zero when flat).
-  const auto cut = [&](const std::uint8_t* image, int x, int y, float* out) {
-    float mean[3] = {0, 0, 0};
-    int64_t d = 0;
-    for (int py = y - side / 2; py < y + (side + 1) / 2; ++py) {
-      const int cy = std::clamp(py, 0, height_ - 1);
-      for (int px = x - side / 2; px < x + (side + 1) / 2; ++px) {
-        const int cx = std::clamp(px, 0, width_ - 1);
-        const std::uint8_t* pixel = image + (static_cast<int64_t>(cy) * width_ + cx) * 3;
-        for (int ch = 0; ch < 3; ++ch, ++d) {
-          out[d] = static_cast<float>(pixel[ch]);
-          mean[ch] += out[d];
-        }
-      }
-    }
-    const float count = static_cast<float>(side * side);
-    float norm = 0.0f;
-    for (int64_t k = 0; k < dims; ++k) {
-      out[k] -= mean[k % 3] / count;
-      norm += out[k] * out[k];
-    }
-    const float scale = norm > 0 ? 1.0f / std::sqrt(norm) : 0.0f;
-    for (int64_t k = 0; k < dims; ++k) out[k] *= scale;
-  };
-  // The candidates' region: the patches of every shift, edge pixels repeated.
-  constexpr int region_side = side + 2 * reach;
-  constexpr int row_values = side * 3;  // one patch row, interleaved channels
-  at::parallel_for(0, rows_total, 8, [&](int64_t row_begin, int64_t row_end) {
-    std::vector<float> query(static_cast<size_t>(dims));
-    std::vector<float> region(static_cast<size_t>(region_side) * region_side * 3);
-    std::vector<float> score(static_cast<size_t>(span * span));
-    for (int64_t r = row_begin; r < row_end; ++r) {
+  at::parallel_for(0, static_cast<int64_t>(best_entry.size()), 8, [&](int64_t from, int64_t to) {
+    std::vector<float> scratch;
+    for (int64_t r = from; r < to; ++r) {
       const int64_t c = r % cells;
-      cut(images.image(static_cast<size_t>(first_image + r / cells)),
-          static_cast<int>(c % cols) * kCell + kCell / 2,
-          static_cast<int>(c / cols) * kCell + kCell / 2,
-          query.data());
       const int64_t e = best_entry[static_cast<size_t>(r)];
       const int64_t frame = std::upper_bound(begin, begin + frames + 1, e) - begin - 1;
       const int64_t matched = entry_cell[e];
-      const int centre_x = static_cast<int>(matched % cols) * kCell + kCell / 2;
-      const int centre_y = static_cast<int>(matched / cols) * kCell + kCell / 2;
-      const std::uint8_t* image = training + frame * static_cast<int64_t>(width_) * height_ * 3;
-      const int left = centre_x - reach - side / 2;
-      const int top = centre_y - reach - side / 2;
-      for (int y = 0; y < region_side; ++y) {
-        const int iy = std::clamp(top + y, 0, height_ - 1);
-        for (int x = 0; x < region_side; ++x) {
-          const int ix = std::clamp(left + x, 0, width_ - 1);
-          const std::uint8_t* pixel = image + (static_cast<int64_t>(iy) * width_ + ix) * 3;
-          float* out = region.data() + (static_cast<size_t>(y) * region_side + x) * 3;
-          for (int ch = 0; ch < 3; ++ch) out[ch] = static_cast<float>(pixel[ch]);
-        }
-      }
-      // The query has zero channel means, so its dot product with the raw
-      // candidate equals that with the mean-removed one; the candidate's norm
-      // comes from its channel sums and sum of squares.
-      for (int i = 0; i < span * span; ++i) {
-        const int sx = i % span;
-        const int sy = i / span;
-        float dot = 0.0f;
-        float squares = 0.0f;
-        float sums[3] = {0, 0, 0};
-        for (int y = 0; y < side; ++y) {
-          const float* window =
-              region.data() + (static_cast<size_t>(sy + y) * region_side + sx) * 3;
-          const float* q = query.data() + static_cast<size_t>(y) * row_values;
-          for (int k = 0; k < row_values; ++k) {
-            dot += window[k] * q[k];
-            squares += window[k] * window[k];
-          }
-          for (int k = 0; k < row_values; k += 3) {
-            sums[0] += window[k];
-            sums[1] += window[k + 1];
-            sums[2] += window[k + 2];
-          }
-        }
-        const float n = static_cast<float>(side * side);
-        const float norm =
-            squares - (sums[0] * sums[0] + sums[1] * sums[1] + sums[2] * sums[2]) / n;
-        score[static_cast<size_t>(i)] = norm > 1e-3f ? dot / std::sqrt(norm) : 0.0f;
-      }
-      int best = reach * span + reach;  // the centre wins ties
-      for (int i = 0; i < span * span; ++i) {
-        if (score[static_cast<size_t>(i)] > score[static_cast<size_t>(best)]) best = i;
-      }
-      const int bx = best % span;
-      const int by = best / span;
-      // A parabola through the best score and its two neighbours, per axis.
-      const auto vertex = [&](int i, int step, int position) {
-        if (position == 0 || position == span - 1) return 0.0;
-        const double minus = score[static_cast<size_t>(i - step)];
-        const double middle = score[static_cast<size_t>(i)];
-        const double plus = score[static_cast<size_t>(i + step)];
-        const double curvature = minus - 2 * middle + plus;
-        return curvature < 0 ? std::clamp(0.5 * (minus - plus) / curvature, -0.5, 0.5) : 0.0;
-      };
-      const double x = centre_x + bx - reach + vertex(best, 1, bx);
-      const double y = centre_y + by - reach + vertex(best, span, by);
-      // Bilinear in the fine points (their centres at 2i + 1), over the valid ones.
-      const double u = (x - 0.5 * kPool) / kPool;
-      const double v = (y - 0.5 * kPool) / kPool;
-      const int u0 = static_cast<int>(std::floor(u));
-      const int v0 = static_cast<int>(std::floor(v));
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      double weight = 0.0;
-      for (int dv = 0; dv <= 1; ++dv) {
-        for (int du = 0; du <= 1; ++du) {
-          const int fu = u0 + du;
-          const int fv = v0 + dv;
-          if (fu < 0 || fv < 0 || fu >= fine_cols || fv >= fine_rows) continue;
-          const int64_t i = frame * fine_cells + static_cast<int64_t>(fv) * fine_cols + fu;
-          if (fine_valid[i] == 0) continue;
-          const double w = (du ? u - u0 : 1 - (u - u0)) * (dv ? v - v0 : 1 - (v - v0));
-          sum +=
-              w * Eigen::Vector3d(fine_point[3 * i], fine_point[3 * i + 1], fine_point[3 * i + 2]);
-          weight += w;
-        }
-      }
-      CoordinateMap& map = block[r / cells];
-      if (!(weight > 1e-6)) continue;  // keep the coarse match's point
-      map.points[static_cast<size_t>(c)] = (sum / weight).cast<float>();
+      const FrameMatcher::Match match =
+          matcher_.MatchAt(images.image(static_cast<size_t>(first_image + r / cells)),
+                           static_cast<int>(c % cols) * kCell + kCell / 2,
+                           static_cast<int>(c / cols) * kCell + kCell / 2,
+                           frame,
+                           static_cast<int>(matched % cols) * kCell + kCell / 2,
+                           static_cast<int>(matched / cols) * kCell + kCell / 2,
+                           kRefineReach,
+                           &scratch);
+      // Without a valid fine point the coarse match's point stays.
+      if (match.found) block[r / cells].points[static_cast<size_t>(c)] = match.point;
     }
   });
 }
@@ -459,9 +303,7 @@ void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
   if (training_maps_.defined()) archive.write("training_maps", training_maps_);
   if (refines()) {
     archive.write("entry_cells", entry_cells_);
-    archive.write("images", images_);
-    archive.write("fine_points", fine_points_);
-    archive.write("fine_valid", fine_valid_);
+    matcher_.Save(archive);
   }
 }
 
@@ -528,34 +370,17 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     has_fine = false;
   }
   if (has_fine) {
-    try {
-      archive.read("images", index.images_);
-      archive.read("fine_points", index.fine_points_);
-      archive.read("fine_valid", index.fine_valid_);
-    } catch (const c10::Error& e) {
-      ThrowInputError(
-          "{}: the patch index's refinement is incomplete ({})", where, e.what_without_backtrace());
-    }
-    const int64_t n = hashes.numel();
-    const int64_t w = index.width_ / kPool;
-    const int64_t h = index.height_ / kPool;
-    const bool fits =
-        index.entry_cells_.scalar_type() == torch::kInt64 && index.entry_cells_.dim() == 1 &&
-        index.entry_cells_.size(0) == m && index.images_.scalar_type() == torch::kUInt8 &&
-        index.images_.sizes() ==
-            torch::IntArrayRef({n, int64_t{index.height_}, int64_t{index.width_}, 3}) &&
-        index.fine_points_.scalar_type() == torch::kFloat32 &&
-        index.fine_points_.sizes() == torch::IntArrayRef({n, h, w, 3}) &&
-        index.fine_valid_.scalar_type() == torch::kUInt8 &&
-        index.fine_valid_.sizes() == torch::IntArrayRef({n, h, w}) &&
-        (m == 0 || (index.entry_cells_.min().item<int64_t>() >= 0 &&
-                    index.entry_cells_.max().item<int64_t>() <
-                        (index.width_ / kCell) * (index.height_ / kCell)));
+    index.matcher_ = FrameMatcher::Load(archive, where, /*need_poses=*/false);
+    const bool fits = index.matcher_.frames() == hashes.numel() &&
+                      index.matcher_.width() == index.width_ &&
+                      index.matcher_.height() == index.height_ &&
+                      index.entry_cells_.scalar_type() == torch::kInt64 &&
+                      index.entry_cells_.dim() == 1 && index.entry_cells_.size(0) == m &&
+                      (m == 0 || (index.entry_cells_.min().item<int64_t>() >= 0 &&
+                                  index.entry_cells_.max().item<int64_t>() <
+                                      (index.width_ / kCell) * (index.height_ / kCell)));
     PC_CHECK_INPUT(fits, "{}: the patch index's refinement tensors do not fit together", where);
     index.entry_cells_ = index.entry_cells_.contiguous();
-    index.images_ = index.images_.contiguous();
-    index.fine_points_ = index.fine_points_.contiguous();
-    index.fine_valid_ = index.fine_valid_.contiguous();
   }
   const torch::Tensor h = hashes.contiguous();
   for (int64_t i = 0; i < h.numel(); ++i) {

@@ -11,13 +11,12 @@
 // those of their neighbours, as a held-out view would see them).
 //
 // Given fine targets (one point per 2x2 pixels of every training frame), each
-// match is then refined below a cell: the query cell's 16x16-pixel patch is
-// compared (normalised cross-correlation, channel means removed) with the
-// matched frame's patches centred up to half a cell (4 px) away in whole
-// pixels, a parabola through the best score and its neighbours places the
-// centre to a fraction of a pixel per axis, and the point is the fine points
-// interpolated there (bilinear over the valid ones). Without fine targets,
-// or where no fine point is valid, the point is the matched cell's target.
+// match is then refined below a cell (FrameMatcher::MatchAt of
+// frame_matcher.h): the query cell's 16x16-pixel patch is searched in the
+// matched frame up to half a cell (4 px) around the matched cell's centre,
+// and the point is the frame's fine points at the best match. Without fine
+// targets, or where no fine point is valid, the point is the matched cell's
+// target.
 // Internal to the regressor module, like map_network.h.
 #pragma once
 
@@ -26,6 +25,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "posecompass/regressor/frame_matcher.h"
 #include "posecompass/regressor/image_cache.h"
 #include "posecompass/synth/coordinate_maps.h"
 
@@ -36,7 +36,6 @@ class PatchIndex {
   static constexpr int kPatch = 32;       // pixels of the input image
   static constexpr int kPool = 2;         // 2x2 averaging before the patch is cut
   static constexpr int kDimensions = 64;  // principal directions kept
-  static constexpr int kRefineSide = 16;  // refinement: patch side, pixels
   static constexpr int kRefineReach = 4;  // refinement: shifts each way, pixels
 
   PatchIndex() = default;
@@ -49,7 +48,7 @@ class PatchIndex {
                           const std::vector<CoordinateMap>& fine_targets = {});
 
   bool empty() const { return points_.numel() == 0; }
-  bool refines() const { return fine_points_.numel() > 0; }
+  bool refines() const { return !matcher_.empty(); }
   int64_t entries() const { return points_.size(0); }
   // The coordinate map of each image (its size must be the training frames').
   // A training frame's own map (from its neighbours) is computed once, when
@@ -86,9 +85,7 @@ class PatchIndex {
   torch::Tensor training_maps_;  // [N, cells, 3]: each training frame's map, as Compute gives it
   // The refinement's data (empty without fine targets).
   torch::Tensor entry_cells_;  // [M] int64: the cell of each entry in its frame
-  torch::Tensor images_;       // [N, H, W, 3] uint8: the training frames
-  torch::Tensor fine_points_;  // [N, H / 2, W / 2, 3] world points, metres
-  torch::Tensor fine_valid_;   // [N, H / 2, W / 2] uint8
+  FrameMatcher matcher_;       // the training frames and their fine points
 };
 
 }  // namespace posecompass::internal

@@ -45,6 +45,21 @@ CoordinateSource ParseCoordinateSource(std::string_view name, std::string_view w
       "{}: unknown coordinate source '{}' (expected network or patch-index)", where, name);
 }
 
+FrameRefineOptions FrameRefineOptions::Off() {
+  FrameRefineOptions options;
+  options.frames = 0;
+  return options;
+}
+
+void FrameRefineOptions::Check() const {
+  PC_CHECK_INPUT(frames >= 0 && frames <= 1000, "refine frames {} must be in [0, 1000]", frames);
+  PC_CHECK_INPUT(reach >= 1 && reach <= 64, "refine reach {} must be in [1, 64] pixels", reach);
+  PC_CHECK_INPUT(rounds >= 1 && rounds <= 10, "refine rounds {} must be in [1, 10]", rounds);
+  PC_CHECK_INPUT(std::isfinite(metres_per_radian) && metres_per_radian >= 0,
+                 "refine metres per radian {} must be finite and >= 0",
+                 metres_per_radian);
+}
+
 void ModelOptions::Check() const {
   PC_CHECK_INPUT(
       input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,

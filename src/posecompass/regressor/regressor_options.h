@@ -93,6 +93,26 @@ struct CellRefineOptions {
   void Check() const;
 };
 
+// The coordinate network's maps refined against the training frames
+// (regressor/frame_matcher.h): each map's RANSAC-PnP pose picks the `frames`
+// training frames nearest it (distance plus metres_per_radian times the
+// rotation angle; a training frame never picks itself); each cell's point is
+// projected into every one of them, the cell's 16x16-pixel patch is searched
+// (normalised cross-correlation) up to `reach` pixels each way around the
+// centre of the cell it lands in, and the best-scoring match's point (that
+// frame's splat depth there, below a pixel) replaces the network's. `rounds`
+// times, each round's pose from the previous round's map. 0 frames: off.
+struct FrameRefineOptions {
+  int frames = 5;
+  int reach = 8;
+  int rounds = 2;
+  double metres_per_radian = 0.3;
+
+  static FrameRefineOptions Off();
+  bool enabled() const { return frames > 0; }
+  void Check() const;
+};
+
 // Out-of-fold ("zero-shot") predictions for the training frames (DESIGN §7):
 // the frames are cut into blocks of `block_size` consecutive frames, block b
 // goes to fold b % folds; each fold is predicted by a model trained on the others.
