@@ -13,11 +13,14 @@
 // views of a render folder (a run's aligned/<strategy>/, a demo's
 // oracle_renders/) to the training frames, with the splat's depth at their
 // poses as targets: do synthetic views improve the maps themselves?
+// `--refine-frames N` as in `train` (default 5: the network's maps refined
+// against the training frames; 0: the network alone, as the figures of
+// earlier rounds were measured).
 //
 //   coordinate_network_bench --scene demo_out/scene [--coordinates network|patch-index]
 //                            [--epochs 40] [--refine-epochs 60] [--refine-lr 0.003]
 //                            [--threads 2] [--save model.pt | --load model.pt]
-//                            [--extra DIR [--extra-count N]]
+//                            [--extra DIR [--extra-count N]] [--refine-frames 5]
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -227,6 +230,7 @@ int Main(int argc, char** argv) {
   app.add_option("--width", options.width);
   app.add_option("--refine-epochs", options.refine.epochs);
   app.add_option("--refine-lr", options.refine.learning_rate);
+  app.add_option("--refine-frames", options.frame_refine.frames);
   app.add_option("--threads", options.training.threads);
   app.add_option("--seed", options.training.seed);
   std::filesystem::path save_path, load_path;

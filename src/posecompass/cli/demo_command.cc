@@ -25,6 +25,7 @@
 #include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/dataset_images.h"
 #include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/regressor_options.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -44,8 +45,9 @@ struct DemoArguments {
   int seeds = 1;
   int threads = 0;
   std::string regressor = "map-relative";
-  std::string coordinates = "network";  // map-relative: the coordinate source
-  bool compare_image = true;            // map-relative: also the image kind's arms
+  std::string coordinates = "network";              // map-relative: the coordinate source
+  int refine_frames = FrameRefineOptions{}.frames;  // map-relative network: 0 = off
+  bool compare_image = true;                        // map-relative: also the image kind's arms
 };
 
 constexpr const char* kArms[] = {"baseline",
@@ -93,6 +95,7 @@ RunConfig DemoConfig(const DemoArguments& args,
   config.model.fold_epochs = args.quick ? 8 : 20;
   config.model.kind = ParseRegressorKind(args.regressor, "--regressor");
   config.model.coordinate_source = ParseCoordinateSource(args.coordinates, "--coordinates");
+  config.model.frame_refine.frames = args.refine_frames;
   if (args.quick) config.model.coordinate_training.epochs = 12;
   config.reconstruct.options.threads = args.threads;
   if (args.quick) {
@@ -321,6 +324,13 @@ void SetUpDemo(CLI::App& app) {
                    "map-relative: network (the trained scene-coordinate network) or patch-index "
                    "(nearest training patches; nothing trained)")
       ->check(CLI::IsMember({"network", "patch-index"}))
+      ->capture_default_str();
+  command
+      ->add_option("--refine-frames",
+                   args->refine_frames,
+                   "map-relative network: refine each map against this many training frames "
+                   "nearest its RANSAC-PnP pose (0: off)")
+      ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   command
       ->add_option("--compare-image",
