@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/cli/regressor_flags.h"
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/experiment/regressor_stages.h"
 #include "posecompass/image/image_io.h"
@@ -325,13 +326,7 @@ void SetUpDemo(CLI::App& app) {
                    "(nearest training patches; nothing trained)")
       ->check(CLI::IsMember({"network", "patch-index"}))
       ->capture_default_str();
-  command
-      ->add_option("--refine-frames",
-                   args->refine_frames,
-                   "map-relative network: refine each map against this many training frames "
-                   "nearest its RANSAC-PnP pose (0: off)")
-      ->check(CLI::Range(0, 1000))
-      ->capture_default_str();
+  AddRefineFramesOption(command, &args->refine_frames);
   command
       ->add_option("--compare-image",
                    args->compare_image,

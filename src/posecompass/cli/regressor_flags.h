@@ -110,4 +110,16 @@ struct TrainingFlags {
   CLI::Option* augment_ = nullptr;
 };
 
+// --refine-frames N: the map-relative network's maps refined against the
+// training frames (FrameRefineOptions; train and demo).
+inline void AddRefineFramesOption(CLI::App* command, int* frames) {
+  command
+      ->add_option("--refine-frames",
+                   *frames,
+                   "map-relative network: refine each map against this many training frames "
+                   "nearest its RANSAC-PnP pose (0: off)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+}
+
 }  // namespace posecompass

@@ -150,13 +150,7 @@ void SetUpTrain(CLI::App& app) {
       ->add_option(
           "--refine-lr", args->refine.learning_rate, "map-relative: that refit's learning rate")
       ->capture_default_str();
-  command
-      ->add_option("--refine-frames",
-                   args->refine_frames,
-                   "map-relative network: refine each map against this many training frames "
-                   "nearest its RANSAC-PnP pose (0: off)")
-      ->check(CLI::Range(0, 1000))
-      ->capture_default_str();
+  AddRefineFramesOption(command, &args->refine_frames);
   command->add_option("--out", args->out, "model file to write (.pt)")->required();
   command->callback([args] { RunTrain(*args); });
 }

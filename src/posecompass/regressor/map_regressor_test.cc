@@ -381,26 +381,43 @@ double MedianAngleDeg(const std::vector<CoordinateMap>& maps,
   return Median(angles);
 }
 
+// The ray-cast room split as EveryFourthHeldOut does, with fine targets (a
+// point per 2x2 pixels) for the training frames.
+struct HeldOutRoom {
+  struct Maps {
+    std::vector<Pose> train_poses, test_poses;
+    std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
+  };
+  RayCastRoom toy;
+  Maps maps;
+  ImageCache train_images, test_images;
+
+  HeldOutRoom() {
+    const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(toy.poses.size()));
+    const SyntheticScene room = ColourCodedRoom();
+    for (const int i : train_ids) {
+      const Pose& pose = toy.poses[static_cast<size_t>(i)];
+      maps.train_poses.push_back(pose);
+      maps.train_targets.push_back(toy.targets[static_cast<size_t>(i)]);
+      maps.fine_targets.push_back(CoordinatesFromDepth(
+          RayCastView(room, pose, toy.camera).depth.data, nullptr, pose, toy.camera, 2));
+    }
+    for (const int i : test_ids) {
+      maps.test_poses.push_back(toy.poses[static_cast<size_t>(i)]);
+      maps.test_targets.push_back(toy.targets[static_cast<size_t>(i)]);
+    }
+    train_images = toy.images.Subset(train_ids);
+    test_images = toy.images.Subset(test_ids);
+  }
+};
+
 TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
-  const RayCastRoom toy;
-  const auto& [grid, camera, poses, images, targets] = toy;
-  const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(poses.size()));
-  const SyntheticScene room = ColourCodedRoom();
-  std::vector<Pose> train_poses, test_poses;
-  std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
-  for (const int i : train_ids) {
-    const Pose& pose = poses[static_cast<size_t>(i)];
-    train_poses.push_back(pose);
-    train_targets.push_back(targets[static_cast<size_t>(i)]);
-    fine_targets.push_back(
-        CoordinatesFromDepth(RayCastView(room, pose, camera).depth.data, nullptr, pose, camera, 2));
-  }
-  for (const int i : test_ids) {
-    test_poses.push_back(poses[static_cast<size_t>(i)]);
-    test_targets.push_back(targets[static_cast<size_t>(i)]);
-  }
-  const ImageCache train_images = images.Subset(train_ids);
-  const ImageCache test_images = images.Subset(test_ids);
+  const HeldOutRoom split;
+  const MapHeadOptions& grid = split.toy.grid;
+  const Intrinsics& camera = split.toy.camera;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
+  const ImageCache& train_images = split.train_images;
+  const ImageCache& test_images = split.test_images;
   SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
   options.source = CoordinateSource::kPatchIndex;
   const auto build = [&](const std::vector<CoordinateMap>& fine) {
@@ -445,25 +462,12 @@ TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
 // rays; a training frame gets its kept map (never matched against itself),
 // alone or among other images; the frames travel with the model file.
 TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
-  const RayCastRoom toy;
-  const auto& [grid, camera, poses, images, targets] = toy;
-  const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(poses.size()));
-  const SyntheticScene room = ColourCodedRoom();
-  std::vector<Pose> train_poses, test_poses;
-  std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
-  for (const int i : train_ids) {
-    const Pose& pose = poses[static_cast<size_t>(i)];
-    train_poses.push_back(pose);
-    train_targets.push_back(targets[static_cast<size_t>(i)]);
-    fine_targets.push_back(
-        CoordinatesFromDepth(RayCastView(room, pose, camera).depth.data, nullptr, pose, camera, 2));
-  }
-  for (const int i : test_ids) {
-    test_poses.push_back(poses[static_cast<size_t>(i)]);
-    test_targets.push_back(targets[static_cast<size_t>(i)]);
-  }
-  const ImageCache train_images = images.Subset(train_ids);
-  const ImageCache test_images = images.Subset(test_ids);
+  const HeldOutRoom split;
+  const MapHeadOptions& grid = split.toy.grid;
+  const Intrinsics& camera = split.toy.camera;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
+  const ImageCache& train_images = split.train_images;
+  const ImageCache& test_images = split.test_images;
   const auto train = [&](const FrameRefineOptions& refine) {
     SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
     options.frame_refine = refine;
