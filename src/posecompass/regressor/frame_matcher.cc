@@ -82,49 +82,45 @@ int64_t FrameMatcher::FrameOf(const std::uint8_t* image) const {
   return found == hashes_.end() ? -1 : found - hashes_.begin();
 }
 
-FrameMatcher::Match FrameMatcher::MatchAt(const std::uint8_t* query_image,
-                                          int query_x,
-                                          int query_y,
-                                          int64_t frame,
-                                          int centre_x,
-                                          int centre_y,
-                                          int reach,
-                                          std::vector<float>* scratch) const {
+void FrameMatcher::CutQuery(
+    const std::uint8_t* image, int width, int height, int x, int y, float* out) {
   constexpr int side = kSide;
-  constexpr int64_t dims = static_cast<int64_t>(side) * side * 3;
+  float mean[3] = {0, 0, 0};
+  int64_t d = 0;
+  for (int py = y - side / 2; py < y + (side + 1) / 2; ++py) {
+    const int cy = std::clamp(py, 0, height - 1);
+    for (int px = x - side / 2; px < x + (side + 1) / 2; ++px) {
+      const int cx = std::clamp(px, 0, width - 1);
+      const std::uint8_t* pixel = image + (static_cast<int64_t>(cy) * width + cx) * 3;
+      for (int ch = 0; ch < 3; ++ch, ++d) {
+        out[d] = static_cast<float>(pixel[ch]);
+        mean[ch] += out[d];
+      }
+    }
+  }
+  const float count = static_cast<float>(side * side);
+  float norm = 0.0f;
+  for (int64_t k = 0; k < kPatchValues; ++k) {
+    out[k] -= mean[k % 3] / count;
+    norm += out[k] * out[k];
+  }
+  const float scale = norm > 0 ? 1.0f / std::sqrt(norm) : 0.0f;
+  for (int64_t k = 0; k < kPatchValues; ++k) out[k] *= scale;
+}
+
+FrameMatcher::Match FrameMatcher::Search(const float* query,
+                                         int64_t frame,
+                                         int centre_x,
+                                         int centre_y,
+                                         int reach,
+                                         Scratch* scratch) const {
+  constexpr int side = kSide;
   const int span = 2 * reach + 1;
   const int region_side = side + 2 * reach;
   constexpr int row_values = side * 3;  // one patch row, interleaved channels
-  scratch->resize(static_cast<size_t>(dims + region_side * region_side * 3 + span * span));
-  float* query = scratch->data();
-  float* region = query + dims;
+  scratch->values.resize(static_cast<size_t>(region_side * region_side * 3 + span * span));
+  float* region = scratch->values.data();
   float* score = region + region_side * region_side * 3;
-  // The query's side x side x 3 patch centred on pixel corner (query_x,
-  // query_y), edge pixels repeated outside, its channel means removed and
-  // scaled to unit length (zero when flat).
-  {
-    float mean[3] = {0, 0, 0};
-    int64_t d = 0;
-    for (int py = query_y - side / 2; py < query_y + (side + 1) / 2; ++py) {
-      const int cy = std::clamp(py, 0, height_ - 1);
-      for (int px = query_x - side / 2; px < query_x + (side + 1) / 2; ++px) {
-        const int cx = std::clamp(px, 0, width_ - 1);
-        const std::uint8_t* pixel = query_image + (static_cast<int64_t>(cy) * width_ + cx) * 3;
-        for (int ch = 0; ch < 3; ++ch, ++d) {
-          query[d] = static_cast<float>(pixel[ch]);
-          mean[ch] += query[d];
-        }
-      }
-    }
-    const float count = static_cast<float>(side * side);
-    float norm = 0.0f;
-    for (int64_t k = 0; k < dims; ++k) {
-      query[k] -= mean[k % 3] / count;
-      norm += query[k] * query[k];
-    }
-    const float scale = norm > 0 ? 1.0f / std::sqrt(norm) : 0.0f;
-    for (int64_t k = 0; k < dims; ++k) query[k] *= scale;
-  }
   // The candidates' region in the training frame: the patches of every
   // shift, edge pixels repeated.
   const std::uint8_t* image =
@@ -145,7 +141,8 @@ FrameMatcher::Match FrameMatcher::MatchAt(const std::uint8_t* query_image,
   // comes from its channel sums and sum of squares, read from summed-area
   // tables of the region (doubles: the norm is a difference of large sums).
   const int table_side = region_side + 1;
-  std::vector<double> table(static_cast<size_t>(table_side) * table_side * 4, 0.0);
+  std::vector<double>& table = scratch->table;
+  table.assign(static_cast<size_t>(table_side) * table_side * 4, 0.0);
   for (int y = 0; y < region_side; ++y) {
     double row[4] = {0, 0, 0, 0};
     for (int x = 0; x < region_side; ++x) {
@@ -262,7 +259,8 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
     const std::vector<CoordinateMap> posed = *maps;
     *maps = original;
     at::parallel_for(0, static_cast<int64_t>(maps->size()), 1, [&](int64_t begin, int64_t end) {
-      std::vector<float> scratch;
+      Scratch scratch;
+      std::vector<float> queries(static_cast<size_t>(cells * kPatchValues));
       std::vector<std::pair<double, int64_t>> order;
       std::vector<float> best_score(static_cast<size_t>(cells));
       for (int64_t i = begin; i < end; ++i) {
@@ -285,8 +283,16 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
         const size_t nearest = std::min(order.size(), static_cast<size_t>(options.frames));
         std::partial_sort(
             order.begin(), order.begin() + static_cast<std::ptrdiff_t>(nearest), order.end());
+        for (int64_t c = 0; c < cells; ++c) {
+          CutQuery(query,
+                   width_,
+                   height_,
+                   static_cast<int>(c % cols) * kCell + kCell / 2,
+                   static_cast<int>(c / cols) * kCell + kCell / 2,
+                   queries.data() + c * kPatchValues);
+        }
         CoordinateMap& map = (*maps)[static_cast<size_t>(i)];
-        const CoordinateMap source = map;
+        const CoordinateMap& source = original[static_cast<size_t>(i)];
         std::fill(best_score.begin(), best_score.end(), -2.0f);  // below any correlation
         for (size_t j = 0; j < nearest; ++j) {
           const int64_t f = order[j].second;
@@ -301,14 +307,12 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
             const double u = camera.fx * x.x() / x.z() + camera.cx;
             const double v = camera.fy * x.y() / x.z() + camera.cy;
             if (!(u >= 0 && v >= 0 && u < width_ && v < height_)) continue;
-            const Match match = MatchAt(query,
-                                        static_cast<int>(c % cols) * kCell + kCell / 2,
-                                        static_cast<int>(c / cols) * kCell + kCell / 2,
-                                        f,
-                                        static_cast<int>(u / kCell) * kCell + kCell / 2,
-                                        static_cast<int>(v / kCell) * kCell + kCell / 2,
-                                        options.reach,
-                                        &scratch);
+            const Match match = Search(queries.data() + c * kPatchValues,
+                                       f,
+                                       static_cast<int>(u / kCell) * kCell + kCell / 2,
+                                       static_cast<int>(v / kCell) * kCell + kCell / 2,
+                                       options.reach,
+                                       &scratch);
             if (match.found && match.score > best_score[static_cast<size_t>(c)]) {
               best_score[static_cast<size_t>(c)] = match.score;
               map.points[static_cast<size_t>(c)] = match.point;

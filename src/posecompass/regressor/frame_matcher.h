@@ -1,11 +1,11 @@
 // The training frames kept for matching below a cell: each frame's image, a
 // world point per 2x2 pixels (its splat depth back-projected) and its pose.
-// Two users: the patch index refines its matches with MatchAt, and the
+// Two users: the patch index refines its matches with Search, and the
 // coordinate network's maps are refined against the training frames nearest
 // their RANSAC-PnP pose (RefineMaps; FrameRefineOptions in
 // regressor_options.h).
 //
-// MatchAt compares the query cell's 16x16-pixel patch (channel means removed,
+// Search compares the query cell's 16x16-pixel patch (channel means removed,
 // unit length) with the frame's patches centred up to `reach` whole pixels
 // from a given pixel (normalised cross-correlation), places the best shift to
 // a fraction of a pixel by a parabola through its neighbours per axis, and
@@ -45,7 +45,7 @@ class FrameMatcher {
 
   FrameMatcher() = default;
   // images[i] with fine_targets[i] (cells of kFine px) and poses[i]
-  // (world_from_cam; empty when only MatchAt is used). Throws InputError when
+  // (world_from_cam; empty when only Search is used). Throws InputError when
   // sizes disagree.
   static FrameMatcher Build(const ImageCache& images,
                             const std::vector<CoordinateMap>& fine_targets,
@@ -59,17 +59,25 @@ class FrameMatcher {
   // The training frame byte-identical to `image` (of the frames' size), or -1.
   int64_t FrameOf(const std::uint8_t* image) const;
 
-  // The best match of the query image's patch centred on pixel corner
-  // (query_x, query_y) in training frame `frame`, searched around pixel
-  // corner (centre_x, centre_y). `scratch` is reused between calls.
-  Match MatchAt(const std::uint8_t* query_image,
-                int query_x,
-                int query_y,
-                int64_t frame,
-                int centre_x,
-                int centre_y,
-                int reach,
-                std::vector<float>* scratch) const;
+  // Reused buffers of Search (one per thread).
+  struct Scratch {
+    std::vector<float> values;
+    std::vector<double> table;
+  };
+  static constexpr int kPatchValues = kSide * kSide * 3;
+  // The query image's kSide x kSide x 3 patch centred on pixel corner (x, y)
+  // of a width x height image, edge pixels repeated outside, its channel
+  // means removed and scaled to unit length (zero when flat), into `out`
+  // (kPatchValues floats).
+  static void CutQuery(const std::uint8_t* image, int width, int height, int x, int y, float* out);
+  // The best match of a patch cut by CutQuery in training frame `frame`,
+  // searched around pixel corner (centre_x, centre_y).
+  Match Search(const float* query,
+               int64_t frame,
+               int centre_x,
+               int centre_y,
+               int reach,
+               Scratch* scratch) const;
 
   // Refines maps[i] (cells of kCell px over images[i], the frames' size)
   // against the training frames nearest its RANSAC-PnP pose through

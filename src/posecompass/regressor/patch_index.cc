@@ -269,21 +269,26 @@ void PatchIndex::Refine(const ImageCache& images,
   const int64_t* begin = frame_begin_.data_ptr<int64_t>();
   const int64_t frames = frame_begin_.size(0) - 1;
   at::parallel_for(0, static_cast<int64_t>(best_entry.size()), 8, [&](int64_t from, int64_t to) {
-    std::vector<float> scratch;
+    FrameMatcher::Scratch scratch;
+    std::vector<float> query(FrameMatcher::kPatchValues);
     for (int64_t r = from; r < to; ++r) {
       const int64_t c = r % cells;
       const int64_t e = best_entry[static_cast<size_t>(r)];
       const int64_t frame = std::upper_bound(begin, begin + frames + 1, e) - begin - 1;
       const int64_t matched = entry_cell[e];
+      FrameMatcher::CutQuery(images.image(static_cast<size_t>(first_image + r / cells)),
+                             width_,
+                             height_,
+                             static_cast<int>(c % cols) * kCell + kCell / 2,
+                             static_cast<int>(c / cols) * kCell + kCell / 2,
+                             query.data());
       const FrameMatcher::Match match =
-          matcher_.MatchAt(images.image(static_cast<size_t>(first_image + r / cells)),
-                           static_cast<int>(c % cols) * kCell + kCell / 2,
-                           static_cast<int>(c / cols) * kCell + kCell / 2,
-                           frame,
-                           static_cast<int>(matched % cols) * kCell + kCell / 2,
-                           static_cast<int>(matched / cols) * kCell + kCell / 2,
-                           kRefineReach,
-                           &scratch);
+          matcher_.Search(query.data(),
+                          frame,
+                          static_cast<int>(matched % cols) * kCell + kCell / 2,
+                          static_cast<int>(matched / cols) * kCell + kCell / 2,
+                          kRefineReach,
+                          &scratch);
       // Without a valid fine point the coarse match's point stays.
       if (match.found) block[r / cells].points[static_cast<size_t>(c)] = match.point;
     }

@@ -11,7 +11,7 @@
 // those of their neighbours, as a held-out view would see them).
 //
 // Given fine targets (one point per 2x2 pixels of every training frame), each
-// match is then refined below a cell (FrameMatcher::MatchAt of
+// match is then refined below a cell (FrameMatcher::Search of
 // frame_matcher.h): the query cell's 16x16-pixel patch is searched in the
 // matched frame up to half a cell (4 px) around the matched cell's centre,
 // and the point is the frame's fine points at the best match. Without fine
