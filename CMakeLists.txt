@@ -71,6 +71,7 @@ if(POSECOMPASS_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
 endif()
 if(POSECOMPASS_BUILD_TESTS)
   add_subdirectory(tools/layering)
+  add_subdirectory(tools/doc_links)
   include(cmake/FormatCheck.cmake)
 endif()
 
