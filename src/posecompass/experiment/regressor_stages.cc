@@ -242,8 +242,7 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
     stage.settings["regressor"] = "map-relative";
     if (!given) {
       stage.inputs.push_back(HeadPath(config));
-      stage.inputs.push_back(config.splat);
-      if (!config.splat_from_world.empty()) stage.inputs.push_back(config.splat_from_world);
+      AddSplatInputs(config, &stage);  // the coordinate targets: the splat's depth at the camera
       stage.outputs.push_back(PredictionsFile(kPnpLabel));
     }
   }
@@ -334,10 +333,7 @@ Stage AlignStage(const RunConfig& config) {
   AddConfigSettings(config, {"align.max_pairs", "score.lambda", "seed"}, &stage.settings);
   stage.inputs = {config.work / "renders", config.train};
   if (!config.align.model.empty()) stage.inputs.push_back(config.align.model);
-  if (config.align.method == AlignMethod::kLearned) {
-    stage.inputs.push_back(config.splat);
-    if (!config.splat_from_world.empty()) stage.inputs.push_back(config.splat_from_world);
-  }
+  if (config.align.method == AlignMethod::kLearned) AddSplatInputs(config, &stage);
   stage.outputs = {kAligned};
   stage.run = [config, strategies](const StageContext& context) {
     AlignOptions options = config.align;

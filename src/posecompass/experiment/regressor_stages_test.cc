@@ -151,6 +151,25 @@ class ExperimentRunTest : public ::testing::Test {
     return config;
   }
 
+  // Config(work) with the map-relative kind and a small untrained head (8x6
+  // cells, a 64x48 input) beside the work folders.
+  static RunConfig MapConfig(const std::string& work) {
+    RunConfig config = Config(work);
+    config.model.kind = RegressorKind::kMapRelative;
+    MapHeadOptions head;
+    head.cols = 8;
+    head.rows = 6;
+    head.width = 16;
+    head.layers = 1;
+    head.heads = 2;
+    config.model.head = *root_ / "small_head.pt";
+    if (!fs::exists(config.model.head)) MapPoseHeadModel::Create(head, 1).Save(config.model.head);
+    config.model.coordinate_width = 16;
+    config.model.coordinate_training.epochs = 2;
+    config.finetune.budgets = {1.0};
+    return config;
+  }
+
   static TempFolder* root_;
   static SyntheticDatasetFiles* files_;
 };
@@ -253,19 +272,7 @@ TEST_F(ExperimentRunTest, AGivenBaselineAndPredictionsSkipTrainingAndZeroShot) {
 // a 64x48 input): the coordinate network trains on the splat's depth, the
 // zero-shot difficulty is the head's, RANSAC-PnP is evaluated beside it.
 TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
-  RunConfig config = Config("map_work");
-  config.model.kind = RegressorKind::kMapRelative;
-  MapHeadOptions head;
-  head.cols = 8;
-  head.rows = 6;
-  head.width = 16;
-  head.layers = 1;
-  head.heads = 2;
-  config.model.head = config.work.parent_path() / "small_head.pt";
-  MapPoseHeadModel::Create(head, 1).Save(config.model.head);
-  config.model.coordinate_width = 16;
-  config.model.coordinate_training.epochs = 2;
-  config.finetune.budgets = {1.0};
+  RunConfig config = MapConfig("map_work");
   const PipelineSummary summary = RunExperiment(config);
   EXPECT_EQ(summary.Skipped(), 0u);
   EXPECT_EQ(ReadModelKind(config.work / "models/baseline.pt"), "map-relative");
@@ -291,6 +298,26 @@ TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
             "patch-index");
   EXPECT_EQ(MapRegressor::Load(config.work / "models/random.pt").info().coordinates.source,
             CoordinateSource::kPatchIndex);
+}
+
+// The map-relative baseline trains on the camera of work/camera.json: another
+// --camera trains it again, and the zero-shot difficulty and the fine-tune
+// that start from it follow instead of keeping results of the old camera.
+TEST_F(ExperimentRunTest, AChangedCameraTrainsTheMapBaselineAgain) {
+  RunConfig config = MapConfig("map_camera");
+  config.select.strategies = {Strategy::kNone};
+  const PipelineSummary first = RunExperiment(config);
+  EXPECT_EQ(first.Skipped(), 0u);
+  Intrinsics camera = ReadCamera(files_->camera);
+  camera.fx *= 1.05;
+  config.camera = *root_ / "camera_fx105.json";
+  WriteCameraJson(config.camera, camera);
+  const PipelineSummary changed = RunExperiment(config);
+  for (const char* stage : {"baseline", "zero_shot", "score", "finetune-none", "eval"}) {
+    ASSERT_NE(changed.Find(stage), nullptr) << stage;
+    EXPECT_EQ(changed.Find(stage)->outcome, StageOutcome::kRan) << stage;
+  }
+  EXPECT_EQ(changed.Find("candidates")->outcome, StageOutcome::kSkipped);
 }
 
 }  // namespace

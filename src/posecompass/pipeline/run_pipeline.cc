@@ -202,14 +202,6 @@ Stage CandidatesStage(const RunConfig& config) {
   return stage;
 }
 
-// The splat, its alignment and the camera, when a splat is given.
-void AddSplatInputs(const RunConfig& config, Stage* stage) {
-  if (config.splat.empty()) return;
-  stage->inputs.push_back(config.splat);
-  if (!config.splat_from_world.empty()) stage->inputs.push_back(config.splat_from_world);
-  stage->inputs.push_back(config.work / wf::kCamera);
-}
-
 Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   Stage stage;
   stage.name = "score";
@@ -465,6 +457,13 @@ Stage ReportStage(const RunConfig& config, const std::vector<Stage>& earlier) {
 }
 
 }  // namespace
+
+void AddSplatInputs(const RunConfig& config, Stage* stage) {
+  if (config.splat.empty()) return;
+  stage->inputs.push_back(config.splat);
+  if (!config.splat_from_world.empty()) stage->inputs.push_back(config.splat_from_world);
+  stage->inputs.push_back(config.work / wf::kCamera);
+}
 
 Similarity SplatFromWorld(const RunConfig& config) {
   return config.splat_from_world.empty() ? Similarity{} : ReadSimilarity(config.splat_from_world);

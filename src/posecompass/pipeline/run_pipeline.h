@@ -65,6 +65,11 @@ inline constexpr const char* kResults = "results.json";
 GaussianScene ReadSplat(const RunConfig& config);
 Similarity SplatFromWorld(const RunConfig& config);
 
+// Adds what a stage that reads the splat depends on to its inputs: the splat,
+// splat_from_world (when given) and work/camera.json (the camera it is seen
+// with); nothing when no splat is given.
+void AddSplatInputs(const RunConfig& config, Stage* stage);
+
 // The stages for a config (checked), in run order.
 std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks = {});
 
