@@ -11,9 +11,9 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <nanoflann.hpp>
 #include <numeric>
-#include <sstream>
 
 #include "posecompass/image/ssim_loss.h"
 #include "posecompass/reconstruct/raster.h"
@@ -80,6 +80,56 @@ void ReconstructOptions::Check() const {
 }
 
 double ReconstructOptions::ScheduleScale() const { return iterations / 30000.0; }
+
+std::string SerializeOptions(const ReconstructOptions& options) {
+  // The binding names every field in declaration order: a field added to
+  // ReconstructOptions fails to compile here until it is written too.
+  const auto& [iterations,
+               max_gaussians,
+               sh_degree,
+               lambda_dssim,
+               position_lr_init,
+               position_lr_final,
+               sh_dc_lr,
+               opacity_lr,
+               scale_lr,
+               rotation_lr,
+               densify_gradient_threshold,
+               percent_dense,
+               min_opacity,
+               max_screen_radius,
+               max_world_scale,
+               visible_adam,
+               background,
+               threads,
+               seed] = options;
+  return fmt::format(
+      "iterations={} max_gaussians={} sh_degree={} lambda_dssim={} position_lr_init={} "
+      "position_lr_final={} sh_dc_lr={} opacity_lr={} scale_lr={} rotation_lr={} "
+      "densify_gradient_threshold={} percent_dense={} min_opacity={} max_screen_radius={} "
+      "max_world_scale={} visible_adam={} background={},{},{} threads={} seed={}",
+      iterations,
+      max_gaussians,
+      sh_degree,
+      lambda_dssim,
+      position_lr_init,
+      position_lr_final,
+      sh_dc_lr,
+      opacity_lr,
+      scale_lr,
+      rotation_lr,
+      densify_gradient_threshold,
+      percent_dense,
+      min_opacity,
+      max_screen_radius,
+      max_world_scale,
+      visible_adam,
+      background[0],
+      background[1],
+      background[2],
+      threads,
+      seed);
+}
 
 ReconstructSchedule ReconstructSchedule::For(const ReconstructOptions& options) {
   const double s = options.ScheduleScale();
@@ -545,34 +595,48 @@ namespace {
 
 constexpr char kCheckpointMagic[8] = {'P', 'C', 'R', 'E', 'C', 'O', 'N', '1'};
 
-// The options and views a checkpoint belongs to, as text.
-std::string RunIdentity(const ReconstructOptions& o, const TrainingViews& views) {
-  std::ostringstream text;
-  text.precision(17);
-  text << o.iterations << ' ' << o.max_gaussians << ' ' << o.sh_degree << ' ' << o.lambda_dssim
-       << ' ' << o.position_lr_init << ' ' << o.position_lr_final << ' ' << o.sh_dc_lr << ' '
-       << o.opacity_lr << ' ' << o.scale_lr << ' ' << o.rotation_lr << ' '
-       << o.densify_gradient_threshold << ' ' << o.percent_dense << ' ' << o.min_opacity << ' '
-       << o.max_screen_radius << ' ' << o.max_world_scale << ' ' << o.visible_adam << ' '
-       << o.background[0] << ' ' << o.background[1] << ' ' << o.background[2] << ' ' << o.seed
-       << " views " << views.images.size() << ' ' << views.camera.width << 'x'
-       << views.camera.height;
-  // A digest of the images and poses: resuming on other frames is refused.
+// The options and views a checkpoint belongs to, as text: every option but
+// the thread count (the results never depend on it, so a resume may change
+// it), the whole camera, every pose exactly and a digest of the images.
+std::string RunIdentity(const ReconstructOptions& options, const TrainingViews& views) {
+  ReconstructOptions settings = options;
+  settings.threads = 0;
+  // The views are undistorted when they are loaded (LoadTrainingViews): the
+  // camera is a pinhole without distortion.
+  const Intrinsics& c = views.camera;
+  std::string text = fmt::format("options {} camera pinhole fx={} fy={} cx={} cy={} size={}x{}",
+                                 SerializeOptions(settings),
+                                 c.fx,
+                                 c.fy,
+                                 c.cx,
+                                 c.cy,
+                                 c.width,
+                                 c.height);
+  fmt::format_to(std::back_inserter(text), " views {}", views.images.size());
+  for (const Pose& pose : views.poses) {
+    const Eigen::Quaterniond& q = pose.rotation;
+    const Eigen::Vector3d& t = pose.translation;
+    fmt::format_to(std::back_inserter(text),
+                   " q={},{},{},{} t={},{},{}",
+                   q.w(),
+                   q.x(),
+                   q.y(),
+                   q.z(),
+                   t.x(),
+                   t.y(),
+                   t.z());
+  }
+  // A digest of the images: resuming on other frames is refused.
   std::uint64_t digest = 0;
-  for (size_t v = 0; v < views.images.size(); ++v) {
-    const Image& image = views.images[v];
+  for (const Image& image : views.images) {
     for (size_t i = 0; i < image.data.size(); i += 97) {
       std::uint32_t bits;
       std::memcpy(&bits, &image.data[i], sizeof(bits));
       digest = MixBits(digest ^ bits);
     }
-    for (int a = 0; a < 3; ++a) {
-      digest = MixBits(
-          digest ^ static_cast<std::uint64_t>(std::llround(views.poses[v].translation[a] * 1e9)));
-    }
   }
-  text << " digest " << digest;
-  return text.str();
+  fmt::format_to(std::back_inserter(text), " digest {}", digest);
+  return text;
 }
 
 template <class T>
@@ -649,12 +713,13 @@ void Reconstruction::LoadCheckpoint(const std::filesystem::path& path) {
                  name);
   const std::string identity = RunIdentity(s.options, s.views);
   const auto stored_size = in.Get<std::uint64_t>();
-  PC_CHECK_INPUT(stored_size < (1u << 20), "{}: not a reconstruction checkpoint", name);
+  // Poses take about 200 bytes each: room for hundreds of thousands of frames.
+  PC_CHECK_INPUT(stored_size < (1u << 27), "{}: not a reconstruction checkpoint", name);
   std::string stored(stored_size, '\0');
   in.Take(stored.data(), stored_size);
   PC_CHECK_INPUT(stored == identity,
-                 "{}: the checkpoint belongs to a run with other settings or frames; delete it "
-                 "to start over",
+                 "{}: the checkpoint belongs to a run with other settings, camera, poses or "
+                 "frames; delete it to start over",
                  name);
   const auto iteration = in.Get<std::int64_t>();
   const auto reset_done = in.Get<std::uint8_t>();

@@ -62,6 +62,10 @@ struct ReconstructOptions {
   double ScheduleScale() const;
 };
 
+// Every field of `options` as `name=value`, in declaration order, numbers
+// exact (shortest round trip): the settings a checkpoint records.
+std::string SerializeOptions(const ReconstructOptions& options);
+
 // The schedule in iterations (1-based), derived from the options.
 struct ReconstructSchedule {
   int sh_interval = 0;       // active SH degree = min(sh_degree, (iteration - 1) / sh_interval)

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <random>
 
 #include "posecompass/reconstruct/raster.h"
@@ -185,6 +186,64 @@ TEST(ReconstructionTest, CheckpointsOfOtherRunsOrCutShortAreRefused) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("run.checkpoint"), std::string::npos) << e.what();
   }
+}
+
+// The checkpoint names the whole camera and every pose exactly: another focal
+// length, principal point or rotation is refused, while another thread count
+// (which never changes the results) resumes.
+TEST(ReconstructionTest, CheckpointsOfOtherCamerasOrPosesAreRefused) {
+  const Problem p = MakeProblem(4, 32, 24);
+  ReconstructOptions options;
+  options.iterations = 20;
+  options.sh_degree = 0;
+  const GaussianScene initial =
+      GaussiansFromPoints(RandomPointsInFrusta(p.train, 50, 1.5, 3.5, 4), 0);
+  TempFolder folder("posecompass-checkpoint-views");
+  const std::filesystem::path checkpoint = folder.path() / "run.checkpoint";
+  Reconstruction training(p.train, initial, options);
+  training.Step();
+  training.SaveCheckpoint(checkpoint);
+
+  const auto refused = [&](const std::string& what,
+                           const std::function<void(TrainingViews*)>& edit) {
+    TrainingViews views = p.train;
+    edit(&views);
+    Reconstruction other(views, initial, options);
+    EXPECT_THROW(other.LoadCheckpoint(checkpoint), InputError) << what;
+  };
+  refused("fx", [](TrainingViews* v) { v->camera.fx *= 1.05; });
+  refused("fy", [](TrainingViews* v) { v->camera.fy *= 1.05; });
+  refused("cx", [](TrainingViews* v) { v->camera.cx += 0.5; });
+  refused("cy", [](TrainingViews* v) { v->camera.cy += 0.5; });
+  refused("rotation", [](TrainingViews* v) {
+    v->poses[1].rotation = v->poses[1].rotation *
+                           Eigen::Quaterniond(Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()));
+  });
+  refused("translation by one ulp", [](TrainingViews* v) {
+    double& x = v->poses[2].translation.x();
+    x = std::nextafter(x, 10.0);
+  });
+
+  ReconstructOptions threads = options;
+  threads.threads = options.threads + 1;
+  Reconstruction resumed(p.train, initial, threads);
+  EXPECT_NO_THROW(resumed.LoadCheckpoint(checkpoint));
+  EXPECT_EQ(resumed.iteration(), 1);
+}
+
+TEST(ReconstructionTest, OptionsSerializeEveryFieldExactly) {
+  const ReconstructOptions options;
+  const std::string text = SerializeOptions(options);
+  EXPECT_EQ(text.rfind("iterations=6000 ", 0), 0u) << text;
+  EXPECT_NE(text.find(" position_lr_init=0.00016 "), std::string::npos) << text;
+  EXPECT_NE(text.find(" background=0,0,0 "), std::string::npos) << text;
+  EXPECT_EQ(text.substr(text.size() - 7), " seed=0") << text;
+  ReconstructOptions near = options;
+  near.scale_lr = std::nextafter(options.scale_lr, 1.0);  // one ulp away: another text
+  EXPECT_NE(SerializeOptions(near), text);
+  near = options;
+  near.background[2] = 1.0f;
+  EXPECT_NE(SerializeOptions(near), text);
 }
 
 TEST(InitialisationTest, RandomPointsLieInsideTheFrustaBetweenNearAndFar) {
