@@ -5,6 +5,7 @@
 //   build/bench/coordinate_maps_bench
 #include <benchmark/benchmark.h>
 
+#include "bench_main.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass {
@@ -42,4 +43,4 @@ BENCHMARK(BM_MakeHeadSample)->Unit(benchmark::kMicrosecond);
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

@@ -30,6 +30,7 @@
 #include <random>
 #include <vector>
 
+#include "bench_errors.h"
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/io/dataset.h"
@@ -242,7 +243,11 @@ int Main(int argc, char** argv) {
   size_t extra_count = 0;
   app.add_option("--extra", extra_path, "render folder whose views join the training frames");
   app.add_option("--extra-count", extra_count, "the first N of --extra (0: all)");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Success& e) {  // --help
+    return app.exit(e);
+  }  // any other parse error is one error line (bench_errors.h)
   options.source = ParseCoordinateSource(source, "--coordinates");
 
   const Intrinsics camera = ReadCamera(scene / "camera.json");
@@ -383,4 +388,6 @@ int Main(int argc, char** argv) {
 }  // namespace
 }  // namespace posecompass
 
-int main(int argc, char** argv) { return posecompass::Main(argc, argv); }
+int main(int argc, char** argv) {
+  return posecompass::RunReportingErrors(argc, argv, posecompass::Main);
+}

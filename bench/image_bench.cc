@@ -15,6 +15,7 @@
 #include <random>
 #include <string>
 
+#include "bench_main.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/image_maps.h"
 #include "posecompass/image/resize.h"
@@ -223,4 +224,4 @@ BENCHMARK(BM_ReadPng)->Unit(benchmark::kMicrosecond);
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

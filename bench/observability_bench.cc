@@ -8,6 +8,7 @@
 
 #include <filesystem>
 
+#include "bench_main.h"
 #include "posecompass/candidates/candidates.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/observability/observability.h"
@@ -80,4 +81,4 @@ BENCHMARK(BM_Observability)
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

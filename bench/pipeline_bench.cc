@@ -5,6 +5,7 @@
 
 #include <filesystem>
 
+#include "bench_main.h"
 #include "posecompass/pipeline/content_hash.h"
 #include "posecompass/pipeline/demo_scene.h"
 #include "posecompass/pipeline/run_config.h"
@@ -71,4 +72,4 @@ BENCHMARK(BM_RerunSkipsEverything)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

@@ -9,6 +9,7 @@
 
 #include <map>
 
+#include "bench_main.h"
 #include "posecompass/candidates/candidates.h"
 #include "posecompass/ranking/pose_index.h"
 #include "posecompass/ranking/ranking.h"
@@ -127,4 +128,4 @@ BENCHMARK(BM_TreeQuery)->ArgName("train")->RangeMultiplier(10)->Range(1000, 1000
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

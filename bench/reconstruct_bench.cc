@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "bench_main.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/reconstruct/raster.h"
@@ -116,4 +117,4 @@ BENCHMARK(BM_TrainingIteration)
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

@@ -8,6 +8,7 @@
 #include <random>
 #include <string>
 
+#include "bench_main.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/regressor/image_cache.h"
 #include "posecompass/regressor/pose_regressor.h"
@@ -107,4 +108,4 @@ BENCHMARK(BM_LoadImages640x480)->Unit(benchmark::kMillisecond)->UseRealTime();
 }  // namespace
 }  // namespace posecompass
 
-BENCHMARK_MAIN();
+PC_BENCHMARK_MAIN()

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_main.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/render/renderer.h"
@@ -171,9 +172,5 @@ void RegisterAll() {
 }  // namespace posecompass
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  posecompass::RegisterAll();
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return posecompass::RunBenchmarks(argc, argv, posecompass::RegisterAll);
 }

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <random>
 
+#include "bench_main.h"
 #include "posecompass/scene/scene_io.h"
 
 namespace posecompass {
@@ -83,8 +84,5 @@ BENCHMARK(EncodeGeneratedPly)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::warn);
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return posecompass::RunBenchmarks(argc, argv);
 }
