@@ -108,6 +108,75 @@ TEST(RegressorHooks, NoneNeedsTheModelAndSyntheticStrategiesNeedASplat) {
                InputError);
 }
 
+// The settings each stage records in the manifest (a change reruns it) for
+// three configs (the map-relative kind with its defaults and with each of its
+// options set, the image kind), pinned: a work folder of an unchanged config
+// is never rerun by a change that should not change what it computes.
+TEST(StageSettings, StayTheSameForAnUnchangedConfig) {
+  const Json base = {{"train", "unused"},
+                     {"splat", "unused.ply"},
+                     {"select", {{"strategies", {"none", "random", "posecompass"}}}},
+                     {"model", {{"enabled", true}, {"threads", 2}}}};
+  Json map_options = base;
+  map_options["select"]["strategies"] = {"none"};
+  map_options["model"].update({{"head", "head.pt"},
+                               {"coordinates", "patch-index"},
+                               {"coordinate_width", 48},
+                               {"coordinate_epochs", 7},
+                               {"coordinate_batch_size", 3},
+                               {"coordinate_learning_rate", 0.004},
+                               {"coordinate_refine_epochs", 9},
+                               {"coordinate_refine_learning_rate", 0.005},
+                               {"refine_frames", 3}});
+  Json image = base;
+  image["model"]["regressor"] = "image";
+  std::string settings;
+  for (const Json& json : {base, map_options, image}) {
+    const RunConfig config = ParseRunConfig(json, "config.json");
+    for (const Stage& stage : BuildRunStages(config, RegressorHooks(config))) {
+      settings += stage.name + " " + stage.settings.dump() + "\n";
+    }
+  }
+  // Written by the code before RunConfig::Model held MapTrainingOptions.
+  const std::string expected = R"(dataset {"train":"unused","train_format":"auto"}
+baseline {"given":"","model":{"regressor":"map-relative","head":"","coordinates":"network","coordinate_width":96},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2},"coordinate_epochs":40,"coordinate_batch_size":8,"coordinate_learning_rate":0.002,"coordinate_refine_epochs":60,"coordinate_refine_learning_rate":0.003,"refine_frames":5,"regressor":"map-relative"}
+zero_shot {"model":{"regressor":"map-relative","head":"","coordinates":"network","coordinate_width":96},"source":"pretrained head"}
+candidates {"pool_size":10000,"per_pose":0,"max_translation":0.2,"max_rotation_deg":10.0,"box_margin":0.2,"seed":0}
+score {"knn":32,"lambda":1.0,"diff_bandwidth":null,"allow_missing_predictions":false,"difficulty":true,"observability":true,"drop_invalid":false,"scoring_width":160,"gs_offset":0.02,"gs_offset_deg":2.0}
+select {"k":0,"largest_budget":1.0,"strategies":["random","posecompass"],"alpha":1.5,"beta":1.0,"gamma":2.0,"max_per_source":0,"seed":0}
+render {"width":0,"views":3,"drop_invalid":false,"scoring_width":160,"gs_offset":0.02,"gs_offset_deg":2.0}
+align {"method":"reinhard","strategies":["random","posecompass"],"max_pairs":200,"lambda":1.0,"seed":0}
+finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+finetune-random {"strategy":"random","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+finetune-posecompass {"strategy":"posecompass","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+eval {"labels":["baseline","none","posecompass","random","ransac-pnp"],"allow_missing_predictions":false}
+report {"strategies":["none","random","posecompass"],"version":1}
+dataset {"train":"unused","train_format":"auto"}
+baseline {"given":"","model":{"regressor":"map-relative","head":"head.pt","coordinates":"patch-index","coordinate_width":48},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2},"coordinate_epochs":7,"coordinate_batch_size":3,"coordinate_learning_rate":0.004,"coordinate_refine_epochs":9,"coordinate_refine_learning_rate":0.005,"refine_frames":3,"regressor":"map-relative"}
+zero_shot {"model":{"regressor":"map-relative","head":"head.pt","coordinates":"patch-index","coordinate_width":48},"source":"pretrained head"}
+candidates {"pool_size":10000,"per_pose":0,"max_translation":0.2,"max_rotation_deg":10.0,"box_margin":0.2,"seed":0}
+score {"knn":32,"lambda":1.0,"diff_bandwidth":null,"allow_missing_predictions":false,"difficulty":true,"observability":true,"drop_invalid":false,"scoring_width":160,"gs_offset":0.02,"gs_offset_deg":2.0}
+select {"k":0,"largest_budget":1.0,"strategies":[],"alpha":1.5,"beta":1.0,"gamma":2.0,"max_per_source":0,"seed":0}
+finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+eval {"labels":["baseline","none","ransac-pnp"],"allow_missing_predictions":false}
+report {"strategies":["none"],"version":1}
+dataset {"train":"unused","train_format":"auto"}
+baseline {"given":"","model":{"input_width":128,"input_height":96,"head_hidden":256,"backbone":""},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2}}
+zero_shot {"model":{"input_width":128,"input_height":96,"head_hidden":256,"backbone":""},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2},"folds":5,"fold_block":50}
+candidates {"pool_size":10000,"per_pose":0,"max_translation":0.2,"max_rotation_deg":10.0,"box_margin":0.2,"seed":0}
+score {"knn":32,"lambda":1.0,"diff_bandwidth":null,"allow_missing_predictions":false,"difficulty":true,"observability":true,"drop_invalid":false,"scoring_width":160,"gs_offset":0.02,"gs_offset_deg":2.0}
+select {"k":0,"largest_budget":1.0,"strategies":["random","posecompass"],"alpha":1.5,"beta":1.0,"gamma":2.0,"max_per_source":0,"seed":0}
+render {"width":0,"views":3,"drop_invalid":false,"scoring_width":160,"gs_offset":0.02,"gs_offset_deg":2.0}
+align {"method":"reinhard","strategies":["random","posecompass"],"max_pairs":200,"lambda":1.0,"seed":0}
+finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+finetune-random {"strategy":"random","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+finetune-posecompass {"strategy":"posecompass","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
+eval {"labels":["baseline","none","posecompass","random"],"allow_missing_predictions":false}
+report {"strategies":["none","random","posecompass"],"version":1}
+)";
+  EXPECT_EQ(settings, expected);
+}
+
 class ExperimentRunTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
