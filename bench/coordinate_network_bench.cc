@@ -220,7 +220,6 @@ int Main(int argc, char** argv) {
   CLI::App app{"Scene-coordinate network figures on a scene folder"};
   std::filesystem::path scene;
   MapTrainingOptions options;
-  options.training = CoordinateTrainingDefaults();
   options.training.threads = 2;
   app.add_option("--scene", scene, "folder with dataset/, camera.json, reconstruction.ply")
       ->required();

@@ -15,6 +15,7 @@
 #include <set>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "posecompass/io/dataset.h"
@@ -26,6 +27,7 @@
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/scene/scene_test_util.h"
 #include "posecompass/synth/trajectory.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/numbers.h"
 #include "posecompass/util/temp_folder.h"
@@ -302,7 +304,32 @@ TEST(FuzzSeeds, RunConfig) {
     EXPECT_NO_THROW(ParseRunConfig(Json::parse(text), name)) << name;
     WriteSeed("run_config", name, text);
   }
-  std::set<std::string> tokens = {"table3", "indoor", "outdoor", "null", "true", "false"};
+  // Values each field refuses when it is read: too large for an int, negative
+  // for the unsigned seed, fractional, past any double (the fuzzer expects
+  // InputError for each).
+  const TempFolder refused("run_config_seeds");
+  const std::vector<std::pair<std::string, std::string>> out_of_range = {
+      {"int_too_large.json", R"({"train": "dataset", "select": {"k": 4294967297}})"},
+      {"seed_negative.json", R"({"train": "dataset", "seed": -1})"},
+      {"knn_fractional.json", R"({"train": "dataset", "score": {"knn": 2.5}})"},
+      {"overflow.json", R"({"train": "dataset", "score": {"gs_offset": 1e400}})"},
+      {"seed_too_large.json", R"({"train": "dataset", "seed": 18446744073709551616})"}};
+  for (const auto& [name, text] : out_of_range) {
+    WriteFileAtomic(refused / name, text);
+    EXPECT_THROW(ParseRunConfig(ReadRunConfigJson(refused / name), name), InputError) << name;
+    WriteSeed("run_config", name, text);
+  }
+  std::set<std::string> tokens = {"table3",
+                                  "indoor",
+                                  "outdoor",
+                                  "null",
+                                  "true",
+                                  "false",
+                                  "-1",
+                                  "2.5",
+                                  "1e400",
+                                  "4294967297",
+                                  "18446744073709551616"};
   for (const ConfigField& field : RunConfigFields()) {
     for (const std::string_view part : SplitFields(field.key, '.')) {
       tokens.insert(fmt::format("\"{}\"", part));

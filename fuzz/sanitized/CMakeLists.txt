@@ -35,7 +35,8 @@ add_link_options(${sanitize})
 set(modules util geometry image io candidates ranking scene)
 # The run config with its field table, and the option structs it is made of
 # that have no module of their own here (regressor_options.cc needs no libtorch).
-set(sources "${src}/posecompass/pipeline/run_config.cc"
+set(sources "${src}/posecompass/pipeline/config_value.cc"
+            "${src}/posecompass/pipeline/run_config.cc"
             "${src}/posecompass/pipeline/run_config_fields.cc"
             "${src}/posecompass/regressor/regressor_options.cc"
             "${src}/posecompass/align/align_method.cc"

@@ -95,9 +95,9 @@ RunConfig DemoConfig(const DemoArguments& args,
   config.model.folds.block_size = 20;
   config.model.fold_epochs = args.quick ? 8 : 20;
   config.model.kind = ParseRegressorKind(args.regressor, "--regressor");
-  config.model.coordinate_source = ParseCoordinateSource(args.coordinates, "--coordinates");
-  config.model.frame_refine.frames = args.refine_frames;
-  if (args.quick) config.model.coordinate_training.epochs = 12;
+  config.model.map_relative.source = ParseCoordinateSource(args.coordinates, "--coordinates");
+  config.model.map_relative.frame_refine.frames = args.refine_frames;
+  if (args.quick) config.model.map_relative.training.epochs = 12;
   config.reconstruct.options.threads = args.threads;
   if (args.quick) {
     config.reconstruct.options.iterations = 300;

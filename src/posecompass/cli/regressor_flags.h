@@ -118,7 +118,7 @@ inline void AddRefineFramesOption(CLI::App* command, int* frames) {
                    *frames,
                    "map-relative network: refine each map against this many training frames "
                    "nearest its RANSAC-PnP pose (0: off)")
-      ->check(CLI::Range(0, 1000))
+      ->check(CLI::Range(0, FrameRefineOptions::kMaxFrames))
       ->capture_default_str();
 }
 

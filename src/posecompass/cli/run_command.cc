@@ -10,6 +10,7 @@
 #include "posecompass/experiment/regressor_stages.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/run_pipeline.h"
+#include "posecompass/util/error.h"
 
 namespace posecompass {
 namespace {
@@ -21,6 +22,17 @@ struct RunArguments {
 };
 
 void Run(const RunArguments& args, const CLI::App& command) {
+  // Every flag's value is checked first: a bad one is a bad command line
+  // (exit status 2), a bad config file bad input (1).
+  for (const ConfigField& field : RunConfigFields()) {
+    if (command.count(field.flag) == 0) continue;
+    try {
+      nlohmann::json checked;
+      SetConfigField(field, args.values.at(field.key), &checked);
+    } catch (const InputError& error) {
+      throw CLI::ValidationError(error.what(), CLI::ExitCodes::ValidationError);
+    }
+  }
   nlohmann::json config_json =
       args.config.empty() ? nlohmann::json::object() : ReadRunConfigJson(args.config);
   for (const ConfigField& field : RunConfigFields()) {
@@ -50,22 +62,50 @@ void Run(const RunArguments& args, const CLI::App& command) {
              config.work.string());
 }
 
+// A field's default as --help shows it: "" for none (an empty path, an unset
+// number, no labels), a list as its items joined by commas.
+std::string DefaultText(const nlohmann::json& value) {
+  if (value.is_null() || (value.is_string() && value.get<std::string>().empty()) ||
+      (value.is_object() && value.empty())) {
+    return "";
+  }
+  if (value.is_string()) return value.get<std::string>();
+  if (!value.is_array()) return value.dump();
+  std::string items;
+  for (const nlohmann::json& item : value) {
+    items +=
+        (items.empty() ? "" : ",") + (item.is_string() ? item.get<std::string>() : item.dump());
+  }
+  return items;
+}
+
 void SetUpRun(CLI::App& app) {
   auto args = std::make_shared<RunArguments>();
   CLI::App* command = app.add_subcommand(
       "run",
       "Run the whole pipeline from a config into a work folder (reruns skip finished stages)");
-  command->add_option("config",
-                      args->config,
-                      "config JSON (docs/pipeline.md); paths in it are relative to its folder");
-  command->add_option("--from",
-                      args->from_stage,
-                      "rerun this stage and every later one (dataset, baseline, zero_shot, "
-                      "candidates, score, select, render, align, finetune-<label>, eval, report)");
+  command
+      ->add_option("config",
+                   args->config,
+                   "config JSON (docs/pipeline.md); paths in it are relative to its folder")
+      ->type_name("PATH");
+  command
+      ->add_option("--from",
+                   args->from_stage,
+                   "rerun this stage and every later one (dataset, baseline, zero_shot, "
+                   "candidates, score, select, render, align, finetune-<label>, eval, report)")
+      ->type_name("STAGE");
+  const RunConfig defaults;
   for (const ConfigField& field : RunConfigFields()) {
-    command->add_option(field.flag,
-                        args->values[field.key],
-                        fmt::format("{} (config '{}')", field.help, field.key));
+    const std::string default_text = DefaultText(field.get(defaults));
+    command
+        ->add_option(field.flag,
+                     args->values[field.key],
+                     fmt::format("{} (config '{}'{})",
+                                 field.help,
+                                 field.key,
+                                 default_text.empty() ? "" : ", default " + default_text))
+        ->type_name(field.value_type);
   }
   command->callback([args, command] { Run(*args, *command); });
 }

@@ -244,8 +244,59 @@ TEST_F(RunCommandTest, BadInputIsOneLineNamingTheProblem) {
   EXPECT_EQ(Run({"run", Config(), "--strategies", "gs", "--splat", ""}), 1);
   EXPECT_NE(stderr_.find("needs f_gs"), std::string::npos) << stderr_;
 
-  EXPECT_EQ(Run({"run", Config(), "--pool-size", "many"}), 1);
+  EXPECT_EQ(Run({"run", Config(), "--pool-size", "many"}), 2);
   EXPECT_NE(stderr_.find("--pool-size"), std::string::npos) << stderr_;
+}
+
+// Every flag of the field table shows its type and range in --help.
+TEST_F(RunCommandTest, HelpShowsEveryFlagsTypeAndRange) {
+  ASSERT_EQ(Run({"run", "--help"}), 0) << stderr_;
+  for (const char* shown : {"--k INT >= 0",
+                            "--pool-size INT >= 0",
+                            "--refine-frames INT in [0, 1000]",
+                            "--seed INT >= 0",
+                            "--knn INT >= 1",
+                            "--lambda FLOAT >= 0",
+                            "--diff-bandwidth FLOAT > 0",
+                            "--coordinates {network,patch-index}",
+                            "--budgets FLOAT,... each in (0, 100]",
+                            "--report BOOL",
+                            "--train PATH",
+                            "default 32"}) {
+    EXPECT_NE(stdout_.find(shown), std::string::npos) << shown << "\n" << stdout_;
+  }
+  EXPECT_EQ(stdout_.find("TEXT"), std::string::npos) << stdout_;
+}
+
+// An integer too large for its field, negative for an unsigned one,
+// fractional or past any double, and a float not finite: one line naming the
+// flag and the field, exit status 2; from a config file, naming the file, 1.
+TEST_F(RunCommandTest, OutOfRangeValuesAreRefusedWhereTheyAreRead) {
+  const std::string dataset = (*root_ / "input" / "dataset").string();
+  const std::string work = (*root_ / "range_work").string();
+  const std::vector<std::vector<std::string>> flags = {
+      {"--k", "4294967297", "--k: select.k must be an integer in [0, 2147483647], not 4294967297"},
+      {"--seed", "-1", "--seed: seed must be an integer in [0, 18446744073709551615], not -1"},
+      {"--knn", "18446744073709551616", "--knn: score.knn must be an integer in [1, "},
+      {"--refine-frames", "2.5", "--refine-frames: model.refine_frames must be an integer in "},
+      {"--pool-size", "1e400", "not \"1e400\""},
+      {"--lambda", "nan", "--lambda: score.lambda must be a finite number >= 0, not \"nan\""}};
+  for (const std::vector<std::string>& flag : flags) {
+    EXPECT_EQ(Run({"run", "--train", dataset, "--work", work, flag[0], flag[1]}), 2) << flag[0];
+    EXPECT_NE(stderr_.find(flag[2]), std::string::npos) << stderr_;
+    EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
+  }
+  EXPECT_FALSE(fs::exists(work));
+  const fs::path bad = *root_ / "range.json";
+  for (const std::string& text :
+       {std::string(R"({"train": "input/dataset", "seed": -1})"),
+        std::string(R"({"train": "input/dataset", "score": {"knn": 1e400}})")}) {
+    WriteFileAtomic(bad, text);
+    EXPECT_EQ(Run({"run", bad.string(), "--work", work}), 1) << text;
+    EXPECT_NE(stderr_.find(bad.string() + ": "), std::string::npos) << stderr_;
+    EXPECT_NE(stderr_.find(" must be an integer in ["), std::string::npos) << stderr_;
+    EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
+  }
 }
 
 }  // namespace

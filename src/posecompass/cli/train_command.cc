@@ -23,10 +23,8 @@ struct TrainArguments {
   SplatArgument splat;
   std::string camera;
   std::string head;
-  int coordinate_width = MapTrainingOptions{}.width;
   std::string coordinates = "network";
-  CellRefineOptions refine;
-  int refine_frames = FrameRefineOptions{}.frames;
+  MapTrainingOptions map;  // the map-relative kind's options bound to flags
   std::string out;
 };
 
@@ -65,14 +63,11 @@ void TrainMap(const TrainArguments& args) {
   }
   const auto [width, height] = MapInputSize(args.head);
   const DatasetImages data = LoadDatasetImages(args.data.path, args.data.Options(), width, height);
-  MapTrainingOptions options;
+  MapTrainingOptions options = args.map;
   options.head = args.head;
-  options.width = args.coordinate_width;
   options.source = ParseCoordinateSource(args.coordinates, "--coordinates");
-  options.refine = args.refine;
-  options.frame_refine.frames = args.refine_frames;
-  options.training = args.training.Resolve(CoordinateTrainingDefaults());
-  options.training.Check();
+  options.training = args.training.Resolve(options.training);
+  options.Check();
   MapTrainingReport report;
   const MapRegressor regressor = TrainMapRegressor(data.images,
                                                    data.poses,
@@ -138,19 +133,19 @@ void SetUpTrain(CLI::App& app) {
       ->capture_default_str();
   command
       ->add_option(
-          "--coordinate-width", args->coordinate_width, "map-relative: coordinate network channels")
+          "--coordinate-width", args->map.width, "map-relative: coordinate network channels")
       ->capture_default_str();
   command
       ->add_option("--refine-epochs",
-                   args->refine.epochs,
+                   args->map.refine.epochs,
                    "map-relative: epochs refitting the coordinate network's output layers on "
                    "shuffled cells of every frame after its image epochs (0: none)")
       ->capture_default_str();
   command
       ->add_option(
-          "--refine-lr", args->refine.learning_rate, "map-relative: that refit's learning rate")
+          "--refine-lr", args->map.refine.learning_rate, "map-relative: that refit's learning rate")
       ->capture_default_str();
-  AddRefineFramesOption(command, &args->refine_frames);
+  AddRefineFramesOption(command, &args->map.frame_refine.frames);
   command->add_option("--out", args->out, "model file to write (.pt)")->required();
   command->callback([args] { RunTrain(*args); });
 }

@@ -36,7 +36,8 @@ constexpr const char* kPnpLabel = "ransac-pnp";
 bool MapKind(const RunConfig& config) { return config.model.kind == RegressorKind::kMapRelative; }
 
 fs::path HeadPath(const RunConfig& config) {
-  return config.model.head.empty() ? DefaultHeadPath() : config.model.head;
+  return config.model.map_relative.head.empty() ? DefaultHeadPath()
+                                                : config.model.map_relative.head;
 }
 
 std::string PredictionsFile(const std::string& label) {
@@ -168,16 +169,11 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
                               RealImages* images,
                               const StageContext& context,
                               Json* info) {
-  MapTrainingOptions options;
+  MapTrainingOptions options = config.model.map_relative;
   options.head = HeadPath(config);
-  options.width = config.model.coordinate_width;
-  options.source = config.model.coordinate_source;
-  options.training = config.model.coordinate_training;
-  options.refine = config.model.coordinate_refine;
-  options.frame_refine = config.model.frame_refine;
   options.training.seed = config.seed;
   options.training.threads = config.model.training.threads;
-  options.training.Check();
+  options.Check();
   const auto [width, height] = MapInputSize(options.head);
   const DatasetImages& data = images->Train(width, height);
   const GaussianScene splat = ReadSplat(config);

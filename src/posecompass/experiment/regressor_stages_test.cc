@@ -330,10 +330,10 @@ TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
   head.width = 16;
   head.layers = 1;
   head.heads = 2;
-  config.model.head = config.work.parent_path() / "small_head.pt";
-  MapPoseHeadModel::Create(head, 1).Save(config.model.head);
-  config.model.coordinate_width = 16;
-  config.model.coordinate_training.epochs = 2;
+  config.model.map_relative.head = config.work.parent_path() / "small_head.pt";
+  MapPoseHeadModel::Create(head, 1).Save(config.model.map_relative.head);
+  config.model.map_relative.width = 16;
+  config.model.map_relative.training.epochs = 2;
   config.finetune.budgets = {1.0};
   const PipelineSummary summary = RunExperiment(config);
   EXPECT_EQ(summary.Skipped(), 0u);
@@ -352,7 +352,7 @@ TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
   // A rerun finds every stage done.
   EXPECT_EQ(RunExperiment(config).Ran(), 1u);  // dataset always runs
   // The patch index instead of the network: the baseline runs again, with it.
-  config.model.coordinate_source = CoordinateSource::kPatchIndex;
+  config.model.map_relative.source = CoordinateSource::kPatchIndex;
   const PipelineSummary indexed = RunExperiment(config);
   ASSERT_NE(indexed.Find("baseline"), nullptr);
   EXPECT_EQ(indexed.Find("baseline")->outcome, StageOutcome::kRan);

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <utility>
+#include <vector>
 
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -92,60 +95,48 @@ void ResolvePaths(const fs::path& base, Json* config) {
   }
 }
 
-}  // namespace
+// The JSON of a number's flag text: an integer as an integer (int64, else
+// uint64), else a finite number; other text (2.5e, nan, 1e400) stays a
+// string, so that the field's reader names it in its message.
+Json NumberText(const std::string& text) {
+  const char* begin = text.data();
+  const char* end = begin + text.size();
+  int64_t integer = 0;
+  if (const auto [at, error] = std::from_chars(begin, end, integer);
+      error == std::errc() && at == end) {
+    return integer;
+  }
+  uint64_t large = 0;
+  if (const auto [at, error] = std::from_chars(begin, end, large);
+      error == std::errc() && at == end) {
+    return large;
+  }
+  double number = 0.0;
+  const auto [at, error] = std::from_chars(begin, end, number);
+  if (error == std::errc() && at == end && std::isfinite(number)) return number;
+  return text;
+}
 
-void SetConfigField(const ConfigField& field, const std::string& text, Json* config) {
+// The JSON a flag's text stands for, by the field's type (unchecked).
+Json FlagValue(const ConfigField& field, const std::string& text) {
   switch (field.type) {
     case Type::kString:
-      SetDotted(field.key, text, config);
-      return;
+      return text;
     case Type::kPath:  // an empty value clears the path
-      SetDotted(
-          field.key, text.empty() ? text : fs::absolute(text).lexically_normal().string(), config);
-      return;
-    case Type::kInt: {
-      long long value = 0;
-      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-      PC_CHECK_INPUT(error == std::errc() && end == text.data() + text.size(),
-                     "{}: '{}' is not an integer",
-                     field.flag,
-                     text);
-      SetDotted(field.key, value, config);
-      return;
-    }
-    case Type::kDouble: {
-      double value = 0.0;
-      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-      PC_CHECK_INPUT(error == std::errc() && end == text.data() + text.size(),
-                     "{}: '{}' is not a number",
-                     field.flag,
-                     text);
-      SetDotted(field.key, value, config);
-      return;
-    }
+      return text.empty() ? text : fs::absolute(text).lexically_normal().string();
+    case Type::kInt:
+    case Type::kDouble:
+      return NumberText(text);
     case Type::kBool:
-      PC_CHECK_INPUT(text == "true" || text == "false" || text == "1" || text == "0",
-                     "{}: '{}' is not true or false",
-                     field.flag,
-                     text);
-      SetDotted(field.key, text == "true" || text == "1", config);
-      return;
+      if (text == "true" || text == "1") return true;
+      if (text == "false" || text == "0") return false;
+      return text;
     case Type::kStringList:
-      SetDotted(field.key, SplitList(text), config);
-      return;
+      return SplitList(text);
     case Type::kDoubleList: {
       Json list = Json::array();
-      for (const std::string& item : SplitList(text)) {
-        double value = 0.0;
-        const auto [end, error] = std::from_chars(item.data(), item.data() + item.size(), value);
-        PC_CHECK_INPUT(error == std::errc() && end == item.data() + item.size(),
-                       "{}: '{}' is not a number",
-                       field.flag,
-                       item);
-        list.push_back(value);
-      }
-      SetDotted(field.key, list, config);
-      return;
+      for (const std::string& item : SplitList(text)) list.push_back(NumberText(item));
+      return list;
     }
     case Type::kPathMap: {
       Json map = Json::object();
@@ -158,19 +149,126 @@ void SetConfigField(const ConfigField& field, const std::string& text, Json* con
         map[item.substr(0, equals)] =
             fs::absolute(item.substr(equals + 1)).lexically_normal().string();
       }
-      SetDotted(field.key, map, config);
-      return;
+      return map;
     }
   }
+  return text;
+}
+
+// Builds the document as Json::parse does, knowing the dotted key of the
+// value being read: a number too large for a double (1e400), which the
+// parser reports only by its position, is named by its field.
+class ConfigParser : public nlohmann::json_sax<Json> {
+ public:
+  explicit ConfigParser(std::string file) : file_(std::move(file)) {}
+
+  // The document; throws InputError naming the file (and the field) for invalid JSON.
+  Json Take() {
+    if (!error_.empty()) throw InputError(error_);
+    return std::move(root_);
+  }
+
+  bool null() override { return Add(nullptr); }
+  bool boolean(bool value) override { return Add(value); }
+  bool number_integer(number_integer_t value) override { return Add(value); }
+  bool number_unsigned(number_unsigned_t value) override { return Add(value); }
+  bool number_float(number_float_t value, const string_t& /*text*/) override { return Add(value); }
+  bool string(string_t& value) override { return Add(value); }
+  bool binary(binary_t& /*value*/) override {  // only the binary formats have them
+    error_ = fmt::format("{}: not valid JSON: a binary value", file_);
+    return false;
+  }
+  bool start_object(std::size_t /*elements*/) override { return Open(Json::object()); }
+  bool key(string_t& key) override {
+    open_.back().key = key;
+    return true;
+  }
+  bool end_object() override { return Close(); }
+  bool start_array(std::size_t /*elements*/) override { return Open(Json::array()); }
+  bool end_array() override { return Close(); }
+  bool parse_error(std::size_t /*position*/,
+                   const std::string& token,
+                   const nlohmann::detail::exception& error) override {
+    const std::string key = Key();
+    error_ = fmt::format("{}: not valid JSON: {}", file_, error.what());
+    if (error.id != kNumberOverflow || key.empty()) return false;
+    error_ = fmt::format("{}: {}: {} is too large for a number", file_, key, token);
+    // The field's own message, as for any value it refuses (a path takes the text).
+    if (const ConfigField* field = FindField(key)) {
+      try {
+        RunConfig scratch;
+        field->set(Json(token), file_, &scratch);
+      } catch (const InputError& refused) {
+        error_ = refused.what();
+      }
+    }
+    return false;
+  }
+
+ private:
+  // nlohmann's out_of_range.406: "number overflow parsing '1e400'".
+  static constexpr int kNumberOverflow = 406;
+
+  struct Frame {
+    Json* node;       // an object or an array
+    std::string key;  // of the value being read, in an object
+  };
+
+  // The value's place: the root, the open object's key, or the open array's end.
+  Json* Place() {
+    if (open_.empty()) return &root_;
+    Json& node = *open_.back().node;
+    if (node.is_array()) {
+      node.push_back(nullptr);
+      return &node.back();
+    }
+    return &node[open_.back().key];
+  }
+  bool Add(Json value) {
+    *Place() = std::move(value);
+    return true;
+  }
+  bool Open(Json container) {
+    Json* node = Place();
+    *node = std::move(container);
+    open_.push_back({node, ""});
+    return true;
+  }
+  bool Close() {
+    open_.pop_back();
+    return true;
+  }
+  // The dotted key of the value being read (the keys of the open objects;
+  // an array's items belong to its key).
+  std::string Key() const {
+    std::string key;
+    for (const Frame& frame : open_) {
+      if (!frame.node->is_object()) break;
+      key += (key.empty() ? "" : ".") + frame.key;
+    }
+    return key;
+  }
+
+  std::string file_;
+  Json root_;
+  std::vector<Frame> open_;
+  std::string error_;
+};
+
+}  // namespace
+
+void SetConfigField(const ConfigField& field, const std::string& text, Json* config) {
+  Json value = FlagValue(field, text);
+  RunConfig scratch;
+  field.set(value, field.flag, &scratch);  // the type and the range, named by the flag
+  SetDotted(field.key, std::move(value), config);
 }
 
 Json ReadRunConfigJson(const fs::path& path) {
-  Json config;
-  try {
-    config = Json::parse(ReadTextFile(path));
-  } catch (const Json::exception& error) {
-    ThrowInputError("{}: not valid JSON: {}", path.string(), error.what());
-  }
+  const std::string text = ReadTextFile(path);
+  ConfigParser parser(path.string());
+  Json::sax_parse(text, &parser);
+  Json config = parser.Take();
   PC_CHECK_INPUT(config.is_object(), "{}: the config must be a JSON object", path.string());
   CheckKnownKeys(config, "", path.string());
   ResolvePaths(fs::absolute(path).parent_path(), &config);
@@ -234,8 +332,10 @@ void RunConfig::Check() const {
     return key.starts_with("model.") || key.starts_with("align.") || key.starts_with("finetune.");
   };
   for (const ConfigField& field : RunConfigFields()) {
-    if (field.check && (model.enabled || !regressor_section(field.key))) field.check(*this);
+    if (model.enabled || !regressor_section(field.key)) field.check(*this);
   }
+  // The regressor module's own rules, on what the table does not set too.
+  if (model.enabled) model.map_relative.Check();
   candidates.Resolve(seed).Check();
   // The full value uses whichever criteria have input (a missing one is a factor 1);
   // an ablation that names a criterion needs its input.

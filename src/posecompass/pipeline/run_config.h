@@ -96,14 +96,11 @@ struct RunConfig {
     RegressorKind kind = RegressorKind::kMapRelative;
     std::filesystem::path baseline;  // a trained model file; empty: train one on the real frames
     ModelOptions network;            // image kind: input size, head width, backbone
-    // Map-relative kind: the pretrained pose head (empty: the shipped one),
-    // the coordinate network's channels and its training (seed: the run's).
-    std::filesystem::path head;
-    CoordinateSource coordinate_source = CoordinateSource::kNetwork;
-    int coordinate_width = 96;
-    TrainOptions coordinate_training = CoordinateTrainingDefaults();
-    CellRefineOptions coordinate_refine;
-    FrameRefineOptions frame_refine;  // the network's maps against the training frames
+    // Map-relative kind: the regressor module's own options (the pretrained
+    // head, the coordinate source, the network's channels, its training, the
+    // cell refit and the frame refinement), passed to it as they are; the
+    // seed of its training is the run's, its threads model.training's.
+    MapTrainingOptions map_relative;
     // The baseline's training; its seed is the run's, its threads every
     // libtorch stage's.
     TrainOptions training;
@@ -171,22 +168,27 @@ struct ConfigField {
   const char* flag;  // e.g. "--pool-size"
   const char* help;
   ConfigFieldType type;
+  // The type and range --help shows: "INT >= 1", "FLOAT > 0", "BOOL", "PATH",
+  // "{network,patch-index}", "FLOAT,... each in (0, 1]".
+  std::string value_type;
   // The field's value as JSON: null for an unset number, a path as its text,
   // an enumeration as its name.
   std::function<nlohmann::json(const RunConfig&)> get;
   // Sets the field from a (non-null) JSON value; throws InputError naming
-  // `where` and the key for a wrong type or an unknown name.
+  // `where` and the key for a wrong type, an unknown name or a value out of
+  // range (an integer too large for the field, negative for an unsigned one
+  // or fractional; a float not finite).
   std::function<void(const nlohmann::json& value, const std::string& where, RunConfig*)> set;
-  // Throws InputError naming the key for a value out of range (empty: any value).
+  // The same range check on the value a config holds; throws InputError naming the key.
   std::function<void(const RunConfig&)> check;
 };
 const std::vector<ConfigField>& RunConfigFields();
 // The field of a dotted key; throws std::logic_error for an unknown one.
 const ConfigField& RunConfigField(std::string_view key);
 
-// Sets `key` (dotted) in `config_json` from flag text, converting it by type;
-// paths are made absolute against the current folder. Throws InputError naming
-// the flag on a bad value.
+// Sets `key` (dotted) in `config_json` from flag text, converting it by type
+// and checking it as ConfigField::set does; paths are made absolute against
+// the current folder. Throws InputError naming the flag and the key on a bad value.
 void SetConfigField(const ConfigField& field, const std::string& text, nlohmann::json* config_json);
 
 // Appends the values of the given fields to a stage's settings, each under the
@@ -195,7 +197,9 @@ void AddConfigSettings(const RunConfig& config,
                        std::initializer_list<std::string_view> keys,
                        nlohmann::ordered_json* settings);
 
-// Reads a config file into JSON with its relative paths resolved against the file's folder.
+// Reads a config file into JSON with its relative paths resolved against the
+// file's folder. Throws InputError naming the file for invalid JSON (and the
+// field for a number too large for any type, e.g. 1e400).
 nlohmann::json ReadRunConfigJson(const std::filesystem::path& path);
 
 // Parses (and checks) a config; an unknown or mistyped key, or an unknown name

@@ -1,13 +1,12 @@
 // The table of RunConfig's fields: for each, its key, flag, help, where it
-// lives in RunConfig and its range. The value types' JSON forms live here too.
+// lives in RunConfig and its range (the value types: config_value.h).
 #include <fmt/format.h>
 
-#include <cmath>
 #include <stdexcept>
 #include <type_traits>
 
+#include "posecompass/pipeline/config_value.h"
 #include "posecompass/pipeline/run_config.h"
-#include "posecompass/util/error.h"
 
 namespace posecompass {
 namespace {
@@ -15,119 +14,13 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using Type = ConfigFieldType;
-
-// The field being read, for error messages.
-struct Where {
-  const std::string& where;  // the config file (or "flags")
-  const char* key;
-};
-
-void ReadNumber(const Json& value, const Where& at, bool integer) {
-  PC_CHECK_INPUT(value.is_number(), "{}: field '{}' must be a number", at.where, at.key);
-  PC_CHECK_INPUT(
-      !integer || value.is_number_integer(), "{}: field '{}' must be an integer", at.where, at.key);
-}
-
-std::string ReadString(const Json& value, const Where& at) {
-  PC_CHECK_INPUT(value.is_string(), "{}: field '{}' must be a string", at.where, at.key);
-  return value.get<std::string>();
-}
-
-std::string Context(const Where& at) { return fmt::format("{}: {}", at.where, at.key); }
-
-// Read(value, at, &out) sets out from a non-null JSON value.
-void Read(const Json& value, const Where& at, int* out) {
-  ReadNumber(value, at, true);
-  *out = value.get<int>();
-}
-void Read(const Json& value, const Where& at, uint64_t* out) {
-  ReadNumber(value, at, true);
-  *out = value.get<uint64_t>();
-}
-void Read(const Json& value, const Where& at, double* out) {
-  ReadNumber(value, at, false);
-  *out = value.get<double>();
-}
-void Read(const Json& value, const Where& at, std::optional<double>* out) {
-  double number = 0.0;
-  Read(value, at, &number);
-  *out = number;
-}
-void Read(const Json& value, const Where& at, bool* out) {
-  PC_CHECK_INPUT(value.is_boolean(), "{}: field '{}' must be true or false", at.where, at.key);
-  *out = value.get<bool>();
-}
-void Read(const Json& value, const Where& at, fs::path* out) {  // an empty path keeps the default
-  const std::string text = ReadString(value, at);
-  if (!text.empty()) *out = text;
-}
-void Read(const Json& value, const Where& at, std::vector<double>* out) {
-  PC_CHECK_INPUT(value.is_array(), "{}: field '{}' must be a list of numbers", at.where, at.key);
-  out->clear();
-  for (const Json& item : value) {
-    PC_CHECK_INPUT(item.is_number(), "{}: field '{}' must be a list of numbers", at.where, at.key);
-    out->push_back(item.get<double>());
-  }
-}
-void Read(const Json& value, const Where& at, std::vector<Strategy>* out) {
-  PC_CHECK_INPUT(value.is_array(), "{}: field '{}' must be a list of strings", at.where, at.key);
-  std::vector<std::string> names;
-  for (const Json& item : value) {
-    PC_CHECK_INPUT(item.is_string(), "{}: field '{}' must be a list of strings", at.where, at.key);
-    names.push_back(item.get<std::string>());
-  }
-  *out = ParseStrategies(names, Context(at));
-}
-void Read(const Json& value, const Where& at, std::map<std::string, fs::path>* out) {
-  PC_CHECK_INPUT(value.is_object(), "{}: field '{}' must map labels to files", at.where, at.key);
-  for (const auto& [label, path] : value.items()) {
-    PC_CHECK_INPUT(
-        path.is_string(), "{}: field '{}.{}' must be a file path", at.where, at.key, label);
-    (*out)[label] = path.get<std::string>();
-  }
-}
-void Read(const Json& value, const Where& at, DatasetFormat* out) {
-  *out = ParseDatasetFormat(ReadString(value, at), Context(at));
-}
-void Read(const Json& value, const Where& at, CandidatePreset* out) {
-  *out = ParseCandidatePreset(ReadString(value, at), Context(at));
-}
-void Read(const Json& value, const Where& at, AlignMethod* out) {
-  *out = ParseAlignMethod(ReadString(value, at), Context(at));
-}
-void Read(const Json& value, const Where& at, RegressorKind* out) {
-  *out = ParseRegressorKind(ReadString(value, at), Context(at));
-}
-void Read(const Json& value, const Where& at, CoordinateSource* out) {
-  *out = ParseCoordinateSource(ReadString(value, at), Context(at));
-}
-void Read(const Json& value, const Where& at, InitMode* out) {
-  *out = ParseInitMode(ReadString(value, at), Context(at));
-}
-
-// ToJson(value): what the writer and the stage settings hold.
-template <typename T>
-Json ToJson(const T& value) {
-  return value;
-}
-Json ToJson(const std::optional<double>& value) { return value ? Json(*value) : Json(); }
-Json ToJson(const fs::path& value) { return value.string(); }
-Json ToJson(const std::vector<Strategy>& value) {
-  Json names = Json::array();
-  for (const Strategy strategy : value) names.push_back(std::string(StrategyName(strategy)));
-  return names;
-}
-Json ToJson(const std::map<std::string, fs::path>& value) {
-  Json map = Json::object();
-  for (const auto& [label, path] : value) map[label] = path.string();
-  return map;
-}
-Json ToJson(DatasetFormat value) { return std::string(DatasetFormatName(value)); }
-Json ToJson(CandidatePreset value) { return std::string(CandidatePresetName(value)); }
-Json ToJson(AlignMethod value) { return std::string(AlignMethodName(value)); }
-Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value)); }
-Json ToJson(InitMode value) { return std::string(InitModeName(value)); }
-Json ToJson(CoordinateSource value) { return std::string(CoordinateSourceName(value)); }
+using config_value::AnyValue;
+using config_value::AtLeast;
+using config_value::Between;
+using config_value::EachIn;
+using config_value::NonEmpty;
+using config_value::Positive;
+using config_value::Where;
 
 template <typename T>
 constexpr Type TypeOf() {
@@ -143,58 +36,32 @@ constexpr Type TypeOf() {
   return Type::kString;  // the enumerations
 }
 
-// Ranges. A rule is called with the field's value and its key.
-struct AnyValue {};
-
-template <typename T>
-auto AtLeast(T min) {
-  return [min](const auto& value, const char* key) {
-    if constexpr (std::is_floating_point_v<T>) {
-      PC_CHECK_INPUT(value >= min, "{} must be >= {}, not {}", key, min, value);
-    } else {
-      PC_CHECK_INPUT(value >= min, "{} must be at least {}, not {}", key, min, value);
-    }
-  };
-}
-
-struct Positive {
-  void operator()(double value, const char* key) const {
-    PC_CHECK_INPUT(value > 0.0, "{} must be > 0, not {}", key, value);
-  }
-  void operator()(const std::optional<double>& value, const char* key) const {
-    if (value) (*this)(*value, key);
-  }
-};
-
-// A list of numbers, none empty, each in (low, high].
-auto EachIn(double low, double high) {
-  return [low, high](const std::vector<double>& values, const char* key) {
-    PC_CHECK_INPUT(!values.empty(), "{} must not be empty", key);
-    for (const double value : values) {
-      PC_CHECK_INPUT(std::isfinite(value) && value > low && value <= high,
-                     "{}: {} is not in ({}, {}]",
-                     key,
-                     value,
-                     low,
-                     high);
-    }
-  };
-}
-
-// A field read and written through `get` (returning T or const T&) and `set`.
+// A field read and written through `get` (returning T or const T&) and
+// `set`, in the range `given` (AnyValue: any value of T).
 template <typename T, typename Get, typename Set, typename Rule = AnyValue>
 ConfigField MakeField(
-    const char* key, const char* flag, const char* help, Get get, Set set, Rule rule = {}) {
-  ConfigField field{key, flag, help, TypeOf<T>(), {}, {}, {}};
-  field.get = [get](const RunConfig& config) { return ToJson(static_cast<const T&>(get(config))); };
-  field.set = [get, set, key](const Json& value, const std::string& where, RunConfig* config) {
+    const char* key, const char* flag, const char* help, Get get, Set set, Rule given = {}) {
+  const auto rule = config_value::EffectiveRule<T>(given);
+  ConfigField field{key,
+                    flag,
+                    help,
+                    TypeOf<T>(),
+                    config_value::TypeName(static_cast<const T*>(nullptr), rule),
+                    {},
+                    {},
+                    {}};
+  field.get = [get](const RunConfig& config) {
+    return config_value::ToJson(static_cast<const T&>(get(config)));
+  };
+  field.set = [get, set, key, rule](
+                  const Json& value, const std::string& where, RunConfig* config) {
     T parsed = get(*config);  // a map adds to it; an empty path keeps it
-    Read(value, Where{where, key}, &parsed);
+    config_value::Read(value, Where{where, key}, rule, &parsed);
     set(*config, std::move(parsed));
   };
-  if constexpr (!std::is_same_v<Rule, AnyValue>) {
-    field.check = [get, rule, key](const RunConfig& config) { rule(get(config), key); };
-  }
+  field.check = [get, rule, key](const RunConfig& config) {
+    config_value::Admit(static_cast<const T&>(get(config)), Where{"", key}, rule);
+  };
   return field;
 }
 
@@ -263,9 +130,7 @@ std::vector<ConfigField> MakeFields() {
             "--reconstruct-sh-degree",
             "reconstruction: final SH degree (0..3)",
             MEMBER(reconstruct.options.sh_degree),
-            [](int value, const char* key) {
-              PC_CHECK_INPUT(value >= 0 && value <= 3, "{} must be 0..3, not {}", key, value);
-            }),
+            Between(0, 3)),
       Field("reconstruct.width",
             "--reconstruct-width",
             "reconstruction: training width, pixels (0: the camera's)",
@@ -303,11 +168,13 @@ std::vector<ConfigField> MakeFields() {
       Field("candidates.pool_size",
             "--pool-size",
             "target candidate pool size",
-            MEMBER(candidates.pool_size)),
+            MEMBER(candidates.pool_size),
+            AtLeast(0)),
       Field("candidates.per_pose",
             "--per-pose",
             "candidates per training pose M (> 0 overrides the pool size)",
-            MEMBER(candidates.per_pose)),
+            MEMBER(candidates.per_pose),
+            AtLeast(0)),
       Field("candidates.preset",
             "--preset",
             "indoor or outdoor defaults of dt, dr, margin",
@@ -315,24 +182,23 @@ std::vector<ConfigField> MakeFields() {
       Field("candidates.max_translation",
             "--max-translation",
             "dt, metres",
-            MEMBER(candidates.max_translation)),
+            MEMBER(candidates.max_translation),
+            AtLeast(0.0)),
       Field("candidates.max_rotation_deg",
             "--max-rotation-deg",
             "dr, degrees",
-            MEMBER(candidates.max_rotation_deg)),
+            MEMBER(candidates.max_rotation_deg),
+            Between(0.0, 180.0)),
       Field("candidates.box_margin",
             "--box-margin",
             "growth of the centre box, metres",
-            MEMBER(candidates.box_margin)),
-      // PoseScoreOptions::knn is a size_t; the field is an int so that a
-      // negative value reaches the range check (and its message) intact.
-      MakeField<int>(
-          "score.knn",
-          "--knn",
-          "k nearest training poses of f_diff",
-          [](const RunConfig& config) { return static_cast<int>(config.score.knn); },
-          [](RunConfig& config, int knn) { config.score.knn = static_cast<size_t>(knn); },
-          AtLeast(1)),
+            MEMBER(candidates.box_margin),
+            AtLeast(0.0)),
+      Field("score.knn",
+            "--knn",
+            "k nearest training poses of f_diff",
+            MEMBER(score.knn),
+            AtLeast<size_t>(1)),
       Field("score.lambda",
             "--lambda",
             "weight of the angle (radians) in the distance",
@@ -342,7 +208,7 @@ std::vector<ConfigField> MakeFields() {
             "--diff-bandwidth",
             "f_diff kernel bandwidth h",
             MEMBER(score.diff_bandwidth),
-            Positive{}),
+            Positive()),
       Field("score.scoring_width",
             "--scoring-width",
             "width of the f_gs renders, pixels",
@@ -371,9 +237,7 @@ std::vector<ConfigField> MakeFields() {
             "comma-separated: none, random, posecompass, diff, nov, gs, diff+nov, diff+gs, "
             "nov+gs; table3: all of them",
             MEMBER(select.strategies),
-            [](const std::vector<Strategy>& strategies, const char* key) {
-              PC_CHECK_INPUT(!strategies.empty(), "{} must name at least one strategy", key);
-            }),
+            NonEmpty{}),
       Field("select.alpha",
             "--alpha",
             "exponent of q_diff in V",
@@ -432,49 +296,49 @@ std::vector<ConfigField> MakeFields() {
       Field("model.head",
             "--head",
             "map-relative: pretrained pose head (empty: the shipped one)",
-            MEMBER(model.head)),
+            MEMBER(model.map_relative.head)),
       Field("model.coordinates",
             "--coordinates",
             "map-relative: where the coordinate maps come from: network (the trained "
             "scene-coordinate network) or patch-index (nearest training patches; nothing trained)",
-            MEMBER(model.coordinate_source)),
+            MEMBER(model.map_relative.source)),
       Field("model.coordinate_width",
             "--coordinate-width",
             "map-relative: scene-coordinate network channels",
-            MEMBER(model.coordinate_width),
-            AtLeast(8)),
+            MEMBER(model.map_relative.width),
+            AtLeast(MapTrainingOptions::kMinWidth)),
       Field("model.coordinate_epochs",
             "--coordinate-epochs",
             "map-relative: scene-coordinate network training epochs",
-            MEMBER(model.coordinate_training.epochs),
+            MEMBER(model.map_relative.training.epochs),
             AtLeast(1)),
       Field("model.coordinate_batch_size",
             "--coordinate-batch-size",
             "map-relative: scene-coordinate network batch size",
-            MEMBER(model.coordinate_training.batch_size),
+            MEMBER(model.map_relative.training.batch_size),
             AtLeast(1)),
       Field("model.coordinate_learning_rate",
             "--coordinate-learning-rate",
             "map-relative: scene-coordinate network Adam learning rate",
-            MEMBER(model.coordinate_training.learning_rate),
-            Positive{}),
+            MEMBER(model.map_relative.training.learning_rate),
+            Positive()),
       Field("model.coordinate_refine_epochs",
             "--coordinate-refine-epochs",
             "map-relative: epochs refitting the coordinate network's output layers on "
             "shuffled cells after its image epochs (0: none)",
-            MEMBER(model.coordinate_refine.epochs),
+            MEMBER(model.map_relative.refine.epochs),
             AtLeast(0)),
       Field("model.coordinate_refine_learning_rate",
             "--coordinate-refine-learning-rate",
             "map-relative: Adam learning rate of that refit",
-            MEMBER(model.coordinate_refine.learning_rate),
-            Positive{}),
+            MEMBER(model.map_relative.refine.learning_rate),
+            Positive()),
       Field("model.refine_frames",
             "--refine-frames",
             "map-relative network: refine each map against this many training frames nearest "
             "its RANSAC-PnP pose (0: off)",
-            MEMBER(model.frame_refine.frames),
-            AtLeast(0)),
+            MEMBER(model.map_relative.frame_refine.frames),
+            Between(0, FrameRefineOptions::kMaxFrames)),
       Field("model.baseline",
             "--baseline",
             "a trained model file (empty: train one on the real training frames)",
@@ -483,17 +347,17 @@ std::vector<ConfigField> MakeFields() {
             "--input-width",
             "network input width, pixels",
             MEMBER(model.network.input_width),
-            AtLeast(16)),
+            Between(16, ModelOptions::kMaxInputSide)),
       Field("model.input_height",
             "--input-height",
             "network input height, pixels",
             MEMBER(model.network.input_height),
-            AtLeast(16)),
+            Between(16, ModelOptions::kMaxInputSide)),
       Field("model.head_hidden",
             "--head-hidden",
             "width of the head's hidden layer",
             MEMBER(model.network.head_hidden),
-            AtLeast(1)),
+            Between(1, ModelOptions::kMaxHeadHidden)),
       Field("model.backbone",
             "--backbone",
             "TorchScript backbone (empty: built-in CNN)",
@@ -512,7 +376,7 @@ std::vector<ConfigField> MakeFields() {
             "--learning-rate",
             "baseline Adam learning rate",
             MEMBER(model.training.learning_rate),
-            Positive{}),
+            Positive()),
       Field("model.augment",
             "--augment",
             "colour jitter while training the baseline",
@@ -568,17 +432,17 @@ std::vector<ConfigField> MakeFields() {
             "--finetune-learning-rate",
             "head fine-tuning Adam learning rate",
             MEMBER(finetune.training.learning_rate),
-            Positive{}),
+            Positive()),
       Field("finetune.budgets",
             "--budgets",
             "comma-separated synthetic budgets K as fractions of --k (or of N)",
             MEMBER(finetune.budgets),
-            EachIn(0.0, 100.0)),
+            EachIn{0.0, 100.0}),
       Field("finetune.real_fractions",
             "--real-fractions",
             "comma-separated fractions of the real frames in the fine-tuning set",
             MEMBER(finetune.real_fractions),
-            EachIn(0.0, 1.0)),
+            EachIn{0.0, 1.0}),
       Field("finetune.raw",
             "--raw",
             "also fine-tune each synthetic strategy on its unaligned renders",

@@ -188,7 +188,7 @@ TEST(RunConfigJson, RoundTripsEveryField) {
   config.eval.predictions["x"] = "/x.csv";
   config.model.enabled = true;
   config.model.baseline = "/b.pt";
-  config.model.head = "/h.pt";
+  config.model.map_relative.head = "/h.pt";
   config.model.network.backbone_script = "/bb.pt";
   config.model.fold_epochs = 3;
   config.align.method = AlignMethod::kModel;
@@ -266,7 +266,7 @@ TEST(RunConfigAlign, MaxPairsBelowTwoIsRejectedWhenRead) {
   const Json base = {{"train", "t"}, {"splat", "s.ply"}, {"model", {{"enabled", true}}}};
   Json one = base;
   one["align"] = {{"max_pairs", 1}};
-  ExpectError(one, "align.max_pairs must be at least 2, not 1");
+  ExpectError(one, "config.json: align.max_pairs must be an integer in [2, 2147483647], not 1");
   Json two = base;
   two["align"] = {{"max_pairs", 2}};
   EXPECT_EQ(ParseRunConfig(two, "config.json").align.max_pairs, 2);

@@ -58,16 +58,6 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   int threads,
                                                   int cell = 8);
 
-struct MapTrainingOptions {
-  std::filesystem::path head;  // pretrained head; empty: DefaultHeadPath()
-  int width = 96;              // coordinate network channels
-  TrainOptions training;       // of the coordinate network
-  CellRefineOptions refine;    // its output layers refit on cells afterwards
-  // The network, or the patch index (nothing trained; the above unused).
-  CoordinateSource source = CoordinateSource::kNetwork;
-  // The network's maps refined against the training frames (ignored with the patch index).
-  FrameRefineOptions frame_refine;
-};
 struct MapTrainingReport {
   TrainSummary summary;
   double train_error_m = 0;   // median 3D error on the training frames after training
@@ -77,7 +67,8 @@ struct MapTrainingReport {
 // A map-relative regressor for `images` (at the head's input size, cols*8 x
 // rows*8) with poses `poses`: loads the pretrained head, renders the splat's
 // depth targets and trains the coordinate network on them. `camera` is the
-// dataset's camera (any size with the input's aspect ratio).
+// dataset's camera (any size with the input's aspect ratio). The options
+// (MapTrainingOptions, regressor_options.h) are the caller's to Check().
 MapRegressor TrainMapRegressor(const ImageCache& images,
                                const std::vector<Pose>& poses,
                                const Intrinsics& camera,

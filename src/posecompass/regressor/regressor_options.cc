@@ -52,7 +52,10 @@ FrameRefineOptions FrameRefineOptions::Off() {
 }
 
 void FrameRefineOptions::Check() const {
-  PC_CHECK_INPUT(frames >= 0 && frames <= 1000, "refine frames {} must be in [0, 1000]", frames);
+  PC_CHECK_INPUT(frames >= 0 && frames <= kMaxFrames,
+                 "refine frames {} must be in [0, {}]",
+                 frames,
+                 kMaxFrames);
   PC_CHECK_INPUT(reach >= 1 && reach <= 64, "refine reach {} must be in [1, 64] pixels", reach);
   PC_CHECK_INPUT(rounds >= 1 && rounds <= 10, "refine rounds {} must be in [1, 10]", rounds);
   PC_CHECK_INPUT(std::isfinite(metres_per_radian) && metres_per_radian >= 0,
@@ -61,14 +64,16 @@ void FrameRefineOptions::Check() const {
 }
 
 void ModelOptions::Check() const {
-  PC_CHECK_INPUT(
-      input_width >= 8 && input_height >= 8 && input_width <= 4096 && input_height <= 4096,
-      "input size {}x{}: each side must be in [8, 4096] pixels",
-      input_width,
-      input_height);
-  PC_CHECK_INPUT(head_hidden >= 1 && head_hidden <= 65536,
-                 "head hidden width {} must be in [1, 65536]",
-                 head_hidden);
+  PC_CHECK_INPUT(input_width >= 8 && input_height >= 8 && input_width <= kMaxInputSide &&
+                     input_height <= kMaxInputSide,
+                 "input size {}x{}: each side must be in [8, {}] pixels",
+                 input_width,
+                 input_height,
+                 kMaxInputSide);
+  PC_CHECK_INPUT(head_hidden >= 1 && head_hidden <= kMaxHeadHidden,
+                 "head hidden width {} must be in [1, {}]",
+                 head_hidden,
+                 kMaxHeadHidden);
 }
 
 void TrainOptions::Check() const {
@@ -111,6 +116,14 @@ void CellRefineOptions::Check() const {
                  "coordinate refine learning rate {} must be positive",
                  learning_rate);
   PC_CHECK_INPUT(batch_cells >= 1, "coordinate refine batch {} must be >= 1", batch_cells);
+}
+
+void MapTrainingOptions::Check() const {
+  PC_CHECK_INPUT(
+      width >= kMinWidth, "coordinate network width {} must be at least {}", width, kMinWidth);
+  training.Check();
+  refine.Check();
+  frame_refine.Check();
 }
 
 void OutOfFoldOptions::Check() const {

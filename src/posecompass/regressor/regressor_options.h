@@ -47,6 +47,9 @@ struct ModelOptions {
   // [B, 3, H, W] (ImageNet-normalised) to [B, D]; its bytes are stored in the model.
   std::filesystem::path backbone_script;
 
+  static constexpr int kMaxInputSide = 4096;    // pixels, each side (at least 8)
+  static constexpr int kMaxHeadHidden = 65536;  // (at least 1)
+
   // Throws InputError naming the field for sizes out of range.
   void Check() const;
 };
@@ -108,8 +111,28 @@ struct FrameRefineOptions {
   int rounds = 2;
   double metres_per_radian = 0.3;
 
+  static constexpr int kMaxFrames = 1000;  // frames is in [0, kMaxFrames]
+
   static FrameRefineOptions Off();
   bool enabled() const { return frames > 0; }
+  void Check() const;
+};
+
+// How the map-relative regressor is trained on a scene (TrainMapRegressor in
+// any_regressor.h): the options `train`, `demo` and `run` give it.
+struct MapTrainingOptions {
+  std::filesystem::path head;  // pretrained head; empty: DefaultHeadPath()
+  // The network, or the patch index (nothing trained; the network's options unused).
+  CoordinateSource source = CoordinateSource::kNetwork;
+  int width = 96;  // coordinate network channels (at least kMinWidth)
+  TrainOptions training = CoordinateTrainingDefaults();  // of the coordinate network
+  CellRefineOptions refine;  // its output layers refit on cells afterwards
+  // The network's maps refined against the training frames (ignored with the patch index).
+  FrameRefineOptions frame_refine;
+
+  static constexpr int kMinWidth = 8;
+
+  // Throws InputError naming the option for a value out of range (each part's Check()).
   void Check() const;
 };
 
