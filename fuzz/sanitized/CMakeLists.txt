@@ -47,6 +47,13 @@ foreach(module IN LISTS modules)
   list(APPEND sources ${module_sources})
 endforeach()
 add_library(posecompass_readers STATIC ${sources})
+# Compiled as a unity build (the sources in batches, so the headers they share
+# are parsed once a batch): about half the CPU time of one unit a source. The
+# sources whose file-local names clash with another's are compiled alone.
+set_target_properties(posecompass_readers PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+set_source_files_properties("${src}/posecompass/image/ssim_loss.cc"
+                            "${src}/posecompass/io/pose_csv_dataset.cc"
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_compile_options(posecompass_readers PRIVATE -fsanitize=fuzzer-no-link)
 target_include_directories(posecompass_readers PUBLIC "${src}" "${POSECOMPASS_SOURCE_DIR}")
 target_link_libraries(posecompass_readers PUBLIC
