@@ -25,7 +25,8 @@ if(TARGET posecompass_observability)
 endif()
 if(TARGET posecompass_regressor)
   pc_add_bench(regressor_bench SOURCES regressor_bench.cc
-    DEPS posecompass_regressor posecompass_image posecompass_util)
+    DEPS posecompass_regressor_image posecompass_regressor_common posecompass_image
+         posecompass_util)
 endif()
 if(TARGET posecompass_pipeline)
   pc_add_bench(pipeline_bench SOURCES pipeline_bench.cc DEPS posecompass_pipeline posecompass_util)
@@ -33,7 +34,7 @@ endif()
 pc_add_bench(coordinate_maps_bench SOURCES coordinate_maps_bench.cc DEPS posecompass_synth)
 if(TARGET posecompass_regressor)
   pc_add_program(coordinate_network_bench SOURCES coordinate_network_bench.cc
-    DEPS posecompass_regressor posecompass_pnp posecompass_eval posecompass_io posecompass_scene
+    DEPS posecompass_regressor posecompass_regressor_common posecompass_pnp posecompass_eval posecompass_io posecompass_scene
       posecompass_geometry posecompass_util CLI11::CLI11 spdlog::spdlog)
   set_target_properties(coordinate_network_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endif()

@@ -36,7 +36,7 @@
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/any_regressor.h"
-#include "posecompass/regressor/dataset_images.h"
+#include "posecompass/regressor/common/dataset_images.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/stopwatch.h"
 

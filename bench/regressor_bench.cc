@@ -9,9 +9,9 @@
 #include <string>
 
 #include "posecompass/image/image_io.h"
-#include "posecompass/regressor/image_cache.h"
-#include "posecompass/regressor/pose_regressor.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/image_cache.h"
+#include "posecompass/regressor/common/toy_scene.h"
+#include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
 

@@ -1,6 +1,8 @@
 # pc_add_module(NAME [OBJECT] SOURCES a.cc b.cc DEPS posecompass_x ... other_targets...)
 #   Defines the library target posecompass_<NAME> (static, or an object library
-#   with OBJECT) for the folder src/posecompass/<NAME>/.
+#   with OBJECT) for the folder src/posecompass/<NAME>/; a module in a nested
+#   folder is named by its path with '_' for '/' (src/posecompass/regressor/common/
+#   is posecompass_regressor_common).
 # pc_add_test(NAME SOURCES a_test.cc DEPS ...)
 #   Defines a GoogleTest executable registered with CTest.
 # pc_add_program(NAME SOURCES main.cc DEPS ...)
@@ -22,8 +24,8 @@ function(pc_record_layering target kind)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   file(RELATIVE_PATH folder ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
   set(module "")
-  if(folder MATCHES "^src/posecompass/([a-z_]+)$")
-    set(module ${CMAKE_MATCH_1})
+  if(folder MATCHES "^src/posecompass/([a-z_]+(/[a-z_]+)*)$")
+    string(REPLACE "/" "_" module ${CMAKE_MATCH_1})
   endif()
   set(sources "")
   foreach(source IN LISTS ARG_SOURCES)
@@ -53,6 +55,11 @@ endfunction()
 
 function(pc_add_module name)
   cmake_parse_arguments(ARG "OBJECT" "" "SOURCES;DEPS" ${ARGN})
+  file(RELATIVE_PATH folder ${PROJECT_SOURCE_DIR}/src/posecompass ${CMAKE_CURRENT_SOURCE_DIR})
+  string(REPLACE "/" "_" folder_module "${folder}")
+  if(NOT folder_module STREQUAL name)
+    message(FATAL_ERROR "pc_add_module(${name}) in src/posecompass/${folder}: name it ${folder_module}")
+  endif()
   if(ARG_OBJECT)
     add_library(posecompass_${name} OBJECT ${ARG_SOURCES})
   else()

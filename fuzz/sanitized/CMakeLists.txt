@@ -37,7 +37,7 @@ set(modules util geometry image io candidates ranking scene)
 # that have no module of their own here (regressor_options.cc needs no libtorch).
 set(sources "${src}/posecompass/pipeline/run_config.cc"
             "${src}/posecompass/pipeline/run_config_fields.cc"
-            "${src}/posecompass/regressor/regressor_options.cc"
+            "${src}/posecompass/regressor/common/regressor_options.cc"
             "${src}/posecompass/align/align_method.cc"
             "${src}/posecompass/reconstruct/init_mode.cc")
 foreach(module IN LISTS modules)

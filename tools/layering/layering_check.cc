@@ -138,9 +138,12 @@ std::set<std::string> IncludedModules(std::string_view text) {
     line.remove_prefix(1);
     if (!line.starts_with(kPrefix)) continue;
     line.remove_prefix(kPrefix.size());
-    const size_t slash = line.find('/');
+    const size_t end = line.find_first_of("\">");
+    const size_t slash = line.substr(0, end).rfind('/');
     if (slash != std::string_view::npos && slash > 0) {
-      modules.insert(std::string(line.substr(0, slash)));
+      std::string module(line.substr(0, slash));
+      std::replace(module.begin(), module.end(), '/', '_');
+      modules.insert(std::move(module));
     }
   }
   return modules;
@@ -148,7 +151,7 @@ std::set<std::string> IncludedModules(std::string_view text) {
 
 std::string LayeringReport::Problems() const {
   std::string text;
-  for (const auto* lines : {&undeclared, &unused, &cycles}) {
+  for (const auto* lines : {&undeclared, &unused, &upward, &cycles}) {
     for (const std::string& line : *lines) text += line + "\n";
   }
   return text;
@@ -157,10 +160,21 @@ std::string LayeringReport::Problems() const {
 LayeringReport CheckLayering(const fs::path& root, const std::vector<LayeringTarget>& targets) {
   std::map<fs::path, std::vector<size_t>> listed_in;  // source -> the targets listing it
   std::map<fs::path, std::vector<size_t>> folders;    // folder -> its targets
+  std::map<std::string, fs::path> module_folders;     // library module -> its folder
   for (size_t i = 0; i < targets.size(); ++i) {
     for (const fs::path& source : targets[i].sources) listed_in[source].push_back(i);
     folders[targets[i].folder.lexically_normal()].push_back(i);
+    if (targets[i].kind == TargetKind::kLibrary && !targets[i].module.empty()) {
+      module_folders[targets[i].module] = targets[i].folder.lexically_normal();
+    }
   }
+  // Whether `module` is a library whose folder strictly encloses `folder`.
+  const auto encloses = [&](const std::string& module, const fs::path& folder) {
+    const auto it = module_folders.find(module);
+    if (it == module_folders.end() || it->second == folder) return false;
+    const fs::path relative = folder.lexically_relative(it->second);
+    return !relative.empty() && *relative.begin() != "..";
+  };
   const auto owners = [&](const fs::path& file, const std::vector<size_t>& in_folder) {
     if (const auto it = listed_in.find(file); it != listed_in.end()) return it->second;
     if (file.extension() == ".cc") return std::vector<size_t>();  // not built here
@@ -191,6 +205,13 @@ LayeringReport CheckLayering(const fs::path& root, const std::vector<LayeringTar
         ++report.edges;
         for (size_t owner : file_owners) {
           included[owner].insert(module);
+          if (targets[owner].kind == TargetKind::kLibrary && encloses(module, folder)) {
+            report.upward.push_back(
+                fmt::format("{} -> {} ({}'s folder encloses this one; edges run down only)",
+                            shown,
+                            module,
+                            module));
+          }
           if (targets[owner].deps.count(module) == 0) {
             report.undeclared.push_back(fmt::format(
                 "{} -> {} (not in the DEPS of {})", shown, module, targets[owner].name));
@@ -210,6 +231,7 @@ LayeringReport CheckLayering(const fs::path& root, const std::vector<LayeringTar
   report.cycles = FindCycles(targets);
   SortUnique(&report.undeclared);
   SortUnique(&report.unused);
+  SortUnique(&report.upward);
   return report;
 }
 

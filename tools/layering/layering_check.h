@@ -3,8 +3,11 @@
 // posecompass DEPS (cmake/PoseCompassModule.cmake); this reads that record,
 // scans the folders' .h/.cc files for `#include "posecompass/<module>/..."`
 // and reports each edge that the owning target does not declare, each
-// declared module that no file of the target includes, and cycles between the
-// modules' libraries.
+// declared module that no file of the target includes, each edge from a
+// library in a nested folder up to the module of a folder that encloses it,
+// and cycles between the modules' libraries. A module in a nested folder is
+// named by its path with '_' for '/' (src/posecompass/regressor/common is the
+// module regressor_common).
 #pragma once
 
 #include <filesystem>
@@ -34,8 +37,10 @@ struct LayeringTarget {
 // throws InputError naming the file for anything else.
 std::vector<LayeringTarget> ReadLayeringTargets(const std::filesystem::path& path);
 
-// The modules named by the #include lines of a C++ file: <module> of every
-// `#include "posecompass/<module>/..."` (or <...>) at the start of a line.
+// The modules named by the #include lines of a C++ file: of every
+// `#include "posecompass/<folder>/<file>"` (or <...>) at the start of a line,
+// <folder> with '_' for '/' ("posecompass/regressor/common/x.h" names
+// regressor_common).
 std::set<std::string> IncludedModules(std::string_view text);
 
 struct LayeringReport {
@@ -45,10 +50,15 @@ struct LayeringReport {
   std::vector<std::string> undeclared;
   // "<target>: DEPS name <module> but none of its files includes it", sorted.
   std::vector<std::string> unused;
+  // "<module>/<file> -> <other> (<other>'s folder encloses this one; edges run
+  // down only)" for a library file, sorted.
+  std::vector<std::string> upward;
   // "a -> b -> a" for each cycle found between library modules.
   std::vector<std::string> cycles;
 
-  bool ok() const { return undeclared.empty() && unused.empty() && cycles.empty(); }
+  bool ok() const {
+    return undeclared.empty() && unused.empty() && upward.empty() && cycles.empty();
+  }
   // Every problem, one a line.
   std::string Problems() const;
 };

@@ -74,6 +74,33 @@ TEST(Layering, UnusedDepsAndCyclesAreRejected) {
   EXPECT_EQ(report.cycles, std::vector<std::string>{"high -> low -> high"});
 }
 
+TEST(Layering, NestedFolderIsAModuleOfItsOwn) {
+  const LayeringReport report = CheckLayering(
+      kTestdata / "nested_tree", ReadLayeringTargets(kTestdata / "nested_targets.json"));
+  EXPECT_TRUE(report.ok()) << report.Problems();
+  EXPECT_EQ(report.files, 4u);
+  // top.h reaches top_part.
+  EXPECT_EQ(report.edges, 1u);
+}
+
+TEST(Layering, EdgeUpToAnEnclosingFolderIsRejected) {
+  std::vector<LayeringTarget> targets = ReadLayeringTargets(kTestdata / "nested_targets.json");
+  LayeringTarget* part = Find(targets, "posecompass_top_part");
+  part->sources.push_back("src/posecompass/top/part/part_up.cc");
+  const LayeringReport undeclared = CheckLayering(kTestdata / "nested_tree", targets);
+  EXPECT_EQ(undeclared.undeclared,
+            std::vector<std::string>{
+                "top_part/part_up.cc -> top (not in the DEPS of posecompass_top_part)"});
+  const std::vector<std::string> upward{
+      "top_part/part_up.cc -> top (top's folder encloses this one; edges run down only)"};
+  EXPECT_EQ(undeclared.upward, upward);
+  part->deps = {"top"};
+  const LayeringReport declared = CheckLayering(kTestdata / "nested_tree", targets);
+  EXPECT_TRUE(declared.undeclared.empty()) << declared.Problems();
+  EXPECT_EQ(declared.upward, upward);
+  EXPECT_EQ(declared.cycles, std::vector<std::string>{"top -> top_part -> top"});
+}
+
 TEST(Layering, IncludedModulesReadsIncludeLinesOnly) {
   const std::string text =
       "#include \"posecompass/geometry/pose.h\"\n"
@@ -82,8 +109,9 @@ TEST(Layering, IncludedModulesReadsIncludeLinesOnly) {
       "#include \"other/posecompass/scene/x.h\"\n"
       "#include <vector>\n"
       "#include \"posecompass/top.h\"\n"
+      "#include \"posecompass/regressor/common/image_cache.h\"\n"
       "const char* s = \"#include posecompass/io/dataset.h\";\n";
-  EXPECT_EQ(IncludedModules(text), (std::set<std::string>{"geometry", "util"}));
+  EXPECT_EQ(IncludedModules(text), (std::set<std::string>{"geometry", "regressor_common", "util"}));
 }
 
 TEST(Layering, BadTargetFilesAreInputErrors) {

@@ -13,7 +13,7 @@
 #include "posecompass/align/align_test_util.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/pose_table.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/render/renderer.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/synth/gaussian_patches.h"

@@ -9,7 +9,7 @@
 #include <numbers>
 #include <random>
 
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/stopwatch.h"
 

@@ -14,7 +14,7 @@
 #include "posecompass/align/align_test_util.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/pose_table.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"

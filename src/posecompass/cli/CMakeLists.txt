@@ -19,7 +19,7 @@ function(pc_present_modules out)
 endfunction()
 pc_present_modules(POSECOMPASS_CLI_DEPS
   align candidates eval experiment geometry image io observability pipeline ranking reconstruct
-  regressor render scene util)
+  regressor regressor_common regressor_image regressor_map_relative render scene util)
 pc_add_module(cli OBJECT
   SOURCES command_registry.cc cli_common.cc ${POSECOMPASS_COMMAND_SOURCES}
   DEPS ${POSECOMPASS_CLI_DEPS} CLI11::CLI11 spdlog::spdlog)
@@ -34,7 +34,8 @@ foreach(skipped IN LISTS POSECOMPASS_SKIP_COMMANDS)
 endforeach()
 if(POSECOMPASS_CLI_TESTS)
   pc_present_modules(POSECOMPASS_CLI_TEST_DEPS
-    cli image io pipeline ranking regressor scene synth util)
+    cli image io pipeline ranking regressor_common regressor_image regressor_map_relative scene
+    synth util)
   pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS ${POSECOMPASS_CLI_TEST_DEPS})
   if(TARGET cli_test)
     # The killed-run test starts the binary as a process of its own.

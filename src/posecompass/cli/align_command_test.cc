@@ -9,7 +9,7 @@
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {

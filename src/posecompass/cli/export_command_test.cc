@@ -6,7 +6,7 @@
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/dataset.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
 
 namespace posecompass {
 namespace {

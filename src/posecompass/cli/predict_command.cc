@@ -7,8 +7,9 @@
 #include "posecompass/cli/regressor_flags.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/regressor/any_regressor.h"
-#include "posecompass/regressor/dataset_images.h"
-#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/common/dataset_images.h"
+#include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/regressor/out_of_fold.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass {

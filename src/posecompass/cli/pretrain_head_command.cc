@@ -8,7 +8,7 @@
 
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
-#include "posecompass/regressor/map_regressor.h"
+#include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {

@@ -11,9 +11,9 @@
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/cli/regressor_flags.h"
 #include "posecompass/io/pose_table.h"
-#include "posecompass/regressor/map_regressor.h"
-#include "posecompass/regressor/pose_regressor.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
+#include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {

@@ -5,7 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/numbers.h"
 

@@ -9,8 +9,8 @@
 #include "posecompass/cli/regressor_flags.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/regressor/any_regressor.h"
-#include "posecompass/regressor/dataset_images.h"
-#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/common/dataset_images.h"
+#include "posecompass/regressor/image/pose_regressor.h"
 
 namespace posecompass {
 namespace {

@@ -17,8 +17,9 @@
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/regressor/any_regressor.h"
-#include "posecompass/regressor/dataset_images.h"
-#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/common/dataset_images.h"
+#include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/regressor/out_of_fold.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 

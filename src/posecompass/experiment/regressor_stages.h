@@ -21,7 +21,7 @@
 
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/run_pipeline.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
 
 namespace posecompass {
 

@@ -5,7 +5,7 @@ pc_add_module(pipeline
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
        posecompass_observability posecompass_synth posecompass_geometry
-       posecompass_regressor posecompass_align posecompass_reconstruct
+       posecompass_regressor_common posecompass_align posecompass_reconstruct
        nlohmann_json::nlohmann_json spdlog::spdlog)
 
 if(POSECOMPASS_BUILD_TESTS)

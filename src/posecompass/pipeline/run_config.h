@@ -26,7 +26,7 @@
 #include "posecompass/ranking/selection.h"
 #include "posecompass/reconstruct/trainer.h"
 #include "posecompass/reconstruct/views.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
 
 namespace posecompass {
 

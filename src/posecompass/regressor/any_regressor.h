@@ -10,9 +10,9 @@
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/similarity.h"
-#include "posecompass/regressor/map_regressor.h"
-#include "posecompass/regressor/pose_regressor.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
+#include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/scene/gaussians.h"
 
 namespace posecompass {

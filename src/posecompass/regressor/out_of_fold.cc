@@ -1,27 +1,14 @@
-// Out-of-fold predictions and the mean pose; plain C++ over PoseRegressor.
+// Out-of-fold predictions; plain C++ over PoseRegressor.
+#include "posecompass/regressor/out_of_fold.h"
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 
-#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass {
-
-Pose MeanPose(const std::vector<Pose>& poses) {
-  Pose mean;
-  if (poses.empty()) return mean;
-  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
-  const Eigen::Vector4d reference = poses.front().rotation.coeffs();
-  for (const Pose& pose : poses) {
-    const Eigen::Vector4d q = pose.rotation.coeffs();
-    sum += q.dot(reference) < 0 ? Eigen::Vector4d(-q) : q;
-    mean.translation += pose.translation;
-  }
-  mean.translation /= static_cast<double>(poses.size());
-  mean.rotation = Eigen::Quaterniond(sum.normalized());
-  return mean;
-}
 
 std::vector<int> AssignFolds(int count, const OutOfFoldOptions& folds) {
   folds.Check();

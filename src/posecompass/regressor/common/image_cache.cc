@@ -1,4 +1,4 @@
-#include "posecompass/regressor/image_cache.h"
+#include "posecompass/regressor/common/image_cache.h"
 
 #include <tbb/parallel_for.h>
 

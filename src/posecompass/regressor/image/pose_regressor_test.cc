@@ -1,5 +1,7 @@
 // Training, fine-tuning, saving and determinism of the pose regressor, on the
 // toy room of toy_scene.h at 32x24 pixels (small enough for a slow machine).
+#include "posecompass/regressor/image/pose_regressor.h"
+
 #include <gtest/gtest.h>
 #include <torch/script.h>
 
@@ -9,9 +11,8 @@
 #include <filesystem>
 #include <string>
 
-#include "posecompass/regressor/dataset_images.h"
-#include "posecompass/regressor/pose_regressor.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/dataset_images.h"
+#include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/statistics.h"
@@ -284,20 +285,6 @@ TEST_F(RegressorTest, EmptyOrMismatchedInputsAreInputErrors) {
   CreateDirectories(empty);
   WriteFileAtomic(empty / "poses.csv", "name,tx,ty,tz,qw,qx,qy,qz,image\n");
   EXPECT_THROW(LoadDatasetImages(empty, {}, kWidth, kHeight), InputError);
-}
-
-TEST_F(RegressorTest, OutOfFoldPredictsEveryFrameFromTheOtherFolds) {
-  const auto [images, poses] = FirstTraining(40);
-  OutOfFoldOptions folds;
-  folds.folds = 2;
-  folds.block_size = 10;
-  const std::vector<Pose> predicted =
-      PredictOutOfFold(images, poses, SmallModel(), Training(1), folds);
-  ASSERT_EQ(predicted.size(), poses.size());
-  for (const Pose& pose : predicted) {
-    EXPECT_TRUE(pose.translation.allFinite());
-    EXPECT_NEAR(pose.rotation.norm(), 1.0, 1e-9);
-  }
 }
 
 }  // namespace

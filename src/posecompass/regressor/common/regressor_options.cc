@@ -1,4 +1,4 @@
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
 
 #include <cmath>
 #include <string>

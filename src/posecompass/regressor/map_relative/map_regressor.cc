@@ -1,4 +1,4 @@
-#include "posecompass/regressor/map_regressor.h"
+#include "posecompass/regressor/map_relative/map_regressor.h"
 
 #include <spdlog/spdlog.h>
 
@@ -9,10 +9,10 @@
 #include <sstream>
 
 #include "posecompass/pnp/pnp.h"
-#include "posecompass/regressor/frame_matcher.h"
-#include "posecompass/regressor/map_network.h"
-#include "posecompass/regressor/network.h"
-#include "posecompass/regressor/patch_index.h"
+#include "posecompass/regressor/common/torch_training.h"
+#include "posecompass/regressor/map_relative/frame_matcher.h"
+#include "posecompass/regressor/map_relative/map_network.h"
+#include "posecompass/regressor/map_relative/patch_index.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/progress.h"

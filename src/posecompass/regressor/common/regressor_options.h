@@ -31,7 +31,7 @@ RegressorKind ParseRegressorKind(std::string_view name, std::string_view where);
 
 // Where a map-relative model's coordinate maps come from: the trained
 // scene-coordinate network, or a nearest-neighbour index of the training
-// frames' patches (regressor/patch_index.h; nothing trained).
+// frames' patches (regressor/map_relative/patch_index.h; nothing trained).
 enum class CoordinateSource { kNetwork, kPatchIndex };
 std::string_view CoordinateSourceName(CoordinateSource source);
 CoordinateSource ParseCoordinateSource(std::string_view name, std::string_view where);
@@ -94,7 +94,7 @@ struct CellRefineOptions {
 };
 
 // The coordinate network's maps refined against the training frames
-// (regressor/frame_matcher.h): each map's RANSAC-PnP pose picks the `frames`
+// (regressor/map_relative/frame_matcher.h): each map's RANSAC-PnP pose picks the `frames`
 // training frames nearest it (distance plus metres_per_radian times the
 // rotation angle; a training frame never picks itself); each cell's point is
 // projected into every one of them, the cell's 16x16-pixel patch is searched

@@ -13,8 +13,9 @@
 #include <vector>
 
 #include "posecompass/geometry/pose.h"
-#include "posecompass/regressor/image_cache.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/image_cache.h"
+#include "posecompass/regressor/common/regressor_options.h"
+#include "posecompass/regressor/common/training.h"
 
 namespace posecompass {
 
@@ -29,23 +30,6 @@ struct ModelInfo {
   double sigma_t = 1.0;  // metres (DESIGN §5); the translation target is (t - mean) / sigma_t
   int feature_dim = 0;   // D, the backbone's output width
   int head_hidden = 0;
-};
-
-// Loss of one epoch (means over its batches).
-struct EpochSummary {
-  int epoch = 0;                  // 1-based
-  double loss = 0.0;              // translation + rotation
-  double translation_loss = 0.0;  // L1 of the normalised translation, summed over 3 axes
-  double rotation_loss = 0.0;     // L1 summed over the 9 matrix entries
-  double seconds = 0.0;
-};
-
-struct TrainSummary {
-  std::vector<EpochSummary> epochs;
-  long long images = 0;          // images seen in all epochs
-  double seconds = 0.0;          // the whole call
-  double feature_seconds = 0.0;  // of which computing the cached features (head-only, no jitter)
-  double ImagesPerSecond() const { return seconds > 0 ? images / seconds : 0.0; }
 };
 
 // The raw bytes of one parameter or buffer (for bit-for-bit comparisons).
@@ -100,22 +84,5 @@ class PoseRegressor {
   explicit PoseRegressor(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
-
-// The chordal mean pose: the mean centre and the normalised sum of the
-// sign-aligned quaternions (the rotation a constant predictor would output).
-Pose MeanPose(const std::vector<Pose>& poses);
-
-// Out-of-fold predictions (see OutOfFoldOptions): for each fold a model is
-// created and trained on the other folds with `model` and `train`, then
-// predicts the fold's frames. Returns one pose per image.
-std::vector<Pose> PredictOutOfFold(const ImageCache& images,
-                                   const std::vector<Pose>& poses,
-                                   const ModelOptions& model,
-                                   const TrainOptions& train,
-                                   const OutOfFoldOptions& folds);
-
-// The fold of each of `count` frames (block b = i / block_size goes to fold b % folds,
-// with the block shrunk to ceil(count / folds) when that is smaller).
-std::vector<int> AssignFolds(int count, const OutOfFoldOptions& folds);
 
 }  // namespace posecompass

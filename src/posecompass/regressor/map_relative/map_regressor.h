@@ -14,9 +14,9 @@
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
-#include "posecompass/regressor/image_cache.h"
-#include "posecompass/regressor/pose_regressor.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/image_cache.h"
+#include "posecompass/regressor/common/regressor_options.h"
+#include "posecompass/regressor/common/training.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass {

@@ -1,4 +1,4 @@
-#include "posecompass/regressor/dataset_images.h"
+#include "posecompass/regressor/common/dataset_images.h"
 
 #include <spdlog/spdlog.h>
 

@@ -1,19 +1,18 @@
-// The regressor's libtorch parts: the built-in backbone, the head, the 6-D
-// rotation, the loss and the image batches. Internal to the regressor module
-// (only its .cc files include this header, so libtorch stays out of the rest).
+// The image regressor's libtorch parts: the built-in backbone, the head and
+// either backbone behind one interface (the 6-D rotation, the loss and the
+// image batches both kinds use are in common/torch_training.h). Internal to
+// the regressor module (only its .cc files include this header, so libtorch
+// stays out of the rest).
 #pragma once
 
 #include <torch/script.h>
 #include <torch/torch.h>
 
-#include <cstdint>
-#include <random>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "posecompass/regressor/image_cache.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/torch_training.h"
 
 namespace posecompass::internal {
 
@@ -70,44 +69,5 @@ class Backbone {
   BuiltinBackbone builtin_{nullptr};
   torch::jit::Module script_;
 };
-
-// Gram-Schmidt of the 6-D rotation (Zhou et al. 2019): [B, 6] holding the first
-// two columns (a1, a2) -> [B, 3, 3] with columns b1, b2, b1 x b2.
-torch::Tensor RotationFrom6d(const torch::Tensor& six);
-
-struct PoseLoss {
-  torch::Tensor total;        // scalar
-  torch::Tensor translation;  // scalar: mean over the batch of sum_k |t_k - t*_k|
-  torch::Tensor rotation;     // scalar: mean over the batch of sum_ij |R_ij - R*_ij|
-};
-// output [B, 9], translation_target [B, 3] (normalised), rotation_target [B, 3, 3].
-PoseLoss ComputePoseLoss(const torch::Tensor& output,
-                         const torch::Tensor& translation_target,
-                         const torch::Tensor& rotation_target);
-
-// Per-image colour jitter factors, each uniform in [1 - x, 1 + x].
-struct JitterFactors {
-  std::vector<float> brightness, contrast, saturation;  // [B] each
-};
-
-// Jitter factors for `count` images from the ranges of `options`.
-JitterFactors DrawJitter(std::mt19937_64& rng, size_t count, const TrainOptions& options);
-
-// The images at `indices` as a float batch [B, 3, H, W]: bytes / 255, then the
-// jitter (when given), then (x - mean) / std per channel.
-torch::Tensor MakeBatch(const ImageCache& images,
-                        const std::vector<int>& indices,
-                        const std::vector<double>& mean,
-                        const std::vector<double>& std,
-                        const JitterFactors* jitter);
-
-// A uniform double in [0, 1) and an index in [0, n), the same on every platform.
-double UniformDouble(std::mt19937_64& rng);
-int UniformIndex(std::mt19937_64& rng, int n);
-// A Fisher-Yates permutation of 0..n-1 drawn from rng.
-std::vector<int> SeededPermutation(std::mt19937_64& rng, int n);
-
-// Raw bytes of a (contiguous copy of a) CPU tensor.
-std::vector<std::uint8_t> TensorBytes(const torch::Tensor& tensor);
 
 }  // namespace posecompass::internal

@@ -1,4 +1,4 @@
-#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/image/pose_regressor.h"
 
 #include <spdlog/spdlog.h>
 
@@ -7,7 +7,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "posecompass/regressor/network.h"
+#include "posecompass/regressor/image/network.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/progress.h"

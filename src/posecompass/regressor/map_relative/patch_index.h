@@ -25,8 +25,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "posecompass/regressor/frame_matcher.h"
-#include "posecompass/regressor/image_cache.h"
+#include "posecompass/regressor/common/image_cache.h"
+#include "posecompass/regressor/map_relative/frame_matcher.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass::internal {

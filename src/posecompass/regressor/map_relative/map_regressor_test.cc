@@ -1,7 +1,7 @@
 // The map-relative regressor (DESIGN §7): coordinate targets from depth, the
 // pose head's grid and file checks, a short pretraining that must learn, and
 // the scene-coordinate network fitting a ray-cast room.
-#include "posecompass/regressor/map_regressor.h"
+#include "posecompass/regressor/map_relative/map_regressor.h"
 
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 #include <numbers>
 #include <utility>
 
-#include "posecompass/regressor/pose_regressor.h"
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
+#include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/synth/ray_cast.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/util/error.h"

@@ -1,4 +1,4 @@
-#include "posecompass/regressor/patch_index.h"
+#include "posecompass/regressor/map_relative/patch_index.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "posecompass/regressor/frame_matcher.h"
+#include "posecompass/regressor/map_relative/frame_matcher.h"
 
 #include <algorithm>
 #include <cmath>

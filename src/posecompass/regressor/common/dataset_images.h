@@ -7,7 +7,7 @@
 
 #include "posecompass/geometry/pose.h"
 #include "posecompass/io/dataset.h"
-#include "posecompass/regressor/image_cache.h"
+#include "posecompass/regressor/common/image_cache.h"
 
 namespace posecompass {
 

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
-#include "posecompass/regressor/map_regressor.h"
+#include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass::internal {

@@ -1,5 +1,5 @@
 // The data loader, the fold assignment and the mean pose (no libtorch needed).
-#include "posecompass/regressor/image_cache.h"
+#include "posecompass/regressor/common/image_cache.h"
 
 #include <gtest/gtest.h>
 
@@ -8,8 +8,8 @@
 #include <string>
 
 #include "posecompass/image/image_io.h"
-#include "posecompass/regressor/dataset_images.h"
-#include "posecompass/regressor/pose_regressor.h"
+#include "posecompass/regressor/common/dataset_images.h"
+#include "posecompass/regressor/common/training.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
@@ -108,22 +108,6 @@ TEST_F(ImageCacheTest, LoadsANerfFolderOfDistortedJpegFrames) {
   // distortion samples the corners outside the captured image: black.
   EXPECT_NEAR(pixel(16, 12, 0), std::lround(255 * (0.2 + 0.01 * 32)), 4);
   EXPECT_EQ(pixel(0, 0, 1), 0);
-}
-
-TEST(AssignFoldsTest, BlocksOfConsecutiveFramesGoRoundRobin) {
-  OutOfFoldOptions options;
-  options.folds = 3;
-  options.block_size = 4;
-  const std::vector<int> fold = AssignFolds(26, options);
-  ASSERT_EQ(fold.size(), 26u);
-  for (int i = 0; i < 26; ++i) EXPECT_EQ(fold[static_cast<size_t>(i)], (i / 4) % 3) << i;
-  // A block larger than n / folds shrinks so every fold gets frames.
-  options.block_size = 100;
-  const std::vector<int> shrunk = AssignFolds(9, options);
-  EXPECT_EQ(shrunk, (std::vector<int>{0, 0, 0, 1, 1, 1, 2, 2, 2}));
-  EXPECT_THROW(AssignFolds(2, options), InputError);
-  options.folds = 1;
-  EXPECT_THROW(AssignFolds(10, options), InputError);
 }
 
 TEST(MeanPoseTest, IgnoresQuaternionSigns) {

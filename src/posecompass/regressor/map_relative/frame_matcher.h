@@ -22,8 +22,8 @@
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
-#include "posecompass/regressor/image_cache.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/image_cache.h"
+#include "posecompass/regressor/common/regressor_options.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass::internal {

@@ -1,11 +1,11 @@
-#include "posecompass/regressor/map_network.h"
+#include "posecompass/regressor/map_relative/map_network.h"
 
 #include <Eigen/Core>
 #include <cmath>
 #include <random>
 
 #include "posecompass/pnp/pnp.h"
-#include "posecompass/regressor/network.h"
+#include "posecompass/regressor/common/torch_training.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass::internal {

@@ -1,4 +1,4 @@
-#include "posecompass/regressor/toy_scene.h"
+#include "posecompass/regressor/common/toy_scene.h"
 
 #include <fmt/format.h>
 

@@ -1,0 +1,5 @@
+#include "posecompass/top/part/part.h"
+
+namespace fixture {
+int Part() { return 1; }
+}  // namespace fixture

@@ -1,0 +1,5 @@
+#include "posecompass/top/top.h"
+
+namespace fixture {
+int Top() { return Part() + 1; }
+}  // namespace fixture
