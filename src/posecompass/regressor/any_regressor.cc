@@ -118,7 +118,7 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
 std::pair<int, int> MapInputSize(const fs::path& head_path) {
   const MapPoseHeadModel head =
       MapPoseHeadModel::Load(head_path.empty() ? DefaultHeadPath() : head_path);
-  return {head.options().cols * 8, head.options().rows * 8};
+  return {head.options().cols * kMapCell, head.options().rows * kMapCell};
 }
 
 MapRegressor TrainMapRegressor(const ImageCache& images,
@@ -134,8 +134,8 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
                  head_path.string());
   MapPoseHeadModel head = MapPoseHeadModel::Load(head_path);
   SceneCoordinateOptions coordinates;
-  coordinates.input_width = head.options().cols * 8;
-  coordinates.input_height = head.options().rows * 8;
+  coordinates.input_width = head.options().cols * kMapCell;
+  coordinates.input_height = head.options().rows * kMapCell;
   coordinates.width = options.width;
   coordinates.source = options.source;
   coordinates.frame_refine = options.source == CoordinateSource::kNetwork
@@ -161,7 +161,7 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
                      poses,
                      input_camera,
                      options.training.threads,
-                     fine ? std::vector<int>{8, 2} : std::vector<int>{8});
+                     fine ? std::vector<int>{kMapCell, 2} : std::vector<int>{kMapCell});
   const std::vector<CoordinateMap> targets = std::move(rendered[0]);
   const std::vector<CoordinateMap> fine_targets =
       fine ? std::move(rendered[1]) : std::vector<CoordinateMap>{};

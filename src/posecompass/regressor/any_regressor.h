@@ -56,7 +56,7 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   const std::vector<Pose>& poses,
                                                   const Intrinsics& camera,
                                                   int threads,
-                                                  int cell = 8);
+                                                  int cell = kMapCell);
 
 struct MapTrainingOptions {
   std::filesystem::path head;  // pretrained head; empty: DefaultHeadPath()

@@ -19,6 +19,11 @@
 
 namespace posecompass {
 
+// The side of a coordinate map's cell, pixels: the map-relative regressor's
+// one cell size (its head reads maps of (width / kMapCell) x (height / kMapCell)
+// cells, so its inputs are multiples of it).
+inline constexpr int kMapCell = 8;
+
 // The 3D world point seen at each cell of an image: cell (col, row) covers
 // pixels [cell * col, cell * (col + 1)) x [cell * row, cell * (row + 1)) and
 // its centre is pixel position (cell * col + cell / 2, cell * row + cell / 2)
@@ -26,7 +31,7 @@ namespace posecompass {
 struct CoordinateMap {
   int cols = 0;                         // cells across: floor(image width / cell)
   int rows = 0;                         // cells down: floor(image height / cell)
-  int cell = 8;                         // side of a cell, pixels
+  int cell = kMapCell;                  // side of a cell, pixels
   std::vector<Eigen::Vector3f> points;  // [rows * cols] row-major, world frame, metres; 0: invalid
   std::vector<uint8_t> valid;           // [rows * cols] row-major; 1: a scene point, 0: missing
 
@@ -47,7 +52,7 @@ struct CoordinateMap {
 CoordinateMap ExactCoordinateMap(const SyntheticScene& scene,
                                  const Pose& world_from_cam,
                                  const Intrinsics& camera,
-                                 int cell = 8);
+                                 int cell = kMapCell);
 
 // Errors like a scene-coordinate network's. Fractions are drawn per sample,
 // uniformly in [min_, max_]; they count cells, not expected values: a
@@ -155,7 +160,7 @@ struct PretrainingScene {
 PretrainingScene MakePretrainingScene(uint64_t seed, const PretrainingSceneOptions& options = {});
 
 struct HeadSampleOptions {
-  int cell = 8;  // map cell side, pixels
+  int cell = kMapCell;  // map cell side, pixels
   // The query: a random training pose perturbed (PerturbPose) by an offset
   // Gaussian per axis with std offset_sigma x sigma_t, its centre clamped into
   // the room (wall_margin) and redrawn when it falls in an object grown by

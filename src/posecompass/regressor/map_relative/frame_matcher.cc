@@ -240,18 +240,18 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
       images.height,
       width_,
       height_);
-  const int cols = width_ / kCell;
-  const int rows = height_ / kCell;
+  const int cols = width_ / kMapCell;
+  const int rows = height_ / kMapCell;
   const int64_t cells = static_cast<int64_t>(cols) * rows;
   for (const CoordinateMap& map : *maps) {
-    PC_CHECK_INPUT(map.cols == cols && map.rows == rows && map.cell == kCell,
+    PC_CHECK_INPUT(map.cols == cols && map.rows == rows && map.cell == kMapCell,
                    "a map of {}x{} cells of {} px, not {}x{} of {}",
                    map.cols,
                    map.rows,
                    map.cell,
                    cols,
                    rows,
-                   kCell);
+                   kMapCell);
   }
   const std::vector<CoordinateMap> original = *maps;
   for (int round = 0; round < options.rounds; ++round) {
@@ -287,8 +287,8 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
           CutQuery(query,
                    width_,
                    height_,
-                   static_cast<int>(c % cols) * kCell + kCell / 2,
-                   static_cast<int>(c / cols) * kCell + kCell / 2,
+                   static_cast<int>(c % cols) * kMapCell + kMapCell / 2,
+                   static_cast<int>(c / cols) * kMapCell + kMapCell / 2,
                    queries.data() + c * kPatchValues);
         }
         CoordinateMap& map = (*maps)[static_cast<size_t>(i)];
@@ -309,8 +309,8 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
             if (!(u >= 0 && v >= 0 && u < width_ && v < height_)) continue;
             const Match match = Search(queries.data() + c * kPatchValues,
                                        f,
-                                       static_cast<int>(u / kCell) * kCell + kCell / 2,
-                                       static_cast<int>(v / kCell) * kCell + kCell / 2,
+                                       static_cast<int>(u / kMapCell) * kMapCell + kMapCell / 2,
+                                       static_cast<int>(v / kMapCell) * kMapCell + kMapCell / 2,
                                        options.reach,
                                        &scratch);
             if (match.found && match.score > best_score[static_cast<size_t>(c)]) {
@@ -360,8 +360,8 @@ FrameMatcher FrameMatcher::Load(torch::serialize::InputArchive& archive,
   }
   const torch::Tensor& images = matcher.images_;
   const bool shaped = images.scalar_type() == torch::kUInt8 && images.dim() == 4 &&
-                      images.size(0) > 0 && images.size(3) == 3 && images.size(1) % kCell == 0 &&
-                      images.size(2) % kCell == 0 && images.size(1) > 0 && images.size(2) > 0;
+                      images.size(0) > 0 && images.size(3) == 3 && images.size(1) % kMapCell == 0 &&
+                      images.size(2) % kMapCell == 0 && images.size(1) > 0 && images.size(2) > 0;
   PC_CHECK_INPUT(shaped, "{}: the training frames for matching are not [N, H, W, 3] bytes", where);
   const int64_t n = images.size(0);
   const int64_t h = images.size(1) / kFine;

@@ -33,7 +33,6 @@ std::uint64_t HashImageBytes(const std::uint8_t* data, size_t size);
 
 class FrameMatcher {
  public:
-  static constexpr int kCell = 8;   // pixels of a coordinate map's cell
   static constexpr int kFine = 2;   // pixels of a fine point's cell
   static constexpr int kSide = 16;  // the compared patches' side, pixels
 
@@ -79,7 +78,7 @@ class FrameMatcher {
                int reach,
                Scratch* scratch) const;
 
-  // Refines maps[i] (cells of kCell px over images[i], the frames' size)
+  // Refines maps[i] (cells of kMapCell px over images[i], the frames' size)
   // against the training frames nearest its RANSAC-PnP pose through
   // `camera` (FrameRefineOptions). A map where PnP finds no pose, and a cell
   // that lands outside every chosen frame, keep their points. Needs poses.

@@ -240,10 +240,12 @@ double MapHeadOptions::FlopsPerSample() const {
 
 void SceneCoordinateOptions::Check() const {
   PC_CHECK_INPUT(input_width >= 16 && input_height >= 16 && input_width <= 4096 &&
-                     input_height <= 4096 && input_width % 8 == 0 && input_height % 8 == 0,
-                 "coordinate network input {}x{}: each side must be a multiple of 8 in [16, 4096]",
+                     input_height <= 4096 && input_width % kMapCell == 0 &&
+                     input_height % kMapCell == 0,
+                 "coordinate network input {}x{}: each side must be a multiple of {} in [16, 4096]",
                  input_width,
-                 input_height);
+                 input_height,
+                 kMapCell);
   PC_CHECK_INPUT(
       width >= 8 && width <= 1024, "coordinate network width {} must be in [8, 1024]", width);
   frame_refine.Check();
@@ -369,8 +371,8 @@ std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& ma
                    map.rows,
                    impl_->options.cols,
                    impl_->options.rows,
-                   impl_->options.cols * 8,
-                   impl_->options.rows * 8);
+                   impl_->options.cols * kMapCell,
+                   impl_->options.rows * kMapCell);
   }
   torch::set_num_threads(ResolveThreads(threads));
   torch::NoGradGuard no_grad;
@@ -465,7 +467,7 @@ constexpr uint64_t kValidationSeedOffset = 1ULL << 48;
 
 PretrainingSceneOptions SceneOptionsFor(const MapHeadOptions& head) {
   PretrainingSceneOptions options;
-  options.image_sizes = {Eigen::Vector2i(head.cols * 8, head.rows * 8)};
+  options.image_sizes = {Eigen::Vector2i(head.cols * kMapCell, head.rows * kMapCell)};
   return options;
 }
 
@@ -709,17 +711,17 @@ MapRegressor MapRegressor::Create(const SceneCoordinateOptions& options,
   camera.Check("camera");
   const MapHeadOptions& grid = head.options();
   PC_CHECK_INPUT(
-      options.input_width / 8 == grid.cols && options.input_height / 8 == grid.rows,
+      options.input_width / kMapCell == grid.cols && options.input_height / kMapCell == grid.rows,
       "the coordinate network's input {}x{} gives a {}x{} cell grid, but the pose head was "
       "pretrained for {}x{} (an input of {}x{})",
       options.input_width,
       options.input_height,
-      options.input_width / 8,
-      options.input_height / 8,
+      options.input_width / kMapCell,
+      options.input_height / kMapCell,
       grid.cols,
       grid.rows,
-      grid.cols * 8,
-      grid.rows * 8);
+      grid.cols * kMapCell,
+      grid.rows * kMapCell);
   auto impl = std::make_unique<Impl>(std::move(head));
   impl->info.coordinates = options;
   impl->info.head = impl->head.options();

@@ -33,7 +33,7 @@ struct MapFrame {
 
 // The pose head's shape (see map_network.h for the network it describes).
 struct MapHeadOptions {
-  int cols = 20;  // the cell grid it reads: a (cols*8) x (rows*8) image
+  int cols = 20;  // the cell grid it reads: a (cols*kMapCell) x (rows*kMapCell) image
   int rows = 15;
   int width = 64;  // token width
   int layers = 3;  // transformer encoder layers
@@ -47,7 +47,7 @@ struct MapHeadOptions {
 
 // The scene-coordinate network's shape.
 struct SceneCoordinateOptions {
-  int input_width = 160;  // pixels; multiples of 8 (the cell grid is a 1/8 of it)
+  int input_width = 160;  // pixels; multiples of kMapCell (the cell grid is 1/kMapCell of it)
   int input_height = 120;
   int width = 96;  // channels at 1/8 resolution
   CoordinateSource source = CoordinateSource::kNetwork;
@@ -147,7 +147,7 @@ CoordinateMap CoordinatesFromDepth(const std::vector<float>& depth,
                                    const std::vector<float>* alpha,
                                    const Pose& world_from_cam,
                                    const Intrinsics& camera,
-                                   int cell = 8);
+                                   int cell = kMapCell);
 
 class MapRegressor {
  public:

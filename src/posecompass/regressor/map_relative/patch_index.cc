@@ -12,20 +12,19 @@ namespace F = torch::nn::functional;
 
 namespace {
 
-constexpr int kCell = 8;
 constexpr int64_t kBatch = 32;                                 // images per pass while building
 constexpr int64_t kQueryImages = 4;                            // images per query block
 constexpr int64_t kChunk = 4096;                               // index entries per similarity block
 constexpr int kSide = PatchIndex::kPatch / PatchIndex::kPool;  // 16
-constexpr int kStride = kCell / PatchIndex::kPool;             // 4
-constexpr int kPadding = (PatchIndex::kPatch - kCell) / 2 / PatchIndex::kPool;  // 6: centred
+constexpr int kStride = kMapCell / PatchIndex::kPool;             // 4
+constexpr int kPadding = (PatchIndex::kPatch - kMapCell) / 2 / PatchIndex::kPool;  // 6: centred
 
-// A map of cols x rows cells of kCell px, every cell valid, points zero.
+// A map of cols x rows cells of kMapCell px, every cell valid, points zero.
 CoordinateMap ValidGrid(int cols, int rows) {
   CoordinateMap map;
   map.cols = cols;
   map.rows = rows;
-  map.cell = kCell;
+  map.cell = kMapCell;
   map.points.assign(static_cast<size_t>(cols) * rows, Eigen::Vector3f::Zero());
   map.valid.assign(map.points.size(), 1);
   return map;
@@ -50,8 +49,8 @@ torch::Tensor PatchIndex::Patches(const torch::Tensor& pooled) {
       F::unfold(pooled, F::UnfoldFuncOptions({kSide, kSide}).stride(kStride).padding(kPadding));
   return columns.view({pooled.size(0),
                        columns.size(1),
-                       pooled.size(2) * kPool / kCell,
-                       pooled.size(3) * kPool / kCell});
+                       pooled.size(2) * kPool / kMapCell,
+                       pooled.size(3) * kPool / kMapCell});
 }
 
 PatchIndex PatchIndex::Build(const ImageCache& images,
@@ -61,14 +60,14 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
                  "{} images but {} coordinate targets",
                  images.size(),
                  targets.size());
-  PC_CHECK_INPUT(images.width % kCell == 0 && images.height % kCell == 0 && images.size() > 0,
+  PC_CHECK_INPUT(images.width % kMapCell == 0 && images.height % kMapCell == 0 && images.size() > 0,
                  "the patch index needs images whose sides are multiples of {} pixels",
-                 kCell);
+                 kMapCell);
   PatchIndex index;
   index.width_ = images.width;
   index.height_ = images.height;
-  const int cols = images.width / kCell;
-  const int rows = images.height / kCell;
+  const int cols = images.width / kMapCell;
+  const int rows = images.height / kMapCell;
   const int64_t n = static_cast<int64_t>(images.size());
   // The valid cells of each frame, in frame order.
   std::vector<int64_t> begin(static_cast<size_t>(n) + 1, 0);
@@ -76,7 +75,7 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   std::vector<float> points;
   for (int64_t i = 0; i < n; ++i) {
     const CoordinateMap& map = targets[static_cast<size_t>(i)];
-    PC_CHECK_INPUT(map.cols == cols && map.rows == rows && map.cell == kCell,
+    PC_CHECK_INPUT(map.cols == cols && map.rows == rows && map.cell == kMapCell,
                    "coordinate target {} is {}x{} cells of {} px, not {}x{} of {}",
                    i,
                    map.cols,
@@ -84,7 +83,7 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
                    map.cell,
                    cols,
                    rows,
-                   kCell);
+                   kMapCell);
     for (size_t c = 0; c < map.size(); ++c) {
       if (map.valid[c] == 0) continue;
       cells.push_back(i * cols * rows + static_cast<int64_t>(c));
@@ -158,7 +157,7 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
                  height_);
   if (!training_maps_.defined()) return Compute(images);
   // Training frames get their kept maps; the rest are computed.
-  const int64_t cells = static_cast<int64_t>(width_ / kCell) * (height_ / kCell);
+  const int64_t cells = static_cast<int64_t>(width_ / kMapCell) * (height_ / kMapCell);
   const float* kept = training_maps_.data_ptr<float>();
   std::vector<CoordinateMap> maps(images.size());
   std::vector<int> missing;
@@ -170,7 +169,7 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
       continue;
     }
     const int64_t f = frame - hashes_.begin();
-    maps[k] = ValidGrid(width_ / kCell, height_ / kCell);
+    maps[k] = ValidGrid(width_ / kMapCell, height_ / kMapCell);
     std::copy_n(kept + 3 * f * cells, 3 * cells, maps[k].points.data()->data());
   }
   if (missing.empty()) return maps;
@@ -184,8 +183,8 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
 
 std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
   torch::NoGradGuard no_grad;
-  const int cols = width_ / kCell;
-  const int rows = height_ / kCell;
+  const int cols = width_ / kMapCell;
+  const int rows = height_ / kMapCell;
   const int64_t cells = static_cast<int64_t>(cols) * rows;
   const int64_t m = entries();
   const auto begin = frame_begin_.accessor<int64_t, 1>();
@@ -263,8 +262,8 @@ void PatchIndex::Refine(const ImageCache& images,
                         int64_t first_image,
                         const std::vector<int64_t>& best_entry,
                         CoordinateMap* block) const {
-  const int cols = width_ / kCell;
-  const int64_t cells = static_cast<int64_t>(cols) * (height_ / kCell);
+  const int cols = width_ / kMapCell;
+  const int64_t cells = static_cast<int64_t>(cols) * (height_ / kMapCell);
   const int64_t* entry_cell = entry_cells_.data_ptr<int64_t>();
   const int64_t* begin = frame_begin_.data_ptr<int64_t>();
   const int64_t frames = frame_begin_.size(0) - 1;
@@ -279,14 +278,14 @@ void PatchIndex::Refine(const ImageCache& images,
       FrameMatcher::CutQuery(images.image(static_cast<size_t>(first_image + r / cells)),
                              width_,
                              height_,
-                             static_cast<int>(c % cols) * kCell + kCell / 2,
-                             static_cast<int>(c / cols) * kCell + kCell / 2,
+                             static_cast<int>(c % cols) * kMapCell + kMapCell / 2,
+                             static_cast<int>(c / cols) * kMapCell + kMapCell / 2,
                              query.data());
       const FrameMatcher::Match match =
           matcher_.Search(query.data(),
                           frame,
-                          static_cast<int>(matched % cols) * kCell + kCell / 2,
-                          static_cast<int>(matched / cols) * kCell + kCell / 2,
+                          static_cast<int>(matched % cols) * kMapCell + kMapCell / 2,
+                          static_cast<int>(matched / cols) * kMapCell + kMapCell / 2,
                           kRefineReach,
                           &scratch);
       // Without a valid fine point the coarse match's point stays.
@@ -344,13 +343,13 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
   PC_CHECK_INPUT(valid, "{}: the patch index's tensors do not fit together", where);
   index.width_ = static_cast<int>(size[0].item<int64_t>());
   index.height_ = static_cast<int>(size[1].item<int64_t>());
-  PC_CHECK_INPUT(index.width_ > 0 && index.height_ > 0 && index.width_ % kCell == 0 &&
-                     index.height_ % kCell == 0,
+  PC_CHECK_INPUT(index.width_ > 0 && index.height_ > 0 && index.width_ % kMapCell == 0 &&
+                     index.height_ % kMapCell == 0,
                  "{}: the patch index's frame size {}x{} is not a multiple of {} pixels",
                  where,
                  index.width_,
                  index.height_,
-                 kCell);
+                 kMapCell);
   // The training frames' kept maps (absent in files of earlier versions:
   // then computed when asked for).
   try {
@@ -359,7 +358,7 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     index.training_maps_ = torch::Tensor();
   }
   if (index.training_maps_.defined()) {
-    const int64_t cells = static_cast<int64_t>(index.width_ / kCell) * (index.height_ / kCell);
+    const int64_t cells = static_cast<int64_t>(index.width_ / kMapCell) * (index.height_ / kMapCell);
     PC_CHECK_INPUT(
         index.training_maps_.scalar_type() == torch::kFloat32 &&
             index.training_maps_.sizes() == torch::IntArrayRef({hashes.numel(), cells, int64_t{3}}),
@@ -383,7 +382,7 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
                       index.entry_cells_.dim() == 1 && index.entry_cells_.size(0) == m &&
                       (m == 0 || (index.entry_cells_.min().item<int64_t>() >= 0 &&
                                   index.entry_cells_.max().item<int64_t>() <
-                                      (index.width_ / kCell) * (index.height_ / kCell)));
+                                      (index.width_ / kMapCell) * (index.height_ / kMapCell)));
     PC_CHECK_INPUT(fits, "{}: the patch index's refinement tensors do not fit together", where);
     index.entry_cells_ = index.entry_cells_.contiguous();
   }
