@@ -1,6 +1,8 @@
 #include "posecompass/regressor/common/torch_training.h"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 
 namespace posecompass::internal {
 
@@ -96,6 +98,34 @@ JitterFactors DrawJitter(std::mt19937_64& rng, size_t count, const TrainOptions&
     jitter.saturation.push_back(draw(options.jitter_saturation));
   }
   return jitter;
+}
+
+CosineAdam::CosineAdam(std::vector<torch::Tensor> parameters, const CosineAdamOptions& options)
+    : options_(options),
+      adam_(std::move(parameters),
+            torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay)) {}
+
+double CosineAdam::Step(const torch::Tensor& loss) {
+  const double rate =
+      options_.learning_rate * 0.5 *
+      (1.0 + std::cos(std::numbers::pi * static_cast<double>(step_) / options_.total_steps));
+  ++step_;
+  for (auto& group : adam_.param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
+  }
+  const double value = loss.item<double>();
+  adam_.zero_grad();
+  if (options_.skip_non_finite && !std::isfinite(value)) return value;
+  loss.backward();
+  if (options_.skip_non_finite) {
+    for (auto& group : adam_.param_groups()) {
+      for (auto& parameter : group.params()) {
+        if (parameter.grad().defined()) parameter.mutable_grad().nan_to_num_(0.0, 0.0, 0.0);
+      }
+    }
+  }
+  adam_.step();
+  return value;
 }
 
 }  // namespace posecompass::internal

@@ -51,6 +51,32 @@ int UniformIndex(std::mt19937_64& rng, int n);
 // A Fisher-Yates permutation of 0..n-1 drawn from rng.
 std::vector<int> SeededPermutation(std::mt19937_64& rng, int n);
 
+// The settings of CosineAdam.
+struct CosineAdamOptions {
+  double learning_rate = 1e-3;  // at the first step, cosine-decayed towards 0
+  double weight_decay = 0.0;
+  long long total_steps = 1;  // the steps the decay spans
+  // Skip the step of a loss that is not finite, and zero non-finite gradient
+  // entries (an SVD of a near-degenerate fit) before each step.
+  bool skip_non_finite = false;
+};
+
+// Adam with a cosine schedule: step s (0-based) runs at
+// learning_rate * (1 + cos(pi s / total_steps)) / 2. One Step() per batch.
+class CosineAdam {
+ public:
+  CosineAdam(std::vector<torch::Tensor> parameters, const CosineAdamOptions& options);
+  // Sets the rate of the next step, then zero_grad, backward and the Adam
+  // update on `loss` (skipped when it is not finite and the options say so;
+  // the step still counts). Returns the loss.
+  double Step(const torch::Tensor& loss);
+
+ private:
+  CosineAdamOptions options_;
+  torch::optim::Adam adam_;
+  long long step_ = 0;
+};
+
 // Raw bytes of a (contiguous copy of a) CPU tensor.
 std::vector<std::uint8_t> TensorBytes(const torch::Tensor& tensor);
 

@@ -96,32 +96,6 @@ void RequireKind(const nlohmann::json& json, const fs::path& path, const std::st
                  kind == "map-head" ? "map-relative and this file as --head" : kind);
 }
 
-// One optimiser step, skipped when the loss is not finite; non-finite
-// gradient entries (an SVD of a near-degenerate fit) are zeroed. Returns the loss.
-double GuardedStep(torch::optim::Adam& optimizer, const torch::Tensor& loss) {
-  const double value = loss.item<double>();
-  optimizer.zero_grad();
-  if (!std::isfinite(value)) return value;
-  loss.backward();
-  for (auto& group : optimizer.param_groups()) {
-    for (auto& parameter : group.params()) {
-      if (parameter.grad().defined()) parameter.mutable_grad().nan_to_num_(0.0, 0.0, 0.0);
-    }
-  }
-  optimizer.step();
-  return value;
-}
-
-void SetLearningRate(torch::optim::Adam& optimizer, double rate) {
-  for (auto& group : optimizer.param_groups()) {
-    static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
-  }
-}
-
-double CosineRate(double base, long long step, long long total) {
-  return base * 0.5 * (1.0 + std::cos(std::numbers::pi * static_cast<double>(step) / total));
-}
-
 // Normalised translations [B, 3] and rotations [B, 3, 3] of poses.
 std::pair<torch::Tensor, torch::Tensor> PoseTargets(const std::vector<const Pose*>& poses,
                                                     const std::vector<MapFrame>& frames) {
@@ -409,13 +383,14 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
   torch::set_num_threads(ResolveThreads(options.threads));
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);
-  torch::optim::Adam optimizer(
-      impl_->net->parameters(),
-      torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   const int n = static_cast<int>(maps.size());
   const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
-  const long long total_steps = steps_per_epoch * options.epochs;
-  long long step = 0;
+  // Non-finite steps are skipped: an SVD of a near-degenerate fit.
+  internal::CosineAdam optimizer(impl_->net->parameters(),
+                                 {.learning_rate = options.learning_rate,
+                                  .weight_decay = options.weight_decay,
+                                  .total_steps = steps_per_epoch * options.epochs,
+                                  .skip_non_finite = true});
   TrainSummary summary;
   const Stopwatch stopwatch;
   impl_->net->train();
@@ -424,8 +399,7 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
     const std::vector<int> order = internal::SeededPermutation(rng, n);
     EpochSummary epoch_summary;
     epoch_summary.epoch = epoch + 1;
-    for (int begin = 0; begin < n; begin += options.batch_size, ++step) {
-      SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total_steps));
+    for (int begin = 0; begin < n; begin += options.batch_size) {
       std::vector<const CoordinateMap*> batch_maps;
       std::vector<const Intrinsics*> batch_cameras;
       std::vector<const Pose*> batch_poses;
@@ -441,8 +415,7 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
           HeadLoss(impl_->net->forward(internal::MakeCellBatch(batch_maps, batch_cameras, frames)),
                    translation,
                    rotation);
-      epoch_summary.loss +=
-          GuardedStep(optimizer, loss) * static_cast<double>(batch_maps.size()) / n;
+      epoch_summary.loss += optimizer.Step(loss) * static_cast<double>(batch_maps.size()) / n;
     }
     epoch_summary.seconds = epoch_stopwatch.Seconds();
     spdlog::info("head epoch {}/{}: loss {:.4f}, {:.0f} maps/s",
@@ -559,7 +532,10 @@ PretrainSummary MapPoseHeadModel::Pretrain(const HeadPretrainOptions& options) {
   torch::set_num_threads(ResolveThreads(options.threads));
   torch::manual_seed(options.seed);
   internal::MapPoseHead& net = impl_->net;
-  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(options.learning_rate));
+  internal::CosineAdam optimizer(net->parameters(),
+                                 {.learning_rate = options.learning_rate,
+                                  .total_steps = options.steps,
+                                  .skip_non_finite = true});
   PretrainSummary summary;
   const Stopwatch stopwatch;
   ProgressBar progress("pretraining", options.steps);
@@ -575,11 +551,10 @@ PretrainSummary MapPoseHeadModel::Pretrain(const HeadPretrainOptions& options) {
       ++summary.scenes;
     }
     net->train();
-    SetLearningRate(optimizer, CosineRate(options.learning_rate, step, options.steps));
     std::vector<const Pose*> poses;
     const internal::HeadOutput output = ForwardBatch(net, batch, 0, batch.samples.size(), &poses);
     const auto [translation, rotation] = PoseTargets(poses, batch.frames);
-    const double loss = GuardedStep(optimizer, HeadLoss(output, translation, rotation));
+    const double loss = optimizer.Step(HeadLoss(output, translation, rotation));
     summary.samples += static_cast<long long>(batch.samples.size());
     if (std::isfinite(loss)) loss_sum += loss;
     ++loss_count;
@@ -938,12 +913,11 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);
   internal::SceneCoordinateNet& net = impl_->coordinates;
-  torch::optim::Adam optimizer(
-      net->parameters(),
-      torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
-  const long long total = steps_per_epoch * options.epochs;
-  long long step = 0;
+  internal::CosineAdam optimizer(net->parameters(),
+                                 {.learning_rate = options.learning_rate,
+                                  .weight_decay = options.weight_decay,
+                                  .total_steps = steps_per_epoch * options.epochs});
   TrainSummary summary;
   const Stopwatch stopwatch;
   net->train();
@@ -952,8 +926,7 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
     const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(n));
     EpochSummary epoch_summary;
     epoch_summary.epoch = epoch + 1;
-    for (int64_t begin = 0; begin < n; begin += options.batch_size, ++step) {
-      SetLearningRate(optimizer, CosineRate(options.learning_rate, step, total));
+    for (int64_t begin = 0; begin < n; begin += options.batch_size) {
       const std::vector<int> indices(
           order.begin() + begin, order.begin() + std::min<int64_t>(n, begin + options.batch_size));
       const internal::JitterFactors jitter =
@@ -966,11 +939,8 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
       const torch::Tensor error =
           (net->forward(batch) - target.index_select(0, index)).norm(2, 1, true);
       const torch::Tensor loss = (error * m).sum() / m.sum().clamp_min(1.0);
-      optimizer.zero_grad();
-      loss.backward();
-      optimizer.step();
       epoch_summary.loss +=
-          loss.item<double>() * static_cast<double>(indices.size()) / static_cast<double>(n);
+          optimizer.Step(loss) * static_cast<double>(indices.size()) / static_cast<double>(n);
     }
     epoch_summary.seconds = epoch_stopwatch.Seconds();
     spdlog::info("coordinates epoch {}/{}: mean error {:.4f} sigma_t ({:.3f} m), {:.0f} images/s",
@@ -1011,27 +981,22 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
     const torch::Tensor cell_targets =
         target.permute({0, 2, 3, 1}).reshape({-1, 3}).index_select(0, valid).contiguous();
     const int64_t m = cells.size(0);
-    torch::optim::Adam refine(net->output_layers()->parameters(),
-                              torch::optim::AdamOptions(refine_lr));
-    const long long refine_steps = (m + refine_batch - 1) / refine_batch * refine_epochs;
-    long long refine_step = 0;
+    internal::CosineAdam refine(
+        net->output_layers()->parameters(),
+        {.learning_rate = refine_lr,
+         .total_steps = (m + refine_batch - 1) / refine_batch * refine_epochs});
     double first_error = 0;
     double last_error = 0;
     for (int epoch = 0; epoch < refine_epochs; ++epoch) {
       const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(m));
       const torch::Tensor permutation = torch::tensor(order, torch::kInt64);
       double error_sum = 0;
-      for (int64_t begin = 0; begin < m; begin += refine_batch, ++refine_step) {
-        SetLearningRate(refine, CosineRate(refine_lr, refine_step, refine_steps));
+      for (int64_t begin = 0; begin < m; begin += refine_batch) {
         const torch::Tensor index = permutation.slice(0, begin, std::min(m, begin + refine_batch));
         const torch::Tensor error = (net->Output(cells.index_select(0, index)).view({-1, 3}) -
                                      cell_targets.index_select(0, index))
                                         .norm(2, 1);
-        const torch::Tensor loss = error.mean();
-        refine.zero_grad();
-        loss.backward();
-        refine.step();
-        error_sum += loss.item<double>() * static_cast<double>(index.size(0));
+        error_sum += refine.Step(error.mean()) * static_cast<double>(index.size(0));
       }
       const double mean = error_sum / static_cast<double>(m);
       if (epoch == 0) first_error = mean;

@@ -16,7 +16,7 @@ constexpr int64_t kBatch = 32;                                 // images per pas
 constexpr int64_t kQueryImages = 4;                            // images per query block
 constexpr int64_t kChunk = 4096;                               // index entries per similarity block
 constexpr int kSide = PatchIndex::kPatch / PatchIndex::kPool;  // 16
-constexpr int kStride = kMapCell / PatchIndex::kPool;             // 4
+constexpr int kStride = kMapCell / PatchIndex::kPool;          // 4
 constexpr int kPadding = (PatchIndex::kPatch - kMapCell) / 2 / PatchIndex::kPool;  // 6: centred
 
 // A map of cols x rows cells of kMapCell px, every cell valid, points zero.
@@ -358,7 +358,8 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     index.training_maps_ = torch::Tensor();
   }
   if (index.training_maps_.defined()) {
-    const int64_t cells = static_cast<int64_t>(index.width_ / kMapCell) * (index.height_ / kMapCell);
+    const int64_t cells =
+        static_cast<int64_t>(index.width_ / kMapCell) * (index.height_ / kMapCell);
     PC_CHECK_INPUT(
         index.training_maps_.scalar_type() == torch::kFloat32 &&
             index.training_maps_.sizes() == torch::IntArrayRef({hashes.numel(), cells, int64_t{3}}),
