@@ -9,15 +9,6 @@
 
 namespace posecompass::internal {
 
-std::uint64_t HashImageBytes(const std::uint8_t* data, size_t size) {
-  std::uint64_t hash = 14695981039346656037ull;  // FNV-1a, 64 bits
-  for (size_t i = 0; i < size; ++i) {
-    hash ^= data[i];
-    hash *= 1099511628211ull;
-  }
-  return hash;
-}
-
 FrameMatcher FrameMatcher::Build(const ImageCache& images,
                                  const std::vector<CoordinateMap>& fine_targets,
                                  const std::vector<Pose>& poses) {
@@ -62,24 +53,9 @@ FrameMatcher FrameMatcher::Build(const ImageCache& images,
     std::copy_n(map.valid.data(), fine_cells, fine_valid + i * fine_cells);
   }
   matcher.poses_ = poses;
-  matcher.HashFrames();
+  matcher.frame_set_ =
+      FrameSet::Of(matcher.images_.data_ptr<std::uint8_t>(), n, matcher.width_, matcher.height_);
   return matcher;
-}
-
-void FrameMatcher::HashFrames() {
-  hashes_.clear();
-  const size_t bytes = static_cast<size_t>(width_) * height_ * 3;
-  const std::uint8_t* pixels = images_.data_ptr<std::uint8_t>();
-  for (int64_t i = 0; i < frames(); ++i) {
-    hashes_.push_back(HashImageBytes(pixels + static_cast<size_t>(i) * bytes, bytes));
-  }
-}
-
-int64_t FrameMatcher::FrameOf(const std::uint8_t* image) const {
-  const std::uint64_t hash =
-      HashImageBytes(image, static_cast<size_t>(width_) * static_cast<size_t>(height_) * 3);
-  const auto found = std::find(hashes_.begin(), hashes_.end(), hash);
-  return found == hashes_.end() ? -1 : found - hashes_.begin();
 }
 
 void FrameMatcher::CutQuery(
@@ -270,7 +246,7 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
         if (!pnp.found) continue;
         const Pose& estimate = pnp.world_from_cam;
         const std::uint8_t* query = images.image(static_cast<size_t>(i));
-        const int64_t itself = FrameOf(query);
+        const int64_t itself = frame_set_.Find(query);
         order.clear();
         for (int64_t f = 0; f < frames(); ++f) {
           if (f == itself) continue;
@@ -401,7 +377,8 @@ FrameMatcher FrameMatcher::Load(torch::serialize::InputArchive& archive,
       matcher.poses_.push_back(pose);
     }
   }
-  matcher.HashFrames();
+  matcher.frame_set_ =
+      FrameSet::Of(matcher.images_.data_ptr<std::uint8_t>(), n, matcher.width_, matcher.height_);
   return matcher;
 }
 

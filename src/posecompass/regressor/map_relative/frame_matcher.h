@@ -24,12 +24,10 @@
 #include "posecompass/geometry/pose.h"
 #include "posecompass/regressor/common/image_cache.h"
 #include "posecompass/regressor/common/regressor_options.h"
+#include "posecompass/regressor/map_relative/frame_set.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass::internal {
-
-// FNV-1a (64 bits) of an image's bytes: how a query is known to be a training frame.
-std::uint64_t HashImageBytes(const std::uint8_t* data, size_t size);
 
 class FrameMatcher {
  public:
@@ -55,8 +53,8 @@ class FrameMatcher {
   int width() const { return width_; }
   int height() const { return height_; }
   bool has_poses() const { return !empty() && static_cast<int64_t>(poses_.size()) == frames(); }
-  // The training frame byte-identical to `image` (of the frames' size), or -1.
-  int64_t FrameOf(const std::uint8_t* image) const;
+  // The frames as a set (no maps kept): which frame a query is.
+  const FrameSet& frame_set() const { return frame_set_; }
 
   // Reused buffers of Search (one per thread).
   struct Scratch {
@@ -96,15 +94,13 @@ class FrameMatcher {
                            bool need_poses);
 
  private:
-  void HashFrames();
-
   int width_ = 0;  // pixels of the frames
   int height_ = 0;
-  torch::Tensor images_;               // [N, H, W, 3] uint8
-  torch::Tensor fine_points_;          // [N, H / 2, W / 2, 3] world points, metres
-  torch::Tensor fine_valid_;           // [N, H / 2, W / 2] uint8
-  std::vector<Pose> poses_;            // world_from_cam per frame, or none
-  std::vector<std::uint64_t> hashes_;  // per frame, HashImageBytes
+  torch::Tensor images_;       // [N, H, W, 3] uint8
+  torch::Tensor fine_points_;  // [N, H / 2, W / 2, 3] world points, metres
+  torch::Tensor fine_valid_;   // [N, H / 2, W / 2] uint8
+  std::vector<Pose> poses_;    // world_from_cam per frame, or none
+  FrameSet frame_set_;         // of images_
 };
 
 }  // namespace posecompass::internal

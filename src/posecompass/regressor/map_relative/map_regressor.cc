@@ -657,10 +657,10 @@ struct MapRegressor::Impl {
   MapModelInfo info;
   internal::SceneCoordinateNet coordinates{nullptr};
   internal::PatchIndex index;  // CoordinateSource::kPatchIndex
-  // The frame refinement's training frames, and their refined maps
-  // ([N, cells, 3], each against the other frames), when it is on.
+  // The frame refinement's training frames, and the set of them with their
+  // refined maps (each against the other frames), when it is on.
   internal::FrameMatcher frames;
-  torch::Tensor training_maps;
+  internal::FrameSet kept;
   MapPoseHeadModel head;
 
   explicit Impl(MapPoseHeadModel h) : head(std::move(h)) {}
@@ -744,7 +744,7 @@ void MapRegressor::Save(const fs::path& path) const {
   if (info.coordinates.frame_refine.enabled()) {
     torch::serialize::OutputArchive frames;
     impl_->frames.Save(frames);
-    frames.write("training_maps", impl_->training_maps);
+    frames.write("training_maps", impl_->kept.maps());
     archive.write("frame_refine", frames);
   }
   WriteFileAtomic(path, SaveArchive(archive));
@@ -830,7 +830,8 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
                        kept.sizes() == torch::IntArrayRef({impl->frames.frames(), cells, 3}),
                    "{}: the frame refinement's frames do not fit the network's input",
                    path.string());
-    impl->training_maps = kept.contiguous();
+    impl->kept = impl->frames.frame_set();
+    impl->kept.KeepMaps(kept);
   }
   return MapRegressor(std::move(impl));
 }
@@ -1022,16 +1023,10 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                    "the frame refinement needs the fine targets and poses of the training frames");
     const Stopwatch frames_watch;
     impl_->frames = internal::FrameMatcher::Build(images, fine_targets, poses);
-    impl_->training_maps = torch::Tensor();
+    impl_->kept = internal::FrameSet();  // every frame refined against the others
     const std::vector<CoordinateMap> own = PredictCoordinates(images, options.threads);
-    const int64_t cells = static_cast<int64_t>(cols) * rows;
-    torch::Tensor kept = torch::empty({n, cells, 3}, torch::kFloat32);
-    for (int64_t i = 0; i < n; ++i) {
-      std::copy_n(own[static_cast<size_t>(i)].points.data()->data(),
-                  3 * cells,
-                  kept.data_ptr<float>() + 3 * i * cells);
-    }
-    impl_->training_maps = kept;
+    impl_->kept = impl_->frames.frame_set();
+    impl_->kept.KeepMaps(own);
     spdlog::info("coordinates: the {} training frames' maps refined against the others ({:.1f} s)",
                  n,
                  frames_watch.Seconds());
@@ -1079,15 +1074,12 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
   // Training frames get their kept maps; the rest are refined.
   std::vector<int> others;
   for (size_t k = 0; k < images.size(); ++k) {
-    const int64_t frame =
-        impl_->training_maps.defined() ? impl_->frames.FrameOf(images.image(k)) : -1;
+    const int64_t frame = impl_->kept.has_maps() ? impl_->kept.Find(images.image(k)) : -1;
     if (frame < 0) {
       others.push_back(static_cast<int>(k));
       continue;
     }
-    std::copy_n(impl_->training_maps.data_ptr<float>() + 3 * frame * maps[k].size(),
-                3 * maps[k].size(),
-                maps[k].points.data()->data());
+    impl_->kept.CopyMap(frame, &maps[k]);
   }
   if (others.empty()) return maps;
   std::vector<CoordinateMap> refined;

@@ -90,9 +90,8 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
       for (int k = 0; k < 3; ++k) points.push_back(map.points[c][k]);
     }
     begin[static_cast<size_t>(i) + 1] = static_cast<int64_t>(cells.size());
-    index.hashes_.push_back(
-        HashImageBytes(images.image(static_cast<size_t>(i)), images.ImageBytes()));
   }
+  index.frames_ = FrameSet::Of(images);
   const int64_t m = static_cast<int64_t>(cells.size());
   PC_CHECK_INPUT(m > 0, "no valid cell in the coordinate targets (no depth?)");
   const torch::Tensor all_cells = torch::tensor(cells, torch::kInt64);
@@ -136,14 +135,7 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   }
   // The training frames' own maps (from their neighbours), computed once:
   // the head's fine-tunes and the zero-shot difficulty ask for them again.
-  const std::vector<CoordinateMap> own = index.Compute(images);
-  index.training_maps_ = torch::empty({n, cols * rows, 3}, torch::kFloat32);
-  float* kept = index.training_maps_.data_ptr<float>();
-  for (int64_t i = 0; i < n; ++i) {
-    std::copy_n(own[static_cast<size_t>(i)].points.data()->data(),
-                3 * cols * rows,
-                kept + 3 * i * cols * rows);
-  }
+  index.frames_.KeepMaps(index.Compute(images));
   return index;
 }
 
@@ -155,22 +147,18 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
                  images.height,
                  width_,
                  height_);
-  if (!training_maps_.defined()) return Compute(images);
+  if (!frames_.has_maps()) return Compute(images);
   // Training frames get their kept maps; the rest are computed.
-  const int64_t cells = static_cast<int64_t>(width_ / kMapCell) * (height_ / kMapCell);
-  const float* kept = training_maps_.data_ptr<float>();
   std::vector<CoordinateMap> maps(images.size());
   std::vector<int> missing;
   for (size_t k = 0; k < images.size(); ++k) {
-    const std::uint64_t hash = HashImageBytes(images.image(k), images.ImageBytes());
-    const auto frame = std::find(hashes_.begin(), hashes_.end(), hash);
-    if (frame == hashes_.end()) {
+    const int64_t frame = frames_.Find(images.image(k));
+    if (frame < 0) {
       missing.push_back(static_cast<int>(k));
       continue;
     }
-    const int64_t f = frame - hashes_.begin();
     maps[k] = ValidGrid(width_ / kMapCell, height_ / kMapCell);
-    std::copy_n(kept + 3 * f * cells, 3 * cells, maps[k].points.data()->data());
+    frames_.CopyMap(frame, &maps[k]);
   }
   if (missing.empty()) return maps;
   std::vector<CoordinateMap> computed =
@@ -205,13 +193,9 @@ std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
     };
     std::vector<Exclusion> exclusions;
     for (int64_t k = first; k < last; ++k) {
-      const std::uint64_t hash =
-          HashImageBytes(images.image(static_cast<size_t>(k)), images.ImageBytes());
-      for (size_t f = 0; f < hashes_.size(); ++f) {
-        if (hashes_[f] != hash) continue;
+      for (const int64_t f : frames_.FindAll(images.image(static_cast<size_t>(k)))) {
         const int64_t row = (k - first) * cells;
-        exclusions.push_back(
-            {row, row + cells, begin[static_cast<int64_t>(f)], begin[static_cast<int64_t>(f) + 1]});
+        exclusions.push_back({row, row + cells, begin[f], begin[f + 1]});
       }
     }
     // The best entry over chunks of the index (the earliest of equal ones).
@@ -295,7 +279,7 @@ void PatchIndex::Refine(const ImageCache& images,
 }
 
 void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
-  std::vector<int64_t> hashes(hashes_.begin(), hashes_.end());
+  std::vector<int64_t> hashes(frames_.keys().begin(), frames_.keys().end());
   archive.write("size",
                 torch::tensor({static_cast<int64_t>(width_), static_cast<int64_t>(height_)}));
   archive.write("mean", mean_);
@@ -304,7 +288,7 @@ void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
   archive.write("points", points_);
   archive.write("frame_begin", frame_begin_);
   archive.write("hashes", torch::tensor(hashes, torch::kInt64));
-  if (training_maps_.defined()) archive.write("training_maps", training_maps_);
+  if (frames_.has_maps()) archive.write("training_maps", frames_.maps());
   if (refines()) {
     archive.write("entry_cells", entry_cells_);
     matcher_.Save(archive);
@@ -352,20 +336,19 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
                  kMapCell);
   // The training frames' kept maps (absent in files of earlier versions:
   // then computed when asked for).
+  torch::Tensor kept;
   try {
-    archive.read("training_maps", index.training_maps_);
+    archive.read("training_maps", kept);
   } catch (const c10::Error&) {
-    index.training_maps_ = torch::Tensor();
+    kept = torch::Tensor();
   }
-  if (index.training_maps_.defined()) {
+  if (kept.defined()) {
     const int64_t cells =
         static_cast<int64_t>(index.width_ / kMapCell) * (index.height_ / kMapCell);
-    PC_CHECK_INPUT(
-        index.training_maps_.scalar_type() == torch::kFloat32 &&
-            index.training_maps_.sizes() == torch::IntArrayRef({hashes.numel(), cells, int64_t{3}}),
-        "{}: the patch index's training maps do not fit its frames",
-        where);
-    index.training_maps_ = index.training_maps_.contiguous();
+    PC_CHECK_INPUT(kept.scalar_type() == torch::kFloat32 &&
+                       kept.sizes() == torch::IntArrayRef({hashes.numel(), cells, int64_t{3}}),
+                   "{}: the patch index's training maps do not fit its frames",
+                   where);
   }
   // The refinement's tensors: all four or none (an index built without fine targets).
   bool has_fine = true;
@@ -388,9 +371,12 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     index.entry_cells_ = index.entry_cells_.contiguous();
   }
   const torch::Tensor h = hashes.contiguous();
+  std::vector<std::uint64_t> keys;
   for (int64_t i = 0; i < h.numel(); ++i) {
-    index.hashes_.push_back(static_cast<std::uint64_t>(h[i].item<int64_t>()));
+    keys.push_back(static_cast<std::uint64_t>(h[i].item<int64_t>()));
   }
+  index.frames_ = FrameSet::FromKeys(std::move(keys), index.width_, index.height_);
+  if (kept.defined()) index.frames_.KeepMaps(kept);
   return index;
 }
 

@@ -6,8 +6,8 @@
 // 16x16x3 = 768 numbers, zero beyond the border), projected on the 64
 // principal directions of all training patches and scaled to unit length,
 // with the cell's target point. A query cell gets the point of the entry of
-// largest cosine similarity; a query image byte-identical to a training frame
-// never matches that frame's own cells (so the training frames' maps are
+// largest cosine similarity; a query image that is a training frame
+// (FrameSet, frame_set.h) never matches that frame's own cells (so the training frames' maps are
 // those of their neighbours, as a held-out view would see them).
 //
 // Given fine targets (one point per 2x2 pixels of every training frame), each
@@ -27,6 +27,7 @@
 
 #include "posecompass/regressor/common/image_cache.h"
 #include "posecompass/regressor/map_relative/frame_matcher.h"
+#include "posecompass/regressor/map_relative/frame_set.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass::internal {
@@ -81,8 +82,8 @@ class PatchIndex {
   torch::Tensor features_;     // [M, 64], unit rows
   torch::Tensor points_;       // [M, 3] world points, metres
   torch::Tensor frame_begin_;  // [N + 1] int64: entries of frame i are [begin[i], begin[i+1])
-  std::vector<std::uint64_t> hashes_;  // per training frame, FNV-1a of its bytes
-  torch::Tensor training_maps_;  // [N, cells, 3]: each training frame's map, as Compute gives it
+  // The training frames, with each one's map as Compute gives it ([N, cells, 3]).
+  FrameSet frames_;
   // The refinement's data (empty without fine targets).
   torch::Tensor entry_cells_;  // [M] int64: the cell of each entry in its frame
   FrameMatcher matcher_;       // the training frames and their fine points
