@@ -1,5 +1,7 @@
 #include "posecompass/regressor/common/torch_training.h"
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -98,6 +100,27 @@ JitterFactors DrawJitter(std::mt19937_64& rng, size_t count, const TrainOptions&
     jitter.saturation.push_back(draw(options.jitter_saturation));
   }
   return jitter;
+}
+
+ScopedTorchThreads::ScopedTorchThreads(int threads) : previous_(torch::get_num_threads()) {
+  torch::set_num_threads(ResolveThreads(threads));
+}
+
+ScopedTorchThreads::~ScopedTorchThreads() { torch::set_num_threads(previous_); }
+
+ScopedTorchSeed::ScopedTorchSeed(std::uint64_t seed) {
+  {
+    at::Generator generator = at::detail::getDefaultCPUGenerator();
+    std::lock_guard<std::mutex> lock(generator.mutex());
+    previous_ = generator.get_state();
+  }
+  torch::manual_seed(seed);
+}
+
+ScopedTorchSeed::~ScopedTorchSeed() {
+  at::Generator generator = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(generator.mutex());
+  generator.set_state(previous_);
 }
 
 CosineAdam::CosineAdam(std::vector<torch::Tensor> parameters, const CosineAdamOptions& options)

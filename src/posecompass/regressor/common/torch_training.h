@@ -77,6 +77,34 @@ class CosineAdam {
   long long step_ = 0;
 };
 
+// Torch's intra-op thread count (process-wide) set to ResolveThreads(threads)
+// for a scope, and the previous count restored at its end: what a const
+// method uses so that it leaves torch's global state as it found it.
+class ScopedTorchThreads {
+ public:
+  explicit ScopedTorchThreads(int threads);
+  ~ScopedTorchThreads();
+  ScopedTorchThreads(const ScopedTorchThreads&) = delete;
+  ScopedTorchThreads& operator=(const ScopedTorchThreads&) = delete;
+
+ private:
+  int previous_;
+};
+
+// Torch's global CPU generator seeded for a scope (a module's initialisation
+// draws from it, as torch::manual_seed(seed) would make it), and its previous
+// state restored at the scope's end.
+class ScopedTorchSeed {
+ public:
+  explicit ScopedTorchSeed(std::uint64_t seed);
+  ~ScopedTorchSeed();
+  ScopedTorchSeed(const ScopedTorchSeed&) = delete;
+  ScopedTorchSeed& operator=(const ScopedTorchSeed&) = delete;
+
+ private:
+  torch::Tensor previous_;  // the generator's state
+};
+
 // Raw bytes of a (contiguous copy of a) CPU tensor.
 std::vector<std::uint8_t> TensorBytes(const torch::Tensor& tensor);
 

@@ -193,7 +193,7 @@ PoseRegressor PoseRegressor::Create(const ModelOptions& options,
   const Pose mean = MeanPose(training_poses);
   info.translation_mean = mean.translation;
 
-  torch::manual_seed(seed);
+  const internal::ScopedTorchSeed scoped_seed(seed);
   if (options.backbone_script.empty()) {
     info.backbone = BackboneKind::kBuiltin;
     impl->backbone = Backbone::Builtin();
@@ -396,7 +396,7 @@ TrainSummary PoseRegressor::FinetuneHead(const ImageCache& images,
 
 std::vector<Pose> PoseRegressor::Predict(const ImageCache& images, int threads) const {
   CheckImages(images, nullptr, impl_->info);
-  torch::set_num_threads(ResolveThreads(threads));
+  const internal::ScopedTorchThreads scoped_threads(threads);
   torch::NoGradGuard no_grad;
   impl_->backbone.SetTraining(false);
   impl_->head->eval();

@@ -38,6 +38,12 @@ struct NamedTensorBytes {
   std::vector<std::uint8_t> bytes;
 };
 
+// Thread safety: a const method changes nothing of the object and leaves
+// torch's global state as it found it (the thread count it runs with is set
+// for the call and restored; Create seeds torch's generator for the call and
+// restores its state). Torch's thread count is process-wide, so calls from
+// several threads at once are not safe, const or not. Train and FinetuneHead
+// set torch's thread count and seed its generator and leave them so.
 class PoseRegressor {
  public:
   // A fresh, untrained network. The translation normalisation (mean, sigma_t)

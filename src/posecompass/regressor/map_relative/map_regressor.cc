@@ -257,7 +257,7 @@ const MapHeadOptions& MapPoseHeadModel::options() const { return impl_->options;
 
 MapPoseHeadModel MapPoseHeadModel::Create(const MapHeadOptions& options, uint64_t seed) {
   options.Check();
-  torch::manual_seed(seed);
+  const internal::ScopedTorchSeed scoped_seed(seed);
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->net = internal::MapPoseHead(options);
@@ -348,7 +348,7 @@ std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& ma
                    impl_->options.cols * kMapCell,
                    impl_->options.rows * kMapCell);
   }
-  torch::set_num_threads(ResolveThreads(threads));
+  const internal::ScopedTorchThreads scoped_threads(threads);
   torch::NoGradGuard no_grad;
   impl_->net->eval();
   std::vector<Pose> poses;
@@ -702,7 +702,7 @@ MapRegressor MapRegressor::Create(const SceneCoordinateOptions& options,
   impl->info.head = impl->head.options();
   impl->info.frame = MapFrame::FromPoses(training_poses);
   impl->info.camera = camera.Resized(options.input_width, options.input_height);
-  torch::manual_seed(seed);
+  const internal::ScopedTorchSeed scoped_seed(seed);
   impl->coordinates = internal::SceneCoordinateNet(options.width);
   return MapRegressor(std::move(impl));
 }
@@ -1039,7 +1039,7 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
                                                             int threads) const {
   const MapModelInfo& info = impl_->info;
   CheckInputImages(images, info);
-  torch::set_num_threads(ResolveThreads(threads));
+  const internal::ScopedTorchThreads scoped_threads(threads);
   if (info.coordinates.source == CoordinateSource::kPatchIndex) return impl_->index.Query(images);
   torch::NoGradGuard no_grad;
   impl_->coordinates->eval();

@@ -65,6 +65,12 @@ struct HeadErrors {
   double median_rotation_deg = 0;
 };
 
+// Thread safety: a const method changes nothing of the object and leaves
+// torch's global state as it found it (the thread count it runs with is set
+// for the call and restored; Create seeds torch's generator for the call and
+// restores its state). Torch's thread count is process-wide, so calls from
+// several threads at once are not safe, const or not. Train and Pretrain
+// set torch's thread count and seed its generator and leave them so.
 class MapPoseHeadModel {
  public:
   static MapPoseHeadModel Create(const MapHeadOptions& options, uint64_t seed);
@@ -149,6 +155,12 @@ CoordinateMap CoordinatesFromDepth(const std::vector<float>& depth,
                                    const Intrinsics& camera,
                                    int cell = kMapCell);
 
+// Thread safety: a const method changes nothing of the object and leaves
+// torch's global state as it found it (the thread count it runs with is set
+// for the call and restored; Create seeds torch's generator for the call and
+// restores its state). Torch's thread count is process-wide, so calls from
+// several threads at once are not safe, const or not. TrainCoordinates and FinetuneHead
+// set torch's thread count and seed its generator and leave them so.
 class MapRegressor {
  public:
   // A fresh coordinate network (seeded) with `head` and the normalisation of
