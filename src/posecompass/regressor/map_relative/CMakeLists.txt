@@ -8,6 +8,6 @@ pc_add_module(regressor_map_relative
        nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})
 # The image kind only to check that it refuses map-relative files.
 pc_add_test(regressor_map_relative_test
-  SOURCES map_regressor_test.cc
+  SOURCES map_regressor_test.cc patch_index_test.cc
   DEPS posecompass_regressor_map_relative posecompass_regressor_image posecompass_regressor_common
        posecompass_synth posecompass_util)

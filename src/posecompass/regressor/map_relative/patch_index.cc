@@ -317,23 +317,36 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
                      index.points_.scalar_type() == torch::kFloat32 &&
                      index.frame_begin_.scalar_type() == torch::kInt64 &&
                      hashes.scalar_type() == torch::kInt64;
-  const bool valid = typed && size.numel() == 2 && index.mean_.numel() == dims &&
-                     index.basis_.dim() == 2 && index.basis_.size(0) == dims &&
-                     index.basis_.size(1) == kDimensions && m > 0 && index.points_.size(1) == 3 &&
-                     index.features_.dim() == 2 && index.features_.size(0) == m &&
-                     index.features_.size(1) == kDimensions && index.frame_begin_.dim() == 1 &&
+  const bool valid = typed && size.numel() == 2 && index.mean_.dim() == 1 &&
+                     index.mean_.numel() == dims && index.basis_.dim() == 2 &&
+                     index.basis_.size(0) == dims && index.basis_.size(1) == kDimensions && m > 0 &&
+                     index.points_.size(1) == 3 && index.features_.dim() == 2 &&
+                     index.features_.size(0) == m && index.features_.size(1) == kDimensions &&
+                     index.frame_begin_.dim() == 1 && hashes.dim() == 1 &&
                      index.frame_begin_.size(0) == hashes.numel() + 1 &&
                      index.frame_begin_[-1].item<int64_t>() == m;
   PC_CHECK_INPUT(valid, "{}: the patch index's tensors do not fit together", where);
-  index.width_ = static_cast<int>(size[0].item<int64_t>());
-  index.height_ = static_cast<int>(size[1].item<int64_t>());
-  PC_CHECK_INPUT(index.width_ > 0 && index.height_ > 0 && index.width_ % kMapCell == 0 &&
-                     index.height_ % kMapCell == 0,
-                 "{}: the patch index's frame size {}x{} is not a multiple of {} pixels",
+  // Each frame's entries are [begin[i], begin[i + 1]): from 0, never decreasing.
+  index.frame_begin_ = index.frame_begin_.contiguous();
+  const int64_t* begin = index.frame_begin_.data_ptr<int64_t>();
+  PC_CHECK_INPUT(begin[0] == 0 && std::is_sorted(begin, begin + index.frame_begin_.size(0)),
+                 "{}: the patch index's frame_begin does not start at 0 and never decrease",
+                 where);
+  const int64_t width = size[0].item<int64_t>();
+  const int64_t height = size[1].item<int64_t>();
+  constexpr int64_t kMaxSide = 4096;  // SceneCoordinateOptions' largest input
+  PC_CHECK_INPUT(width > 0 && height > 0 && width <= kMaxSide && height <= kMaxSide &&
+                     width % kMapCell == 0 && height % kMapCell == 0,
+                 "{}: the patch index's frame size {}x{} is not a multiple of {} pixels in "
+                 "[{}, {}]",
                  where,
-                 index.width_,
-                 index.height_,
-                 kMapCell);
+                 width,
+                 height,
+                 kMapCell,
+                 kMapCell,
+                 kMaxSide);
+  index.width_ = static_cast<int>(width);
+  index.height_ = static_cast<int>(height);
   // The training frames' kept maps (absent in files of earlier versions:
   // then computed when asked for).
   torch::Tensor kept;
