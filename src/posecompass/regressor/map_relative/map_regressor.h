@@ -159,8 +159,9 @@ CoordinateMap CoordinatesFromDepth(const std::vector<float>& depth,
 // torch's global state as it found it (the thread count it runs with is set
 // for the call and restored; Create seeds torch's generator for the call and
 // restores its state). Torch's thread count is process-wide, so calls from
-// several threads at once are not safe, const or not. TrainCoordinates and FinetuneHead
-// set torch's thread count and seed its generator and leave them so.
+// several threads at once are not safe, const or not. TrainCoordinates and
+// FinetuneHead set torch's thread count and seed its generator and leave
+// them so.
 class MapRegressor {
  public:
   // A fresh coordinate network (seeded) with `head` and the normalisation of
