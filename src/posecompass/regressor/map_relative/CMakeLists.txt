@@ -2,7 +2,8 @@
 # network or the patch index), the frame refinement (frame_matcher.h) and the
 # scene-agnostic pose head (map_network.h). libtorch stays behind map_regressor.h.
 pc_add_module(regressor_map_relative
-  SOURCES map_network.cc frame_set.cc frame_matcher.cc patch_index.cc map_regressor.cc
+  SOURCES map_network.cc frame_set.cc frame_matcher.cc patch_index.cc frame_refiner.cc
+          coordinate_source.cc map_regressor.cc
   DEPS posecompass_regressor_common posecompass_geometry posecompass_pnp posecompass_synth
        posecompass_util
        nlohmann_json::nlohmann_json TBB::tbb ${TORCH_LIBRARIES})

@@ -10,9 +10,9 @@
 
 #include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/common/torch_training.h"
-#include "posecompass/regressor/map_relative/frame_matcher.h"
+#include "posecompass/regressor/map_relative/coordinate_source.h"
+#include "posecompass/regressor/map_relative/frame_refiner.h"
 #include "posecompass/regressor/map_relative/map_network.h"
-#include "posecompass/regressor/map_relative/patch_index.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/progress.h"
@@ -32,8 +32,6 @@ constexpr int kBatch = 64;
 // A cell is an inlier of its pose when its point lies within this angle of its ray.
 constexpr double kInlierDegrees = 3.0;
 constexpr double kDistanceWeight = 0.1;
-const std::vector<double> kImageMean{0.485, 0.456, 0.406};
-const std::vector<double> kImageStd{0.229, 0.224, 0.225};
 
 nlohmann::json HeadJson(const MapHeadOptions& options) {
   return {{"cols", options.cols},
@@ -655,12 +653,9 @@ std::string ReadModelKind(const fs::path& path) {
 
 struct MapRegressor::Impl {
   MapModelInfo info;
-  internal::SceneCoordinateNet coordinates{nullptr};
-  internal::PatchIndex index;  // CoordinateSource::kPatchIndex
-  // The frame refinement's training frames, and the set of them with their
-  // refined maps (each against the other frames), when it is on.
-  internal::FrameMatcher frames;
-  internal::FrameSet kept;
+  // source -> refiner (when the frame refinement is on) -> head.
+  std::unique_ptr<internal::CoordinateMapSource> source;
+  internal::FrameRefiner refiner;
   MapPoseHeadModel head;
 
   explicit Impl(MapPoseHeadModel h) : head(std::move(h)) {}
@@ -703,7 +698,7 @@ MapRegressor MapRegressor::Create(const SceneCoordinateOptions& options,
   impl->info.frame = MapFrame::FromPoses(training_poses);
   impl->info.camera = camera.Resized(options.input_width, options.input_height);
   const internal::ScopedTorchSeed scoped_seed(seed);
-  impl->coordinates = internal::SceneCoordinateNet(options.width);
+  impl->source = internal::MakeCoordinateSource(impl->info);
   return MapRegressor(std::move(impl));
 }
 
@@ -733,20 +728,8 @@ void MapRegressor::Save(const fs::path& path) const {
   torch::serialize::OutputArchive archive;
   archive.write(kMetadataKey, c10::IValue(json.dump()));
   WriteHead(impl_->head.impl_->net, archive);
-  torch::serialize::OutputArchive coordinates;
-  impl_->coordinates->save(coordinates);
-  archive.write("coordinates", coordinates);
-  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
-    torch::serialize::OutputArchive index;
-    impl_->index.Save(index);
-    archive.write("patch_index", index);
-  }
-  if (info.coordinates.frame_refine.enabled()) {
-    torch::serialize::OutputArchive frames;
-    impl_->frames.Save(frames);
-    frames.write("training_maps", impl_->kept.maps());
-    archive.write("frame_refine", frames);
-  }
+  impl_->source->Save(archive);
+  if (info.coordinates.frame_refine.enabled()) impl_->refiner.Save(archive);
   WriteFileAtomic(path, SaveArchive(archive));
 }
 
@@ -793,45 +776,14 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
   head_impl->net->eval();
   auto impl = std::make_unique<Impl>(MapPoseHeadModel(std::move(head_impl)));
   impl->info = info;
-  impl->coordinates = internal::SceneCoordinateNet(info.coordinates.width);
-  try {
-    torch::serialize::InputArchive coordinates;
-    archive->read("coordinates", coordinates);
-    impl->coordinates->load(coordinates);
-  } catch (const c10::Error& e) {
-    ThrowInputError("{}: the coordinate network's weights do not fit ({})",
-                    path.string(),
-                    e.what_without_backtrace());
-  }
-  impl->coordinates->eval();
-  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
-    torch::serialize::InputArchive index;
-    try {
-      archive->read("patch_index", index);
-    } catch (const c10::Error&) {
-      ThrowInputError("{}: a patch-index model without its patch index", path.string());
-    }
-    impl->index = internal::PatchIndex::Load(index, path.string());
-  }
+  impl->source = internal::MakeCoordinateSource(info);
+  impl->source->Load(*archive, path.string());
   if (info.coordinates.frame_refine.enabled()) {
-    torch::serialize::InputArchive frames;
-    torch::Tensor kept;
-    try {
-      archive->read("frame_refine", frames);
-      frames.read("training_maps", kept);
-    } catch (const c10::Error&) {
-      ThrowInputError("{}: a model with the frame refinement without its frames", path.string());
-    }
-    impl->frames = internal::FrameMatcher::Load(frames, path.string(), /*need_poses=*/true);
-    const int64_t cells = static_cast<int64_t>(info.head.cols) * info.head.rows;
-    PC_CHECK_INPUT(impl->frames.width() == info.coordinates.input_width &&
-                       impl->frames.height() == info.coordinates.input_height &&
-                       kept.scalar_type() == torch::kFloat32 &&
-                       kept.sizes() == torch::IntArrayRef({impl->frames.frames(), cells, 3}),
-                   "{}: the frame refinement's frames do not fit the network's input",
-                   path.string());
-    impl->kept = impl->frames.frame_set();
-    impl->kept.KeepMaps(kept);
+    impl->refiner.Load(*archive,
+                       path.string(),
+                       info.coordinates.input_width,
+                       info.coordinates.input_height,
+                       static_cast<int64_t>(info.head.cols) * info.head.rows);
   }
   return MapRegressor(std::move(impl));
 }
@@ -865,170 +817,19 @@ TrainSummary MapRegressor::TrainCoordinates(const ImageCache& images,
                  "{} images but {} coordinate targets",
                  images.size(),
                  targets.size());
-  const int64_t n = static_cast<int64_t>(images.size());
-  if (info.coordinates.source == CoordinateSource::kPatchIndex) {
-    // Build() checks the targets' grid and that some cell is valid.
-    const Stopwatch index_watch;
-    torch::set_num_threads(ResolveThreads(options.threads));
-    impl_->index = internal::PatchIndex::Build(images, targets, fine_targets);
-    TrainSummary summary;
-    summary.images = n;
-    summary.seconds = index_watch.Seconds();
-    spdlog::info("coordinates: a patch index of {} cells from {} frames ({:.1f} s)",
-                 impl_->index.entries(),
-                 n,
-                 summary.seconds);
-    return summary;
-  }
-  const int rows = info.head.rows;
-  const int cols = info.head.cols;
-  torch::Tensor target = torch::zeros({n, 3, rows, cols}, torch::kFloat32);
-  torch::Tensor mask = torch::zeros({n, 1, rows, cols}, torch::kFloat32);
-  {
-    auto t = target.accessor<float, 4>();
-    auto m = mask.accessor<float, 4>();
-    for (int64_t i = 0; i < n; ++i) {
-      const CoordinateMap& map = targets[static_cast<size_t>(i)];
-      PC_CHECK_INPUT(map.cols == cols && map.rows == rows,
-                     "coordinate target {} is {}x{} cells, not {}x{}",
-                     i,
-                     map.cols,
-                     map.rows,
-                     cols,
-                     rows);
-      for (int r = 0; r < rows; ++r) {
-        for (int c = 0; c < cols; ++c) {
-          const size_t index = map.Index(c, r);
-          if (map.valid[index] == 0) continue;
-          const Eigen::Vector3d x =
-              (map.points[index].cast<double>() - info.frame.mean_t) / info.frame.sigma_t;
-          for (int k = 0; k < 3; ++k) t[i][k][r][c] = static_cast<float>(x[k]);
-          m[i][0][r][c] = 1.0f;
-        }
-      }
-    }
-  }
-  PC_CHECK_INPUT(mask.sum().item<double>() > 0,
-                 "no valid cell in the coordinate targets (no depth?)");
-  torch::set_num_threads(ResolveThreads(options.threads));
-  torch::manual_seed(options.seed);
-  std::mt19937_64 rng(options.seed);
-  internal::SceneCoordinateNet& net = impl_->coordinates;
-  const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
-  internal::CosineAdam optimizer(net->parameters(),
-                                 {.learning_rate = options.learning_rate,
-                                  .weight_decay = options.weight_decay,
-                                  .total_steps = steps_per_epoch * options.epochs});
-  TrainSummary summary;
   const Stopwatch stopwatch;
-  net->train();
-  for (int epoch = 0; epoch < options.epochs; ++epoch) {
-    const Stopwatch epoch_stopwatch;
-    const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(n));
-    EpochSummary epoch_summary;
-    epoch_summary.epoch = epoch + 1;
-    for (int64_t begin = 0; begin < n; begin += options.batch_size) {
-      const std::vector<int> indices(
-          order.begin() + begin, order.begin() + std::min<int64_t>(n, begin + options.batch_size));
-      const internal::JitterFactors jitter =
-          options.augment ? internal::DrawJitter(rng, indices.size(), options)
-                          : internal::JitterFactors{};
-      const torch::Tensor batch = internal::MakeBatch(
-          images, indices, kImageMean, kImageStd, options.augment ? &jitter : nullptr);
-      const torch::Tensor index = torch::tensor(indices, torch::kInt64);
-      const torch::Tensor m = mask.index_select(0, index);
-      const torch::Tensor error =
-          (net->forward(batch) - target.index_select(0, index)).norm(2, 1, true);
-      const torch::Tensor loss = (error * m).sum() / m.sum().clamp_min(1.0);
-      epoch_summary.loss +=
-          optimizer.Step(loss) * static_cast<double>(indices.size()) / static_cast<double>(n);
-    }
-    epoch_summary.seconds = epoch_stopwatch.Seconds();
-    spdlog::info("coordinates epoch {}/{}: mean error {:.4f} sigma_t ({:.3f} m), {:.0f} images/s",
-                 epoch + 1,
-                 options.epochs,
-                 epoch_summary.loss,
-                 epoch_summary.loss * info.frame.sigma_t,
-                 epoch_summary.seconds > 0 ? static_cast<double>(n) / epoch_summary.seconds : 0.0);
-    summary.epochs.push_back(epoch_summary);
-    summary.images += n;
-  }
-  net->eval();
-  if (refine_options.epochs > 0) {
-    const int refine_epochs = refine_options.epochs;
-    const double refine_lr = refine_options.learning_rate;
-    const int64_t refine_batch = refine_options.batch_cells;
-    const Stopwatch refine_watch;
-    std::vector<torch::Tensor> parts;
-    {
-      torch::NoGradGuard no_grad;
-      for (int64_t begin = 0; begin < n; begin += kBatch) {
-        std::vector<int> indices;
-        for (int64_t i = begin; i < std::min<int64_t>(n, begin + kBatch); ++i) {
-          indices.push_back(static_cast<int>(i));
-        }
-        parts.push_back(
-            net->Features(internal::MakeBatch(images, indices, kImageMean, kImageStd, nullptr)));
-      }
-    }
-    const torch::Tensor features = torch::cat(parts, 0);
-    const int64_t channels = features.size(1);
-    const torch::Tensor valid = mask.permute({0, 2, 3, 1}).reshape({-1}).nonzero().squeeze(1);
-    const torch::Tensor cells = features.permute({0, 2, 3, 1})
-                                    .reshape({-1, channels})
-                                    .index_select(0, valid)
-                                    .view({-1, channels, 1, 1})
-                                    .contiguous();
-    const torch::Tensor cell_targets =
-        target.permute({0, 2, 3, 1}).reshape({-1, 3}).index_select(0, valid).contiguous();
-    const int64_t m = cells.size(0);
-    internal::CosineAdam refine(
-        net->output_layers()->parameters(),
-        {.learning_rate = refine_lr,
-         .total_steps = (m + refine_batch - 1) / refine_batch * refine_epochs});
-    double first_error = 0;
-    double last_error = 0;
-    for (int epoch = 0; epoch < refine_epochs; ++epoch) {
-      const std::vector<int> order = internal::SeededPermutation(rng, static_cast<int>(m));
-      const torch::Tensor permutation = torch::tensor(order, torch::kInt64);
-      double error_sum = 0;
-      for (int64_t begin = 0; begin < m; begin += refine_batch) {
-        const torch::Tensor index = permutation.slice(0, begin, std::min(m, begin + refine_batch));
-        const torch::Tensor error = (net->Output(cells.index_select(0, index)).view({-1, 3}) -
-                                     cell_targets.index_select(0, index))
-                                        .norm(2, 1);
-        error_sum += refine.Step(error.mean()) * static_cast<double>(index.size(0));
-      }
-      const double mean = error_sum / static_cast<double>(m);
-      if (epoch == 0) first_error = mean;
-      last_error = mean;
-      spdlog::debug("coordinates refine epoch {}/{}: mean error {:.4f} sigma_t",
-                    epoch + 1,
-                    refine_epochs,
-                    mean);
-    }
-    spdlog::info(
-        "coordinates: output layers refit on {} cells for {} epochs, mean error {:.4f} -> "
-        "{:.4f} sigma_t ({:.3f} m), {:.1f} s",
-        m,
-        refine_epochs,
-        first_error,
-        last_error,
-        last_error * info.frame.sigma_t,
-        refine_watch.Seconds());
-  }
+  TrainSummary summary = impl_->source->Fit(images, targets, fine_targets, options, refine_options);
   if (info.coordinates.frame_refine.enabled()) {
     // Build() checks the fine targets and poses against the images.
     PC_CHECK_INPUT(!fine_targets.empty() && !poses.empty(),
                    "the frame refinement needs the fine targets and poses of the training frames");
     const Stopwatch frames_watch;
-    impl_->frames = internal::FrameMatcher::Build(images, fine_targets, poses);
-    impl_->kept = internal::FrameSet();  // every frame refined against the others
-    const std::vector<CoordinateMap> own = PredictCoordinates(images, options.threads);
-    impl_->kept = impl_->frames.frame_set();
-    impl_->kept.KeepMaps(own);
+    const internal::ScopedTorchThreads scoped_threads(options.threads);
+    std::vector<CoordinateMap> own = impl_->source->Predict(images);
+    impl_->refiner.Fit(
+        images, fine_targets, poses, info.camera, info.coordinates.frame_refine, &own);
     spdlog::info("coordinates: the {} training frames' maps refined against the others ({:.1f} s)",
-                 n,
+                 images.size(),
                  frames_watch.Seconds());
   }
   summary.seconds = stopwatch.Seconds();
@@ -1040,57 +841,9 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
   const MapModelInfo& info = impl_->info;
   CheckInputImages(images, info);
   const internal::ScopedTorchThreads scoped_threads(threads);
-  if (info.coordinates.source == CoordinateSource::kPatchIndex) return impl_->index.Query(images);
-  torch::NoGradGuard no_grad;
-  impl_->coordinates->eval();
-  const int n = static_cast<int>(images.size());
-  std::vector<CoordinateMap> maps;
-  maps.reserve(images.size());
-  for (int start = 0; start < n; start += kBatch) {
-    std::vector<int> indices;
-    for (int i = start; i < std::min(n, start + kBatch); ++i) indices.push_back(i);
-    const torch::Tensor out =
-        impl_->coordinates
-            ->forward(internal::MakeBatch(images, indices, kImageMean, kImageStd, nullptr))
-            .contiguous();
-    const auto o = out.accessor<float, 4>();
-    for (size_t k = 0; k < indices.size(); ++k) {
-      CoordinateMap map;
-      map.cols = info.head.cols;
-      map.rows = info.head.rows;
-      map.points.resize(static_cast<size_t>(map.cols) * map.rows);
-      map.valid.assign(map.points.size(), 1);
-      const int64_t b = static_cast<int64_t>(k);
-      for (int r = 0; r < map.rows; ++r) {
-        for (int c = 0; c < map.cols; ++c) {
-          const Eigen::Vector3d x(o[b][0][r][c], o[b][1][r][c], o[b][2][r][c]);
-          map.points[map.Index(c, r)] = (info.frame.mean_t + info.frame.sigma_t * x).cast<float>();
-        }
-      }
-      maps.push_back(std::move(map));
-    }
-  }
-  if (!info.coordinates.frame_refine.enabled() || impl_->frames.empty()) return maps;
-  // Training frames get their kept maps; the rest are refined.
-  std::vector<int> others;
-  for (size_t k = 0; k < images.size(); ++k) {
-    const int64_t frame = impl_->kept.has_maps() ? impl_->kept.Find(images.image(k)) : -1;
-    if (frame < 0) {
-      others.push_back(static_cast<int>(k));
-      continue;
-    }
-    impl_->kept.CopyMap(frame, &maps[k]);
-  }
-  if (others.empty()) return maps;
-  std::vector<CoordinateMap> refined;
-  for (const int k : others) refined.push_back(maps[static_cast<size_t>(k)]);
-  impl_->frames.RefineMaps(others.size() == images.size() ? images : images.Subset(others),
-                           info.camera,
-                           info.coordinates.frame_refine,
-                           &refined);
-  for (size_t j = 0; j < others.size(); ++j) {
-    maps[static_cast<size_t>(others[j])] = std::move(refined[j]);
-  }
+  std::vector<CoordinateMap> maps = impl_->source->Predict(images);
+  if (!info.coordinates.frame_refine.enabled() || impl_->refiner.empty()) return maps;
+  impl_->refiner.Refine(images, info.camera, info.coordinates.frame_refine, &maps);
   return maps;
 }
 
