@@ -142,10 +142,27 @@ torch::Tensor CellRays(const Intrinsics& camera, int cols, int rows, int cell) {
   return rays;
 }
 
+std::vector<PnpResult> SolveStartPoses(const std::vector<CoordinateMap>& maps,
+                                       const std::vector<Intrinsics>& cameras) {
+  PC_ASSERT(maps.size() == cameras.size(), "{} maps, {} cameras", maps.size(), cameras.size());
+  std::vector<PnpResult> starts(maps.size());
+  // Each solve seeds its own RNG and runs on its thread: the same poses in any order.
+  at::parallel_for(0, static_cast<int64_t>(maps.size()), 1, [&](int64_t begin, int64_t end) {
+    for (int64_t k = begin; k < end; ++k) {
+      const CoordinateMap& map = maps[static_cast<size_t>(k)];
+      starts[static_cast<size_t>(k)] = SolvePnpFromCells(
+          map.points, map.valid, map.cols, map.rows, cameras[static_cast<size_t>(k)], map.cell);
+    }
+  });
+  return starts;
+}
+
 CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
                         const std::vector<const Intrinsics*>& cameras,
-                        const std::vector<MapFrame>& frames) {
-  PC_ASSERT(!maps.empty() && maps.size() == cameras.size() && maps.size() == frames.size(),
+                        const std::vector<MapFrame>& frames,
+                        const std::vector<const PnpResult*>* starts) {
+  PC_ASSERT(!maps.empty() && maps.size() == cameras.size() && maps.size() == frames.size() &&
+                (starts == nullptr || starts->size() == maps.size()),
             "cell batch of {} maps, {} cameras, {} frames",
             maps.size(),
             cameras.size(),
@@ -179,9 +196,10 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
       v[b][i][0] = 1.0f;
     }
     const Intrinsics* camera = cameras[static_cast<size_t>(b)];
-    Intrinsics grid_camera = *camera;
     const PnpResult start =
-        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, grid_camera, map.cell);
+        starts != nullptr
+            ? *(*starts)[static_cast<size_t>(b)]
+            : SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, *camera, map.cell);
     if (start.found) {
       const Eigen::Matrix3d rotation = start.world_from_cam.RotationMatrix();
       const Eigen::Vector3d centre =

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
+#include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/synth/coordinate_maps.h"
 
@@ -61,11 +62,18 @@ struct CellBatch {
 // seen by `camera` (the camera of the cols*8 x rows*8 image): [N, 3].
 torch::Tensor CellRays(const Intrinsics& camera, int cols, int rows, int cell);
 
+// The RANSAC-PnP pose of each map seen by cameras[k] (SolvePnpFromCells),
+// solved on torch's threads; the same as MakeCellBatch would solve.
+std::vector<PnpResult> SolveStartPoses(const std::vector<CoordinateMap>& maps,
+                                       const std::vector<Intrinsics>& cameras);
+
 // Cells of `maps[k]` (each cols x rows) with rays from cameras[k], the
-// normalisation of frames[k] and the RANSAC-PnP start poses.
+// normalisation of frames[k] and the RANSAC-PnP start poses: starts[k] when
+// given (SolveStartPoses of the same map and camera), else solved here.
 CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
                         const std::vector<const Intrinsics*>& cameras,
-                        const std::vector<MapFrame>& frames);
+                        const std::vector<MapFrame>& frames,
+                        const std::vector<const PnpResult*>* starts = nullptr);
 
 // The scene-agnostic pose head. Tokens: each 2x2 block of cells (rows and
 // columns padded to even with invalid cells) is one token of 4 x (point,

@@ -382,6 +382,8 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
   torch::manual_seed(options.seed);
   std::mt19937_64 rng(options.seed);
   const int n = static_cast<int>(maps.size());
+  // The maps do not change between epochs: their RANSAC-PnP starts are solved once.
+  const std::vector<PnpResult> starts = internal::SolveStartPoses(maps, cameras);
   const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
   // Non-finite steps are skipped: an SVD of a near-degenerate fit.
   internal::CosineAdam optimizer(impl_->net->parameters(),
@@ -401,18 +403,20 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
       std::vector<const CoordinateMap*> batch_maps;
       std::vector<const Intrinsics*> batch_cameras;
       std::vector<const Pose*> batch_poses;
+      std::vector<const PnpResult*> batch_starts;
       for (int k = begin; k < std::min(n, begin + options.batch_size); ++k) {
         const size_t i = static_cast<size_t>(order[static_cast<size_t>(k)]);
         batch_maps.push_back(&maps[i]);
         batch_cameras.push_back(&cameras[i]);
         batch_poses.push_back(&poses[i]);
+        batch_starts.push_back(&starts[i]);
       }
       const std::vector<MapFrame> frames(batch_maps.size(), frame);
       const auto [translation, rotation] = PoseTargets(batch_poses, frames);
-      const torch::Tensor loss =
-          HeadLoss(impl_->net->forward(internal::MakeCellBatch(batch_maps, batch_cameras, frames)),
-                   translation,
-                   rotation);
+      const torch::Tensor loss = HeadLoss(impl_->net->forward(internal::MakeCellBatch(
+                                              batch_maps, batch_cameras, frames, &batch_starts)),
+                                          translation,
+                                          rotation);
       epoch_summary.loss += optimizer.Step(loss) * static_cast<double>(batch_maps.size()) / n;
     }
     epoch_summary.seconds = epoch_stopwatch.Seconds();
