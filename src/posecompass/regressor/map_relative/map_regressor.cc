@@ -770,10 +770,23 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
   } catch (const nlohmann::json::exception& e) {
     ThrowInputError("{}: bad map-relative model metadata ({})", path.string(), e.what());
   }
-  info.head.Check();
-  info.coordinates.Check();
+  try {
+    info.head.Check();
+    info.coordinates.Check();
+  } catch (const InputError& e) {
+    ThrowInputError("{}: {}", path.string(), e.what());
+  }
   info.camera.Check(path.string() + " (camera)");
   PC_CHECK_INPUT(info.frame.sigma_t > 0, "{}: sigma_t must be positive", path.string());
+  // The network's output is read as the head's grid.
+  PC_CHECK_INPUT(info.coordinates.input_width / kMapCell == info.head.cols &&
+                     info.coordinates.input_height / kMapCell == info.head.rows,
+                 "{}: the coordinate network's input {}x{} is not the head's {}x{} cell grid",
+                 path.string(),
+                 info.coordinates.input_width,
+                 info.coordinates.input_height,
+                 info.head.cols,
+                 info.head.rows);
   auto head_impl = std::make_unique<MapPoseHeadModel::Impl>();
   head_impl->options = info.head;
   head_impl->net = ReadHead(*archive, info.head, path);
