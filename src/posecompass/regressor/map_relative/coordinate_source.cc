@@ -177,8 +177,9 @@ class NetworkSource : public CoordinateMapSource {
   }
 
   std::vector<CoordinateMap> Predict(const ImageCache& images) const override {
+    SceneCoordinateNet net = net_;  // a holder of the same module (forward is not const)
     torch::NoGradGuard no_grad;
-    net_->eval();
+    net->eval();
     const int n = static_cast<int>(images.size());
     std::vector<CoordinateMap> maps;
     maps.reserve(images.size());
@@ -186,7 +187,7 @@ class NetworkSource : public CoordinateMapSource {
       std::vector<int> indices;
       for (int i = start; i < std::min(n, start + kBatch); ++i) indices.push_back(i);
       const torch::Tensor out =
-          net_->forward(MakeBatch(images, indices, kImageMean, kImageStd, nullptr)).contiguous();
+          net->forward(MakeBatch(images, indices, kImageMean, kImageStd, nullptr)).contiguous();
       const auto o = out.accessor<float, 4>();
       for (size_t k = 0; k < indices.size(); ++k) {
         CoordinateMap map;
