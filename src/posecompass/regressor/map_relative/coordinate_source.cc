@@ -208,10 +208,12 @@ class NetworkSource : public CoordinateMapSource {
     return maps;
   }
 
-  void Save(torch::serialize::OutputArchive& archive) const override {
-    torch::serialize::OutputArchive coordinates;
-    net_->save(coordinates);
-    archive.write("coordinates", coordinates);
+  std::vector<torch::serialize::OutputArchive> Save(
+      torch::serialize::OutputArchive& archive) const override {
+    std::vector<torch::serialize::OutputArchive> alive(1);
+    net_->save(alive.front());
+    archive.write("coordinates", alive.front());
+    return alive;
   }
 
   void Load(torch::serialize::InputArchive& archive, const std::string& where) override {
@@ -265,11 +267,13 @@ class PatchIndexSource : public CoordinateMapSource {
     return index_.Query(images);
   }
 
-  void Save(torch::serialize::OutputArchive& archive) const override {
-    network_.Save(archive);
+  std::vector<torch::serialize::OutputArchive> Save(
+      torch::serialize::OutputArchive& archive) const override {
+    std::vector<torch::serialize::OutputArchive> alive = network_.Save(archive);
     torch::serialize::OutputArchive index;
     index_.Save(index);
     archive.write("patch_index", index);
+    return alive;
   }
 
   void Load(torch::serialize::InputArchive& archive, const std::string& where) override {

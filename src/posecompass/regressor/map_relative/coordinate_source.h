@@ -39,8 +39,12 @@ class CoordinateMapSource {
   virtual std::vector<CoordinateMap> Predict(const ImageCache& images) const = 0;
 
   // Writes the source into a model's archive, and reads it back; Load throws
-  // InputError naming `where` when the archive holds no such source.
-  virtual void Save(torch::serialize::OutputArchive& archive) const = 0;
+  // InputError naming `where` when the archive holds no such source. Save
+  // returns the nested archives to keep alive until `archive` is written:
+  // torch's pickler memoizes a module that is shared when it is written, so
+  // the file's bytes depend on it (the network's archive has always been).
+  virtual std::vector<torch::serialize::OutputArchive> Save(
+      torch::serialize::OutputArchive& archive) const = 0;
   virtual void Load(torch::serialize::InputArchive& archive, const std::string& where) = 0;
 };
 

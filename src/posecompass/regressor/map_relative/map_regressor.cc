@@ -732,7 +732,7 @@ void MapRegressor::Save(const fs::path& path) const {
   torch::serialize::OutputArchive archive;
   archive.write(kMetadataKey, c10::IValue(json.dump()));
   WriteHead(impl_->head.impl_->net, archive);
-  impl_->source->Save(archive);
+  const std::vector<torch::serialize::OutputArchive> alive = impl_->source->Save(archive);
   if (info.coordinates.frame_refine.enabled()) impl_->refiner.Save(archive);
   WriteFileAtomic(path, SaveArchive(archive));
 }
