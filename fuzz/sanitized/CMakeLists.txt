@@ -38,7 +38,7 @@ set(modules util geometry image io candidates ranking scene)
 set(sources "${src}/posecompass/pipeline/config_value.cc"
             "${src}/posecompass/pipeline/run_config.cc"
             "${src}/posecompass/pipeline/run_config_fields.cc"
-            "${src}/posecompass/regressor/regressor_options.cc"
+            "${src}/posecompass/regressor/common/regressor_options.cc"
             "${src}/posecompass/align/align_method.cc"
             "${src}/posecompass/reconstruct/init_mode.cc")
 foreach(module IN LISTS modules)

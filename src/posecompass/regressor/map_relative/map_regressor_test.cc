@@ -1,0 +1,539 @@
+// The map-relative regressor (DESIGN §7): coordinate targets from depth, the
+// pose head's grid and file checks, a short pretraining that must learn, and
+// the scene-coordinate network fitting a ray-cast room.
+#include "posecompass/regressor/map_relative/map_regressor.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <utility>
+
+#include "posecompass/regressor/common/toy_scene.h"
+#include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/synth/ray_cast.h"
+#include "posecompass/synth/rooms.h"
+#include "posecompass/util/error.h"
+#include "posecompass/util/statistics.h"
+#include "posecompass/util/temp_folder.h"
+
+namespace posecompass {
+namespace {
+
+constexpr int kThreads = 1;
+
+MapHeadOptions SmallHead() {
+  MapHeadOptions options;
+  options.cols = 8;
+  options.rows = 6;
+  options.width = 32;
+  options.layers = 1;
+  options.heads = 2;
+  return options;
+}
+
+Intrinsics GridCamera(int cols, int rows) {
+  Intrinsics camera;
+  camera.width = cols * 8;
+  camera.height = rows * 8;
+  camera.fx = camera.fy = 0.8 * camera.width;
+  camera.cx = camera.width / 2.0;
+  camera.cy = camera.height / 2.0;
+  return camera;
+}
+
+TEST(CoordinatesFromDepth, BackProjectsTheCellMedianThroughTheCellCentre) {
+  const Intrinsics camera = GridCamera(4, 3);
+  std::vector<float> depth(static_cast<size_t>(camera.width) * camera.height, 2.0f);
+  std::vector<float> alpha(depth.size(), 1.0f);
+  // Cell (1, 0): most pixels at 3 m, so the median is 3; cell (2, 0): no
+  // valid depth; cell (3, 0): transparent.
+  for (int y = 0; y < 8; ++y) {
+    for (int x = 8; x < 16; ++x)
+      depth[static_cast<size_t>(y) * camera.width + x] = (x == 8) ? 9.0f : 3.0f;
+    for (int x = 16; x < 24; ++x) depth[static_cast<size_t>(y) * camera.width + x] = 0.0f;
+    for (int x = 24; x < 32; ++x) alpha[static_cast<size_t>(y) * camera.width + x] = 0.2f;
+  }
+  Pose pose;
+  pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()));
+  pose.translation = Eigen::Vector3d(1, 2, 3);
+  const CoordinateMap map = CoordinatesFromDepth(depth, &alpha, pose, camera);
+  ASSERT_EQ(map.cols, 4);
+  ASSERT_EQ(map.rows, 3);
+  EXPECT_EQ(map.valid[map.Index(2, 0)], 0);
+  EXPECT_EQ(map.valid[map.Index(3, 0)], 0);
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 4; ++col) {
+      if (row == 0 && col >= 2) continue;
+      ASSERT_EQ(map.valid[map.Index(col, row)], 1);
+      const double d = (row == 0 && col == 1) ? 3.0 : 2.0;
+      const Eigen::Vector3d in_camera =
+          pose.Inverse() * map.points[map.Index(col, row)].cast<double>();
+      EXPECT_NEAR(in_camera.z(), d, 1e-5);
+      EXPECT_NEAR(camera.fx * in_camera.x() / in_camera.z() + camera.cx, 8 * col + 4, 1e-4);
+      EXPECT_NEAR(camera.fy * in_camera.y() / in_camera.z() + camera.cy, 8 * row + 4, 1e-4);
+    }
+  }
+  std::vector<float> short_depth(10, 1.0f);
+  EXPECT_THROW(CoordinatesFromDepth(short_depth, nullptr, pose, camera), InputError);
+}
+
+TEST(MapPoseHead, RejectsAMapOfAnotherGridAndRoundTripsThroughAFile) {
+  const MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 1);
+  const PretrainingScene scene = MakePretrainingScene(5);
+  const HeadSample sample = MakeHeadSample(scene, 6);  // a 20x15 or other grid, not 8x6
+  MapFrame frame;
+  frame.mean_t = scene.mean_t;
+  frame.sigma_t = scene.sigma_t;
+  try {
+    head.Predict({sample.map}, {scene.camera}, frame, kThreads);
+    FAIL() << "a map of another grid was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("pretrained for a 8x6 cell grid"), std::string::npos)
+        << e.what();
+  }
+
+  PretrainingSceneOptions options;
+  options.image_sizes = {Eigen::Vector2i(64, 48)};
+  const PretrainingScene small = MakePretrainingScene(7, options);
+  const HeadSample query = MakeHeadSample(small, 8);
+  frame.mean_t = small.mean_t;
+  frame.sigma_t = small.sigma_t;
+  const std::vector<Pose> before = head.Predict({query.map}, {small.camera}, frame, kThreads);
+  const TempFolder folder("map_head");
+  head.Save(folder / "head.pt");
+  EXPECT_EQ(ReadModelKind(folder / "head.pt"), "map-head");
+  const MapPoseHeadModel loaded = MapPoseHeadModel::Load(folder / "head.pt");
+  const std::vector<Pose> after = loaded.Predict({query.map}, {small.camera}, frame, kThreads);
+  EXPECT_EQ(before[0].translation, after[0].translation);
+  EXPECT_EQ(before[0].rotation.coeffs(), after[0].rotation.coeffs());
+  // A head file is not a map-relative model, nor an image model.
+  EXPECT_THROW(MapRegressor::Load(folder / "head.pt"), InputError);
+  EXPECT_THROW(PoseRegressor::Load(folder / "head.pt"), InputError);
+}
+
+TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
+  MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 2);
+  HeadPretrainOptions options;
+  options.steps = 300;
+  options.batch_size = 32;
+  options.validation_scenes = 24;
+  options.validation_samples_per_scene = 4;
+  options.validate_every = 1000;
+  options.threads = kThreads;
+  const PretrainSummary summary = head.Pretrain(options);
+  EXPECT_EQ(summary.samples, 300 * 32);
+  // Measured on a 2-core x86-64 machine: 0.08 sigma_t and 1.3 degrees on the
+  // held-out rooms (RANSAC-PnP alone on the same maps: 0.05 sigma_t, 0.7
+  // degrees); the bounds leave room for other CPUs' kernels.
+  EXPECT_LT(summary.validation.median_translation_sigma, 0.15);
+  EXPECT_LT(summary.validation.median_rotation_deg, 2.5);
+}
+
+TEST(MapPoseHead, ErrorHoldsWhenTheWorldFrameTurns) {
+  const MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 9);
+  PretrainingSceneOptions scene_options;
+  scene_options.image_sizes = {Eigen::Vector2i(64, 48)};
+  std::vector<Pose> truth, turned_truth, predicted, turned_predicted;
+  std::vector<double> plain_errors, turned_errors;
+  for (int s = 0; s < 12; ++s) {
+    const PretrainingScene scene = MakePretrainingScene(100 + s, scene_options);
+    HeadSample sample = MakeHeadSample(scene, 200 + s);
+    MapFrame frame{scene.mean_t, scene.sigma_t};
+    const Pose plain = head.Predict({sample.map}, {scene.camera}, frame, kThreads)[0];
+    // The same scene in a world frame turned by 120 degrees about (1, 1, 1) and moved.
+    Pose turn;
+    turn.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(2.0944, Eigen::Vector3d(1, 1, 1).normalized()));
+    turn.translation = Eigen::Vector3d(5, -2, 1);
+    for (size_t i = 0; i < sample.map.size(); ++i) {
+      if (sample.map.valid[i] != 0)
+        sample.map.points[i] = (turn * sample.map.points[i].cast<double>()).cast<float>();
+    }
+    frame.mean_t = turn * frame.mean_t;
+    const Pose turned = head.Predict({sample.map}, {scene.camera}, frame, kThreads)[0];
+    const Pose turned_true = turn * sample.world_from_cam;
+    plain_errors.push_back((plain.translation - sample.world_from_cam.translation).norm() /
+                           scene.sigma_t);
+    turned_errors.push_back((turned.translation - turned_true.translation).norm() / scene.sigma_t);
+  }
+  EXPECT_LT(Median(plain_errors), 0.3);
+  EXPECT_LT(Median(turned_errors), 0.3);
+  EXPECT_LT(std::abs(Median(turned_errors) - Median(plain_errors)), 0.1);
+}
+
+// The colour-coded room ray cast along a 32-pose trajectory at the small
+// head's grid: 8-bit images and exact coordinate targets.
+struct RayCastRoom {
+  MapHeadOptions grid = SmallHead();
+  Intrinsics camera = ToyCamera(grid.cols * 8, grid.rows * 8);
+  std::vector<Pose> poses = ToyTrajectory(32);
+  ImageCache images;
+  std::vector<CoordinateMap> targets;
+
+  RayCastRoom() {
+    const SyntheticScene room = ColourCodedRoom();
+    images.width = camera.width;
+    images.height = camera.height;
+    for (const Pose& pose : poses) {
+      const RayCastImage view = RayCastView(room, pose, camera);
+      for (float value : view.rgb.data) {
+        images.pixels.push_back(
+            static_cast<uint8_t>(std::lround(255.0f * std::clamp(value, 0.0f, 1.0f))));
+      }
+      targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
+    }
+  }
+};
+
+// Frame indices [0, n): every fourth (2, 6, 10, ...) held out, the rest training.
+std::pair<std::vector<int>, std::vector<int>> EveryFourthHeldOut(int n) {
+  std::vector<int> train, test;
+  for (int i = 0; i < n; ++i) (i % 4 == 2 ? test : train).push_back(i);
+  return {train, test};
+}
+
+// A 32-channel coordinate network reading `camera`'s images.
+SceneCoordinateOptions SmallCoordinateNetwork(const Intrinsics& camera) {
+  SceneCoordinateOptions options;
+  options.input_width = camera.width;
+  options.input_height = camera.height;
+  options.width = 32;
+  return options;
+}
+
+// Whole-image epochs in batches of 8, no augmentation.
+TrainOptions CoordinateTraining(int epochs) {
+  TrainOptions training;
+  training.epochs = epochs;
+  training.batch_size = 8;
+  training.augment = false;
+  training.threads = kThreads;
+  return training;
+}
+
+TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  MapRegressor regressor =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
+  const double untrained =
+      MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
+  regressor.TrainCoordinates(images, targets, CoordinateTraining(150));
+  const double trained =
+      MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
+  // Measured: 0.10 m after 150 epochs (the room is 8 m across).
+  EXPECT_LT(trained, 0.2 * untrained);
+
+  const TempFolder folder("map_regressor");
+  regressor.Save(folder / "model.pt");
+  EXPECT_EQ(ReadModelKind(folder / "model.pt"), "map-relative");
+  const MapRegressor loaded = MapRegressor::Load(folder / "model.pt");
+  EXPECT_EQ(loaded.info().frame.sigma_t, regressor.info().frame.sigma_t);
+  EXPECT_NEAR(
+      MedianCoordinateError(loaded.PredictCoordinates(images, kThreads), targets), trained, 1e-9);
+  try {
+    PoseRegressor::Load(folder / "model.pt");
+    FAIL() << "an image-kind load accepted a map-relative model";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("kind 'map-relative'"), std::string::npos) << e.what();
+  }
+  // A coordinate network whose grid is not the head's.
+  options.input_width = 80;
+  EXPECT_THROW(MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4),
+               InputError);
+}
+
+// The cell refit only moves the output layers, after the same image epochs:
+// from one seed, the refit network fits its frames better than the one
+// without, and bad refit options are refused.
+TEST(MapRegressor, CellRefitLowersTheTrainingError) {
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  const SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  const TrainOptions training = CoordinateTraining(30);
+  const auto train = [&](int refine_epochs) {
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
+    CellRefineOptions refine;
+    refine.epochs = refine_epochs;
+    regressor.TrainCoordinates(images, targets, training, refine);
+    return MedianCoordinateError(regressor.PredictCoordinates(images, kThreads), targets);
+  };
+  const double plain = train(0);
+  const double refit = train(60);
+  EXPECT_LT(refit, 0.9 * plain) << "plain " << plain << " m, refit " << refit << " m";
+
+  MapRegressor regressor =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
+  CellRefineOptions bad;
+  bad.epochs = -1;
+  EXPECT_THROW(regressor.TrainCoordinates(images, targets, training, bad), InputError);
+  bad.epochs = 1;
+  bad.learning_rate = 0;
+  EXPECT_THROW(regressor.TrainCoordinates(images, targets, training, bad), InputError);
+}
+
+// The patch index: held-out frames of the ray-cast room get their points from
+// the training frames' patches; a training frame never matches its own cells
+// (a one-byte change makes it a new image, which does); the model file keeps
+// the index.
+TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
+  const RayCastRoom toy;
+  const auto& [grid, camera, poses, images, targets] = toy;
+  const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(poses.size()));
+  const auto pick = [](const auto& all, const std::vector<int>& ids) {
+    std::decay_t<decltype(all)> out;
+    for (const int i : ids) out.push_back(all[static_cast<size_t>(i)]);
+    return out;
+  };
+  const ImageCache train_images = images.Subset(train_ids);
+  const ImageCache test_images = images.Subset(test_ids);
+  const std::vector<CoordinateMap> train_targets = pick(targets, train_ids);
+  const std::vector<CoordinateMap> test_targets = pick(targets, test_ids);
+
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  options.source = CoordinateSource::kPatchIndex;
+  MapRegressor regressor = MapRegressor::Create(
+      options, MapPoseHeadModel::Create(grid, 3), pick(poses, train_ids), camera, 4);
+  regressor.TrainCoordinates(train_images, train_targets, CoordinateTraining(1));
+  const double held_out =
+      MedianCoordinateError(regressor.PredictCoordinates(test_images, kThreads), test_targets);
+  // Against the scene's mean point for every cell. Measured: 0.32 m against
+  // 2.34 m (the room is 8 m across, a frame 8x6 cells).
+  Eigen::Vector3d mean(0, 0, 0);
+  int count = 0;
+  for (const CoordinateMap& map : train_targets) {
+    for (size_t c = 0; c < map.size(); ++c) {
+      if (map.valid[c] == 0) continue;
+      mean += map.points[c].cast<double>();
+      ++count;
+    }
+  }
+  std::vector<CoordinateMap> constant = test_targets;
+  for (CoordinateMap& map : constant) {
+    map.points.assign(map.size(), (mean / count).cast<float>());
+    map.valid.assign(map.size(), 1);
+  }
+  const double baseline = MedianCoordinateError(constant, test_targets);
+  EXPECT_LT(held_out, 0.25 * baseline) << held_out << " m against " << baseline << " m";
+
+  // Training frame 0 queried as it is, then with one byte changed.
+  const CoordinateMap& own = train_targets[0];
+  ImageCache frame = train_images.Subset({0});
+  const CoordinateMap itself = regressor.PredictCoordinates(frame, kThreads)[0];
+  frame.pixels[0] ^= 1;
+  const CoordinateMap changed = regressor.PredictCoordinates(frame, kThreads)[0];
+  int valid = 0, own_in_itself = 0, own_in_changed = 0;
+  for (size_t c = 0; c < own.size(); ++c) {
+    if (own.valid[c] == 0) continue;
+    ++valid;
+    own_in_itself += itself.points[c] == own.points[c];
+    own_in_changed += changed.points[c] == own.points[c];
+  }
+  EXPECT_EQ(own_in_itself, 0);
+  EXPECT_GT(own_in_changed, valid * 9 / 10) << own_in_changed << " of " << valid;
+  // Training frames (their maps kept from the build) mixed with held-out
+  // frames (searched) come back in order, each as when queried alone.
+  ImageCache mixed = train_images.Subset({0});
+  mixed.Append(test_images.Subset({0}));
+  mixed.Append(train_images.Subset({1}));
+  const std::vector<CoordinateMap> parts = regressor.PredictCoordinates(mixed, kThreads);
+  ASSERT_EQ(parts.size(), 3u);
+  EXPECT_EQ(parts[0].points, itself.points);
+  EXPECT_EQ(parts[1].points,
+            regressor.PredictCoordinates(test_images.Subset({0}), kThreads)[0].points);
+  EXPECT_EQ(parts[2].points,
+            regressor.PredictCoordinates(train_images.Subset({1}), kThreads)[0].points);
+
+  const TempFolder folder("patch_index");
+  regressor.Save(folder / "model.pt");
+  const MapRegressor loaded = MapRegressor::Load(folder / "model.pt");
+  EXPECT_EQ(loaded.info().coordinates.source, CoordinateSource::kPatchIndex);
+  const std::vector<CoordinateMap> before = regressor.PredictCoordinates(test_images, kThreads);
+  const std::vector<CoordinateMap> after = loaded.PredictCoordinates(test_images, kThreads);
+  for (size_t i = 0; i < before.size(); ++i) EXPECT_EQ(before[i].points, after[i].points);
+  // Images of another size, and no valid target.
+  EXPECT_THROW(regressor.PredictCoordinates(ImageCache{}, kThreads), InputError);
+  std::vector<CoordinateMap> empty = train_targets;
+  for (CoordinateMap& map : empty) map.valid.assign(map.valid.size(), 0);
+  EXPECT_THROW(regressor.TrainCoordinates(train_images, empty, CoordinateTraining(1)), InputError);
+  EXPECT_THROW(ParseCoordinateSource("forest", "--coordinates"), InputError);
+}
+
+// The median angle (degrees) at each frame's camera centre between a map's
+// points and the target points, over cells valid in both.
+double MedianAngleDeg(const std::vector<CoordinateMap>& maps,
+                      const std::vector<CoordinateMap>& targets,
+                      const std::vector<Pose>& poses) {
+  std::vector<double> angles;
+  for (size_t i = 0; i < maps.size(); ++i) {
+    for (size_t c = 0; c < maps[i].size(); ++c) {
+      if (maps[i].valid[c] == 0 || targets[i].valid[c] == 0) continue;
+      const Eigen::Vector3d a = maps[i].points[c].cast<double>() - poses[i].translation;
+      const Eigen::Vector3d b = targets[i].points[c].cast<double>() - poses[i].translation;
+      angles.push_back(std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) *
+                       180.0 / std::numbers::pi);
+    }
+  }
+  return Median(angles);
+}
+
+// The ray-cast room split as EveryFourthHeldOut does, with fine targets (a
+// point per 2x2 pixels) for the training frames.
+struct HeldOutRoom {
+  struct Maps {
+    std::vector<Pose> train_poses, test_poses;
+    std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
+  };
+  RayCastRoom toy;
+  Maps maps;
+  ImageCache train_images, test_images;
+
+  HeldOutRoom() {
+    const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(toy.poses.size()));
+    const SyntheticScene room = ColourCodedRoom();
+    for (const int i : train_ids) {
+      const Pose& pose = toy.poses[static_cast<size_t>(i)];
+      maps.train_poses.push_back(pose);
+      maps.train_targets.push_back(toy.targets[static_cast<size_t>(i)]);
+      maps.fine_targets.push_back(CoordinatesFromDepth(
+          RayCastView(room, pose, toy.camera).depth.data, nullptr, pose, toy.camera, 2));
+    }
+    for (const int i : test_ids) {
+      maps.test_poses.push_back(toy.poses[static_cast<size_t>(i)]);
+      maps.test_targets.push_back(toy.targets[static_cast<size_t>(i)]);
+    }
+    train_images = toy.images.Subset(train_ids);
+    test_images = toy.images.Subset(test_ids);
+  }
+};
+
+TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
+  const HeldOutRoom split;
+  const MapHeadOptions& grid = split.toy.grid;
+  const Intrinsics& camera = split.toy.camera;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
+  const ImageCache& train_images = split.train_images;
+  const ImageCache& test_images = split.test_images;
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  options.source = CoordinateSource::kPatchIndex;
+  const auto build = [&](const std::vector<CoordinateMap>& fine) {
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+    regressor.TrainCoordinates(train_images, train_targets, CoordinateTraining(1), {}, fine);
+    return regressor;
+  };
+  const MapRegressor coarse = build({});
+  const MapRegressor refined = build(fine_targets);
+  const std::vector<CoordinateMap> refined_maps = refined.PredictCoordinates(test_images, kThreads);
+  const double coarse_deg =
+      MedianAngleDeg(coarse.PredictCoordinates(test_images, kThreads), test_targets, test_poses);
+  const double refined_deg = MedianAngleDeg(refined_maps, test_targets, test_poses);
+  // A cell subtends about 2 * atan(4 / 57.6) = 7.9 degrees here. Measured:
+  // 1.34 degrees against 3.49.
+  EXPECT_LT(refined_deg, 0.6 * coarse_deg) << refined_deg << " deg against " << coarse_deg;
+
+  // The refinement travels with the model file.
+  const TempFolder folder("patch_index_refined");
+  refined.Save(folder / "model.pt");
+  const std::vector<CoordinateMap> loaded =
+      MapRegressor::Load(folder / "model.pt").PredictCoordinates(test_images, kThreads);
+  for (size_t i = 0; i < loaded.size(); ++i) EXPECT_EQ(loaded[i].points, refined_maps[i].points);
+  // Fine targets of another cell size, or too few of them.
+  std::vector<CoordinateMap> wrong = fine_targets;
+  wrong[1] = train_targets[1];
+  MapRegressor fresh =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+  EXPECT_THROW(
+      fresh.TrainCoordinates(train_images, train_targets, CoordinateTraining(1), {}, wrong),
+      InputError);
+  wrong = fine_targets;
+  wrong.pop_back();
+  EXPECT_THROW(
+      fresh.TrainCoordinates(train_images, train_targets, CoordinateTraining(1), {}, wrong),
+      InputError);
+}
+
+// The frame refinement: the network's maps, refined against the training
+// frames nearest their RANSAC-PnP pose, point much closer along the true
+// rays; a training frame gets its kept map (never matched against itself),
+// alone or among other images; the frames travel with the model file.
+TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
+  const HeldOutRoom split;
+  const MapHeadOptions& grid = split.toy.grid;
+  const Intrinsics& camera = split.toy.camera;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
+  const ImageCache& train_images = split.train_images;
+  const ImageCache& test_images = split.test_images;
+  const auto train = [&](const FrameRefineOptions& refine) {
+    SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+    options.frame_refine = refine;
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+    regressor.TrainCoordinates(
+        train_images, train_targets, CoordinateTraining(60), {}, fine_targets, train_poses);
+    return regressor;
+  };
+  FrameRefineOptions refine;
+  refine.frames = 3;
+  const MapRegressor plain = train(FrameRefineOptions::Off());
+  const MapRegressor refined = train(refine);
+  const std::vector<CoordinateMap> refined_maps = refined.PredictCoordinates(test_images, kThreads);
+  const double plain_deg =
+      MedianAngleDeg(plain.PredictCoordinates(test_images, kThreads), test_targets, test_poses);
+  const double refined_deg = MedianAngleDeg(refined_maps, test_targets, test_poses);
+  // Measured: 1.13 degrees against 2.74 (a cell subtends about 7.9 here).
+  EXPECT_LT(refined_deg, 0.6 * plain_deg) << refined_deg << " deg against " << plain_deg;
+
+  // A training frame's kept map: not its own targets (it never matches
+  // itself), the same alone and among other images.
+  ImageCache frame = train_images.Subset({0});
+  const CoordinateMap itself = refined.PredictCoordinates(frame, kThreads)[0];
+  frame.pixels[0] ^= 1;  // now another image, which may match frame 0
+  const CoordinateMap changed = refined.PredictCoordinates(frame, kThreads)[0];
+  const double itself_deg = MedianAngleDeg({itself}, {train_targets[0]}, {train_poses[0]});
+  const double changed_deg = MedianAngleDeg({changed}, {train_targets[0]}, {train_poses[0]});
+  // Measured: 0.98 degrees against 0.03 (the changed copy finds frame 0).
+  EXPECT_GT(itself_deg, 2 * changed_deg) << itself_deg << " deg against " << changed_deg;
+  ImageCache mixed = test_images.Subset({0});
+  mixed.Append(train_images.Subset({0}));
+  const std::vector<CoordinateMap> parts = refined.PredictCoordinates(mixed, kThreads);
+  ASSERT_EQ(parts.size(), 2u);
+  // (The network's batch of one and of two may differ in the last bits.)
+  const auto farthest = [](const CoordinateMap& a, const CoordinateMap& b) {
+    float most = 0.0f;
+    for (size_t c = 0; c < a.size(); ++c) most = std::max(most, (a.points[c] - b.points[c]).norm());
+    return most;
+  };
+  EXPECT_LT(farthest(parts[0], refined_maps[0]), 1e-4f);
+  EXPECT_EQ(parts[1].points, itself.points);
+
+  const TempFolder folder("frame_refine");
+  refined.Save(folder / "model.pt");
+  const MapRegressor loaded = MapRegressor::Load(folder / "model.pt");
+  EXPECT_EQ(loaded.info().coordinates.frame_refine.frames, 3);
+  const std::vector<CoordinateMap> after = loaded.PredictCoordinates(mixed, kThreads);
+  for (size_t i = 0; i < after.size(); ++i) EXPECT_EQ(after[i].points, parts[i].points);
+  // A model without the refinement loads without it.
+  plain.Save(folder / "plain.pt");
+  EXPECT_FALSE(MapRegressor::Load(folder / "plain.pt").info().coordinates.frame_refine.enabled());
+
+  // No fine targets or poses; options out of range; the patch index.
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  options.frame_refine = refine;
+  MapRegressor fresh =
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+  EXPECT_THROW(fresh.TrainCoordinates(train_images, train_targets, CoordinateTraining(1)),
+               InputError);
+  refine.reach = 0;
+  EXPECT_THROW(refine.Check(), InputError);
+  options.frame_refine = FrameRefineOptions{};
+  options.source = CoordinateSource::kPatchIndex;
+  EXPECT_THROW(options.Check(), InputError);
+}
+
+}  // namespace
+}  // namespace posecompass
