@@ -19,7 +19,7 @@
 #include "posecompass/io/dataset.h"
 #include "posecompass/ranking/selection.h"
 #include "posecompass/reconstruct/views.h"
-#include "posecompass/regressor/regressor_options.h"
+#include "posecompass/regressor/common/regressor_options.h"
 
 namespace posecompass::config_value {
 
