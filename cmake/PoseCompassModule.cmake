@@ -51,6 +51,22 @@ function(pc_write_layering path)
   file(CONFIGURE OUTPUT ${path} CONTENT "{\"targets\": [\n  ${targets}\n]}\n" @ONLY)
 endfunction()
 
+# Unity builds: a target's sources are compiled in batches of
+# POSECOMPASS_UNITY_BATCH files, so the headers they share (Eigen, fmt,
+# nlohmann::json, GoogleTest, libtorch) are parsed once a batch instead of once
+# a file; on a 2-core machine this about halves the compile time of a fresh
+# build (docs/benchmarks.md). File-local names (anonymous namespaces, statics)
+# must therefore be unique within a target: a clash is a compile error in the
+# batch that joins them. -DPOSECOMPASS_UNITY_BUILD=OFF compiles file by file.
+option(POSECOMPASS_UNITY_BUILD "Compile each target's sources in batches (unity build)" ON)
+set(POSECOMPASS_UNITY_BATCH 8 CACHE STRING "Sources per unity batch")
+function(pc_unity target)
+  if(POSECOMPASS_UNITY_BUILD AND NOT target MATCHES "regressor")
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON
+                          UNITY_BUILD_BATCH_SIZE ${POSECOMPASS_UNITY_BATCH})
+  endif()
+endfunction()
+
 function(pc_add_module name)
   cmake_parse_arguments(ARG "OBJECT" "" "SOURCES;DEPS" ${ARGN})
   if(ARG_OBJECT)
@@ -65,6 +81,7 @@ function(pc_add_module name)
   target_link_libraries(posecompass_${name} PUBLIC ${ARG_DEPS})
   target_include_directories(posecompass_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
   pc_record_layering(posecompass_${name} library SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
+  pc_unity(posecompass_${name})
 endfunction()
 
 function(pc_add_test name)
@@ -80,6 +97,7 @@ function(pc_add_test name)
       POSECOMPASS_SHARED_DATA="${POSECOMPASS_SHARED_DATA}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
   pc_record_layering(${name} test SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
+  pc_unity(${name})
 endfunction()
 
 function(pc_add_program name)
@@ -89,4 +107,5 @@ function(pc_add_program name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
   pc_record_layering(${name} program SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
+  pc_unity(${name})
 endfunction()
