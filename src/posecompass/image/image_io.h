@@ -2,6 +2,8 @@
 // progressive, gray or colour) and NumPy .npy.
 #pragma once
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -54,5 +56,18 @@ Image ReadNpy(const std::filesystem::path& path);
 // The .npy format 1.0 header (magic to newline) for a '<f4' C-order array of
 // `shape`, padded so the data starts at a multiple of 64 bytes.
 std::string NpyHeader(const std::vector<int>& shape);
+
+// Largest image (width x height) the PNG and JPEG readers agree to decode:
+// guards against a header that claims gigantic dimensions in a file a few
+// bytes long.
+inline constexpr uint64_t kMaxDecodedPixels = uint64_t{1} << 28;
+
+// The 8-bit sample the PNG and JPEG writers store for `value`:
+// round(255 * clamp(value, 0, 1)), NaN as 0.
+inline unsigned char SampleToByte(float value) {
+  if (!(value > 0.0f)) return 0;  // also NaN
+  if (value >= 1.0f) return 255;
+  return static_cast<unsigned char>(std::lround(static_cast<double>(value) * 255.0));
+}
 
 }  // namespace posecompass

@@ -7,6 +7,7 @@
 #include <random>
 #include <string>
 
+#include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
@@ -16,8 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kTestData = POSECOMPASS_IMAGE_TESTDATA;
-
 class ImageIoTest : public ::testing::Test {
  protected:
   TempFolder temp_{"image_io"};
@@ -25,19 +24,6 @@ class ImageIoTest : public ::testing::Test {
 };
 
 std::string ReadBytes(const fs::path& path) { return ReadTextFile(path); }
-
-void WriteBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
-
-Image RandomImage(int width, int height, int channels, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  Image image(width, height, channels);
-  for (float& v : image.data) v = uniform(rng);
-  return image;
-}
 
 // The samples stored in the PNG fixtures (make_fixtures.py, sample_value()).
 int SampleValue(int x, int y, int c, int max_value) {

@@ -5,18 +5,11 @@
 #include <cmath>
 #include <random>
 
+#include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass {
 namespace {
-
-Image RandomImage(int width, int height, unsigned seed, float lo = 0.0f, float hi = 1.0f) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> uniform(lo, hi);
-  Image image(width, height, 1);
-  for (float& v : image.data) v = uniform(rng);
-  return image;
-}
 
 // Random image with only a few grey levels, so windows have repeated bins.
 Image RandomLevels(int width, int height, int levels, unsigned seed) {
@@ -122,7 +115,7 @@ TEST(SobelTest, ConstantImageHasNoGradient) {
 }
 
 TEST(SobelTest, NormalizedGradientHasMeanOne) {
-  const Image image = RandomImage(33, 21, 2);
+  const Image image = RandomGrayImage(33, 21, 2);
   const Image n = NormalizedGradient(image);
   double sum = 0.0;
   for (float v : n.data) sum += v;
@@ -193,7 +186,7 @@ TEST(EntropyTest, ReplicatedBordersByHand) {
 
 TEST(EntropyTest, SlidingHistogramEqualsBruteForceExactly) {
   for (unsigned seed : {1u, 2u, 3u}) {
-    const Image image = seed == 1 ? RandomImage(37, 23, seed) : RandomLevels(29, 31, 5, seed);
+    const Image image = seed == 1 ? RandomGrayImage(37, 23, seed) : RandomLevels(29, 31, 5, seed);
     const Image h = LocalEntropy(image);
     for (int y = 0; y < image.height; ++y) {
       for (int x = 0; x < image.width; ++x) {
@@ -261,11 +254,11 @@ TEST(ObservabilityMapsTest, FusedPassEqualsComposedMaps) {
   const int w = 41;
   const int h = 27;
   const Image center = RandomLevels(w, h, 40, 5);
-  Image plus = RandomImage(w, h, 6);
-  Image minus = RandomImage(w, h, 7);
+  Image plus = RandomGrayImage(w, h, 6);
+  Image minus = RandomGrayImage(w, h, 7);
   plus.at(3, 3) = 0.0f;
   minus.at(3, 3) = 0.0f;
-  const Image opacity = RandomImage(w, h, 8);
+  const Image opacity = RandomGrayImage(w, h, 8);
 
   const ObservabilityMaps maps = ComputeObservabilityMaps(center, plus, minus, opacity);
   const Image gradient = NormalizedGradient(center);
@@ -297,8 +290,8 @@ TEST(ObservabilityMapsTest, FusedPassEqualsComposedMaps) {
 }
 
 TEST(ObservabilityMapsTest, IdenticalOffsetViewsScoreZero) {
-  const Image center = RandomImage(20, 15, 9);
-  const Image side = RandomImage(20, 15, 10);
+  const Image center = RandomGrayImage(20, 15, 9);
+  const Image side = RandomGrayImage(20, 15, 10);
   const Image opacity(20, 15, 1, 1.0f);
   EXPECT_EQ(ComputeObservabilityMaps(center, side, side, opacity, false).weighted_mean, 0.0);
   EXPECT_THROW(ComputeObservabilityMaps(center, side, Image(20, 14, 1), opacity), InputError);

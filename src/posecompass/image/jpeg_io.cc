@@ -29,10 +29,6 @@
 namespace posecompass {
 namespace {
 
-// Largest image we agree to decode, as for PNG: guards against a header that
-// claims gigantic dimensions in a file a few bytes long.
-constexpr uint64_t kMaxPixels = uint64_t{1} << 28;
-
 // Plain state shared with the error callbacks; no destructors.
 struct JpegErrors {
   jpeg_error_mgr manager;  // first member: libjpeg hands back &manager as info->err
@@ -147,12 +143,6 @@ bool WriteJpegRows(JpegWriteGuard* guard,
   return true;
 }
 
-unsigned char ToByte(float value) {
-  if (!(value > 0.0f)) return 0;  // also NaN
-  if (value >= 1.0f) return 255;
-  return static_cast<unsigned char>(std::lround(static_cast<double>(value) * 255.0));
-}
-
 bool HasPngSignature(std::string_view bytes) {
   return bytes.size() >= 8 && bytes.substr(0, 8) == std::string_view("\x89PNG\r\n\x1a\n", 8);
 }
@@ -177,7 +167,7 @@ Image DecodeJpeg(std::string_view bytes, const std::string& name) {
       name,
       guard.errors.message);
   const uint64_t pixel_count = uint64_t{guard.info.image_width} * guard.info.image_height;
-  PC_CHECK_INPUT(pixel_count > 0 && pixel_count <= kMaxPixels,
+  PC_CHECK_INPUT(pixel_count > 0 && pixel_count <= kMaxDecodedPixels,
                  "{}: JPEG of {}x{} pixels is empty or too large",
                  name,
                  guard.info.image_width,
@@ -211,7 +201,7 @@ void WriteJpeg(const std::filesystem::path& path, const Image& image, int qualit
             image.height,
             image.channels);
   std::vector<unsigned char> pixels(image.data.size());
-  std::transform(image.data.begin(), image.data.end(), pixels.begin(), ToByte);
+  std::transform(image.data.begin(), image.data.end(), pixels.begin(), SampleToByte);
   JpegWriteGuard guard;
   PC_CHECK_INPUT(
       WriteJpegRows(&guard, pixels.data(), image.width, image.height, image.channels, quality),

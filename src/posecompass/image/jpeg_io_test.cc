@@ -7,6 +7,7 @@
 #include <string>
 
 #include "posecompass/image/image_io.h"
+#include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
@@ -15,11 +16,6 @@ namespace posecompass {
 namespace {
 
 namespace fs = std::filesystem;
-
-void WriteBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-}
 
 // A smooth colour pattern: JPEG keeps it within a few levels.
 Image SmoothImage(int width, int height, int channels) {

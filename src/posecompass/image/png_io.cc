@@ -22,10 +22,10 @@
 namespace posecompass {
 namespace {
 
-// Largest image we agree to decode: guards against a header that claims
-// gigantic dimensions in a file a few bytes long.
+// Widest or tallest image we agree to decode (kMaxDecodedPixels bounds the
+// area): guards against a header that claims gigantic dimensions in a file a
+// few bytes long.
 constexpr uint32_t kMaxSide = 1u << 16;
-constexpr uint64_t kMaxPixels = uint64_t{1} << 28;
 
 // Plain state shared with libpng's callbacks; no destructors.
 struct PngContext {
@@ -145,12 +145,6 @@ bool WritePngRows(
   return true;
 }
 
-unsigned char ToByte(float value) {
-  if (!(value > 0.0f)) return 0;  // also NaN
-  if (value >= 1.0f) return 255;
-  return static_cast<unsigned char>(std::lround(static_cast<double>(value) * 255.0));
-}
-
 }  // namespace
 
 Image ReadPng(const std::filesystem::path& path, bool keep_alpha) {
@@ -177,7 +171,7 @@ Image DecodePng(std::string_view bytes, const std::string& name, bool keep_alpha
   PC_CHECK_INPUT(
       ReadPngHeader(guard.png, guard.info, &layout), "{}: invalid PNG: {}", name, context.message);
   const uint64_t pixel_count = uint64_t{layout.width} * layout.height;
-  PC_CHECK_INPUT(pixel_count > 0 && pixel_count <= kMaxPixels,
+  PC_CHECK_INPUT(pixel_count > 0 && pixel_count <= kMaxDecodedPixels,
                  "{}: PNG of {}x{} pixels is empty or too large",
                  name,
                  layout.width,
@@ -243,7 +237,7 @@ void WritePng(const std::filesystem::path& path, const Image& image) {
   layout.bit_depth = 8;
   layout.row_bytes = static_cast<size_t>(image.width) * image.channels;
   std::vector<unsigned char> buffer(image.data.size());
-  std::transform(image.data.begin(), image.data.end(), buffer.begin(), ToByte);
+  std::transform(image.data.begin(), image.data.end(), buffer.begin(), SampleToByte);
   std::vector<png_bytep> rows(layout.height);
   for (uint32_t y = 0; y < layout.height; ++y) rows[y] = buffer.data() + y * layout.row_bytes;
 

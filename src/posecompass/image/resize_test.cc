@@ -4,18 +4,11 @@
 
 #include <random>
 
+#include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
 
 namespace posecompass {
 namespace {
-
-Image RandomImage(int width, int height, int channels, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  Image image(width, height, channels);
-  for (float& v : image.data) v = uniform(rng);
-  return image;
-}
 
 double Mean(const Image& image, int channel) {
   double sum = 0.0;

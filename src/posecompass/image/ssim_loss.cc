@@ -24,11 +24,11 @@ constexpr float kC2 = 0.03f * 0.03f;
 constexpr int kChunk = 256;
 constexpr int kRowsPerTask = 8;
 
-using Weights = std::array<float, kWindow>;
+using LossWeights = std::array<float, kWindow>;
 
 // graphdeco's gaussian(11, 1.5): exp(-(x - 5)^2 / (2 sigma^2)), normalised.
-const Weights& GaussianWeights() {
-  static const Weights weights = [] {
+const LossWeights& LossGaussianWeights() {
+  static const LossWeights weights = [] {
     std::array<double, kWindow> w{};
     double sum = 0.0;
     for (int i = 0; i < kWindow; ++i) {
@@ -36,7 +36,7 @@ const Weights& GaussianWeights() {
       w[i] = std::exp(-x * x / (2.0 * kSigma * kSigma));
       sum += w[i];
     }
-    Weights out{};
+    LossWeights out{};
     for (int i = 0; i < kWindow; ++i) out[i] = static_cast<float>(w[i] / sum);
     return out;
   }();
@@ -46,7 +46,7 @@ const Weights& GaussianWeights() {
 // out[i] = sum_j w[j] in[i + j] for i in [0, n): `in` starts kRadius columns
 // left of the first output column.
 void HorizontalSum(const float* __restrict in, int n, float* __restrict out) {
-  const Weights& w = GaussianWeights();
+  const LossWeights& w = LossGaussianWeights();
   for (int i = 0; i < n; ++i) {
     float sum = w[0] * in[i];
     for (int j = 1; j < kWindow; ++j) sum += w[j] * in[i + j];
@@ -58,7 +58,7 @@ void HorizontalSum(const float* __restrict in, int n, float* __restrict out) {
 // pointers keep the sum in a register per column and let the loop vectorise.
 void VerticalSum(const float* const* rows, int x0, int n, float* __restrict out) {
   static_assert(kWindow == 11);
-  const Weights& w = GaussianWeights();
+  const LossWeights& w = LossGaussianWeights();
   const float* r0 = rows[0] + x0;
   const float* r1 = rows[1] + x0;
   const float* r2 = rows[2] + x0;
@@ -117,7 +117,7 @@ double AbsDifferenceSum(const float* __restrict a, const float* __restrict b, in
   return sum;
 }
 
-void CheckPair(const Image& a, const Image& b) {
+void CheckLossPair(const Image& a, const Image& b) {
   PC_CHECK_INPUT(a.width == b.width && a.height == b.height && a.channels == b.channels,
                  "training loss: the render is {}x{}x{} and the target {}x{}x{} (width x height "
                  "x channels); they must be the same",
@@ -369,7 +369,7 @@ TrainingLoss ComputeTrainingLoss(const Image& render,
                                  double lambda_dssim,
                                  Image* gradient,
                                  TrainingLossWorkspace* workspace) {
-  CheckPair(render, target);
+  CheckLossPair(render, target);
   PC_CHECK_INPUT(lambda_dssim >= 0.0 && lambda_dssim <= 1.0,
                  "training loss: lambda_dssim is {}, expected a value in [0, 1]",
                  lambda_dssim);

@@ -8,21 +8,12 @@
 #include <random>
 #include <string>
 
+#include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {
 namespace {
-
-const std::filesystem::path kTestData = POSECOMPASS_IMAGE_TESTDATA;
-
-Image RandomImage(int width, int height, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> uniform(0.0f, 1.0f);
-  Image image(width, height, 1);
-  for (float& v : image.data) v = uniform(rng);
-  return image;
-}
 
 Image FromJson(const nlohmann::json& values, int width, int height) {
   Image image(width, height, 1);
@@ -79,7 +70,7 @@ TEST(SsimTest, GaussianWeightsMatchScipy) {
 }
 
 TEST(SsimTest, IdenticalImagesGiveOne) {
-  const Image image = RandomImage(40, 30, 1);
+  const Image image = RandomGrayImage(40, 30, 1);
   EXPECT_NEAR(Ssim(image, image), 1.0, 1e-12);
   const Image map = SsimMap(image, image);
   for (float v : map.data) ASSERT_NEAR(v, 1.0f, 1e-6f);
@@ -100,19 +91,19 @@ TEST(SsimTest, ConstantImagesFollowTheClosedForm) {
 }
 
 TEST(SsimTest, IsSymmetric) {
-  const Image a = RandomImage(23, 19, 2);
-  const Image b = RandomImage(23, 19, 3);
+  const Image a = RandomGrayImage(23, 19, 2);
+  const Image b = RandomGrayImage(23, 19, 3);
   EXPECT_NEAR(Ssim(a, b), Ssim(b, a), 1e-15);
 }
 
 TEST(SsimTest, MatchesThePlainPerPixelDefinition) {
-  const Image a = RandomImage(37, 29, 4);
+  const Image a = RandomGrayImage(37, 29, 4);
   Image b = a;
   std::mt19937 rng(9);
   std::normal_distribution<float> noise(0.0f, 0.1f);
   for (float& v : b.data) v += noise(rng);
   EXPECT_NEAR(Ssim(a, b), ReferenceSsim(a, b), 1e-13);
-  const Image c = RandomImage(37, 29, 5);
+  const Image c = RandomGrayImage(37, 29, 5);
   EXPECT_NEAR(Ssim(a, c), ReferenceSsim(a, c), 1e-13);
 }
 
@@ -143,8 +134,8 @@ TEST(SsimTest, MatchesScikitImageFixtures) {
 }
 
 TEST(SsimTest, MapInteriorMeanIsTheMeanSsim) {
-  const Image a = RandomImage(30, 22, 6);
-  const Image b = RandomImage(30, 22, 7);
+  const Image a = RandomGrayImage(30, 22, 6);
+  const Image b = RandomGrayImage(30, 22, 7);
   const Image map = SsimMap(a, b);
   double sum = 0.0;
   int count = 0;
@@ -158,9 +149,9 @@ TEST(SsimTest, MapInteriorMeanIsTheMeanSsim) {
 }
 
 TEST(SsimTest, SsimAgainstEqualsSsimBitForBit) {
-  const Image center = RandomImage(48, 36, 8);
-  const Image plus = RandomImage(48, 36, 10);
-  const Image minus = RandomImage(48, 36, 11);
+  const Image center = RandomGrayImage(48, 36, 8);
+  const Image plus = RandomGrayImage(48, 36, 10);
+  const Image minus = RandomGrayImage(48, 36, 11);
   const std::vector<double> values = SsimAgainst(center, {&plus, &minus, &center});
   ASSERT_EQ(values.size(), 3u);
   EXPECT_EQ(values[0], Ssim(center, plus));
@@ -172,8 +163,8 @@ TEST(SsimTest, SsimAgainstEqualsSsimBitForBit) {
 }
 
 TEST(SsimTest, IsDeterministic) {
-  const Image a = RandomImage(160, 120, 13);
-  const Image b = RandomImage(160, 120, 14);
+  const Image a = RandomGrayImage(160, 120, 13);
+  const Image b = RandomGrayImage(160, 120, 14);
   const double first = Ssim(a, b);
   for (int i = 0; i < 3; ++i) EXPECT_EQ(Ssim(a, b), first);
 }
