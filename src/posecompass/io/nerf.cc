@@ -79,7 +79,7 @@ std::optional<Distortion> ReadDistortion(const nlohmann::json& json, const std::
 
 // The intrinsics of `json` (top level or a frame) and their distortion, when
 // the dataset has none yet.
-void ReadCamera(const nlohmann::json& json, const std::string& where, Dataset* dataset) {
+void ReadNerfCamera(const nlohmann::json& json, const std::string& where, Dataset* dataset) {
   if (dataset->intrinsics) return;
   dataset->intrinsics = ReadIntrinsics(json, where);
   if (dataset->intrinsics) {
@@ -98,7 +98,7 @@ void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* d
   PC_CHECK_INPUT(json.is_object() && json.contains("frames") && json["frames"].is_array(),
                  "{}: expected an object with a 'frames' array",
                  name);
-  ReadCamera(json, name, dataset);
+  ReadNerfCamera(json, name, dataset);
   const fs::path root = file.parent_path();
   const auto& frames = json["frames"];
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -143,7 +143,7 @@ void ParseTransformsJson(std::string_view text, const fs::path& file, Dataset* d
       jpeg += ".jpg";
       frame.image_path += fs::exists(jpeg, ec) ? ".jpg" : ".png";
     }
-    ReadCamera(item, where, dataset);
+    ReadNerfCamera(item, where, dataset);
     dataset->frames.push_back(std::move(frame));
   }
 }
