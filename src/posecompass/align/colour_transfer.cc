@@ -27,15 +27,15 @@ double LabFInverse(double f) {
   return cube > kEpsilon ? cube : (116.0 * f - 16.0) / kKappa;
 }
 
-void CheckRgb(const Image& image, const char* what) {
+}  // namespace
+
+void CheckRgbImage(const Image& image, const char* what) {
   PC_CHECK_INPUT(
       image.channels == 3 && !image.empty(), "{} must be a non-empty 3-channel image", what);
 }
 
-}  // namespace
-
 Image SrgbToLab(const Image& rgb) {
-  CheckRgb(rgb, "the image to convert to Lab");
+  CheckRgbImage(rgb, "the image to convert to Lab");
   Image lab(rgb.width, rgb.height, 3);
   for (size_t p = 0; p < rgb.pixels(); ++p) {
     const double r = SrgbToLinear(rgb.data[3 * p]);
@@ -53,7 +53,7 @@ Image SrgbToLab(const Image& rgb) {
 }
 
 Image LabToSrgb(const Image& lab) {
-  CheckRgb(lab, "the Lab image to convert");
+  CheckRgbImage(lab, "the Lab image to convert");
   Image rgb(lab.width, lab.height, 3);
   for (size_t p = 0; p < lab.pixels(); ++p) {
     const double fy = (lab.data[3 * p] + 16.0) / 116.0;
@@ -73,7 +73,7 @@ Image LabToSrgb(const Image& lab) {
 }
 
 ChannelStats ComputeChannelStats(const Image& image) {
-  CheckRgb(image, "the image");
+  CheckRgbImage(image, "the image");
   ChannelStats stats;
   const double n = static_cast<double>(image.pixels());
   for (int c = 0; c < 3; ++c) {
@@ -92,8 +92,8 @@ ChannelStats ComputeChannelStats(const Image& image) {
 }
 
 Image ReinhardTransfer(const Image& source, const Image& reference) {
-  CheckRgb(source, "the render");
-  CheckRgb(reference, "the reference image");
+  CheckRgbImage(source, "the render");
+  CheckRgbImage(reference, "the reference image");
   Image lab = SrgbToLab(source);
   const ChannelStats from = ComputeChannelStats(lab);
   const ChannelStats to = ComputeChannelStats(SrgbToLab(reference));
@@ -149,8 +149,8 @@ float InterpolateQuantile(const ChannelQuantiles& reference, double q) {
 }  // namespace
 
 Image MatchHistograms(const Image& source, const Image& reference) {
-  CheckRgb(source, "the render");
-  CheckRgb(reference, "the reference image");
+  CheckRgbImage(source, "the render");
+  CheckRgbImage(reference, "the reference image");
   Image matched = source;
   for (int c = 0; c < 3; ++c) {
     const ChannelQuantiles from = Quantiles(source, c);

@@ -9,6 +9,10 @@
 
 namespace posecompass {
 
+// Throws InputError unless `image` is a non-empty 3-channel image; `what`
+// names it in the message.
+void CheckRgbImage(const Image& image, const char* what);
+
 // sRGB (D65) to CIE L*a*b* and back, per pixel. L in [0, 100].
 Image SrgbToLab(const Image& rgb);
 Image LabToSrgb(const Image& lab);

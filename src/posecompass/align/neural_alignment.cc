@@ -9,6 +9,7 @@
 #include <numbers>
 #include <random>
 
+#include "posecompass/align/colour_transfer.h"
 #include "posecompass/regressor/regressor_options.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/stopwatch.h"
@@ -34,11 +35,6 @@ Image FromTensor(const torch::Tensor& tensor) {
   Image image(static_cast<int>(hwc.size(1)), static_cast<int>(hwc.size(0)), 3);
   std::copy_n(hwc.data_ptr<float>(), image.data.size(), image.data.begin());
   return image;
-}
-
-void CheckRgb(const Image& image, const char* what) {
-  PC_CHECK_INPUT(
-      image.channels == 3 && !image.empty(), "{} must be a non-empty 3-channel image", what);
 }
 
 // out = x + conv(relu(conv(relu(conv(x))))), the last conv starting at zero.
@@ -136,8 +132,8 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
   int crop = options.crop;
   for (int i = 0; i < n; ++i) {
     const Image& render = renders[static_cast<size_t>(i)];
-    CheckRgb(render, "a render");
-    CheckRgb(reals[static_cast<size_t>(i)], "a real image");
+    CheckRgbImage(render, "a render");
+    CheckRgbImage(reals[static_cast<size_t>(i)], "a real image");
     PC_CHECK_INPUT(render.width == reals[static_cast<size_t>(i)].width &&
                        render.height == reals[static_cast<size_t>(i)].height,
                    "pair {}: render {}x{} but real image {}x{}",
@@ -213,7 +209,7 @@ LearnedAlignment LearnedAlignment::Train(const std::vector<Image>& renders,
 }
 
 Image LearnedAlignment::Apply(const Image& render) const {
-  CheckRgb(render, "the render");
+  CheckRgbImage(render, "the render");
   torch::NoGradGuard no_grad;
   return FromTensor(impl_->net->forward(ToTensor(render)));
 }
@@ -243,8 +239,8 @@ ScriptAlignment ScriptAlignment::Load(const std::filesystem::path& path) {
 }
 
 Image ScriptAlignment::Apply(const Image& render, const Image& real) const {
-  CheckRgb(render, "the render");
-  CheckRgb(real, "the real image");
+  CheckRgbImage(render, "the render");
+  CheckRgbImage(real, "the real image");
   PC_CHECK_INPUT(render.width == real.width && render.height == real.height,
                  "render {}x{} and real image {}x{} differ in size",
                  render.width,
