@@ -14,7 +14,7 @@ namespace posecompass {
 namespace {
 
 namespace fs = std::filesystem;
-using Json = nlohmann::json;
+using SortedJson = nlohmann::json;
 using Type = ConfigFieldType;
 
 const ConfigField* FindField(std::string_view key) {
@@ -25,8 +25,8 @@ const ConfigField* FindField(std::string_view key) {
 }
 
 // The JSON value at a dotted key, or nullptr.
-const Json* Lookup(const Json& config, std::string_view key) {
-  const Json* node = &config;
+const SortedJson* Lookup(const SortedJson& config, std::string_view key) {
+  const SortedJson* node = &config;
   size_t start = 0;
   while (true) {
     const size_t dot = key.find('.', start);
@@ -39,7 +39,7 @@ const Json* Lookup(const Json& config, std::string_view key) {
   }
 }
 
-void CheckKnownKeys(const Json& node, const std::string& prefix, const std::string& where) {
+void CheckKnownKeys(const SortedJson& node, const std::string& prefix, const std::string& where) {
   PC_CHECK_INPUT(node.is_object(),
                  "{}: '{}' must be an object",
                  where,
@@ -56,8 +56,8 @@ void CheckKnownKeys(const Json& node, const std::string& prefix, const std::stri
   }
 }
 
-void SetDotted(const std::string& key, Json value, Json* config) {
-  Json* node = config;
+void SetDotted(const std::string& key, SortedJson value, SortedJson* config) {
+  SortedJson* node = config;
   size_t start = 0;
   while (true) {
     const size_t dot = key.find('.', start);
@@ -79,14 +79,14 @@ std::vector<std::string> SplitList(const std::string& text) {
 }
 
 // Makes the relative paths of a parsed file absolute against `base`.
-void ResolvePaths(const fs::path& base, Json* config) {
+void ResolvePaths(const fs::path& base, SortedJson* config) {
   for (const ConfigField& field : RunConfigFields()) {
-    const Json* value = Lookup(*config, field.key);
+    const SortedJson* value = Lookup(*config, field.key);
     if (value == nullptr) continue;
     if (field.type == Type::kPath && value->is_string() && !value->get<std::string>().empty()) {
       SetDotted(field.key, (base / value->get<std::string>()).lexically_normal().string(), config);
     } else if (field.type == Type::kPathMap && value->is_object()) {
-      Json resolved = *value;
+      SortedJson resolved = *value;
       for (auto& [label, path] : resolved.items()) {
         if (path.is_string()) path = (base / path.get<std::string>()).lexically_normal().string();
       }
@@ -98,7 +98,7 @@ void ResolvePaths(const fs::path& base, Json* config) {
 // The JSON of a number's flag text: an integer as an integer (int64, else
 // uint64), else a finite number; other text (2.5e, nan, 1e400) stays a
 // string, so that the field's reader names it in its message.
-Json NumberText(const std::string& text) {
+SortedJson NumberText(const std::string& text) {
   const char* begin = text.data();
   const char* end = begin + text.size();
   int64_t integer = 0;
@@ -118,7 +118,7 @@ Json NumberText(const std::string& text) {
 }
 
 // The JSON a flag's text stands for, by the field's type (unchecked).
-Json FlagValue(const ConfigField& field, const std::string& text) {
+SortedJson FlagValue(const ConfigField& field, const std::string& text) {
   switch (field.type) {
     case Type::kString:
       return text;
@@ -134,12 +134,12 @@ Json FlagValue(const ConfigField& field, const std::string& text) {
     case Type::kStringList:
       return SplitList(text);
     case Type::kDoubleList: {
-      Json list = Json::array();
+      SortedJson list = SortedJson::array();
       for (const std::string& item : SplitList(text)) list.push_back(NumberText(item));
       return list;
     }
     case Type::kPathMap: {
-      Json map = Json::object();
+      SortedJson map = SortedJson::object();
       for (const std::string& item : SplitList(text)) {
         const size_t equals = item.find('=');
         PC_CHECK_INPUT(equals != std::string::npos && equals > 0 && equals + 1 < item.size(),
@@ -155,15 +155,15 @@ Json FlagValue(const ConfigField& field, const std::string& text) {
   return text;
 }
 
-// Builds the document as Json::parse does, knowing the dotted key of the
+// Builds the document as SortedJson::parse does, knowing the dotted key of the
 // value being read: a number too large for a double (1e400), which the
 // parser reports only by its position, is named by its field.
-class ConfigParser : public nlohmann::json_sax<Json> {
+class ConfigParser : public nlohmann::json_sax<SortedJson> {
  public:
   explicit ConfigParser(std::string file) : file_(std::move(file)) {}
 
   // The document; throws InputError naming the file (and the field) for invalid JSON.
-  Json Take() {
+  SortedJson Take() {
     if (!error_.empty()) throw InputError(error_);
     return std::move(root_);
   }
@@ -178,13 +178,13 @@ class ConfigParser : public nlohmann::json_sax<Json> {
     error_ = fmt::format("{}: not valid JSON: a binary value", file_);
     return false;
   }
-  bool start_object(std::size_t /*elements*/) override { return Open(Json::object()); }
+  bool start_object(std::size_t /*elements*/) override { return Open(SortedJson::object()); }
   bool key(string_t& key) override {
     open_.back().key = key;
     return true;
   }
   bool end_object() override { return Close(); }
-  bool start_array(std::size_t /*elements*/) override { return Open(Json::array()); }
+  bool start_array(std::size_t /*elements*/) override { return Open(SortedJson::array()); }
   bool end_array() override { return Close(); }
   bool parse_error(std::size_t /*position*/,
                    const std::string& token,
@@ -197,7 +197,7 @@ class ConfigParser : public nlohmann::json_sax<Json> {
     if (const ConfigField* field = FindField(key)) {
       try {
         RunConfig scratch;
-        field->set(Json(token), file_, &scratch);
+        field->set(SortedJson(token), file_, &scratch);
       } catch (const InputError& refused) {
         error_ = refused.what();
       }
@@ -210,26 +210,26 @@ class ConfigParser : public nlohmann::json_sax<Json> {
   static constexpr int kNumberOverflow = 406;
 
   struct Frame {
-    Json* node;       // an object or an array
-    std::string key;  // of the value being read, in an object
+    SortedJson* node;  // an object or an array
+    std::string key;   // of the value being read, in an object
   };
 
   // The value's place: the root, the open object's key, or the open array's end.
-  Json* Place() {
+  SortedJson* Place() {
     if (open_.empty()) return &root_;
-    Json& node = *open_.back().node;
+    SortedJson& node = *open_.back().node;
     if (node.is_array()) {
       node.push_back(nullptr);
       return &node.back();
     }
     return &node[open_.back().key];
   }
-  bool Add(Json value) {
+  bool Add(SortedJson value) {
     *Place() = std::move(value);
     return true;
   }
-  bool Open(Json container) {
-    Json* node = Place();
+  bool Open(SortedJson container) {
+    SortedJson* node = Place();
     *node = std::move(container);
     open_.push_back({node, ""});
     return true;
@@ -250,46 +250,46 @@ class ConfigParser : public nlohmann::json_sax<Json> {
   }
 
   std::string file_;
-  Json root_;
+  SortedJson root_;
   std::vector<Frame> open_;
   std::string error_;
 };
 
 }  // namespace
 
-void SetConfigField(const ConfigField& field, const std::string& text, Json* config) {
-  Json value = FlagValue(field, text);
+void SetConfigField(const ConfigField& field, const std::string& text, SortedJson* config) {
+  SortedJson value = FlagValue(field, text);
   RunConfig scratch;
   field.set(value, field.flag, &scratch);  // the type and the range, named by the flag
   SetDotted(field.key, std::move(value), config);
 }
 
-Json ReadRunConfigJson(const fs::path& path) {
+SortedJson ReadRunConfigJson(const fs::path& path) {
   const std::string text = ReadTextFile(path);
   ConfigParser parser(path.string());
-  Json::sax_parse(text, &parser);
-  Json config = parser.Take();
+  SortedJson::sax_parse(text, &parser);
+  SortedJson config = parser.Take();
   PC_CHECK_INPUT(config.is_object(), "{}: the config must be a JSON object", path.string());
   CheckKnownKeys(config, "", path.string());
   ResolvePaths(fs::absolute(path).parent_path(), &config);
   return config;
 }
 
-RunConfig ParseRunConfig(const Json& config_json, const std::string& where) {
+RunConfig ParseRunConfig(const SortedJson& config_json, const std::string& where) {
   CheckKnownKeys(config_json, "", where);
   RunConfig config;
   for (const ConfigField& field : RunConfigFields()) {
-    const Json* value = Lookup(config_json, field.key);
+    const SortedJson* value = Lookup(config_json, field.key);
     if (value != nullptr && !value->is_null()) field.set(*value, where, &config);
   }
   config.Check();
   return config;
 }
 
-Json RunConfigJson(const RunConfig& config) {
-  Json json = Json::object();
+SortedJson RunConfigJson(const RunConfig& config) {
+  SortedJson json = SortedJson::object();
   for (const ConfigField& field : RunConfigFields()) {
-    Json value = field.get(config);
+    SortedJson value = field.get(config);
     const bool unset = value.is_null() || (field.type == Type::kPath && value == "");
     if (!unset) SetDotted(field.key, std::move(value), &json);
   }

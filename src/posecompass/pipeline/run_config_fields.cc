@@ -12,7 +12,7 @@ namespace posecompass {
 namespace {
 
 namespace fs = std::filesystem;
-using Json = nlohmann::json;
+using SortedJson = nlohmann::json;
 using Type = ConfigFieldType;
 using config_value::AnyValue;
 using config_value::AtLeast;
@@ -54,7 +54,7 @@ ConfigField MakeField(
     return config_value::ToJson(static_cast<const T&>(get(config)));
   };
   field.set = [get, set, key, rule](
-                  const Json& value, const std::string& where, RunConfig* config) {
+                  const SortedJson& value, const std::string& where, RunConfig* config) {
     T parsed = get(*config);  // a map adds to it; an empty path keeps it
     config_value::Read(value, Where{where, key}, rule, &parsed);
     set(*config, std::move(parsed));
