@@ -18,7 +18,7 @@ using testing::PlyLayout;
 using testing::RandomScene;
 
 // The message of the InputError that reading `bytes` throws ("" if none).
-std::string ErrorOf(const std::string& bytes, const SceneReadOptions& options = {}) {
+std::string PlyErrorOf(const std::string& bytes, const SceneReadOptions& options = {}) {
   try {
     ReadPlyFromMemory(bytes, "bad.ply", options);
   } catch (const InputError& error) {
@@ -29,7 +29,7 @@ std::string ErrorOf(const std::string& bytes, const SceneReadOptions& options = 
 
 #define EXPECT_ERROR_HAS(bytes, text)                                           \
   do {                                                                          \
-    const std::string message = ErrorOf(bytes);                                 \
+    const std::string message = PlyErrorOf(bytes);                              \
     EXPECT_NE(message.find("bad.ply"), std::string::npos) << message;           \
     EXPECT_NE(message.find(text), std::string::npos) << "message: " << message; \
   } while (false)
@@ -108,7 +108,7 @@ TEST(PlyErrors, TruncatedBinaryAtEveryOffsetNamesTheFile) {
   const std::string full = MakePly(RandomScene(4, 1, 2), layout);
   const size_t header_end = full.find("end_header\n") + 11;
   for (size_t size = 0; size < full.size(); ++size) {
-    const std::string message = ErrorOf(full.substr(0, size));
+    const std::string message = PlyErrorOf(full.substr(0, size));
     ASSERT_NE(message.find("bad.ply"), std::string::npos) << "size " << size << ": " << message;
     constexpr size_t kStride = 26 * 4;  // 26 floats a vertex at SH degree 1
     if (size >= header_end && size < header_end + 4 * kStride) {
@@ -248,7 +248,7 @@ TEST(PlyErrors, DropInvalidDoesNotHideStructuralErrors) {
   SceneReadOptions options;
   options.drop_invalid = true;
   const std::string message =
-      ErrorOf(MakePly(RandomScene(5, 0, 9), GraphdecoLayout(0), 7), options);
+      PlyErrorOf(MakePly(RandomScene(5, 0, 9), GraphdecoLayout(0), 7), options);
   EXPECT_NE(message.find("vertex 5 of 7"), std::string::npos) << message;
 }
 

@@ -2,6 +2,7 @@
 // small SPZ encoder (versions 2, 3 and 4) to make SPZ files from a scene.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -61,6 +62,9 @@ std::string ZstdFrame(const std::string& data);
 
 // Exact equality of every array (NaN never equal).
 void ExpectScenesEqual(const GaussianScene& expected, const GaussianScene& actual);
+
+// The opacity of a logit, 1 / (1 + exp(-x)), as the readers' summaries see it.
+inline double Sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 
 // The shared data folder, or empty when it is absent.
 std::filesystem::path SharedData();

@@ -67,8 +67,6 @@ TEST(SharedScenes, GuitarPlyRoundTripsThroughTheWriter) {
   testing::ExpectScenesEqual(scene, ReadPlyFromMemory(EncodePly(scene), "again.ply"));
 }
 
-double Sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
-
 // |<a, b>| of the normalised quaternions: 1 for the same rotation.
 double QuaternionAgreement(const float* a, const float* b) {
   double dot = 0, na = 0, nb = 0;
@@ -99,7 +97,8 @@ struct MaxErrors {
       dc = std::max(dc, std::abs(dc_expected - other.sh[3 * j + a]));
     }
     opacity = std::max(opacity,
-                       std::abs(Sigmoid(ply.opacity_logits[i]) - Sigmoid(other.opacity_logits[j])));
+                       std::abs(testing::Sigmoid(ply.opacity_logits[i]) -
+                                testing::Sigmoid(other.opacity_logits[j])));
     const double agreement =
         std::min(1.0, QuaternionAgreement(&ply.rotations[4 * i], &other.rotations[4 * j]));
     rotation_angle = std::max(rotation_angle, 2.0 * std::acos(agreement));

@@ -17,6 +17,7 @@ namespace {
 
 using testing::EncodeSpz;
 using testing::RandomScene;
+using testing::Sigmoid;
 
 // Real SH of degree 0..3 at unit direction d, graphdeco-inria's constants and order.
 double EvalSh(const float* sh, int k_count, std::array<double, 3> d) {
@@ -63,8 +64,6 @@ double RotationAngle(const float* a, const float* b) {
   }
   return 2.0 * std::acos(std::min(1.0, std::abs(dot) / std::sqrt(na * nb)));
 }
-
-double Sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 
 class SpzRoundTrip : public ::testing::TestWithParam<std::tuple<int, int>> {};
 
@@ -195,7 +194,7 @@ TEST(SpzReader, DegreeFourIsCutToThreeWithAWarning) {
   EXPECT_NE(summary.warnings[0].find("degree 4"), std::string::npos);
 }
 
-std::string ErrorOf(const std::string& bytes) {
+std::string SpzErrorOf(const std::string& bytes) {
   try {
     ReadSpzFromMemory(bytes, "bad.spz");
   } catch (const InputError& error) {
@@ -231,8 +230,9 @@ TEST(SpzReader, TruncationNamesTheAttributeAndSplat) {
   std::memcpy(payload.data(), head, sizeof(head));
   payload[13] = 12;
   payload += std::string(180 + 20 + 7 * 3 + 1, '\x10');
-  EXPECT_NE(ErrorOf(testing::Gzip(payload)).find("the colours of splat 7 of 20"), std::string::npos)
-      << ErrorOf(testing::Gzip(payload));
+  EXPECT_NE(SpzErrorOf(testing::Gzip(payload)).find("the colours of splat 7 of 20"),
+            std::string::npos)
+      << SpzErrorOf(testing::Gzip(payload));
 }
 
 TEST(SpzReader, HostileHeadersAndStreams) {
@@ -243,30 +243,31 @@ TEST(SpzReader, HostileHeadersAndStreams) {
     copy.replace(at, bytes.size(), bytes);
     return copy;
   };
-  EXPECT_NE(ErrorOf(patched(8, std::string("\xff\xff\xff\x7f", 4))).find("more than a"),
+  EXPECT_NE(SpzErrorOf(patched(8, std::string("\xff\xff\xff\x7f", 4))).find("more than a"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(patched(4, std::string("\x05", 1))).find("SPZ version 5"), std::string::npos);
-  EXPECT_NE(ErrorOf(patched(12, std::string("\x05", 1))).find("SH degree 5"), std::string::npos);
-  EXPECT_NE(ErrorOf(patched(13, std::string("\x30", 1))).find("fractional bits"),
+  EXPECT_NE(SpzErrorOf(patched(4, std::string("\x05", 1))).find("SPZ version 5"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(patched(15, std::string("\x05", 1))).find("5 SPZ streams, expected 6"),
+  EXPECT_NE(SpzErrorOf(patched(12, std::string("\x05", 1))).find("SH degree 5"), std::string::npos);
+  EXPECT_NE(SpzErrorOf(patched(13, std::string("\x30", 1))).find("fractional bits"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(patched(16, std::string("\xff\xff\x00\x00", 4))).find("table of contents"),
+  EXPECT_NE(SpzErrorOf(patched(15, std::string("\x05", 1))).find("5 SPZ streams, expected 6"),
+            std::string::npos);
+  EXPECT_NE(SpzErrorOf(patched(16, std::string("\xff\xff\x00\x00", 4))).find("table of contents"),
             std::string::npos);
   // Uncompressed size of stream 0 (positions) off by one.
-  EXPECT_NE(ErrorOf(patched(32 + 8, std::string("\x5b", 1))).find("holds 91 bytes, expected 90"),
+  EXPECT_NE(SpzErrorOf(patched(32 + 8, std::string("\x5b", 1))).find("holds 91 bytes, expected 90"),
             std::string::npos);
   // Compressed size of stream 0 larger than the file.
-  EXPECT_NE(ErrorOf(patched(32, std::string("\xff\xff\xff", 3))).find("ends early"),
+  EXPECT_NE(SpzErrorOf(patched(32, std::string("\xff\xff\xff", 3))).find("ends early"),
             std::string::npos);
-  EXPECT_NE(ErrorOf("NGSP").find("header is cut off"), std::string::npos);
-  EXPECT_NE(ErrorOf("\x1f\x8bxxxxxxxx").find("bad.spz"), std::string::npos);
-  EXPECT_NE(ErrorOf("NGSX....").find("not an SPZ file"), std::string::npos);
+  EXPECT_NE(SpzErrorOf("NGSP").find("header is cut off"), std::string::npos);
+  EXPECT_NE(SpzErrorOf("\x1f\x8bxxxxxxxx").find("bad.spz"), std::string::npos);
+  EXPECT_NE(SpzErrorOf("NGSX....").find("not an SPZ file"), std::string::npos);
   // A version-1 file (half-float positions) is refused.
   std::string legacy(16, '\0');
   const uint32_t head[3] = {0x5053474e, 1, 1};
   std::memcpy(legacy.data(), head, sizeof(head));
-  EXPECT_NE(ErrorOf(testing::Gzip(legacy)).find("version 1"), std::string::npos);
+  EXPECT_NE(SpzErrorOf(testing::Gzip(legacy)).find("version 1"), std::string::npos);
 }
 
 TEST(SpzReader, CorruptStreamsNeverCrash) {
