@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "posecompass/synth/gaussian_access.h"
 #include "posecompass/synth/gaussian_patches.h"
 
 namespace posecompass {
@@ -16,7 +17,7 @@ namespace {
 using Eigen::Vector3d;
 using Eigen::Vector3f;
 
-constexpr double kShC0 = 0.28209479177387814;
+using synth_internal::kShC0;
 
 // A 2 x 1 m noise-textured wall in the plane z = 2, 1 cm spacing; the damage
 // goes to its right half.

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "posecompass/synth/gaussian_access.h"
 #include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/util/error.h"
@@ -17,7 +18,7 @@ namespace {
 using Eigen::Vector3d;
 using Eigen::Vector3f;
 
-constexpr double kShC0 = 0.28209479177387814;
+using synth_internal::kShC0;
 
 Vector3f ColourOf(const GaussianScene& splat, size_t i) {
   const size_t k = static_cast<size_t>(splat.sh_coefficients());
