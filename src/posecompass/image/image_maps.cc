@@ -59,6 +59,18 @@ void CheckSameSize(const Image& a, const Image& b, const char* what) {
                  b.height);
 }
 
+// sum + a * b rounded as the compiler has always built `sum += a * b` here:
+// GCC contracts it to one fused multiply-add on FMA hardware (C++'s default
+// -ffp-contract=fast), and only if the product has no other use. Written out
+// so that keeping the means beside it cannot change f_gs's bits.
+inline double AddProduct(double sum, double a, double b) {
+#if defined(__FMA__)
+  return std::fma(a, b, sum);
+#else
+  return sum + a * b;
+#endif
+}
+
 int Clamp(int i, int n) { return i < 0 ? 0 : (i >= n ? n - 1 : i); }
 
 // Sobel magnitude at column x given its left and right neighbour columns.
@@ -229,12 +241,22 @@ Image StereoRatio(const Image& plus, const Image& minus) {
 
 double Gate(double z) { return 1.0 / (1.0 + std::exp(-10.0 * z)); }
 
+GateValues ObservabilityGates(double opacity,
+                              double luminance,
+                              double entropy_bits,
+                              const GateThresholds& gates) {
+  GateValues values;
+  values.opacity = Gate(opacity - gates.opacity);
+  values.luminance = Gate(luminance - gates.luminance);
+  values.entropy = Gate(entropy_bits - gates.entropy_bits);
+  return values;
+}
+
 double ObservabilityWeight(double opacity,
                            double luminance,
                            double entropy_bits,
                            const GateThresholds& gates) {
-  return Gate(opacity - gates.opacity) * Gate(luminance - gates.luminance) *
-         Gate(entropy_bits - gates.entropy_bits);
+  return ObservabilityGates(opacity, luminance, entropy_bits, gates).Weight();
 }
 
 Image ObservabilityWeight(const Image& opacity,
@@ -256,7 +278,8 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
                                            const Image& minus,
                                            const Image& opacity,
                                            bool keep_maps,
-                                           const GateThresholds& gates) {
+                                           const GateThresholds& gates,
+                                           ObservabilityMeans* means) {
   CheckSameSize(center, plus, "observability maps");
   CheckSameSize(center, minus, "observability maps");
   CheckSameSize(center, opacity, "observability maps");
@@ -273,6 +296,9 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
   }
   std::vector<float> entropy_row(w);
   double sum = 0.0;
+  ObservabilityMeans sums;
+  // Every pixel's weight is needed for the maps and the means.
+  const bool every_pixel = keep_maps || means != nullptr;
   for (int y = 0; y < h; ++y) {
     bins.EntropyRow(y, entropy_row.data());
     const size_t row = static_cast<size_t>(y) * w;
@@ -280,12 +306,27 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
       const size_t i = row + x;
       const float gradient = NormalizeGradient(magnitude.data[i], mean_magnitude);
       const float ratio = StereoRatio(plus.data[i], minus.data[i]);
+      if (means != nullptr) sums.raw_gradient += magnitude.data[i];
       magnitude.data[i] = gradient;
-      // A zero factor adds exactly 0: the (costly) weight is not needed then.
-      if (!keep_maps && (gradient == 0.0f || ratio == 0.0f)) continue;
-      const float weight = static_cast<float>(
-          ObservabilityWeight(opacity.data[i], center.data[i], entropy_row[x], gates));
-      sum += static_cast<double>(weight) * gradient * ratio;
+      // A zero factor adds exactly 0 (+0.0 leaves the sum's bits as they are):
+      // the (costly) weight is not needed then.
+      if (!every_pixel && (gradient == 0.0f || ratio == 0.0f)) continue;
+      const GateValues gate =
+          ObservabilityGates(opacity.data[i], center.data[i], entropy_row[x], gates);
+      const float weight = static_cast<float>(gate.Weight());
+      sum = AddProduct(sum, static_cast<double>(weight) * gradient, ratio);
+      if (means != nullptr) {
+        sums.opacity_gate += gate.opacity;
+        sums.luminance_gate += gate.luminance;
+        sums.entropy_gate += gate.entropy;
+        sums.weight += weight;
+        sums.gradient += gradient;
+        sums.ratio += ratio;
+        sums.gradient_ratio += static_cast<double>(gradient) * ratio;
+        sums.opacity += opacity.data[i];
+        sums.luminance += center.data[i];
+        sums.entropy_bits += entropy_row[x];
+      }
       if (keep_maps) {
         maps.ratio.data[i] = ratio;
         maps.entropy.data[i] = entropy_row[x];
@@ -294,7 +335,25 @@ ObservabilityMaps ComputeObservabilityMaps(const Image& center,
     }
   }
   if (keep_maps) maps.gradient = std::move(magnitude);
-  maps.weighted_mean = sum / static_cast<double>(center.pixels());
+  const double pixels = static_cast<double>(center.pixels());
+  maps.weighted_mean = sum / pixels;
+  if (means != nullptr) {
+    for (double* value : {&sums.opacity_gate,
+                          &sums.luminance_gate,
+                          &sums.entropy_gate,
+                          &sums.weight,
+                          &sums.gradient,
+                          &sums.ratio,
+                          &sums.gradient_ratio,
+                          &sums.raw_gradient,
+                          &sums.opacity,
+                          &sums.luminance,
+                          &sums.entropy_bits}) {
+      *value /= pixels;
+    }
+    sums.weighted = maps.weighted_mean;  // the one sum of w g_hat r
+    *means = sums;
+  }
   return maps;
 }
 

@@ -62,6 +62,19 @@ struct GateThresholds {
   double entropy_bits = 3.0;  // local entropy h of I0, bits
 };
 
+// The three gates of w at one pixel: sig(a - 0.5), sig(b - 0.2), sig(h - 3.0).
+struct GateValues {
+  double opacity = 0.0;    // sig(a - gates.opacity)
+  double luminance = 0.0;  // sig(b - gates.luminance)
+  double entropy = 0.0;    // sig(h - gates.entropy_bits)
+  // w, multiplied in this order (the one product ObservabilityWeight returns).
+  double Weight() const { return opacity * luminance * entropy; }
+};
+GateValues ObservabilityGates(double opacity,
+                              double luminance,
+                              double entropy_bits,
+                              const GateThresholds& gates = {});
+
 // w = sig(a - 0.5) * sig(b - 0.2) * sig(h - 3.0) for accumulated opacity a,
 // luminance b and entropy h (bits); other thresholds through `gates`.
 double ObservabilityWeight(double opacity,
@@ -72,6 +85,24 @@ Image ObservabilityWeight(const Image& opacity,
                           const Image& luminance,
                           const Image& entropy,
                           const GateThresholds& gates = {});
+
+// The mean over the pixels of every factor of w g_hat r and of their products
+// (the breakdown of f_gs / s), each accumulated in double in row-major order.
+struct ObservabilityMeans {
+  double opacity_gate = 0.0;    // mean sig(a - 0.5)
+  double luminance_gate = 0.0;  // mean sig(b - 0.2)
+  double entropy_gate = 0.0;    // mean sig(h - 3.0)
+  double weight = 0.0;          // mean w
+  double gradient = 0.0;        // mean g_hat (1 by construction unless I0 is flat)
+  double ratio = 0.0;           // mean r
+  double gradient_ratio = 0.0;  // mean g_hat r
+  double weighted = 0.0;        // mean w g_hat r: equals ObservabilityMaps::weighted_mean
+  // Not factors of f_gs (g_hat divides them out), kept to tell views apart:
+  double raw_gradient = 0.0;  // mean |grad I0| (Sobel magnitude, luminance per pixel)
+  double opacity = 0.0;       // mean accumulated opacity a of I0
+  double luminance = 0.0;     // mean luminance b of I0
+  double entropy_bits = 0.0;  // mean local entropy h of I0, bits
+};
 
 // All maps of one candidate, computed together.
 struct ObservabilityMaps {
@@ -87,12 +118,15 @@ struct ObservabilityMaps {
 // of the two offset views (`plus`, `minus`) and the accumulated opacity of
 // I0, all [H, W, 1] of the same size. With `keep_maps` false only
 // weighted_mean is filled (no per-pixel images are kept). The values equal
-// those of the separate functions above composed per pixel.
+// those of the separate functions above composed per pixel. With `means`
+// given, it receives the mean of every factor from the same per-pixel values
+// (weighted_mean is the same to the last bit either way).
 ObservabilityMaps ComputeObservabilityMaps(const Image& center,
                                            const Image& plus,
                                            const Image& minus,
                                            const Image& opacity,
                                            bool keep_maps = true,
-                                           const GateThresholds& gates = {});
+                                           const GateThresholds& gates = {},
+                                           ObservabilityMeans* means = nullptr);
 
 }  // namespace posecompass

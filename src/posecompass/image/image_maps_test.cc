@@ -289,6 +289,84 @@ TEST(ObservabilityMapsTest, FusedPassEqualsComposedMaps) {
   EXPECT_TRUE(lean.weight.empty());
 }
 
+// The means are those of the composed maps, pixel by pixel (to rounding: the
+// compiler may fuse the sums' multiply-adds); asking for them leaves
+// weighted_mean's bits as they are.
+TEST(ObservabilityMapsTest, MeansOfEveryFactorEqualTheComposedMaps) {
+  const int w = 23;
+  const int h = 17;
+  const Image center = RandomLevels(w, h, 30, 11);
+  Image plus = RandomGrayImage(w, h, 12);
+  Image minus = RandomGrayImage(w, h, 13);
+  plus.at(2, 5) = minus.at(2, 5) = 0.25f;  // r = 0 here: the lean pass skips the pixel
+  const Image opacity = RandomGrayImage(w, h, 14);
+  const Image gradient = NormalizedGradient(center);
+  const Image magnitude = SobelMagnitude(center);
+  const Image ratio = StereoRatio(plus, minus);
+  const Image entropy = LocalEntropy(center);
+  ObservabilityMeans expected;
+  for (size_t i = 0; i < center.data.size(); ++i) {
+    const GateValues gate = ObservabilityGates(opacity.data[i], center.data[i], entropy.data[i]);
+    const float weight = static_cast<float>(gate.Weight());
+    EXPECT_EQ(weight,
+              static_cast<float>(
+                  ObservabilityWeight(opacity.data[i], center.data[i], entropy.data[i])));
+    expected.opacity_gate += gate.opacity;
+    expected.luminance_gate += gate.luminance;
+    expected.entropy_gate += gate.entropy;
+    expected.weight += weight;
+    expected.gradient += gradient.data[i];
+    expected.ratio += ratio.data[i];
+    expected.gradient_ratio += static_cast<double>(gradient.data[i]) * ratio.data[i];
+    expected.raw_gradient += magnitude.data[i];
+    expected.opacity += opacity.data[i];
+    expected.luminance += center.data[i];
+    expected.entropy_bits += entropy.data[i];
+  }
+  const double n = static_cast<double>(center.data.size());
+  ObservabilityMeans means;
+  const ObservabilityMaps lean = ComputeObservabilityMaps(center, plus, minus, opacity, false);
+  const ObservabilityMaps with =
+      ComputeObservabilityMaps(center, plus, minus, opacity, false, {}, &means);
+  EXPECT_EQ(with.weighted_mean, lean.weighted_mean);
+  EXPECT_EQ(means.weighted, lean.weighted_mean);
+  EXPECT_TRUE(with.weight.empty());  // the means keep no maps
+  EXPECT_NEAR(means.opacity_gate, expected.opacity_gate / n, 1e-12 * (1.0 + std::abs(means.opacity_gate)));
+  EXPECT_NEAR(means.luminance_gate, expected.luminance_gate / n, 1e-12 * (1.0 + std::abs(means.luminance_gate)));
+  EXPECT_NEAR(means.entropy_gate, expected.entropy_gate / n, 1e-12 * (1.0 + std::abs(means.entropy_gate)));
+  EXPECT_NEAR(means.weight, expected.weight / n, 1e-12 * (1.0 + std::abs(means.weight)));
+  EXPECT_NEAR(means.gradient, expected.gradient / n, 1e-12 * (1.0 + std::abs(means.gradient)));
+  EXPECT_NEAR(means.gradient, 1.0, 1e-6);  // g_hat has mean 1
+  EXPECT_NEAR(means.ratio, expected.ratio / n, 1e-12 * (1.0 + std::abs(means.ratio)));
+  EXPECT_NEAR(means.gradient_ratio, expected.gradient_ratio / n, 1e-12 * (1.0 + std::abs(means.gradient_ratio)));
+  EXPECT_NEAR(means.raw_gradient, expected.raw_gradient / n, 1e-12 * (1.0 + std::abs(means.raw_gradient)));
+  EXPECT_NEAR(means.opacity, expected.opacity / n, 1e-12 * (1.0 + std::abs(means.opacity)));
+  EXPECT_NEAR(means.luminance, expected.luminance / n, 1e-12 * (1.0 + std::abs(means.luminance)));
+  EXPECT_NEAR(means.entropy_bits, expected.entropy_bits / n, 1e-12 * (1.0 + std::abs(means.entropy_bits)));
+}
+
+// A flat grey view fully opaque, with offset views by hand: every mean is known.
+TEST(ObservabilityMapsTest, MeansOfAFlatViewByHand) {
+  const Image center(16, 12, 1, 0.5f);
+  const Image plus(16, 12, 1, 0.6f);
+  const Image minus(16, 12, 1, 0.2f);
+  const Image opacity(16, 12, 1, 1.0f);
+  ObservabilityMeans means;
+  const ObservabilityMaps maps =
+      ComputeObservabilityMaps(center, plus, minus, opacity, false, {}, &means);
+  EXPECT_EQ(maps.weighted_mean, 0.0);  // no gradient
+  EXPECT_EQ(means.gradient, 0.0);
+  EXPECT_EQ(means.raw_gradient, 0.0);
+  EXPECT_NEAR(means.ratio, 0.4 / 0.8, 1e-6);
+  EXPECT_NEAR(means.opacity_gate, Gate(0.5), 1e-12);
+  EXPECT_NEAR(means.luminance_gate, Gate(0.3), 1e-12);
+  EXPECT_NEAR(means.entropy_gate, Gate(-3.0), 1e-15);  // one grey level: 0 bits
+  EXPECT_NEAR(means.weight, Gate(0.5) * Gate(0.3) * Gate(-3.0), 1e-9);
+  EXPECT_EQ(means.entropy_bits, 0.0);
+  EXPECT_NEAR(means.luminance, 0.5, 1e-12);
+  EXPECT_NEAR(means.opacity, 1.0, 1e-12);
+}
+
 TEST(ObservabilityMapsTest, IdenticalOffsetViewsScoreZero) {
   const Image center = RandomGrayImage(20, 15, 9);
   const Image side = RandomGrayImage(20, 15, 10);

@@ -63,7 +63,8 @@ ObservabilityScorer::~ObservabilityScorer() = default;
 
 ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
                                                   const Pose& world_from_cam,
-                                                  ObservabilityViews* views) const {
+                                                  ObservabilityViews* views,
+                                                  ObservabilityMeans* means) const {
   Stopwatch stopwatch;
   const Pose poses[3] = {world_from_cam,
                          OffsetView(world_from_cam, +1.0, options_),
@@ -81,7 +82,7 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
   ObservabilityScore score;
   score.ssim = std::max(0.0, std::min(ssim[0], ssim[1]));
   ObservabilityMaps maps = ComputeObservabilityMaps(
-      center, plus, minus, workspace.frames[0].alpha, views != nullptr, options_.gates);
+      center, plus, minus, workspace.frames[0].alpha, views != nullptr, options_.gates, means);
   score.weighted_mean = maps.weighted_mean;
   score.f_gs = score.ssim * score.weighted_mean;
   workspace.maps_seconds += stopwatch.Seconds();
@@ -99,41 +100,72 @@ ObservabilityScore ObservabilityScorer::Score(const Pose& world_from_cam,
   RenderOptions render_options;
   render_options.threads = 1;
   Workspace workspace(render_options);
-  return ScoreWith(workspace, world_from_cam, views);
+  return ScoreWith(workspace, world_from_cam, views, nullptr);
 }
 
-std::vector<ObservabilityScore> ObservabilityScorer::ScoreAll(const std::vector<Pose>& poses,
-                                                              ObservabilitySummary* summary) const {
+ObservabilityTerms ObservabilityScorer::Terms(const Pose& world_from_cam) const {
+  RenderOptions render_options;
+  render_options.threads = 1;
+  Workspace workspace(render_options);
+  ObservabilityTerms terms;
+  const ObservabilityScore score = ScoreWith(workspace, world_from_cam, nullptr, &terms.means);
+  terms.f_gs = score.f_gs;
+  terms.ssim = score.ssim;
+  return terms;
+}
+
+template <typename ScoreOne>
+ObservabilitySummary ObservabilityScorer::ForEachCandidate(size_t count,
+                                                           const ScoreOne& score) const {
   const Stopwatch stopwatch;
   RenderOptions render_options;
   render_options.threads = 1;  // parallel across candidates instead
   tbb::enumerable_thread_specific<Workspace> workspaces(render_options);
-  std::vector<ObservabilityScore> scores(poses.size());
-  ProgressBar progress("observability", static_cast<long long>(poses.size()));
+  ProgressBar progress("observability", static_cast<long long>(count));
   const int threads = options_.threads > 0 ? options_.threads : tbb::info::default_concurrency();
   tbb::task_arena arena(threads);
   arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, poses.size(), 1),
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 1),
                       [&](const tbb::blocked_range<size_t>& range) {
                         Workspace& workspace = workspaces.local();
                         for (size_t i = range.begin(); i != range.end(); ++i) {
-                          scores[i] = ScoreWith(workspace, poses[i], nullptr);
+                          score(workspace, i);
                           progress.Advance();
                         }
                       });
   });
   progress.Finish();
-  if (summary != nullptr) {
-    *summary = ObservabilitySummary{};
-    summary->candidates = poses.size();
-    for (const Workspace& workspace : workspaces) {
-      summary->render_seconds += workspace.render_seconds;
-      summary->maps_seconds += workspace.maps_seconds;
-      summary->blends += workspace.blends;
-    }
-    summary->seconds = stopwatch.Seconds();
+  ObservabilitySummary summary;
+  summary.candidates = count;
+  for (const Workspace& workspace : workspaces) {
+    summary.render_seconds += workspace.render_seconds;
+    summary.maps_seconds += workspace.maps_seconds;
+    summary.blends += workspace.blends;
   }
+  summary.seconds = stopwatch.Seconds();
+  return summary;
+}
+
+std::vector<ObservabilityScore> ObservabilityScorer::ScoreAll(const std::vector<Pose>& poses,
+                                                              ObservabilitySummary* summary) const {
+  std::vector<ObservabilityScore> scores(poses.size());
+  const ObservabilitySummary totals =
+      ForEachCandidate(poses.size(), [&](Workspace& workspace, size_t i) {
+        scores[i] = ScoreWith(workspace, poses[i], nullptr, nullptr);
+      });
+  if (summary != nullptr) *summary = totals;
   return scores;
+}
+
+std::vector<ObservabilityTerms> ObservabilityScorer::TermsAll(
+    const std::vector<Pose>& poses) const {
+  std::vector<ObservabilityTerms> terms(poses.size());
+  ForEachCandidate(poses.size(), [&](Workspace& workspace, size_t i) {
+    const ObservabilityScore score = ScoreWith(workspace, poses[i], nullptr, &terms[i].means);
+    terms[i].f_gs = score.f_gs;
+    terms[i].ssim = score.ssim;
+  });
+  return terms;
 }
 
 }  // namespace posecompass

@@ -40,6 +40,16 @@ struct ObservabilityScore {
   double weighted_mean = 0.0;  // mean_x(w g_hat r)
 };
 
+// Every term of f_gs for one candidate, beside f_gs itself, from the same three
+// renders and the same per-pixel values (a diagnosis of what drives f_gs).
+// f_gs and ssim are bit for bit those of ObservabilityScore; means.weighted is
+// its weighted_mean.
+struct ObservabilityTerms {
+  double f_gs = 0.0;         // s * mean(w g_hat r)
+  double ssim = 0.0;         // s
+  ObservabilityMeans means;  // mean of each factor and product over the pixels
+};
+
 struct ObservabilitySummary {
   size_t candidates = 0;
   double seconds = 0.0;         // wall time of ScoreAll
@@ -72,11 +82,23 @@ class ObservabilityScorer {
   std::vector<ObservabilityScore> ScoreAll(const std::vector<Pose>& poses,
                                            ObservabilitySummary* summary = nullptr) const;
 
+  // The per-term breakdown of one candidate (Score() with every mean kept).
+  ObservabilityTerms Terms(const Pose& world_from_cam) const;
+  // The breakdown of every candidate, in parallel as ScoreAll().
+  std::vector<ObservabilityTerms> TermsAll(const std::vector<Pose>& poses) const;
+
  private:
   struct Workspace;
+  // The one computation of f_gs: Score(), ScoreAll(), Terms() and TermsAll()
+  // all call it; `views` and `means` are filled when given.
   ObservabilityScore ScoreWith(Workspace& workspace,
                                const Pose& world_from_cam,
-                               ObservabilityViews* views) const;
+                               ObservabilityViews* views,
+                               ObservabilityMeans* means) const;
+  // Calls score(workspace, i) for every i < count, in parallel, with a
+  // per-thread workspace; returns the workspaces' summary.
+  template <typename ScoreOne>
+  ObservabilitySummary ForEachCandidate(size_t count, const ScoreOne& score) const;
 
   const PreparedScene& scene_;
   Intrinsics camera_;

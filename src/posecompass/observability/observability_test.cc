@@ -224,5 +224,74 @@ TEST(Observability, SplatFromWorldIsApplied) {
   EXPECT_NEAR(aligned.Score(pose).f_gs, plain.Score(pose).f_gs, 0.02 * plain.Score(pose).f_gs);
 }
 
+// f_gs's bits as the project computed them before the per-term breakdown
+// shared its code (scores.csv stays byte-equal). The project compiles as ISO
+// C++ (no fused multiply-adds are contracted), so the bits hold on x86-64.
+TEST(Observability, FGsBitsArePinned) {
+  const PreparedScene prepared(
+      WallScene([](GaussianScene* scene) { BlurGaussians(RightHalf, 3.0, 0.05, scene); }));
+  const ObservabilityScorer scorer(prepared, kCamera, Similarity{}, ObservabilityOptions{});
+  auto poses = CamerasFacing(-1.0, 2, 4);
+  const auto more = CamerasFacing(1.0, 2, 5);
+  poses.insert(poses.end(), more.begin(), more.end());
+  const double pinned[4][3] = {
+      {0x1.41d41d17368aep-5, 0x1.03959ab080e99p-1, 0x1.3d627b8a9d2ccp-4},
+      {0x1.4c44018905297p-5, 0x1.157fad2389de1p-1, 0x1.328620fae26c8p-4},
+      {0x1.d3a645ace1c57p-5, 0x1.82a9751fbc19p-1, 0x1.359eb8880d335p-4},
+      {0x1.9796a8c72e72cp-5, 0x1.834eeb032d466p-1, 0x1.0d6798bca946cp-4}};
+  const std::vector<ObservabilityScore> scores = scorer.ScoreAll(poses);
+  const std::vector<ObservabilityTerms> terms = scorer.TermsAll(poses);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ(scores[i].f_gs, pinned[i][0]) << i;
+    EXPECT_EQ(scores[i].ssim, pinned[i][1]) << i;
+    EXPECT_EQ(scores[i].weighted_mean, pinned[i][2]) << i;
+    EXPECT_EQ(terms[i].f_gs, pinned[i][0]) << i;
+  }
+}
+
+// The breakdown comes from the same renders and pixels as f_gs: equal bits,
+// and terms that multiply back to it.
+TEST(Observability, TermsShareTheComputationOfFGs) {
+  const PreparedScene prepared(
+      WallScene([](GaussianScene* scene) { PunchHoles(RightHalf, 0.6, 0.03, 3, scene); }));
+  auto poses = CamerasFacing(-1.3, 3, 1);
+  const auto more = CamerasFacing(1.3, 3, 2);
+  poses.insert(poses.end(), more.begin(), more.end());
+  ObservabilityOptions options;
+  options.threads = 2;
+  const ObservabilityScorer scorer(prepared, kCamera, Similarity{}, options);
+  const std::vector<ObservabilityScore> scores = scorer.ScoreAll(poses);
+  const std::vector<ObservabilityTerms> terms = scorer.TermsAll(poses);
+  ASSERT_EQ(terms.size(), poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const ObservabilityTerms& t = terms[i];
+    EXPECT_EQ(t.f_gs, scores[i].f_gs) << i;
+    EXPECT_EQ(t.ssim, scores[i].ssim) << i;
+    EXPECT_EQ(t.means.weighted, scores[i].weighted_mean) << i;
+    EXPECT_EQ(t.f_gs, t.ssim * t.means.weighted) << i;
+    const ObservabilityTerms one = scorer.Terms(poses[i]);
+    EXPECT_EQ(one.f_gs, t.f_gs) << i;
+    EXPECT_EQ(one.means.weight, t.means.weight) << i;
+    EXPECT_NEAR(t.means.gradient, 1.0, 1e-5) << i;  // g_hat's mean is 1 on a textured view
+    for (double gate : {t.means.opacity_gate, t.means.luminance_gate, t.means.entropy_gate}) {
+      EXPECT_GE(gate, t.means.weight) << i;  // w is their product, each in [0, 1]
+      EXPECT_LE(gate, 1.0) << i;
+    }
+    EXPECT_GT(t.means.ratio, 0.0) << i;
+    EXPECT_GT(t.means.raw_gradient, 0.0) << i;
+  }
+  // Holes close the opacity gate on the damaged side (poses 3..5) only.
+  for (size_t i = 3; i < 6; ++i) {
+    EXPECT_LT(terms[i].means.opacity_gate, terms[0].means.opacity_gate) << i;
+  }
+  // Looking at nothing: no opacity, nothing to score.
+  Pose away;
+  away.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()));
+  const ObservabilityTerms empty = scorer.Terms(away);
+  EXPECT_LT(empty.means.opacity_gate, 1e-2);
+  EXPECT_EQ(empty.means.opacity, 0.0);
+  EXPECT_EQ(empty.f_gs, scorer.Score(away).f_gs);
+}
+
 }  // namespace
 }  // namespace posecompass
