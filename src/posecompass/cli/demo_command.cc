@@ -49,6 +49,7 @@ struct DemoArguments {
   std::string coordinates = "network";              // map-relative: the coordinate source
   int refine_frames = FrameRefineOptions{}.frames;  // map-relative network: 0 = off
   bool compare_image = true;                        // map-relative: also the image kind's arms
+  bool recheck = false;  // only the reconstruction check of a finished --out, again
 };
 
 constexpr const char* kArms[] = {"baseline",
@@ -145,6 +146,70 @@ Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path&
   return summary.ToJson();
 }
 
+// The main terms of f_gs and their Spearman correlation with the true PSNR.
+std::string TermCorrelationLine(const Json& check) {
+  std::string line = "Spearman with PSNR per term of f_gs:";
+  for (const Json& term : check["terms"]) {
+    const std::string name = term["term"].get<std::string>();
+    for (const char* shown : {"s", "mean_w", "mean_sig_a", "mean_g_hat_r", "mean_r", "mean_grad"}) {
+      if (name == shown) {
+        line += fmt::format(" {} {:.3f}", name, term["spearman_psnr"].get<double>());
+      }
+    }
+  }
+  if (!check.value("terms_match_scores", false)) line += " (recomputed f_gs differs from scores.csv)";
+  return line;
+}
+
+// The reconstruction check of a run's work folder into reconstruction_check.json
+// and .csv, the report rewritten with it, and its figures logged.
+Json CheckReconstruction(const DemoArguments& args,
+                         const RunConfig& config,
+                         const fs::path& work,
+                         const DemoScene& scene) {
+  const ReconstructionCheckResult checked = ReconstructionCheck(work,
+                                                                scene.ground_truth,
+                                                                scene.test,
+                                                                scene.camera,
+                                                                config.observability,
+                                                                2000,
+                                                                args.threads);
+  const Json& check = checked.json;
+  WriteFileAtomic(work / "reconstruction_check.json", check.dump(2) + "\n");
+  WriteFileAtomic(work / "reconstruction_check.csv", ReconstructionCheckCsv(checked));
+  const ReportData report = LoadReportData(work);
+  WriteFileAtomic(work / "report.html", RenderReportHtml(report));
+  WriteFileAtomic(work / "results.json", ResultsJson(report).dump(2) + "\n");
+  spdlog::info(
+      "demo: reconstruction vs ground truth: test PSNR {:.2f} dB; Spearman(f_gs, PSNR) over {} "
+      "candidates {:.3f}",
+      check["test_psnr_vs_ground_truth"].get<double>(),
+      check["candidates"].get<size_t>(),
+      check["spearman_f_gs_psnr"].get<double>());
+  spdlog::info("demo: {}", TermCorrelationLine(check));
+  return check;
+}
+
+// --recheck: the check of a finished seed's folder again (the room rebuilt from
+// the seed, the options from its run.json); nothing is trained or re-scored.
+void RecheckSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
+  const fs::path run_json = folder / "run.json";
+  PC_CHECK_INPUT(fs::exists(run_json) && fs::exists(folder / "work" / "scores.csv"),
+                 "--recheck: {} holds no finished demo run (run.json, work/scores.csv)",
+                 folder.string());
+  const RunConfig config = ParseRunConfig(ReadRunConfigJson(run_json), run_json.string());
+  PC_CHECK_INPUT(config.seed == seed,
+                 "--recheck: {} is the run of seed {}, not {}: give its --seed",
+                 run_json.string(),
+                 config.seed,
+                 seed);
+  const DemoScene scene = BuildDemoScene(SceneOptions(args, seed));
+  const Json check = CheckReconstruction(args, config, folder / "work", scene);
+  fmt::print("seed {}: reconstruction check in {}\n",
+             seed,
+             (folder / "work" / "reconstruction_check.json").string());
+}
+
 // One seed's results: label -> {median cm, median deg}.
 Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   const DemoSceneOptions options = SceneOptions(args, seed);
@@ -161,18 +226,7 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   const PipelineSummary summary = RunExperiment(config);
   // Does observability find the views the reconstruction gets wrong? The
   // measured answer goes into the report (rewritten with it).
-  const Json check = ReconstructionCheck(
-      config.work, scene.ground_truth, scene.test, scene.camera, 2000, args.threads);
-  WriteFileAtomic(config.work / "reconstruction_check.json", check.dump(2) + "\n");
-  const ReportData report = LoadReportData(config.work);
-  WriteFileAtomic(config.work / "report.html", RenderReportHtml(report));
-  WriteFileAtomic(config.work / "results.json", ResultsJson(report).dump(2) + "\n");
-  spdlog::info(
-      "demo: reconstruction vs ground truth: test PSNR {:.2f} dB; Spearman(f_gs, PSNR) over {} "
-      "candidates {:.3f}",
-      check["test_psnr_vs_ground_truth"].get<double>(),
-      check["candidates"].get<size_t>(),
-      check["spearman_f_gs_psnr"].get<double>());
+  const Json check = CheckReconstruction(args, config, config.work, scene);
   Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
   eval["oracle"] = OracleEval(config, scene, folder);
   Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
@@ -266,8 +320,13 @@ void RunDemo(const DemoArguments& args) {
   for (int i = 0; i < args.seeds; ++i) {
     const uint64_t seed = args.seed + static_cast<uint64_t>(i);
     const fs::path folder = args.seeds == 1 ? out : out / fmt::format("seed-{}", seed);
-    runs.push_back(RunSeed(args, folder, seed));
+    if (args.recheck) {
+      RecheckSeed(args, folder, seed);
+    } else {
+      runs.push_back(RunSeed(args, folder, seed));
+    }
   }
+  if (args.recheck) return;
   const double seconds = stopwatch.Seconds();
   const Json arms = Aggregate(runs);
   const Json summary = {{"quick", args.quick},
@@ -333,6 +392,11 @@ void SetUpDemo(CLI::App& app) {
                    "map-relative: also run the image kind on the same room (work-image/) and "
                    "report its arms beside: true or false")
       ->capture_default_str();
+  command->add_flag("--recheck",
+                    args->recheck,
+                    "only redo the reconstruction check (f_gs and its terms against the true "
+                    "render error) and the report of a finished run in --out, with the run's "
+                    "--quick, --seed and --seeds; trains nothing");
   command->callback([args] { RunDemo(*args); });
 }
 

@@ -17,7 +17,7 @@ pc_add_test(pipeline_test
   SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_config_range_test.cc
           run_pipeline_test.cc demo_scene_test.cc reconstruct_stage_test.cc
   DEPS posecompass_pipeline posecompass_image posecompass_io posecompass_ranking posecompass_scene
-       posecompass_util)
+       posecompass_observability posecompass_render posecompass_util)
 if(TARGET pipeline_test)
   add_dependencies(pipeline_test stage_runner_tool)
   target_compile_definitions(pipeline_test PRIVATE

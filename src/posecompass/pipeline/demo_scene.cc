@@ -5,6 +5,8 @@
 #include <numbers>
 
 #include "posecompass/image/image_io.h"
+#include "posecompass/image/image_maps.h"
+#include "posecompass/image/ssim.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/seven_scenes_writer.h"
@@ -18,6 +20,7 @@
 #include "posecompass/synth/trajectory.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/numbers.h"
 #include "posecompass/util/statistics.h"
 
 namespace posecompass {
@@ -130,37 +133,129 @@ RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k
   return config;
 }
 
-nlohmann::ordered_json ReconstructionCheck(const fs::path& work,
-                                           const GaussianScene& ground_truth,
-                                           const std::vector<Pose>& test,
-                                           const Intrinsics& camera,
-                                           size_t max_candidates,
-                                           int threads) {
+const std::vector<ObservabilityTermInfo>& ObservabilityTermTable() {
+  static const std::vector<ObservabilityTermInfo> table = {
+      {"f_gs", "s * mean(w g_hat r)", true},
+      {"s", "min(SSIM(I+, I0), SSIM(I-, I0)), at least 0", true},
+      {"mean_w_g_hat_r", "mean(w g_hat r)", true},
+      {"mean_w", "mean w = mean(sig(a - 0.5) sig(b - 0.2) sig(h - 3))", true},
+      {"mean_sig_a", "mean opacity gate sig(a - 0.5)", true},
+      {"mean_sig_b", "mean luminance gate sig(b - 0.2)", true},
+      {"mean_sig_h", "mean entropy gate sig(h - 3)", true},
+      {"mean_g_hat", "mean g_hat (1 unless I0 is flat)", true},
+      {"mean_r", "mean r = |I+ - I-| / (|I+| + |I-|)", true},
+      {"mean_g_hat_r", "mean(g_hat r)", true},
+      {"mean_grad", "mean |grad I0| before normalising (texture)", false},
+      {"mean_a", "mean accumulated opacity a of I0", false},
+      {"mean_b", "mean luminance b of I0", false},
+      {"mean_h", "mean local entropy h of I0, bits", false},
+  };
+  return table;
+}
+
+std::vector<double> ObservabilityTermValues(const ObservabilityTerms& terms) {
+  const ObservabilityMeans& m = terms.means;
+  return {terms.f_gs,
+          terms.ssim,
+          m.weighted,
+          m.weight,
+          m.opacity_gate,
+          m.luminance_gate,
+          m.entropy_gate,
+          m.gradient,
+          m.ratio,
+          m.gradient_ratio,
+          m.raw_gradient,
+          m.opacity,
+          m.luminance,
+          m.entropy_bits};
+}
+
+namespace {
+
+double SpearmanOrZero(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() < 2) return 0.0;
+  const double rho = SpearmanCorrelation(a, b);
+  return std::isfinite(rho) ? rho : 0.0;  // a constant term has no rank order
+}
+
+// One entry per term: its median and its rank correlation with each true measure.
+nlohmann::ordered_json TermCorrelations(const std::vector<ReconstructionCheckRow>& rows) {
+  std::vector<double> psnr, ssim;
+  for (const ReconstructionCheckRow& row : rows) {
+    psnr.push_back(row.psnr);
+    ssim.push_back(row.ssim);
+  }
+  nlohmann::ordered_json table = nlohmann::ordered_json::array();
+  const auto& terms = ObservabilityTermTable();
+  for (size_t t = 0; t < terms.size(); ++t) {
+    std::vector<double> values;
+    for (const ReconstructionCheckRow& row : rows) values.push_back(row.terms[t]);
+    table.push_back({{"term", terms[t].name},
+                     {"meaning", terms[t].meaning},
+                     {"factor", terms[t].factor},
+                     {"median", values.empty() ? 0.0 : Median(values)},
+                     {"spearman_psnr", SpearmanOrZero(values, psnr)},
+                     {"spearman_ssim", SpearmanOrZero(values, ssim)}});
+  }
+  return table;
+}
+
+}  // namespace
+
+ReconstructionCheckResult ReconstructionCheck(const fs::path& work,
+                                              const GaussianScene& ground_truth,
+                                              const std::vector<Pose>& test,
+                                              const Intrinsics& camera,
+                                              const ObservabilityOptions& observability,
+                                              size_t max_candidates,
+                                              int threads) {
   const PreparedScene truth(ground_truth);
   const PreparedScene reconstruction(ReadScene(work / kReconstructionFile));
   RenderOptions options;
   options.threads = threads;
   Renderer renderer(options);
-  const auto psnr_at = [&](const Pose& pose) {
+  struct TrueError {
+    double psnr;
+    double ssim;
+  };
+  const auto error_at = [&](const Pose& pose) {
     RenderResult a = renderer.Render(truth, pose, camera);
     RenderResult b = renderer.Render(reconstruction, pose, camera);
     for (float& v : a.rgb.data) v = std::clamp(v, 0.0f, 1.0f);
-    return Psnr(b.rgb, a.rgb);
+    return TrueError{Psnr(b.rgb, a.rgb), Ssim(Luminance(b.rgb), Luminance(a.rgb))};
   };
   double test_psnr = 0.0;
-  for (const Pose& pose : test) test_psnr += psnr_at(pose);
+  for (const Pose& pose : test) test_psnr += error_at(pose).psnr;
   const ScoreTable scores = ReadScoreTable(work / "scores.csv");
   const auto& f_gs = scores.raw[kObservability];
-  std::vector<double> gs, psnr;
+  std::vector<double> gs;
+  std::vector<Pose> poses;
+  ReconstructionCheckResult result;
   const size_t n = scores.size();
   const size_t count = std::min(n, max_candidates);
   for (size_t j = 0; j < count && !f_gs.empty(); ++j) {
     const size_t row = j * n / count;
     if (!f_gs[row]) continue;
     gs.push_back(*f_gs[row]);
-    psnr.push_back(psnr_at(scores.poses[row]));
+    poses.push_back(scores.poses[row]);
+    const TrueError error = error_at(scores.poses[row]);
+    result.rows.push_back({scores.names[row], error.psnr, error.ssim, {}});
   }
-  nlohmann::ordered_json check = {
+  // The terms, by the code that scored the run, on the splat it scored with.
+  ObservabilityOptions gs_options = observability;
+  gs_options.threads = threads;
+  const ObservabilityScorer scorer(reconstruction, camera, Similarity{}, gs_options);
+  const std::vector<ObservabilityTerms> terms = scorer.TermsAll(poses);
+  bool match = true;
+  std::vector<double> psnr, ssim;
+  for (size_t i = 0; i < terms.size(); ++i) {
+    result.rows[i].terms = ObservabilityTermValues(terms[i]);
+    match = match && terms[i].f_gs == gs[i];
+    psnr.push_back(result.rows[i].psnr);
+    ssim.push_back(result.rows[i].ssim);
+  }
+  result.json = {
       {"width", camera.width},
       {"height", camera.height},
       {"test_frames", test.size()},
@@ -168,8 +263,28 @@ nlohmann::ordered_json ReconstructionCheck(const fs::path& work,
        test.empty() ? 0.0 : test_psnr / static_cast<double>(test.size())},
       {"candidates", gs.size()},
       {"candidate_psnr_median", psnr.empty() ? 0.0 : Median(psnr)},
-      {"spearman_f_gs_psnr", gs.size() >= 2 ? SpearmanCorrelation(gs, psnr) : 0.0}};
-  return check;
+      {"spearman_f_gs_psnr", gs.size() >= 2 ? SpearmanCorrelation(gs, psnr) : 0.0},
+      {"candidate_ssim_median", ssim.empty() ? 0.0 : Median(ssim)},
+      {"spearman_f_gs_ssim", gs.size() >= 2 ? SpearmanCorrelation(gs, ssim) : 0.0},
+      {"terms_match_scores", match},
+      {"terms", TermCorrelations(result.rows)}};
+  return result;
+}
+
+std::string ReconstructionCheckCsv(const ReconstructionCheckResult& result) {
+  std::string csv = "name,psnr,ssim";
+  for (const ObservabilityTermInfo& term : ObservabilityTermTable()) {
+    csv += ',';
+    csv += term.name;
+  }
+  csv += '\n';
+  for (const ReconstructionCheckRow& row : result.rows) {
+    csv += row.name;
+    for (double value : {row.psnr, row.ssim}) csv += ',' + FormatDouble(value);
+    for (double value : row.terms) csv += ',' + FormatDouble(value);
+    csv += '\n';
+  }
+  return csv;
 }
 
 }  // namespace posecompass

@@ -8,11 +8,13 @@
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
 #include "posecompass/image/image.h"
+#include "posecompass/observability/observability.h"
 #include "posecompass/scene/gaussians.h"
 #include "posecompass/synth/camera_effects.h"
 
@@ -67,18 +69,52 @@ DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
 struct RunConfig;
 RunConfig DemoRunConfig(const DemoSceneFiles& files, const std::filesystem::path& work, int k);
 
+// The terms of f_gs that ReconstructionCheck correlates with the true error,
+// in the order of its table: name, what it is.
+struct ObservabilityTermInfo {
+  const char* name;
+  const char* meaning;
+  bool factor;  // a factor of f_gs (else a diagnostic of the view)
+};
+const std::vector<ObservabilityTermInfo>& ObservabilityTermTable();
+// Their values for one candidate, in the table's order.
+std::vector<double> ObservabilityTermValues(const ObservabilityTerms& terms);
+
+// One candidate of the check: the true error of its render and f_gs's terms.
+struct ReconstructionCheckRow {
+  std::string name;           // the candidate's name in scores.csv
+  double psnr = 0.0;          // reconstruction's render against the ground truth's, dB (RGB)
+  double ssim = 0.0;          // the same pair's SSIM on luminance
+  std::vector<double> terms;  // ObservabilityTermValues, [ObservabilityTermTable().size()]
+};
+
+struct ReconstructionCheckResult {
+  nlohmann::ordered_json json;              // work/reconstruction_check.json
+  std::vector<ReconstructionCheckRow> rows;  // the candidates, in scores.csv order
+};
+
 // The demo's measured answer to "does observability find the bad views":
 // the run's reconstruction (work/reconstruction.ply) against the ground
 // truth, rendered at `camera`: the mean PSNR over the test poses, and over
 // up to `max_candidates` rows of work/scores.csv (evenly spaced) the Spearman
 // correlation between each candidate's f_gs and the PSNR of the
-// reconstruction's render against the ground truth's. The report shows it
-// when written to work/reconstruction_check.json.
-nlohmann::ordered_json ReconstructionCheck(const std::filesystem::path& work,
-                                           const GaussianScene& ground_truth,
-                                           const std::vector<Pose>& test,
-                                           const Intrinsics& camera,
-                                           size_t max_candidates,
-                                           int threads);
+// reconstruction's render against the ground truth's. Beside it, the same
+// correlation (with PSNR and with SSIM) of every term of f_gs, recomputed on
+// the reconstruction with `observability` (the run's options) by the code
+// that scored the run: json["terms"], one entry per ObservabilityTermTable()
+// row, and json["terms_match_scores"] says whether the recomputed f_gs equals
+// scores.csv's bit for bit. The report shows it when written to
+// work/reconstruction_check.json.
+ReconstructionCheckResult ReconstructionCheck(const std::filesystem::path& work,
+                                              const GaussianScene& ground_truth,
+                                              const std::vector<Pose>& test,
+                                              const Intrinsics& camera,
+                                              const ObservabilityOptions& observability,
+                                              size_t max_candidates,
+                                              int threads);
+
+// The rows as CSV (work/reconstruction_check.csv): `name,psnr,ssim,` then the
+// term names; shortest round-trip numbers.
+std::string ReconstructionCheckCsv(const ReconstructionCheckResult& result);
 
 }  // namespace posecompass

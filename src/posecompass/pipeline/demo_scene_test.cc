@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 
@@ -9,7 +10,10 @@
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/run_config.h"
+#include "posecompass/ranking/candidate_scores.h"
+#include "posecompass/ranking/score_table.h"
 #include "posecompass/scene/scene_io.h"
+#include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
@@ -70,6 +74,68 @@ TEST(DemoSceneTest, WritesASevenScenesDatasetAndAConfigThatReconstructs) {
   EXPECT_TRUE(config.reconstruct.enabled);
   EXPECT_TRUE(config.splat.empty());
   EXPECT_NO_THROW(config.WithReconstruction().Check());
+}
+
+// The check's table on a tiny room: a "reconstruction" that is the ground
+// truth with every third Gaussian faded, scored by f_gs as the score stage does.
+TEST(DemoSceneTest, ReconstructionCheckReportsEveryTermOfFGs) {
+  const TempFolder folder("demo_check");
+  const DemoScene demo = BuildDemoScene(SmallOptions());
+  GaussianScene faded = demo.ground_truth;
+  for (size_t i = 0; i < faded.size(); i += 3) faded.opacity_logits[i] -= 4.0f;
+  const fs::path work = folder / "work";
+  CreateDirectories(work);
+  WritePly(work / kReconstructionFile, faded);
+  ObservabilityOptions observability;
+  observability.scoring_width = 32;
+  observability.threads = 1;
+  ScoreTable table;
+  for (size_t i = 0; i < 12; ++i) {
+    table.names.push_back("cand-" + std::to_string(i) + "-0");
+    table.poses.push_back(demo.train[2 * i]);
+    table.sources.push_back("seq-01/frame-" + std::to_string(2 * i));
+  }
+  for (int c = 0; c < kCriteria; ++c) table.raw[c].assign(table.size(), std::nullopt);
+  const PreparedScene prepared(faded);
+  const ObservabilityScorer scorer(prepared, demo.camera, Similarity{}, observability);
+  std::vector<double> f_gs;
+  for (const ObservabilityScore& score : scorer.ScoreAll(table.poses)) f_gs.push_back(score.f_gs);
+  SetObservabilityScores(f_gs, &table);
+  WriteScoreTable(work / "scores.csv", table);
+
+  const ReconstructionCheckResult check = ReconstructionCheck(
+      work, demo.ground_truth, {demo.test[0]}, demo.camera, observability, 8, 1);
+  const auto& json = check.json;
+  EXPECT_EQ(json["candidates"].get<size_t>(), 8u);
+  EXPECT_TRUE(json["terms_match_scores"].get<bool>());
+  ASSERT_EQ(check.rows.size(), 8u);
+  EXPECT_EQ(check.rows[1].name, "cand-1-0");  // evenly spaced: rows 0, 1, 3, 4, 6, 7, 9, 10
+  EXPECT_EQ(check.rows[2].name, "cand-3-0");
+  const auto& terms = ObservabilityTermTable();
+  ASSERT_EQ(json["terms"].size(), terms.size());
+  for (size_t t = 0; t < terms.size(); ++t) {
+    const auto& entry = json["terms"][t];
+    EXPECT_EQ(entry["term"].get<std::string>(), terms[t].name);
+    for (const char* key : {"spearman_psnr", "spearman_ssim"}) {
+      EXPECT_GE(entry[key].get<double>(), -1.0) << terms[t].name;
+      EXPECT_LE(entry[key].get<double>(), 1.0) << terms[t].name;
+    }
+    EXPECT_EQ(check.rows[0].terms.size(), terms.size());
+  }
+  // The f_gs row is f_gs of scores.csv against the same PSNR.
+  EXPECT_EQ(json["terms"][0]["term"].get<std::string>(), "f_gs");
+  EXPECT_DOUBLE_EQ(json["terms"][0]["spearman_psnr"].get<double>(),
+                   json["spearman_f_gs_psnr"].get<double>());
+  for (const ReconstructionCheckRow& row : check.rows) {
+    EXPECT_GT(row.psnr, 5.0);
+    EXPECT_GT(row.ssim, 0.0);
+    EXPECT_LE(row.ssim, 1.0);
+  }
+  const std::string csv = ReconstructionCheckCsv(check);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "name,psnr,ssim,f_gs,s,mean_w_g_hat_r,mean_w,mean_sig_a,mean_sig_b,mean_sig_h,"
+            "mean_g_hat,mean_r,mean_g_hat_r,mean_grad,mean_a,mean_b,mean_h");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9);
 }
 
 }  // namespace

@@ -217,6 +217,31 @@ std::string ImageTag(const ReportData& data, const Json& view, const char* key) 
       "<img alt=\"{}\" src=\"data:image/png;base64,{}\"/>", key, Base64(found->second));
 }
 
+// Each term of f_gs against the true error of the reconstruction's render
+// (reconstruction_check.json "terms"): which parts of f_gs follow it.
+std::string TermCorrelationTable(const Json& check) {
+  if (!check.contains("terms") || !check["terms"].is_array()) return "";
+  std::string html =
+      "<table><tr><th>term</th><th>what it is</th><th>median</th><th>Spearman vs PSNR</th>"
+      "<th>Spearman vs SSIM</th></tr>\n";
+  for (const Json& term : check["terms"]) {
+    html += fmt::format(
+        "<tr><td>{}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+        EscapeHtml(term.value("term", std::string())),
+        term.value("factor", true) ? "" : " (not in f_gs)",
+        EscapeHtml(term.value("meaning", std::string())),
+        Number(term.value("median", 0.0)),
+        Number(term.value("spearman_psnr", 0.0)),
+        Number(term.value("spearman_ssim", 0.0)));
+  }
+  html += "</table>\n";
+  if (check.contains("terms_match_scores") && !check["terms_match_scores"].get<bool>()) {
+    html += "<p>The recomputed f_gs differs from scores.csv: the table is not of the run's "
+            "scores.</p>\n";
+  }
+  return html;
+}
+
 // The reconstruct stage's figures and its test renders beside the frames.
 std::string ReconstructionSection(const ReportData& data) {
   const Json& r = data.reconstruction;
@@ -249,6 +274,7 @@ std::string ReconstructionSection(const ReportData& data) {
         c.value("candidates", 0),
         Number(c.value("candidate_psnr_median", 0.0)),
         Number(c.value("spearman_f_gs_psnr", 0.0)));
+    html += TermCorrelationTable(c);
   }
   std::string rows;
   for (int i = 0;; ++i) {
