@@ -157,6 +157,13 @@ std::string TermCorrelationLine(const Json& check) {
       }
     }
   }
+  for (const Json& variant : check["variants"]) {
+    if (variant["variant"] != "paper") {
+      line += fmt::format("; variant {} {:.3f}",
+                          variant["variant"].get<std::string>(),
+                          variant["spearman_psnr"].get<double>());
+    }
+  }
   if (!check.value("terms_match_scores", false)) line += " (recomputed f_gs differs from scores.csv)";
   return line;
 }

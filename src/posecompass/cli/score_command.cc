@@ -27,6 +27,7 @@ struct ScoreArguments {
   SplatArgument splat;
   std::string camera;
   ObservabilityOptions observability;
+  std::string gs_variant = "paper";
   std::string dump_views;
   std::vector<std::string> dump_candidates;
   int dump_count = 4;
@@ -102,6 +103,7 @@ void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
 
 void RunScore(ScoreArguments args, const CLI::App& command) {
   CheckOutputPath(args.out, "--out");
+  args.observability.variant = ParseObservabilityVariant(args.gs_variant, "--gs-variant");
   if (args.splat.given()) args.observability.Check();
   if (command.count("--diff-bandwidth")) args.options.diff_bandwidth = args.diff_bandwidth;
   args.options.Check();
@@ -195,6 +197,12 @@ void SetUpScore(CLI::App& app) {
   command
       ->add_option(
           "--gate-entropy", gs.gates.entropy_bits, "local entropy gate threshold of w, bits")
+      ->capture_default_str();
+  command
+      ->add_option("--gs-variant",
+                   args->gs_variant,
+                   "what the f_gs column holds: paper (s * mean(w g_hat r), DESIGN), no-ratio "
+                   "(s * mean(w)) or coverage (s * mean(sig(a - 0.5)))")
       ->capture_default_str();
   command->add_option("--threads", gs.threads, "worker threads for rendering (0: all cores)")
       ->capture_default_str();

@@ -14,6 +14,53 @@
 
 namespace posecompass {
 
+namespace {
+constexpr ObservabilityVariant kVariants[] = {
+    ObservabilityVariant::kPaper, ObservabilityVariant::kNoRatio, ObservabilityVariant::kCoverage};
+}  // namespace
+
+std::string_view ObservabilityVariantName(ObservabilityVariant variant) {
+  switch (variant) {
+    case ObservabilityVariant::kPaper:
+      return "paper";
+    case ObservabilityVariant::kNoRatio:
+      return "no-ratio";
+    case ObservabilityVariant::kCoverage:
+      return "coverage";
+  }
+  return "paper";
+}
+
+ObservabilityVariant ParseObservabilityVariant(std::string_view name, std::string_view where) {
+  for (const ObservabilityVariant variant : kVariants) {
+    if (ObservabilityVariantName(variant) == name) return variant;
+  }
+  ThrowInputError("{}{}unknown f_gs variant '{}' (expected paper, no-ratio or coverage)",
+                  where,
+                  where.empty() ? "" : ": ",
+                  name);
+}
+
+std::vector<std::string> ObservabilityVariantNames() {
+  std::vector<std::string> names;
+  for (const ObservabilityVariant variant : kVariants) {
+    names.emplace_back(ObservabilityVariantName(variant));
+  }
+  return names;
+}
+
+double VariantScore(ObservabilityVariant variant, double ssim, const ObservabilityMeans& means) {
+  switch (variant) {
+    case ObservabilityVariant::kPaper:
+      return ssim * means.weighted;
+    case ObservabilityVariant::kNoRatio:
+      return ssim * means.weight;
+    case ObservabilityVariant::kCoverage:
+      return ssim * means.opacity_gate;
+  }
+  return ssim * means.weighted;
+}
+
 void ObservabilityOptions::Check() const {
   PC_CHECK_INPUT(scoring_width >= 16 && scoring_width <= 8192,
                  "--scoring-width must be in [16, 8192] pixels (got {})",
@@ -81,10 +128,15 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
   const auto ssim = SsimAgainst(center, {&plus, &minus});
   ObservabilityScore score;
   score.ssim = std::max(0.0, std::min(ssim[0], ssim[1]));
+  // A variant needs the means; the paper's f_gs does not (and skips pixels).
+  const bool paper = options_.variant == ObservabilityVariant::kPaper;
+  ObservabilityMeans variant_means;
+  if (!paper && means == nullptr) means = &variant_means;
   ObservabilityMaps maps = ComputeObservabilityMaps(
       center, plus, minus, workspace.frames[0].alpha, views != nullptr, options_.gates, means);
   score.weighted_mean = maps.weighted_mean;
-  score.f_gs = score.ssim * score.weighted_mean;
+  score.f_gs = paper ? score.ssim * score.weighted_mean
+                     : VariantScore(options_.variant, score.ssim, *means);
   workspace.maps_seconds += stopwatch.Seconds();
   if (views != nullptr) {
     views->center = workspace.frames[0];

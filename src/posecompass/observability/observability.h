@@ -5,6 +5,8 @@
 #pragma once
 
 #include <memory>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -16,12 +18,27 @@
 
 namespace posecompass {
 
+// Which score the f_gs column holds. `paper` is DESIGN §5's f_gs; the others
+// are diagnostics-driven alternatives (docs: the per-term check of the demo),
+// never the default.
+enum class ObservabilityVariant {
+  kPaper,     // s * mean(w g_hat r)
+  kNoRatio,   // s * mean(w): without g_hat r (the parallax and edge terms)
+  kCoverage,  // s * mean(sig(a - 0.5)): stability times the opacity gate alone
+};
+std::string_view ObservabilityVariantName(ObservabilityVariant variant);
+// Throws InputError naming `where` for an unknown name.
+ObservabilityVariant ParseObservabilityVariant(std::string_view name,
+                                               std::string_view where = {});
+std::vector<std::string> ObservabilityVariantNames();
+
 struct ObservabilityOptions {
   int scoring_width = 160;  // renders are the camera scaled to this width, pixels
   double offset = 0.02;     // I+/I- move by +/- this along camera x, dataset units (metres)
   double offset_deg = 2.0;  // and turn by +/- this about camera y, degrees (+ with +)
   GateThresholds gates;     // thresholds of the opacity, luminance and entropy gates
   int threads = 0;          // worker threads; 0 uses every core
+  ObservabilityVariant variant = ObservabilityVariant::kPaper;  // what f_gs holds
 
   void Check() const;
 };
@@ -35,7 +52,7 @@ struct ObservabilityViews {
 };
 
 struct ObservabilityScore {
-  double f_gs = 0.0;           // s * weighted_mean
+  double f_gs = 0.0;           // s * weighted_mean (or the options' variant)
   double ssim = 0.0;           // s = max(0, min(SSIM(I+, I0), SSIM(I-, I0)))
   double weighted_mean = 0.0;  // mean_x(w g_hat r)
 };
@@ -45,10 +62,14 @@ struct ObservabilityScore {
 // f_gs and ssim are bit for bit those of ObservabilityScore; means.weighted is
 // its weighted_mean.
 struct ObservabilityTerms {
-  double f_gs = 0.0;         // s * mean(w g_hat r)
+  double f_gs = 0.0;         // s * mean(w g_hat r) (or the options' variant)
   double ssim = 0.0;         // s
   ObservabilityMeans means;  // mean of each factor and product over the pixels
 };
+
+// The score of `variant` from s and the means of one candidate (kPaper:
+// ssim * means.weighted, the bits of ObservabilityScore::f_gs).
+double VariantScore(ObservabilityVariant variant, double ssim, const ObservabilityMeans& means);
 
 struct ObservabilitySummary {
   size_t candidates = 0;

@@ -7,6 +7,7 @@
 
 #include "posecompass/synth/degradations.h"
 #include "posecompass/synth/gaussian_patches.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/random.h"
 
 namespace posecompass {
@@ -291,6 +292,50 @@ TEST(Observability, TermsShareTheComputationOfFGs) {
   EXPECT_LT(empty.means.opacity_gate, 1e-2);
   EXPECT_EQ(empty.means.opacity, 0.0);
   EXPECT_EQ(empty.f_gs, scorer.Score(away).f_gs);
+}
+
+// A variant replaces f_gs by its own formula of the same terms; the paper's
+// stays the default and its bits do not move.
+TEST(Observability, VariantsScoreTheirFormula) {
+  const PreparedScene prepared(
+      WallScene([](GaussianScene* scene) { FadeOpacity(RightHalf, 0.15, scene); }));
+  auto poses = CamerasFacing(-1.3, 2, 1);
+  const auto more = CamerasFacing(1.3, 2, 2);
+  poses.insert(poses.end(), more.begin(), more.end());
+  ObservabilityOptions options;
+  EXPECT_EQ(options.variant, ObservabilityVariant::kPaper);
+  const ObservabilityScorer paper(prepared, kCamera, Similarity{}, options);
+  const std::vector<ObservabilityTerms> terms = paper.TermsAll(poses);
+  for (const std::string& name : ObservabilityVariantNames()) {
+    options.variant = ParseObservabilityVariant(name);
+    EXPECT_EQ(ObservabilityVariantName(options.variant), name);
+    const ObservabilityScorer scorer(prepared, kCamera, Similarity{}, options);
+    const std::vector<ObservabilityScore> scores = scorer.ScoreAll(poses);
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const ObservabilityTerms& t = terms[i];
+      EXPECT_EQ(scores[i].f_gs, VariantScore(options.variant, t.ssim, t.means)) << name;
+      EXPECT_EQ(scores[i].ssim, t.ssim) << name;
+      EXPECT_EQ(scorer.Terms(poses[i]).f_gs, scores[i].f_gs) << name;
+    }
+  }
+  EXPECT_EQ(VariantScore(ObservabilityVariant::kPaper, terms[0].ssim, terms[0].means),
+            terms[0].f_gs);
+  EXPECT_EQ(VariantScore(ObservabilityVariant::kNoRatio, 0.5, ObservabilityMeans{.weight = 0.3}),
+            0.5 * 0.3);
+  EXPECT_EQ(
+      VariantScore(ObservabilityVariant::kCoverage, 0.5, ObservabilityMeans{.opacity_gate = 0.8}),
+      0.5 * 0.8);
+  // The faded side closes the opacity gate: coverage ranks it lower too.
+  options.variant = ObservabilityVariant::kCoverage;
+  const ObservabilityScorer coverage(prepared, kCamera, Similarity{}, options);
+  const std::vector<ObservabilityScore> scores = coverage.ScoreAll(poses);
+  EXPECT_LT(std::max(scores[2].f_gs, scores[3].f_gs), std::min(scores[0].f_gs, scores[1].f_gs));
+  EXPECT_THROW(ParseObservabilityVariant("papers", "--gs-variant"), InputError);
+  try {
+    ParseObservabilityVariant("papers", "--gs-variant");
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("--gs-variant"), std::string::npos);
+  }
 }
 
 }  // namespace

@@ -255,6 +255,16 @@ ReconstructionCheckResult ReconstructionCheck(const fs::path& work,
     psnr.push_back(result.rows[i].psnr);
     ssim.push_back(result.rows[i].ssim);
   }
+  // Every variant of f_gs from the same terms (the one formula: VariantScore).
+  nlohmann::ordered_json variants = nlohmann::ordered_json::array();
+  for (const std::string& name : ObservabilityVariantNames()) {
+    const ObservabilityVariant variant = ParseObservabilityVariant(name);
+    std::vector<double> values;
+    for (const ObservabilityTerms& t : terms) values.push_back(VariantScore(variant, t.ssim, t.means));
+    variants.push_back({{"variant", name},
+                        {"spearman_psnr", SpearmanOrZero(values, psnr)},
+                        {"spearman_ssim", SpearmanOrZero(values, ssim)}});
+  }
   result.json = {
       {"width", camera.width},
       {"height", camera.height},
@@ -267,7 +277,9 @@ ReconstructionCheckResult ReconstructionCheck(const fs::path& work,
       {"candidate_ssim_median", ssim.empty() ? 0.0 : Median(ssim)},
       {"spearman_f_gs_ssim", gs.size() >= 2 ? SpearmanCorrelation(gs, ssim) : 0.0},
       {"terms_match_scores", match},
-      {"terms", TermCorrelations(result.rows)}};
+      {"variant", ObservabilityVariantName(observability.variant)},
+      {"terms", TermCorrelations(result.rows)},
+      {"variants", variants}};
   return result;
 }
 

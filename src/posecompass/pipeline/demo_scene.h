@@ -103,7 +103,8 @@ struct ReconstructionCheckResult {
 // the reconstruction with `observability` (the run's options) by the code
 // that scored the run: json["terms"], one entry per ObservabilityTermTable()
 // row, and json["terms_match_scores"] says whether the recomputed f_gs equals
-// scores.csv's bit for bit. The report shows it when written to
+// scores.csv's bit for bit; json["variants"] gives the same correlations for
+// every ObservabilityVariant (json["variant"] is the one the run scored with). The report shows it when written to
 // work/reconstruction_check.json.
 ReconstructionCheckResult ReconstructionCheck(const std::filesystem::path& work,
                                               const GaussianScene& ground_truth,

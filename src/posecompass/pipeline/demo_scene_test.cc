@@ -131,6 +131,11 @@ TEST(DemoSceneTest, ReconstructionCheckReportsEveryTermOfFGs) {
     EXPECT_GT(row.ssim, 0.0);
     EXPECT_LE(row.ssim, 1.0);
   }
+  EXPECT_EQ(json["variant"].get<std::string>(), "paper");
+  ASSERT_EQ(json["variants"].size(), ObservabilityVariantNames().size());
+  EXPECT_EQ(json["variants"][0]["variant"].get<std::string>(), "paper");
+  EXPECT_DOUBLE_EQ(json["variants"][0]["spearman_psnr"].get<double>(),
+                   json["spearman_f_gs_psnr"].get<double>());
   const std::string csv = ReconstructionCheckCsv(check);
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "name,psnr,ssim,f_gs,s,mean_w_g_hat_r,mean_w,mean_sig_a,mean_sig_b,mean_sig_h,"

@@ -235,6 +235,17 @@ std::string TermCorrelationTable(const Json& check) {
         Number(term.value("spearman_ssim", 0.0)));
   }
   html += "</table>\n";
+  if (check.contains("variants") && check["variants"].is_array()) {
+    html += "<p>The variants of f_gs (<code>--gs-variant</code>; the run scored with " +
+            EscapeHtml(check.value("variant", std::string("paper"))) + "):";
+    for (const Json& variant : check["variants"]) {
+      html += fmt::format(" {} {} (SSIM {});",
+                          EscapeHtml(variant.value("variant", std::string())),
+                          Number(variant.value("spearman_psnr", 0.0)),
+                          Number(variant.value("spearman_ssim", 0.0)));
+    }
+    html += "</p>\n";
+  }
   if (check.contains("terms_match_scores") && !check["terms_match_scores"].get<bool>()) {
     html += "<p>The recomputed f_gs differs from scores.csv: the table is not of the run's "
             "scores.</p>\n";
