@@ -159,6 +159,9 @@ void Read(const Json& value, const Where& at, AnyValue, CandidatePreset* out) {
 void Read(const Json& value, const Where& at, AnyValue, AlignMethod* out) {
   *out = ParseAlignMethod(ReadString(value, at), Prefix(at));
 }
+void Read(const Json& value, const Where& at, AnyValue, ObservabilityVariant* out) {
+  *out = ParseObservabilityVariant(ReadString(value, at), Prefix(at));
+}
 void Read(const Json& value, const Where& at, AnyValue, RegressorKind* out) {
   *out = ParseRegressorKind(ReadString(value, at), Prefix(at));
 }
@@ -218,6 +221,7 @@ Json ToJson(const std::map<std::string, fs::path>& value) {
 Json ToJson(DatasetFormat value) { return std::string(DatasetFormatName(value)); }
 Json ToJson(CandidatePreset value) { return std::string(CandidatePresetName(value)); }
 Json ToJson(AlignMethod value) { return std::string(AlignMethodName(value)); }
+Json ToJson(ObservabilityVariant value) { return std::string(ObservabilityVariantName(value)); }
 Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value)); }
 Json ToJson(InitMode value) { return std::string(InitModeName(value)); }
 Json ToJson(CoordinateSource value) { return std::string(CoordinateSourceName(value)); }
@@ -244,6 +248,9 @@ std::string TypeName(const std::map<std::string, fs::path>*, AnyValue) { return 
 std::string TypeName(const DatasetFormat*, AnyValue) { return Choices(DatasetFormatNames()); }
 std::string TypeName(const CandidatePreset*, AnyValue) { return Choices(CandidatePresetNames()); }
 std::string TypeName(const AlignMethod*, AnyValue) { return Choices(AlignMethodNames()); }
+std::string TypeName(const ObservabilityVariant*, AnyValue) {
+  return Choices(ObservabilityVariantNames());
+}
 std::string TypeName(const RegressorKind*, AnyValue) {
   return Choices({std::string(RegressorKindName(RegressorKind::kImage)),
                   std::string(RegressorKindName(RegressorKind::kMapRelative))});

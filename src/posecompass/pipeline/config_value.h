@@ -17,6 +17,7 @@
 #include "posecompass/align/align_renders.h"
 #include "posecompass/candidates/candidates.h"
 #include "posecompass/io/dataset.h"
+#include "posecompass/observability/observability.h"
 #include "posecompass/ranking/selection.h"
 #include "posecompass/reconstruct/views.h"
 #include "posecompass/regressor/common/regressor_options.h"
@@ -102,6 +103,7 @@ void Read(const Json& value,
 void Read(const Json& value, const Where& at, AnyValue, DatasetFormat* out);
 void Read(const Json& value, const Where& at, AnyValue, CandidatePreset* out);
 void Read(const Json& value, const Where& at, AnyValue, AlignMethod* out);
+void Read(const Json& value, const Where& at, AnyValue, ObservabilityVariant* out);
 void Read(const Json& value, const Where& at, AnyValue, RegressorKind* out);
 void Read(const Json& value, const Where& at, AnyValue, CoordinateSource* out);
 void Read(const Json& value, const Where& at, AnyValue, InitMode* out);
@@ -127,6 +129,7 @@ Json ToJson(const std::map<std::string, std::filesystem::path>& value);
 Json ToJson(DatasetFormat value);
 Json ToJson(CandidatePreset value);
 Json ToJson(AlignMethod value);
+Json ToJson(ObservabilityVariant value);
 Json ToJson(RegressorKind value);
 Json ToJson(InitMode value);
 Json ToJson(CoordinateSource value);
@@ -145,6 +148,7 @@ std::string TypeName(const std::map<std::string, std::filesystem::path>*, AnyVal
 std::string TypeName(const DatasetFormat*, AnyValue);
 std::string TypeName(const CandidatePreset*, AnyValue);
 std::string TypeName(const AlignMethod*, AnyValue);
+std::string TypeName(const ObservabilityVariant*, AnyValue);
 std::string TypeName(const RegressorKind*, AnyValue);
 std::string TypeName(const CoordinateSource*, AnyValue);
 std::string TypeName(const InitMode*, AnyValue);

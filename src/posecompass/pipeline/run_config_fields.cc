@@ -222,6 +222,11 @@ std::vector<ConfigField> MakeFields() {
             "--gs-offset-deg",
             "I+/I- turn about camera y, degrees",
             MEMBER(observability.offset_deg)),
+      Field("score.gs_variant",
+            "--gs-variant",
+            "what f_gs holds: paper (DESIGN), no-ratio (s * mean(w)) or coverage "
+            "(s * mean(sig(a - 0.5)))",
+            MEMBER(observability.variant)),
       Field("score.threads",
             "--score-threads",
             "threads of the f_gs renders (0: all)",

@@ -215,6 +215,10 @@ Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   if (!config.splat.empty()) {
     AddConfigSettings(
         config, {"score.scoring_width", "score.gs_offset", "score.gs_offset_deg"}, &stage.settings);
+    // Only a variant enters the settings: the paper's runs keep their hashes.
+    if (config.observability.variant != ObservabilityVariant::kPaper) {
+      AddConfigSettings(config, {"score.gs_variant"}, &stage.settings);
+    }
   }
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kCandidates};
   if (!train_predictions.empty()) stage.inputs.push_back(train_predictions);
@@ -365,6 +369,9 @@ Stage RenderStage(const RunConfig& config) {
                      "score.gs_offset",
                      "score.gs_offset_deg"},
                     &stage.settings);
+  if (config.observability.variant != ObservabilityVariant::kPaper) {
+    AddConfigSettings(config, {"score.gs_variant"}, &stage.settings);
+  }
   stage.inputs = {config.work / wf::kSelected, config.work / wf::kScores};
   AddSplatInputs(config, &stage);
   stage.outputs = {wf::kRenders, wf::kViews};
