@@ -322,7 +322,7 @@ void RunDemo(const DemoArguments& args) {
   PC_CHECK_INPUT(args.threads >= 0, "--threads must be >= 0, not {}", args.threads);
   const Stopwatch stopwatch;
   const fs::path out = fs::absolute(args.out).lexically_normal();
-  CreateDirectories(out);
+  if (!args.recheck) CreateDirectories(out);  // --recheck reads a finished run only
   Json runs = Json::array();
   for (int i = 0; i < args.seeds; ++i) {
     const uint64_t seed = args.seed + static_cast<uint64_t>(i);

@@ -67,6 +67,8 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
 TEST_F(DemoCommandTest, BadFlagsAreOneLineErrors) {
   ExpectError({"demo", "--quick", "--out", Path("d"), "--seeds", "0"}, "--seeds");
   ExpectError({"demo", "--quick", "--out", Path("d"), "--threads", "-1"}, "--threads");
+  // --recheck needs a finished run in --out.
+  ExpectError({"demo", "--quick", "--out", Path("empty"), "--recheck"}, "--recheck");
 }
 
 }  // namespace

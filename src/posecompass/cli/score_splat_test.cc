@@ -128,6 +128,9 @@ TEST_F(ScoreSplatTest, BadObservabilityInput) {
   narrow[10] = "4";
   EXPECT_NE(Run(narrow), 0);
   EXPECT_NE(stderr_.find("--scoring-width"), std::string::npos) << stderr_;
+  auto variant = ScoreArgs("x.csv");
+  variant.insert(variant.end(), {"--gs-variant", "papers"});
+  ExpectError(variant, "--gs-variant");
   EXPECT_FALSE(fs::exists(Path("x.csv")));
 }
 
