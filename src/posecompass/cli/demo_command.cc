@@ -164,7 +164,8 @@ std::string TermCorrelationLine(const Json& check) {
                           variant["spearman_psnr"].get<double>());
     }
   }
-  if (!check.value("terms_match_scores", false)) line += " (recomputed f_gs differs from scores.csv)";
+  if (!check.value("terms_match_scores", false))
+    line += " (recomputed f_gs differs from scores.csv)";
   return line;
 }
 
@@ -174,13 +175,8 @@ Json CheckReconstruction(const DemoArguments& args,
                          const RunConfig& config,
                          const fs::path& work,
                          const DemoScene& scene) {
-  const ReconstructionCheckResult checked = ReconstructionCheck(work,
-                                                                scene.ground_truth,
-                                                                scene.test,
-                                                                scene.camera,
-                                                                config.observability,
-                                                                2000,
-                                                                args.threads);
+  const ReconstructionCheckResult checked = ReconstructionCheck(
+      work, scene.ground_truth, scene.test, scene.camera, config.observability, 2000, args.threads);
   const Json& check = checked.json;
   WriteFileAtomic(work / "reconstruction_check.json", check.dump(2) + "\n");
   WriteFileAtomic(work / "reconstruction_check.csv", ReconstructionCheckCsv(checked));

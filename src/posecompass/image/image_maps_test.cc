@@ -308,9 +308,9 @@ TEST(ObservabilityMapsTest, MeansOfEveryFactorEqualTheComposedMaps) {
   for (size_t i = 0; i < center.data.size(); ++i) {
     const GateValues gate = ObservabilityGates(opacity.data[i], center.data[i], entropy.data[i]);
     const float weight = static_cast<float>(gate.Weight());
-    EXPECT_EQ(weight,
-              static_cast<float>(
-                  ObservabilityWeight(opacity.data[i], center.data[i], entropy.data[i])));
+    EXPECT_EQ(
+        weight,
+        static_cast<float>(ObservabilityWeight(opacity.data[i], center.data[i], entropy.data[i])));
     expected.opacity_gate += gate.opacity;
     expected.luminance_gate += gate.luminance;
     expected.entropy_gate += gate.entropy;
@@ -331,18 +331,26 @@ TEST(ObservabilityMapsTest, MeansOfEveryFactorEqualTheComposedMaps) {
   EXPECT_EQ(with.weighted_mean, lean.weighted_mean);
   EXPECT_EQ(means.weighted, lean.weighted_mean);
   EXPECT_TRUE(with.weight.empty());  // the means keep no maps
-  EXPECT_NEAR(means.opacity_gate, expected.opacity_gate / n, 1e-12 * (1.0 + std::abs(means.opacity_gate)));
-  EXPECT_NEAR(means.luminance_gate, expected.luminance_gate / n, 1e-12 * (1.0 + std::abs(means.luminance_gate)));
-  EXPECT_NEAR(means.entropy_gate, expected.entropy_gate / n, 1e-12 * (1.0 + std::abs(means.entropy_gate)));
+  EXPECT_NEAR(
+      means.opacity_gate, expected.opacity_gate / n, 1e-12 * (1.0 + std::abs(means.opacity_gate)));
+  EXPECT_NEAR(means.luminance_gate,
+              expected.luminance_gate / n,
+              1e-12 * (1.0 + std::abs(means.luminance_gate)));
+  EXPECT_NEAR(
+      means.entropy_gate, expected.entropy_gate / n, 1e-12 * (1.0 + std::abs(means.entropy_gate)));
   EXPECT_NEAR(means.weight, expected.weight / n, 1e-12 * (1.0 + std::abs(means.weight)));
   EXPECT_NEAR(means.gradient, expected.gradient / n, 1e-12 * (1.0 + std::abs(means.gradient)));
   EXPECT_NEAR(means.gradient, 1.0, 1e-6);  // g_hat has mean 1
   EXPECT_NEAR(means.ratio, expected.ratio / n, 1e-12 * (1.0 + std::abs(means.ratio)));
-  EXPECT_NEAR(means.gradient_ratio, expected.gradient_ratio / n, 1e-12 * (1.0 + std::abs(means.gradient_ratio)));
-  EXPECT_NEAR(means.raw_gradient, expected.raw_gradient / n, 1e-12 * (1.0 + std::abs(means.raw_gradient)));
+  EXPECT_NEAR(means.gradient_ratio,
+              expected.gradient_ratio / n,
+              1e-12 * (1.0 + std::abs(means.gradient_ratio)));
+  EXPECT_NEAR(
+      means.raw_gradient, expected.raw_gradient / n, 1e-12 * (1.0 + std::abs(means.raw_gradient)));
   EXPECT_NEAR(means.opacity, expected.opacity / n, 1e-12 * (1.0 + std::abs(means.opacity)));
   EXPECT_NEAR(means.luminance, expected.luminance / n, 1e-12 * (1.0 + std::abs(means.luminance)));
-  EXPECT_NEAR(means.entropy_bits, expected.entropy_bits / n, 1e-12 * (1.0 + std::abs(means.entropy_bits)));
+  EXPECT_NEAR(
+      means.entropy_bits, expected.entropy_bits / n, 1e-12 * (1.0 + std::abs(means.entropy_bits)));
 }
 
 // A flat grey view fully opaque, with offset views by hand: every mean is known.

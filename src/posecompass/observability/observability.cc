@@ -135,8 +135,8 @@ ObservabilityScore ObservabilityScorer::ScoreWith(Workspace& workspace,
   ObservabilityMaps maps = ComputeObservabilityMaps(
       center, plus, minus, workspace.frames[0].alpha, views != nullptr, options_.gates, means);
   score.weighted_mean = maps.weighted_mean;
-  score.f_gs = paper ? score.ssim * score.weighted_mean
-                     : VariantScore(options_.variant, score.ssim, *means);
+  score.f_gs =
+      paper ? score.ssim * score.weighted_mean : VariantScore(options_.variant, score.ssim, *means);
   workspace.maps_seconds += stopwatch.Seconds();
   if (views != nullptr) {
     views->center = workspace.frames[0];

@@ -28,8 +28,7 @@ enum class ObservabilityVariant {
 };
 std::string_view ObservabilityVariantName(ObservabilityVariant variant);
 // Throws InputError naming `where` for an unknown name.
-ObservabilityVariant ParseObservabilityVariant(std::string_view name,
-                                               std::string_view where = {});
+ObservabilityVariant ParseObservabilityVariant(std::string_view name, std::string_view where = {});
 std::vector<std::string> ObservabilityVariantNames();
 
 struct ObservabilityOptions {

@@ -235,11 +235,10 @@ TEST(Observability, FGsBitsArePinned) {
   auto poses = CamerasFacing(-1.0, 2, 4);
   const auto more = CamerasFacing(1.0, 2, 5);
   poses.insert(poses.end(), more.begin(), more.end());
-  const double pinned[4][3] = {
-      {0x1.41d41d17368aep-5, 0x1.03959ab080e99p-1, 0x1.3d627b8a9d2ccp-4},
-      {0x1.4c44018905297p-5, 0x1.157fad2389de1p-1, 0x1.328620fae26c8p-4},
-      {0x1.d3a645ace1c57p-5, 0x1.82a9751fbc19p-1, 0x1.359eb8880d335p-4},
-      {0x1.9796a8c72e72cp-5, 0x1.834eeb032d466p-1, 0x1.0d6798bca946cp-4}};
+  const double pinned[4][3] = {{0x1.41d41d17368aep-5, 0x1.03959ab080e99p-1, 0x1.3d627b8a9d2ccp-4},
+                               {0x1.4c44018905297p-5, 0x1.157fad2389de1p-1, 0x1.328620fae26c8p-4},
+                               {0x1.d3a645ace1c57p-5, 0x1.82a9751fbc19p-1, 0x1.359eb8880d335p-4},
+                               {0x1.9796a8c72e72cp-5, 0x1.834eeb032d466p-1, 0x1.0d6798bca946cp-4}};
   const std::vector<ObservabilityScore> scores = scorer.ScoreAll(poses);
   const std::vector<ObservabilityTerms> terms = scorer.TermsAll(poses);
   for (size_t i = 0; i < poses.size(); ++i) {

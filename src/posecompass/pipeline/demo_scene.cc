@@ -260,26 +260,26 @@ ReconstructionCheckResult ReconstructionCheck(const fs::path& work,
   for (const std::string& name : ObservabilityVariantNames()) {
     const ObservabilityVariant variant = ParseObservabilityVariant(name);
     std::vector<double> values;
-    for (const ObservabilityTerms& t : terms) values.push_back(VariantScore(variant, t.ssim, t.means));
+    for (const ObservabilityTerms& t : terms)
+      values.push_back(VariantScore(variant, t.ssim, t.means));
     variants.push_back({{"variant", name},
                         {"spearman_psnr", SpearmanOrZero(values, psnr)},
                         {"spearman_ssim", SpearmanOrZero(values, ssim)}});
   }
-  result.json = {
-      {"width", camera.width},
-      {"height", camera.height},
-      {"test_frames", test.size()},
-      {"test_psnr_vs_ground_truth",
-       test.empty() ? 0.0 : test_psnr / static_cast<double>(test.size())},
-      {"candidates", gs.size()},
-      {"candidate_psnr_median", psnr.empty() ? 0.0 : Median(psnr)},
-      {"spearman_f_gs_psnr", gs.size() >= 2 ? SpearmanCorrelation(gs, psnr) : 0.0},
-      {"candidate_ssim_median", ssim.empty() ? 0.0 : Median(ssim)},
-      {"spearman_f_gs_ssim", gs.size() >= 2 ? SpearmanCorrelation(gs, ssim) : 0.0},
-      {"terms_match_scores", match},
-      {"variant", ObservabilityVariantName(observability.variant)},
-      {"terms", TermCorrelations(result.rows)},
-      {"variants", variants}};
+  result.json = {{"width", camera.width},
+                 {"height", camera.height},
+                 {"test_frames", test.size()},
+                 {"test_psnr_vs_ground_truth",
+                  test.empty() ? 0.0 : test_psnr / static_cast<double>(test.size())},
+                 {"candidates", gs.size()},
+                 {"candidate_psnr_median", psnr.empty() ? 0.0 : Median(psnr)},
+                 {"spearman_f_gs_psnr", gs.size() >= 2 ? SpearmanCorrelation(gs, psnr) : 0.0},
+                 {"candidate_ssim_median", ssim.empty() ? 0.0 : Median(ssim)},
+                 {"spearman_f_gs_ssim", gs.size() >= 2 ? SpearmanCorrelation(gs, ssim) : 0.0},
+                 {"terms_match_scores", match},
+                 {"variant", ObservabilityVariantName(observability.variant)},
+                 {"terms", TermCorrelations(result.rows)},
+                 {"variants", variants}};
   return result;
 }
 

@@ -89,7 +89,7 @@ struct ReconstructionCheckRow {
 };
 
 struct ReconstructionCheckResult {
-  nlohmann::ordered_json json;              // work/reconstruction_check.json
+  nlohmann::ordered_json json;               // work/reconstruction_check.json
   std::vector<ReconstructionCheckRow> rows;  // the candidates, in scores.csv order
 };
 
@@ -104,8 +104,8 @@ struct ReconstructionCheckResult {
 // that scored the run: json["terms"], one entry per ObservabilityTermTable()
 // row, and json["terms_match_scores"] says whether the recomputed f_gs equals
 // scores.csv's bit for bit; json["variants"] gives the same correlations for
-// every ObservabilityVariant (json["variant"] is the one the run scored with). The report shows it when written to
-// work/reconstruction_check.json.
+// every ObservabilityVariant (json["variant"] is the one the run scored with). The report shows it
+// when written to work/reconstruction_check.json.
 ReconstructionCheckResult ReconstructionCheck(const std::filesystem::path& work,
                                               const GaussianScene& ground_truth,
                                               const std::vector<Pose>& test,

@@ -225,14 +225,13 @@ std::string TermCorrelationTable(const Json& check) {
       "<table><tr><th>term</th><th>what it is</th><th>median</th><th>Spearman vs PSNR</th>"
       "<th>Spearman vs SSIM</th></tr>\n";
   for (const Json& term : check["terms"]) {
-    html += fmt::format(
-        "<tr><td>{}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-        EscapeHtml(term.value("term", std::string())),
-        term.value("factor", true) ? "" : " (not in f_gs)",
-        EscapeHtml(term.value("meaning", std::string())),
-        Number(term.value("median", 0.0)),
-        Number(term.value("spearman_psnr", 0.0)),
-        Number(term.value("spearman_ssim", 0.0)));
+    html += fmt::format("<tr><td>{}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                        EscapeHtml(term.value("term", std::string())),
+                        term.value("factor", true) ? "" : " (not in f_gs)",
+                        EscapeHtml(term.value("meaning", std::string())),
+                        Number(term.value("median", 0.0)),
+                        Number(term.value("spearman_psnr", 0.0)),
+                        Number(term.value("spearman_ssim", 0.0)));
   }
   html += "</table>\n";
   if (check.contains("variants") && check["variants"].is_array()) {
@@ -247,8 +246,9 @@ std::string TermCorrelationTable(const Json& check) {
     html += "</p>\n";
   }
   if (check.contains("terms_match_scores") && !check["terms_match_scores"].get<bool>()) {
-    html += "<p>The recomputed f_gs differs from scores.csv: the table is not of the run's "
-            "scores.</p>\n";
+    html +=
+        "<p>The recomputed f_gs differs from scores.csv: the table is not of the run's "
+        "scores.</p>\n";
   }
   return html;
 }
