@@ -14,6 +14,7 @@
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/cli/regressor_flags.h"
+#include "posecompass/eval/coverage.h"
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/experiment/regressor_stages.h"
 #include "posecompass/image/image_io.h"
@@ -49,6 +50,7 @@ struct DemoArguments {
   std::string coordinates = "network";              // map-relative: the coordinate source
   int refine_frames = FrameRefineOptions{}.frames;  // map-relative network: 0 = off
   bool compare_image = true;                        // map-relative: also the image kind's arms
+  std::string test_walk = "walk";                   // DemoSceneOptions::test_walk by name
 };
 
 constexpr const char* kArms[] = {"baseline",
@@ -73,6 +75,7 @@ Json ArmJson(const Json& entry) {
 DemoSceneOptions SceneOptions(const DemoArguments& args, uint64_t seed) {
   DemoSceneOptions options;
   options.seed = seed;
+  options.test_walk = ParseTestWalk(args.test_walk, "--test-walk");
   if (args.quick) {
     options.train_frames = 120;
     options.test_frames = 30;
@@ -153,6 +156,10 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
                options.train_frames,
                options.test_frames);
   const DemoScene scene = BuildDemoScene(options);
+  // How far the test split lies from the training split (DESIGN §5).
+  const CoverageSummary split_coverage = TestToTrainCoverage(scene.test, scene.train);
+  spdlog::info(
+      "demo: the {} test split's {}", TestWalkName(options.test_walk), split_coverage.Report());
   const DemoSceneFiles files = WriteDemoScene(folder / "scene", scene, options);
   const RunConfig config = DemoConfig(args, files, folder / "work", seed);
   // The config as a file, to rerun or vary the run: posecompass run DIR/run.json --strategies
@@ -175,7 +182,11 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
       check["spearman_f_gs_psnr"].get<double>());
   Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
   eval["oracle"] = OracleEval(config, scene, folder);
-  Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
+  Json result = {{"seed", seed},
+                 {"seconds", summary.seconds},
+                 {"test_walk", TestWalkName(options.test_walk)},
+                 {"test_to_train_coverage", split_coverage.ToJson()},
+                 {"arms", Json::object()}};
   result["reconstruction_check"] = check;
   const Json reconstruction = Json::parse(ReadTextFile(config.work / "reconstruction.json"));
   result["reconstruction"] = reconstruction;
@@ -332,6 +343,14 @@ void SetUpDemo(CLI::App& app) {
                    args->compare_image,
                    "map-relative: also run the image kind on the same room (work-image/) and "
                    "report its arms beside: true or false")
+      ->capture_default_str();
+  command
+      ->add_option("--test-walk",
+                   args->test_walk,
+                   "the test split: walk (its own hand-held walk through the room, 7-Scenes-like "
+                   "coverage) or near (the training curve shifted sideways by 12 cm, the split "
+                   "of earlier figures)")
+      ->check(CLI::IsMember({"walk", "near"}))
       ->capture_default_str();
   command->callback([args] { RunDemo(*args); });
 }

@@ -1,10 +1,17 @@
-// posecompass eval: pose accuracy of predictions against a dataset's ground truth.
+// posecompass eval: pose accuracy of predictions against a dataset's ground
+// truth; with the dataset's training split (or --train) also the split's
+// test-to-train coverage and the errors binned by it (DESIGN §5).
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <optional>
+#include <unordered_map>
+
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/eval/coverage.h"
 #include "posecompass/eval/evaluation.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {
@@ -13,9 +20,32 @@ namespace {
 struct EvalArguments {
   DatasetArgument gt;
   std::string predictions;
+  std::string train;  // training poses for the coverage; empty: the ground truth's own split
   EvalOptions options;
   std::string json;
 };
+
+// The training poses to measure the test split against: --train's training
+// split, else the evaluated dataset's own when it has one (not a pose CSV,
+// and the evaluated split is the test split); none otherwise.
+std::optional<std::vector<Pose>> TrainingPoses(const EvalArguments& args, const Dataset& truth) {
+  if (!args.train.empty()) {
+    const Dataset train = ReadDataset(args.train);
+    PC_CHECK_INPUT(!train.frames.empty(), "--train {}: no training frames", args.train);
+    return train.Poses();
+  }
+  if (truth.format == DatasetFormat::kPoseCsv || truth.split != Split::kTest) return std::nullopt;
+  DatasetOptions options = args.gt.Options();
+  options.split = Split::kTrain;
+  try {
+    const Dataset train = ReadDataset(args.gt.path, options);
+    if (!train.frames.empty()) return train.Poses();
+  } catch (const InputError& error) {
+    spdlog::warn("no test-to-train coverage: the training split could not be read ({})",
+                 error.what());
+  }
+  return std::nullopt;
+}
 
 void RunEval(const EvalArguments& args) {
   if (!args.json.empty()) CheckOutputPath(args.json, "--json");
@@ -28,7 +58,28 @@ void RunEval(const EvalArguments& args) {
                  summary.count);
   }
   fmt::print("{}\n", summary.Report());
-  if (!args.json.empty()) WriteFileAtomic(args.json, summary.ToJson().dump(2) + "\n");
+  nlohmann::ordered_json json = summary.ToJson();
+  const std::optional<std::vector<Pose>> train = TrainingPoses(args, truth);
+  if (train && !truth.frames.empty()) {
+    const CoverageSummary coverage = TestToTrainCoverage(truth.Poses(), *train);
+    fmt::print("{}\n", coverage.Report());
+    // The matched frames' errors against their distance to the training split.
+    std::unordered_map<std::string, double> distance_of;
+    for (size_t i = 0; i < truth.frames.size(); ++i) {
+      distance_of[truth.frames[i].name] = coverage.frames[i].distance_m;
+    }
+    std::vector<double> distances;
+    for (const std::string& name : summary.names) distances.push_back(distance_of.at(name));
+    const std::vector<ErrorBin> bins =
+        BinErrorsByDistance(distances, summary.translation_cm, summary.rotation_deg);
+    fmt::print("error by distance to the nearest training pose (d_m, metres):\n{}\n",
+               ErrorBinsReport(bins));
+    json["coverage"] = coverage.ToJson();
+    json["error_by_coverage"] = {{"training", ErrorBinsJson(bins)}};
+  } else {
+    spdlog::info("no training split to measure the test split against (--train gives one)");
+  }
+  if (!args.json.empty()) WriteFileAtomic(args.json, json.dump(2) + "\n");
 }
 
 void SetUpEval(CLI::App& app) {
@@ -39,6 +90,11 @@ void SetUpEval(CLI::App& app) {
   command->add_flag("--allow-missing-predictions",
                     args->options.allow_missing_predictions,
                     "evaluate the matched frames when some have no prediction");
+  command->add_option("--train",
+                      args->train,
+                      "training poses (a dataset's training split, or a pose CSV) for the "
+                      "test-to-train coverage and the errors binned by it; default: the --gt "
+                      "dataset's own training split when it has one");
   command->add_option("--json", args->json, "also write the figures as JSON");
   command->callback([args] { RunEval(*args); });
 }

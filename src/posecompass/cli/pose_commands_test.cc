@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/pose_table.h"
@@ -107,6 +108,58 @@ TEST_F(PoseCommandsTest, CandidatesScoreSelectEval) {
                  Path("eval.json")}),
             0);
   EXPECT_NE(ReadTextFile(Path("eval.json")).find("\"median_translation_cm\""), std::string::npos);
+}
+
+// eval with training poses: the split's coverage and the errors binned by it
+// go into its JSON; a pose CSV alone has no training split to measure against.
+TEST_F(PoseCommandsTest, EvalWithTrainingPosesBinsTheErrorsByCoverage) {
+  const PoseTable train = ReadPoseTable(Path("train.csv"));
+  PoseTable test;
+  PoseTable predicted;
+  for (size_t i = 0; i < train.size(); i += 10) {
+    Pose pose = train.poses[i];
+    pose.translation.x() += 0.05;  // d_m to its training pose: 0.05
+    test.Add(fmt::format("t{:03d}", i), pose);
+    pose.translation.y() += 0.01;
+    predicted.Add(fmt::format("t{:03d}", i), pose);
+  }
+  WritePoseTable(Path("test.csv"), test);
+  WritePoseTable(Path("test_pred.csv"), predicted);
+  ASSERT_EQ(Run({"eval",
+                 "--gt",
+                 Path("test.csv"),
+                 "--predictions",
+                 Path("test_pred.csv"),
+                 "--train",
+                 Path("train.csv"),
+                 "--json",
+                 Path("eval.json")}),
+            0)
+      << stderr_;
+  const auto json = nlohmann::json::parse(ReadTextFile(Path("eval.json")));
+  EXPECT_EQ(json["coverage"]["test_frames"], 30);
+  EXPECT_LE(json["coverage"]["d_m"]["p90"].get<double>(), 0.05 + 1e-9);
+  const auto& bins = json["error_by_coverage"]["training"];
+  ASSERT_EQ(bins.size(), 5u);
+  EXPECT_EQ(bins[0]["count"], 30);  // every d_m below 0.1
+  EXPECT_NEAR(bins[0]["median_translation_cm"].get<double>(), 1.0, 1e-9);
+  ASSERT_EQ(Run({"eval",
+                 "--gt",
+                 Path("test.csv"),
+                 "--predictions",
+                 Path("test_pred.csv"),
+                 "--json",
+                 Path("eval.json")}),
+            0);
+  EXPECT_FALSE(nlohmann::json::parse(ReadTextFile(Path("eval.json"))).contains("coverage"));
+  ExpectError({"eval",
+               "--gt",
+               Path("test.csv"),
+               "--predictions",
+               Path("test_pred.csv"),
+               "--train",
+               Path("missing.csv")},
+              "missing.csv");
 }
 
 TEST_F(PoseCommandsTest, ShardsMergeToTheUnshardedBytes) {

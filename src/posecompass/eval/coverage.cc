@@ -18,9 +18,8 @@ constexpr double kDegreesPerRadian = 180.0 / M_PI;
 
 Json SpreadJson(const Spread& spread) {
   const auto number = [](double value) { return std::isfinite(value) ? Json(value) : Json(); };
-  return {{"p10", number(spread.p10)},
-          {"median", number(spread.median)},
-          {"p90", number(spread.p90)}};
+  return {
+      {"p10", number(spread.p10)}, {"median", number(spread.median)}, {"p90", number(spread.p90)}};
 }
 
 Json FiniteOrNull(double value) { return std::isfinite(value) ? Json(value) : Json(); }
@@ -125,12 +124,12 @@ std::vector<ErrorBin> BinErrorsByDistance(const std::vector<double>& distance_m,
                                           const std::vector<double>& translation_cm,
                                           const std::vector<double>& rotation_deg,
                                           const std::vector<double>& edges) {
-  PC_CHECK_INPUT(distance_m.size() == translation_cm.size() &&
-                     distance_m.size() == rotation_deg.size(),
-                 "error bins: {} distances, {} translation and {} rotation errors",
-                 distance_m.size(),
-                 translation_cm.size(),
-                 rotation_deg.size());
+  PC_CHECK_INPUT(
+      distance_m.size() == translation_cm.size() && distance_m.size() == rotation_deg.size(),
+      "error bins: {} distances, {} translation and {} rotation errors",
+      distance_m.size(),
+      translation_cm.size(),
+      rotation_deg.size());
   PC_CHECK_INPUT(edges.size() >= 2 && std::is_sorted(edges.begin(), edges.end()),
                  "error bins: need at least two ascending edges");
   const size_t bins = edges.size() - 1;

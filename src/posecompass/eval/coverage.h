@@ -52,12 +52,12 @@ double Quantile(std::vector<double> values, double q);
 // figures DESIGN §5 quotes (7-Scenes heads: 9.7 cm to the nearest centre; the
 // d_m-nearest poses lie a median 10.5 cm away).
 struct CoverageSummary {
-  std::vector<NearestPose> frames;         // [test frames], test order: nearest under d_m
-  std::vector<double> nearest_centre_m;    // [test frames] to the nearest training centre, metres
-  size_t train_frames = 0;                 // the poses they were measured against
-  Spread distance_m;                       // of d_m, metres
-  Spread centre_cm;                        // of the nearest centre's distance, centimetres
-  Spread rotation_deg;                     // of the rotation to the d_m-nearest pose, degrees
+  std::vector<NearestPose> frames;       // [test frames], test order: nearest under d_m
+  std::vector<double> nearest_centre_m;  // [test frames] to the nearest training centre, metres
+  size_t train_frames = 0;               // the poses they were measured against
+  Spread distance_m;                     // of d_m, metres
+  Spread centre_cm;                      // of the nearest centre's distance, centimetres
+  Spread rotation_deg;                   // of the rotation to the d_m-nearest pose, degrees
 
   // {"test_frames", "train_frames", "metres_per_radian", "d_m": {p10, median,
   // p90}, "centre_cm": {..}, "rotation_deg": {..}}

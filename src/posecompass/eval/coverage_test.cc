@@ -82,9 +82,8 @@ TEST(Coverage, QuantilesInterpolateBetweenOrderStatistics) {
 
 TEST(Coverage, SummaryOfAHandMadeSplit) {
   // Nearest centres 0.1, 0.2, 0.4 m, headings all equal.
-  const CoverageSummary summary =
-      TestToTrainCoverage({At(0.1, 0, 0), At(1.2, 0, 0), At(0, 2.4, 0)},
-                          {At(0, 0, 0), At(1, 0, 0), At(0, 2, 0)});
+  const CoverageSummary summary = TestToTrainCoverage({At(0.1, 0, 0), At(1.2, 0, 0), At(0, 2.4, 0)},
+                                                      {At(0, 0, 0), At(1, 0, 0), At(0, 2, 0)});
   EXPECT_EQ(summary.frames[1].index, 1u);
   EXPECT_NEAR(summary.distance_m.median, 0.2, 1e-9);
   EXPECT_NEAR(summary.centre_cm.median, 20.0, 1e-7);

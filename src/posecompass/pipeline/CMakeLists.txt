@@ -1,7 +1,7 @@
 pc_add_module(pipeline
   SOURCES content_hash.cc stage_runner.cc config_value.cc run_config.cc run_config_fields.cc
           run_pipeline.cc
-          render_poses.cc report.cc report_html.cc
+          render_poses.cc report.cc report_html.cc report_coverage.cc
           synthetic_dataset.cc demo_scene.cc
   DEPS posecompass_util posecompass_io posecompass_image posecompass_candidates
        posecompass_ranking posecompass_eval posecompass_scene posecompass_render
@@ -16,8 +16,8 @@ endif()
 pc_add_test(pipeline_test
   SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_config_range_test.cc
           run_pipeline_test.cc demo_scene_test.cc reconstruct_stage_test.cc
-  DEPS posecompass_pipeline posecompass_image posecompass_io posecompass_ranking posecompass_scene
-       posecompass_util)
+  DEPS posecompass_pipeline posecompass_eval posecompass_image posecompass_io posecompass_ranking
+       posecompass_scene posecompass_synth posecompass_util)
 if(TARGET pipeline_test)
   add_dependencies(pipeline_test stage_runner_tool)
   target_compile_definitions(pipeline_test PRIVATE

@@ -18,6 +18,7 @@
 #include "posecompass/synth/trajectory.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/random.h"
 #include "posecompass/util/statistics.h"
 
 namespace posecompass {
@@ -37,9 +38,12 @@ std::vector<Pose> TrainingPath(const DemoSceneOptions& options) {
   return GenerateHandheldTrajectory(trajectory);
 }
 
-// The same curve sampled at other points, moved sideways by test_offset on a
-// slow circle and turned 4 degrees about the vertical: near, never on, the path.
-std::vector<Pose> TestPath(const DemoSceneOptions& options) {
+// The old split (TestWalk::kNear): the same curve sampled at other points,
+// moved sideways by test_offset on a slow circle and turned 4 degrees about
+// the vertical: near, never on, the path. Its coverage is far closer than
+// 7-Scenes': median d_m 0.116 (6.5 cm, 4.0 deg) on seed 0, 0.116-0.129 over
+// seeds 0-4 at 240 / 60 frames.
+std::vector<Pose> NearTestPath(const DemoSceneOptions& options) {
   TrajectoryOptions trajectory;
   trajectory.frames = static_cast<size_t>(options.test_frames);
   trajectory.extent = 1.2;
@@ -58,7 +62,55 @@ std::vector<Pose> TestPath(const DemoSceneOptions& options) {
   return poses;
 }
 
+// The test split's own hand-held walk (TestWalk::kWalk), as 7-Scenes' test
+// sequences are separately recorded: the same generator with its own seed
+// (so its own wobbles, phase and sweeps), one and a half loops instead of
+// two, a wider look-around and pitch. It keeps the training path's room
+// (centres within about 1.2 m of the middle of the 6 m room, 1.25-1.55 m
+// high, above every object; pitch -35..+15 deg, so each frame sees the room
+// from 1.8 m or more: demo_scene_test checks it by ray casting).
+//
+// Its parameters were chosen by the split's test-to-train coverage alone
+// (eval/coverage.h; never by a pose error), aiming at 7-Scenes' range
+// (DESIGN §5): median d_m in [0.20, 0.30] and median rotation to the nearest
+// training pose >= 12 deg. Over seeds 0-4 it gives, at 240 / 60 frames,
+// median d_m 0.281 0.240 0.280 0.274 0.250 (nearest centre 13.6 10.7 12.9
+// 11.1 12.0 cm, rotation 15.9 15.9 17.4 19.5 12.8 deg), and at --quick's
+// 120 / 30 0.251 0.246 0.287 0.284 0.264 (14.7 12.1 13.4 11.0 11.9 cm, 15.5
+// 16.7 17.5 17.9 13.9 deg). 7-Scenes: 0.20-0.33, 9.7-18.4 cm, 14.9-19.1 deg.
+std::vector<Pose> WalkTestPath(const DemoSceneOptions& options) {
+  TrajectoryOptions trajectory;
+  trajectory.frames = static_cast<size_t>(options.test_frames);
+  trajectory.extent = 1.2;
+  trajectory.height = 1.4;
+  trajectory.height_range = 0.15;
+  trajectory.loops = 1.5;
+  trajectory.look_around_deg = 80;
+  trajectory.pitch_deg = 25;
+  trajectory.roll_deg = 8;
+  trajectory.seed = MixBits(options.seed ^ 0x77616c6bULL);  // "walk"
+  return GenerateHandheldTrajectory(trajectory);
+}
+
+std::vector<Pose> TestPath(const DemoSceneOptions& options) {
+  switch (options.test_walk) {
+    case TestWalk::kWalk:
+      return WalkTestPath(options);
+    case TestWalk::kNear:
+      return NearTestPath(options);
+  }
+  FailInternal(__FILE__, __LINE__, "unknown test walk {}", static_cast<int>(options.test_walk));
+}
+
 }  // namespace
+
+TestWalk ParseTestWalk(const std::string& name, const std::string& field) {
+  if (name == "walk") return TestWalk::kWalk;
+  if (name == "near") return TestWalk::kNear;
+  ThrowInputError("{}: '{}' is not a test walk (walk or near)", field, name);
+}
+
+const char* TestWalkName(TestWalk walk) { return walk == TestWalk::kWalk ? "walk" : "near"; }
 
 void DemoSceneOptions::Check() const {
   PC_CHECK_INPUT(train_frames >= 2 && test_frames >= 1,
@@ -81,9 +133,15 @@ DemoScene BuildDemoScene(const DemoSceneOptions& options) {
   SplatOptions splat;
   splat.spacing = options.spacing;
   demo.ground_truth = MakeGaussians(room, splat);
-  demo.train = TrainingPath(options);
-  demo.test = TestPath(options);
+  DemoPaths paths = BuildDemoPaths(options);
+  demo.train = std::move(paths.train);
+  demo.test = std::move(paths.test);
   return demo;
+}
+
+DemoPaths BuildDemoPaths(const DemoSceneOptions& options) {
+  options.Check();
+  return {TrainingPath(options), TestPath(options)};
 }
 
 DemoSceneFiles WriteDemoScene(const fs::path& folder,

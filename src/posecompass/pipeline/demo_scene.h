@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -18,13 +19,23 @@
 
 namespace posecompass {
 
+// How the demo's test split is made.
+enum class TestWalk {
+  kWalk,  // its own hand-held walk through the room (7-Scenes-like coverage, DESIGN §8)
+  kNear,  // the training curve at other points, shifted sideways by test_offset (the old split)
+};
+// "walk" / "near"; throws InputError naming `field` for another name.
+TestWalk ParseTestWalk(const std::string& name, const std::string& field);
+const char* TestWalkName(TestWalk walk);
+
 struct DemoSceneOptions {
   int train_frames = 240;
   int test_frames = 60;
   int width = 160;  // frame size, pixels
   int height = 120;
-  double spacing = 0.03;      // Gaussian spacing on the surfaces, metres
-  double test_offset = 0.12;  // distance of the test path from the training path, metres
+  double spacing = 0.03;                 // Gaussian spacing on the surfaces, metres
+  TestWalk test_walk = TestWalk::kWalk;  // the test split's path
+  double test_offset = 0.12;  // kNear: distance of the test path from the training path, metres
   CameraEffects effects;
   uint64_t seed = 0;
 
@@ -41,6 +52,14 @@ struct DemoScene {
 // Builds the scene (DemoRoom of synth/rooms.h) and the paths (deterministic
 // in the seed).
 DemoScene BuildDemoScene(const DemoSceneOptions& options);
+
+// The scene's training and test paths alone (cheap: no splat), the same
+// poses BuildDemoScene gives.
+struct DemoPaths {
+  std::vector<Pose> train;  // world_from_cam, OpenCV axes, world z up
+  std::vector<Pose> test;
+};
+DemoPaths BuildDemoPaths(const DemoSceneOptions& options);
 
 struct DemoSceneFiles {
   std::filesystem::path dataset;       // 7-Scenes folder: seq-01 train, seq-02 test

@@ -1,15 +1,22 @@
 #include "posecompass/pipeline/demo_scene.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <limits>
+#include <utility>
 
+#include "posecompass/eval/coverage.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/scene/scene_io.h"
+#include "posecompass/synth/ray_cast.h"
+#include "posecompass/synth/rooms.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
@@ -38,17 +45,120 @@ TEST(DemoSceneTest, DeterministicInTheSeed) {
 }
 
 TEST(DemoSceneTest, TestPathIsNearButNotOnTheTrainingPath) {
-  const DemoScene demo = BuildDemoScene(SmallOptions());
-  ASSERT_EQ(demo.train.size(), 24u);
-  ASSERT_EQ(demo.test.size(), 8u);
-  for (const Pose& test : demo.test) {
-    double nearest = std::numeric_limits<double>::infinity();
-    for (const Pose& train : demo.train) {
-      nearest = std::min(nearest, (test.translation - train.translation).norm());
+  for (const TestWalk walk : {TestWalk::kWalk, TestWalk::kNear}) {
+    DemoSceneOptions options = SmallOptions();
+    options.test_walk = walk;
+    const DemoPaths demo = BuildDemoPaths(options);
+    ASSERT_EQ(demo.train.size(), 24u);
+    ASSERT_EQ(demo.test.size(), 8u);
+    for (const Pose& test : demo.test) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const Pose& train : demo.train) {
+        nearest = std::min(nearest, (test.translation - train.translation).norm());
+      }
+      EXPECT_GT(nearest, 0.03) << TestWalkName(walk);
+      EXPECT_LT(nearest, 0.8) << TestWalkName(walk);
     }
-    EXPECT_GT(nearest, 0.03);
-    EXPECT_LT(nearest, 0.8);
   }
+}
+
+// The walk's coverage lies in 7-Scenes' range (DESIGN §5) for the demo's
+// seeds at its default and --quick sizes.
+TEST(DemoSceneTest, TestWalkCoverageIsSevenScenesLike) {
+  for (const auto& [train, test] : {std::pair{240, 60}, std::pair{120, 30}}) {
+    for (uint64_t seed = 0; seed < 5; ++seed) {
+      DemoSceneOptions options;
+      options.train_frames = train;
+      options.test_frames = test;
+      options.seed = seed;
+      const DemoPaths paths = BuildDemoPaths(options);
+      const CoverageSummary coverage = TestToTrainCoverage(paths.test, paths.train);
+      const std::string where =
+          fmt::format("seed {}, {} / {}: {}", seed, train, test, coverage.Report());
+      EXPECT_GE(coverage.distance_m.median, 0.20) << where;
+      EXPECT_LE(coverage.distance_m.median, 0.30) << where;
+      EXPECT_GE(coverage.rotation_deg.median, 12.0) << where;
+    }
+  }
+}
+
+// Every walk frame stays in the room, above its objects, and looks at the room
+// from afar: the rays through the image centre and corners meet a surface no
+// nearer than 1 m (the training path keeps the same).
+TEST(DemoSceneTest, TestWalkStaysInsideAndSeesTheRoom) {
+  DemoSceneOptions options;
+  const DemoPaths paths = BuildDemoPaths(options);
+  const SyntheticScene room = DemoRoom(options.seed);
+  const double w = options.width, h = options.height, f = 0.8 * options.width;
+  for (const std::vector<Pose>* poses : {&paths.train, &paths.test}) {
+    for (const Pose& pose : *poses) {
+      const Eigen::Vector3d& c = pose.translation;
+      EXPECT_LT(c.head<2>().cwiseAbs().maxCoeff(), 2.0);
+      EXPECT_GT(c.z(), 1.15);  // the tallest object (the cabinet) is 1.1 m high
+      EXPECT_LT(c.z(), 1.8);
+      for (const auto& [u, v] : {std::pair{0.5 * w, 0.5 * h},
+                                 std::pair{0.0, 0.0},
+                                 std::pair{w, 0.0},
+                                 std::pair{0.0, h},
+                                 std::pair{w, h}}) {
+        const Eigen::Vector3d ray_in_cam((u - 0.5 * w) / f, (v - 0.5 * h) / f, 1.0);
+        const RayHit hit = CastRay(room, c, (pose.rotation * ray_in_cam).normalized());
+        ASSERT_TRUE(hit.hit());
+        EXPECT_GT(hit.distance, 1.0);
+      }
+    }
+  }
+}
+
+// --test-walk near reproduces the demo's earlier test poses (seed 0, 60
+// frames; the figures printed by the code before the walk existed, to 1e-12 so
+// that another CPU's rounding passes: on one machine they are bit for bit the same).
+TEST(DemoSceneTest, NearWalkGivesTheEarlierPoses) {
+  DemoSceneOptions options;
+  options.test_walk = TestWalk::kNear;
+  const DemoPaths paths = BuildDemoPaths(options);
+  ASSERT_EQ(paths.test.size(), 60u);
+  const auto expect_pose = [&](size_t i, const std::array<double, 7>& v) {
+    const Pose& p = paths.test[i];
+    const std::array<double, 7> got = {p.translation.x(),
+                                       p.translation.y(),
+                                       p.translation.z(),
+                                       p.rotation.w(),
+                                       p.rotation.x(),
+                                       p.rotation.y(),
+                                       p.rotation.z()};
+    for (size_t k = 0; k < 7; ++k) EXPECT_NEAR(got[k], v[k], 1e-12) << i << " " << k;
+  };
+  expect_pose(0,
+              {-0.68247860641940894,
+               -0.032904972177543547,
+               1.3733146864499914,
+               -0.01899736224559459,
+               -0.02391550459870536,
+               0.81051106329474176,
+               -0.58492646131315185});
+  expect_pose(7,
+              {-0.051959752520578349,
+               -0.64034018458220654,
+               1.3122949178274672,
+               -0.14833370376454735,
+               0.16698742288403792,
+               -0.68258870987760878,
+               0.69583400755759328});
+  expect_pose(59,
+              {-0.62524669138419309,
+               0.056730268804985849,
+               1.3970516480566024,
+               -0.12967088522034506,
+               0.15663710874203776,
+               0.78211696770863637,
+               -0.58901895259266068});
+  double sum = 0.0;
+  for (const Pose& p : paths.test) sum += p.translation.sum() + p.rotation.coeffs().sum();
+  EXPECT_NEAR(sum, 84.9521820682917, 1e-9);
+  EXPECT_EQ(ParseTestWalk("near", "--test-walk"), TestWalk::kNear);
+  EXPECT_EQ(ParseTestWalk("walk", "--test-walk"), TestWalk::kWalk);
+  EXPECT_THROW(ParseTestWalk("shifted", "--test-walk"), InputError);
 }
 
 TEST(DemoSceneTest, WritesASevenScenesDatasetAndAConfigThatReconstructs) {

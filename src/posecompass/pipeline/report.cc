@@ -120,7 +120,15 @@ std::string EscapeHtml(std::string_view text) {
 ReportData LoadReportData(const fs::path& work) {
   ReportData data;
   if (fs::exists(work / "train.csv")) data.train = ReadPoseTable(work / "train.csv").poses;
-  if (fs::exists(work / "test.csv")) data.test = ReadPoseTable(work / "test.csv").poses;
+  if (fs::exists(work / "test.csv")) {
+    PoseTable test = ReadPoseTable(work / "test.csv");
+    data.test = std::move(test.poses);
+    data.test_names = std::move(test.names);
+  }
+  if (fs::exists(work / "coverage.json")) data.coverage = ParseJsonFile(work / "coverage.json");
+  if (fs::exists(work / "eval_frames.json")) {
+    data.eval_frames = ParseJsonFile(work / "eval_frames.json");
+  }
   if (fs::exists(work / "scores.csv")) {
     data.scores = ReadScoreTable(work / "scores.csv");
   } else if (fs::exists(work / "candidates.csv")) {
@@ -238,6 +246,13 @@ Json ResultsJson(const ReportData& data) {
   results["strategies"] = strategies;
   results["test_to_nearest_training"] = TestCoverage(data.test, data.train);
   results["eval"] = data.eval.is_null() ? Json::object() : data.eval;
+  if (data.coverage.is_object()) {
+    // The summary only; coverage.json holds every frame.
+    Json coverage = data.coverage;
+    coverage.erase("frames");
+    results["test_to_train_coverage"] = coverage;
+  }
+  results["error_by_coverage"] = ErrorByCoverageJson(data);
   Json finetune = Json::object();
   for (const auto& [label, info] : data.finetune) finetune[label] = info;
   results["finetune"] = finetune;

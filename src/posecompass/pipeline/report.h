@@ -17,11 +17,15 @@ namespace posecompass {
 struct ReportData {
   std::vector<Pose> train;                     // training poses
   std::vector<Pose> test;                      // test poses (when eval ran)
+  std::vector<std::string> test_names;         // [test.size()] their frame names
   ScoreTable scores;                           // every candidate (f_ columns empty before score)
   std::map<std::string, ScoreTable> selected;  // strategy -> its selection, by rank
   nlohmann::ordered_json views;                // views.json: best and worst ranked candidates
   std::map<std::string, std::string> images;   // views/ file name -> PNG bytes
   nlohmann::ordered_json eval;                 // label -> EvalSummary::ToJson()
+  // eval_frames.json: label -> {"names", "translation_cm", "rotation_deg"} per frame
+  nlohmann::ordered_json eval_frames;
+  nlohmann::ordered_json coverage;  // coverage.json (the split's test-to-train coverage), or null
   std::map<std::string, nlohmann::ordered_json> renders;      // strategy -> render.json
   std::map<std::string, nlohmann::ordered_json> finetune;     // label -> finetune/<label>.json
   std::vector<std::pair<std::string, double>> stage_seconds;  // from manifest.json, run order
@@ -50,8 +54,21 @@ ReportData LoadReportData(const std::filesystem::path& work);
 std::string RenderReportHtml(const ReportData& data);
 
 // Every number of the report: stage times, counts, per-strategy selection
-// statistics and render times, the evaluation results, histograms, the views.
+// statistics and render times, the evaluation results, histograms, the views,
+// the split's coverage and the errors against it.
 nlohmann::ordered_json ResultsJson(const ReportData& data);
+
+// Error against coverage: for every evaluated arm of data.eval_frames, its test
+// errors binned (CoverageBinEdges of eval/coverage.h) by each frame's d_m to
+// the nearest training pose ("training") and to the nearest pose its strategy
+// selected ("selected"; null without a selection): label -> {"strategy",
+// "training": ErrorBinsJson, "selected": ErrorBinsJson or null}.
+nlohmann::ordered_json ErrorByCoverageJson(const ReportData& data);
+
+// The report's coverage sections: the split's coverage table, the median
+// error per bin per arm and the cumulative translation error per arm (inline
+// SVG). `results` is ResultsJson(data).
+std::string CoverageSectionsHtml(const ReportData& data, const nlohmann::ordered_json& results);
 
 // Standard base64 (RFC 4648, with padding).
 std::string Base64(std::string_view bytes);

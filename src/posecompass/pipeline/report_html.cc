@@ -433,6 +433,7 @@ std::string RenderReportHtml(const ReportData& data) {
   if (!any) html += "<p>No scores.</p>\n";
   html += "</div>\n<h2>Best and worst ranked candidates</h2>\n" + ViewsSection(data);
   html += "<h2>Results</h2>\n" + ResultsSection(data, results);
+  html += CoverageSectionsHtml(data, results);
   html += "<h2>Time per stage</h2>\n" + StagesSection(data);
   html += fmt::format("<p>Total {} s over {} stages.</p>\n</body></html>\n",
                       Number(results["total_seconds"].get<double>()),

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <unordered_map>
 
+#include "posecompass/eval/coverage.h"
 #include "posecompass/eval/evaluation.h"
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/ssim_loss.h"
@@ -49,6 +50,28 @@ fs::path TrainPredictions(const RunConfig& config, const RunHooks& hooks) {
   return {};
 }
 
+// coverage.json: the summary of TestToTrainCoverage, then per test frame
+// (test order) its figures and the name of its nearest training frame under d_m.
+Json CoverageFileJson(const CoverageSummary& coverage, const Dataset& test, const Dataset& train) {
+  Json json = coverage.ToJson();
+  Json names = Json::array(), nearest = Json::array(), distance = Json::array(),
+       centre = Json::array(), rotation = Json::array();
+  for (size_t i = 0; i < test.frames.size(); ++i) {
+    const NearestPose& frame = coverage.frames[i];
+    names.push_back(test.frames[i].name);
+    nearest.push_back(train.frames[frame.index].name);
+    distance.push_back(frame.distance_m);
+    centre.push_back(100.0 * coverage.nearest_centre_m[i]);
+    rotation.push_back(frame.rotation_deg);
+  }
+  json["frames"] = {{"names", names},
+                    {"nearest_train", nearest},
+                    {"d_m", distance},
+                    {"centre_cm", centre},
+                    {"rotation_deg", rotation}};
+  return json;
+}
+
 PoseTable FramesTable(const Dataset& dataset) {
   PoseTable table;
   for (const Frame& frame : dataset.frames) table.Add(frame.name, frame.world_from_cam);
@@ -61,7 +84,10 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
   stage.always_run = true;  // reading poses is cheap; later stages hash what it writes
   AddConfigSettings(config, {"train", "train_format"}, &stage.settings);
   stage.outputs = {wf::kTrain};
-  if (evaluates) stage.outputs.push_back(wf::kTest);
+  if (evaluates) {
+    stage.outputs.push_back(wf::kTest);
+    stage.outputs.push_back(wf::kCoverage);
+  }
   if (!config.splat.empty()) stage.outputs.push_back(wf::kCamera);
   stage.run = [config, evaluates](const StageContext& context) {
     DatasetOptions train_options;
@@ -79,6 +105,14 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
       const Dataset test = ReadDataset(own ? config.test : config.train, test_options);
       WritePoseTable(context.Output(wf::kTest), FramesTable(test));
       spdlog::info("dataset: {} test frames", test.frames.size());
+      // A property of the split, whatever the run does with it (DESIGN §5).
+      Json coverage = {{"test_frames", 0}};
+      if (!test.frames.empty()) {
+        const CoverageSummary summary = TestToTrainCoverage(test.Poses(), train.Poses());
+        spdlog::info("dataset: {}", summary.Report());
+        coverage = CoverageFileJson(summary, test, train);
+      }
+      WriteFileAtomic(context.Output(wf::kCoverage), coverage.dump(2) + "\n");
     }
     if (!config.splat.empty()) {
       const Intrinsics camera = ReadCamera(config.camera.empty() ? config.train : config.camera);
@@ -420,14 +454,18 @@ Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
   AddConfigSettings(config, {"eval.allow_missing_predictions"}, &stage.settings);
   stage.inputs = {config.work / wf::kTest};
   for (const auto& [label, path] : predictions) stage.inputs.push_back(path);
-  stage.outputs = {wf::kEval};
+  stage.outputs = {wf::kEval, wf::kEvalFrames};
   stage.run = [config, predictions](const StageContext& context) {
     const Dataset test = ReadDataset(context.Work(wf::kTest));
     Json results = Json::object();
+    Json frames = Json::object();
     for (const auto& [label, path] : predictions) {
       const EvalSummary summary =
           EvaluatePredictions(test.frames, ReadPoseTable(path), config.eval.options);
       results[label] = summary.ToJson();
+      frames[label] = {{"names", summary.names},
+                       {"translation_cm", summary.translation_cm},
+                       {"rotation_deg", summary.rotation_deg}};
       spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames",
                    label,
                    summary.median_translation_cm,
@@ -435,6 +473,7 @@ Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
                    summary.count);
     }
     WriteFileAtomic(context.Output(wf::kEval), results.dump(2) + "\n");
+    WriteFileAtomic(context.Output(wf::kEvalFrames), frames.dump() + "\n");
   };
   return stage;
 }

@@ -56,6 +56,10 @@ inline constexpr const char* kSelected = "selected";  // <strategy>.csv inside
 inline constexpr const char* kRenders = "renders";    // <strategy>/ inside
 inline constexpr const char* kViews = "views";        // views.json and PNGs inside
 inline constexpr const char* kEval = "eval.json";
+// Every evaluated frame's errors: label -> {names, translation_cm, rotation_deg}.
+inline constexpr const char* kEvalFrames = "eval_frames.json";
+// The split's test-to-train coverage (eval/coverage.h), with each test frame's figures.
+inline constexpr const char* kCoverage = "coverage.json";
 inline constexpr const char* kReport = "report.html";
 inline constexpr const char* kResults = "results.json";
 }  // namespace work_files

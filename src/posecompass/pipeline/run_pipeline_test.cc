@@ -14,6 +14,7 @@
 #include "posecompass/pipeline/report.h"
 #include "posecompass/pipeline/synthetic_dataset.h"
 #include "posecompass/ranking/score_table.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
 
@@ -90,6 +91,56 @@ TEST(ReportResults, TestToNearestIsTheMedianNearestCentreAndAngle) {
   EXPECT_NEAR(results["test_to_nearest_training"]["median_cm"].get<double>(), 100.0, 1e-9);
 }
 
+// Error against coverage on hand-made frames: test poses at 0.05, 0.25 and
+// 0.6 m from the one training pose (d_m bins 0, 2 and 4); the arm's selection
+// lies on the first two test poses.
+TEST(ReportResults, ErrorByCoverageBinsEachArmsFrames) {
+  ReportData data;
+  data.train = {At(0.0, 0.0)};
+  data.test = {At(0.05, 0.0), At(0.25, 0.0), At(0.6, 0.0)};
+  data.test_names = {"a", "b", "c"};
+  ScoreTable selected;
+  selected.names = {"s0", "s1"};
+  selected.poses = {At(0.05, 0.0), At(0.25, 0.0)};
+  data.selected["random"] = selected;
+  data.finetune["random arm"] = {{"strategy", "random"}};
+  data.eval_frames = {
+      {"random arm",
+       {{"names", {"c", "a", "b"}},
+        {"translation_cm", {30.0, 1.0, 5.0}},
+        {"rotation_deg", {3.0, 0.1, 0.5}}}},
+      {"baseline",
+       {{"names", {"a", "b"}}, {"translation_cm", {2.0, 4.0}}, {"rotation_deg", {0.2, 0.4}}}}};
+  const auto results = ResultsJson(data);
+  const auto& arm = results["error_by_coverage"]["random arm"];
+  EXPECT_EQ(arm["strategy"], "random");
+  ASSERT_EQ(arm["training"].size(), 5u);
+  EXPECT_EQ(arm["training"][0]["count"], 1);
+  EXPECT_DOUBLE_EQ(arm["training"][0]["median_translation_cm"].get<double>(), 1.0);
+  EXPECT_EQ(arm["training"][1]["count"], 0);
+  EXPECT_TRUE(arm["training"][1]["median_translation_cm"].is_null());
+  EXPECT_EQ(arm["training"][2]["count"], 1);
+  EXPECT_DOUBLE_EQ(arm["training"][2]["median_rotation_deg"].get<double>(), 0.5);
+  EXPECT_EQ(arm["training"][4]["count"], 1);
+  EXPECT_DOUBLE_EQ(arm["training"][4]["median_translation_cm"].get<double>(), 30.0);
+  // To the selection: 0, 0 and 0.35 m.
+  EXPECT_EQ(arm["selected"][0]["count"], 2);
+  EXPECT_DOUBLE_EQ(arm["selected"][0]["median_translation_cm"].get<double>(), 3.0);
+  EXPECT_EQ(arm["selected"][3]["count"], 1);
+  // An arm without a selection has none.
+  EXPECT_TRUE(results["error_by_coverage"]["baseline"]["selected"].is_null());
+  EXPECT_EQ(results["error_by_coverage"]["baseline"]["training"][2]["count"], 1);
+  const std::string html = RenderReportHtml(data);
+  EXPECT_NE(html.find("<h3>Error against coverage</h3>"), std::string::npos);
+  EXPECT_NE(html.find("class=\"bins\""), std::string::npos);
+  EXPECT_NE(html.find("<h3>Cumulative translation error</h3>"), std::string::npos);
+  EXPECT_NE(html.find("class=\"cumulative\""), std::string::npos);
+  EXPECT_NE(html.find("random arm"), std::string::npos);
+  // A frame the test split does not hold is bad input.
+  data.eval_frames["baseline"]["names"][0] = "z";
+  EXPECT_THROW(ResultsJson(data), InputError);
+}
+
 TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
   ASSERT_EQ(summary_->stages.size(), 7u);
   EXPECT_EQ(summary_->Ran(), 7u);
@@ -122,6 +173,21 @@ TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
   EXPECT_EQ(results["stages"].size(), 6u);  // the report's own time is not known yet
   EXPECT_EQ(results["criteria"]["f_gs"]["histogram"]["counts"].size(), 30u);
   EXPECT_TRUE(results["eval"]["random"]["recall"].contains("5cm_5deg"));
+  // The split's coverage (the dataset stage) and the errors against it.
+  const auto coverage = nlohmann::json::parse(ReadTextFile(Work("coverage.json")));
+  EXPECT_EQ(coverage["test_frames"], 10);
+  EXPECT_EQ(coverage["frames"]["d_m"].size(), 10u);
+  EXPECT_GT(coverage["d_m"]["median"].get<double>(), 0.0);
+  EXPECT_EQ(results["test_to_train_coverage"]["d_m"], coverage["d_m"]);
+  EXPECT_FALSE(results["test_to_train_coverage"].contains("frames"));
+  const auto frames = nlohmann::json::parse(ReadTextFile(Work("eval_frames.json")));
+  EXPECT_EQ(frames["random"]["translation_cm"].size(), 10u);
+  size_t binned = 0;
+  for (const auto& bin : results["error_by_coverage"]["posecompass"]["training"]) {
+    binned += bin["count"].get<size_t>();
+  }
+  EXPECT_EQ(binned, 10u);
+  EXPECT_EQ(results["error_by_coverage"]["posecompass"]["selected"].size(), 5u);
 }
 
 TEST_F(RunPipelineTest, RerunSkipsEverythingButTheDatasetReader) {
@@ -163,6 +229,10 @@ TEST_F(RunPipelineTest, ReportIsOneSelfContainedPage) {
   EXPECT_NE(html.find("<circle"), std::string::npos);
   EXPECT_NE(html.find("recall 5cm_5deg"), std::string::npos);
   EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
+  EXPECT_NE(html.find("<h3>Test-to-train coverage</h3>"), std::string::npos);
+  EXPECT_NE(html.find("7-Scenes' official splits"), std::string::npos);
+  EXPECT_NE(html.find("<h3>Error against coverage</h3>"), std::string::npos);
+  EXPECT_NE(html.find("class=\"cumulative\""), std::string::npos);
 }
 
 size_t Count(const std::string& text, const std::string& what) {
