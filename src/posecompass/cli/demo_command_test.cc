@@ -55,6 +55,14 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
   EXPECT_NE(out.find("image posecompass"), std::string::npos) << out;
   const std::string html = ReadTextFile(work / "report.html");
   EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
+  // The split's coverage (the walk by default) and each arm's errors against it.
+  EXPECT_EQ(demo["runs"][0]["test_walk"], "walk");
+  const double d_m = demo["runs"][0]["test_to_train_coverage"]["d_m"]["median"].get<double>();
+  EXPECT_NEAR(results["test_to_train_coverage"]["d_m"]["median"].get<double>(), d_m, 1e-12);
+  EXPECT_EQ(results["error_by_coverage"]["posecompass"]["training"].size(), 5u);
+  EXPECT_EQ(results["error_by_coverage"]["posecompass"]["selected"].size(), 5u);
+  EXPECT_TRUE(results["error_by_coverage"]["none"]["selected"].is_null());
+  EXPECT_NE(html.find("<h3>Error against coverage</h3>"), std::string::npos);
 
   // run.json reruns the same run: every stage is skipped but the dataset reader.
   ::testing::internal::CaptureStdout();
@@ -67,6 +75,7 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
 TEST_F(DemoCommandTest, BadFlagsAreOneLineErrors) {
   ExpectError({"demo", "--quick", "--out", Path("d"), "--seeds", "0"}, "--seeds");
   ExpectError({"demo", "--quick", "--out", Path("d"), "--threads", "-1"}, "--threads");
+  ExpectError({"demo", "--quick", "--out", Path("d"), "--test-walk", "shifted"}, "--test-walk");
 }
 
 }  // namespace
