@@ -317,12 +317,14 @@ std::string CoverageSectionsHtml(const ReportData& data, const Json& results) {
       "<h3>Error against coverage</h3>\n<p>Each arm's test frames binned by their d_m to the "
       "nearest training pose, and to the nearest pose the arm's strategy selected (bins [0, 0.1), "
       "[0.1, 0.2), [0.2, 0.3), [0.3, 0.5), &#8805;0.5 m); the median error per bin (an empty bin "
-      "has no point).</p>\n<div>\n";
-  html += BinsSvg(by_arm, "training", "median_translation_cm", "median translation error (cm)");
-  html += BinsSvg(by_arm, "training", "median_rotation_deg", "median rotation error (deg)");
-  html += BinsSvg(by_arm, "selected", "median_translation_cm", "median translation error (cm)");
-  html += BinsSvg(by_arm, "selected", "median_rotation_deg", "median rotation error (deg)");
-  html += "</div>\n" + Legend(by_arm) + BinsTable(by_arm);
+      "has no point).</p>\n";
+  for (const char* key : {"training", "selected"}) {
+    html += "<div>\n";
+    html += BinsSvg(by_arm, key, "median_translation_cm", "median translation error (cm)");
+    html += BinsSvg(by_arm, key, "median_rotation_deg", "median rotation error (deg)");
+    html += "</div>\n";
+  }
+  html += Legend(by_arm) + BinsTable(by_arm);
   html += "<h3>Cumulative translation error</h3>\n" + CumulativeSvg(data.eval_frames) +
           Legend(data.eval_frames);
   return html;
