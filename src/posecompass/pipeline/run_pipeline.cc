@@ -482,7 +482,7 @@ Stage ReportStage(const RunConfig& config, const std::vector<Stage>& earlier) {
   Stage stage;
   stage.name = "report";
   AddConfigSettings(config, {"select.strategies"}, &stage.settings);
-  stage.settings["version"] = 1;
+  stage.settings["version"] = 2;  // 2: the coverage sections
   for (const Stage& before : earlier) {
     for (const std::string& output : before.outputs) stage.inputs.push_back(config.work / output);
   }
