@@ -211,11 +211,12 @@ std::string CumulativeSvg(const Json& eval_frames) {
 
 std::string CoverageTable(const Json& coverage) {
   std::string html =
-      "<table class=\"coverage\"><tr><th>nearest training pose</th><th>p10</th><th>median</th>"
+      "<table class=\"coverage\"><tr><th>test to training</th><th>p10</th><th>median</th>"
       "<th>p90</th></tr>\n";
-  for (const auto& [key, name] : {std::pair{"d_m", "d_m (m)"},
-                                  std::pair{"centre_cm", "centre distance (cm)"},
-                                  std::pair{"rotation_deg", "rotation (deg)"}}) {
+  for (const auto& [key, name] :
+       {std::pair{"d_m", "d_m (m)"},
+        std::pair{"centre_cm", "nearest centre (cm)"},
+        std::pair{"rotation_deg", "rotation to the d_m-nearest pose (deg)"}}) {
     const Json& spread = coverage[key];
     html += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
                         name,
@@ -304,7 +305,8 @@ std::string CoverageSectionsHtml(const ReportData& data, const Json& results) {
     html += CoverageTable(coverage);
     html += fmt::format(
         "<p>Each of the {} test poses against its nearest of the {} training poses under d_m = "
-        "centre distance + 0.3 m per radian of rotation. For reference, {}.</p>\n",
+        "centre distance + 0.3 m per radian of rotation (the centre figure: the nearest training "
+        "centre on its own). For reference, {}.</p>\n",
         coverage.value("test_frames", 0),
         coverage.value("train_frames", 0),
         kSevenScenesCoverageText);
