@@ -112,7 +112,7 @@ TEST(DemoSceneTest, TestWalkStaysInsideAndSeesTheRoom) {
 
 // --test-walk near reproduces the demo's earlier test poses (seed 0, 60
 // frames; the figures printed by the code before the walk existed, to 1e-12 so
-// that another CPU's rounding passes: on one machine they are bit for bit the same).
+// that another CPU's last bits pass: on one machine they are bit for bit the same).
 TEST(DemoSceneTest, NearWalkGivesTheEarlierPoses) {
   DemoSceneOptions options;
   options.test_walk = TestWalk::kNear;
