@@ -21,6 +21,7 @@ constexpr NamedStrategy kStrategyNames[] = {
     {Strategy::kDiffNov, "diff+nov"},
     {Strategy::kDiffGs, "diff+gs"},
     {Strategy::kNovGs, "nov+gs"},
+    {Strategy::kPoseCompassDiverse, "posecompass-diverse"},
 };
 
 }  // namespace
@@ -32,7 +33,7 @@ Strategy ParseStrategy(std::string_view name, std::string_view where) {
   }
   ThrowInputError(
       "{}: unknown strategy '{}' (none, random, posecompass, diff, nov, gs, diff+nov, "
-      "diff+gs, nov+gs, or table3 for all)",
+      "diff+gs, nov+gs, posecompass-diverse, or table3 for the method's Table 3)",
       where,
       name);
 }
@@ -72,6 +73,7 @@ StrategyCriteria CriteriaOf(Strategy strategy) {
     case Strategy::kRandom:
       return {false, false, false};
     case Strategy::kPoseCompass:
+    case Strategy::kPoseCompassDiverse:
       return {true, true, true};
     case Strategy::kDiff:
       return {true, false, false};
@@ -118,10 +120,48 @@ SelectOptions SelectOptions::ForStrategy(Strategy strategy,
   }
   options.max_per_source = max_per_source;
   options.seed = seed;
+  options.diverse = strategy == Strategy::kPoseCompassDiverse;
   return options;
 }
 
-void SelectOptions::Check() const { value.Check(); }
+void SelectOptions::Check() const {
+  value.Check();
+  if (diverse) distance.Check();
+}
+
+namespace {
+
+// The rows of the diverse selection, with V' at each pick written into `value`.
+std::vector<size_t> SelectDiverseRows(const SelectOptions& options, ScoreTable* table) {
+  std::vector<double> f_nov;
+  for (const auto& value : table->raw[kNovelty]) {
+    PC_CHECK_INPUT(value.has_value(),
+                   "select: posecompass-diverse needs the f_nov column in every row (from "
+                   "`score`)");
+    f_nov.push_back(*value);
+  }
+  // A criterion that is absent is a factor 1 (nullopt), as in the top K.
+  const std::vector<std::optional<double>> absent(table->size());
+  const auto column = [&](Criterion c) -> const std::vector<std::optional<double>>& {
+    return table->normalized[c].size() == table->size() ? table->normalized[c] : absent;
+  };
+  DiverseInputs inputs;
+  inputs.poses = &table->poses;
+  inputs.f_nov = &f_nov;
+  inputs.q_diff = &column(kDifficulty);
+  inputs.q_gs = &column(kObservability);
+  inputs.groups = &table->sources;
+  const std::vector<DiversePick> picks =
+      SelectDiverse(inputs, options.k, options.value, options.distance, options.max_per_source);
+  std::vector<size_t> rows;
+  for (const DiversePick& pick : picks) {
+    rows.push_back(pick.row);
+    table->value[pick.row] = pick.value;
+  }
+  return rows;
+}
+
+}  // namespace
 
 Selection SelectCandidates(const ScoreTable& scores, const SelectOptions& options) {
   options.Check();
@@ -137,7 +177,8 @@ Selection SelectCandidates(const ScoreTable& scores, const SelectOptions& option
                                   options.value);
   }
   const std::vector<size_t> rows =
-      options.random ? SelectRandom(table.size(), options.k, options.seed)
+      options.random    ? SelectRandom(table.size(), options.k, options.seed)
+      : options.diverse ? SelectDiverseRows(options, &table)
       : options.max_per_source > 0
           ? SelectTopKCapped(table.value, table.sources, options.k, options.max_per_source)
           : SelectTopK(table.value, options.k);

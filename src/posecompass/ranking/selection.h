@@ -7,6 +7,7 @@
 #include <string_view>
 #include <vector>
 
+#include "posecompass/ranking/diverse_selection.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 
@@ -14,11 +15,23 @@ namespace posecompass {
 
 // Selection strategies: none (real frames only: nothing is selected or
 // rendered, the regressor is fine-tuned on the real frames), random, the full
-// value V, and its ablations.
-enum class Strategy { kNone, kRandom, kPoseCompass, kDiff, kNov, kGs, kDiffNov, kDiffGs, kNovGs };
+// value V, its ablations, and the greedy diverse selection by V (DESIGN §5
+// "Diverse selection"; not in the method's paper).
+enum class Strategy {
+  kNone,
+  kRandom,
+  kPoseCompass,
+  kDiff,
+  kNov,
+  kGs,
+  kDiffNov,
+  kDiffGs,
+  kNovGs,
+  kPoseCompassDiverse
+};
 
 // "none", "random", "posecompass" (also "diff+nov+gs"), "diff", "nov", "gs",
-// "diff+nov", "diff+gs", "nov+gs"; the one place these names live. Parsing
+// "diff+nov", "diff+gs", "nov+gs", "posecompass-diverse"; the one place these names live. Parsing
 // throws InputError naming `where` for any other name.
 Strategy ParseStrategy(std::string_view name, std::string_view where);
 std::string_view StrategyName(Strategy strategy);
@@ -33,7 +46,8 @@ struct StrategyCriteria {
   bool gs = false;
 };
 StrategyCriteria CriteriaOf(Strategy strategy);
-// Every strategy, in the order of the method's Table 3 (none first).
+// Every strategy of the method's Table 3, in its order (none first);
+// posecompass-diverse is not one of them.
 std::vector<Strategy> AllStrategies();
 
 struct SelectOptions {
@@ -43,6 +57,13 @@ struct SelectOptions {
   // Top K only: at most this many rows of one source (training frame); 0: no cap.
   size_t max_per_source = 0;
   uint64_t seed = 0;  // of random
+  // The greedy diverse selection by V (posecompass-diverse) instead of the top
+  // K: it needs the f_nov column and `distance`. Its value column holds V' at
+  // the step that picked the row (V with the novelty against the training
+  // poses and the rows picked before it), so it falls with rank like the top
+  // K's V; max_per_source caps it as it caps the top K.
+  bool diverse = false;
+  PoseDistanceOptions distance;  // sigma_t and lambda of d (diverse only)
 
   // The options of a strategy (not none): random keeps the full V in its value
   // column; the others rank by V over the criteria they name.
@@ -51,7 +72,7 @@ struct SelectOptions {
                                    const ValueOptions& exponents,
                                    size_t max_per_source,
                                    uint64_t seed);
-  // Throws InputError for negative exponents.
+  // Throws InputError for negative exponents (and, when diverse, sigma_t <= 0).
   void Check() const;
 };
 
