@@ -3,7 +3,8 @@
 // then runs the whole pipeline (reconstruction of the splat from the frames,
 // baseline, zero-shot difficulty,
 // candidates, score, select, render, align, fine-tune, predict, eval, report)
-// comparing none / random / PoseCompass at K = N; with the map-relative kind
+// comparing none / random / PoseCompass / posecompass-diverse at K = N, with
+// the oracle arms beside them; with the map-relative kind
 // (the default) the image kind runs on the same room beside it; --seeds
 // repeats it and reports the spread.
 #include <fmt/format.h>
@@ -14,20 +15,12 @@
 
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/cli/regressor_flags.h"
-#include "posecompass/eval/evaluation.h"
 #include "posecompass/experiment/regressor_stages.h"
-#include "posecompass/image/image_io.h"
-#include "posecompass/io/dataset.h"
-#include "posecompass/io/pose_table.h"
-#include "posecompass/io/render_folder.h"
 #include "posecompass/pipeline/demo_scene.h"
 #include "posecompass/pipeline/report.h"
 #include "posecompass/pipeline/run_config.h"
-#include "posecompass/regressor/any_regressor.h"
-#include "posecompass/regressor/common/dataset_images.h"
+#include "posecompass/ranking/selection.h"
 #include "posecompass/regressor/common/regressor_options.h"
-#include "posecompass/regressor/image/pose_regressor.h"
-#include "posecompass/render/renderer.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/statistics.h"
@@ -55,6 +48,8 @@ constexpr const char* kArms[] = {"baseline",
                                  "none",
                                  "random",
                                  "posecompass",
+                                 "posecompass-diverse",
+                                 "oracle-splat",
                                  "oracle",
                                  "ransac-pnp",
                                  "image baseline",
@@ -111,40 +106,6 @@ RunConfig DemoConfig(const DemoArguments& args,
   return config;
 }
 
-// The headroom of the comparison: the same fine-tune (from the same
-// baseline) on the real frames plus ground-truth renders at the test poses
-// themselves, which no selection can beat. Not a strategy: it looks at the
-// test poses, and is reported only to show how much any selection could gain.
-Json OracleEval(const RunConfig& config, const DemoScene& scene, const fs::path& folder) {
-  const fs::path renders = folder / "oracle_renders";
-  const PreparedScene prepared(scene.ground_truth);
-  RenderOptions render_options;
-  render_options.threads = config.render.threads;
-  Renderer renderer(render_options);
-  RenderFolderWriter writer(renders);
-  for (size_t i = 0; i < scene.test.size(); ++i) {
-    const std::string name = fmt::format("oracle{:05d}", i);
-    WritePng(writer.Add(name, scene.test[i], RenderImageName(name)),
-             renderer.Render(prepared, scene.test[i], scene.camera).rgb);
-  }
-  writer.Write(nullptr);  // read back only for its images and poses: no camera.json
-  AnyRegressor regressor = AnyRegressor::Load(config.work / "models" / "baseline.pt");
-  const int width = regressor.input_width();
-  const int height = regressor.input_height();
-  DatasetImages data = LoadDatasetImages(config.train, DatasetOptions{}, width, height);
-  data.Append(LoadDatasetImages(renders, DatasetOptions{}, width, height));
-  regressor.FinetuneHead(data.images, data.poses, FinetuneTraining(config));
-  DatasetOptions test_split;
-  test_split.split = Split::kTest;
-  const DatasetImages test = LoadDatasetImages(config.train, test_split, width, height);
-  const std::vector<Pose> predicted = regressor.Predict(test.images, config.model.training.threads);
-  PoseTable predictions;
-  for (size_t i = 0; i < test.size(); ++i) predictions.Add(test.names[i], predicted[i]);
-  const EvalSummary summary =
-      EvaluatePredictions(ReadDataset(config.train, test_split).frames, predictions);
-  return summary.ToJson();
-}
-
 // One seed's results: label -> {median cm, median deg}.
 Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   const DemoSceneOptions options = SceneOptions(args, seed);
@@ -173,8 +134,8 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
       check["test_psnr_vs_ground_truth"].get<double>(),
       check["candidates"].get<size_t>(),
       check["spearman_f_gs_psnr"].get<double>());
-  Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
-  eval["oracle"] = OracleEval(config, scene, folder);
+  // The oracles are arms of the run (oracle.enabled), aligned and fine-tuned like the strategies.
+  const Json eval = Json::parse(ReadTextFile(config.work / "eval.json"));
   Json result = {{"seed", seed}, {"seconds", summary.seconds}, {"arms", Json::object()}};
   result["reconstruction_check"] = check;
   const Json reconstruction = Json::parse(ReadTextFile(config.work / "reconstruction.json"));
@@ -191,6 +152,10 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
     // Scored and rendered with the same reconstruction, not a second one.
     image.reconstruct.enabled = false;
     image.splat = config.work / kReconstructionFile;
+    // The arms of the comparison only: the oracles and the diverse selection
+    // are the map-relative kind's rows, and each arm costs a fine-tune.
+    image.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
+    image.oracle = {};
     WriteFileAtomic(folder / "run-image.json", RunConfigJson(image).dump(2) + "\n");
     spdlog::info("demo: the image kind on the same room, for comparison");
     RunExperiment(image);
@@ -204,14 +169,25 @@ Json RunSeed(const DemoArguments& args, const fs::path& folder, uint64_t seed) {
   // How close each selection comes to the test poses (a diagnostic).
   const Json results = Json::parse(ReadTextFile(config.work / "results.json"));
   Json coverage = Json::object();
+  Json sources = Json::object();
   for (const auto& [name, entry] : results["strategies"].items()) {
     if (entry["test_to_nearest"].is_object())
       coverage[name] = entry["test_to_nearest"]["median_cm"];
+    if (entry["sources"].is_object()) sources[name] = entry["sources"];
   }
   if (results["test_to_nearest_training"].is_object()) {
     coverage["training"] = results["test_to_nearest_training"]["median_cm"];
   }
   result["test_to_nearest_cm"] = coverage;
+  result["sources"] = sources;        // where each selection's views come from
+  Json arm_seconds = Json::object();  // fine-tune and render seconds of each arm
+  for (const auto& [label, info] : results["finetune"].items()) {
+    const std::string strategy = info.value("strategy", label);
+    const Json render = results["strategies"].value(strategy, Json());
+    arm_seconds[label] = {{"finetune", info.value("seconds", Json())},
+                          {"render", render.is_object() ? render["render_seconds"] : Json()}};
+  }
+  result["arm_seconds"] = arm_seconds;
   fmt::print("seed {}: report in {}\n", seed, (config.work / "report.html").string());
   return result;
 }
@@ -277,12 +253,14 @@ void RunDemo(const DemoArguments& args) {
                         {"arms", arms},
                         {"runs", runs}};
   WriteFileAtomic(out / "demo.json", summary.dump(2) + "\n");
-  fmt::print("\nPoseCompass demo: none / random / PoseCompass at K = N, {} seed{}, test split\n",
-             runs.size(),
-             runs.size() == 1 ? "" : "s");
+  fmt::print(
+      "\nPoseCompass demo: none / random / PoseCompass / posecompass-diverse at K = N, {} seed{}, "
+      "test split\n",
+      runs.size(),
+      runs.size() == 1 ? "" : "s");
   PrintTable(arms, runs.size());
   fmt::print("\nmedian distance from a test pose to the nearest selected pose (cm):");
-  for (const char* name : {"training", "random", "posecompass"}) {
+  for (const char* name : {"training", "random", "posecompass", "posecompass-diverse"}) {
     std::vector<double> values;
     for (const Json& run : runs) {
       if (run["test_to_nearest_cm"].contains(name)) {
@@ -292,10 +270,27 @@ void RunDemo(const DemoArguments& args) {
     if (!values.empty()) fmt::print("  {} {:.1f}", name, Median(values));
   }
   fmt::print("\n");
+  // The first seed's: how many training frames each selection's views perturb.
+  if (!runs.empty() && runs[0].contains("sources")) {
+    fmt::print(
+        "\nviews by source (seed {}): training frames / most from one / median d_m to test (m)\n",
+        runs[0]["seed"].get<uint64_t>());
+    for (const auto& [name, entry] : runs[0]["sources"].items()) {
+      const Json& dm = entry["median_dm_to_test_m"];
+      fmt::print("  {:<20} {:>5} {:>5} {:>8}\n",
+                 name,
+                 entry["training_frames"].get<size_t>(),
+                 entry["most_from_one"].get<size_t>(),
+                 dm.is_number() ? fmt::format("{:.3f}", dm.get<double>()) : std::string("-"));
+    }
+  }
   fmt::print(
       "\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
-      " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
-      "selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the baseline's coordinate maps, "
+      " posecompass-diverse: greedy by V with novelty against the poses already chosen;\n"
+      " oracle-splat / oracle: fine-tuned with the reconstruction's (aligned) / the ground "
+      "truth's (unaligned)\n renders at the test poses, diagnostics that look at the test poses "
+      "and the ceiling of any selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the "
+      "baseline's coordinate maps, "
       "not a strategy;\n image ...: the image kind (a CNN APR) on the same room, pool and seed)\n"
       "took {:.1f} s; summary in {}\n",
       seconds,

@@ -1,8 +1,10 @@
-// posecompass select: the top K candidates by V (or K at random).
+// posecompass select: the top K candidates by V (or K at random, or the greedy
+// diverse selection by V of DESIGN §5).
 #include <spdlog/spdlog.h>
 
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
+#include "posecompass/io/dataset.h"
 #include "posecompass/ranking/ranking.h"
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/ranking/selection.h"
@@ -19,6 +21,9 @@ struct SelectArguments {
   bool no_nov = false;
   bool no_gs = false;
   bool random = false;
+  bool diverse = false;
+  std::string train;    // --diverse: the training poses (sigma_t of d)
+  double lambda = 1.0;  // --diverse: lambda of d
   size_t max_per_source = 0;
   uint64_t seed = 0;
   std::string out;
@@ -37,9 +42,17 @@ void RunSelect(SelectArguments args) {
                  args.k,
                  table.size(),
                  args.scores);
+  PC_CHECK_INPUT(!(args.random && args.diverse), "--random and --diverse exclude each other");
   SelectOptions options;
   options.k = static_cast<size_t>(args.k);
   options.random = args.random;
+  options.diverse = args.diverse;
+  if (args.diverse) {
+    PC_CHECK_INPUT(!args.train.empty(),
+                   "--diverse needs --train (the training poses give sigma_t of the distance)");
+    options.distance.sigma_t = ComputeSigmaT(ReadDataset(args.train).Poses());
+    options.distance.lambda = args.lambda;
+  }
   options.value = args.value;
   options.max_per_source = args.max_per_source;
   options.seed = args.seed;
@@ -48,9 +61,9 @@ void RunSelect(SelectArguments args) {
   spdlog::info("selected {} of {} candidates ({}) -> {}",
                options.k,
                table.size(),
-               args.random
-                   ? "uniformly at random"
-                   : "top V by " + (selection.criteria.empty() ? "nothing" : selection.criteria),
+               args.random ? "uniformly at random"
+                           : std::string(args.diverse ? "diverse by V of " : "top V by ") +
+                                 (selection.criteria.empty() ? "nothing" : selection.criteria),
                args.out);
 }
 
@@ -67,6 +80,17 @@ void SetUpSelect(CLI::App& app) {
   command->add_flag("--no-gs", args->no_gs, "leave observability out of V (ablation)");
   command->add_flag("--random", args->random, "pick K uniformly at random (the baseline)");
   command->add_option("--seed", args->seed, "seed of --random")->capture_default_str();
+  command->add_flag("--diverse",
+                    args->diverse,
+                    "posecompass-diverse: pick greedily by V with the novelty measured against the "
+                    "training poses and the poses already picked (needs --train); the value column "
+                    "holds V at the step of each pick");
+  command->add_option("--train",
+                      args->train,
+                      "--diverse: the training dataset or pose CSV the scores were made with (its "
+                      "sigma_t scales the distance)");
+  command->add_option("--lambda", args->lambda, "--diverse: weight of the angle (per radian) in d")
+      ->capture_default_str();
   command
       ->add_option("--max-per-source",
                    args->max_per_source,

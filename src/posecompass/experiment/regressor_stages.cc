@@ -319,12 +319,24 @@ Stage MapZeroShotStage(const RunConfig& config, const SharedImages& images) {
   return stage;
 }
 
+// The render sets align matches to the real frames: every strategy's and
+// oracle-splat's. The oracle (ground-truth renders) stays unaligned, as the
+// demo's oracle always was: its renders have the true appearance without the
+// camera effects, and aligning them would change what its figure means.
+std::vector<std::string> AlignedSets(const RunConfig& config) {
+  std::vector<std::string> sets;
+  for (const std::string& name : config.RenderedSets()) {
+    if (name != kOracleArm) sets.push_back(name);
+  }
+  return sets;
+}
+
 Stage AlignStage(const RunConfig& config) {
-  const std::vector<Strategy> strategies = config.SelectingStrategies();
+  const std::vector<std::string> strategies = AlignedSets(config);
   Stage stage;
   stage.name = "align";
   Json names = Json::array();
-  for (const Strategy strategy : strategies) names.push_back(StrategyName(strategy));
+  for (const std::string& name : strategies) names.push_back(name);
   AddConfigSettings(config, {"align.method"}, &stage.settings);
   stage.settings["strategies"] = names;
   AddConfigSettings(config, {"align.max_pairs", "score.lambda", "seed"}, &stage.settings);
@@ -343,8 +355,7 @@ Stage AlignStage(const RunConfig& config) {
     options.Check();
     const Dataset real = ReadDataset(config.train, TrainSplit(config));
     CreateDirectories(context.Output(kAligned));
-    for (const Strategy strategy : strategies) {
-      const std::string name(StrategyName(strategy));
+    for (const std::string& name : strategies) {
       const AlignSummary summary =
           AlignRenderFolder(context.Work("renders/" + name),
                             real,
@@ -384,8 +395,8 @@ DatasetImages RankedSynthetic(
 
 Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const SharedImages& shared) {
   const TrainOptions training = FinetuneTraining(config);
-  const std::string strategy(StrategyName(arm.strategy));
-  const bool synthetic = arm.strategy != Strategy::kNone;
+  const std::string strategy = arm.source;  // a strategy's name, or an oracle's
+  const bool synthetic = arm.source != StrategyName(Strategy::kNone);
   const std::string folder = fmt::format("{}/{}", arm.aligned ? kAligned : "renders", strategy);
   const std::string align_method(AlignMethodName(config.align.method));
   Stage stage;
@@ -497,18 +508,33 @@ std::vector<FinetuneArm> FinetuneArms(const RunConfig& config) {
     const bool synthetic = strategy != Strategy::kNone;
     for (const double fraction : config.finetune.real_fractions) {
       const std::string real = several_fractions ? "-real" + FractionText(fraction) : "";
+      const std::string name(StrategyName(strategy));
       if (!synthetic) {
-        arms.push_back(
-            {std::string(StrategyName(strategy)) + real, strategy, false, 0.0, fraction});
+        arms.push_back({name + real, strategy, name, false, 0.0, fraction});
         continue;
       }
       for (const double budget : config.finetune.budgets) {
         const std::string k = several_budgets ? "-k" + FractionText(budget) : "";
         for (const bool aligned : raw ? std::vector<bool>{true, false} : std::vector<bool>{true}) {
-          const std::string label =
-              std::string(StrategyName(strategy)) + (aligned ? "" : "-raw") + k + real;
-          arms.push_back({label, strategy, aligned, budget, fraction});
+          const std::string label = name + (aligned ? "" : "-raw") + k + real;
+          arms.push_back({label, strategy, name, aligned, budget, fraction});
         }
+      }
+    }
+  }
+  // The oracles: every test pose (up to the largest budget's K), once per real fraction.
+  for (const std::string& oracle : config.OracleArms()) {
+    for (const double fraction : config.finetune.real_fractions) {
+      const std::string real = several_fractions ? "-real" + FractionText(fraction) : "";
+      const bool aligns = oracle != kOracleArm;
+      for (const bool aligned :
+           aligns&& raw ? std::vector<bool>{true, false} : std::vector<bool>{aligns}) {
+        arms.push_back({oracle + (aligns && !aligned ? "-raw" : "") + real,
+                        Strategy::kNone,
+                        oracle,
+                        aligned,
+                        config.LargestBudget(),
+                        fraction});
       }
     }
   }
@@ -526,7 +552,7 @@ RunHooks RegressorHooks(const RunConfig& config) {
                                                  : ZeroShotStage(config, images));
     hooks.train_predictions = kZeroShot;
   }
-  if (config.Synthesizes()) hooks.extra_stages.push_back(AlignStage(config));
+  if (!AlignedSets(config).empty()) hooks.extra_stages.push_back(AlignStage(config));
   hooks.extra_predictions[kBaselineLabel] = PredictionsFile(kBaselineLabel);
   if (MapKind(config) && config.model.baseline.empty()) {
     hooks.extra_predictions[kPnpLabel] = PredictionsFile(kPnpLabel);

@@ -13,7 +13,10 @@
 //
 // An arm is one fine-tune from the same baseline with the same seed: a
 // strategy (none: real frames only), a synthetic budget K and a real-data
-// fraction, on aligned (or, with finetune.raw, also unaligned) renders.
+// fraction, on aligned (or, with finetune.raw, also unaligned) renders. The
+// oracle arms (oracle.enabled: oracle-splat, oracle) are arms of the same kind
+// whose selection is the test poses: they flow through the same render,
+// align, fine-tune, predict and eval stages under their own names.
 #pragma once
 
 #include <string>
@@ -28,6 +31,9 @@ namespace posecompass {
 struct FinetuneArm {
   std::string label;  // file-safe: e.g. "posecompass", "random-raw-k0.5-real0.2"
   Strategy strategy = Strategy::kNone;
+  // The name of its selected/<source>.csv and renders/<source>/ (aligned/<source>/):
+  // the strategy's name, or an oracle's (kOracleSplatArm, kOracleArm).
+  std::string source = "none";
   bool aligned = true;  // trained on aligned/<strategy> (else on renders/<strategy>)
   double budget = 1.0;  // K as a fraction of select.k (or N); unused by none
   double real_fraction = 1.0;
@@ -35,7 +41,8 @@ struct FinetuneArm {
 
 // Every arm of a config, in run order: strategies (in config order), then real
 // fractions, then budgets; the budget and fraction appear in the label only
-// when the config lists more than one of them.
+// when the config lists more than one of them. Then the oracle arms, per real
+// fraction, at the largest budget (they take every test pose up to its K).
 std::vector<FinetuneArm> FinetuneArms(const RunConfig& config);
 
 // The label of the baseline model's own predictions (no fine-tune).

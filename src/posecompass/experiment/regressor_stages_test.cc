@@ -177,6 +177,40 @@ report {"strategies":["none","random","posecompass"],"version":1}
   EXPECT_EQ(settings, expected);
 }
 
+TEST(FinetuneArms, OraclesFollowTheStrategiesWithTheirOwnSets) {
+  RunConfig config = ArmsConfig();
+  config.oracle.enabled = true;
+  EXPECT_EQ(Labels(FinetuneArms(config)),
+            (std::vector<std::string>{"none", "random", "posecompass", "oracle-splat"}));
+  config.oracle.ground_truth = "truth.ply";
+  config.finetune.budgets = {0.5, 2};
+  config.finetune.raw = true;
+  const auto arms = FinetuneArms(config);
+  // Budgets do not multiply the oracles (they take every test pose, up to the
+  // largest K); raw applies to the aligned oracle only.
+  ASSERT_EQ(arms.size(), 1u + 2u * (2u * 2u) + 3u);
+  const FinetuneArm& splat = arms[arms.size() - 3];
+  EXPECT_EQ(splat.label, "oracle-splat");
+  EXPECT_EQ(splat.source, "oracle-splat");
+  EXPECT_TRUE(splat.aligned);
+  EXPECT_DOUBLE_EQ(splat.budget, 2.0);
+  EXPECT_EQ(arms[arms.size() - 2].label, "oracle-splat-raw");
+  EXPECT_FALSE(arms[arms.size() - 2].aligned);
+  EXPECT_EQ(arms.back().label, "oracle");
+  EXPECT_EQ(arms.back().source, "oracle");
+  EXPECT_FALSE(arms.back().aligned);  // ground-truth renders, unaligned as always
+  EXPECT_EQ(arms[1].source, "random");
+  // Off without the regressor stages, and a ground truth alone is refused.
+  RunConfig no_model = ArmsConfig();
+  no_model.model.enabled = false;
+  no_model.select.strategies = {Strategy::kRandom};
+  no_model.oracle.enabled = true;
+  EXPECT_THROW(no_model.Check(), InputError);
+  RunConfig truth_only = ArmsConfig();
+  truth_only.oracle.ground_truth = "truth.ply";
+  EXPECT_THROW(truth_only.Check(), InputError);
+}
+
 class ExperimentRunTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -312,6 +346,44 @@ TEST_F(ExperimentRunTest, RunsEveryArmFromOneBaselineAndResumes) {
   EXPECT_EQ(partial.Find("align")->outcome, StageOutcome::kSkipped);
   EXPECT_EQ(partial.Find("finetune-none")->outcome, StageOutcome::kRan);
   EXPECT_EQ(partial.Find("finetune-posecompass-k1")->outcome, StageOutcome::kRan);
+}
+
+// The oracles go through render, align, fine-tune, predict and eval like the
+// strategies, beside a diverse selection.
+TEST_F(ExperimentRunTest, OraclesAreArmsOfTheRunAndResume) {
+  RunConfig config = Config("work-oracle");
+  config.select.strategies = {Strategy::kNone, Strategy::kPoseCompassDiverse};
+  config.finetune.budgets = {1.0};
+  config.oracle.enabled = true;
+  config.oracle.ground_truth = files_->splat;  // the synthetic scene stands in for a ground truth
+  const PipelineSummary first = RunExperiment(config);
+  for (const char* stage :
+       {"finetune-posecompass-diverse", "finetune-oracle-splat", "finetune-oracle", "eval"}) {
+    ASSERT_NE(first.Find(stage), nullptr) << stage;
+  }
+  // Every test pose, rendered into its own folder; only oracle-splat is aligned.
+  const ScoreTable oracle = ReadScoreTable(config.work / "selected/oracle-splat.csv");
+  const PoseTable test = ReadPoseTable(config.work / "test.csv");
+  ASSERT_EQ(oracle.size(), test.size());
+  EXPECT_EQ(oracle.sources, test.names);
+  EXPECT_EQ(ReadDataset(config.work / "renders/oracle").frames.size(), 8u);
+  EXPECT_EQ(ReadDataset(config.work / "aligned/oracle-splat").frames.size(), 8u);
+  EXPECT_FALSE(fs::exists(config.work / "aligned/oracle"));
+  const Json eval = ReadJson(config.work / "eval.json");
+  for (const char* label : {"oracle-splat", "oracle", "posecompass-diverse"}) {
+    ASSERT_TRUE(eval.contains(label)) << label;
+    EXPECT_EQ(eval[label]["count"].get<int>(), 8) << label;
+  }
+  const Json splat = ReadJson(config.work / "finetune/oracle-splat.json");
+  EXPECT_EQ(splat["synthetic_frames"].get<int>(), 8);
+  EXPECT_EQ(splat["real_frames"].get<int>(), 24);
+  EXPECT_EQ(splat["align"], "reinhard");
+  EXPECT_EQ(ReadJson(config.work / "finetune/oracle.json")["align"], "none");
+  const Json results = ReadJson(config.work / "results.json");
+  EXPECT_TRUE(results["strategies"]["oracle"]["oracle"].get<bool>());
+  EXPECT_TRUE(results["strategies"]["posecompass-diverse"]["sources"].is_object());
+  // A rerun skips everything.
+  EXPECT_EQ(RunExperiment(config).Ran(), 1u);
 }
 
 TEST_F(ExperimentRunTest, AGivenBaselineAndPredictionsSkipTrainingAndZeroShot) {

@@ -125,8 +125,14 @@ RunConfig DemoRunConfig(const DemoSceneFiles& files, const fs::path& work, int k
   config.reconstruct.init_options.mode = InitMode::kRandom;
   config.reconstruct.options.iterations = 3000;
   config.select.k = k;
-  config.select.strategies = {Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass};
+  config.select.strategies = {
+      Strategy::kNone, Strategy::kRandom, Strategy::kPoseCompass, Strategy::kPoseCompassDiverse};
   config.model.enabled = true;  // baseline, zero-shot difficulty, fine-tunes, predictions
+  // The headroom of the comparison (diagnostics that look at the test poses):
+  // oracle-splat on the reconstruction's renders at the test poses, aligned
+  // like every strategy, and oracle on the ground truth's, unaligned.
+  config.oracle.enabled = true;
+  config.oracle.ground_truth = files.ground_truth;
   return config;
 }
 

@@ -62,8 +62,9 @@ DemoSceneFiles WriteDemoScene(const std::filesystem::path& folder,
 // the splat from the training frames (random initialisation, 3000
 // iterations), the regressor stages on (baseline, zero-shot difficulty from
 // its out-of-fold predictions), candidates, scores with all three criteria,
-// the none / random / PoseCompass arms at K poses (0: N), renders,
-// alignment, fine-tunes, eval and the report in `work`.
+// the none / random / PoseCompass / posecompass-diverse arms at K poses (0:
+// N) and the oracle-splat and oracle arms (the ground truth at the test
+// poses), renders, alignment, fine-tunes, eval and the report in `work`.
 struct RunConfig;
 RunConfig DemoRunConfig(const DemoSceneFiles& files, const std::filesystem::path& work, int k);
 

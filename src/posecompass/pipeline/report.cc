@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 #include "posecompass/io/pose_table.h"
+#include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/stage_runner.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -198,6 +200,34 @@ Json TestCoverage(const std::vector<Pose>& test, const std::vector<Pose>& poses)
   return {{"median_cm", Median(centres)}, {"median_deg", Median(angles)}};
 }
 
+bool IsOracleSet(const std::string& name) { return name == kOracleSplatArm || name == kOracleArm; }
+
+SourceStatistics SelectionSources(const ScoreTable& selected, const std::vector<Pose>& test) {
+  // The metres a radian of rotation counts as in d_m (DESIGN §5).
+  constexpr double kMetresPerRadian = 0.3;
+  SourceStatistics statistics;
+  statistics.views = selected.size();
+  std::unordered_map<std::string, size_t> per_source;
+  for (const std::string& source : selected.sources) {
+    statistics.most_from_one = std::max(statistics.most_from_one, ++per_source[source]);
+  }
+  statistics.training_frames = per_source.size();
+  std::vector<double> nearest;
+  for (const Pose& view : selected.poses) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const Pose& target : test) {
+      best = std::min(best,
+                      (view.translation - target.translation).norm() +
+                          kMetresPerRadian * GeodesicAngle(view.rotation, target.rotation));
+    }
+    nearest.push_back(best);
+  }
+  statistics.median_dm_to_test = test.empty() || nearest.empty()
+                                     ? std::numeric_limits<double>::quiet_NaN()
+                                     : Median(std::move(nearest));
+  return statistics;
+}
+
 Json ResultsJson(const ReportData& data) {
   Json results;
   results["training_frames"] = data.train.size();
@@ -233,6 +263,17 @@ Json ResultsJson(const ReportData& data) {
     entry["render_seconds"] =
         render != data.renders.end() ? Json(render->second.value("seconds", 0.0)) : Json();
     entry["test_to_nearest"] = TestCoverage(data.test, table.poses);
+    entry["oracle"] = IsOracleSet(name);
+    if (!IsOracleSet(name)) {  // an oracle's views are the test poses: no training frames
+      const SourceStatistics sources = SelectionSources(table, data.test);
+      entry["sources"] = {
+          {"training_frames", sources.training_frames},
+          {"most_from_one", sources.most_from_one},
+          {"median_dm_to_test_m",
+           std::isnan(sources.median_dm_to_test) ? Json() : Json(sources.median_dm_to_test)}};
+    } else {
+      entry["sources"] = Json();
+    }
     strategies[name] = entry;
   }
   results["strategies"] = strategies;

@@ -43,6 +43,22 @@ Histogram MakeHistogram(const std::vector<double>& values, int bins);
 std::vector<double> CriterionValues(const ScoreTable& table, Criterion criterion);
 inline constexpr int kHistogramBins = 30;
 
+// Whether a selected/<name>.csv is an oracle arm's (the test poses), not a strategy's.
+bool IsOracleSet(const std::string& name);
+
+// Where a selection's views come from (DESIGN §5 "Test-to-train coverage" for
+// d_m): how many distinct training frames (the source column) and the most
+// from one, and the median over the selected views of d_m = centre distance +
+// 0.3 m per radian of rotation to the nearest test pose (metres; NaN without
+// test poses or views).
+struct SourceStatistics {
+  size_t views = 0;
+  size_t training_frames = 0;  // distinct sources
+  size_t most_from_one = 0;    // views of the most used source
+  double median_dm_to_test = 0.0;
+};
+SourceStatistics SelectionSources(const ScoreTable& selected, const std::vector<Pose>& test);
+
 // Reads whatever the work folder holds (missing parts stay empty).
 ReportData LoadReportData(const std::filesystem::path& work);
 

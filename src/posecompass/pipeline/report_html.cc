@@ -108,7 +108,7 @@ std::string TrajectoryPath(const std::vector<Pose>& poses,
 std::string MarkedStrategy(const ReportData& data) {
   if (data.selected.count("posecompass") > 0) return "posecompass";
   for (const auto& [name, table] : data.selected) {
-    if (name != "random") return name;
+    if (name != "random" && !IsOracleSet(name)) return name;
   }
   return data.selected.empty() ? "" : data.selected.begin()->first;
 }
@@ -296,38 +296,51 @@ std::string ResultsSection(const ReportData& data, const Json& results) {
   std::string html =
       "<h3>Selections</h3>\n<table><tr><th>strategy</th><th>K</th><th>mean f_diff</th>"
       "<th>mean f_nov</th><th>mean f_gs</th><th>render s</th>"
-      "<th>test to nearest cm</th><th>test to nearest deg</th></tr>\n";
+      "<th>test to nearest cm</th><th>test to nearest deg</th>"
+      "<th>training frames</th><th>most from one</th><th>median d_m to test (m)</th></tr>\n";
   const auto cell = [](const Json& value) {
     return value.is_number() ? Number(value.get<double>()) : std::string("-");
   };
   const auto coverage = [&](const Json& value, const char* key) {
     return value.is_object() ? cell(value[key]) : std::string("-");
   };
+  const auto source = [&](const Json& entry, const char* key) {
+    if (!entry["sources"].is_object()) return std::string("-");
+    const Json& value = entry["sources"][key];
+    return value.is_number_integer() ? std::to_string(value.get<long long>()) : cell(value);
+  };
   for (const auto& [name, entry] : results["strategies"].items()) {
     html += fmt::format(
         "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
-        "<td>{}</td></tr>\n",
-        EscapeHtml(name),
+        "<td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+        entry.value("oracle", false) ? EscapeHtml(name) + " (test poses)" : EscapeHtml(name),
         entry["k"].get<size_t>(),
         cell(entry["mean_f_diff"]),
         cell(entry["mean_f_nov"]),
         cell(entry["mean_f_gs"]),
         cell(entry["render_seconds"]),
         coverage(entry["test_to_nearest"], "median_cm"),
-        coverage(entry["test_to_nearest"], "median_deg"));
+        coverage(entry["test_to_nearest"], "median_deg"),
+        source(entry, "training_frames"),
+        source(entry, "most_from_one"),
+        source(entry, "median_dm_to_test_m"));
   }
   const Json training = results.value("test_to_nearest_training", Json());
   if (training.is_object()) {
     html += fmt::format(
         "<tr><td>(training frames)</td><td>{}</td><td></td><td></td><td></td><td></td><td>{}</td>"
-        "<td>{}</td></tr>\n",
+        "<td>{}</td><td></td><td></td><td></td></tr>\n",
         data.train.size(),
         coverage(training, "median_cm"),
         coverage(training, "median_deg"));
   }
   html +=
       "</table>\n<p>Test to nearest: the median over test poses of the distance to the "
-      "nearest selected pose (a diagnostic; nothing is selected on the test split).</p>\n"
+      "nearest selected pose (a diagnostic; nothing is selected on the test split). Training "
+      "frames: how many distinct training frames the selected views perturb, and the most "
+      "views of one; d_m = centre distance + 0.3 m per radian, from each selected view to its "
+      "nearest test pose. Oracle rows are the test poses themselves (diagnostics, not "
+      "strategies).</p>\n"
       "<h3>Localization on the test split</h3>\n";
   if (data.eval.empty()) return html + "<p>No predictions were evaluated.</p>\n";
   html +=

@@ -344,7 +344,7 @@ void RunConfig::Check() const {
     PC_CHECK_INPUT(strategy != Strategy::kNone || model.enabled,
                    "select.strategies: 'none' (real frames only) needs the regressor stages: "
                    "set model.enabled (--model true)");
-    if (strategy == Strategy::kPoseCompass) continue;
+    if (strategy == Strategy::kPoseCompass || strategy == Strategy::kPoseCompassDiverse) continue;
     PC_CHECK_INPUT(!CriteriaOf(strategy).diff || has_difficulty,
                    "select.strategies: '{}' needs f_diff: give 'predictions' (or enable "
                    "model.zero_shot)",
@@ -353,7 +353,14 @@ void RunConfig::Check() const {
                    "select.strategies: '{}' needs f_gs: give 'splat' (and 'camera')",
                    StrategyName(strategy));
   }
+  PC_CHECK_INPUT(!oracle.enabled || model.enabled,
+                 "oracle.enabled adds fine-tune arms: set model.enabled (--model true)");
+  PC_CHECK_INPUT(oracle.ground_truth.empty() || oracle.enabled,
+                 "oracle.ground_truth is read only with oracle.enabled (--oracle true)");
   if (!model.enabled) return;
+  PC_CHECK_INPUT(!oracle.enabled || (!splat.empty() && render.enabled),
+                 "oracle.enabled renders the test poses: give 'splat' (or reconstruct.enabled) "
+                 "and keep render.enabled");
   PC_CHECK_INPUT(align.method != AlignMethod::kModel || !align.model.empty(),
                  "align.method model needs align.model (--align-model), a TorchScript file");
   PC_CHECK_INPUT(!Synthesizes() || (!splat.empty() && render.enabled),
@@ -371,6 +378,20 @@ std::vector<Strategy> RunConfig::SelectingStrategies() const {
     if (strategy != Strategy::kNone) strategies.push_back(strategy);
   }
   return strategies;
+}
+
+std::vector<std::string> RunConfig::OracleArms() const {
+  if (!oracle.enabled || !model.enabled) return {};
+  std::vector<std::string> arms = {kOracleSplatArm};
+  if (!oracle.ground_truth.empty()) arms.push_back(kOracleArm);
+  return arms;
+}
+
+std::vector<std::string> RunConfig::RenderedSets() const {
+  std::vector<std::string> sets;
+  for (const Strategy strategy : SelectingStrategies()) sets.emplace_back(StrategyName(strategy));
+  for (const std::string& arm : OracleArms()) sets.push_back(arm);
+  return sets;
 }
 
 size_t RunConfig::BudgetSize(double budget, size_t training_frames) const {

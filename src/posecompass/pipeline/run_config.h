@@ -33,6 +33,11 @@ namespace posecompass {
 // The splat the reconstruct stage writes, in the work folder.
 inline constexpr const char* kReconstructionFile = "reconstruction.ply";
 
+// The oracle arms (RunConfig::Oracle): names of their selected/<name>.csv,
+// renders/<name>/ and fine-tunes, beside the strategies' (no strategy has them).
+inline constexpr const char* kOracleSplatArm = "oracle-splat";
+inline constexpr const char* kOracleArm = "oracle";
+
 struct RunConfig {
   std::filesystem::path work = "work";  // the work folder
   std::filesystem::path train;          // training dataset (required)
@@ -130,6 +135,19 @@ struct RunConfig {
 
   bool report = true;  // write report.html and results.json
 
+  // Diagnostics, not strategies: they look at the test poses, which no
+  // selection may, and show how much any selection could gain. With
+  // model.enabled, `enabled` adds the arm oracle-splat: the run's splat (the
+  // reconstruction when reconstructing) rendered at the test poses, aligned
+  // with align.method and fine-tuned like every strategy; `ground_truth` also
+  // adds the arm oracle: that splat (in the run's splat frame) rendered at the
+  // test poses, fine-tuned unaligned. Each takes every test pose (its K is
+  // the test split's size, at most the largest budget's K).
+  struct Oracle {
+    bool enabled = false;
+    std::filesystem::path ground_truth;  // a 3DGS scene of the true appearance; empty: no `oracle`
+  } oracle;
+
   // The synthetic poses of a budget: round(budget * select.k), or * N when select.k is 0.
   size_t BudgetSize(double budget, size_t training_frames) const;
   // The largest budget the fine-tunes use (1 without the regressor stages).
@@ -140,6 +158,12 @@ struct RunConfig {
   std::vector<Strategy> SelectingStrategies() const;
   // Whether any strategy selects poses.
   bool Synthesizes() const { return !SelectingStrategies().empty(); }
+  // The oracle arms this config adds (kOracleSplatArm, then kOracleArm), in
+  // run order; empty unless oracle.enabled and model.enabled.
+  std::vector<std::string> OracleArms() const;
+  // Every set of poses with a selected/<name>.csv and a renders/<name>/ folder:
+  // the selecting strategies' names, then OracleArms().
+  std::vector<std::string> RenderedSets() const;
 
   // This config with `splat` set to the reconstruction when reconstruct.enabled
   // (the same config otherwise): what every stage after reconstruct reads.

@@ -448,6 +448,16 @@ std::vector<ConfigField> MakeFields() {
             "also fine-tune each synthetic strategy on its unaligned renders",
             MEMBER(finetune.raw)),
       Field("report", "--report", "write report.html and results.json", MEMBER(report)),
+      Field("oracle.enabled",
+            "--oracle",
+            "diagnostic, not a strategy (it looks at the test poses): also fine-tune on the "
+            "splat's renders at the test poses, aligned (arm oracle-splat); needs --model",
+            MEMBER(oracle.enabled)),
+      Field("oracle.ground_truth",
+            "--oracle-ground-truth",
+            "with --oracle: a ground-truth 3DGS scene whose unaligned renders at the test poses "
+            "make the arm oracle",
+            MEMBER(oracle.ground_truth)),
   };
 }
 

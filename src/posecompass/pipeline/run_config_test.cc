@@ -196,6 +196,8 @@ TEST(RunConfigJson, RoundTripsEveryField) {
   config.finetune.budgets = {0.5, 2.0};
   config.finetune.real_fractions = {0.2};
   config.finetune.raw = true;
+  config.oracle.enabled = true;
+  config.oracle.ground_truth = "/truth.ply";
   const Json json = RunConfigJson(config);
   for (const ConfigField& field : RunConfigFields()) {
     const std::string key = field.key;
@@ -218,6 +220,28 @@ TEST(RunConfigJson, RoundTripsEveryField) {
   EXPECT_FALSE(plain.contains("predictions"));
   EXPECT_FALSE(plain["score"].contains("diff_bandwidth"));
   EXPECT_EQ(RunConfigJson(ParseRunConfig(plain, "written")), plain);
+}
+
+TEST(RunConfigTest, ParsesTheOracleAndTheDiverseStrategy) {
+  const Json config = {{"train", "/data/train"},
+                       {"splat", "/data/scene.ply"},
+                       {"select", {{"strategies", {"none", "posecompass-diverse"}}}},
+                       {"model", {{"enabled", true}}},
+                       {"oracle", {{"enabled", true}, {"ground_truth", "/data/truth.ply"}}}};
+  const RunConfig parsed = ParseRunConfig(config, "config.json");
+  EXPECT_EQ(parsed.select.strategies.back(), Strategy::kPoseCompassDiverse);
+  EXPECT_TRUE(parsed.oracle.enabled);
+  EXPECT_EQ(parsed.oracle.ground_truth, "/data/truth.ply");
+  EXPECT_EQ(parsed.OracleArms(), (std::vector<std::string>{kOracleSplatArm, kOracleArm}));
+  EXPECT_EQ(parsed.RenderedSets(),
+            (std::vector<std::string>{"posecompass-diverse", "oracle-splat", "oracle"}));
+  EXPECT_EQ(RunConfigJson(parsed)["oracle"]["ground_truth"], "/data/truth.ply");
+  // Off by default; on, it needs the regressor stages.
+  EXPECT_FALSE(RunConfig{}.oracle.enabled);
+  Json no_model = config;
+  no_model["model"]["enabled"] = false;
+  no_model["select"]["strategies"] = {"random"};
+  ExpectError(no_model, "oracle.enabled");
 }
 
 // docs/pipeline.md documents every field with its flag.

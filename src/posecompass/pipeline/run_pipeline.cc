@@ -39,7 +39,7 @@ bool Evaluates(const RunConfig& config, const RunHooks& hooks) {
 }
 
 bool Renders(const RunConfig& config) {
-  return !config.splat.empty() && config.render.enabled && config.Synthesizes();
+  return !config.splat.empty() && config.render.enabled && !config.RenderedSets().empty();
 }
 
 // The zero-shot predictions of the training frames score reads, if any.
@@ -260,6 +260,24 @@ size_t SelectionSize(const RunConfig& config, size_t training, size_t pool) {
   return std::min(k, pool);
 }
 
+// The test poses as the "selection" of an oracle arm: rows oracle-<i> in test
+// order (rank i), the test frame's name as the source, no scores.
+ScoreTable OracleSelection(const PoseTable& test) {
+  ScoreTable table;
+  for (size_t i = 0; i < test.size(); ++i) {
+    table.names.push_back(fmt::format("oracle-{}", i));
+    table.poses.push_back(test.poses[i]);
+    table.sources.push_back(test.names[i]);
+    for (int c = 0; c < kCriteria; ++c) {
+      table.raw[c].push_back(std::nullopt);
+      table.normalized[c].push_back(std::nullopt);
+    }
+    table.value.push_back(0.0);
+    table.rank.push_back(static_cast<long long>(i));
+  }
+  return table;
+}
+
 Stage SelectStage(const RunConfig& config) {
   Stage stage;
   stage.name = "select";
@@ -273,26 +291,43 @@ Stage SelectStage(const RunConfig& config) {
       config,
       {"select.alpha", "select.beta", "select.gamma", "select.max_per_source", "seed"},
       &stage.settings);
+  const std::vector<std::string> oracles = config.OracleArms();
+  const bool diverse = std::count(config.select.strategies.begin(),
+                                  config.select.strategies.end(),
+                                  Strategy::kPoseCompassDiverse) > 0;
+  // Only what changes an output: the settings of a run without them stay as they were.
+  if (diverse) AddConfigSettings(config, {"score.lambda"}, &stage.settings);
+  if (!oracles.empty()) stage.settings["oracles"] = oracles;
   stage.inputs = {config.work / wf::kTrain, config.work / wf::kScores};
+  if (!oracles.empty()) stage.inputs.push_back(config.work / wf::kTest);
   stage.outputs = {wf::kSelected};
-  stage.run = [config](const StageContext& context) {
-    const size_t training = ReadPoseTable(context.Work(wf::kTrain)).size();
+  stage.run = [config, oracles](const StageContext& context) {
+    const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
     const ScoreTable table = ReadScoreTable(context.Work(wf::kScores));
-    const size_t k = SelectionSize(config, training, table.size());
+    const size_t k = SelectionSize(config, train.size(), table.size());
     CreateDirectories(context.Output(wf::kSelected));  // empty when only `none` runs
     for (const Strategy strategy : config.SelectingStrategies()) {
-      const ScoreTable selected =
-          SelectCandidates(
-              table,
-              SelectOptions::ForStrategy(strategy,
-                                         k,
-                                         config.select.value,
-                                         static_cast<size_t>(config.select.max_per_source),
-                                         config.seed))
-              .selected;
+      SelectOptions options =
+          SelectOptions::ForStrategy(strategy,
+                                     k,
+                                     config.select.value,
+                                     static_cast<size_t>(config.select.max_per_source),
+                                     config.seed);
+      if (options.diverse) {
+        options.distance.sigma_t = ComputeSigmaT(train.poses);
+        options.distance.lambda = config.score.lambda;
+      }
+      const ScoreTable selected = SelectCandidates(table, options).selected;
       const std::string name = fmt::format("{}/{}.csv", wf::kSelected, StrategyName(strategy));
       WriteScoreTable(context.Output(name), selected);
       spdlog::info("select: {} poses by {}", selected.size(), StrategyName(strategy));
+    }
+    if (oracles.empty()) return;
+    const ScoreTable oracle = OracleSelection(ReadPoseTable(context.Work(wf::kTest)));
+    for (const std::string& arm : oracles) {
+      WriteScoreTable(context.Output(fmt::format("{}/{}.csv", wf::kSelected, arm)), oracle);
+      spdlog::info(
+          "select: the {} test poses for {} (a diagnostic, not a strategy)", oracle.size(), arm);
     }
   };
   return stage;
@@ -367,8 +402,13 @@ Stage RenderStage(const RunConfig& config) {
                     &stage.settings);
   stage.inputs = {config.work / wf::kSelected, config.work / wf::kScores};
   AddSplatInputs(config, &stage);
+  const std::vector<std::string> oracles = config.OracleArms();
+  if (!oracles.empty()) stage.settings["oracles"] = oracles;
+  if (!config.oracle.ground_truth.empty() && !oracles.empty()) {
+    stage.inputs.push_back(config.oracle.ground_truth);
+  }
   stage.outputs = {wf::kRenders, wf::kViews};
-  stage.run = [config](const StageContext& context) {
+  stage.run = [config, oracles](const StageContext& context) {
     const GaussianScene scene = ReadSplat(config);
     const PreparedScene prepared(scene);
     const Similarity splat_from_world = SplatFromWorld(config);
@@ -390,6 +430,30 @@ Stage RenderStage(const RunConfig& config) {
                       &renderer);
       spdlog::info(
           "render: {} images of {}x{} for {}", selected.size(), camera.width, camera.height, name);
+    }
+    // The oracles: the same camera and splat frame; oracle renders the ground truth.
+    std::optional<PreparedScene> ground_truth;
+    for (const std::string& name : oracles) {
+      const bool truth = name == kOracleArm;
+      if (truth && !ground_truth) {
+        SceneReadOptions read;
+        read.drop_invalid = config.drop_invalid;
+        ground_truth.emplace(ReadScene(config.oracle.ground_truth, read));
+      }
+      const ScoreTable selected =
+          ReadScoreTable(context.Work(fmt::format("{}/{}.csv", wf::kSelected, name)));
+      RenderSelection(context.Output(fmt::format("{}/{}", wf::kRenders, name)),
+                      selected,
+                      truth ? *ground_truth : prepared,
+                      splat_from_world,
+                      camera,
+                      &renderer);
+      spdlog::info("render: {} images of {}x{} for {} ({})",
+                   selected.size(),
+                   camera.width,
+                   camera.height,
+                   name,
+                   truth ? config.oracle.ground_truth.string() : "the run's splat");
     }
     ObservabilityOptions gs = config.observability;
     gs.threads = config.render.threads;

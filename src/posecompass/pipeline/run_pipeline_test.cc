@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <set>
@@ -48,8 +49,11 @@ class RunPipelineTest : public ::testing::Test {
     config.render.threads = 2;
     config.render.views = 2;
     config.select.k = 8;
-    config.select.strategies = {
-        Strategy::kRandom, Strategy::kPoseCompass, Strategy::kDiff, Strategy::kNovGs};
+    config.select.strategies = {Strategy::kRandom,
+                                Strategy::kPoseCompass,
+                                Strategy::kDiff,
+                                Strategy::kNovGs,
+                                Strategy::kPoseCompassDiverse};
     config.eval.predictions = {{"posecompass", files_->test_predictions},
                                {"random", files_->test_predictions}};
     return config;
@@ -90,6 +94,33 @@ TEST(ReportResults, TestToNearestIsTheMedianNearestCentreAndAngle) {
   EXPECT_NEAR(results["test_to_nearest_training"]["median_cm"].get<double>(), 100.0, 1e-9);
 }
 
+// Where a selection's views come from: distinct sources, the most from one,
+// and the median of d_m = centre distance + 0.3 m per radian to the nearest test pose.
+TEST(ReportResults, SourceStatisticsCountFramesAndMeasureDmToTheTestPoses) {
+  ReportData data;
+  data.test = {At(0.0, 0.0), At(10.0, 0.0)};
+  data.train = {At(0.0, 0.0)};
+  ScoreTable selected;
+  selected.names = {"a", "b", "c"};
+  selected.sources = {"f1", "f2", "f1"};
+  // d_m to the nearest test pose: 0.5; 0.3 * pi/2 (90 deg); 1.0 + 0.3 * pi/6.
+  selected.poses = {At(0.5, 0.0), At(10.0, 90.0), At(9.0, 30.0)};
+  data.selected["posecompass"] = selected;
+  data.selected[kOracleSplatArm] = selected;
+  const auto results = ResultsJson(data);
+  const auto& sources = results["strategies"]["posecompass"]["sources"];
+  EXPECT_EQ(sources["training_frames"], 2);
+  EXPECT_EQ(sources["most_from_one"], 2);
+  EXPECT_NEAR(sources["median_dm_to_test_m"].get<double>(), 0.5, 1e-9);
+  EXPECT_FALSE(results["strategies"]["posecompass"]["oracle"].get<bool>());
+  // An oracle's views are the test poses, not perturbed training frames.
+  EXPECT_TRUE(results["strategies"][kOracleSplatArm]["oracle"].get<bool>());
+  EXPECT_TRUE(results["strategies"][kOracleSplatArm]["sources"].is_null());
+  const SourceStatistics none = SelectionSources(selected, {});
+  EXPECT_TRUE(std::isnan(none.median_dm_to_test));
+  EXPECT_EQ(none.views, 3u);
+}
+
 TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
   ASSERT_EQ(summary_->stages.size(), 7u);
   EXPECT_EQ(summary_->Ran(), 7u);
@@ -99,7 +130,7 @@ TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
     ASSERT_EQ(scores.raw[c].size(), 120u);
     EXPECT_TRUE(scores.raw[c][0].has_value()) << c;
   }
-  for (const char* strategy : {"random", "posecompass", "diff", "nov+gs"}) {
+  for (const char* strategy : {"random", "posecompass", "diff", "nov+gs", "posecompass-diverse"}) {
     const ScoreTable selected = ReadScoreTable(Work(std::string("selected/") + strategy + ".csv"));
     EXPECT_EQ(selected.size(), 8u) << strategy;
     // A render folder is a dataset: its poses and 64x48 images.
@@ -122,6 +153,19 @@ TEST_F(RunPipelineTest, EveryStageRanAndWroteItsOutputs) {
   EXPECT_EQ(results["stages"].size(), 6u);  // the report's own time is not known yet
   EXPECT_EQ(results["criteria"]["f_gs"]["histogram"]["counts"].size(), 30u);
   EXPECT_TRUE(results["eval"]["random"]["recall"].contains("5cm_5deg"));
+  // The diverse selection starts where the top K starts, and every selection
+  // says where its views come from.
+  const auto diverse = ReadScoreTable(Work("selected/posecompass-diverse.csv"));
+  EXPECT_EQ(diverse.names.front(), posecompass.names.front());
+  EXPECT_EQ(std::set<std::string>(diverse.names.begin(), diverse.names.end()).size(), 8u);
+  for (const char* strategy : {"random", "posecompass", "posecompass-diverse"}) {
+    const auto& sources = results["strategies"][strategy]["sources"];
+    ASSERT_TRUE(sources.is_object()) << strategy;
+    EXPECT_GE(sources["training_frames"].get<int>(), 1) << strategy;
+    EXPECT_LE(sources["training_frames"].get<int>(), 8) << strategy;
+    EXPECT_GE(sources["most_from_one"].get<int>(), 1) << strategy;
+    EXPECT_GT(sources["median_dm_to_test_m"].get<double>(), 0.0) << strategy;
+  }
 }
 
 TEST_F(RunPipelineTest, RerunSkipsEverythingButTheDatasetReader) {
@@ -163,6 +207,8 @@ TEST_F(RunPipelineTest, ReportIsOneSelfContainedPage) {
   EXPECT_NE(html.find("<circle"), std::string::npos);
   EXPECT_NE(html.find("recall 5cm_5deg"), std::string::npos);
   EXPECT_NE(html.find("<td>posecompass</td>"), std::string::npos);
+  EXPECT_NE(html.find("<td>posecompass-diverse</td>"), std::string::npos);
+  EXPECT_NE(html.find("<th>most from one</th>"), std::string::npos);
 }
 
 size_t Count(const std::string& text, const std::string& what) {
