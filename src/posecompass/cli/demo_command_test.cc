@@ -25,6 +25,9 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
                           "none",
                           "random",
                           "posecompass",
+                          "posecompass-diverse",
+                          "oracle-splat",
+                          "oracle",
                           "ransac-pnp",
                           "image none",
                           "image random",
@@ -41,6 +44,9 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
                            "models/none.pt",
                            "models/random.pt",
                            "models/posecompass.pt",
+                           "models/posecompass-diverse.pt",
+                           "models/oracle-splat.pt",
+                           "models/oracle.pt",
                            "zero_shot.csv",
                            "report.html",
                            "results.json"}) {
@@ -50,6 +56,10 @@ TEST_F(DemoCommandTest, QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheRep
   EXPECT_EQ(results["finetune"]["posecompass"]["synthetic_frames"],
             results["training_frames"]);  // K = N
   EXPECT_EQ(results["finetune"]["none"]["synthetic_frames"], 0);
+  // The oracles take every test pose; the selections say where their views come from.
+  EXPECT_EQ(results["finetune"]["oracle"]["synthetic_frames"], results["test_frames"]);
+  EXPECT_EQ(results["finetune"]["oracle-splat"]["align"], results["finetune"]["random"]["align"]);
+  EXPECT_TRUE(demo["runs"][0]["sources"]["posecompass-diverse"].is_object());
   EXPECT_TRUE(std::filesystem::exists(dir_ / "demo" / "work-image" / "models" / "none.pt"));
   EXPECT_TRUE(std::filesystem::exists(dir_ / "demo" / "run-image.json"));
   EXPECT_NE(out.find("image posecompass"), std::string::npos) << out;

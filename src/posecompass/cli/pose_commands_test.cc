@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <set>
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/io/pose_table.h"
@@ -98,6 +99,33 @@ TEST_F(PoseCommandsTest, CandidatesScoreSelectEval) {
                  "--out",
                  Path("random.csv")}),
             0);
+  // posecompass-diverse: the same first pick, V' in the value column, no repeats.
+  ASSERT_EQ(Run({"select",
+                 "--scores",
+                 Path("scores.csv"),
+                 "--k",
+                 "50",
+                 "--diverse",
+                 "--train",
+                 Path("train.csv"),
+                 "--out",
+                 Path("diverse.csv")}),
+            0);
+  const ScoreTable diverse = ReadScoreTable(Path("diverse.csv"));
+  ASSERT_EQ(diverse.size(), 50u);
+  EXPECT_EQ(diverse.names.front(), selected.names.front());
+  EXPECT_DOUBLE_EQ(diverse.value.front(), selected.value.front());
+  EXPECT_EQ(std::set<std::string>(diverse.names.begin(), diverse.names.end()).size(), 50u);
+  for (size_t i = 1; i < diverse.size(); ++i) EXPECT_GE(diverse.value[i - 1], diverse.value[i]);
+  ExpectError({"select",
+               "--scores",
+               Path("scores.csv"),
+               "--k",
+               "5",
+               "--diverse",
+               "--out",
+               Path("diverse.csv")},
+              "--diverse needs --train");
   ASSERT_EQ(Run({"eval",
                  "--gt",
                  Path("train.csv"),
