@@ -430,7 +430,9 @@ std::string RenderReportHtml(const ReportData& data) {
       data.train.size(),
       data.test.size(),
       data.scores.size(),
-      data.selected.size());
+      std::count_if(data.selected.begin(), data.selected.end(), [](const auto& entry) {
+        return !IsOracleSet(entry.first);
+      }));
   if (!data.reconstruction.is_null()) {
     html += "<h2>Reconstruction</h2>\n" + ReconstructionSection(data);
   }

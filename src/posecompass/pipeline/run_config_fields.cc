@@ -235,7 +235,8 @@ std::vector<ConfigField> MakeFields() {
       Field("select.strategies",
             "--strategies",
             "comma-separated: none, random, posecompass, diff, nov, gs, diff+nov, diff+gs, "
-            "nov+gs; table3: all of them",
+            "nov+gs, posecompass-diverse; table3: the method's Table 3 (all but "
+            "posecompass-diverse)",
             MEMBER(select.strategies),
             NonEmpty{}),
       Field("select.alpha",
