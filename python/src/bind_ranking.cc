@@ -290,7 +290,9 @@ py::object Select(const py::dict& scores,
                   double beta,
                   double gamma,
                   size_t max_per_source,
-                  bool return_table) {
+                  bool return_table,
+                  double sigma_t,
+                  double distance_lambda) {
   const ScoreTable table = TableFromDict(scores);
   const Strategy strategy = ParseStrategy(strategy_name, "strategy");
   PC_CHECK_INPUT(strategy != Strategy::kNone, "strategy 'none' selects nothing");
@@ -303,8 +305,16 @@ py::object Select(const py::dict& scores,
   exponents.alpha = alpha;
   exponents.beta = beta;
   exponents.gamma = gamma;
-  const SelectOptions options =
+  SelectOptions options =
       SelectOptions::ForStrategy(strategy, static_cast<size_t>(k), exponents, max_per_source, seed);
+  if (options.diverse) {
+    PC_CHECK_INPUT(sigma_t > 0,
+                   "strategy 'posecompass-diverse' needs sigma_t > 0 (the training poses' sigma_t, "
+                   "summary['sigma_t'] of score; got {})",
+                   sigma_t);
+    options.distance.sigma_t = sigma_t;
+    options.distance.lambda = distance_lambda;
+  }
   const Selection selection = SelectCandidates(table, options);
   std::unordered_map<std::string, long long> row_of;
   for (size_t i = 0; i < table.size(); ++i)
@@ -425,8 +435,12 @@ void BindRanking(py::module_& m) {
         py::arg("gamma") = 2.0,
         py::arg("max_per_source") = 0,
         py::arg("return_table") = false,
+        py::arg("sigma_t") = 0.0,
+        py::arg("distance_lambda") = 1.0,
         "The K candidates a strategy chooses (SelectCandidates): 'posecompass' (top V),\n"
-        "'random', 'diff', 'nov', 'gs', 'diff+nov', 'diff+gs', 'nov+gs'. Returns the row\n"
+        "'random', 'diff', 'nov', 'gs', 'diff+nov', 'diff+gs', 'nov+gs', or\n"
+        "'posecompass-diverse' (greedy by V, novelty against the poses already chosen;\n"
+        "needs sigma_t of d, and distance_lambda, the angle weight). Returns the row\n"
         "indices into scores, best first; with return_table, also the selected rows as a\n"
         "scores dict with a rank column (selected.csv).");
   m.def("evaluate",

@@ -75,10 +75,12 @@ def test_score_and_select_bytes(tmp_path, cli, pipeline):
     np.testing.assert_array_equal(from_errors["f_nov"], scores["f_nov"])
 
     for strategy, flags in [("posecompass", []), ("random", ["--random", "--seed", "3"]),
-                            ("nov", ["--no-diff", "--no-gs"])]:
+                            ("nov", ["--no-diff", "--no-gs"]),
+                            ("posecompass-diverse", ["--diverse", "--train", tmp_path / "train.csv"])]:
         out = tmp_path / f"selected_{strategy}.csv"
         cli("select", "--scores", tmp_path / "scores.csv", "--k", 25, *flags, "--out", out)
-        indices, table = pc.select(scores, 25, strategy=strategy, seed=3, return_table=True)
+        indices, table = pc.select(scores, 25, strategy=strategy, seed=3, return_table=True,
+                                   sigma_t=sigma_t)
         assert indices.shape == (25,)
         assert table["name"] == [scores["name"][i] for i in indices]
         pc.write_scores(tmp_path / "py_selected.csv", table)
@@ -103,6 +105,8 @@ def test_score_errors_name_the_index(train_csv):
     assert np.all(np.diff(scores["value"][pc.select(scores, 10)]) <= 0)
     with pytest.raises(pc.InputError, match="k = 1000"):
         pc.select(scores, 1000)
+    with pytest.raises(pc.InputError, match="posecompass-diverse' needs sigma_t"):
+        pc.select(scores, 10, strategy="posecompass-diverse")
 
 
 def test_score_observability_bytes(tmp_path, cli, pipeline, splat_file, camera_json):
