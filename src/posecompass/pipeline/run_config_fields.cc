@@ -240,7 +240,8 @@ std::vector<ConfigField> MakeFields() {
       Field("select.strategies",
             "--strategies",
             "comma-separated: none, random, posecompass, diff, nov, gs, diff+nov, diff+gs, "
-            "nov+gs; table3: all of them",
+            "nov+gs, posecompass-diverse; table3: the method's Table 3 (all but "
+            "posecompass-diverse)",
             MEMBER(select.strategies),
             NonEmpty{}),
       Field("select.alpha",
@@ -453,6 +454,16 @@ std::vector<ConfigField> MakeFields() {
             "also fine-tune each synthetic strategy on its unaligned renders",
             MEMBER(finetune.raw)),
       Field("report", "--report", "write report.html and results.json", MEMBER(report)),
+      Field("oracle.enabled",
+            "--oracle",
+            "diagnostic, not a strategy (it looks at the test poses): also fine-tune on the "
+            "splat's renders at the test poses, aligned (arm oracle-splat); needs --model",
+            MEMBER(oracle.enabled)),
+      Field("oracle.ground_truth",
+            "--oracle-ground-truth",
+            "with --oracle: a ground-truth 3DGS scene whose unaligned renders at the test poses "
+            "make the arm oracle",
+            MEMBER(oracle.ground_truth)),
   };
 }
 
