@@ -112,6 +112,8 @@ TEST(RegressorHooks, NoneNeedsTheModelAndSyntheticStrategiesNeedASplat) {
 // three configs (the map-relative kind with its defaults and with each of its
 // options set, the image kind), pinned: a work folder of an unchanged config
 // is never rerun by a change that should not change what it computes.
+// (The report's version moved to 2 when it gained the coverage sections:
+// only the report stage of an existing work folder reruns.)
 TEST(StageSettings, StayTheSameForAnUnchangedConfig) {
   const Json base = {{"train", "unused"},
                      {"splat", "unused.ply"},
@@ -150,7 +152,7 @@ finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k"
 finetune-random {"strategy":"random","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 finetune-posecompass {"strategy":"posecompass","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 eval {"labels":["baseline","none","posecompass","random","ransac-pnp"],"allow_missing_predictions":false}
-report {"strategies":["none","random","posecompass"],"version":1}
+report {"strategies":["none","random","posecompass"],"version":2}
 dataset {"train":"unused","train_format":"auto"}
 baseline {"given":"","model":{"regressor":"map-relative","head":"head.pt","coordinates":"patch-index","coordinate_width":48},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2},"coordinate_epochs":7,"coordinate_batch_size":3,"coordinate_learning_rate":0.004,"coordinate_refine_epochs":9,"coordinate_refine_learning_rate":0.005,"refine_frames":3,"regressor":"map-relative"}
 zero_shot {"model":{"regressor":"map-relative","head":"head.pt","coordinates":"patch-index","coordinate_width":48},"source":"pretrained head"}
@@ -159,7 +161,7 @@ score {"knn":32,"lambda":1.0,"diff_bandwidth":null,"allow_missing_predictions":f
 select {"k":0,"largest_budget":1.0,"strategies":[],"alpha":1.5,"beta":1.0,"gamma":2.0,"max_per_source":0,"seed":0}
 finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 eval {"labels":["baseline","none","ransac-pnp"],"allow_missing_predictions":false}
-report {"strategies":["none"],"version":1}
+report {"strategies":["none"],"version":2}
 dataset {"train":"unused","train_format":"auto"}
 baseline {"given":"","model":{"input_width":128,"input_height":96,"head_hidden":256,"backbone":""},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2}}
 zero_shot {"model":{"input_width":128,"input_height":96,"head_hidden":256,"backbone":""},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2},"folds":5,"fold_block":50}
@@ -172,7 +174,7 @@ finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k"
 finetune-random {"strategy":"random","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 finetune-posecompass {"strategy":"posecompass","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 eval {"labels":["baseline","none","posecompass","random"],"allow_missing_predictions":false}
-report {"strategies":["none","random","posecompass"],"version":1}
+report {"strategies":["none","random","posecompass"],"version":2}
 )";
   EXPECT_EQ(settings, expected);
 }
