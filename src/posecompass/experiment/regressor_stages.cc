@@ -22,6 +22,7 @@
 #include "posecompass/regressor/out_of_fold.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/stopwatch.h"
 
 namespace posecompass {
 namespace {
@@ -44,6 +45,9 @@ fs::path HeadPath(const RunConfig& config) {
 std::string PredictionsFile(const std::string& label) {
   return fmt::format("predictions/{}.csv", label);
 }
+
+// The label of RANSAC-PnP on an arm's own maps (map-relative).
+std::string PnpLabel(const std::string& arm) { return arm + "-pnp"; }
 
 TrainOptions BaselineTraining(const RunConfig& config) {
   TrainOptions options = config.model.training;
@@ -397,15 +401,21 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
   AddConfigSettings(config, {"select.k"}, &stage.settings);
   stage.settings["real_fraction"] = arm.real_fraction;
   stage.settings["training"] = TrainingJson(training);
+  const bool map_kind = MapKind(config);
+  const AdaptMode adapt = config.finetune.adapt;
+  if (map_kind) AddConfigSettings(config, {"finetune.adapt"}, &stage.settings);
   stage.inputs = {BaselinePath(config)};
   AddDatasetInputs(config, &stage);
   if (synthetic) {
     stage.inputs.push_back(config.work / fmt::format("selected/{}.csv", strategy));
     stage.inputs.push_back(config.work / folder);
   }
+  // frames and map: the targets are the splat's depth at the frames' poses.
+  if (adapt != AdaptMode::kHead) AddSplatInputs(config, &stage);
   const std::string model_file = fmt::format("models/{}.pt", arm.label);
   const std::string info_file = fmt::format("finetune/{}.json", arm.label);
   stage.outputs = {model_file, PredictionsFile(arm.label), info_file};
+  if (map_kind) stage.outputs.push_back(PredictionsFile(PnpLabel(arm.label)));
   stage.run = [config,
                shared,
                arm,
@@ -425,29 +435,69 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
     ImageCache images = real.images.Subset(subset);
     std::vector<Pose> poses;
     for (const int i : subset) poses.push_back(real.poses[static_cast<size_t>(i)]);
-    size_t synthetic_frames = 0;
+    TargetFrames real_frames{std::move(images), std::move(poses), {}, {}};
+    TargetFrames synthetic_set;
     size_t k = 0;
     if (synthetic) {
       k = config.BudgetSize(arm.budget, real.size());
-      const DatasetImages renders =
+      DatasetImages renders =
           RankedSynthetic(context.Work(fmt::format("selected/{}.csv", strategy)),
                           context.Work(folder),
                           k,
                           width,
                           height);
-      images.Append(renders.images);
-      poses.insert(poses.end(), renders.poses.begin(), renders.poses.end());
-      synthetic_frames = renders.size();
+      synthetic_set.images = std::move(renders.images);
+      synthetic_set.poses = std::move(renders.poses);
     }
-    spdlog::info("finetune {}: {} real + {} synthetic frames, {} epochs",
+    const size_t synthetic_frames = synthetic_set.images.size();
+    MapAdaptOptions adapt_options;
+    adapt_options.mode = config.finetune.adapt;
+    double target_seconds = 0;
+    if (MapRegressor* map = regressor.map(); map != nullptr) {
+      const AdaptTargetsNeeded needed = AdaptTargets(adapt_options.mode, map->info());
+      if (needed.any()) {
+        const Stopwatch targets_watch;
+        const GaussianScene splat = ReadSplat(config);
+        const Similarity splat_from_world = SplatFromWorld(config);
+        const Intrinsics& camera = map->info().camera;
+        AddSplatTargets(splat,
+                        splat_from_world,
+                        camera,
+                        training.threads,
+                        needed.coarse,
+                        needed.fine,
+                        &synthetic_set);
+        AddSplatTargets(
+            splat, splat_from_world, camera, training.threads, needed.coarse, false, &real_frames);
+        target_seconds = targets_watch.Seconds();
+        spdlog::info("finetune {}: the splat's depth at {} frames ({:.1f} s)",
+                     arm.label,
+                     synthetic_frames + (needed.coarse ? real_frames.poses.size() : 0),
+                     target_seconds);
+      }
+    }
+    spdlog::info("finetune {}: {} real + {} synthetic frames, {} epochs (adapt {})",
                  arm.label,
                  subset.size(),
                  synthetic_frames,
-                 training.epochs);
-    const TrainSummary summary = regressor.FinetuneHead(images, poses, training);
+                 training.epochs,
+                 AdaptModeName(adapt_options.mode));
+    const AdaptSummary adapted = regressor.Adapt(
+        real_frames, synthetic_set, adapt_options, training, BaselinePath(config).string());
+    const TrainSummary& summary = adapted.head;
     regressor.Save(context.Output(model_file));
-    PredictTest(config, shared.get(), regressor, context.Output(PredictionsFile(arm.label)));
-    const Json info = {{"label", arm.label},
+    Json pnp = Json();
+    if (MapRegressor* map = regressor.map(); map != nullptr) {
+      const DatasetImages& test = shared->Test(width, height);
+      const MapPredictions predictions = map->PredictBoth(test.images, training.threads);
+      WritePredictions(context.Output(PredictionsFile(arm.label)), test, predictions.head);
+      WritePredictions(
+          context.Output(PredictionsFile(PnpLabel(arm.label))), test, predictions.pnp);
+      pnp = {{"label", PnpLabel(arm.label)}, {"failures", predictions.pnp_failures}};
+    } else {
+      PredictTest(config, shared.get(), regressor, context.Output(PredictionsFile(arm.label)));
+    }
+    Json info = {{"label", arm.label},
                        {"strategy", strategy},
                        {"align", arm.aligned && synthetic ? align_method : "none"},
                        {"budget", synthetic ? Json(arm.budget) : Json()},
@@ -458,6 +508,16 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                        {"synthetic_frames", synthetic_frames},
                        {"seconds", summary.seconds},
                        {"training", SummaryJson(summary)}};
+    if (regressor.map() != nullptr) {
+      info["adapt"] = {{"mode", std::string(AdaptModeName(adapted.mode))},
+                       {"target_seconds", target_seconds},
+                       {"coordinate_seconds", adapted.coordinates.seconds},
+                       {"frames_added", adapted.frames_added},
+                       {"refinement_frames", adapted.refinement_frames},
+                       {"refine_frames_seconds", adapted.refine_frames_seconds},
+                       {"seconds", adapted.seconds + target_seconds}};
+      info["pnp"] = pnp;
+    }
     WriteFileAtomic(context.Output(info_file), info.dump(2) + "\n");
   };
   return stage;
@@ -534,6 +594,9 @@ RunHooks RegressorHooks(const RunConfig& config) {
   for (const FinetuneArm& arm : FinetuneArms(config)) {
     hooks.extra_stages.push_back(FinetuneStage(config, arm, images));
     hooks.extra_predictions[arm.label] = PredictionsFile(arm.label);
+    if (MapKind(config)) {
+      hooks.extra_predictions[PnpLabel(arm.label)] = PredictionsFile(PnpLabel(arm.label));
+    }
   }
   return hooks;
 }

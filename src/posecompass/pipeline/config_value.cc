@@ -165,6 +165,9 @@ void Read(const Json& value, const Where& at, AnyValue, RegressorKind* out) {
 void Read(const Json& value, const Where& at, AnyValue, CoordinateSource* out) {
   *out = ParseCoordinateSource(ReadString(value, at), Prefix(at));
 }
+void Read(const Json& value, const Where& at, AnyValue, AdaptMode* out) {
+  *out = ParseAdaptMode(ReadString(value, at), Prefix(at));
+}
 void Read(const Json& value, const Where& at, AnyValue, InitMode* out) {
   *out = ParseInitMode(ReadString(value, at), Prefix(at));
 }
@@ -221,6 +224,7 @@ Json ToJson(AlignMethod value) { return std::string(AlignMethodName(value)); }
 Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value)); }
 Json ToJson(InitMode value) { return std::string(InitModeName(value)); }
 Json ToJson(CoordinateSource value) { return std::string(CoordinateSourceName(value)); }
+Json ToJson(AdaptMode value) { return std::string(AdaptModeName(value)); }
 
 std::string TypeName(const int*, const Interval<int>& rule) {
   return WithRange("INT", Describe(rule));
@@ -251,6 +255,13 @@ std::string TypeName(const RegressorKind*, AnyValue) {
 std::string TypeName(const CoordinateSource*, AnyValue) {
   return Choices({std::string(CoordinateSourceName(CoordinateSource::kNetwork)),
                   std::string(CoordinateSourceName(CoordinateSource::kPatchIndex))});
+}
+std::string TypeName(const AdaptMode*, AnyValue) {
+  std::vector<std::string> names;
+  for (const AdaptMode mode : {AdaptMode::kHead, AdaptMode::kFrames, AdaptMode::kMap}) {
+    names.emplace_back(AdaptModeName(mode));
+  }
+  return Choices(names);
 }
 std::string TypeName(const InitMode*, AnyValue) {
   std::vector<std::string> names;

@@ -104,6 +104,7 @@ void Read(const Json& value, const Where& at, AnyValue, CandidatePreset* out);
 void Read(const Json& value, const Where& at, AnyValue, AlignMethod* out);
 void Read(const Json& value, const Where& at, AnyValue, RegressorKind* out);
 void Read(const Json& value, const Where& at, AnyValue, CoordinateSource* out);
+void Read(const Json& value, const Where& at, AnyValue, AdaptMode* out);
 void Read(const Json& value, const Where& at, AnyValue, InitMode* out);
 
 void Admit(int value, const Where& at, const Interval<int>& rule);
@@ -130,6 +131,7 @@ Json ToJson(AlignMethod value);
 Json ToJson(RegressorKind value);
 Json ToJson(InitMode value);
 Json ToJson(CoordinateSource value);
+Json ToJson(AdaptMode value);
 
 // TypeName(static_cast<const T*>(nullptr), rule): what --help shows after the
 // flag: "INT >= 1", "FLOAT > 0", "BOOL", "PATH", "{network,patch-index}", ...
@@ -147,6 +149,7 @@ std::string TypeName(const CandidatePreset*, AnyValue);
 std::string TypeName(const AlignMethod*, AnyValue);
 std::string TypeName(const RegressorKind*, AnyValue);
 std::string TypeName(const CoordinateSource*, AnyValue);
+std::string TypeName(const AdaptMode*, AnyValue);
 std::string TypeName(const InitMode*, AnyValue);
 
 }  // namespace posecompass::config_value

@@ -363,6 +363,14 @@ void RunConfig::Check() const {
       model.kind != RegressorKind::kMapRelative || !splat.empty() || !model.baseline.empty(),
       "model.regressor map-relative trains its scene-coordinate network on the splat's "
       "depth: give 'splat' (or a trained model.baseline, or model.regressor image)");
+  PC_CHECK_INPUT(finetune.adapt == AdaptMode::kHead || model.kind == RegressorKind::kMapRelative,
+                 "finetune.adapt {}: the image regressor has no coordinate maps to adapt (use "
+                 "head, or model.regressor map-relative)",
+                 AdaptModeName(finetune.adapt));
+  PC_CHECK_INPUT(finetune.adapt == AdaptMode::kHead || !splat.empty(),
+                 "finetune.adapt {}: the synthetic frames' targets are the splat's depth at "
+                 "their poses: give 'splat' (and 'camera')",
+                 AdaptModeName(finetune.adapt));
 }
 
 std::vector<Strategy> RunConfig::SelectingStrategies() const {

@@ -126,6 +126,11 @@ struct RunConfig {
     // Also fine-tune every synthetic strategy on its unaligned renders
     // (labelled "<strategy>-raw"): the rows of Table 3 without alignment.
     bool raw = false;
+    // Map-relative: how far the synthetic frames reach (MapAdaptOptions):
+    // the head only, also the frames the maps are refined against, or also
+    // the scene-coordinate network. frames and map render the splat's depth
+    // at the synthetic poses. The default is not yet chosen by measurement.
+    AdaptMode adapt = AdaptMode::kHead;
   } finetune;
 
   bool report = true;  // write report.html and results.json

@@ -447,6 +447,12 @@ std::vector<ConfigField> MakeFields() {
             "--raw",
             "also fine-tune each synthetic strategy on its unaligned renders",
             MEMBER(finetune.raw)),
+      Field("finetune.adapt",
+            "--adapt",
+            "map-relative: what the synthetic frames reach: head (the pose head on the frozen "
+            "maps), frames (also the frames the maps are refined against) or map (also the "
+            "scene-coordinate network); frames and map render the splat's depth at their poses",
+            MEMBER(finetune.adapt)),
       Field("report", "--report", "write report.html and results.json", MEMBER(report)),
   };
 }

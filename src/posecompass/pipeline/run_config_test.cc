@@ -261,6 +261,30 @@ TEST(RunConfigEnums, ATypoFailsWhenTheConfigIsReadNamingTheField) {
   EXPECT_EQ(written["align"]["method"], "learned");
 }
 
+// finetune.adapt: an enum read from JSON and from --adapt, written back by name;
+// frames and map need the map-relative kind and the splat.
+TEST(RunConfigAdapt, RoundTripsThroughJsonAndTheFlagAndNeedsTheMapKind) {
+  EXPECT_EQ(RunConfig{}.finetune.adapt, AdaptMode::kHead);
+  const RunConfig parsed =
+      ParseRunConfig({{"train", "t"}, {"finetune", {{"adapt", "frames"}}}}, "config.json");
+  EXPECT_EQ(parsed.finetune.adapt, AdaptMode::kFrames);
+  const Json written = RunConfigJson(parsed);
+  EXPECT_EQ(written["finetune"]["adapt"], "frames");
+  EXPECT_EQ(ParseRunConfig(written, "written").finetune.adapt, AdaptMode::kFrames);
+  Json config = {{"train", "t"}};
+  SetConfigField(RunConfigField("finetune.adapt"), "map", &config);
+  EXPECT_EQ(ParseRunConfig(config, "flags").finetune.adapt, AdaptMode::kMap);
+  EXPECT_EQ(std::string(RunConfigField("finetune.adapt").flag), "--adapt");
+  ExpectError({{"train", "t"}, {"finetune", {{"adapt", "all"}}}},
+              "config.json: finetune.adapt: unknown adapt mode 'all'");
+  // The regressor stages: frames and map adapt a map-relative model's maps.
+  ExpectError({{"train", "t"},
+               {"splat", "s.ply"},
+               {"model", {{"enabled", true}, {"regressor", "image"}}},
+               {"finetune", {{"adapt", "map"}}}},
+              "finetune.adapt map: the image regressor");
+}
+
 // align.max_pairs has the align module's one rule, applied when the config is read.
 TEST(RunConfigAlign, MaxPairsBelowTwoIsRejectedWhenRead) {
   const Json base = {{"train", "t"}, {"splat", "s.ply"}, {"model", {{"enabled", true}}}};

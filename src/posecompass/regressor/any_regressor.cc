@@ -61,6 +61,27 @@ TrainSummary AnyRegressor::FinetuneHead(const ImageCache& images,
               : image_->FinetuneHead(images, poses, options);
 }
 
+AdaptSummary AnyRegressor::Adapt(const TargetFrames& real,
+                                 const TargetFrames& synthetic,
+                                 const MapAdaptOptions& options,
+                                 const TrainOptions& head,
+                                 const std::string& model) {
+  if (map_) return map_->Adapt(real, synthetic, options, head);
+  PC_CHECK_INPUT(options.mode == AdaptMode::kHead,
+                 "--adapt {}: {} is an image-kind model, which has no coordinate maps to adapt "
+                 "(use --adapt head)",
+                 AdaptModeName(options.mode),
+                 model);
+  ImageCache images = real.images;
+  std::vector<Pose> poses = real.poses;
+  images.Append(synthetic.images);
+  poses.insert(poses.end(), synthetic.poses.begin(), synthetic.poses.end());
+  AdaptSummary summary;
+  summary.head = image_->FinetuneHead(images, poses, head);
+  summary.seconds = summary.head.seconds;
+  return summary;
+}
+
 void AnyRegressor::Save(const fs::path& path) const {
   if (map_) {
     map_->Save(path);
@@ -113,6 +134,30 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   int threads,
                                                   int cell) {
   return std::move(SplatTargetsAt(splat, splat_from_world, poses, camera, threads, {cell}).front());
+}
+
+void AddSplatTargets(const GaussianScene& splat,
+                     const Similarity& splat_from_world,
+                     const Intrinsics& camera,
+                     int threads,
+                     bool coarse,
+                     bool fine,
+                     TargetFrames* frames) {
+  std::vector<int> cells;
+  if (coarse) cells.push_back(kMapCell);
+  if (fine) cells.push_back(2);
+  if (cells.empty() || frames->poses.empty()) return;
+  std::vector<std::vector<CoordinateMap>> rendered =
+      SplatTargetsAt(splat, splat_from_world, frames->poses, camera, threads, cells);
+  if (coarse) frames->targets = std::move(rendered.front());
+  if (fine) frames->fine_targets = std::move(rendered.back());
+}
+
+AdaptTargetsNeeded AdaptTargets(AdaptMode mode, const MapModelInfo& info) {
+  AdaptTargetsNeeded needed;
+  needed.coarse = mode == AdaptMode::kMap;
+  needed.fine = mode != AdaptMode::kHead && info.coordinates.frame_refine.enabled();
+  return needed;
 }
 
 std::pair<int, int> MapInputSize(const fs::path& head_path) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -37,6 +38,14 @@ class AnyRegressor {
   TrainSummary FinetuneHead(const ImageCache& images,
                             const std::vector<Pose>& poses,
                             const TrainOptions& options);
+  // MapRegressor::Adapt for the map-relative kind; the image kind takes
+  // AdaptMode::kHead only (FinetuneHead on real + synthetic) and throws
+  // InputError for the others, naming `model` (the model's file).
+  AdaptSummary Adapt(const TargetFrames& real,
+                     const TargetFrames& synthetic,
+                     const MapAdaptOptions& options,
+                     const TrainOptions& head,
+                     const std::string& model);
   void Save(const std::filesystem::path& path) const;
 
  private:
@@ -57,6 +66,27 @@ std::vector<CoordinateMap> SplatCoordinateTargets(const GaussianScene& splat,
                                                   const Intrinsics& camera,
                                                   int threads,
                                                   int cell = kMapCell);
+
+// Fills frames->targets (with `coarse`) and frames->fine_targets (with
+// `fine`) with the splat's depth at frames->poses through `camera` (the
+// model's camera at its input size), as TrainMapRegressor makes the training
+// frames' targets: one depth render per pose.
+void AddSplatTargets(const GaussianScene& splat,
+                     const Similarity& splat_from_world,
+                     const Intrinsics& camera,
+                     int threads,
+                     bool coarse,
+                     bool fine,
+                     TargetFrames* frames);
+
+// Which targets MapRegressor::Adapt needs in `mode` from a model with `info`:
+// coarse (the network's fine-tune) and fine (the frame refinement's frames).
+struct AdaptTargetsNeeded {
+  bool coarse = false;  // of the real and synthetic frames
+  bool fine = false;    // of the synthetic frames
+  bool any() const { return coarse || fine; }
+};
+AdaptTargetsNeeded AdaptTargets(AdaptMode mode, const MapModelInfo& info);
 
 struct MapTrainingReport {
   TrainSummary summary;

@@ -1,5 +1,6 @@
 #include "posecompass/regressor/common/regressor_options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <thread>
@@ -43,6 +44,43 @@ CoordinateSource ParseCoordinateSource(std::string_view name, std::string_view w
   if (name == "patch-index") return CoordinateSource::kPatchIndex;
   ThrowInputError(
       "{}: unknown coordinate source '{}' (expected network or patch-index)", where, name);
+}
+
+std::string_view AdaptModeName(AdaptMode mode) {
+  switch (mode) {
+    case AdaptMode::kFrames:
+      return "frames";
+    case AdaptMode::kMap:
+      return "map";
+    case AdaptMode::kHead:
+      break;
+  }
+  return "head";
+}
+
+AdaptMode ParseAdaptMode(std::string_view name, std::string_view where) {
+  if (name == "head") return AdaptMode::kHead;
+  if (name == "frames") return AdaptMode::kFrames;
+  if (name == "map") return AdaptMode::kMap;
+  ThrowInputError("{}: unknown adapt mode '{}' (expected head, frames or map)", where, name);
+}
+
+TrainOptions MapAdaptCoordinateDefaults() {
+  TrainOptions options = CoordinateTrainingDefaults();
+  options.epochs = 0;
+  options.learning_rate = 5e-4;
+  return options;
+}
+
+void MapAdaptOptions::Check() const {
+  // Zero whole-network epochs is allowed here (TrainOptions::Check asks for one).
+  TrainOptions checked = coordinates;
+  checked.epochs = std::max(1, checked.epochs);
+  PC_CHECK_INPUT(coordinates.epochs >= 0,
+                 "adapt coordinate epochs {} must be >= 0",
+                 coordinates.epochs);
+  checked.Check();
+  refine.Check();
 }
 
 FrameRefineOptions FrameRefineOptions::Off() {

@@ -36,6 +36,17 @@ enum class CoordinateSource { kNetwork, kPatchIndex };
 std::string_view CoordinateSourceName(CoordinateSource source);
 CoordinateSource ParseCoordinateSource(std::string_view name, std::string_view where);
 
+// How `finetune` adapts a map-relative model to real + synthetic frames
+// (DESIGN §7, "Adapting the map-relative model"):
+enum class AdaptMode {
+  kHead,    // the head on the maps of D_mixed; the maps stay as they were
+  kFrames,  // the synthetic frames join the frames the maps are refined against, then the head
+  kMap,     // frames, and the scene-coordinate network fine-tuned on D_mixed before the head
+};
+// "head" / "frames" / "map": the one place these names live; `where` prefixes errors.
+std::string_view AdaptModeName(AdaptMode mode);
+AdaptMode ParseAdaptMode(std::string_view name, std::string_view where);
+
 struct ModelOptions {
   // Network input size in pixels; images are resized (area-averaged) to it and
   // must have the same aspect ratio (within 2%).
@@ -133,6 +144,23 @@ struct MapTrainingOptions {
   static constexpr int kMinWidth = 8;
 
   // Throws InputError naming the option for a value out of range (each part's Check()).
+  void Check() const;
+};
+
+// The map-relative model's adaptation (MapRegressor::Adapt): the mode, and
+// for kMap how much of the scene-coordinate network is trained on D_mixed,
+// starting from the baseline's weights. The default refits the output layers
+// only (no whole-image epochs): measured in the README, it keeps `--adapt map`
+// inside the fine-tune stage's time budget.
+TrainOptions MapAdaptCoordinateDefaults();
+struct MapAdaptOptions {
+  AdaptMode mode = AdaptMode::kHead;
+  // kMap: whole-network epochs over D_mixed (0: none, the output-layer refit only).
+  TrainOptions coordinates = MapAdaptCoordinateDefaults();
+  // kMap: the output layers refit on D_mixed's cells afterwards (CellRefineOptions).
+  CellRefineOptions refine;
+
+  // Throws InputError naming the option for a value out of range.
   void Check() const;
 };
 

@@ -9,6 +9,37 @@
 
 namespace posecompass::internal {
 
+ImageCache FrameMatcher::Images() const {
+  ImageCache images;
+  images.width = width_;
+  images.height = height_;
+  if (empty()) return images;
+  const std::uint8_t* pixels = images_.data_ptr<std::uint8_t>();
+  images.pixels.assign(pixels, pixels + images_.numel());
+  return images;
+}
+
+std::vector<CoordinateMap> FrameMatcher::FineTargets() const {
+  std::vector<CoordinateMap> maps;
+  if (empty()) return maps;
+  const int64_t fine_rows = fine_points_.size(1);
+  const int64_t fine_cols = fine_points_.size(2);
+  const int64_t fine_cells = fine_rows * fine_cols;
+  const float* points = fine_points_.data_ptr<float>();
+  const std::uint8_t* valid = fine_valid_.data_ptr<std::uint8_t>();
+  for (int64_t i = 0; i < frames(); ++i) {
+    CoordinateMap map;
+    map.cell = kFine;
+    map.cols = static_cast<int>(fine_cols);
+    map.rows = static_cast<int>(fine_rows);
+    map.points.resize(static_cast<size_t>(fine_cells));
+    std::copy_n(points + 3 * i * fine_cells, 3 * fine_cells, map.points.data()->data());
+    map.valid.assign(valid + i * fine_cells, valid + (i + 1) * fine_cells);
+    maps.push_back(std::move(map));
+  }
+  return maps;
+}
+
 FrameMatcher FrameMatcher::Build(const ImageCache& images,
                                  const std::vector<CoordinateMap>& fine_targets,
                                  const std::vector<Pose>& poses) {

@@ -53,6 +53,11 @@ class FrameMatcher {
   int width() const { return width_; }
   int height() const { return height_; }
   bool has_poses() const { return !empty() && static_cast<int64_t>(poses_.size()) == frames(); }
+  // The frames as Build took them: their images, fine targets (cells of
+  // kFine px, the invalid points zero) and poses (world_from_cam, or none).
+  ImageCache Images() const;
+  std::vector<CoordinateMap> FineTargets() const;
+  const std::vector<Pose>& poses() const { return poses_; }
   // The frames as a set (no maps kept): which frame a query is.
   const FrameSet& frame_set() const { return frame_set_; }
 

@@ -42,6 +42,9 @@ class FrameRefiner {
               const FrameRefineOptions& options,
               std::vector<CoordinateMap>* maps) const;
 
+  // The kept training frames (images, fine targets and poses), as Fit took them.
+  const FrameMatcher& frames() const { return frames_; }
+
   // "frame_refine" in a model's archive: the frames and their kept maps.
   void Save(torch::serialize::OutputArchive& archive) const;
   // Throws InputError naming `where` when the archive holds no frames, or

@@ -877,6 +877,152 @@ TrainSummary MapRegressor::FinetuneHead(const ImageCache& images,
   return summary;
 }
 
+namespace {
+
+// RANSAC-PnP poses of maps seen through `info.camera`; a miss gets the
+// training centre and the identity rotation, counted in *failures.
+std::vector<Pose> PnpPoses(const std::vector<CoordinateMap>& maps,
+                           const MapModelInfo& info,
+                           int* failures) {
+  std::vector<Pose> poses;
+  int missed = 0;
+  for (const CoordinateMap& map : maps) {
+    const PnpResult result =
+        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, info.camera, map.cell);
+    if (result.found) {
+      poses.push_back(result.world_from_cam);
+    } else {
+      Pose fallback;
+      fallback.translation = info.frame.mean_t;
+      poses.push_back(fallback);
+      ++missed;
+    }
+  }
+  if (failures != nullptr) *failures = missed;
+  return poses;
+}
+
+void CheckTargetFrames(const TargetFrames& frames,
+                       const MapModelInfo& info,
+                       const char* what,
+                       bool need_targets,
+                       bool need_fine) {
+  if (frames.images.size() == 0) return;
+  PC_CHECK_INPUT(frames.images.width == info.coordinates.input_width &&
+                     frames.images.height == info.coordinates.input_height,
+                 "{} images are {}x{} but the coordinate network's input is {}x{}",
+                 what,
+                 frames.images.width,
+                 frames.images.height,
+                 info.coordinates.input_width,
+                 info.coordinates.input_height);
+  PC_CHECK_INPUT(frames.poses.size() == frames.images.size(),
+                 "{} {} images but {} poses",
+                 frames.images.size(),
+                 what,
+                 frames.poses.size());
+  PC_CHECK_INPUT(!need_targets || frames.targets.size() == frames.images.size(),
+                 "{} {} images but {} coordinate targets (the splat's depth at their poses)",
+                 frames.images.size(),
+                 what,
+                 frames.targets.size());
+  PC_CHECK_INPUT(!need_fine || frames.fine_targets.size() == frames.images.size(),
+                 "{} {} images but {} fine coordinate targets (the splat's depth at their poses)",
+                 frames.images.size(),
+                 what,
+                 frames.fine_targets.size());
+}
+
+}  // namespace
+
+AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
+                                 const TargetFrames& synthetic,
+                                 const MapAdaptOptions& options,
+                                 const TrainOptions& head) {
+  options.Check();
+  head.Check();
+  const Stopwatch stopwatch;
+  const MapModelInfo& info = impl_->info;
+  CheckInputImages(real.images, info);
+  const bool reaches_maps = options.mode != AdaptMode::kHead;
+  const bool refines = info.coordinates.frame_refine.enabled();
+  const std::string mode(AdaptModeName(options.mode));
+  if (reaches_maps) {
+    PC_CHECK_INPUT(info.coordinates.source == CoordinateSource::kNetwork,
+                   "--adapt {}: a patch-index model cannot take new frames (its index keeps the "
+                   "cells' points, not the frames it was built from); use --adapt head, or "
+                   "train it again with the synthetic frames",
+                   mode);
+    PC_CHECK_INPUT(options.mode == AdaptMode::kMap || refines,
+                   "--adapt frames: the model has no frame refinement to add the synthetic "
+                   "frames to (trained with refine_frames 0); use --adapt map or head");
+  }
+  const bool map = options.mode == AdaptMode::kMap;
+  CheckTargetFrames(real, info, "real", map, false);
+  CheckTargetFrames(synthetic, info, "synthetic", map, reaches_maps && refines);
+  ImageCache mixed = real.images;
+  std::vector<Pose> poses = real.poses;
+  PC_CHECK_INPUT(
+      poses.size() == mixed.size(), "{} real images but {} poses", mixed.size(), poses.size());
+  if (synthetic.images.size() > 0) {
+    mixed.Append(synthetic.images);
+    poses.insert(poses.end(), synthetic.poses.begin(), synthetic.poses.end());
+  }
+  AdaptSummary summary;
+  summary.mode = options.mode;
+  if (map) {
+    std::vector<CoordinateMap> targets = real.targets;
+    targets.insert(targets.end(), synthetic.targets.begin(), synthetic.targets.end());
+    spdlog::info("adapt map: the scene-coordinate network fine-tuned on {} real + {} synthetic "
+                 "frames ({} epochs, then the output layers refit for {})",
+                 real.images.size(),
+                 synthetic.images.size(),
+                 options.coordinates.epochs,
+                 options.refine.epochs);
+    // Fit goes on from the network's current (the baseline's) weights, with
+    // the head's seed and threads.
+    TrainOptions coordinates = options.coordinates;
+    coordinates.seed = head.seed;
+    coordinates.threads = head.threads;
+    summary.coordinates = impl_->source->Fit(mixed, targets, {}, coordinates, options.refine);
+  }
+  if (reaches_maps && refines && !impl_->refiner.empty()) {
+    const Stopwatch frames_watch;
+    const internal::FrameMatcher& kept = impl_->refiner.frames();
+    ImageCache frames = kept.Images();
+    std::vector<CoordinateMap> fine = kept.FineTargets();
+    std::vector<Pose> frame_poses = kept.poses();
+    frames.Append(synthetic.images);
+    fine.insert(fine.end(), synthetic.fine_targets.begin(), synthetic.fine_targets.end());
+    frame_poses.insert(frame_poses.end(), synthetic.poses.begin(), synthetic.poses.end());
+    const internal::ScopedTorchThreads scoped_threads(head.threads);
+    std::vector<CoordinateMap> own = impl_->source->Predict(frames);
+    impl_->refiner.Fit(
+        frames, fine, frame_poses, info.camera, info.coordinates.frame_refine, &own);
+    summary.frames_added = static_cast<int>(synthetic.images.size());
+    summary.refinement_frames = static_cast<int>(frames.size());
+    summary.refine_frames_seconds = frames_watch.Seconds();
+    spdlog::info("adapt {}: {} synthetic frames joined the refinement's frames; the {} frames' "
+                 "maps refined against the others ({:.1f} s)",
+                 mode,
+                 synthetic.images.size(),
+                 frames.size(),
+                 summary.refine_frames_seconds);
+  }
+  summary.head = FinetuneHead(mixed, poses, head);
+  summary.seconds = stopwatch.Seconds();
+  return summary;
+}
+
+MapPredictions MapRegressor::PredictBoth(const ImageCache& images, int threads) const {
+  const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
+  MapPredictions predictions;
+  predictions.head =
+      impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads);
+  predictions.pnp = PnpPoses(maps, impl_->info, &predictions.pnp_failures);
+  return predictions;
+}
+
 std::vector<Pose> MapRegressor::Predict(const ImageCache& images, int threads) const {
   const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
   return impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads);
@@ -885,23 +1031,7 @@ std::vector<Pose> MapRegressor::Predict(const ImageCache& images, int threads) c
 std::vector<Pose> MapRegressor::PredictPnp(const ImageCache& images,
                                            int threads,
                                            int* failures) const {
-  const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
-  std::vector<Pose> poses;
-  int missed = 0;
-  for (const CoordinateMap& map : maps) {
-    const PnpResult result =
-        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, impl_->info.camera, map.cell);
-    if (result.found) {
-      poses.push_back(result.world_from_cam);
-    } else {
-      Pose fallback;
-      fallback.translation = impl_->info.frame.mean_t;
-      poses.push_back(fallback);
-      ++missed;
-    }
-  }
-  if (failures != nullptr) *failures = missed;
-  return poses;
+  return PnpPoses(PredictCoordinates(images, threads), impl_->info, failures);
 }
 
 }  // namespace posecompass

@@ -155,6 +155,34 @@ CoordinateMap CoordinatesFromDepth(const std::vector<float>& depth,
                                    const Intrinsics& camera,
                                    int cell = kMapCell);
 
+// Frames for MapRegressor::Adapt with the splat's depth at their poses as
+// their targets, made by the caller as the training frames' are
+// (SplatCoordinateTargets of any_regressor.h).
+struct TargetFrames {
+  ImageCache images;                        // at the network's input size
+  std::vector<Pose> poses;                  // world_from_cam, one per image
+  std::vector<CoordinateMap> targets;       // cells of kMapCell, one per image (kMap), or none
+  std::vector<CoordinateMap> fine_targets;  // cells of 2 px, one per image (kFrames, kMap), or none
+};
+
+// What Adapt did, with its timings.
+struct AdaptSummary {
+  AdaptMode mode = AdaptMode::kHead;
+  int frames_added = 0;             // synthetic frames joined to the refinement's frames
+  int refinement_frames = 0;        // the refinement's frames afterwards (0: no refinement)
+  TrainSummary coordinates;         // kMap: the network's fine-tune (else empty)
+  double refine_frames_seconds = 0; // the frames' kept maps recomputed
+  TrainSummary head;                // the head's fine-tune (its maps included)
+  double seconds = 0;               // all of it
+};
+
+// Head and RANSAC-PnP poses from the same maps (MapRegressor::PredictBoth).
+struct MapPredictions {
+  std::vector<Pose> head;
+  std::vector<Pose> pnp;
+  int pnp_failures = 0;  // frames where PnP found no pose (see PredictPnp)
+};
+
 // Thread safety: a const method changes nothing of the object and leaves
 // torch's global state as it found it (the thread count it runs with is set
 // for the call and restored; Create seeds torch's generator for the call and
@@ -203,7 +231,29 @@ class MapRegressor {
   TrainSummary FinetuneHead(const ImageCache& images,
                             const std::vector<Pose>& poses,
                             const TrainOptions& options);
+  // The adaptation of DESIGN §7 to D_mixed = real + synthetic frames, by
+  // `options.mode`:
+  //  - kHead: FinetuneHead on D_mixed (the maps as they were);
+  //  - kFrames: the synthetic frames (images, poses, fine_targets) join the
+  //    frames the maps are refined against, every kept map is recomputed
+  //    against the others, then the head; needs the frame refinement;
+  //  - kMap: first the scene-coordinate network is fine-tuned on D_mixed
+  //    (real.targets and synthetic.targets; options.coordinates epochs, then
+  //    options.refine's output-layer refit), then as kFrames (when the model
+  //    has the frame refinement), then the head.
+  // frames and map need the coordinate network: a patch-index model is
+  // refused (its index keeps only the cells' points, not the frames to
+  // rebuild it from). `head` trains the head (FinetuneHead's options); its
+  // seed and threads are also the network's fine-tune's.
+  // Throws InputError for missing targets or images of another size.
+  AdaptSummary Adapt(const TargetFrames& real,
+                     const TargetFrames& synthetic,
+                     const MapAdaptOptions& options,
+                     const TrainOptions& head);
+  // Predict and PredictPnp from one computation of the maps.
+  MapPredictions PredictBoth(const ImageCache& images, int threads = 0) const;
   std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
+  // The geometric reference  std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
   // The geometric reference (DESIGN §7): RANSAC-PnP (pnp/pnp.h) on the
   // network's maps. A frame where PnP finds no pose gets the training centre
   // and the identity rotation (a failure, counted in `failures`).

@@ -535,5 +535,149 @@ TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
   EXPECT_THROW(options.Check(), InputError);
 }
 
+// Adaptation (DESIGN §7): synthetic views placed at four held-out poses
+// (their ray-cast images with every byte's lowest bit flipped, so they are
+// not the test images' pixels, and the exact depth at their poses as their
+// targets). `head` leaves every map as it was; `frames` and `map` bring the
+// maps of the test frames they see onto them.
+TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
+  const HeldOutRoom split;
+  const MapHeadOptions& grid = split.toy.grid;
+  const Intrinsics& camera = split.toy.camera;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
+  const TempFolder folder("adapt");
+  {
+    SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+    options.frame_refine.frames = 3;
+    MapRegressor regressor =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+    regressor.TrainCoordinates(split.train_images,
+                               train_targets,
+                               CoordinateTraining(60),
+                               {},
+                               fine_targets,
+                               train_poses);
+    regressor.Save(folder / "baseline.pt");
+  }
+  const SyntheticScene room = ColourCodedRoom();
+  const std::vector<int> seen = {0, 1, 2, 3};  // test frames with a synthetic view at their pose
+  TargetFrames real{split.train_images, train_poses, train_targets, {}};
+  TargetFrames synthetic;
+  synthetic.images = split.test_images.Subset(seen);
+  for (uint8_t& byte : synthetic.images.pixels) byte ^= 1;
+  for (const int i : seen) {
+    const Pose& pose = test_poses[static_cast<size_t>(i)];
+    const RayCastImage view = RayCastView(room, pose, camera);
+    synthetic.poses.push_back(pose);
+    synthetic.targets.push_back(CoordinatesFromDepth(view.depth.data, nullptr, pose, camera));
+    synthetic.fine_targets.push_back(
+        CoordinatesFromDepth(view.depth.data, nullptr, pose, camera, 2));
+  }
+  const ImageCache seen_images = split.test_images.Subset(seen);
+  std::vector<CoordinateMap> seen_targets;
+  std::vector<Pose> seen_poses;
+  for (const int i : seen) {
+    seen_targets.push_back(test_targets[static_cast<size_t>(i)]);
+    seen_poses.push_back(test_poses[static_cast<size_t>(i)]);
+  }
+  TrainOptions head = FinetuneDefaults();
+  head.epochs = 1;
+  head.threads = kThreads;
+  const auto adapt = [&](AdaptMode mode) {
+    MapRegressor regressor = MapRegressor::Load(folder / "baseline.pt");
+    MapAdaptOptions options;
+    options.mode = mode;
+    options.refine.epochs = 20;
+    const AdaptSummary summary = regressor.Adapt(real, synthetic, options, head);
+    EXPECT_EQ(summary.mode, mode);
+    EXPECT_EQ(summary.head.epochs.size(), 1u);
+    return regressor;
+  };
+
+  const MapRegressor baseline = MapRegressor::Load(folder / "baseline.pt");
+  const std::vector<CoordinateMap> before = baseline.PredictCoordinates(split.test_images, kThreads);
+  const std::vector<CoordinateMap> train_before =
+      baseline.PredictCoordinates(split.train_images, kThreads);
+  const double before_deg =
+      MedianAngleDeg(baseline.PredictCoordinates(seen_images, kThreads), seen_targets, seen_poses);
+
+  // head: every map byte-equal, the test frames' and the training frames'.
+  const MapRegressor headed = adapt(AdaptMode::kHead);
+  const std::vector<CoordinateMap> after = headed.PredictCoordinates(split.test_images, kThreads);
+  ASSERT_EQ(after.size(), before.size());
+  for (size_t i = 0; i < after.size(); ++i) EXPECT_EQ(after[i].points, before[i].points);
+  const std::vector<CoordinateMap> train_after =
+      headed.PredictCoordinates(split.train_images, kThreads);
+  for (size_t i = 0; i < train_after.size(); ++i) {
+    EXPECT_EQ(train_after[i].points, train_before[i].points);
+  }
+
+  for (const AdaptMode mode : {AdaptMode::kFrames, AdaptMode::kMap}) {
+    const MapRegressor adapted = adapt(mode);
+    const double after_deg =
+        MedianAngleDeg(adapted.PredictCoordinates(seen_images, kThreads), seen_targets, seen_poses);
+    EXPECT_LT(after_deg, 0.5 * before_deg)
+        << AdaptModeName(mode) << ": " << after_deg << " deg against " << before_deg;
+    // The synthetic frames travel with the model file.
+    adapted.Save(folder / "adapted.pt");
+    const MapRegressor loaded = MapRegressor::Load(folder / "adapted.pt");
+    const std::vector<CoordinateMap> reloaded = loaded.PredictCoordinates(seen_images, kThreads);
+    const std::vector<CoordinateMap> kept = adapted.PredictCoordinates(seen_images, kThreads);
+    for (size_t i = 0; i < kept.size(); ++i) EXPECT_EQ(reloaded[i].points, kept[i].points);
+  }
+
+  // Bad input: no fine targets (frames), no coarse targets (map), renders of
+  // another size, fewer poses than images, a patch-index model, a model
+  // without the frame refinement in frames mode.
+  MapRegressor regressor = MapRegressor::Load(folder / "baseline.pt");
+  MapAdaptOptions options;
+  options.mode = AdaptMode::kFrames;
+  TargetFrames bad = synthetic;
+  bad.fine_targets.clear();
+  EXPECT_THROW(regressor.Adapt(real, bad, options, head), InputError);
+  options.mode = AdaptMode::kMap;
+  bad = synthetic;
+  bad.targets.pop_back();
+  EXPECT_THROW(regressor.Adapt(real, bad, options, head), InputError);
+  bad = synthetic;
+  bad.images.width = camera.width / 2;
+  bad.images.height = camera.height * 2;
+  EXPECT_THROW(regressor.Adapt(real, bad, options, head), InputError);
+  bad = synthetic;
+  bad.poses.pop_back();
+  EXPECT_THROW(regressor.Adapt(real, bad, options, head), InputError);
+  options.coordinates.epochs = -1;
+  EXPECT_THROW(regressor.Adapt(real, synthetic, options, head), InputError);
+
+  SceneCoordinateOptions plain = SmallCoordinateNetwork(camera);
+  MapRegressor unrefined =
+      MapRegressor::Create(plain, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+  unrefined.TrainCoordinates(split.train_images, train_targets, CoordinateTraining(1));
+  options = MapAdaptOptions{};
+  options.mode = AdaptMode::kFrames;
+  EXPECT_THROW(unrefined.Adapt(real, synthetic, options, head), InputError);
+  plain.source = CoordinateSource::kPatchIndex;
+  MapRegressor index =
+      MapRegressor::Create(plain, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
+  index.TrainCoordinates(split.train_images, train_targets, CoordinateTraining(1));
+  options.mode = AdaptMode::kMap;
+  try {
+    index.Adapt(real, synthetic, options, head);
+    FAIL() << "a patch-index model took --adapt map";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("patch-index"), std::string::npos) << e.what();
+  }
+  // head mode works with the patch index.
+  options.mode = AdaptMode::kHead;
+  EXPECT_NO_THROW(index.Adapt(real, synthetic, options, head));
+}
+
+TEST(AdaptMode, NamesRoundTrip) {
+  for (const AdaptMode mode : {AdaptMode::kHead, AdaptMode::kFrames, AdaptMode::kMap}) {
+    EXPECT_EQ(ParseAdaptMode(AdaptModeName(mode), "test"), mode);
+  }
+  EXPECT_THROW(ParseAdaptMode("all", "--adapt"), InputError);
+}
+
 }  // namespace
 }  // namespace posecompass
