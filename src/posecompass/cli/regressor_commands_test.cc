@@ -11,9 +11,13 @@
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/cli/regressor_flags.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/regressor/any_regressor.h"
+#include "posecompass/regressor/common/dataset_images.h"
 #include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/regressor/map_relative/map_regressor.h"
+#include "posecompass/scene/scene_io.h"
+#include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {
@@ -201,6 +205,107 @@ TEST_F(RegressorCommandsTest, MapRelativeBadInputIsOneErrorLine) {
               "kind 'map-head'");
   EXPECT_FALSE(fs::exists(dir_ / "m.pt"));
   EXPECT_FALSE(fs::exists(dir_ / "p.csv"));
+}
+
+// finetune --adapt: a small map-relative model (a 4x3-cell head reading the
+// toy room's 32x24 frames, the frame refinement on) with targets from a wall
+// splat in front of the cameras; frames reach the refinement's frames, and
+// each bad input is one error line.
+TEST_F(RegressorCommandsTest, FinetuneAdaptReachesTheMapsAndRefusesBadInput) {
+  Train("model.pt");
+  GaussianScene wall;
+  TexturedPatch patch;
+  patch.origin = Eigen::Vector3d(-8.0, -6.0, 5.0);
+  patch.width = 16.0;
+  patch.height = 12.0;
+  patch.texture = NoiseTexture(Eigen::Vector3f(0.8f, 0.7f, 0.6f), 0.3, 1);
+  SplatOptions spacing;
+  spacing.spacing = 0.25;
+  AddPatchGaussians(patch, spacing, &wall);
+  WritePly(dir_ / "wall.ply", wall);
+  {
+    const DatasetImages data = LoadDatasetImages(Path("room/train"), DatasetOptions{}, 32, 24);
+    const Intrinsics camera = ToyCamera(32, 24);
+    TargetFrames frames{data.images, data.poses, {}, {}};
+    AddSplatTargets(wall, Similarity{}, camera, 1, true, true, &frames);
+    MapHeadOptions head;
+    head.cols = 4;
+    head.rows = 3;
+    head.width = 8;
+    head.layers = 1;
+    head.heads = 2;
+    SceneCoordinateOptions options;
+    options.input_width = 32;
+    options.input_height = 24;
+    options.width = 8;
+    options.frame_refine.frames = 2;
+    MapRegressor map =
+        MapRegressor::Create(options, MapPoseHeadModel::Create(head, 0), data.poses, camera, 1);
+    TrainOptions training;
+    training.epochs = 1;
+    training.threads = 1;
+    CellRefineOptions refit;
+    refit.epochs = 1;
+    map.TrainCoordinates(
+        data.images, frames.targets, training, refit, frames.fine_targets, data.poses);
+    map.Save(Path("map.pt"));
+  }
+  const std::vector<std::string> adapt = {"finetune",
+                                          "--model",
+                                          Path("map.pt"),
+                                          "--data",
+                                          Path("room/train"),
+                                          "--synthetic",
+                                          Path("room/test"),
+                                          "--epochs",
+                                          "1",
+                                          "--threads",
+                                          "1"};
+  const auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = adapt;
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ASSERT_EQ(Run(with({"--adapt", "frames", "--splat", Path("wall.ply"), "--out", Path("f.pt")})),
+            0)
+      << stderr_;
+  EXPECT_EQ(ReadModelKind(Path("f.pt")), "map-relative");
+  EXPECT_NE(ReadTextFile(Path("f.pt")), ReadTextFile(Path("map.pt")));
+
+  ExpectError(with({"--adapt", "map", "--out", Path("x.pt")}), "--adapt map: the synthetic");
+  ExpectError(with({"--adapt", "all", "--out", Path("x.pt")}), "unknown adapt mode 'all'");
+  ExpectError({"finetune",
+               "--model",
+               Path("model.pt"),
+               "--data",
+               Path("room/train"),
+               "--synthetic",
+               Path("room/test"),
+               "--adapt",
+               "map",
+               "--splat",
+               Path("wall.ply"),
+               "--out",
+               Path("x.pt")},
+              "is an image-kind model");
+  // A folder of images without poses; renders of another size.
+  fs::create_directories(dir_ / "unposed");
+  for (const auto& entry : fs::directory_iterator(dir_ / "room/test/images")) {
+    fs::copy_file(entry.path(), dir_ / "unposed" / entry.path().filename());
+  }
+  std::vector<std::string> unposed = with({"--adapt", "frames", "--splat", Path("wall.ply")});
+  unposed[6] = Path("unposed");
+  unposed.insert(unposed.end(), {"--out", Path("x.pt")});
+  ExpectError(unposed, "not a dataset with poses");
+  ToySceneOptions large;
+  large.frames = 8;
+  large.width = 64;
+  large.height = 48;
+  WriteToyDataset(dir_ / "large", large);
+  std::vector<std::string> resized = unposed;
+  resized[6] = Path("large/test");
+  ExpectError(resized, "images of 64x48, but the real dataset's");
+  EXPECT_FALSE(fs::exists(dir_ / "x.pt"));
 }
 
 TEST_F(RegressorCommandsTest, OutOfFoldPredictsTheTrainingFrames) {

@@ -403,7 +403,11 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
   stage.settings["training"] = TrainingJson(training);
   const bool map_kind = MapKind(config);
   const AdaptMode adapt = config.finetune.adapt;
-  if (map_kind) AddConfigSettings(config, {"finetune.adapt"}, &stage.settings);
+  // The mode is a setting where it reaches the maps; head is what every
+  // fine-tune did before the field, so its settings (and finished stages) stay.
+  if (map_kind && adapt != AdaptMode::kHead) {
+    AddConfigSettings(config, {"finetune.adapt"}, &stage.settings);
+  }
   stage.inputs = {BaselinePath(config)};
   AddDatasetInputs(config, &stage);
   if (synthetic) {

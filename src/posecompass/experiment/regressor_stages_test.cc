@@ -149,7 +149,7 @@ align {"method":"reinhard","strategies":["random","posecompass"],"max_pairs":200
 finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 finetune-random {"strategy":"random","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
 finetune-posecompass {"strategy":"posecompass","aligned":true,"align":"reinhard","budget":1.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
-eval {"labels":["baseline","none","posecompass","random","ransac-pnp"],"allow_missing_predictions":false}
+eval {"labels":["baseline","none","none-pnp","posecompass","posecompass-pnp","random","random-pnp","ransac-pnp"],"allow_missing_predictions":false}
 report {"strategies":["none","random","posecompass"],"version":1}
 dataset {"train":"unused","train_format":"auto"}
 baseline {"given":"","model":{"regressor":"map-relative","head":"head.pt","coordinates":"patch-index","coordinate_width":48},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2},"coordinate_epochs":7,"coordinate_batch_size":3,"coordinate_learning_rate":0.004,"coordinate_refine_epochs":9,"coordinate_refine_learning_rate":0.005,"refine_frames":3,"regressor":"map-relative"}
@@ -158,7 +158,7 @@ candidates {"pool_size":10000,"per_pose":0,"max_translation":0.2,"max_rotation_d
 score {"knn":32,"lambda":1.0,"diff_bandwidth":null,"allow_missing_predictions":false,"difficulty":true,"observability":true,"drop_invalid":false,"scoring_width":160,"gs_offset":0.02,"gs_offset_deg":2.0}
 select {"k":0,"largest_budget":1.0,"strategies":[],"alpha":1.5,"beta":1.0,"gamma":2.0,"max_per_source":0,"seed":0}
 finetune-none {"strategy":"none","aligned":false,"align":"none","budget":0.0,"k":0,"real_fraction":1.0,"training":{"epochs":5,"batch_size":32,"learning_rate":0.0001,"weight_decay":1e-05,"augment":false,"seed":0,"threads":2}}
-eval {"labels":["baseline","none","ransac-pnp"],"allow_missing_predictions":false}
+eval {"labels":["baseline","none","none-pnp","ransac-pnp"],"allow_missing_predictions":false}
 report {"strategies":["none"],"version":1}
 dataset {"train":"unused","train_format":"auto"}
 baseline {"given":"","model":{"input_width":128,"input_height":96,"head_hidden":256,"backbone":""},"training":{"epochs":40,"batch_size":32,"learning_rate":0.001,"weight_decay":1e-05,"augment":true,"seed":0,"threads":2}}
@@ -351,15 +351,37 @@ TEST_F(ExperimentRunTest, MapRelativeRunsWithItsPnpRowAndZeroShotHead) {
   EXPECT_EQ(ReadPoseTable(config.work / "zero_shot.csv").size(),
             ReadPoseTable(config.work / "train.csv").size());
   const Json eval = ReadJson(config.work / "eval.json");
-  for (const char* label : {"baseline", "ransac-pnp", "none", "random", "posecompass"}) {
+  for (const char* label : {"baseline",
+                            "ransac-pnp",
+                            "none",
+                            "random",
+                            "posecompass",
+                            "none-pnp",
+                            "random-pnp",
+                            "posecompass-pnp"}) {
     EXPECT_TRUE(eval.contains(label)) << label;
   }
+  // head leaves the maps as the baseline's: the same RANSAC-PnP poses.
+  EXPECT_EQ(ReadTextFile(config.work / "predictions/random-pnp.csv"),
+            ReadTextFile(config.work / "predictions/ransac-pnp.csv"));
   const Json baseline = ReadJson(config.work / "finetune/baseline.json");
   EXPECT_GT(baseline["coordinates"]["test_median_error_m"].get<double>(), 0.0);
   EXPECT_EQ(baseline["regressor"], "map-relative");
   EXPECT_EQ(baseline["coordinates"]["source"], "network");
   // A rerun finds every stage done.
   EXPECT_EQ(RunExperiment(config).Ran(), 1u);  // dataset always runs
+  // --adapt map reruns the fine-tunes (not the baseline): the synthetic
+  // frames reach the maps, so PnP on them moves off the baseline's.
+  config.finetune.adapt = AdaptMode::kMap;
+  const PipelineSummary adapted = RunExperiment(config);
+  EXPECT_EQ(adapted.Find("baseline")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(adapted.Find("finetune-random")->outcome, StageOutcome::kRan);
+  const Json random = ReadJson(config.work / "finetune/random.json");
+  EXPECT_EQ(random["adapt"]["mode"], "map");
+  EXPECT_EQ(random["adapt"]["frames_added"].get<int>(), random["synthetic_frames"].get<int>());
+  EXPECT_NE(ReadTextFile(config.work / "predictions/random-pnp.csv"),
+            ReadTextFile(config.work / "predictions/ransac-pnp.csv"));
+  config.finetune.adapt = AdaptMode::kHead;
   // The patch index instead of the network: the baseline runs again, with it.
   config.model.map_relative.source = CoordinateSource::kPatchIndex;
   const PipelineSummary indexed = RunExperiment(config);

@@ -986,7 +986,9 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
     coordinates.threads = head.threads;
     summary.coordinates = impl_->source->Fit(mixed, targets, {}, coordinates, options.refine);
   }
-  if (reaches_maps && refines && !impl_->refiner.empty()) {
+  // frames with no synthetic frame would recompute the same kept maps.
+  const bool new_frames = synthetic.images.size() > 0;
+  if (reaches_maps && refines && !impl_->refiner.empty() && (map || new_frames)) {
     const Stopwatch frames_watch;
     const internal::FrameMatcher& kept = impl_->refiner.frames();
     ImageCache frames = kept.Images();
