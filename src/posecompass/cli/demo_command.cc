@@ -57,6 +57,9 @@ constexpr const char* kArms[] = {"baseline",
                                  "posecompass",
                                  "oracle",
                                  "ransac-pnp",
+                                 "none-pnp",
+                                 "random-pnp",
+                                 "posecompass-pnp",
                                  "image baseline",
                                  "image none",
                                  "image random",
@@ -296,7 +299,8 @@ void RunDemo(const DemoArguments& args) {
       "\n(baseline: the model before fine-tuning; none: fine-tuned on the real frames only;\n"
       " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
       "selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the baseline's coordinate maps, "
-      "not a strategy;\n image ...: the image kind (a CNN APR) on the same room, pool and seed)\n"
+      "not a strategy;\n <arm>-pnp: RANSAC-PnP on that arm's own maps (the baseline's unless "
+      "finetune.adapt reaches them);\n image ...: the image kind (a CNN APR) on the same room, pool and seed)\n"
       "took {:.1f} s; summary in {}\n",
       seconds,
       (out / "demo.json").string());

@@ -19,6 +19,32 @@ void FrameRefiner::Fit(const ImageCache& images,
   kept_.KeepMaps(*maps);
 }
 
+void FrameRefiner::AddFrames(const ImageCache& images,
+                             const std::vector<CoordinateMap>& fine_targets,
+                             const std::vector<Pose>& poses,
+                             const Intrinsics& camera,
+                             const FrameRefineOptions& options,
+                             std::vector<CoordinateMap>* maps) {
+  PC_ASSERT(!empty() && kept_.has_maps(), "frames added to a refiner without frames");
+  PC_ASSERT(maps->size() == images.size(), "{} maps for {} images", maps->size(), images.size());
+  if (images.size() == 0) return;
+  // The old frames' kept maps, as maps of the new frames' grid.
+  std::vector<CoordinateMap> kept(static_cast<size_t>(kept_.size()), maps->front());
+  for (size_t f = 0; f < kept.size(); ++f) kept_.CopyMap(static_cast<int64_t>(f), &kept[f]);
+  ImageCache frames = frames_.Images();
+  std::vector<CoordinateMap> fine = frames_.FineTargets();
+  std::vector<Pose> frame_poses = frames_.poses();
+  frames.Append(images);
+  fine.insert(fine.end(), fine_targets.begin(), fine_targets.end());
+  frame_poses.insert(frame_poses.end(), poses.begin(), poses.end());
+  frames_ = FrameMatcher::Build(frames, fine, frame_poses);
+  kept_ = FrameSet();  // the new frames refined against every other frame
+  Refine(images, camera, options, maps);
+  kept.insert(kept.end(), maps->begin(), maps->end());
+  kept_ = frames_.frame_set();
+  kept_.KeepMaps(kept);
+}
+
 void FrameRefiner::Refine(const ImageCache& images,
                           const Intrinsics& camera,
                           const FrameRefineOptions& options,

@@ -35,6 +35,15 @@ class FrameRefiner {
            const Intrinsics& camera,
            const FrameRefineOptions& options,
            std::vector<CoordinateMap>* maps);
+  // Adds frames (images with their fine targets and poses) to the kept ones
+  // and keeps their maps, `maps` (their source maps) refined each against all
+  // the other frames, old and new; the old frames keep their kept maps.
+  void AddFrames(const ImageCache& images,
+                 const std::vector<CoordinateMap>& fine_targets,
+                 const std::vector<Pose>& poses,
+                 const Intrinsics& camera,
+                 const FrameRefineOptions& options,
+                 std::vector<CoordinateMap>* maps);
   // Refines maps[i] (the source's map of images[i]) seen through `camera`;
   // a training frame gets its kept map.
   void Refine(const ImageCache& images,

@@ -986,29 +986,42 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
     coordinates.threads = head.threads;
     summary.coordinates = impl_->source->Fit(mixed, targets, {}, coordinates, options.refine);
   }
-  // frames with no synthetic frame would recompute the same kept maps.
+  // frames keeps the real frames' kept maps and refines the synthetic
+  // frames' against all the others; map changed the network's maps, so every
+  // frame's kept map is computed again, each against the others.
   const bool new_frames = synthetic.images.size() > 0;
   if (reaches_maps && refines && !impl_->refiner.empty() && (map || new_frames)) {
     const Stopwatch frames_watch;
-    const internal::FrameMatcher& kept = impl_->refiner.frames();
-    ImageCache frames = kept.Images();
-    std::vector<CoordinateMap> fine = kept.FineTargets();
-    std::vector<Pose> frame_poses = kept.poses();
-    frames.Append(synthetic.images);
-    fine.insert(fine.end(), synthetic.fine_targets.begin(), synthetic.fine_targets.end());
-    frame_poses.insert(frame_poses.end(), synthetic.poses.begin(), synthetic.poses.end());
     const internal::ScopedTorchThreads scoped_threads(head.threads);
-    std::vector<CoordinateMap> own = impl_->source->Predict(frames);
-    impl_->refiner.Fit(
-        frames, fine, frame_poses, info.camera, info.coordinates.frame_refine, &own);
+    const FrameRefineOptions& refine_options = info.coordinates.frame_refine;
+    if (map) {
+      const internal::FrameMatcher& kept = impl_->refiner.frames();
+      ImageCache frames = kept.Images();
+      std::vector<CoordinateMap> fine = kept.FineTargets();
+      std::vector<Pose> frame_poses = kept.poses();
+      frames.Append(synthetic.images);
+      fine.insert(fine.end(), synthetic.fine_targets.begin(), synthetic.fine_targets.end());
+      frame_poses.insert(frame_poses.end(), synthetic.poses.begin(), synthetic.poses.end());
+      std::vector<CoordinateMap> own = impl_->source->Predict(frames);
+      impl_->refiner.Fit(frames, fine, frame_poses, info.camera, refine_options, &own);
+    } else {
+      std::vector<CoordinateMap> own = impl_->source->Predict(synthetic.images);
+      impl_->refiner.AddFrames(synthetic.images,
+                               synthetic.fine_targets,
+                               synthetic.poses,
+                               info.camera,
+                               refine_options,
+                               &own);
+    }
     summary.frames_added = static_cast<int>(synthetic.images.size());
-    summary.refinement_frames = static_cast<int>(frames.size());
+    summary.refinement_frames = static_cast<int>(impl_->refiner.frames().frames());
     summary.refine_frames_seconds = frames_watch.Seconds();
-    spdlog::info("adapt {}: {} synthetic frames joined the refinement's frames; the {} frames' "
-                 "maps refined against the others ({:.1f} s)",
+    spdlog::info("adapt {}: {} synthetic frames joined the refinement's frames ({} in all); {} "
+                 "refined against the others ({:.1f} s)",
                  mode,
                  synthetic.images.size(),
-                 frames.size(),
+                 summary.refinement_frames,
+                 map ? "every frame's map" : "the synthetic frames' maps",
                  summary.refine_frames_seconds);
   }
   summary.head = FinetuneHead(mixed, poses, head);

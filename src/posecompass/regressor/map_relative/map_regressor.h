@@ -235,12 +235,12 @@ class MapRegressor {
   // `options.mode`:
   //  - kHead: FinetuneHead on D_mixed (the maps as they were);
   //  - kFrames: the synthetic frames (images, poses, fine_targets) join the
-  //    frames the maps are refined against, every kept map is recomputed
-  //    against the others, then the head; needs the frame refinement;
+  //    frames the maps are refined against (each one's kept map refined against
+  //    all others; the real frames keep theirs), then the head; needs refinement;
   //  - kMap: first the scene-coordinate network is fine-tuned on D_mixed
   //    (real.targets and synthetic.targets; options.coordinates epochs, then
-  //    options.refine's output-layer refit), then as kFrames (when the model
-  //    has the frame refinement), then the head.
+  //    options.refine's output-layer refit), then as kFrames but with every
+  //    frame's kept map computed again (with the refinement), then the head.
   // frames and map need the coordinate network: a patch-index model is
   // refused (its index keeps only the cells' points, not the frames to
   // rebuild it from). `head` trains the head (FinetuneHead's options); its
