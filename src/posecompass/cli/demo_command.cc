@@ -300,7 +300,8 @@ void RunDemo(const DemoArguments& args) {
       " oracle: fine-tuned with ground-truth renders at the test poses, the ceiling of any "
       "selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the baseline's coordinate maps, "
       "not a strategy;\n <arm>-pnp: RANSAC-PnP on that arm's own maps (the baseline's unless "
-      "finetune.adapt reaches them);\n image ...: the image kind (a CNN APR) on the same room, pool and seed)\n"
+      "finetune.adapt reaches them);\n image ...: the image kind (a CNN APR) on the same room, "
+      "pool and seed)\n"
       "took {:.1f} s; summary in {}\n",
       seconds,
       (out / "demo.json").string());

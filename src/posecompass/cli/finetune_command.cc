@@ -45,10 +45,11 @@ void CheckSyntheticFolders(const FinetuneArguments& args, const Dataset& real) {
     try {
       synthetic = ReadDataset(folder, DatasetOptions{});
     } catch (const InputError& e) {
-      ThrowInputError("--synthetic {}: not a dataset with poses (a render folder holds "
-                      "poses.csv beside its images): {}",
-                      folder,
-                      e.what());
+      ThrowInputError(
+          "--synthetic {}: not a dataset with poses (a render folder holds "
+          "poses.csv beside its images): {}",
+          folder,
+          e.what());
     }
     PC_CHECK_INPUT(!synthetic.frames.empty(), "--synthetic {}: no posed frames", folder);
     const auto [w, h] = FirstImageSize(synthetic);
@@ -142,15 +143,22 @@ void RunFinetune(const FinetuneArguments& args) {
         const GaussianScene splat = args.splat.ReadScene();
         const Similarity splat_from_world = args.splat.ReadSplatFromWorld();
         const int threads = args.training.options.threads;
+        AddSplatTargets(splat,
+                        splat_from_world,
+                        camera,
+                        threads,
+                        needed.coarse,
+                        needed.fine,
+                        &synthetic_frames);
         AddSplatTargets(
-            splat, splat_from_world, camera, threads, needed.coarse, needed.fine, &synthetic_frames);
-        AddSplatTargets(splat, splat_from_world, camera, threads, needed.coarse, false, &real_frames);
+            splat, splat_from_world, camera, threads, needed.coarse, false, &real_frames);
       }
     }
     MapAdaptOptions options;
     options.mode = mode;
-    summary = regressor.Adapt(real_frames, synthetic_frames, options, args.training.options, args.model)
-                  .head;
+    summary =
+        regressor.Adapt(real_frames, synthetic_frames, options, args.training.options, args.model)
+            .head;
   }
   regressor.Save(args.out);
   spdlog::info("fine-tuned for {} epochs in {:.1f} s, final loss {:.4f}; wrote {}",

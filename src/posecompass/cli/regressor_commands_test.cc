@@ -266,8 +266,7 @@ TEST_F(RegressorCommandsTest, FinetuneAdaptReachesTheMapsAndRefusesBadInput) {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   };
-  ASSERT_EQ(Run(with({"--adapt", "frames", "--splat", Path("wall.ply"), "--out", Path("f.pt")})),
-            0)
+  ASSERT_EQ(Run(with({"--adapt", "frames", "--splat", Path("wall.ply"), "--out", Path("f.pt")})), 0)
       << stderr_;
   EXPECT_EQ(ReadModelKind(Path("f.pt")), "map-relative");
   EXPECT_NE(ReadTextFile(Path("f.pt")), ReadTextFile(Path("map.pt")));

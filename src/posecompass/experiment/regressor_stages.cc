@@ -495,23 +495,22 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
       const DatasetImages& test = shared->Test(width, height);
       const MapPredictions predictions = map->PredictBoth(test.images, training.threads);
       WritePredictions(context.Output(PredictionsFile(arm.label)), test, predictions.head);
-      WritePredictions(
-          context.Output(PredictionsFile(PnpLabel(arm.label))), test, predictions.pnp);
+      WritePredictions(context.Output(PredictionsFile(PnpLabel(arm.label))), test, predictions.pnp);
       pnp = {{"label", PnpLabel(arm.label)}, {"failures", predictions.pnp_failures}};
     } else {
       PredictTest(config, shared.get(), regressor, context.Output(PredictionsFile(arm.label)));
     }
     Json info = {{"label", arm.label},
-                       {"strategy", strategy},
-                       {"align", arm.aligned && synthetic ? align_method : "none"},
-                       {"budget", synthetic ? Json(arm.budget) : Json()},
-                       {"k", synthetic_frames},
-                       {"k_asked", k},
-                       {"real_fraction", arm.real_fraction},
-                       {"real_frames", subset.size()},
-                       {"synthetic_frames", synthetic_frames},
-                       {"seconds", summary.seconds},
-                       {"training", SummaryJson(summary)}};
+                 {"strategy", strategy},
+                 {"align", arm.aligned && synthetic ? align_method : "none"},
+                 {"budget", synthetic ? Json(arm.budget) : Json()},
+                 {"k", synthetic_frames},
+                 {"k_asked", k},
+                 {"real_fraction", arm.real_fraction},
+                 {"real_frames", subset.size()},
+                 {"synthetic_frames", synthetic_frames},
+                 {"seconds", summary.seconds},
+                 {"training", SummaryJson(summary)}};
     if (regressor.map() != nullptr) {
       info["adapt"] = {{"mode", std::string(AdaptModeName(adapted.mode))},
                        {"target_seconds", target_seconds},

@@ -367,11 +367,11 @@ void RunConfig::Check() const {
                  "finetune.adapt {}: the image regressor has no coordinate maps to adapt (use "
                  "head, or model.regressor map-relative)",
                  AdaptModeName(finetune.adapt));
-  PC_CHECK_INPUT(finetune.adapt == AdaptMode::kHead ||
-                     model.map_relative.source == CoordinateSource::kNetwork,
-                 "finetune.adapt {}: model.coordinates patch-index cannot take new frames (use "
-                 "head, or model.coordinates network)",
-                 AdaptModeName(finetune.adapt));
+  PC_CHECK_INPUT(
+      finetune.adapt == AdaptMode::kHead || model.map_relative.source == CoordinateSource::kNetwork,
+      "finetune.adapt {}: model.coordinates patch-index cannot take new frames (use "
+      "head, or model.coordinates network)",
+      AdaptModeName(finetune.adapt));
   PC_CHECK_INPUT(finetune.adapt != AdaptMode::kFrames || model.map_relative.frame_refine.enabled(),
                  "finetune.adapt frames adds the synthetic frames to the frame refinement, which "
                  "model.refine_frames 0 turns off (use map or head)");

@@ -76,9 +76,8 @@ void MapAdaptOptions::Check() const {
   // Zero whole-network epochs is allowed here (TrainOptions::Check asks for one).
   TrainOptions checked = coordinates;
   checked.epochs = std::max(1, checked.epochs);
-  PC_CHECK_INPUT(coordinates.epochs >= 0,
-                 "adapt coordinate epochs {} must be >= 0",
-                 coordinates.epochs);
+  PC_CHECK_INPUT(
+      coordinates.epochs >= 0, "adapt coordinate epochs {} must be >= 0", coordinates.epochs);
   checked.Check();
   refine.Check();
 }

@@ -973,12 +973,13 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
   if (map) {
     std::vector<CoordinateMap> targets = real.targets;
     targets.insert(targets.end(), synthetic.targets.begin(), synthetic.targets.end());
-    spdlog::info("adapt map: the scene-coordinate network fine-tuned on {} real + {} synthetic "
-                 "frames ({} epochs, then the output layers refit for {})",
-                 real.images.size(),
-                 synthetic.images.size(),
-                 options.coordinates.epochs,
-                 options.refine.epochs);
+    spdlog::info(
+        "adapt map: the scene-coordinate network fine-tuned on {} real + {} synthetic "
+        "frames ({} epochs, then the output layers refit for {})",
+        real.images.size(),
+        synthetic.images.size(),
+        options.coordinates.epochs,
+        options.refine.epochs);
     // Fit goes on from the network's current (the baseline's) weights, with
     // the head's seed and threads.
     TrainOptions coordinates = options.coordinates;
@@ -1016,13 +1017,14 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
     summary.frames_added = static_cast<int>(synthetic.images.size());
     summary.refinement_frames = static_cast<int>(impl_->refiner.frames().frames());
     summary.refine_frames_seconds = frames_watch.Seconds();
-    spdlog::info("adapt {}: {} synthetic frames joined the refinement's frames ({} in all); {} "
-                 "refined against the others ({:.1f} s)",
-                 mode,
-                 synthetic.images.size(),
-                 summary.refinement_frames,
-                 map ? "every frame's map" : "the synthetic frames' maps",
-                 summary.refine_frames_seconds);
+    spdlog::info(
+        "adapt {}: {} synthetic frames joined the refinement's frames ({} in all); {} "
+        "refined against the others ({:.1f} s)",
+        mode,
+        synthetic.images.size(),
+        summary.refinement_frames,
+        map ? "every frame's map" : "the synthetic frames' maps",
+        summary.refine_frames_seconds);
   }
   summary.head = FinetuneHead(mixed, poses, head);
   summary.seconds = stopwatch.Seconds();

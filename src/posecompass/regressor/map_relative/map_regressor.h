@@ -168,12 +168,12 @@ struct TargetFrames {
 // What Adapt did, with its timings.
 struct AdaptSummary {
   AdaptMode mode = AdaptMode::kHead;
-  int frames_added = 0;             // synthetic frames joined to the refinement's frames
-  int refinement_frames = 0;        // the refinement's frames afterwards (0: no refinement)
-  TrainSummary coordinates;         // kMap: the network's fine-tune (else empty)
-  double refine_frames_seconds = 0; // the frames' kept maps recomputed
-  TrainSummary head;                // the head's fine-tune (its maps included)
-  double seconds = 0;               // all of it
+  int frames_added = 0;              // synthetic frames joined to the refinement's frames
+  int refinement_frames = 0;         // the refinement's frames afterwards (0: no refinement)
+  TrainSummary coordinates;          // kMap: the network's fine-tune (else empty)
+  double refine_frames_seconds = 0;  // the kept maps refined
+  TrainSummary head;                 // the head's fine-tune (its maps included)
+  double seconds = 0;                // all of it
 };
 
 // Head and RANSAC-PnP poses from the same maps (MapRegressor::PredictBoth).
@@ -253,7 +253,7 @@ class MapRegressor {
   // Predict and PredictPnp from one computation of the maps.
   MapPredictions PredictBoth(const ImageCache& images, int threads = 0) const;
   std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
-  // The geometric reference  std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
+  // (Predict, above: the head's poses from PredictCoordinates' maps.)
   // The geometric reference (DESIGN §7): RANSAC-PnP (pnp/pnp.h) on the
   // network's maps. A frame where PnP finds no pose gets the training centre
   // and the identity rotation (a failure, counted in `failures`).

@@ -551,12 +551,8 @@ TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
     options.frame_refine.frames = 3;
     MapRegressor regressor =
         MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
-    regressor.TrainCoordinates(split.train_images,
-                               train_targets,
-                               CoordinateTraining(60),
-                               {},
-                               fine_targets,
-                               train_poses);
+    regressor.TrainCoordinates(
+        split.train_images, train_targets, CoordinateTraining(60), {}, fine_targets, train_poses);
     regressor.Save(folder / "baseline.pt");
   }
   const SyntheticScene room = ColourCodedRoom();
@@ -595,7 +591,8 @@ TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
   };
 
   const MapRegressor baseline = MapRegressor::Load(folder / "baseline.pt");
-  const std::vector<CoordinateMap> before = baseline.PredictCoordinates(split.test_images, kThreads);
+  const std::vector<CoordinateMap> before =
+      baseline.PredictCoordinates(split.test_images, kThreads);
   const std::vector<CoordinateMap> train_before =
       baseline.PredictCoordinates(split.train_images, kThreads);
   const double before_deg =
