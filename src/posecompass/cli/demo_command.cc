@@ -56,6 +56,12 @@ constexpr const char* kArms[] = {"baseline",
                                  "oracle-splat",
                                  "oracle",
                                  "ransac-pnp",
+                                 "none-pnp",
+                                 "random-pnp",
+                                 "posecompass-pnp",
+                                 "posecompass-diverse-pnp",
+                                 "oracle-splat-pnp",
+                                 "oracle-pnp",
                                  "image baseline",
                                  "image none",
                                  "image random",
@@ -364,8 +370,9 @@ void RunDemo(const DemoArguments& args) {
       " oracle-splat / oracle: fine-tuned with the reconstruction's (aligned) / the ground "
       "truth's (unaligned)\n renders at the test poses, diagnostics that look at the test poses "
       "and the ceiling of any selection;\n ransac-pnp: map-relative only, RANSAC-PnP on the "
-      "baseline's coordinate maps, "
-      "not a strategy;\n image ...: the image kind (a CNN APR) on the same room, pool and seed)\n"
+      "baseline's coordinate maps, not a strategy;\n <arm>-pnp: RANSAC-PnP on that arm's own "
+      "maps (the baseline's unless finetune.adapt reaches them);\n image ...: the image kind (a "
+      "CNN APR) on the same room, pool and seed)\n"
       "took {:.1f} s; summary in {}\n",
       seconds,
       (out / "demo.json").string());

@@ -370,6 +370,22 @@ void RunConfig::Check() const {
       model.kind != RegressorKind::kMapRelative || !splat.empty() || !model.baseline.empty(),
       "model.regressor map-relative trains its scene-coordinate network on the splat's "
       "depth: give 'splat' (or a trained model.baseline, or model.regressor image)");
+  PC_CHECK_INPUT(finetune.adapt == AdaptMode::kHead || model.kind == RegressorKind::kMapRelative,
+                 "finetune.adapt {}: the image regressor has no coordinate maps to adapt (use "
+                 "head, or model.regressor map-relative)",
+                 AdaptModeName(finetune.adapt));
+  PC_CHECK_INPUT(
+      finetune.adapt == AdaptMode::kHead || model.map_relative.source == CoordinateSource::kNetwork,
+      "finetune.adapt {}: model.coordinates patch-index cannot take new frames (use "
+      "head, or model.coordinates network)",
+      AdaptModeName(finetune.adapt));
+  PC_CHECK_INPUT(finetune.adapt != AdaptMode::kFrames || model.map_relative.frame_refine.enabled(),
+                 "finetune.adapt frames adds the synthetic frames to the frame refinement, which "
+                 "model.refine_frames 0 turns off (use map or head)");
+  PC_CHECK_INPUT(finetune.adapt == AdaptMode::kHead || !splat.empty(),
+                 "finetune.adapt {}: the synthetic frames' targets are the splat's depth at "
+                 "their poses: give 'splat' (and 'camera')",
+                 AdaptModeName(finetune.adapt));
 }
 
 std::vector<Strategy> RunConfig::SelectingStrategies() const {
