@@ -40,7 +40,8 @@ set(sources "${src}/posecompass/pipeline/config_value.cc"
             "${src}/posecompass/pipeline/run_config_fields.cc"
             "${src}/posecompass/regressor/common/regressor_options.cc"
             "${src}/posecompass/align/align_method.cc"
-            "${src}/posecompass/reconstruct/init_mode.cc")
+            "${src}/posecompass/reconstruct/init_mode.cc"
+            "${src}/posecompass/observability/observability_variant.cc")
 foreach(module IN LISTS modules)
   file(GLOB module_sources CONFIGURE_DEPENDS "${src}/posecompass/${module}/*.cc")
   list(FILTER module_sources EXCLUDE REGEX "_test(_util)?\\.cc$")
