@@ -44,8 +44,8 @@ struct DemoArguments {
   std::string coordinates = "network";              // map-relative: the coordinate source
   int refine_frames = FrameRefineOptions{}.frames;  // map-relative network: 0 = off
   bool compare_image = true;                        // map-relative: also the image kind's arms
-  bool recheck = false;  // only the reconstruction check of a finished --out, again
-  std::string test_walk = "walk";                   // DemoSceneOptions::test_walk by name
+  bool recheck = false;            // only the reconstruction check of a finished --out, again
+  std::string test_walk = "walk";  // DemoSceneOptions::test_walk by name
 };
 
 constexpr const char* kArms[] = {"baseline",

@@ -19,10 +19,10 @@
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/render/prepared_scene.h"
 #include "posecompass/scene/scene_io.h"
-#include "posecompass/util/files.h"
 #include "posecompass/synth/ray_cast.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
