@@ -169,8 +169,14 @@ TEST_F(RunCommandTest, RunsTheRegressorStagesWithAGivenSplatAndPredictions) {
     ASSERT_TRUE(eval.contains(label)) << label;
     EXPECT_EQ(eval[label]["count"].get<int>(), 6) << label;
   }
+  // Every arm's RANSAC-PnP on its own maps (the baseline's in head mode).
+  for (const char* label : {"none-pnp", "random-pnp", "posecompass-pnp"}) {
+    ASSERT_TRUE(eval.contains(label)) << label;
+    EXPECT_EQ(eval[label]["median_translation_cm"], eval["ransac-pnp"]["median_translation_cm"])
+        << label;
+  }
   // The config's own eval.predictions are evaluated beside the arms.
-  EXPECT_TRUE(eval.contains("given") && eval.size() == 6u) << eval.dump();
+  EXPECT_TRUE(eval.contains("given") && eval.size() == 9u) << eval.dump();
   EXPECT_EQ(ReadDataset(work / "aligned" / "random").frames.size(), 5u);
   const std::string html = ReadTextFile(work / "report.html");
   EXPECT_NE(html.find("<td>none</td>"), std::string::npos);
