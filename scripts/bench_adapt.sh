@@ -2,12 +2,15 @@
 # The demo room under every --adapt mode, seed by seed: for each seed in
 # SEEDS, `posecompass demo --seed S --compare-image false`, then the demo's run
 # again with `--adapt head`, `--adapt frames` and `--adapt map` (only the
-# fine-tune and eval stages rerun; the default mode's run skips everything). Each mode's eval.json and results.json
-# are kept under OUT/seed-S/<mode>/, so an interrupted sweep resumes where it
+# fine-tune and eval stages rerun; the default mode's run skips everything).
+# With PER_POSE="0 3" each mode also runs with a pool of 3 candidates per
+# training pose (`--per-pose 3`, the paper's Chess ratio; 0 is the demo's
+# pool rule). Each run's eval.json and results.json are kept under
+# OUT/seed-S/<mode>[-per-pose<M>]/, so an interrupted sweep resumes where it
 # stopped. Prints every arm's median translation error (cm) per seed and mode.
 #
 #   SEEDS="1 2" OUT=/tmp/adapt bash scripts/bench_adapt.sh
-#   MODES="head map" SEEDS="3 4" bash scripts/bench_adapt.sh
+#   MODES="head map" SEEDS="3 4" PER_POSE="0 3" bash scripts/bench_adapt.sh
 #   DEMO_ARGS="--test-walk near" ...                       # extra demo flags
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -37,13 +40,18 @@ for seed in $seeds; do
       --out "$dir/demo" >"$dir/demo.log" 2>&1 || { echo "bench_adapt: demo seed $seed failed, see $dir/demo.log"; exit 1; }
     echo "bench_adapt: seed $seed demo took $(($(date +%s) - start)) s"
   fi
-  for mode in $modes; do
-    [[ -f $dir/$mode/eval.json ]] && continue
-    start=$(date +%s)
-    "$bin" --log-level warn run "$dir/demo/run.json" --adapt "$mode" >"$dir/run-$mode.log" 2>&1 ||
-      { echo "bench_adapt: run --adapt $mode seed $seed failed, see $dir/run-$mode.log"; exit 1; }
-    echo "bench_adapt: seed $seed --adapt $mode took $(($(date +%s) - start)) s"
-    keep "$dir" "$mode"
+  for per_pose in ${PER_POSE:-0}; do
+    for mode in $modes; do
+      name=$mode
+      ((per_pose > 0)) && name=$mode-per-pose$per_pose
+      [[ -f $dir/$name/eval.json ]] && continue
+      start=$(date +%s)
+      "$bin" --log-level warn run "$dir/demo/run.json" --adapt "$mode" --per-pose "$per_pose" \
+        >"$dir/run-$name.log" 2>&1 ||
+        { echo "bench_adapt: run $name seed $seed failed, see $dir/run-$name.log"; exit 1; }
+      echo "bench_adapt: seed $seed $name took $(($(date +%s) - start)) s"
+      keep "$dir" "$name"
+    done
   done
 done
 
