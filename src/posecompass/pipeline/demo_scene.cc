@@ -31,14 +31,20 @@ namespace fs = std::filesystem;
 using Eigen::Vector3d;
 using Eigen::Vector3f;
 
-std::vector<Pose> TrainingPath(const DemoSceneOptions& options) {
+// The training path's trajectory settings: `frames` poses within about 1.2 m
+// of the middle of the room at 1.4 +- 0.2 m; the test walks below start from it.
+TrajectoryOptions RoomTrajectory(int frames, uint64_t seed) {
   TrajectoryOptions trajectory;
-  trajectory.frames = static_cast<size_t>(options.train_frames);
+  trajectory.frames = static_cast<size_t>(frames);
   trajectory.extent = 1.2;
   trajectory.height = 1.4;
   trajectory.height_range = 0.2;
-  trajectory.seed = options.seed;
-  return GenerateHandheldTrajectory(trajectory);
+  trajectory.seed = seed;
+  return trajectory;
+}
+
+std::vector<Pose> TrainingPath(const DemoSceneOptions& options) {
+  return GenerateHandheldTrajectory(RoomTrajectory(options.train_frames, options.seed));
 }
 
 // The old split (TestWalk::kNear): the same curve sampled at other points,
@@ -47,13 +53,8 @@ std::vector<Pose> TrainingPath(const DemoSceneOptions& options) {
 // 7-Scenes': median d_m 0.116 (6.5 cm, 4.0 deg) on seed 0, 0.116-0.129 over
 // seeds 0-4 at 240 / 60 frames.
 std::vector<Pose> NearTestPath(const DemoSceneOptions& options) {
-  TrajectoryOptions trajectory;
-  trajectory.frames = static_cast<size_t>(options.test_frames);
-  trajectory.extent = 1.2;
-  trajectory.height = 1.4;
-  trajectory.height_range = 0.2;
-  trajectory.seed = options.seed;
-  std::vector<Pose> poses = GenerateHandheldTrajectory(trajectory);
+  std::vector<Pose> poses =
+      GenerateHandheldTrajectory(RoomTrajectory(options.test_frames, options.seed));
   const Eigen::Quaterniond turn(
       Eigen::AngleAxisd(4.0 * std::numbers::pi / 180.0, Vector3d::UnitZ()));
   for (size_t i = 0; i < poses.size(); ++i) {
@@ -82,16 +83,13 @@ std::vector<Pose> NearTestPath(const DemoSceneOptions& options) {
 // 120 / 30 0.251 0.246 0.287 0.284 0.264 (14.7 12.1 13.4 11.0 11.9 cm, 15.5
 // 16.7 17.5 17.9 13.9 deg). 7-Scenes: 0.20-0.33, 9.7-18.4 cm, 14.9-19.1 deg.
 std::vector<Pose> WalkTestPath(const DemoSceneOptions& options) {
-  TrajectoryOptions trajectory;
-  trajectory.frames = static_cast<size_t>(options.test_frames);
-  trajectory.extent = 1.2;
-  trajectory.height = 1.4;
+  TrajectoryOptions trajectory =
+      RoomTrajectory(options.test_frames, MixBits(options.seed ^ 0x77616c6bULL));  // "walk"
   trajectory.height_range = 0.15;
   trajectory.loops = 1.5;
   trajectory.look_around_deg = 80;
   trajectory.pitch_deg = 25;
   trajectory.roll_deg = 8;
-  trajectory.seed = MixBits(options.seed ^ 0x77616c6bULL);  // "walk"
   return GenerateHandheldTrajectory(trajectory);
 }
 
