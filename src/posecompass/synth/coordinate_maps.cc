@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <string>
 
 #include "posecompass/synth/ray_cast.h"
 #include "posecompass/synth/texture.h"
@@ -27,7 +28,18 @@ constexpr double kDegree = std::numbers::pi / 180.0;
 constexpr uint64_t kCorruptionStream = 0x636f7272;  // "corr"
 constexpr uint64_t kSceneStream = 0x7363656e;       // "scen"
 constexpr uint64_t kSampleStream = 0x73616d70;      // "samp"
-enum Substream : uint64_t { kFractions, kDropped, kOutliers, kNoise, kRoom, kObjects, kWorld };
+// (Appended to, never reordered: the room's draws stay those of before.)
+enum Substream : uint64_t {
+  kFractions,
+  kDropped,
+  kOutliers,
+  kNoise,
+  kRoom,
+  kObjects,
+  kWorld,
+  kLayout,  // the object and street kinds' geometry
+  kPath,    // their camera paths
+};
 
 double Uniform(CounterRng* rng, double lo, double hi) {
   return lo + (hi - lo) * rng->NextUniform();
@@ -243,6 +255,204 @@ Intrinsics RandomCamera(const PretrainingSceneOptions& options, CounterRng* rng)
   return camera;
 }
 
+// world_from_cam of a camera looking along `forward` (world z up, OpenCV
+// axes: x right, y down), rolled about its axis by `roll` radians.
+Eigen::Quaterniond Looking(const Vector3d& forward, double roll) {
+  const Vector3d f = forward.normalized();
+  Vector3d right = f.cross(Vector3d::UnitZ());
+  right = right.norm() < 1e-9 ? Vector3d::UnitX() : right.normalized();
+  const Vector3d down = f.cross(right);
+  Eigen::Matrix3d world_from_cam;
+  world_from_cam << right, down, f;
+  return Eigen::Quaterniond(world_from_cam * Eigen::AngleAxisd(roll, Vector3d::UnitZ()))
+      .normalized();
+}
+
+int FrameCount(const PretrainingSceneOptions& options, CounterRng* rng) {
+  return options.min_frames + static_cast<int>(rng->NextBelow(static_cast<uint64_t>(
+                                  options.max_frames - options.min_frames + 1)));
+}
+
+// A smooth random wobble in [-1, 1] along s in [0, 1]: two sines of random
+// phase, a slow one and one of 2-5 periods.
+struct Wobble {
+  double phase_slow = 0, phase_fast = 0, periods = 3;
+  explicit Wobble(CounterRng* rng)
+      : phase_slow(2 * std::numbers::pi * rng->NextUniform()),
+        phase_fast(2 * std::numbers::pi * rng->NextUniform()),
+        periods(Uniform(rng, 2.0, 5.0)) {}
+  double operator()(double s) const {
+    return 0.6 * std::sin(2 * std::numbers::pi * s + phase_slow) +
+           0.4 * std::sin(2 * std::numbers::pi * periods * s + phase_fast);
+  }
+};
+
+// The object-centric kind: the layout, then cameras on a ring or spiral
+// looking at the cluster.
+std::vector<Pose> MakeObjectScene(const PretrainingSceneOptions& options,
+                                  CounterRng* layout,
+                                  CounterRng* path,
+                                  SyntheticScene* scene,
+                                  PretrainingScene* out) {
+  const ObjectSceneOptions& o = options.object;
+  const double cluster = Uniform(layout, o.min_cluster_radius, o.max_cluster_radius);
+  const int count =
+      o.min_objects + static_cast<int>(layout->NextBelow(o.max_objects - o.min_objects + 1));
+  double top = 0.0;
+  for (int i = 0; i < count; ++i) {
+    const Vector3d size(Uniform(layout, o.min_object_size, o.max_object_size),
+                        Uniform(layout, o.min_object_size, o.max_object_size),
+                        Uniform(layout, o.min_object_size, o.max_object_size));
+    const double angle = 2 * std::numbers::pi * layout->NextUniform();
+    const double radius = cluster * std::sqrt(layout->NextUniform());
+    const Vector3d corner(
+        radius * std::cos(angle) - 0.5 * size.x(), radius * std::sin(angle) - 0.5 * size.y(), 0.0);
+    out->objects.push_back(Box3d{corner, corner + size});
+    top = std::max(top, size.z());
+  }
+  // The orbit keeps 0.5 m from the cluster's largest box, its 10% wobble included.
+  const double least = (cluster + std::sqrt(0.5) * o.max_object_size + 0.5) / 0.9;
+  const double orbit =
+      Uniform(layout, std::max(o.min_orbit_radius, least), std::max(o.max_orbit_radius, least));
+  const int backdrop =
+      o.min_backdrop + static_cast<int>(layout->NextBelow(o.max_backdrop - o.min_backdrop + 1));
+  for (int i = 0; i < backdrop; ++i) {
+    const Vector3d size(
+        Uniform(layout, 1.0, 4.0), Uniform(layout, 1.0, 4.0), Uniform(layout, 1.0, 4.0));
+    const double angle = 2 * std::numbers::pi * layout->NextUniform();
+    const double radius = orbit * Uniform(layout, 1.5, 3.0) + 0.5 * size.head<2>().norm();
+    const Vector3d corner(
+        radius * std::cos(angle) - 0.5 * size.x(), radius * std::sin(angle) - 0.5 * size.y(), 0.0);
+    out->objects.push_back(Box3d{corner, corner + size});
+  }
+  const double ground = 4.0 * orbit + 4.0;
+  AddPatch(Vector3d(-ground, -ground, 0.0),
+           Vector3d::UnitX(),
+           Vector3d::UnitY(),
+           2 * ground,
+           2 * ground,
+           RandomColour(layout),
+           scene);
+  for (const Box3d& box : out->objects) {
+    AddBox(box.min, box.max - box.min, RandomColour(layout), scene);
+  }
+
+  // The path: a ring at one height or a spiral between two, its radius
+  // wobbling by 10%, the aim wandering over the cluster.
+  const double lowest = options.wall_margin + 0.05;
+  const double h0 = std::max(lowest, Uniform(path, o.min_orbit_height, o.max_orbit_height));
+  const double h1 = path->NextUniform() < o.spiral_probability
+                        ? std::max(lowest, Uniform(path, o.min_orbit_height, o.max_orbit_height))
+                        : h0;
+  const double turns = Uniform(path, 0.6, 2.0);
+  const double start = 2 * std::numbers::pi * path->NextUniform();
+  const double direction = path->NextUniform() < 0.5 ? -1.0 : 1.0;
+  const Wobble radius_wobble(path), aim_x(path), aim_y(path), aim_z(path), roll(path);
+  const int frames = FrameCount(options, path);
+  std::vector<Pose> poses(static_cast<size_t>(frames));
+  for (int i = 0; i < frames; ++i) {
+    const double s = static_cast<double>(i) / std::max(1, frames - 1);
+    const double angle = start + direction * 2 * std::numbers::pi * turns * s;
+    const double r = orbit * (1.0 + 0.1 * radius_wobble(s));
+    Pose& pose = poses[static_cast<size_t>(i)];
+    pose.translation = Vector3d(r * std::cos(angle), r * std::sin(angle), h0 + (h1 - h0) * s);
+    const Vector3d aim(
+        0.5 * cluster * aim_x(s), 0.5 * cluster * aim_y(s), 0.5 * top * (1.0 + 0.5 * aim_z(s)));
+    pose.rotation = Looking(aim - pose.translation, 3.0 * kDegree * roll(s));
+  }
+  const double reach = 1.1 * orbit + 0.5;
+  out->room = Box3d{Vector3d(-reach, -reach, 0.0),
+                    Vector3d(reach, reach, std::max(h0, h1) + options.wall_margin + 1.0)};
+  return poses;
+}
+
+// The street kind: buildings along one or both sides of a street along x,
+// the camera moving forward along it.
+std::vector<Pose> MakeStreetScene(const PretrainingSceneOptions& options,
+                                  CounterRng* layout,
+                                  CounterRng* path,
+                                  SyntheticScene* scene,
+                                  PretrainingScene* out) {
+  const StreetSceneOptions& o = options.street;
+  const double width = Uniform(layout, o.min_street_width, o.max_street_width);
+  const double run = Uniform(layout, o.min_path_length, o.max_path_length);
+  const double length = run + 120.0;  // buildings 60 m beyond either end of the run
+  const bool single = layout->NextUniform() < o.single_side_probability;
+  const double only_side = layout->NextUniform() < 0.5 ? -1.0 : 1.0;
+  for (const double side : {-1.0, 1.0}) {
+    if (single && side != only_side) continue;
+    for (double x = -0.5 * length; x < 0.5 * length;) {
+      const double along = Uniform(layout, 6.0, 20.0);
+      const double depth = Uniform(layout, 8.0, 15.0);
+      const double height = Uniform(layout, o.min_building_height, o.max_building_height);
+      const double setback = Uniform(layout, 0.0, 3.0);
+      const double near = side * (0.5 * width + setback);
+      const double far = side * (0.5 * width + setback + depth);
+      out->objects.push_back(Box3d{Vector3d(x, std::min(near, far), 0.0),
+                                   Vector3d(x + along, std::max(near, far), height)});
+      x += along + Uniform(layout, 0.0, 4.0);
+    }
+  }
+  const double ground_y = 0.5 * width + 40.0;
+  AddPatch(Vector3d(-0.5 * length, -ground_y, 0.0),
+           Vector3d::UnitX(),
+           Vector3d::UnitY(),
+           length,
+           2 * ground_y,
+           RandomColour(layout),
+           scene);
+  for (const Box3d& box : out->objects) {
+    AddBox(box.min, box.max - box.min, RandomColour(layout), scene);
+  }
+
+  // Forward along x (either way), swaying across the street, looking ahead
+  // with a slow sweep of up to 30 degrees and a little pitch and roll.
+  const double heading = path->NextUniform() < 0.5 ? 0.0 : std::numbers::pi;
+  const double lane = Uniform(path, -0.25, 0.25) * width;
+  const double sway = std::min(0.15 * width, 0.5 * width - std::abs(lane) - 2.0);
+  const double height = Uniform(path, o.min_camera_height, o.max_camera_height);
+  const Wobble y_wobble(path), z_wobble(path), yaw(path), pitch(path), roll(path);
+  const int frames = FrameCount(options, path);
+  std::vector<Pose> poses(static_cast<size_t>(frames));
+  for (int i = 0; i < frames; ++i) {
+    const double s = static_cast<double>(i) / std::max(1, frames - 1);
+    const double x = (s - 0.5) * run * (heading == 0.0 ? 1.0 : -1.0);
+    Pose& pose = poses[static_cast<size_t>(i)];
+    pose.translation =
+        Vector3d(x, lane + std::max(0.0, sway) * y_wobble(s), height + 0.1 * z_wobble(s));
+    const double a = heading + 30.0 * kDegree * yaw(s);
+    const double b = 8.0 * kDegree * pitch(s);
+    pose.rotation =
+        Looking(Vector3d(std::cos(a) * std::cos(b), std::sin(a) * std::cos(b), std::sin(b)),
+                2.0 * kDegree * roll(s));
+  }
+  out->room = Box3d{Vector3d(-0.5 * run - 5.0, -0.5 * width, 0.0),
+                    Vector3d(0.5 * run + 5.0, 0.5 * width, height + 3.0)};
+  return poses;
+}
+
+// The scene, its training poses and their statistics moved into a random
+// world frame (the kWorld draws).
+PretrainingScene InWorldFrame(uint64_t seed,
+                              const PretrainingSceneOptions& options,
+                              const SyntheticScene& local,
+                              const std::vector<Pose>& poses_in_room,
+                              PretrainingScene out) {
+  CounterRng world_rng(seed, kSceneStream, kWorld);
+  NormalDraws normal(world_rng);
+  out.world_from_room.rotation = RandomRotation(&normal);
+  for (int a = 0; a < 3; ++a) {
+    out.world_from_room.translation[a] = Uniform(&world_rng, -1.0, 1.0) * options.max_world_offset;
+  }
+  out.scene = Transformed(local, out.world_from_room);
+  out.training_poses.reserve(poses_in_room.size());
+  for (const Pose& pose : poses_in_room) out.training_poses.push_back(out.world_from_room * pose);
+  for (const Pose& pose : out.training_poses) out.mean_t += pose.translation;
+  out.mean_t /= static_cast<double>(out.training_poses.size());
+  out.sigma_t = ComputeSigmaT(out.training_poses);
+  return out;
+}
+
 }  // namespace
 
 size_t CoordinateMap::CountValid() const {
@@ -412,11 +622,68 @@ void PretrainingSceneOptions::Check() const {
   PC_CHECK_INPUT(principal_point_jitter >= 0 && principal_point_jitter <= 0.5,
                  "pretraining scene: principal_point_jitter must lie in [0, 0.5], not {}",
                  principal_point_jitter);
+  if (kind == SceneKind::kObject) object.Check();
+  if (kind == SceneKind::kStreet) street.Check();
+}
+
+void ObjectSceneOptions::Check() const {
+  CheckRange(min_cluster_radius, max_cluster_radius, 0.0, 1e4, "object scene cluster radius");
+  PC_CHECK_INPUT(1 <= min_objects && min_objects <= max_objects && max_objects <= 1000,
+                 "object scene: need 1 <= min_objects ({}) <= max_objects ({}) <= 1000",
+                 min_objects,
+                 max_objects);
+  CheckRange(min_object_size, max_object_size, 1e-3, 1e4, "object scene object size");
+  CheckRange(min_orbit_radius, max_orbit_radius, 1e-3, 1e4, "object scene orbit radius");
+  CheckRange(min_orbit_height, max_orbit_height, 0.0, 1e4, "object scene orbit height");
+  CheckProbability(spiral_probability, "object scene spiral_probability");
+  PC_CHECK_INPUT(0 <= min_backdrop && min_backdrop <= max_backdrop && max_backdrop <= 1000,
+                 "object scene: need 0 <= min_backdrop ({}) <= max_backdrop ({}) <= 1000",
+                 min_backdrop,
+                 max_backdrop);
+}
+
+void StreetSceneOptions::Check() const {
+  // The camera sways within the street, 2 m or more from its edges.
+  CheckRange(min_street_width, max_street_width, 5.0, 1e4, "street scene width");
+  CheckRange(min_building_height, max_building_height, 0.1, 1e4, "street scene building height");
+  CheckRange(min_path_length, max_path_length, 0.1, 1e5, "street scene path length");
+  CheckRange(min_camera_height, max_camera_height, 0.1, 1e4, "street scene camera height");
+  CheckProbability(single_side_probability, "street scene single_side_probability");
+}
+
+const char* SceneKindName(SceneKind kind) {
+  switch (kind) {
+    case SceneKind::kRoom:
+      return "room";
+    case SceneKind::kObject:
+      return "object";
+    case SceneKind::kStreet:
+      return "street";
+  }
+  return "?";
+}
+
+SceneKind ParseSceneKind(const std::string& name) {
+  for (const SceneKind kind : {SceneKind::kRoom, SceneKind::kObject, SceneKind::kStreet}) {
+    if (name == SceneKindName(kind)) return kind;
+  }
+  ThrowInputError("unknown scene kind '{}' (room, object or street)", name);
 }
 
 PretrainingScene MakePretrainingScene(uint64_t seed, const PretrainingSceneOptions& options) {
   options.Check();
   PretrainingScene out;
+  out.kind = options.kind;
+  if (options.kind != SceneKind::kRoom) {
+    CounterRng layout(seed, kSceneStream, kLayout);
+    CounterRng path(seed, kSceneStream, kPath);
+    SyntheticScene local;
+    const std::vector<Pose> poses = options.kind == SceneKind::kObject
+                                        ? MakeObjectScene(options, &layout, &path, &local, &out)
+                                        : MakeStreetScene(options, &layout, &path, &local, &out);
+    out.camera = RandomCamera(options, &path);
+    return InWorldFrame(seed, options, local, poses, std::move(out));
+  }
   CounterRng room_rng(seed, kSceneStream, kRoom);
   const double size_x = Uniform(&room_rng, options.min_room_size, options.max_room_size);
   const double size_y = Uniform(&room_rng, options.min_room_size, options.max_room_size);
@@ -436,19 +703,7 @@ PretrainingScene MakePretrainingScene(uint64_t seed, const PretrainingSceneOptio
     AddBox(box.min, box.max - box.min, RandomColour(&object_rng), &room_scene);
   }
 
-  CounterRng world_rng(seed, kSceneStream, kWorld);
-  NormalDraws normal(world_rng);
-  out.world_from_room.rotation = RandomRotation(&normal);
-  for (int a = 0; a < 3; ++a) {
-    out.world_from_room.translation[a] = Uniform(&world_rng, -1.0, 1.0) * options.max_world_offset;
-  }
-  out.scene = Transformed(room_scene, out.world_from_room);
-  out.training_poses.reserve(poses_in_room.size());
-  for (const Pose& pose : poses_in_room) out.training_poses.push_back(out.world_from_room * pose);
-  for (const Pose& pose : out.training_poses) out.mean_t += pose.translation;
-  out.mean_t /= static_cast<double>(out.training_poses.size());
-  out.sigma_t = ComputeSigmaT(out.training_poses);
-  return out;
+  return InWorldFrame(seed, options, room_scene, poses_in_room, std::move(out));
 }
 
 void HeadSampleOptions::Check() const {

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -98,8 +99,62 @@ void CorruptCoordinateMap(const MapCorruptionOptions& options,
                           uint64_t seed,
                           CoordinateMap* map);
 
+// The kinds of generated scene the head is pretrained on (DESIGN §7): a
+// furnished room seen from a hand-held path inside it; an object-centric
+// capture (a cluster of boxes on a ground plane, cameras on a ring or a
+// spiral looking inward, a few far boxes behind); an outdoor street or
+// facade (buildings along one or both sides of a straight street, the camera
+// moving forward along it, 5-50 m from the geometry, the sky empty).
+enum class SceneKind { kRoom, kObject, kStreet };
+// "room", "object", "street".
+const char* SceneKindName(SceneKind kind);
+// The kind named `name`; throws InputError naming the accepted names otherwise.
+SceneKind ParseSceneKind(const std::string& name);
+
+// The object-centric kind (SceneKind::kObject), its own frame z up, the
+// cluster about the origin on the ground plane z = 0.
+struct ObjectSceneOptions {
+  double min_cluster_radius = 0.3;  // the boxes' centres lie within it, metres
+  double max_cluster_radius = 1.5;
+  int min_objects = 1;  // boxes of the cluster
+  int max_objects = 5;
+  double min_object_size = 0.2;  // each edge uniform in [min, max], metres
+  double max_object_size = 1.5;
+  // The cameras' distance from the cluster's axis (at least the cluster
+  // radius + the largest object + 0.5 m) and their height above the ground.
+  double min_orbit_radius = 1.5;
+  double max_orbit_radius = 8.0;
+  double min_orbit_height = 0.4;
+  double max_orbit_height = 3.0;
+  double spiral_probability = 0.5;  // a spiral between two heights; else a ring at one
+  // Boxes far behind the orbit (1.5-3 orbit radii from the axis), seen behind the cluster.
+  int min_backdrop = 0;
+  int max_backdrop = 6;
+
+  void Check() const;
+};
+
+// The street kind (SceneKind::kStreet), its own frame z up, the street along x.
+struct StreetSceneOptions {
+  double min_street_width = 10.0;  // facade to facade, metres
+  double max_street_width = 40.0;
+  double min_building_height = 5.0;  // metres
+  double max_building_height = 25.0;
+  double min_path_length = 20.0;  // the camera's forward run along the street, metres
+  double max_path_length = 80.0;
+  double min_camera_height = 1.2;  // metres above the street
+  double max_camera_height = 3.0;
+  double single_side_probability = 0.3;  // buildings on one side only: a facade
+
+  void Check() const;
+};
+
 struct PretrainingSceneOptions {
-  // The room, [-x/2, x/2] x [-y/2, y/2] x [0, z] in its own frame (z up);
+  SceneKind kind = SceneKind::kRoom;
+  ObjectSceneOptions object;  // kObject
+  StreetSceneOptions street;  // kStreet
+
+  // kRoom: the room, [-x/2, x/2] x [-y/2, y/2] x [0, z] in its own frame (z up);
   // each side drawn uniformly in its range, metres.
   double min_room_size = 3.0;  // x and y
   double max_room_size = 10.0;
@@ -145,18 +200,24 @@ struct PretrainingSceneOptions {
 // One generated scene for pretraining. The world frame is world_from_room
 // applied to the room frame of `room` and `objects`.
 struct PretrainingScene {
-  SyntheticScene scene;                              // world frame
-  Pose world_from_room;                              // the random world rotation and offset
-  Box3d room;                                        // the room's inside, room frame, metres
-  std::vector<Box3d> objects;                        // the boxes, room frame, metres
+  SceneKind kind = SceneKind::kRoom;
+  SyntheticScene scene;  // world frame
+  Pose world_from_room;  // the random world rotation and offset
+  // The region camera centres are kept in, room frame, metres: the room's
+  // inside (kRoom), or a box about the orbit (kObject) or along the street
+  // between the facades (kStreet).
+  Box3d room;
+  std::vector<Box3d> objects;                        // the boxes cameras keep out of, room frame
   std::vector<Pose> training_poses;                  // world_from_cam, world frame
   Eigen::Vector3d mean_t = Eigen::Vector3d::Zero();  // mean training camera centre, world frame
   double sigma_t = 0.0;                              // ComputeSigmaT(training_poses), metres
   Intrinsics camera;
 };
 
-// A random room, objects, world frame, training trajectory and camera from
-// `seed`. Throws InputError for bad options. About 0.15 ms.
+// A random scene of options.kind, its world frame, training trajectory and
+// camera from `seed` (a room's draws are those of the room-only generator
+// before the other kinds were added). Throws InputError for bad options.
+// About 0.15 ms for a room.
 PretrainingScene MakePretrainingScene(uint64_t seed, const PretrainingSceneOptions& options = {});
 
 struct HeadSampleOptions {

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "posecompass/synth/texture.h"
@@ -393,6 +394,89 @@ TEST(CoordinateMaps, PretrainingScenesKeepTheTrainingCamerasInsideTheRoom) {
   EXPECT_GT(objects, 40u) << "most scenes furnish their room";
 }
 
+// The object-centric and street kinds: cameras inside their region and out of
+// every box, looking at the geometry (most cells of a training view hit it,
+// at the distances the kind promises), the object kind's views aimed at the
+// cluster; deterministic in the seed.
+TEST(CoordinateMaps, ObjectAndStreetScenesLookAtTheirGeometryFromTheirRegion) {
+  for (const SceneKind kind : {SceneKind::kObject, SceneKind::kStreet}) {
+    PretrainingSceneOptions options;
+    options.kind = kind;
+    options.min_frames = 40;
+    options.max_frames = 80;
+    std::vector<double> valid_fractions;
+    std::vector<double> depths;
+    for (uint64_t seed = 0; seed < 20; ++seed) {
+      const PretrainingScene scene = MakePretrainingScene(seed, options);
+      SCOPED_TRACE(std::string(SceneKindName(kind)) + " seed " + std::to_string(seed));
+      EXPECT_EQ(scene.kind, kind);
+      EXPECT_EQ(scene.scene.patches.size(), 1 + 5 * scene.objects.size());  // ground + boxes
+      ASSERT_GE(scene.training_poses.size(), 40u);
+      const Pose room_from_world = scene.world_from_room.Inverse();
+      const Box3d inner = Grown(scene.room, -options.wall_margin + 1e-9);
+      for (size_t i = 0; i < scene.training_poses.size(); ++i) {
+        const Pose pose = room_from_world * scene.training_poses[i];
+        EXPECT_TRUE(StrictlyInside(inner, pose.translation)) << "pose " << i;
+        for (const Box3d& box : scene.objects) {
+          EXPECT_FALSE(StrictlyInside(Grown(box, 0.3), pose.translation)) << "pose " << i;
+        }
+        if (kind == SceneKind::kObject) {  // aimed at the cluster about the z axis
+          const Vector3d forward = pose.RotationMatrix().col(2);
+          const Vector3d to_axis = Vector3d(0, 0, 0.5) - pose.translation;
+          EXPECT_GT(forward.dot(to_axis.normalized()), std::cos(40.0 * M_PI / 180.0))
+              << "pose " << i;
+        }
+        if (i % 10 != 0) continue;
+        const CoordinateMap map =
+            ExactCoordinateMap(scene.scene, scene.training_poses[i], scene.camera);
+        valid_fractions.push_back(static_cast<double>(map.CountValid()) / map.size());
+        for (size_t c = 0; c < map.size(); ++c) {
+          if (map.valid[c]) {
+            depths.push_back(
+                (map.points[c].cast<double>() - scene.training_poses[i].translation).norm());
+          }
+        }
+      }
+    }
+    std::sort(valid_fractions.begin(), valid_fractions.end());
+    std::sort(depths.begin(), depths.end());
+    const double median_valid = valid_fractions[valid_fractions.size() / 2];
+    const double median_depth = depths[depths.size() / 2];
+    SCOPED_TRACE(SceneKindName(kind));
+    EXPECT_GT(median_valid, 0.4);
+    EXPECT_LE(median_valid, 1.0);
+    if (kind == SceneKind::kObject) {
+      EXPECT_GT(median_depth, 1.0);
+      EXPECT_LT(median_depth, 15.0);
+    } else {  // outdoors: metres to tens of metres, the sky empty
+      EXPECT_GT(median_depth, 5.0);
+      EXPECT_LT(median_depth, 60.0);
+      EXPECT_LT(valid_fractions.front(), 0.95);
+    }
+    // Queries stay in the region and out of the boxes too.
+    const PretrainingScene scene = MakePretrainingScene(3, options);
+    const Pose room_from_world = scene.world_from_room.Inverse();
+    for (uint64_t k = 0; k < 40; ++k) {
+      const HeadSample sample = MakeHeadSample(scene, k);
+      const Vector3d centre = room_from_world * sample.world_from_cam.translation;
+      EXPECT_TRUE(StrictlyInside(Grown(scene.room, 1e-9), centre));
+    }
+    // Deterministic in the seed, another seed another scene.
+    const PretrainingScene a = MakePretrainingScene(7, options);
+    const PretrainingScene b = MakePretrainingScene(7, options);
+    const PretrainingScene c = MakePretrainingScene(8, options);
+    ASSERT_EQ(a.training_poses.size(), b.training_poses.size());
+    for (size_t i = 0; i < a.training_poses.size(); ++i) {
+      EXPECT_TRUE(SameBytes(a.training_poses[i], b.training_poses[i]));
+    }
+    EXPECT_TRUE(SameBytes(MakeHeadSample(a, 1).map, MakeHeadSample(b, 1).map));
+    EXPECT_NE(a.sigma_t, c.sigma_t);
+  }
+  EXPECT_EQ(ParseSceneKind("street"), SceneKind::kStreet);
+  EXPECT_EQ(ParseSceneKind(SceneKindName(SceneKind::kObject)), SceneKind::kObject);
+  EXPECT_THROW(ParseSceneKind("forest"), InputError);
+}
+
 // Checks that every sample of 10 scenes keeps its camera inside the room and
 // out of the objects; returns the mean distance of a sample's centre to the
 // nearest training centre, in sigma_t.
@@ -523,6 +607,29 @@ TEST(CoordinateMaps, ChecksRejectBadOptions) {
         o->image_sizes.push_back({0, 96});
       },
       [](P* o) { o->principal_point_jitter = 0.7; },
+  });
+  using O = PretrainingSceneOptions;  // the other kinds' options, checked with their kind
+  ExpectRejected<O>({
+      [](O* o) {
+        o->kind = SceneKind::kObject;
+        o->object.min_objects = 0;
+      },
+      [](O* o) {
+        o->kind = SceneKind::kObject;
+        o->object.max_orbit_radius = 1.0;  // below min
+      },
+      [](O* o) {
+        o->kind = SceneKind::kObject;
+        o->object.spiral_probability = 1.5;
+      },
+      [](O* o) {
+        o->kind = SceneKind::kStreet;
+        o->street.min_street_width = 2.0;
+      },
+      [nan](O* o) {
+        o->kind = SceneKind::kStreet;
+        o->street.max_building_height = nan;
+      },
   });
   using H = HeadSampleOptions;
   ExpectRejected<H>({
