@@ -267,4 +267,62 @@ PnpResult SolvePnpFromCells(const std::vector<Eigen::Vector3f>& points,
   return SolvePnpRansac(world_points, pixels, grid_camera, options);
 }
 
+double PoseSupport(const std::vector<Eigen::Vector3f>& points,
+                   const std::vector<uint8_t>& valid,
+                   int cols,
+                   int rows,
+                   const Intrinsics& camera,
+                   const Pose& world_from_cam,
+                   int cell,
+                   double scale) {
+  const size_t cells = static_cast<size_t>(cols) * static_cast<size_t>(rows);
+  PC_CHECK_INPUT(
+      cols >= 1 && rows >= 1 && cell >= 1 && points.size() == cells && valid.size() == cells,
+      "pose support: {} points and {} flags for {} x {} cells of {} px",
+      points.size(),
+      valid.size(),
+      cols,
+      rows,
+      cell);
+  PC_CHECK_INPUT(
+      std::isfinite(scale) && scale > 0, "pose support: scale must be > 0, not {}", scale);
+  const Intrinsics grid = camera.Resized(cols * cell, rows * cell);
+  const Eigen::Matrix3d rotation = world_from_cam.RotationMatrix();
+  double support = 0.0;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const size_t i = static_cast<size_t>(r) * cols + c;
+      if (valid[i] == 0) continue;
+      const Eigen::Vector3d offset = points[i].cast<double>() - world_from_cam.translation;
+      const double distance = offset.norm();
+      if (!(distance > 0) || !std::isfinite(distance)) continue;
+      const Eigen::Vector3d ray(
+          (cell * (c + 0.5) - grid.cx) / grid.fx, (cell * (r + 0.5) - grid.cy) / grid.fy, 1.0);
+      const double cosine = (rotation * ray.normalized()).dot(offset) / distance;
+      support += scale / (scale + 2.0 * (1.0 - cosine));
+    }
+  }
+  return support;
+}
+
+size_t MostSupportedPose(const std::vector<Eigen::Vector3f>& points,
+                         const std::vector<uint8_t>& valid,
+                         int cols,
+                         int rows,
+                         const Intrinsics& camera,
+                         const std::vector<Pose>& poses,
+                         int cell) {
+  PC_CHECK_INPUT(!poses.empty(), "pose support: no poses to choose from");
+  size_t best = 0;
+  double best_support = -1.0;
+  for (size_t k = 0; k < poses.size(); ++k) {
+    const double support = PoseSupport(points, valid, cols, rows, camera, poses[k], cell);
+    if (support > best_support) {
+      best = k;
+      best_support = support;
+    }
+  }
+  return best;
+}
+
 }  // namespace posecompass

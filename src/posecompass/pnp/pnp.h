@@ -74,4 +74,30 @@ PnpResult SolvePnpFromCells(const std::vector<Eigen::Vector3f>& points,
                             int cell = 8,
                             const PnpOptions& options = {});
 
+// How well world_from_cam explains a scene-coordinate map (cells as in
+// SolvePnpFromCells): the soft inlier count over the valid cells,
+// sum s / (s + chord^2), chord^2 = 2 (1 - cos a) with a the angle between the
+// cell's ray (through its centre, turned into the world) and the direction
+// from the camera centre to the cell's point; s = scale (0.01: about 5.7
+// degrees). Every valid cell weighs the same, so two poses are compared by the
+// map alone. A point at the camera centre counts 0.
+double PoseSupport(const std::vector<Eigen::Vector3f>& points,
+                   const std::vector<uint8_t>& valid,
+                   int cols,
+                   int rows,
+                   const Intrinsics& camera,
+                   const Pose& world_from_cam,
+                   int cell = 8,
+                   double scale = 0.01);
+
+// The index of the pose of `poses` with the largest PoseSupport on the map
+// (the first of equals); throws InputError for no poses or a bad map.
+size_t MostSupportedPose(const std::vector<Eigen::Vector3f>& points,
+                         const std::vector<uint8_t>& valid,
+                         int cols,
+                         int rows,
+                         const Intrinsics& camera,
+                         const std::vector<Pose>& poses,
+                         int cell = 8);
+
 }  // namespace posecompass

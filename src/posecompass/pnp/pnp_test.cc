@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -258,6 +259,44 @@ TEST(Pnp, CellGridAgreesWithPointsAndTruth) {
   EXPECT_TRUE(SameBytes(from_cells, from_points));
   EXPECT_EQ(from_cells.correspondences, static_cast<int>(world_points.size()));
   EXPECT_EQ(from_cells.inliers, from_cells.correspondences);
+}
+
+// An exact map supports its own pose with every valid cell (the garbage of
+// the invalid ones never counts), a pose moved away less the farther it is
+// moved, and the most supported of two poses is the exact one, in either order.
+TEST(Pnp, PoseSupportPrefersThePoseThatExplainsTheMap) {
+  const Intrinsics camera = SevenScenesIntrinsics();
+  for (uint64_t seed = 20; seed < 30; ++seed) {
+    const Grid grid = MakeGrid(seed);
+    const double valid = std::count(grid.valid.begin(), grid.valid.end(), 1);
+    const double exact =
+        PoseSupport(grid.points, grid.valid, Grid::kCols, Grid::kRows, camera, grid.world_from_cam);
+    EXPECT_NEAR(exact, valid, 1e-3 * valid);
+    double last = exact;
+    for (const double step : {0.02, 0.1, 0.5}) {
+      const Pose moved = PerturbPose(
+          grid.world_from_cam, Eigen::Vector3d(step, -step, 0.5 * step), step, 0.0, -step);
+      const double support =
+          PoseSupport(grid.points, grid.valid, Grid::kCols, Grid::kRows, camera, moved);
+      EXPECT_LT(support, last) << "step " << step;
+      last = support;
+      const std::vector<Pose> either = {moved, grid.world_from_cam};
+      EXPECT_EQ(
+          MostSupportedPose(grid.points, grid.valid, Grid::kCols, Grid::kRows, camera, either), 1u);
+      const std::vector<Pose> other = {grid.world_from_cam, moved};
+      EXPECT_EQ(MostSupportedPose(grid.points, grid.valid, Grid::kCols, Grid::kRows, camera, other),
+                0u);
+    }
+  }
+  const Grid grid = MakeGrid(3);
+  EXPECT_THROW(MostSupportedPose(grid.points, grid.valid, Grid::kCols, Grid::kRows, camera, {}),
+               InputError);
+  EXPECT_THROW(PoseSupport(grid.points, {}, Grid::kCols, Grid::kRows, camera, grid.world_from_cam),
+               InputError);
+  EXPECT_THROW(
+      PoseSupport(
+          grid.points, grid.valid, Grid::kCols, Grid::kRows, camera, grid.world_from_cam, 8, 0.0),
+      InputError);
 }
 
 // The same map read through a camera already at the grid's size: the same pose.

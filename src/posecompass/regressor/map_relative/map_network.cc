@@ -246,7 +246,7 @@ MapPoseHeadImpl::MapPoseHeadImpl(const MapHeadOptions& options) : options_(optio
   cell_output_ = register_module("cell_output", nn::Linear(options.width, 8));
 }
 
-std::pair<torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(const torch::Tensor& x,
+std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(const torch::Tensor& x,
                                                                    const torch::Tensor& p,
                                                                    const torch::Tensor& ray,
                                                                    const torch::Tensor& prior,
@@ -292,7 +292,7 @@ std::pair<torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(const torch::
     best = std::get<1>((score + penalty).max(1));
   }
   const torch::Tensor rows_index = torch::arange(batch, torch::kInt64);
-  return {rotations.index({rows_index, best}), centres.index({rows_index, best})};
+  return {rotations.index({rows_index, best}), centres.index({rows_index, best}), best};
 }
 
 HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
@@ -320,7 +320,11 @@ HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
   const torch::Tensor prior = valid * torch::sigmoid(logit) + 1e-6;
 
   const torch::Tensor p = distance * ray;
-  auto [rotation, centre] = StartPose(x, p, ray, prior, cells);
+  auto [rotation, centre, start_index] = StartPose(x, p, ray, prior, cells);
+  HeadOutput result;
+  result.start_rotation = rotation;
+  result.start_centre = centre;
+  result.start_is_pnp = (start_index == 0).to(torch::kFloat32);
   torch::Tensor weight = prior;
   for (int iteration = 0; iteration < options_.solver_iterations; ++iteration) {
     // A Cauchy factor of the squared chord between each ray and the direction
@@ -337,7 +341,6 @@ HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
     rotation = Procrustes((ray * weight).transpose(1, 2).matmul(new_direction));
   }
   centre = RayIntersection(x, ray.matmul(rotation.transpose(1, 2)), weight);
-  HeadOutput result;
   result.pose = torch::cat({centre, rotation.select(2, 0), rotation.select(2, 1)}, 1);
   result.distance = distance;
   result.inlier_logit = logit;

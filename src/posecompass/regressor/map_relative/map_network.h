@@ -5,6 +5,7 @@
 
 #include <torch/torch.h>
 
+#include <tuple>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -99,6 +100,10 @@ struct HeadOutput {
   torch::Tensor points;        // [B, M, 3] the input points, rays and validity in that order
   torch::Tensor rays;
   torch::Tensor valid;
+  // Where the re-weighted rounds started (no gradient), for diagnosis:
+  torch::Tensor start_centre;    // [B, 3] normalised camera centre of the chosen hypothesis
+  torch::Tensor start_rotation;  // [B, 3, 3] its world_from_cam rotation
+  torch::Tensor start_is_pnp;    // [B] 1 where the chosen hypothesis is the RANSAC-PnP pose
 };
 
 class MapPoseHeadImpl : public torch::nn::Module {
@@ -107,8 +112,9 @@ class MapPoseHeadImpl : public torch::nn::Module {
   HeadOutput forward(const CellBatch& cells);
 
  private:
-  // The best hypothesis (rotation [B, 3, 3], centre [B, 3]), without gradient.
-  std::pair<torch::Tensor, torch::Tensor> StartPose(const torch::Tensor& x,
+  // The best hypothesis, without gradient: rotation [B, 3, 3], centre
+  // [B, 3] and its index [B] (0: the RANSAC-PnP pose).
+  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> StartPose(const torch::Tensor& x,
                                                     const torch::Tensor& p,
                                                     const torch::Tensor& ray,
                                                     const torch::Tensor& prior,
