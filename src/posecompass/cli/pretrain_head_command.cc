@@ -9,6 +9,7 @@
 #include "posecompass/cli/cli_common.h"
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/regressor/map_relative/map_regressor.h"
+#include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
 namespace posecompass {
@@ -17,9 +18,31 @@ namespace {
 struct PretrainArguments {
   MapHeadOptions head;
   HeadPretrainOptions pretrain;
+  std::string kinds = "room";
   std::string out;
   std::string command_line;
 };
+
+// "room,object" -> the kinds; one error line naming --kinds otherwise.
+std::vector<SceneKind> ParseKinds(const std::string& text) {
+  std::vector<SceneKind> kinds;
+  for (const std::string_view field : SplitFields(text, ',')) {
+    try {
+      kinds.push_back(ParseSceneKind(std::string(field)));
+    } catch (const InputError& e) {
+      ThrowInputError("--kinds: {}", e.what());
+    }
+  }
+  PC_CHECK_INPUT(!kinds.empty(), "--kinds: name at least one kind (room, object, street)");
+  return kinds;
+}
+
+std::string KindNames(const std::vector<SceneKind>& kinds) {
+  std::string names;
+  for (const SceneKind kind : kinds)
+    names += (names.empty() ? "" : ",") + std::string(SceneKindName(kind));
+  return names;
+}
 
 void RunPretrain(const PretrainArguments& args) {
   CheckOutputPath(args.out, "--out");
@@ -46,6 +69,7 @@ void RunPretrain(const PretrainArguments& args) {
       {"samples_per_scene", args.pretrain.samples_per_scene},
       {"learning_rate", args.pretrain.learning_rate},
       {"threads", args.pretrain.threads},
+      {"kinds", KindNames(args.pretrain.kinds)},
       {"head",
        {{"cols", args.head.cols},
         {"rows", args.head.rows},
@@ -106,6 +130,12 @@ void SetUpPretrain(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--threads", args->pretrain.threads, "libtorch threads (0 = all cores)")
       ->capture_default_str();
+  command
+      ->add_option("--kinds",
+                   args->kinds,
+                   "comma-separated kinds of generated scene, taken in turn: room, object "
+                   "(cameras around a cluster of objects), street (buildings along a street)")
+      ->capture_default_str();
   command->add_option("--cols", args->head.cols, "cell grid width (input width / 8)")
       ->capture_default_str();
   command->add_option("--rows", args->head.rows, "cell grid height (input height / 8)")
@@ -118,6 +148,7 @@ void SetUpPretrain(CLI::App& app) {
           "--solver-iterations", args->head.solver_iterations, "re-weighted pooling rounds")
       ->capture_default_str();
   command->callback([args] {
+    args->pretrain.kinds = ParseKinds(args->kinds);
     const HeadPretrainOptions& p = args->pretrain;
     const MapHeadOptions& h = args->head;
     args->command_line = fmt::format(
@@ -125,7 +156,7 @@ void SetUpPretrain(CLI::App& app) {
         "{} "
         "--validation-scenes {} --seed {} --threads {} --cols {} --rows {} --width {} --layers {} "
         "--heads {} "
-        "--solver-iterations {}",
+        "--solver-iterations {} --kinds {}",
         args->out,
         p.steps,
         p.batch_size,
@@ -139,13 +170,119 @@ void SetUpPretrain(CLI::App& app) {
         h.width,
         h.layers,
         h.heads,
-        h.solver_iterations);
+        h.solver_iterations,
+        KindNames(p.kinds));
     RunPretrain(*args);
   });
+}
+
+// posecompass diagnose-head: where a head's error comes from, per kind of
+// held-out generated scene (DiagnoseHead), printed as a table.
+struct DiagnoseArguments {
+  std::string head = "models/map_head.pt";
+  HeadPretrainOptions options;
+  std::string kinds = "room,object,street";
+  std::string json;
+};
+
+void RunDiagnose(DiagnoseArguments* args) {
+  args->options.kinds = ParseKinds(args->kinds);
+  const MapPoseHeadModel head = MapPoseHeadModel::Load(args->head);
+  const std::vector<HeadDiagnosis> diagnoses = DiagnoseHead(head, args->options);
+  fmt::print(
+      "{} on {} held-out scenes x {} queries per kind (seed {}); median errors in sigma_t / deg\n",
+      args->head,
+      args->options.validation_scenes,
+      args->options.validation_samples_per_scene,
+      args->options.seed);
+  fmt::print("{:<8} {:>15} {:>15} {:>15} {:>15} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7}\n",
+             "kind",
+             "head",
+             "ransac-pnp",
+             "start",
+             "supported",
+             "pnp-ok",
+             "start=pnp",
+             "rounds-",
+             "head-sup",
+             "cells",
+             "depth");
+  nlohmann::ordered_json record = nlohmann::ordered_json::array();
+  const auto cell = [](const HeadErrors& e) {
+    return fmt::format("{:.3f} / {:.2f}", e.median_translation_sigma, e.median_rotation_deg);
+  };
+  const auto json = [](const HeadErrors& e) {
+    return nlohmann::ordered_json{{"median_translation_sigma", e.median_translation_sigma},
+                                  {"median_rotation_deg", e.median_rotation_deg},
+                                  {"samples", e.samples}};
+  };
+  for (const HeadDiagnosis& d : diagnoses) {
+    fmt::print(
+        "{:<8} {:>15} {:>15} {:>15} {:>15} {:>8.2f} {:>8.2f} {:>8.2f} {:>8.2f} {:>7.0f} {:>7.2f}\n",
+        SceneKindName(d.kind),
+        cell(d.head),
+        cell(d.pnp),
+        cell(d.start),
+        cell(d.supported),
+        d.pnp_found,
+        d.start_is_pnp,
+        d.rounds_worse,
+        d.supported_is_head,
+        d.median_valid_cells,
+        d.median_point_distance);
+    record.push_back({{"kind", SceneKindName(d.kind)},
+                      {"head", json(d.head)},
+                      {"ransac_pnp", json(d.pnp)},
+                      {"start", json(d.start)},
+                      {"supported", json(d.supported)},
+                      {"pnp_found", d.pnp_found},
+                      {"start_is_pnp", d.start_is_pnp},
+                      {"rounds_worse", d.rounds_worse},
+                      {"supported_is_head", d.supported_is_head},
+                      {"median_valid_cells", d.median_valid_cells},
+                      {"median_point_distance_sigma", d.median_point_distance}});
+  }
+  fmt::print(
+      "(start: the hypothesis the head's rounds began at; supported: the more supported of the "
+      "head's and RANSAC-PnP's poses by the soft inlier count; pnp-ok: RANSAC-PnP found a pose; "
+      "start=pnp: the rounds began at it; rounds-: the rounds ended farther from the truth than "
+      "they began; head-sup: the head's pose was the more supported; cells: valid cells of a map; "
+      "depth: median camera-to-point distance, sigma_t)\n");
+  if (!args->json.empty()) {
+    CheckOutputPath(args->json, "--json");
+    WriteFileAtomic(args->json, record.dump(2) + "\n");
+  }
+}
+
+void SetUpDiagnose(CLI::App& app) {
+  auto args = std::make_shared<DiagnoseArguments>();
+  args->options.validation_scenes = 64;
+  args->options.validation_samples_per_scene = 8;
+  CLI::App* command = app.add_subcommand(
+      "diagnose-head",
+      "Where a pose head's error comes from, on held-out generated scenes of each kind");
+  command->add_option("--head", args->head, "head file (pretrain-head) or map-relative model")
+      ->capture_default_str();
+  command->add_option("--kinds", args->kinds, "comma-separated kinds: room, object, street")
+      ->capture_default_str();
+  command->add_option("--scenes", args->options.validation_scenes, "held-out scenes per kind")
+      ->capture_default_str();
+  command->add_option("--samples", args->options.validation_samples_per_scene, "queries per scene")
+      ->capture_default_str();
+  command
+      ->add_option("--seed",
+                   args->options.seed,
+                   "the held-out scenes' seed (pretrain-head's: scenes it never trained on)")
+      ->capture_default_str();
+  command->add_option("--threads", args->options.threads, "libtorch threads (0 = all cores)")
+      ->capture_default_str();
+  command->add_option("--json", args->json, "also write the table as JSON here");
+  command->callback([args] { RunDiagnose(args.get()); });
 }
 
 }  // namespace
 
 PC_REGISTER_COMMAND("pretrain-head", SetUpPretrain);
+PC_REGISTER_COMMAND("diagnose-head", SetUpDiagnose);
 
 }  // namespace posecompass

@@ -246,11 +246,12 @@ MapPoseHeadImpl::MapPoseHeadImpl(const MapHeadOptions& options) : options_(optio
   cell_output_ = register_module("cell_output", nn::Linear(options.width, 8));
 }
 
-std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(const torch::Tensor& x,
-                                                                   const torch::Tensor& p,
-                                                                   const torch::Tensor& ray,
-                                                                   const torch::Tensor& prior,
-                                                                   const CellBatch& cells) const {
+std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(
+    const torch::Tensor& x,
+    const torch::Tensor& p,
+    const torch::Tensor& ray,
+    const torch::Tensor& prior,
+    const CellBatch& cells) const {
   // Hypotheses: the weighted Procrustes fit of the camera-frame points
   // (distance * ray) to the world points over each fixed subset of cells.
   // The hypotheses only choose where the rounds start: no gradient (a

@@ -115,10 +115,10 @@ class MapPoseHeadImpl : public torch::nn::Module {
   // The best hypothesis, without gradient: rotation [B, 3, 3], centre
   // [B, 3] and its index [B] (0: the RANSAC-PnP pose).
   std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> StartPose(const torch::Tensor& x,
-                                                    const torch::Tensor& p,
-                                                    const torch::Tensor& ray,
-                                                    const torch::Tensor& prior,
-                                                    const CellBatch& cells) const;
+                                                                    const torch::Tensor& p,
+                                                                    const torch::Tensor& ray,
+                                                                    const torch::Tensor& prior,
+                                                                    const CellBatch& cells) const;
   static constexpr int kHypotheses = 128;
   static constexpr int kCellsPerHypothesis = 4;
   static constexpr double kScoreScale = 0.01;    // squared chord, ~5.7 degrees

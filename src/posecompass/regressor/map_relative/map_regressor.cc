@@ -237,6 +237,7 @@ void HeadPretrainOptions::Check() const {
                  "validation needs at least one scene and one sample per scene");
   PC_CHECK_INPUT(validate_every >= 1, "validate-every {} must be at least 1", validate_every);
   PC_CHECK_INPUT(threads >= 0, "threads {} must be non-negative (0 = all cores)", threads);
+  PC_CHECK_INPUT(!kinds.empty(), "pretraining needs at least one kind of scene");
 }
 
 // ---- the head --------------------------------------------------------------
@@ -440,10 +441,16 @@ namespace {
 // Seeds of the training and the held-out scenes never meet.
 constexpr uint64_t kValidationSeedOffset = 1ULL << 48;
 
-PretrainingSceneOptions SceneOptionsFor(const MapHeadOptions& head) {
+PretrainingSceneOptions SceneOptionsFor(const MapHeadOptions& head, SceneKind kind) {
   PretrainingSceneOptions options;
+  options.kind = kind;
   options.image_sizes = {Eigen::Vector2i(head.cols * kMapCell, head.rows * kMapCell)};
   return options;
+}
+
+// The kind of the index-th scene of `options`.
+SceneKind KindOf(const HeadPretrainOptions& options, uint64_t index) {
+  return options.kinds[static_cast<size_t>(index % options.kinds.size())];
 }
 
 struct GeneratedBatch {
@@ -452,8 +459,12 @@ struct GeneratedBatch {
   std::vector<MapFrame> frames;
 };
 
-void AddScene(uint64_t scene_seed, int count, const MapHeadOptions& head, GeneratedBatch* batch) {
-  const PretrainingScene scene = MakePretrainingScene(scene_seed, SceneOptionsFor(head));
+void AddScene(uint64_t scene_seed,
+              int count,
+              const MapHeadOptions& head,
+              SceneKind kind,
+              GeneratedBatch* batch) {
+  const PretrainingScene scene = MakePretrainingScene(scene_seed, SceneOptionsFor(head, kind));
   MapFrame frame;
   frame.mean_t = scene.mean_t;
   frame.sigma_t = scene.sigma_t;
@@ -511,6 +522,7 @@ HeadErrors ValidateHead(const MapPoseHeadModel& head, const HeadPretrainOptions&
     AddScene(options.seed + kValidationSeedOffset + static_cast<uint64_t>(s),
              options.validation_samples_per_scene,
              head.options(),
+             KindOf(options, static_cast<uint64_t>(s)),
              &batch);
   }
   std::vector<double> translation, rotation;
@@ -527,6 +539,119 @@ HeadErrors ValidateHead(const MapPoseHeadModel& head, const HeadPretrainOptions&
   errors.median_translation_sigma = Median(translation);
   errors.median_rotation_deg = Median(rotation);
   return errors;
+}
+
+std::vector<HeadDiagnosis> DiagnoseHead(const MapPoseHeadModel& head,
+                                        const HeadPretrainOptions& options) {
+  options.Check();
+  const internal::ScopedTorchThreads scoped_threads(options.threads);
+  torch::NoGradGuard no_grad;
+  internal::MapPoseHead& net = head.impl_->net;
+  net->eval();
+  std::vector<HeadDiagnosis> diagnoses;
+  for (const SceneKind kind : options.kinds) {
+    GeneratedBatch batch;
+    for (int s = 0; s < options.validation_scenes; ++s) {
+      AddScene(options.seed + kValidationSeedOffset + static_cast<uint64_t>(s),
+               options.validation_samples_per_scene,
+               head.options(),
+               kind,
+               &batch);
+    }
+    std::vector<Pose> truth, final_poses, pnp_poses, start_poses, supported;
+    std::vector<double> valid_cells, point_distances;
+    double pnp_found = 0, start_is_pnp = 0, rounds_worse = 0, supported_is_head = 0;
+    for (size_t begin = 0; begin < batch.samples.size(); begin += kBatch) {
+      const size_t end = std::min(batch.samples.size(), begin + kBatch);
+      const internal::HeadOutput output = ForwardBatch(net, batch, begin, end, nullptr);
+      const std::vector<MapFrame> frames(batch.frames.begin() + static_cast<std::ptrdiff_t>(begin),
+                                         batch.frames.begin() + static_cast<std::ptrdiff_t>(end));
+      const std::vector<Pose> decoded = DecodePoses(output.pose, frames);
+      const torch::Tensor centre64 = output.start_centre.to(torch::kFloat64).contiguous();
+      const torch::Tensor rotation64 = output.start_rotation.to(torch::kFloat64).contiguous();
+      const auto centre = centre64.accessor<double, 2>();
+      const auto rotation = rotation64.accessor<double, 3>();
+      const auto is_pnp = output.start_is_pnp.accessor<float, 1>();
+      for (size_t i = begin; i < end; ++i) {
+        const int64_t b = static_cast<int64_t>(i - begin);
+        const HeadSample& sample = batch.samples[i];
+        const MapFrame& frame = batch.frames[i];
+        const CoordinateMap& map = sample.map;
+        Eigen::Matrix3d start_rotation;
+        for (int r = 0; r < 3; ++r) {
+          for (int c = 0; c < 3; ++c) start_rotation(r, c) = rotation[b][r][c];
+        }
+        Pose start;
+        start.rotation = Eigen::Quaterniond(start_rotation).normalized();
+        start.translation =
+            frame.mean_t +
+            frame.sigma_t * Eigen::Vector3d(centre[b][0], centre[b][1], centre[b][2]);
+        const PnpResult pnp = SolvePnpFromCells(
+            map.points, map.valid, map.cols, map.rows, batch.cameras[i], map.cell);
+        Pose pnp_pose;
+        pnp_pose.translation = frame.mean_t;
+        if (pnp.found) pnp_pose = pnp.world_from_cam;
+        const Pose& head_pose = decoded[static_cast<size_t>(b)];
+        const size_t chosen = MostSupportedPose(map.points,
+                                                map.valid,
+                                                map.cols,
+                                                map.rows,
+                                                batch.cameras[i],
+                                                {head_pose, pnp_pose},
+                                                map.cell);
+        truth.push_back(sample.world_from_cam);
+        final_poses.push_back(head_pose);
+        pnp_poses.push_back(pnp_pose);
+        start_poses.push_back(start);
+        supported.push_back(chosen == 0 ? head_pose : pnp_pose);
+        pnp_found += pnp.found ? 1 : 0;
+        start_is_pnp += is_pnp[b];
+        supported_is_head += chosen == 0 ? 1 : 0;
+        const double start_error = (start.translation - sample.world_from_cam.translation).norm();
+        const double final_error =
+            (head_pose.translation - sample.world_from_cam.translation).norm();
+        rounds_worse += final_error > start_error ? 1 : 0;
+        valid_cells.push_back(static_cast<double>(map.CountValid()));
+        std::vector<double> distances;
+        for (size_t c = 0; c < map.size(); ++c) {
+          if (map.valid[c] == 0) continue;
+          distances.push_back(
+              (map.points[c].cast<double>() - sample.world_from_cam.translation).norm() /
+              frame.sigma_t);
+        }
+        if (!distances.empty()) point_distances.push_back(Median(distances));
+      }
+    }
+    // Errors per query in its own scene's units, then the medians.
+    const auto errors_of = [&](const std::vector<Pose>& predicted) {
+      std::vector<double> translation, rotation;
+      for (size_t i = 0; i < predicted.size(); ++i) {
+        const HeadErrors one = PoseErrors({predicted[i]}, {truth[i]}, batch.frames[i]);
+        translation.push_back(one.median_translation_sigma);
+        rotation.push_back(one.median_rotation_deg);
+      }
+      HeadErrors errors;
+      errors.samples = static_cast<int>(predicted.size());
+      errors.median_translation_sigma = Median(translation);
+      errors.median_rotation_deg = Median(rotation);
+      return errors;
+    };
+    const double n = static_cast<double>(truth.size());
+    HeadDiagnosis diagnosis;
+    diagnosis.kind = kind;
+    diagnosis.head = errors_of(final_poses);
+    diagnosis.pnp = errors_of(pnp_poses);
+    diagnosis.start = errors_of(start_poses);
+    diagnosis.supported = errors_of(supported);
+    diagnosis.pnp_found = pnp_found / n;
+    diagnosis.start_is_pnp = start_is_pnp / n;
+    diagnosis.rounds_worse = rounds_worse / n;
+    diagnosis.supported_is_head = supported_is_head / n;
+    diagnosis.median_valid_cells = Median(valid_cells);
+    diagnosis.median_point_distance = point_distances.empty() ? 0.0 : Median(point_distances);
+    diagnoses.push_back(diagnosis);
+  }
+  return diagnoses;
 }
 
 PretrainSummary MapPoseHeadModel::Pretrain(const HeadPretrainOptions& options) {
@@ -549,7 +674,11 @@ PretrainSummary MapPoseHeadModel::Pretrain(const HeadPretrainOptions& options) {
     while (static_cast<int>(batch.samples.size()) < options.batch_size) {
       const int count = std::min(options.samples_per_scene,
                                  options.batch_size - static_cast<int>(batch.samples.size()));
-      AddScene(next_scene++, count, impl_->options, &batch);
+      AddScene(next_scene++,
+               count,
+               impl_->options,
+               KindOf(options, static_cast<uint64_t>(summary.scenes)),
+               &batch);
       ++summary.scenes;
     }
     net->train();

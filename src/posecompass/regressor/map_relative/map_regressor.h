@@ -106,6 +106,8 @@ class MapPoseHeadModel {
 
  private:
   friend class MapRegressor;
+  friend std::vector<struct HeadDiagnosis> DiagnoseHead(const MapPoseHeadModel& head,
+                                                        const struct HeadPretrainOptions& options);
   explicit MapPoseHeadModel(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
@@ -121,6 +123,9 @@ struct HeadPretrainOptions {
   int validate_every = 500;  // steps
   uint64_t seed = 0;
   int threads = 0;
+  // The kinds of generated scene (synth/coordinate_maps.h), taken in turn:
+  // training scene i and held-out scene i are of kinds[i % kinds.size()].
+  std::vector<SceneKind> kinds = {SceneKind::kRoom};
 
   void Check() const;
 };
@@ -132,6 +137,30 @@ struct PretrainSummary {
 };
 // The head's errors on the held-out procedural scenes of `options`.
 HeadErrors ValidateHead(const MapPoseHeadModel& head, const HeadPretrainOptions& options);
+// Where the head's error comes from, on held-out generated scenes of one
+// kind (validation_scenes of them, validation_samples_per_scene queries each):
+// the head's pose against RANSAC-PnP's on the same maps, the hypothesis its
+// re-weighted rounds started from, and the more supported of the head's and
+// RANSAC-PnP's poses (PoseSupport, pnp/pnp.h: every valid cell weighs the same).
+struct HeadDiagnosis {
+  SceneKind kind = SceneKind::kRoom;
+  HeadErrors head;          // the head's output
+  HeadErrors pnp;           // RANSAC-PnP (a miss: the training centre, identity rotation)
+  HeadErrors start;         // the hypothesis the rounds started from
+  HeadErrors supported;     // the more supported of head and RANSAC-PnP
+  double pnp_found = 0;     // fraction of queries where RANSAC-PnP found a pose
+  double start_is_pnp = 0;  // fraction whose rounds started at the RANSAC-PnP pose
+  double rounds_worse =
+      0;  // fraction where the rounds ended farther (t / sigma_t) than they started
+  double supported_is_head = 0;   // fraction where the head's pose is the more supported
+  double median_valid_cells = 0;  // valid cells of a query's map
+  double median_point_distance =
+      0;  // a map's median distance from the camera to its points, sigma_t
+};
+// One HeadDiagnosis per kind of options.kinds.
+std::vector<HeadDiagnosis> DiagnoseHead(const MapPoseHeadModel& head,
+                                        const HeadPretrainOptions& options);
+
 // Median errors of `predicted` against `truth` in `frame`'s units.
 HeadErrors PoseErrors(const std::vector<Pose>& predicted,
                       const std::vector<Pose>& truth,

@@ -129,6 +129,55 @@ TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
   // degrees); the bounds leave room for other CPUs' kernels.
   EXPECT_LT(summary.validation.median_translation_sigma, 0.15);
   EXPECT_LT(summary.validation.median_rotation_deg, 2.5);
+
+  // The diagnosis reads the same held-out scenes: its head row is the
+  // validation's, and the more supported of the head's and RANSAC-PnP's
+  // poses is about as good as the better of the two.
+  const std::vector<HeadDiagnosis> diagnosis = DiagnoseHead(head, options);
+  ASSERT_EQ(diagnosis.size(), 1u);
+  const HeadDiagnosis& room = diagnosis[0];
+  EXPECT_EQ(room.kind, SceneKind::kRoom);
+  EXPECT_EQ(room.head.samples, summary.validation.samples);
+  // (in batches of 64 rather than one by one: float sums in another order)
+  EXPECT_NEAR(room.head.median_translation_sigma,
+              summary.validation.median_translation_sigma,
+              1e-3 * summary.validation.median_translation_sigma);
+  const double better =
+      std::min(room.head.median_translation_sigma, room.pnp.median_translation_sigma);
+  EXPECT_LE(room.supported.median_translation_sigma, 1.1 * better + 0.005);
+  EXPECT_GT(room.pnp_found, 0.9);
+}
+
+// Pretraining takes the kinds in turn, and the diagnosis reports each kind
+// in the order asked.
+TEST(MapPoseHead, PretrainingAndDiagnosisTakeEveryKindInTurn) {
+  MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 4);
+  HeadPretrainOptions options;
+  options.steps = 3;
+  options.batch_size = 8;
+  options.samples_per_scene = 4;
+  options.validation_scenes = 3;
+  options.validation_samples_per_scene = 2;
+  options.threads = kThreads;
+  options.kinds = {SceneKind::kObject, SceneKind::kStreet};
+  const PretrainSummary summary = head.Pretrain(options);
+  EXPECT_EQ(summary.scenes, 6);
+  options.kinds = {SceneKind::kStreet, SceneKind::kRoom, SceneKind::kObject};
+  const std::vector<HeadDiagnosis> diagnosis = DiagnoseHead(head, options);
+  ASSERT_EQ(diagnosis.size(), 3u);
+  for (size_t k = 0; k < diagnosis.size(); ++k) {
+    const HeadDiagnosis& d = diagnosis[k];
+    EXPECT_EQ(d.kind, options.kinds[k]);
+    EXPECT_EQ(d.head.samples, 6);
+    for (const double fraction :
+         {d.pnp_found, d.start_is_pnp, d.rounds_worse, d.supported_is_head}) {
+      EXPECT_GE(fraction, 0.0);
+      EXPECT_LE(fraction, 1.0);
+    }
+    EXPECT_GT(d.median_valid_cells, 0.0);
+  }
+  options.kinds.clear();
+  EXPECT_THROW(options.Check(), InputError);
 }
 
 TEST(MapPoseHead, ErrorHoldsWhenTheWorldFrameTurns) {
