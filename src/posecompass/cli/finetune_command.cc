@@ -122,7 +122,10 @@ void RunFinetune(const FinetuneArguments& args) {
   DatasetImages real = LoadDatasetImages(args.data.path, args.data.Options(), width, height);
   DatasetImages synthetic;
   for (const std::string& folder : args.synthetic) {
-    synthetic.Append(LoadDatasetImages(folder, DatasetOptions{}, width, height));
+    DatasetImages renders = LoadDatasetImages(folder, DatasetOptions{}, width, height);
+    // Named by their folder: a render never takes a real frame's name.
+    renders.QualifyNames(folder);
+    synthetic.Append(renders);
   }
   spdlog::info("fine-tuning the {} on {} real + {} synthetic images{}",
                args.scope == "all" ? "whole network" : "head",

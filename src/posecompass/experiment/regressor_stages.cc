@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <optional>
 #include <tuple>
 #include <unordered_map>
 
@@ -19,6 +20,7 @@
 #include "posecompass/regressor/any_regressor.h"
 #include "posecompass/regressor/common/dataset_images.h"
 #include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/regressor/map_relative/map_store.h"
 #include "posecompass/regressor/out_of_fold.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -31,6 +33,9 @@ namespace fs = std::filesystem;
 using Json = nlohmann::ordered_json;
 
 constexpr const char* kBaselineModel = "models/baseline.pt";
+// The map-relative baseline's maps of the training and test frames
+// (map_store.h): what every head-only fine-tune reads.
+constexpr const char* kMapStore = "models/baseline_maps.bin";
 constexpr const char* kZeroShot = "zero_shot.csv";
 constexpr const char* kAligned = "aligned";  // <strategy>/ inside
 constexpr const char* kPnpLabel = "ransac-pnp";
@@ -143,12 +148,13 @@ class RealImages {
     const auto key = std::make_tuple(test, width, height);
     auto found = sets_.find(key);
     if (found == sets_.end()) {
-      found = sets_
-                  .emplace(
-                      key,
-                      test ? LoadDatasetImages(TestPath(config_), TestSplit(config_), width, height)
-                           : LoadDatasetImages(config_.train, TrainSplit(config_), width, height))
-                  .first;
+      DatasetImages data =
+          test ? LoadDatasetImages(TestPath(config_), TestSplit(config_), width, height)
+               : LoadDatasetImages(config_.train, TrainSplit(config_), width, height);
+      // A test set of its own folder may repeat the training frames' names:
+      // its images are named by the folder too, never taken for training frames.
+      if (test && !config_.test.empty()) data.QualifyNames(config_.test.string());
+      found = sets_.emplace(key, std::move(data)).first;
     }
     return found->second;
   }
@@ -167,12 +173,51 @@ void PredictTest(const RunConfig& config,
   WritePredictions(path, test, regressor.Predict(test.images, config.model.training.threads));
 }
 
+// The maps of `data`'s frames and their RANSAC-PnP poses, keyed by frame name.
+StoredMaps StoreMaps(const MapRegressor& regressor, const DatasetImages& data, int threads) {
+  StoredMaps part;
+  part.names = data.names;
+  part.maps = regressor.PredictCoordinates(data.images, threads);
+  part.starts = regressor.StartPoses(part.maps, threads);
+  return part;
+}
+
+// The store of a map-relative baseline (map_store.h): every training and
+// test frame's map and start pose, with the seconds each part took.
+MapStore ComputeMapStore(const MapRegressor& regressor,
+                         RealImages* images,
+                         int threads,
+                         Json* info) {
+  const int width = regressor.info().coordinates.input_width;
+  const int height = regressor.info().coordinates.input_height;
+  const DatasetImages& train = images->Train(width, height);
+  const DatasetImages& test = images->Test(width, height);
+  MapStore store;
+  const Stopwatch train_watch;
+  store.train = StoreMaps(regressor, train, threads);
+  const double train_seconds = train_watch.Seconds();
+  const Stopwatch test_watch;
+  store.test = StoreMaps(regressor, test, threads);
+  (*info)["map_store"] = {{"train_frames", train.size()},
+                          {"test_frames", test.size()},
+                          {"train_seconds", train_seconds},
+                          {"test_seconds", test_watch.Seconds()}};
+  spdlog::info("baseline: the maps of {} training and {} test frames stored ({:.1f} s, {:.1f} s)",
+               train.size(),
+               test.size(),
+               train_seconds,
+               test_watch.Seconds());
+  return store;
+}
+
 // The map-relative baseline: the scene-coordinate network trained on the
 // splat's depth at the training frames, beside the pretrained head; its
-// RANSAC-PnP predictions and the network's 3D errors go with it.
+// stored maps, its RANSAC-PnP predictions and the network's 3D errors go
+// with it.
 AnyRegressor TrainMapBaseline(const RunConfig& config,
                               RealImages* images,
                               const StageContext& context,
+                              MapStore* store,
                               Json* info) {
   MapTrainingOptions options = config.model.map_relative;
   options.head = HeadPath(config);
@@ -190,15 +235,15 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
   MapTrainingReport report;
   MapRegressor regressor =
       TrainMapRegressor(data.images, data.poses, camera, splat, splat_from_world, options, &report);
+  *store = ComputeMapStore(regressor, images, options.training.threads, info);
   const DatasetImages& test = images->Test(width, height);
   const std::vector<CoordinateMap> test_targets = SplatCoordinateTargets(
       splat, splat_from_world, test.poses, regressor.info().camera, options.training.threads);
-  const double test_error = MedianCoordinateError(
-      regressor.PredictCoordinates(test.images, options.training.threads), test_targets);
-  int failures = 0;
-  WritePredictions(context.Output(PredictionsFile(kPnpLabel)),
-                   test,
-                   regressor.PredictPnp(test.images, options.training.threads, &failures));
+  const double test_error = MedianCoordinateError(store->test.maps, test_targets);
+  const MapPredictions predictions =
+      regressor.PredictFromMaps(store->test.maps, store->test.starts, options.training.threads);
+  const int failures = predictions.pnp_failures;
+  WritePredictions(context.Output(PredictionsFile(kPnpLabel)), test, predictions.pnp);
   spdlog::info(
       "baseline: coordinate network median 3D error {:.3f} m on the test frames (against "
       "the splat's depth); RANSAC-PnP found no pose for {} of {} test frames",
@@ -241,6 +286,7 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
                        "model.refine_frames"},
                       &stage.settings);
     stage.settings["regressor"] = "map-relative";
+    stage.outputs.push_back(kMapStore);
     if (!given) {
       stage.inputs.push_back(HeadPath(config));
       AddSplatInputs(config, &stage);  // the coordinate targets: the splat's depth at the camera
@@ -254,11 +300,16 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
                  {"given", given},
                  {"regressor", std::string(RegressorKindName(config.model.kind))}};
     std::optional<AnyRegressor> regressor;
+    MapStore store;
     if (given) {
       regressor.emplace(AnyRegressor::Load(config.model.baseline, config.model.kind));
       spdlog::info("baseline: {} (given)", config.model.baseline.string());
+      if (map_kind) {
+        store =
+            ComputeMapStore(*regressor->map(), images.get(), config.model.training.threads, &info);
+      }
     } else if (map_kind) {
-      regressor.emplace(TrainMapBaseline(config, images.get(), context, &info));
+      regressor.emplace(TrainMapBaseline(config, images.get(), context, &store, &info));
     } else {
       model.Check();
       training.Check();
@@ -273,7 +324,20 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
       info["training"] = SummaryJson(summary);
       info["seconds"] = summary.seconds;
     }
-    PredictTest(config, images.get(), *regressor, context.Output(PredictionsFile(kBaselineLabel)));
+    if (map_kind) {
+      // The head's poses from the stored test maps: no map computed again.
+      const MapRegressor& map = *regressor->map();
+      const DatasetImages& test = images->Test(regressor->input_width(), regressor->input_height());
+      WritePredictions(
+          context.Output(PredictionsFile(kBaselineLabel)),
+          test,
+          map.PredictFromMaps(store.test.maps, store.test.starts, config.model.training.threads)
+              .head);
+      WriteMapStore(context.Output(kMapStore), store);
+    } else {
+      PredictTest(
+          config, images.get(), *regressor, context.Output(PredictionsFile(kBaselineLabel)));
+    }
     WriteFileAtomic(context.Output("finetune/baseline.json"), info.dump(2) + "\n");
   };
   return stage;
@@ -397,6 +461,49 @@ DatasetImages RankedSynthetic(
   return ranked;
 }
 
+// MapRegressor::Adapt with AdaptMode::kHead, its real frames' maps and
+// start poses taken from the baseline's store (`stored`, in real's order):
+// only the synthetic frames' maps are computed, as FinetuneHead would
+// compute them after the real frames'. The same bytes as Adapt.
+AdaptSummary FinetuneOnStoredMaps(MapRegressor& regressor,
+                                  StoredMaps stored,
+                                  const TargetFrames& real,
+                                  const TargetFrames& synthetic,
+                                  const TrainOptions& head) {
+  head.Check();
+  const Stopwatch stopwatch;
+  PC_CHECK_INPUT(
+      stored.size() == real.poses.size() && synthetic.images.size() == synthetic.poses.size(),
+      "{} stored maps for {} real frames",
+      stored.size(),
+      real.poses.size());
+  std::vector<CoordinateMap> maps = std::move(stored.maps);
+  std::vector<PnpResult> starts = std::move(stored.starts);
+  std::vector<Pose> poses = real.poses;
+  if (synthetic.images.size() > 0) {
+    const std::vector<CoordinateMap> rendered =
+        regressor.PredictCoordinatesAfter(real.images, synthetic.images, head.threads);
+    const std::vector<PnpResult> rendered_starts = regressor.StartPoses(rendered, head.threads);
+    maps.insert(maps.end(), rendered.begin(), rendered.end());
+    starts.insert(starts.end(), rendered_starts.begin(), rendered_starts.end());
+    poses.insert(poses.end(), synthetic.poses.begin(), synthetic.poses.end());
+  }
+  const double map_seconds = stopwatch.Seconds();
+  AdaptSummary summary;
+  summary.mode = AdaptMode::kHead;
+  summary.head = regressor.FinetuneHeadOnMaps(maps, starts, poses, head);
+  summary.head.feature_seconds += map_seconds;
+  summary.head.seconds += map_seconds;
+  summary.seconds = stopwatch.Seconds();
+  spdlog::info(
+      "finetune: the {} real frames' maps read from {}; {} synthetic frames' computed ({:.1f} s)",
+      real.poses.size(),
+      kMapStore,
+      synthetic.images.size(),
+      map_seconds);
+  return summary;
+}
+
 Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const SharedImages& shared) {
   const TrainOptions training = FinetuneTraining(config);
   const std::string strategy = arm.source;  // a strategy's name, or an oracle's
@@ -427,6 +534,9 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
   }
   // frames and map: the targets are the splat's depth at the frames' poses.
   if (adapt != AdaptMode::kHead) AddSplatInputs(config, &stage);
+  // head: the real frames' maps are the baseline's, stored by its stage.
+  const bool stored_maps = map_kind && adapt == AdaptMode::kHead;
+  if (stored_maps) stage.inputs.push_back(config.work / kMapStore);
   const std::string model_file = fmt::format("models/{}.pt", arm.label);
   const std::string info_file = fmt::format("finetune/{}.json", arm.label);
   stage.outputs = {model_file, PredictionsFile(arm.label), info_file};
@@ -440,7 +550,8 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                folder,
                align_method,
                model_file,
-               info_file](const StageContext& context) {
+               info_file,
+               stored_maps](const StageContext& context) {
     training.Check();
     AnyRegressor regressor = AnyRegressor::Load(BaselinePath(config), config.model.kind);
     const int width = regressor.input_width();
@@ -461,6 +572,8 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                           k,
                           width,
                           height);
+      // Named by their folder: a render never takes a real frame's name.
+      renders.QualifyNames(folder);
       synthetic_set.images = std::move(renders.images);
       synthetic_set.poses = std::move(renders.poses);
     }
@@ -497,14 +610,33 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                  synthetic_frames,
                  training.epochs,
                  AdaptModeName(adapt_options.mode));
-    const AdaptSummary adapted = regressor.Adapt(
-        real_frames, synthetic_set, adapt_options, training, BaselinePath(config).string());
+    std::optional<MapStore> store;
+    std::vector<std::string> real_names;
+    for (const int i : subset) real_names.push_back(real.names[static_cast<size_t>(i)]);
+    if (stored_maps) store = ReadMapStore(context.Work(kMapStore));
+    const AdaptSummary adapted =
+        store ? FinetuneOnStoredMaps(*regressor.map(),
+                                     store->train.Select(real_names, kMapStore),
+                                     real_frames,
+                                     synthetic_set,
+                                     training)
+              : regressor.Adapt(real_frames,
+                                synthetic_set,
+                                adapt_options,
+                                training,
+                                BaselinePath(config).string());
     const TrainSummary& summary = adapted.head;
     regressor.Save(context.Output(model_file));
     Json pnp = Json();
     if (MapRegressor* map = regressor.map(); map != nullptr) {
       const DatasetImages& test = shared->Test(width, height);
-      const MapPredictions predictions = map->PredictBoth(test.images, training.threads);
+      // head: the stored test maps (the baseline's, as the arm's are);
+      // frames and map: the arm's own, computed once for both rows.
+      const MapPredictions predictions =
+          store ? map->PredictFromMaps(store->test.Select(test.names, kMapStore).maps,
+                                       store->test.Select(test.names, kMapStore).starts,
+                                       training.threads)
+                : map->PredictBoth(test.images, training.threads);
       WritePredictions(context.Output(PredictionsFile(arm.label)), test, predictions.head);
       WritePredictions(context.Output(PredictionsFile(PnpLabel(arm.label))), test, predictions.pnp);
       pnp = {{"label", PnpLabel(arm.label)}, {"failures", predictions.pnp_failures}};

@@ -2,7 +2,10 @@
 // into the pipeline through RunHooks when config.model.enabled:
 //
 //   baseline   -> models/baseline.pt (unless model.baseline is given),
-//                 predictions/baseline.csv (the test split, no fine-tune)
+//                 predictions/baseline.csv (the test split, no fine-tune);
+//                 map-relative: models/baseline_maps.bin, every training and
+//                 test frame's map and RANSAC-PnP pose (map_store.h), read by
+//                 the head-only fine-tunes instead of computing them again
 //   zero_shot  -> zero_shot.csv: out-of-fold predictions of the training
 //                 frames (f_diff), when no predictions file is given
 //   ... candidates, score, select, render ...

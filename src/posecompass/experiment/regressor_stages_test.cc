@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <string>
 
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
@@ -14,6 +15,7 @@
 #include "posecompass/ranking/score_table.h"
 #include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/regressor/map_relative/map_regressor.h"
+#include "posecompass/regressor/map_relative/map_store.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
@@ -485,6 +487,40 @@ TEST_F(ExperimentRunTest, AChangedCameraTrainsTheMapBaselineAgain) {
     EXPECT_EQ(changed.Find(stage)->outcome, StageOutcome::kRan) << stage;
   }
   EXPECT_EQ(changed.Find("candidates")->outcome, StageOutcome::kSkipped);
+}
+
+// The head-only fine-tunes read the baseline's stored maps: the store is an
+// output of the baseline and an input of each of them, so another store (a
+// baseline trained again) runs them again; a broken one is refused naming it.
+TEST_F(ExperimentRunTest, TheStoredMapsAreAnInputOfTheHeadFineTunes) {
+  RunConfig config = MapConfig("map_store");
+  config.select.strategies = {Strategy::kNone};
+  const PipelineSummary first = RunExperiment(config);
+  EXPECT_EQ(first.Skipped(), 0u);
+  const fs::path path = config.work / "models/baseline_maps.bin";
+  MapStore store = ReadMapStore(path);
+  EXPECT_EQ(store.train.size(), ReadPoseTable(config.work / "train.csv").size());
+  EXPECT_EQ(store.test.size(), ReadPoseTable(config.work / "test.csv").size());
+  const Json baseline = ReadJson(config.work / "finetune/baseline.json");
+  EXPECT_EQ(baseline["map_store"]["train_frames"].get<size_t>(), store.train.size());
+  store.train.maps[0].points[0].x() += 1.0f;
+  WriteMapStore(path, store);
+  const PipelineSummary changed = RunExperiment(config);
+  EXPECT_EQ(changed.Find("baseline")->outcome, StageOutcome::kSkipped);
+  EXPECT_EQ(changed.Find("finetune-none")->outcome, StageOutcome::kRan);
+  WriteFileAtomic(path, ReadTextFile(path).substr(0, 100));
+  try {
+    RunExperiment(config);
+    ADD_FAILURE() << "a truncated store was read";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(path.string() + ": ", 0), 0u) << e.what();
+  }
+  // frames and map compute the arm's own maps: the store is none of their inputs.
+  config.finetune.adapt = AdaptMode::kFrames;
+  for (const Stage& stage : RegressorHooks(config).extra_stages) {
+    if (stage.name != "finetune-none") continue;
+    for (const fs::path& input : stage.inputs) EXPECT_NE(input, path);
+  }
 }
 
 }  // namespace

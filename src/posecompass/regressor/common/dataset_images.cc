@@ -12,6 +12,11 @@ void DatasetImages::Append(const DatasetImages& other) {
   images.Append(other.images);
 }
 
+void DatasetImages::QualifyNames(const std::string& prefix) {
+  images.names.clear();
+  for (const std::string& name : names) images.names.push_back(prefix + "/" + name);
+}
+
 DatasetImages LoadDatasetImages(const std::filesystem::path& path,
                                 const DatasetOptions& options,
                                 int width,

@@ -19,6 +19,9 @@ struct DatasetImages {
   size_t size() const { return names.size(); }
   // Appends another set (same image size).
   void Append(const DatasetImages& other);
+  // Names the images (not `names`, which stay the frames' own) "<prefix>/<name>":
+  // a render folder's frames beside the real ones (ImageCache's names).
+  void QualifyNames(const std::string& prefix);
 };
 
 // Reads a dataset (any format of io/dataset.h, render folders included) and

@@ -18,6 +18,11 @@ namespace posecompass {
 
 namespace fs = std::filesystem;
 
+const std::string& ImageCache::name(size_t i) const {
+  static const std::string kNone;
+  return i < names.size() ? names[i] : kNone;
+}
+
 ImageCache ImageCache::Subset(const std::vector<int>& indices) const {
   ImageCache subset;
   subset.width = width;
@@ -25,6 +30,9 @@ ImageCache ImageCache::Subset(const std::vector<int>& indices) const {
   subset.pixels.resize(indices.size() * ImageBytes());
   for (size_t k = 0; k < indices.size(); ++k) {
     std::copy_n(image(static_cast<size_t>(indices[k])), ImageBytes(), subset.image(k));
+  }
+  if (!names.empty()) {
+    for (const int i : indices) subset.names.push_back(name(static_cast<size_t>(i)));
   }
   return subset;
 }
@@ -41,6 +49,11 @@ void ImageCache::Append(const ImageCache& other) {
                  height,
                  other.width,
                  other.height);
+  const size_t before = size();
+  if (!names.empty() || !other.names.empty()) {
+    names.resize(before);  // "" for images without names
+    for (size_t i = 0; i < other.size(); ++i) names.push_back(other.name(i));
+  }
   pixels.insert(pixels.end(), other.pixels.begin(), other.pixels.end());
 }
 
@@ -109,17 +122,22 @@ ImageCache LoadImageCache(const std::vector<fs::path>& paths,
                           int width,
                           int height,
                           const char* label) {
-  return LoadInParallel(paths.size(), width, height, label, [&](size_t i, std::uint8_t* out) {
-    StoreOne(ReadImage(paths[i]), paths[i], width, height, out);
-  });
+  ImageCache cache =
+      LoadInParallel(paths.size(), width, height, label, [&](size_t i, std::uint8_t* out) {
+        StoreOne(ReadImage(paths[i]), paths[i], width, height, out);
+      });
+  for (const fs::path& path : paths) cache.names.push_back(path.string());
+  return cache;
 }
 
 ImageCache LoadImageCache(const Dataset& dataset, int width, int height, const char* label) {
-  return LoadInParallel(
-      dataset.frames.size(), width, height, label, [&](size_t i, std::uint8_t* out) {
+  ImageCache cache =
+      LoadInParallel(dataset.frames.size(), width, height, label, [&](size_t i, std::uint8_t* out) {
         const Frame& frame = dataset.frames[i];
         StoreOne(ReadFrameImage(dataset, frame), frame.image_path, width, height, out);
       });
+  for (const Frame& frame : dataset.frames) cache.names.push_back(frame.name);
+  return cache;
 }
 
 }  // namespace posecompass

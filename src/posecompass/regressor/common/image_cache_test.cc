@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/regressor/common/dataset_images.h"
@@ -55,6 +56,32 @@ TEST_F(ImageCacheTest, DecodesResizesAndRepeatsGrayChannels) {
   const ImageCache subset = cache.Subset({1});
   ASSERT_EQ(subset.size(), 1u);
   EXPECT_EQ(subset.image(0)[31 * 3], 153);
+}
+
+TEST_F(ImageCacheTest, ImagesCarryTheirNamesThroughSubsetsAndJoins) {
+  const fs::path a = WriteSplitImage("a.png", 32, 24, 0.2f, 1.0f);
+  const fs::path b = WriteSplitImage("b.png", 32, 24, 0.0f, 0.6f);
+  ImageCache cache = LoadImageCache({a, b}, 32, 24);
+  EXPECT_EQ(cache.names, (std::vector<std::string>{a.string(), b.string()}));
+  EXPECT_EQ(cache.Subset({1, 0}).names, (std::vector<std::string>{b.string(), a.string()}));
+  ImageCache unnamed;
+  unnamed.width = 32;
+  unnamed.height = 24;
+  unnamed.pixels.assign(unnamed.ImageBytes(), 0);
+  EXPECT_EQ(unnamed.name(0), "");
+  EXPECT_TRUE(unnamed.Subset({0, 0}).names.empty());
+  ImageCache joined = unnamed;
+  joined.Append(cache);
+  EXPECT_EQ(joined.names, (std::vector<std::string>{"", a.string(), b.string()}));
+  cache.Append(unnamed);
+  EXPECT_EQ(cache.size(), 3u);
+  EXPECT_EQ(cache.name(2), "");
+  DatasetImages renders;
+  renders.names = {"cand-0-1"};
+  renders.images = unnamed;
+  renders.QualifyNames("aligned/random");
+  EXPECT_EQ(renders.images.names, std::vector<std::string>{"aligned/random/cand-0-1"});
+  EXPECT_EQ(renders.names, std::vector<std::string>{"cand-0-1"});
 }
 
 TEST_F(ImageCacheTest, NamesTheFirstBadFile) {

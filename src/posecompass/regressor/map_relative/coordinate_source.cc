@@ -176,6 +176,9 @@ class NetworkSource : public CoordinateMapSource {
     return summary;
   }
 
+  // Whole batches of kBatch images.
+  size_t Skippable(size_t count) const override { return count / kBatch * kBatch; }
+
   std::vector<CoordinateMap> Predict(const ImageCache& images) const override {
     SceneCoordinateNet net = net_;  // a holder of the same module (forward is not const)
     torch::NoGradGuard no_grad;
@@ -266,6 +269,9 @@ class PatchIndexSource : public CoordinateMapSource {
   std::vector<CoordinateMap> Predict(const ImageCache& images) const override {
     return index_.Query(images);
   }
+  // The index searches the images that are not training frames in blocks of
+  // its own: every image is kept (its training frames are only looked up).
+  size_t Skippable(size_t) const override { return 0; }
 
   std::vector<torch::serialize::OutputArchive> Save(
       torch::serialize::OutputArchive& archive) const override {

@@ -37,6 +37,10 @@ class CoordinateMapSource {
   // The map of each image (of the size it was fitted on), every cell valid,
   // on torch's current thread count.
   virtual std::vector<CoordinateMap> Predict(const ImageCache& images) const = 0;
+  // How many of the first `count` images of a cache can be left out without
+  // changing a bit of the later images' maps (Predict works in batches from
+  // the first image; MapRegressor::PredictCoordinatesAfter). 0: none.
+  virtual size_t Skippable(size_t count) const = 0;
 
   // Writes the source into a model's archive, and reads it back; Load throws
   // InputError naming `where` when the archive holds no such source. Save

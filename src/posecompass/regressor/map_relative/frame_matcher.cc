@@ -84,8 +84,6 @@ FrameMatcher FrameMatcher::Build(const ImageCache& images,
     std::copy_n(map.valid.data(), fine_cells, fine_valid + i * fine_cells);
   }
   matcher.poses_ = poses;
-  matcher.frame_set_ =
-      FrameSet::Of(matcher.images_.data_ptr<std::uint8_t>(), n, matcher.width_, matcher.height_);
   return matcher;
 }
 
@@ -236,8 +234,13 @@ FrameMatcher::Match FrameMatcher::Search(const float* query,
 void FrameMatcher::RefineMaps(const ImageCache& images,
                               const Intrinsics& camera,
                               const FrameRefineOptions& options,
+                              const std::vector<int64_t>& itself,
                               std::vector<CoordinateMap>* maps) const {
   options.Check();
+  PC_ASSERT(itself.empty() || itself.size() == maps->size(),
+            "{} own frames for {} maps",
+            itself.size(),
+            maps->size());
   PC_CHECK_INPUT(has_poses(), "the frame refinement needs the training frames' poses");
   PC_CHECK_INPUT(
       images.width == width_ && images.height == height_ && maps->size() == images.size(),
@@ -277,10 +280,10 @@ void FrameMatcher::RefineMaps(const ImageCache& images,
         if (!pnp.found) continue;
         const Pose& estimate = pnp.world_from_cam;
         const std::uint8_t* query = images.image(static_cast<size_t>(i));
-        const int64_t itself = frame_set_.Find(query);
+        const int64_t own = itself.empty() ? -1 : itself[static_cast<size_t>(i)];
         order.clear();
         for (int64_t f = 0; f < frames(); ++f) {
-          if (f == itself) continue;
+          if (f == own) continue;
           const Pose& pose = poses_[static_cast<size_t>(f)];
           order.emplace_back(
               (pose.translation - estimate.translation).norm() +
@@ -408,8 +411,6 @@ FrameMatcher FrameMatcher::Load(torch::serialize::InputArchive& archive,
       matcher.poses_.push_back(pose);
     }
   }
-  matcher.frame_set_ =
-      FrameSet::Of(matcher.images_.data_ptr<std::uint8_t>(), n, matcher.width_, matcher.height_);
   return matcher;
 }
 

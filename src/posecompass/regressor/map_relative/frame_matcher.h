@@ -24,7 +24,6 @@
 #include "posecompass/geometry/pose.h"
 #include "posecompass/regressor/common/image_cache.h"
 #include "posecompass/regressor/common/regressor_options.h"
-#include "posecompass/regressor/map_relative/frame_set.h"
 #include "posecompass/synth/coordinate_maps.h"
 
 namespace posecompass::internal {
@@ -58,8 +57,6 @@ class FrameMatcher {
   ImageCache Images() const;
   std::vector<CoordinateMap> FineTargets() const;
   const std::vector<Pose>& poses() const { return poses_; }
-  // The frames as a set (no maps kept): which frame a query is.
-  const FrameSet& frame_set() const { return frame_set_; }
 
   // Reused buffers of Search (one per thread).
   struct Scratch {
@@ -83,11 +80,14 @@ class FrameMatcher {
 
   // Refines maps[i] (cells of kMapCell px over images[i], the frames' size)
   // against the training frames nearest its RANSAC-PnP pose through
-  // `camera` (FrameRefineOptions). A map where PnP finds no pose, and a cell
-  // that lands outside every chosen frame, keep their points. Needs poses.
+  // `camera` (FrameRefineOptions), never against frame itself[i] (the
+  // training frame image i is, or -1; `itself` empty: none is). A map where
+  // PnP finds no pose, and a cell that lands outside every chosen frame, keep
+  // their points. Needs poses.
   void RefineMaps(const ImageCache& images,
                   const Intrinsics& camera,
                   const FrameRefineOptions& options,
+                  const std::vector<int64_t>& itself,
                   std::vector<CoordinateMap>* maps) const;
 
   // Writes "images", "fine_points", "fine_valid" and, with poses, "poses".
@@ -105,7 +105,6 @@ class FrameMatcher {
   torch::Tensor fine_points_;  // [N, H / 2, W / 2, 3] world points, metres
   torch::Tensor fine_valid_;   // [N, H / 2, W / 2] uint8
   std::vector<Pose> poses_;    // world_from_cam per frame, or none
-  FrameSet frame_set_;         // of images_
 };
 
 }  // namespace posecompass::internal

@@ -1,8 +1,9 @@
 // The map-relative regressor's second stage (FrameRefineOptions): the
 // coordinate network's maps refined against the training frames nearest
-// their RANSAC-PnP pose (FrameMatcher::RefineMaps). A training frame is
-// answered with its own refined map, computed once against the other frames
-// and kept (FrameSet). Internal to the regressor module, like map_network.h.
+// their RANSAC-PnP pose (FrameMatcher::RefineMaps). A training frame (by its
+// name, FrameSet) is answered with its own refined map, computed once against
+// the other frames and kept. Internal to the regressor module, like
+// map_network.h.
 #pragma once
 
 #include <torch/torch.h>
@@ -53,8 +54,12 @@ class FrameRefiner {
 
   // The kept training frames (images, fine targets and poses), as Fit took them.
   const FrameMatcher& frames() const { return frames_; }
+  // Their images with their names (unnamed in a file of before the names).
+  ImageCache Images() const;
 
-  // "frame_refine" in a model's archive: the frames and their kept maps.
+  // "frame_refine" in a model's archive: the frames, their names and their
+  // kept maps. A file without the names (of before them) tells its frames by
+  // their pixels, as it did (frame_set.h).
   void Save(torch::serialize::OutputArchive& archive) const;
   // Throws InputError naming `where` when the archive holds no frames, or
   // frames that are not width x height or maps that are not of `cells` cells.
@@ -66,7 +71,16 @@ class FrameRefiner {
 
  private:
   FrameMatcher frames_;
-  FrameSet kept_;  // the frames, with their refined maps once fitted
+  // Refine's work on maps[k] for the images `refined` of `images` (indices),
+  // images[k] being training frame itself[j] for the j-th of them, or -1.
+  void RefineSome(const ImageCache& images,
+                  const std::vector<int>& refined,
+                  const std::vector<int64_t>& itself,
+                  const Intrinsics& camera,
+                  const FrameRefineOptions& options,
+                  std::vector<CoordinateMap>* maps) const;
+
+  FrameSet kept_;  // the frames (by name), with their refined maps once fitted
 };
 
 }  // namespace posecompass::internal

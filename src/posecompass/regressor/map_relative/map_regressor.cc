@@ -332,9 +332,14 @@ MapPoseHeadModel MapPoseHeadModel::Load(const fs::path& path) {
 std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& maps,
                                             const std::vector<Intrinsics>& cameras,
                                             const MapFrame& frame,
-                                            int threads) const {
+                                            int threads,
+                                            const std::vector<PnpResult>* starts) const {
   PC_CHECK_INPUT(
       maps.size() == cameras.size(), "{} maps but {} cameras", maps.size(), cameras.size());
+  PC_ASSERT(starts == nullptr || starts->size() == maps.size(),
+            "{} start poses for {} maps",
+            starts == nullptr ? 0 : starts->size(),
+            maps.size());
   for (const CoordinateMap& map : maps) {
     PC_CHECK_INPUT(map.cols == impl_->options.cols && map.rows == impl_->options.rows,
                    "a {}x{} coordinate map, but the pose head was pretrained for a {}x{} cell grid "
@@ -354,13 +359,15 @@ std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& ma
     const size_t end = std::min(maps.size(), start + kBatch);
     std::vector<const CoordinateMap*> batch_maps;
     std::vector<const Intrinsics*> batch_cameras;
+    std::vector<const PnpResult*> batch_starts;
     for (size_t i = start; i < end; ++i) {
       batch_maps.push_back(&maps[i]);
       batch_cameras.push_back(&cameras[i]);
+      if (starts != nullptr) batch_starts.push_back(&(*starts)[i]);
     }
     const std::vector<MapFrame> frames(batch_maps.size(), frame);
-    const internal::HeadOutput output =
-        impl_->net->forward(internal::MakeCellBatch(batch_maps, batch_cameras, frames));
+    const internal::HeadOutput output = impl_->net->forward(internal::MakeCellBatch(
+        batch_maps, batch_cameras, frames, starts != nullptr ? &batch_starts : nullptr));
     for (const Pose& pose : DecodePoses(output.pose, frames)) poses.push_back(pose);
   }
   return poses;
@@ -370,9 +377,14 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
                                      const std::vector<Intrinsics>& cameras,
                                      const std::vector<Pose>& poses,
                                      const MapFrame& frame,
-                                     const TrainOptions& options) {
+                                     const TrainOptions& options,
+                                     const std::vector<PnpResult>* given_starts) {
   options.Check();
   PC_CHECK_INPUT(!maps.empty(), "no maps to train the pose head on");
+  PC_ASSERT(given_starts == nullptr || given_starts->size() == maps.size(),
+            "{} start poses for {} maps",
+            given_starts == nullptr ? 0 : given_starts->size(),
+            maps.size());
   PC_CHECK_INPUT(maps.size() == cameras.size() && maps.size() == poses.size(),
                  "{} maps, {} cameras and {} poses",
                  maps.size(),
@@ -383,7 +395,8 @@ TrainSummary MapPoseHeadModel::Train(const std::vector<CoordinateMap>& maps,
   std::mt19937_64 rng(options.seed);
   const int n = static_cast<int>(maps.size());
   // The maps do not change between epochs: their RANSAC-PnP starts are solved once.
-  const std::vector<PnpResult> starts = internal::SolveStartPoses(maps, cameras);
+  const std::vector<PnpResult> starts =
+      given_starts != nullptr ? *given_starts : internal::SolveStartPoses(maps, cameras);
   const long long steps_per_epoch = (n + options.batch_size - 1) / options.batch_size;
   // Non-finite steps are skipped: an SVD of a near-degenerate fit.
   internal::CosineAdam optimizer(impl_->net->parameters(),
@@ -864,31 +877,73 @@ std::vector<CoordinateMap> MapRegressor::PredictCoordinates(const ImageCache& im
   return maps;
 }
 
+std::vector<CoordinateMap> MapRegressor::PredictCoordinatesAfter(const ImageCache& before,
+                                                                 const ImageCache& images,
+                                                                 int threads) const {
+  if (images.size() == 0) return {};
+  if (before.size() == 0) return PredictCoordinates(images, threads);
+  std::vector<int> tail;
+  for (size_t i = impl_->source->Skippable(before.size()); i < before.size(); ++i) {
+    tail.push_back(static_cast<int>(i));
+  }
+  ImageCache joined = before.Subset(tail);
+  joined.Append(images);
+  std::vector<CoordinateMap> maps = PredictCoordinates(joined, threads);
+  maps.erase(maps.begin(), maps.begin() + static_cast<std::ptrdiff_t>(tail.size()));
+  return maps;
+}
+
+std::vector<PnpResult> MapRegressor::StartPoses(const std::vector<CoordinateMap>& maps,
+                                                int threads) const {
+  const internal::ScopedTorchThreads scoped_threads(threads);
+  return internal::SolveStartPoses(maps, impl_->Cameras(maps.size()));
+}
+
 TrainSummary MapRegressor::FinetuneHead(const ImageCache& images,
                                         const std::vector<Pose>& poses,
                                         const TrainOptions& options) {
   const Stopwatch stopwatch;
   const std::vector<CoordinateMap> maps = PredictCoordinates(images, options.threads);
+  const std::vector<PnpResult> starts = StartPoses(maps, options.threads);
   const double map_seconds = stopwatch.Seconds();
-  TrainSummary summary =
-      impl_->head.Train(maps, impl_->Cameras(maps.size()), poses, impl_->info.frame, options);
-  summary.feature_seconds = map_seconds;
+  TrainSummary summary = FinetuneHeadOnMaps(maps, starts, poses, options);
+  summary.feature_seconds += map_seconds;
   summary.seconds += map_seconds;
   return summary;
 }
 
+TrainSummary MapRegressor::FinetuneHeadOnMaps(const std::vector<CoordinateMap>& maps,
+                                              const std::vector<PnpResult>& starts,
+                                              const std::vector<Pose>& poses,
+                                              const TrainOptions& options) {
+  PC_CHECK_INPUT(
+      starts.size() == maps.size(), "{} start poses for {} maps", starts.size(), maps.size());
+  for (const CoordinateMap& map : maps) {
+    PC_CHECK_INPUT(map.cols == impl_->info.head.cols && map.rows == impl_->info.head.rows &&
+                       map.cell == kMapCell,
+                   "a {}x{} coordinate map of {} px cells, but the model's grid is {}x{} of {}",
+                   map.cols,
+                   map.rows,
+                   map.cell,
+                   impl_->info.head.cols,
+                   impl_->info.head.rows,
+                   kMapCell);
+  }
+  return impl_->head.Train(
+      maps, impl_->Cameras(maps.size()), poses, impl_->info.frame, options, &starts);
+}
+
 namespace {
 
-// RANSAC-PnP poses of maps seen through `info.camera`; a miss gets the
-// training centre and the identity rotation, counted in *failures.
-std::vector<Pose> PnpPoses(const std::vector<CoordinateMap>& maps,
+// The poses of RANSAC-PnP results (of maps seen through `info.camera`); a
+// miss gets the training centre and the identity rotation, counted in
+// *failures.
+std::vector<Pose> PnpPoses(const std::vector<PnpResult>& results,
                            const MapModelInfo& info,
                            int* failures) {
   std::vector<Pose> poses;
   int missed = 0;
-  for (const CoordinateMap& map : maps) {
-    const PnpResult result =
-        SolvePnpFromCells(map.points, map.valid, map.cols, map.rows, info.camera, map.cell);
+  for (const PnpResult& result : results) {
     if (result.found) {
       poses.push_back(result.world_from_cam);
     } else {
@@ -997,7 +1052,7 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
     const FrameRefineOptions& refine_options = info.coordinates.frame_refine;
     if (map) {
       const internal::FrameMatcher& kept = impl_->refiner.frames();
-      ImageCache frames = kept.Images();
+      ImageCache frames = impl_->refiner.Images();
       std::vector<CoordinateMap> fine = kept.FineTargets();
       std::vector<Pose> frame_poses = kept.poses();
       frames.Append(synthetic.images);
@@ -1033,10 +1088,18 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
 
 MapPredictions MapRegressor::PredictBoth(const ImageCache& images, int threads) const {
   const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
+  return PredictFromMaps(maps, StartPoses(maps, threads), threads);
+}
+
+MapPredictions MapRegressor::PredictFromMaps(const std::vector<CoordinateMap>& maps,
+                                             const std::vector<PnpResult>& starts,
+                                             int threads) const {
+  PC_CHECK_INPUT(
+      starts.size() == maps.size(), "{} start poses for {} maps", starts.size(), maps.size());
   MapPredictions predictions;
   predictions.head =
-      impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads);
-  predictions.pnp = PnpPoses(maps, impl_->info, &predictions.pnp_failures);
+      impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads, &starts);
+  predictions.pnp = PnpPoses(starts, impl_->info, &predictions.pnp_failures);
   return predictions;
 }
 
@@ -1048,7 +1111,7 @@ std::vector<Pose> MapRegressor::Predict(const ImageCache& images, int threads) c
 std::vector<Pose> MapRegressor::PredictPnp(const ImageCache& images,
                                            int threads,
                                            int* failures) const {
-  return PnpPoses(PredictCoordinates(images, threads), impl_->info, failures);
+  return PnpPoses(StartPoses(PredictCoordinates(images, threads), threads), impl_->info, failures);
 }
 
 }  // namespace posecompass

@@ -14,6 +14,7 @@
 
 #include "posecompass/geometry/camera.h"
 #include "posecompass/geometry/pose.h"
+#include "posecompass/pnp/pnp.h"
 #include "posecompass/regressor/common/image_cache.h"
 #include "posecompass/regressor/common/regressor_options.h"
 #include "posecompass/regressor/common/training.h"
@@ -87,17 +88,22 @@ class MapPoseHeadModel {
 
   // Poses (world_from_cam) from maps of the head's grid, each seen by
   // cameras[i] (the camera of the cols*8 x rows*8 image), in `frame`.
+  // `starts`: the maps' RANSAC-PnP poses (SolvePnpFromCells through the same
+  // cameras, as MapRegressor::StartPoses gives them), or null: solved here.
   std::vector<Pose> Predict(const std::vector<CoordinateMap>& maps,
                             const std::vector<Intrinsics>& cameras,
                             const MapFrame& frame,
-                            int threads = 0) const;
+                            int threads = 0,
+                            const std::vector<PnpResult>* starts = nullptr) const;
   // Trains on maps with known poses (today's pose loss plus the per-cell
-  // distance and inlier terms); `options.epochs` passes.
+  // distance and inlier terms); `options.epochs` passes. `starts` as for
+  // Predict.
   TrainSummary Train(const std::vector<CoordinateMap>& maps,
                      const std::vector<Intrinsics>& cameras,
                      const std::vector<Pose>& poses,
                      const MapFrame& frame,
-                     const TrainOptions& options);
+                     const TrainOptions& options,
+                     const std::vector<PnpResult>* starts = nullptr);
 
   // Pretraining on procedural scenes (`posecompass pretrain-head`), defined below.
   struct PretrainSummary Pretrain(const struct HeadPretrainOptions& options);
@@ -227,10 +233,31 @@ class MapRegressor {
   // against the training frames when the model does; a training frame gets
   // its kept map).
   std::vector<CoordinateMap> PredictCoordinates(const ImageCache& images, int threads = 0) const;
-  // Fine-tunes the head on the frozen network's maps of `images`.
+  // The maps of `images` exactly as PredictCoordinates(before + images)
+  // gives them (bit for bit), without computing all of `before`'s: the
+  // network runs in batches of a fixed size from the first image, so the
+  // images of `before` in the batch `images` begins in are run again with
+  // them; the rest of `before` is skipped (the patch index joins all of
+  // `before`, whose training frames are only looked up).
+  std::vector<CoordinateMap> PredictCoordinatesAfter(const ImageCache& before,
+                                                     const ImageCache& images,
+                                                     int threads = 0) const;
+  // The RANSAC-PnP pose of each map through the model's camera
+  // (SolvePnpFromCells): the head's start poses and PredictPnp's poses. The
+  // same on any thread count.
+  std::vector<PnpResult> StartPoses(const std::vector<CoordinateMap>& maps, int threads = 0) const;
+  // Fine-tunes the head on the frozen network's maps of `images`:
+  // FinetuneHeadOnMaps of PredictCoordinates and StartPoses.
   TrainSummary FinetuneHead(const ImageCache& images,
                             const std::vector<Pose>& poses,
                             const TrainOptions& options);
+  // Fine-tunes the head on maps computed before (PredictCoordinates' of the
+  // frames with poses `poses`, their StartPoses in `starts`): the same bytes
+  // as FinetuneHead on those frames.
+  TrainSummary FinetuneHeadOnMaps(const std::vector<CoordinateMap>& maps,
+                                  const std::vector<PnpResult>& starts,
+                                  const std::vector<Pose>& poses,
+                                  const TrainOptions& options);
   // The adaptation of DESIGN §7 to D_mixed = real + synthetic frames, by
   // `options.mode`:
   //  - kHead: FinetuneHead on D_mixed (the maps as they were);
@@ -250,8 +277,14 @@ class MapRegressor {
                      const TargetFrames& synthetic,
                      const MapAdaptOptions& options,
                      const TrainOptions& head);
-  // Predict and PredictPnp from one computation of the maps.
+  // Predict and PredictPnp from one computation of the maps and of their
+  // RANSAC-PnP poses: PredictFromMaps of PredictCoordinates and StartPoses.
   MapPredictions PredictBoth(const ImageCache& images, int threads = 0) const;
+  // Head and RANSAC-PnP poses from maps computed before (PredictCoordinates')
+  // and their StartPoses: the same bytes as PredictBoth on those images.
+  MapPredictions PredictFromMaps(const std::vector<CoordinateMap>& maps,
+                                 const std::vector<PnpResult>& starts,
+                                 int threads = 0) const;
   std::vector<Pose> Predict(const ImageCache& images, int threads = 0) const;
   // (Predict, above: the head's poses from PredictCoordinates' maps.)
   // The geometric reference (DESIGN §7): RANSAC-PnP (pnp/pnp.h) on the

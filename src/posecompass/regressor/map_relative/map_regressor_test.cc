@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <string>
 #include <utility>
 
 #include "posecompass/regressor/common/toy_scene.h"
@@ -15,6 +16,7 @@
 #include "posecompass/synth/ray_cast.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/util/error.h"
+#include "posecompass/util/files.h"
 #include "posecompass/util/statistics.h"
 #include "posecompass/util/temp_folder.h"
 
@@ -177,6 +179,7 @@ struct RayCastRoom {
     images.width = camera.width;
     images.height = camera.height;
     for (const Pose& pose : poses) {
+      images.names.push_back("toy/" + std::to_string(images.names.size()));
       const RayCastImage view = RayCastView(room, pose, camera);
       for (float value : view.rgb.data) {
         images.pixels.push_back(
@@ -277,9 +280,9 @@ TEST(MapRegressor, CellRefitLowersTheTrainingError) {
 }
 
 // The patch index: held-out frames of the ray-cast room get their points from
-// the training frames' patches; a training frame never matches its own cells
-// (a one-byte change makes it a new image, which does); the model file keeps
-// the index.
+// the training frames' patches; a training frame (by its name) never matches
+// its own cells (the same pixels under another name are a new image, which
+// does); the model file keeps the index.
 TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
   const RayCastRoom toy;
   const auto& [grid, camera, poses, images, targets] = toy;
@@ -320,11 +323,14 @@ TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
   const double baseline = MedianCoordinateError(constant, test_targets);
   EXPECT_LT(held_out, 0.25 * baseline) << held_out << " m against " << baseline << " m";
 
-  // Training frame 0 queried as it is, then with one byte changed.
+  // Training frame 0 queried as it is, with one byte changed (still frame 0
+  // by its name), then under another name (a new view with its pixels).
   const CoordinateMap& own = train_targets[0];
   ImageCache frame = train_images.Subset({0});
   const CoordinateMap itself = regressor.PredictCoordinates(frame, kThreads)[0];
   frame.pixels[0] ^= 1;
+  EXPECT_EQ(regressor.PredictCoordinates(frame, kThreads)[0].points, itself.points);
+  frame.names = {"another/view"};
   const CoordinateMap changed = regressor.PredictCoordinates(frame, kThreads)[0];
   int valid = 0, own_in_itself = 0, own_in_changed = 0;
   for (size_t c = 0; c < own.size(); ++c) {
@@ -492,7 +498,7 @@ TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
   // itself), the same alone and among other images.
   ImageCache frame = train_images.Subset({0});
   const CoordinateMap itself = refined.PredictCoordinates(frame, kThreads)[0];
-  frame.pixels[0] ^= 1;  // now another image, which may match frame 0
+  frame.names = {"another/view"};  // now another image, which may match frame 0
   const CoordinateMap changed = refined.PredictCoordinates(frame, kThreads)[0];
   const double itself_deg = MedianAngleDeg({itself}, {train_targets[0]}, {train_poses[0]});
   const double changed_deg = MedianAngleDeg({changed}, {train_targets[0]}, {train_poses[0]});
@@ -561,6 +567,8 @@ TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
   TargetFrames synthetic;
   synthetic.images = split.test_images.Subset(seen);
   for (uint8_t& byte : synthetic.images.pixels) byte ^= 1;
+  // Renders of their own names (as the pipeline names them, by their folder).
+  for (std::string& name : synthetic.images.names) name = "renders/" + name;
   for (const int i : seen) {
     const Pose& pose = test_poses[static_cast<size_t>(i)];
     const RayCastImage view = RayCastView(room, pose, camera);
@@ -667,6 +675,81 @@ TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
   // head mode works with the patch index.
   options.mode = AdaptMode::kHead;
   EXPECT_NO_THROW(index.Adapt(real, synthetic, options, head));
+}
+
+// The entry points on maps computed before (a stored result's) give the
+// bytes of those that compute the maps: the fine-tuned head (its model file)
+// and both rows of predictions; the maps of images that follow others are
+// those of the joined cache, beyond a whole batch of the network too.
+TEST(MapRegressor, PrecomputedMapsGiveTheSameBytes) {
+  const HeldOutRoom split;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
+  const TempFolder folder("precomputed");
+  {
+    SceneCoordinateOptions options = SmallCoordinateNetwork(split.toy.camera);
+    options.frame_refine.frames = 3;
+    MapRegressor regressor = MapRegressor::Create(
+        options, MapPoseHeadModel::Create(split.toy.grid, 3), train_poses, split.toy.camera, 4);
+    regressor.TrainCoordinates(
+        split.train_images, train_targets, CoordinateTraining(2), {}, fine_targets, train_poses);
+    regressor.Save(folder / "baseline.pt");
+  }
+  ImageCache synthetic = split.test_images.Subset({0, 1, 2});
+  for (uint8_t& byte : synthetic.pixels) byte ^= 3;
+  for (std::string& name : synthetic.names) name = "renders/" + name;
+  ImageCache mixed = split.train_images;
+  mixed.Append(synthetic);
+  std::vector<Pose> poses = train_poses;
+  poses.insert(poses.end(), test_poses.begin(), test_poses.begin() + 3);
+  TrainOptions head = FinetuneDefaults();
+  head.epochs = 1;
+  head.threads = kThreads;
+
+  MapRegressor computed = MapRegressor::Load(folder / "baseline.pt");
+  computed.FinetuneHead(mixed, poses, head);
+  MapRegressor given = MapRegressor::Load(folder / "baseline.pt");
+  std::vector<CoordinateMap> maps = given.PredictCoordinates(split.train_images, kThreads);
+  const std::vector<CoordinateMap> rendered =
+      given.PredictCoordinatesAfter(split.train_images, synthetic, kThreads);
+  maps.insert(maps.end(), rendered.begin(), rendered.end());
+  given.FinetuneHeadOnMaps(maps, given.StartPoses(maps, kThreads), poses, head);
+  computed.Save(folder / "computed.pt");
+  given.Save(folder / "given.pt");
+  EXPECT_EQ(ReadTextFile(folder / "computed.pt"), ReadTextFile(folder / "given.pt"));
+
+  const MapPredictions both = computed.PredictBoth(split.test_images, kThreads);
+  const std::vector<CoordinateMap> test_maps =
+      given.PredictCoordinates(split.test_images, kThreads);
+  const MapPredictions from_maps =
+      given.PredictFromMaps(test_maps, given.StartPoses(test_maps, kThreads), kThreads);
+  int failures = 0;
+  const std::vector<Pose> pnp = computed.PredictPnp(split.test_images, kThreads, &failures);
+  const std::vector<Pose> head_poses = computed.Predict(split.test_images, kThreads);
+  ASSERT_EQ(from_maps.head.size(), both.head.size());
+  EXPECT_EQ(from_maps.pnp_failures, failures);
+  for (size_t i = 0; i < both.head.size(); ++i) {
+    EXPECT_EQ(from_maps.head[i].translation, both.head[i].translation);
+    EXPECT_EQ(from_maps.head[i].rotation.coeffs(), both.head[i].rotation.coeffs());
+    EXPECT_EQ(head_poses[i].translation, both.head[i].translation);
+    EXPECT_EQ(from_maps.pnp[i].translation, pnp[i].translation);
+    EXPECT_EQ(from_maps.pnp[i].rotation.coeffs(), pnp[i].rotation.coeffs());
+  }
+  EXPECT_THROW(given.PredictFromMaps(test_maps, {}, kThreads), InputError);
+
+  // 72 images before: the network's second batch (64 each) holds the last
+  // 8 and the synthetic frames.
+  ImageCache before = split.test_images;
+  for (int copy = 0; copy < 8; ++copy) before.Append(split.test_images);
+  before.names.clear();
+  ImageCache joined = before;
+  joined.Append(synthetic);
+  const std::vector<CoordinateMap> all = given.PredictCoordinates(joined, kThreads);
+  const std::vector<CoordinateMap> after =
+      given.PredictCoordinatesAfter(before, synthetic, kThreads);
+  ASSERT_EQ(after.size(), synthetic.size());
+  for (size_t i = 0; i < after.size(); ++i) {
+    EXPECT_EQ(after[i].points, all[before.size() + i].points) << i;
+  }
 }
 
 TEST(AdaptMode, NamesRoundTrip) {

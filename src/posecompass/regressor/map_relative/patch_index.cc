@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
+#include <string>
 
 #include "posecompass/util/error.h"
 
@@ -135,7 +137,9 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   }
   // The training frames' own maps (from their neighbours), computed once:
   // the head's fine-tunes and the zero-shot difficulty ask for them again.
-  index.frames_.KeepMaps(index.Compute(images));
+  std::vector<int64_t> itself(images.size());
+  std::iota(itself.begin(), itself.end(), 0);
+  index.frames_.KeepMaps(index.Compute(images, itself));
   return index;
 }
 
@@ -147,12 +151,18 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
                  images.height,
                  width_,
                  height_);
-  if (!frames_.has_maps()) return Compute(images);
+  if (!frames_.has_maps()) {
+    // A file of before the kept maps: each training frame searched again,
+    // never matching its own cells.
+    std::vector<int64_t> itself;
+    for (size_t k = 0; k < images.size(); ++k) itself.push_back(frames_.Find(images, k));
+    return Compute(images, itself);
+  }
   // Training frames get their kept maps; the rest are computed.
   std::vector<CoordinateMap> maps(images.size());
   std::vector<int> missing;
   for (size_t k = 0; k < images.size(); ++k) {
-    const int64_t frame = frames_.Find(images.image(k));
+    const int64_t frame = frames_.Find(images, k);
     if (frame < 0) {
       missing.push_back(static_cast<int>(k));
       continue;
@@ -162,14 +172,15 @@ std::vector<CoordinateMap> PatchIndex::Query(const ImageCache& images) const {
   }
   if (missing.empty()) return maps;
   std::vector<CoordinateMap> computed =
-      missing.size() == images.size() ? Compute(images) : Compute(images.Subset(missing));
+      missing.size() == images.size() ? Compute(images, {}) : Compute(images.Subset(missing), {});
   for (size_t i = 0; i < missing.size(); ++i) {
     maps[static_cast<size_t>(missing[i])] = std::move(computed[i]);
   }
   return maps;
 }
 
-std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
+std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images,
+                                               const std::vector<int64_t>& itself) const {
   torch::NoGradGuard no_grad;
   const int cols = width_ / kMapCell;
   const int rows = height_ / kMapCell;
@@ -186,17 +197,17 @@ std::vector<CoordinateMap> PatchIndex::Compute(const ImageCache& images) const {
     const torch::Tensor p = Patches(Pooled(images, first, last));
     torch::Tensor q = (p.permute({0, 2, 3, 1}).reshape({-1, p.size(1)}) - mean_).matmul(basis_);
     q = (q / (q.norm(2, 1, true) + 1e-6)).contiguous();  // [B * cells, 64]
-    // (query rows, index entries) that must not match: a query image equal
-    // to a training frame against that frame's own cells.
+    // (query rows, index entries) that must not match: a query image that
+    // is a training frame against that frame's own cells.
     struct Exclusion {
       int64_t row_begin, row_end, entry_begin, entry_end;
     };
     std::vector<Exclusion> exclusions;
-    for (int64_t k = first; k < last; ++k) {
-      for (const int64_t f : frames_.FindAll(images.image(static_cast<size_t>(k)))) {
-        const int64_t row = (k - first) * cells;
-        exclusions.push_back({row, row + cells, begin[f], begin[f + 1]});
-      }
+    for (int64_t k = first; k < last && !itself.empty(); ++k) {
+      const int64_t f = itself[static_cast<size_t>(k)];
+      if (f < 0) continue;
+      const int64_t row = (k - first) * cells;
+      exclusions.push_back({row, row + cells, begin[f], begin[f + 1]});
     }
     // The best entry over chunks of the index (the earliest of equal ones).
     std::vector<float> best_value(static_cast<size_t>(q.size(0)),
@@ -279,7 +290,6 @@ void PatchIndex::Refine(const ImageCache& images,
 }
 
 void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
-  std::vector<int64_t> hashes(frames_.keys().begin(), frames_.keys().end());
   archive.write("size",
                 torch::tensor({static_cast<int64_t>(width_), static_cast<int64_t>(height_)}));
   archive.write("mean", mean_);
@@ -287,7 +297,15 @@ void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
   archive.write("features", features_);
   archive.write("points", points_);
   archive.write("frame_begin", frame_begin_);
-  archive.write("hashes", torch::tensor(hashes, torch::kInt64));
+  // A file of before the names, loaded, keeps its pixel keys (frame_set.h).
+  if (frames_.by_pixels()) {
+    std::vector<int64_t> hashes;
+    for (const std::uint64_t key : frames_.pixel_keys())
+      hashes.push_back(static_cast<int64_t>(key));
+    archive.write("hashes", torch::tensor(hashes, torch::kInt64));
+  } else {
+    frames_.WriteNames(archive);
+  }
   if (frames_.has_maps()) archive.write("training_maps", frames_.maps());
   if (refines()) {
     archive.write("entry_cells", entry_cells_);
@@ -297,7 +315,7 @@ void PatchIndex::Save(torch::serialize::OutputArchive& archive) const {
 
 PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::string& where) {
   PatchIndex index;
-  torch::Tensor size, hashes;
+  torch::Tensor size;
   try {
     archive.read("size", size);
     archive.read("mean", index.mean_);
@@ -305,7 +323,6 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     archive.read("features", index.features_);
     archive.read("points", index.points_);
     archive.read("frame_begin", index.frame_begin_);
-    archive.read("hashes", hashes);
   } catch (const c10::Error& e) {
     ThrowInputError("{}: no readable patch index ({})", where, e.what_without_backtrace());
   }
@@ -315,17 +332,16 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
                      index.basis_.scalar_type() == torch::kFloat32 &&
                      index.features_.scalar_type() == torch::kFloat32 &&
                      index.points_.scalar_type() == torch::kFloat32 &&
-                     index.frame_begin_.scalar_type() == torch::kInt64 &&
-                     hashes.scalar_type() == torch::kInt64;
+                     index.frame_begin_.scalar_type() == torch::kInt64;
   const bool valid = typed && size.numel() == 2 && index.mean_.dim() == 1 &&
                      index.mean_.numel() == dims && index.basis_.dim() == 2 &&
                      index.basis_.size(0) == dims && index.basis_.size(1) == kDimensions && m > 0 &&
                      index.points_.size(1) == 3 && index.features_.dim() == 2 &&
                      index.features_.size(0) == m && index.features_.size(1) == kDimensions &&
-                     index.frame_begin_.dim() == 1 && hashes.dim() == 1 &&
-                     index.frame_begin_.size(0) == hashes.numel() + 1 &&
+                     index.frame_begin_.dim() == 1 && index.frame_begin_.size(0) >= 2 &&
                      index.frame_begin_[-1].item<int64_t>() == m;
   PC_CHECK_INPUT(valid, "{}: the patch index's tensors do not fit together", where);
+  const int64_t frames = index.frame_begin_.size(0) - 1;
   // Each frame's entries are [begin[i], begin[i + 1]): from 0, never decreasing.
   index.frame_begin_ = index.frame_begin_.contiguous();
   const int64_t* begin = index.frame_begin_.data_ptr<int64_t>();
@@ -359,7 +375,7 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     const int64_t cells =
         static_cast<int64_t>(index.width_ / kMapCell) * (index.height_ / kMapCell);
     PC_CHECK_INPUT(kept.scalar_type() == torch::kFloat32 &&
-                       kept.sizes() == torch::IntArrayRef({hashes.numel(), cells, int64_t{3}}),
+                       kept.sizes() == torch::IntArrayRef({frames, cells, int64_t{3}}),
                    "{}: the patch index's training maps do not fit its frames",
                    where);
   }
@@ -372,8 +388,7 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
   }
   if (has_fine) {
     index.matcher_ = FrameMatcher::Load(archive, where, /*need_poses=*/false);
-    const bool fits = index.matcher_.frames() == hashes.numel() &&
-                      index.matcher_.width() == index.width_ &&
+    const bool fits = index.matcher_.frames() == frames && index.matcher_.width() == index.width_ &&
                       index.matcher_.height() == index.height_ &&
                       index.entry_cells_.scalar_type() == torch::kInt64 &&
                       index.entry_cells_.dim() == 1 && index.entry_cells_.size(0) == m &&
@@ -383,12 +398,30 @@ PatchIndex PatchIndex::Load(torch::serialize::InputArchive& archive, const std::
     PC_CHECK_INPUT(fits, "{}: the patch index's refinement tensors do not fit together", where);
     index.entry_cells_ = index.entry_cells_.contiguous();
   }
-  const torch::Tensor h = hashes.contiguous();
-  std::vector<std::uint64_t> keys;
-  for (int64_t i = 0; i < h.numel(); ++i) {
-    keys.push_back(static_cast<std::uint64_t>(h[i].item<int64_t>()));
+  // The frames' names; a file of before them has their pixel keys instead.
+  std::vector<std::string> names;
+  if (FrameSet::ReadNames(archive, where, frames, &names)) {
+    index.frames_ = FrameSet::Named(std::move(names));
+  } else {
+    torch::Tensor hashes;
+    try {
+      archive.read("hashes", hashes);
+    } catch (const c10::Error&) {
+      ThrowInputError("{}: the patch index names none of its training frames", where);
+    }
+    PC_CHECK_INPUT(
+        hashes.scalar_type() == torch::kInt64 && hashes.dim() == 1 && hashes.numel() == frames,
+        "{}: the patch index's {} frame keys do not fit its {} frames",
+        where,
+        hashes.numel(),
+        frames);
+    const torch::Tensor h = hashes.contiguous();
+    std::vector<std::uint64_t> keys;
+    for (int64_t i = 0; i < h.numel(); ++i) {
+      keys.push_back(static_cast<std::uint64_t>(h[i].item<int64_t>()));
+    }
+    index.frames_ = FrameSet::FromPixelKeys(std::move(keys), index.width_, index.height_);
   }
-  index.frames_ = FrameSet::FromKeys(std::move(keys), index.width_, index.height_);
   if (kept.defined()) index.frames_.KeepMaps(kept);
   return index;
 }

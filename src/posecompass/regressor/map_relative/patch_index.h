@@ -6,9 +6,10 @@
 // 16x16x3 = 768 numbers, zero beyond the border), projected on the 64
 // principal directions of all training patches and scaled to unit length,
 // with the cell's target point. A query cell gets the point of the entry of
-// largest cosine similarity; a query image that is a training frame
-// (FrameSet, frame_set.h) never matches that frame's own cells (so the training frames' maps are
-// those of their neighbours, as a held-out view would see them).
+// largest cosine similarity; a query image that is a training frame (by its
+// name: FrameSet, frame_set.h) never matches that frame's own cells (so the
+// training frames' maps are those of their neighbours, as a held-out view
+// would see them).
 //
 // Given fine targets (one point per 2x2 pixels of every training frame), each
 // match is then refined below a cell (FrameMatcher::Search of
@@ -65,8 +66,11 @@ class PatchIndex {
   static torch::Tensor Pooled(const ImageCache& images, int64_t begin, int64_t end);
   // [B, 768, rows, cols] patch vectors of pooled images.
   static torch::Tensor Patches(const torch::Tensor& pooled);
-  // The maps of `images`, searched (Query without the kept maps).
-  std::vector<CoordinateMap> Compute(const ImageCache& images) const;
+  // The maps of `images`, searched (Query without the kept maps), image k
+  // never matching the cells of training frame itself[k] (-1: of none;
+  // `itself` empty: none is a training frame).
+  std::vector<CoordinateMap> Compute(const ImageCache& images,
+                                     const std::vector<int64_t>& itself) const;
   // Moves each query cell's matched point below a cell (see the file
   // comment): images[first_image, ...) are the query images of `block`, and
   // best_entry[r] the match of cell r % cells of block[r / cells].

@@ -32,6 +32,8 @@ ImageCache RandomImages(int count, std::uint64_t seed) {
   images.height = kHeight;
   images.pixels.resize(static_cast<size_t>(count) * images.ImageBytes());
   for (std::uint8_t& byte : images.pixels) byte = static_cast<std::uint8_t>(rng() % 256);
+  for (int i = 0; i < count; ++i)
+    images.names.push_back(std::to_string(seed) + "/" + std::to_string(i));
   return images;
 }
 
@@ -120,14 +122,20 @@ class PatchIndexFile : public ::testing::Test {
     archive.load_from(stream, torch::kCPU);
     return archive;
   }
-  // The saved index with tensor `key` replaced by `value`.
+  // The saved index with tensor `key` replaced by `value` (left out when undefined).
   std::string With(const std::string& key, const torch::Tensor& value) const {
     torch::serialize::InputArchive in = Read(bytes_);
     torch::serialize::OutputArchive out;
     for (const std::string& name : in.keys()) {
+      if (name == "frame_names") {  // not a tensor
+        c10::IValue names;
+        in.try_read(name, names);
+        if (name != key) out.write(name, names);
+        continue;
+      }
       torch::Tensor tensor;
       in.read(name, tensor);
-      out.write(name, name == key ? value : tensor);
+      if (name != key || value.defined()) out.write(name, name == key ? value : tensor);
     }
     std::ostringstream stream;
     out.save_to(stream);
@@ -169,6 +177,38 @@ TEST_F(PatchIndexFile, RoundTripGivesTheSameMaps) {
   EXPECT_EQ(index_.Query(images_)[2].points, loaded.Query(images_)[2].points);
 }
 
+// A file of before the names: its frames' pixel keys ("hashes", FNV-1a of
+// the bytes) instead of their names; a training frame is told by its pixels.
+TEST_F(PatchIndexFile, AFileOfBeforeTheNamesTellsFramesByPixels) {
+  std::vector<int64_t> keys;
+  for (size_t i = 0; i < images_.size(); ++i) {
+    std::uint64_t hash = 14695981039346656037ull;
+    for (size_t b = 0; b < images_.ImageBytes(); ++b) {
+      hash ^= images_.image(i)[b];
+      hash *= 1099511628211ull;
+    }
+    keys.push_back(static_cast<int64_t>(hash));
+  }
+  torch::serialize::InputArchive in = Read(bytes_);
+  torch::serialize::OutputArchive out;
+  for (const std::string& name : in.keys()) {
+    if (name == "frame_names") continue;
+    torch::Tensor tensor;
+    in.read(name, tensor);
+    out.write(name, tensor);
+  }
+  out.write("hashes", torch::tensor(keys, torch::kInt64));
+  std::ostringstream stream;
+  out.save_to(stream);
+  torch::serialize::InputArchive old_file = Read(stream.str());
+  const PatchIndex loaded = PatchIndex::Load(old_file, "old.pt");
+  ImageCache unnamed = images_;
+  unnamed.names.clear();
+  // The kept map of frame 2, found by its pixels without a name.
+  EXPECT_EQ(loaded.Query(unnamed)[2].points, index_.Query(images_)[2].points);
+  ExpectRefused(With("frame_names", torch::Tensor()), "neither names nor keys");
+}
+
 TEST_F(PatchIndexFile, CorruptIndexIsRefused) {
   const torch::Tensor begin = Saved("frame_begin");
   const int64_t frames = begin.size(0) - 1;
@@ -180,7 +220,7 @@ TEST_F(PatchIndexFile, CorruptIndexIsRefused) {
   decreasing[2] = begin[1].item<int64_t>();
   ExpectRefused(With("frame_begin", decreasing), "a decreasing frame_begin");
   ExpectRefused(With("frame_begin", begin.slice(0, 0, frames)), "frame_begin one short");
-  ExpectRefused(With("hashes", Saved("hashes").slice(0, 0, frames - 1)), "a frame's key missing");
+  ExpectRefused(With("frame_names", torch::Tensor()), "the frames' names missing");
   torch::Tensor cells = Saved("entry_cells");
   cells[0] = (kWidth / kMapCell) * (kHeight / kMapCell);
   ExpectRefused(With("entry_cells", cells), "an entry's cell outside the grid");
