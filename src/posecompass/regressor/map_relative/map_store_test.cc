@@ -1,4 +1,4 @@
-// The stored maps of a map-relative baseline: round trip, and refusal of
+// The stored maps of a map-relative baseline: written and read back, and refusal of
 // truncated or corrupt files with one line naming the file.
 #include "posecompass/regressor/map_relative/map_store.h"
 
