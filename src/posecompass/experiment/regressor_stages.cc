@@ -472,11 +472,14 @@ AdaptSummary FinetuneOnStoredMaps(MapRegressor& regressor,
                                   const TrainOptions& head) {
   head.Check();
   const Stopwatch stopwatch;
-  PC_CHECK_INPUT(
-      stored.size() == real.poses.size() && synthetic.images.size() == synthetic.poses.size(),
-      "{} stored maps for {} real frames",
-      stored.size(),
-      real.poses.size());
+  PC_CHECK_INPUT(stored.size() == real.poses.size(),
+                 "{} stored maps for {} real frames",
+                 stored.size(),
+                 real.poses.size());
+  PC_ASSERT(synthetic.images.size() == synthetic.poses.size(),
+            "{} synthetic images, {} poses",
+            synthetic.images.size(),
+            synthetic.poses.size());
   std::vector<CoordinateMap> maps = std::move(stored.maps);
   std::vector<PnpResult> starts = std::move(stored.starts);
   std::vector<Pose> poses = real.poses;
