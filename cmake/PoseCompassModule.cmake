@@ -60,12 +60,10 @@ endfunction()
 # build (docs/benchmarks.md). File-local names (anonymous namespaces, statics)
 # must therefore be unique within a target: a clash is a compile error in the
 # batch that joins them. -DPOSECOMPASS_UNITY_BUILD=OFF compiles file by file.
-# The regressor targets (regressor/, its folders, their tests and bench) still
-# compile file by file: their file-local names are not yet made unique.
 option(POSECOMPASS_UNITY_BUILD "Compile each target's sources in batches (unity build)" ON)
 set(POSECOMPASS_UNITY_BATCH 8 CACHE STRING "Sources per unity batch")
 function(pc_unity target)
-  if(POSECOMPASS_UNITY_BUILD AND NOT target MATCHES "regressor")
+  if(POSECOMPASS_UNITY_BUILD)
     set_target_properties(${target} PROPERTIES UNITY_BUILD ON
                           UNITY_BUILD_BATCH_SIZE ${POSECOMPASS_UNITY_BATCH})
   endif()

@@ -14,7 +14,7 @@
 namespace posecompass::internal {
 namespace {
 
-constexpr int kBatch = 64;  // images per forward pass
+constexpr int kSourceBatch = 64;  // images per forward pass
 const std::vector<double> kImageMean{0.485, 0.456, 0.406};
 const std::vector<double> kImageStd{0.229, 0.224, 0.225};
 
@@ -117,9 +117,9 @@ class NetworkSource : public CoordinateMapSource {
       std::vector<torch::Tensor> parts;
       {
         torch::NoGradGuard no_grad;
-        for (int64_t begin = 0; begin < n; begin += kBatch) {
+        for (int64_t begin = 0; begin < n; begin += kSourceBatch) {
           std::vector<int> indices;
-          for (int64_t i = begin; i < std::min<int64_t>(n, begin + kBatch); ++i) {
+          for (int64_t i = begin; i < std::min<int64_t>(n, begin + kSourceBatch); ++i) {
             indices.push_back(static_cast<int>(i));
           }
           parts.push_back(
@@ -183,9 +183,9 @@ class NetworkSource : public CoordinateMapSource {
     const int n = static_cast<int>(images.size());
     std::vector<CoordinateMap> maps;
     maps.reserve(images.size());
-    for (int start = 0; start < n; start += kBatch) {
+    for (int start = 0; start < n; start += kSourceBatch) {
       std::vector<int> indices;
-      for (int i = start; i < std::min(n, start + kBatch); ++i) indices.push_back(i);
+      for (int i = start; i < std::min(n, start + kSourceBatch); ++i) indices.push_back(i);
       const torch::Tensor out =
           net->forward(MakeBatch(images, indices, kImageMean, kImageStd, nullptr)).contiguous();
       const auto o = out.accessor<float, 4>();

@@ -28,7 +28,7 @@ namespace {
 
 constexpr const char* kMetadataKey = "posecompass_regressor";
 constexpr const char* kFormatName = "posecompass-regressor";
-constexpr int kBatch = 64;
+constexpr int kMapBatch = 64;
 // A cell is an inlier of its pose when its point lies within this angle of its ray.
 constexpr double kInlierDegrees = 3.0;
 constexpr double kDistanceWeight = 0.1;
@@ -350,8 +350,8 @@ std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& ma
   torch::NoGradGuard no_grad;
   impl_->net->eval();
   std::vector<Pose> poses;
-  for (size_t start = 0; start < maps.size(); start += kBatch) {
-    const size_t end = std::min(maps.size(), start + kBatch);
+  for (size_t start = 0; start < maps.size(); start += kMapBatch) {
+    const size_t end = std::min(maps.size(), start + kMapBatch);
     std::vector<const CoordinateMap*> batch_maps;
     std::vector<const Intrinsics*> batch_cameras;
     for (size_t i = start; i < end; ++i) {

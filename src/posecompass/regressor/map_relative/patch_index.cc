@@ -12,7 +12,7 @@ namespace F = torch::nn::functional;
 
 namespace {
 
-constexpr int64_t kBatch = 32;                                 // images per pass while building
+constexpr int64_t kIndexBatch = 32;                                 // images per pass while building
 constexpr int64_t kQueryImages = 4;                            // images per query block
 constexpr int64_t kChunk = 4096;                               // index entries per similarity block
 constexpr int kSide = PatchIndex::kPatch / PatchIndex::kPool;  // 16
@@ -109,8 +109,8 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   const int64_t dims = 3 * (kPatch / kPool) * (kPatch / kPool);
   torch::Tensor sum = torch::zeros({dims}, torch::kFloat64);
   torch::Tensor outer = torch::zeros({dims, dims}, torch::kFloat64);
-  for (int64_t b = 0; b < n; b += kBatch) {
-    const torch::Tensor x = valid_patches(b, std::min(n, b + kBatch));
+  for (int64_t b = 0; b < n; b += kIndexBatch) {
+    const torch::Tensor x = valid_patches(b, std::min(n, b + kIndexBatch));
     sum += x.sum(0).to(torch::kFloat64);
     outer += x.t().matmul(x).to(torch::kFloat64);
   }
@@ -120,9 +120,9 @@ PatchIndex PatchIndex::Build(const ImageCache& images,
   index.mean_ = mean.to(torch::kFloat32);
   index.basis_ = vectors.slice(1, dims - kDimensions, dims).to(torch::kFloat32).contiguous();
   std::vector<torch::Tensor> features;
-  for (int64_t b = 0; b < n; b += kBatch) {
+  for (int64_t b = 0; b < n; b += kIndexBatch) {
     const torch::Tensor f =
-        (valid_patches(b, std::min(n, b + kBatch)) - index.mean_).matmul(index.basis_);
+        (valid_patches(b, std::min(n, b + kIndexBatch)) - index.mean_).matmul(index.basis_);
     features.push_back(f / (f.norm(2, 1, true) + 1e-6));
   }
   index.features_ = torch::cat(features, 0).contiguous();
