@@ -116,3 +116,23 @@ function(pc_add_program name)
   pc_record_layering(${name} program SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
   pc_unity(${name})
 endfunction()
+
+# pc_test_cost(SECONDS TEST...): CTest -j starts the tests with the highest
+# COST first; without it (a fresh build has no Testing/Temporary/CTestCostData.txt)
+# the longest tests can start last and leave one core idle at the end. SECONDS
+# is a test's measured time on a 2-core machine (docs/benchmarks.md). The
+# tests may be discovered ones (gtest_discover_tests adds them when CTest
+# reads the folder), so their properties are set from a file that CTest reads
+# after the discovered tests, not at configure time.
+function(pc_test_cost seconds)
+  set(file ${CMAKE_CURRENT_BINARY_DIR}/test_costs.cmake)
+  get_property(listed DIRECTORY PROPERTY POSECOMPASS_TEST_COSTS)
+  if(NOT listed)
+    file(WRITE ${file} "# Written by pc_test_cost (cmake/PoseCompassModule.cmake).\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${file})
+  endif()
+  foreach(test IN LISTS ARGN)
+    file(APPEND ${file} "set_tests_properties([=[${test}]=] PROPERTIES COST ${seconds})\n")
+    set_property(DIRECTORY APPEND PROPERTY POSECOMPASS_TEST_COSTS ${test})
+  endforeach()
+endfunction()

@@ -84,4 +84,5 @@ set_tests_properties(fuzz PROPERTIES
     FIXTURES_REQUIRED fuzz_seeds
     SKIP_RETURN_CODE 77
     TIMEOUT 900
-    LABELS fuzz)
+    LABELS fuzz
+    COST 68)  # seconds on a 2-core machine: CTest -j starts the longest tests first

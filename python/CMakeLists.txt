@@ -45,7 +45,8 @@ if(POSECOMPASS_BUILD_TESTS AND TARGET posecompass)
                    ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python_tests PROPERTIES
       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;POSECOMPASS_CLI=$<TARGET_FILE:posecompass>;POSECOMPASS_SHARED_DATA=${POSECOMPASS_SHARED_DATA}"
-      TIMEOUT 600)
+      TIMEOUT 600
+      COST 16)  # seconds on a 2-core machine: CTest -j starts the longest tests first
 endif()
 
 if(POSECOMPASS_BUILD_BENCH)

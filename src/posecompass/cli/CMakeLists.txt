@@ -41,6 +41,9 @@ if(POSECOMPASS_CLI_TESTS)
     # The killed-run test starts the binary as a process of its own.
     add_dependencies(cli_test posecompass)
     target_compile_definitions(cli_test PRIVATE POSECOMPASS_BINARY="$<TARGET_FILE:posecompass>")
+    # The two longest tests of the suite start first at -j (281 s and 108 s).
+    pc_test_cost(281 DemoCommandTest.QuickDemoComparesNoneRandomAndPoseCompassAndWritesTheReport)
+    pc_test_cost(108 RunCommandTest.RunsTheRegressorStagesWithAGivenSplatAndPredictions)
   endif()
 endif()
 
@@ -50,5 +53,5 @@ if(POSECOMPASS_BUILD_TESTS)
   add_test(NAME slurm_sharded_score
            COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/slurm/slurm_test.sh $<TARGET_FILE:posecompass>)
   set_tests_properties(slurm_sharded_score PROPERTIES
-    LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300)
+    LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 300 COST 20)
 endif()

@@ -9,3 +9,4 @@ pc_add_test(experiment_test
   DEPS posecompass_experiment posecompass_pipeline posecompass_regressor_image
        posecompass_regressor_map_relative posecompass_ranking
        posecompass_io posecompass_util)
+pc_test_cost(15 ExperimentRunTest.MapRelativeRunsWithItsPnpRowAndZeroShotHead)

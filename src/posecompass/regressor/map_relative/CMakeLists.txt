@@ -12,3 +12,4 @@ pc_add_test(regressor_map_relative_test
   SOURCES map_regressor_test.cc patch_index_test.cc
   DEPS posecompass_regressor_map_relative posecompass_regressor_image posecompass_regressor_common
        posecompass_synth posecompass_util)
+pc_test_cost(19 MapPoseHead.ShortPretrainingLearnsOnHeldOutScenes)
