@@ -1,8 +1,11 @@
 #include "posecompass/align/neural_alignment.h"
 
 #include <spdlog/spdlog.h>
+#include <torch/nn/module.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/optim/adam.h>
 #include <torch/script.h>
-#include <torch/torch.h>
+#include <torch/utils.h>
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,8 @@
 // F.conv2d(img, window [C, 1, 11, 11], padding=5, groups=C), differentiated by
 // autograd. In a target of its own so that image_test does not link libtorch.
 #include <gtest/gtest.h>
-#include <torch/torch.h>
+#include <torch/nn/functional/conv.h>
+#include <torch/types.h>
 
 #include <algorithm>
 #include <cmath>

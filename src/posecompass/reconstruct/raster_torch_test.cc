@@ -2,7 +2,7 @@
 // the plain per-pixel implementation of the same forward
 // (torch_reference_render.h), on tiny images: within 1e-5.
 #include <gtest/gtest.h>
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include <Eigen/Geometry>
 #include <cmath>

@@ -11,7 +11,7 @@
 // clamped or skipped value gets exactly zero gradient, as in the backward.
 #pragma once
 
-#include <torch/torch.h>
+#include <torch/types.h>  // tensors and autograd only: not the whole of <torch/torch.h>
 
 #include <array>
 

@@ -9,7 +9,7 @@
 // place that decides it. Internal to the regressor module, like map_network.h.
 #pragma once
 
-#include <torch/torch.h>
+#include <torch/types.h>  // the kept maps are a tensor: nothing else of libtorch
 
 #include <cstdint>
 #include <vector>

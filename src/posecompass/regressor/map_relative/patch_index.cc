@@ -12,7 +12,7 @@ namespace F = torch::nn::functional;
 
 namespace {
 
-constexpr int64_t kIndexBatch = 32;                                 // images per pass while building
+constexpr int64_t kIndexBatch = 32;                            // images per pass while building
 constexpr int64_t kQueryImages = 4;                            // images per query block
 constexpr int64_t kChunk = 4096;                               // index entries per similarity block
 constexpr int kSide = PatchIndex::kPatch / PatchIndex::kPool;  // 16
