@@ -17,7 +17,7 @@
 // Internal to the regressor module, like map_network.h.
 #pragma once
 
-#include <torch/torch.h>
+#include <torch/types.h>  // the kept maps are a tensor: nothing else of libtorch
 
 #include <cstdint>
 #include <string>
