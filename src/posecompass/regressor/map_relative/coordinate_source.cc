@@ -176,8 +176,8 @@ class NetworkSource : public CoordinateMapSource {
     return summary;
   }
 
-  // Whole batches of kBatch images.
-  size_t Skippable(size_t count) const override { return count / kBatch * kBatch; }
+  // Whole batches of kSourceBatch images.
+  size_t Skippable(size_t count) const override { return count / kSourceBatch * kSourceBatch; }
 
   std::vector<CoordinateMap> Predict(const ImageCache& images) const override {
     SceneCoordinateNet net = net_;  // a holder of the same module (forward is not const)

@@ -17,7 +17,8 @@
 // Internal to the regressor module, like map_network.h.
 #pragma once
 
-#include <torch/types.h>  // the kept maps are a tensor: nothing else of libtorch
+#include <torch/serialize/archive.h>  // the frames' names are read from and written to archives
+#include <torch/types.h>              // the kept maps are a tensor
 
 #include <cstdint>
 #include <string>

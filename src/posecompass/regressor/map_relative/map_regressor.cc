@@ -574,8 +574,8 @@ std::vector<HeadDiagnosis> DiagnoseHead(const MapPoseHeadModel& head,
     std::vector<Pose> truth, final_poses, pnp_poses, start_poses, supported;
     std::vector<double> valid_cells, point_distances;
     double pnp_found = 0, start_is_pnp = 0, rounds_worse = 0, supported_is_head = 0;
-    for (size_t begin = 0; begin < batch.samples.size(); begin += kBatch) {
-      const size_t end = std::min(batch.samples.size(), begin + kBatch);
+    for (size_t begin = 0; begin < batch.samples.size(); begin += kMapBatch) {
+      const size_t end = std::min(batch.samples.size(), begin + kMapBatch);
       const internal::HeadOutput output = ForwardBatch(net, batch, begin, end, nullptr);
       const std::vector<MapFrame> frames(batch.frames.begin() + static_cast<std::ptrdiff_t>(begin),
                                          batch.frames.begin() + static_cast<std::ptrdiff_t>(end));
