@@ -268,9 +268,25 @@ Eigen::Quaterniond Looking(const Vector3d& forward, double roll) {
       .normalized();
 }
 
+// An integer uniform in [lo, hi] (lo <= hi).
+int UniformCount(CounterRng* rng, int lo, int hi) {
+  return lo + static_cast<int>(rng->NextBelow(static_cast<uint64_t>(hi - lo + 1)));
+}
+
 int FrameCount(const PretrainingSceneOptions& options, CounterRng* rng) {
-  return options.min_frames + static_cast<int>(rng->NextBelow(static_cast<uint64_t>(
-                                  options.max_frames - options.min_frames + 1)));
+  return UniformCount(rng, options.min_frames, options.max_frames);
+}
+
+// A ground patch at z = 0 (its corner, x and y extents), then `boxes`
+// standing on it, each its own random colour.
+void AddGroundAndBoxes(const Vector3d& corner,
+                       double size_x,
+                       double size_y,
+                       const std::vector<Box3d>& boxes,
+                       CounterRng* rng,
+                       SyntheticScene* scene) {
+  AddPatch(corner, Vector3d::UnitX(), Vector3d::UnitY(), size_x, size_y, RandomColour(rng), scene);
+  for (const Box3d& box : boxes) AddBox(box.min, box.max - box.min, RandomColour(rng), scene);
 }
 
 // A smooth random wobble in [-1, 1] along s in [0, 1]: two sines of random
@@ -296,8 +312,7 @@ std::vector<Pose> MakeObjectScene(const PretrainingSceneOptions& options,
                                   PretrainingScene* out) {
   const ObjectSceneOptions& o = options.object;
   const double cluster = Uniform(layout, o.min_cluster_radius, o.max_cluster_radius);
-  const int count =
-      o.min_objects + static_cast<int>(layout->NextBelow(o.max_objects - o.min_objects + 1));
+  const int count = UniformCount(layout, o.min_objects, o.max_objects);
   double top = 0.0;
   for (int i = 0; i < count; ++i) {
     const Vector3d size(Uniform(layout, o.min_object_size, o.max_object_size),
@@ -314,8 +329,7 @@ std::vector<Pose> MakeObjectScene(const PretrainingSceneOptions& options,
   const double least = (cluster + std::sqrt(0.5) * o.max_object_size + 0.5) / 0.9;
   const double orbit =
       Uniform(layout, std::max(o.min_orbit_radius, least), std::max(o.max_orbit_radius, least));
-  const int backdrop =
-      o.min_backdrop + static_cast<int>(layout->NextBelow(o.max_backdrop - o.min_backdrop + 1));
+  const int backdrop = UniformCount(layout, o.min_backdrop, o.max_backdrop);
   for (int i = 0; i < backdrop; ++i) {
     const Vector3d size(
         Uniform(layout, 1.0, 4.0), Uniform(layout, 1.0, 4.0), Uniform(layout, 1.0, 4.0));
@@ -326,16 +340,8 @@ std::vector<Pose> MakeObjectScene(const PretrainingSceneOptions& options,
     out->objects.push_back(Box3d{corner, corner + size});
   }
   const double ground = 4.0 * orbit + 4.0;
-  AddPatch(Vector3d(-ground, -ground, 0.0),
-           Vector3d::UnitX(),
-           Vector3d::UnitY(),
-           2 * ground,
-           2 * ground,
-           RandomColour(layout),
-           scene);
-  for (const Box3d& box : out->objects) {
-    AddBox(box.min, box.max - box.min, RandomColour(layout), scene);
-  }
+  AddGroundAndBoxes(
+      Vector3d(-ground, -ground, 0.0), 2 * ground, 2 * ground, out->objects, layout, scene);
 
   // The path: a ring at one height or a spiral between two, its radius
   // wobbling by 10%, the aim wandering over the cluster.
@@ -394,16 +400,8 @@ std::vector<Pose> MakeStreetScene(const PretrainingSceneOptions& options,
     }
   }
   const double ground_y = 0.5 * width + 40.0;
-  AddPatch(Vector3d(-0.5 * length, -ground_y, 0.0),
-           Vector3d::UnitX(),
-           Vector3d::UnitY(),
-           length,
-           2 * ground_y,
-           RandomColour(layout),
-           scene);
-  for (const Box3d& box : out->objects) {
-    AddBox(box.min, box.max - box.min, RandomColour(layout), scene);
-  }
+  AddGroundAndBoxes(
+      Vector3d(-0.5 * length, -ground_y, 0.0), length, 2 * ground_y, out->objects, layout, scene);
 
   // Forward along x (either way), swaying across the street, looking ahead
   // with a slow sweep of up to 30 degrees and a little pitch and roll.
