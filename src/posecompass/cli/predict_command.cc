@@ -19,6 +19,7 @@ struct PredictArguments {
   std::string model;
   std::string regressor;
   bool pnp = false;
+  std::string pose;  // empty: head
   DatasetArgument data;
   bool split_given = false;
   OutOfFoldOptions folds{0, OutOfFoldOptions{}.block_size};
@@ -55,6 +56,12 @@ void RunPredict(PredictArguments args) {
     PC_CHECK_INPUT(!args.pnp || regressor.map() != nullptr,
                    "--pnp needs a map-relative model; {} is of kind image",
                    args.model);
+    const PoseChoice pose =
+        args.pose.empty() ? PoseChoice::kHead : ParsePoseChoice(args.pose, "--pose");
+    PC_CHECK_INPUT(args.pose.empty() || regressor.map() != nullptr,
+                   "--pose needs a map-relative model; {} is of kind image",
+                   args.model);
+    PC_CHECK_INPUT(!args.pnp || args.pose.empty(), "--pnp and --pose exclude each other");
     data = LoadDatasetImages(
         args.data.path, args.data.Options(), regressor.input_width(), regressor.input_height());
     if (args.pnp) {
@@ -62,6 +69,15 @@ void RunPredict(PredictArguments args) {
       predicted =
           regressor.map()->PredictPnp(data.images, args.training.options.threads, &failures);
       spdlog::info("RANSAC-PnP found no pose for {} of {} frames", failures, data.size());
+    } else if (pose == PoseChoice::kSupported) {
+      const MapPredictions both =
+          regressor.map()->PredictBoth(data.images, args.training.options.threads);
+      predicted = both.supported;
+      spdlog::info(
+          "the head's pose is the more supported for {} of {} frames (RANSAC-PnP's "
+          "for the others)",
+          both.head_supported,
+          data.size());
     } else {
       predicted = regressor.Predict(data.images, args.training.options.threads);
     }
@@ -85,6 +101,13 @@ void SetUpPredict(CLI::App& app) {
       "--pnp",
       args->pnp,
       "map-relative: RANSAC-PnP poses from the coordinate maps instead of the pose head");
+  command
+      ->add_option(
+          "--pose",
+          args->pose,
+          "map-relative: head (the pose head's, the default) or supported (per frame the head's or "
+          "RANSAC-PnP's, whichever the coordinate map supports more)")
+      ->check(CLI::IsMember({"head", "supported"}));
   args->data.Add(command, "--data", "dataset to predict (folder or file)", "test");
   command->add_option("--out-of-fold",
                       args->folds.folds,

@@ -119,6 +119,14 @@ void WritePredictions(const fs::path& path,
   WritePoseTable(path, table);
 }
 
+// Which pose a map-relative stage's row reports, and how often the head's was
+// the more supported of the two (results.json and the report read it).
+Json PoseJson(PoseChoice choice, const MapPredictions& predictions) {
+  return {{"choice", std::string(PoseChoiceName(choice))},
+          {"head_supported", predictions.head_supported},
+          {"frames", predictions.head.size()}};
+}
+
 Json SummaryJson(const TrainSummary& summary) {
   const Json last = summary.epochs.empty()
                         ? Json()
@@ -286,6 +294,11 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
                        "model.refine_frames"},
                       &stage.settings);
     stage.settings["regressor"] = "map-relative";
+    // Like finetune.adapt: a setting only where it changes what the stage
+    // writes, so the stages finished before the field stay finished.
+    if (config.model.pose != PoseChoice::kHead) {
+      AddConfigSettings(config, {"model.pose"}, &stage.settings);
+    }
     stage.outputs.push_back(kMapStore);
     if (!given) {
       stage.inputs.push_back(HeadPath(config));
@@ -328,11 +341,12 @@ Stage BaselineStage(const RunConfig& config, const SharedImages& images) {
       // The head's poses from the stored test maps: no map computed again.
       const MapRegressor& map = *regressor->map();
       const DatasetImages& test = images->Test(regressor->input_width(), regressor->input_height());
-      WritePredictions(
-          context.Output(PredictionsFile(kBaselineLabel)),
-          test,
-          map.PredictFromMaps(store.test.maps, store.test.starts, config.model.training.threads)
-              .head);
+      const MapPredictions predictions =
+          map.PredictFromMaps(store.test.maps, store.test.starts, config.model.training.threads);
+      WritePredictions(context.Output(PredictionsFile(kBaselineLabel)),
+                       test,
+                       predictions.Reported(config.model.pose));
+      info["pose"] = PoseJson(config.model.pose, predictions);
       WriteMapStore(context.Output(kMapStore), store);
     } else {
       PredictTest(
@@ -529,6 +543,9 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
   if (map_kind && adapt != AdaptMode::kHead) {
     AddConfigSettings(config, {"finetune.adapt"}, &stage.settings);
   }
+  if (map_kind && config.model.pose != PoseChoice::kHead) {
+    AddConfigSettings(config, {"model.pose"}, &stage.settings);
+  }
   stage.inputs = {BaselinePath(config)};
   AddDatasetInputs(config, &stage);
   if (synthetic) {
@@ -631,6 +648,7 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
     const TrainSummary& summary = adapted.head;
     regressor.Save(context.Output(model_file));
     Json pnp = Json();
+    Json pose = Json();
     if (MapRegressor* map = regressor.map(); map != nullptr) {
       const DatasetImages& test = shared->Test(width, height);
       // head: the stored test maps (the baseline's, as the arm's are);
@@ -640,9 +658,12 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                                        store->test.Select(test.names, kMapStore).starts,
                                        training.threads)
                 : map->PredictBoth(test.images, training.threads);
-      WritePredictions(context.Output(PredictionsFile(arm.label)), test, predictions.head);
+      WritePredictions(context.Output(PredictionsFile(arm.label)),
+                       test,
+                       predictions.Reported(config.model.pose));
       WritePredictions(context.Output(PredictionsFile(PnpLabel(arm.label))), test, predictions.pnp);
       pnp = {{"label", PnpLabel(arm.label)}, {"failures", predictions.pnp_failures}};
+      pose = PoseJson(config.model.pose, predictions);
     } else {
       PredictTest(config, shared.get(), regressor, context.Output(PredictionsFile(arm.label)));
     }
@@ -666,6 +687,7 @@ Stage FinetuneStage(const RunConfig& config, const FinetuneArm& arm, const Share
                        {"refine_frames_seconds", adapted.refine_frames_seconds},
                        {"seconds", adapted.seconds + target_seconds}};
       info["pnp"] = pnp;
+      info["pose"] = pose;
     }
     WriteFileAtomic(context.Output(info_file), info.dump(2) + "\n");
   };

@@ -523,5 +523,43 @@ TEST_F(ExperimentRunTest, TheStoredMapsAreAnInputOfTheHeadFineTunes) {
   }
 }
 
+// --pose supported: the baseline's and every fine-tune's row take each frame's
+// pose from the head's row or the RANSAC-PnP row (the same maps), and the
+// stages that write those rows run again; head leaves them as they were.
+TEST_F(ExperimentRunTest, TheSupportedPoseTakesEachFramesPoseFromTheHeadOrPnp) {
+  RunConfig config = MapConfig("pose_choice");
+  config.select.strategies = {Strategy::kNone};
+  RunExperiment(config);
+  const auto read = [&](const std::string& label) {
+    return ReadPoseTable(config.work / ("predictions/" + label + ".csv"));
+  };
+  const PoseTable head = read("none");
+  const PoseTable pnp = read("none-pnp");
+  const PoseTable baseline_head = read("baseline");
+  config.model.pose = PoseChoice::kSupported;
+  const PipelineSummary chosen = RunExperiment(config);
+  for (const char* stage : {"baseline", "finetune-none", "eval"}) {
+    EXPECT_EQ(chosen.Find(stage)->outcome, StageOutcome::kRan) << stage;
+  }
+  const PoseTable supported = read("none");
+  ASSERT_EQ(supported.names, head.names);
+  int from_head = 0;
+  for (size_t i = 0; i < supported.size(); ++i) {
+    const bool is_head = supported.poses[i].translation == head.poses[i].translation;
+    EXPECT_TRUE(is_head || supported.poses[i].translation == pnp.poses[i].translation) << i;
+    from_head += is_head ? 1 : 0;
+  }
+  const Json info = ReadJson(config.work / "finetune/none.json");
+  EXPECT_EQ(info["pose"]["choice"], "supported");
+  EXPECT_EQ(info["pose"]["head_supported"].get<int>(), from_head);
+  EXPECT_EQ(read("none-pnp").poses.size(), pnp.size());
+  const PoseTable baseline = read("baseline");
+  ASSERT_EQ(baseline.size(), baseline_head.size());
+  config.model.pose = PoseChoice::kHead;
+  RunExperiment(config);
+  EXPECT_EQ(read("none").poses[0].translation, head.poses[0].translation);
+  EXPECT_EQ(read("baseline").poses[0].translation, baseline_head.poses[0].translation);
+}
+
 }  // namespace
 }  // namespace posecompass

@@ -171,6 +171,9 @@ void Read(const Json& value, const Where& at, AnyValue, CoordinateSource* out) {
 void Read(const Json& value, const Where& at, AnyValue, AdaptMode* out) {
   *out = ParseAdaptMode(ReadString(value, at), Prefix(at));
 }
+void Read(const Json& value, const Where& at, AnyValue, PoseChoice* out) {
+  *out = ParsePoseChoice(ReadString(value, at), Prefix(at));
+}
 void Read(const Json& value, const Where& at, AnyValue, InitMode* out) {
   *out = ParseInitMode(ReadString(value, at), Prefix(at));
 }
@@ -229,6 +232,7 @@ Json ToJson(RegressorKind value) { return std::string(RegressorKindName(value));
 Json ToJson(InitMode value) { return std::string(InitModeName(value)); }
 Json ToJson(CoordinateSource value) { return std::string(CoordinateSourceName(value)); }
 Json ToJson(AdaptMode value) { return std::string(AdaptModeName(value)); }
+Json ToJson(PoseChoice value) { return std::string(PoseChoiceName(value)); }
 
 std::string TypeName(const int*, const Interval<int>& rule) {
   return WithRange("INT", Describe(rule));
@@ -269,6 +273,10 @@ std::string TypeName(const AdaptMode*, AnyValue) {
     names.emplace_back(AdaptModeName(mode));
   }
   return Choices(names);
+}
+std::string TypeName(const PoseChoice*, AnyValue) {
+  return Choices({std::string(PoseChoiceName(PoseChoice::kHead)),
+                  std::string(PoseChoiceName(PoseChoice::kSupported))});
 }
 std::string TypeName(const InitMode*, AnyValue) {
   std::vector<std::string> names;

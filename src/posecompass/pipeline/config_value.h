@@ -107,6 +107,7 @@ void Read(const Json& value, const Where& at, AnyValue, ObservabilityVariant* ou
 void Read(const Json& value, const Where& at, AnyValue, RegressorKind* out);
 void Read(const Json& value, const Where& at, AnyValue, CoordinateSource* out);
 void Read(const Json& value, const Where& at, AnyValue, AdaptMode* out);
+void Read(const Json& value, const Where& at, AnyValue, PoseChoice* out);
 void Read(const Json& value, const Where& at, AnyValue, InitMode* out);
 
 void Admit(int value, const Where& at, const Interval<int>& rule);
@@ -135,6 +136,7 @@ Json ToJson(RegressorKind value);
 Json ToJson(InitMode value);
 Json ToJson(CoordinateSource value);
 Json ToJson(AdaptMode value);
+Json ToJson(PoseChoice value);
 
 // TypeName(static_cast<const T*>(nullptr), rule): what --help shows after the
 // flag: "INT >= 1", "FLOAT > 0", "BOOL", "PATH", "{network,patch-index}", ...
@@ -154,6 +156,7 @@ std::string TypeName(const ObservabilityVariant*, AnyValue);
 std::string TypeName(const RegressorKind*, AnyValue);
 std::string TypeName(const CoordinateSource*, AnyValue);
 std::string TypeName(const AdaptMode*, AnyValue);
+std::string TypeName(const PoseChoice*, AnyValue);
 std::string TypeName(const InitMode*, AnyValue);
 
 }  // namespace posecompass::config_value

@@ -106,6 +106,10 @@ struct RunConfig {
     // cell refit and the frame refinement), passed to it as they are; the
     // seed of its training is the run's, its threads model.training's.
     MapTrainingOptions map_relative;
+    // Map-relative kind: the pose every prediction row reports (the head's, or
+    // the more supported of the head's and RANSAC-PnP's on the same map); the
+    // `-pnp` rows are RANSAC-PnP's either way.
+    PoseChoice pose = PoseChoice::kHead;
     // The baseline's training; its seed is the run's, its threads every
     // libtorch stage's.
     TrainOptions training;

@@ -308,6 +308,12 @@ std::vector<ConfigField> MakeFields() {
             "map-relative: where the coordinate maps come from: network (the trained "
             "scene-coordinate network) or patch-index (nearest training patches; nothing trained)",
             MEMBER(model.map_relative.source)),
+      Field("model.pose",
+            "--pose",
+            "map-relative: the pose each row reports: head (the pose head's) or supported (the "
+            "head's or RANSAC-PnP's on the same map, whichever the map supports more); the -pnp "
+            "rows are RANSAC-PnP's either way",
+            MEMBER(model.pose)),
       Field("model.coordinate_width",
             "--coordinate-width",
             "map-relative: scene-coordinate network channels",

@@ -309,6 +309,23 @@ TEST(RunConfigAdapt, RoundTripsThroughJsonAndTheFlagAndNeedsTheMapKind) {
               "finetune.adapt map: the image regressor");
 }
 
+// model.pose: an enum read from JSON and from --pose, written back by name.
+TEST(RunConfigPose, RoundTripsThroughJsonAndTheFlag) {
+  EXPECT_EQ(RunConfig{}.model.pose, PoseChoice::kHead);
+  const RunConfig parsed =
+      ParseRunConfig({{"train", "t"}, {"model", {{"pose", "supported"}}}}, "config.json");
+  EXPECT_EQ(parsed.model.pose, PoseChoice::kSupported);
+  const Json written = RunConfigJson(parsed);
+  EXPECT_EQ(written["model"]["pose"], "supported");
+  EXPECT_EQ(ParseRunConfig(written, "written").model.pose, PoseChoice::kSupported);
+  Json config = {{"train", "t"}};
+  SetConfigField(RunConfigField("model.pose"), "supported", &config);
+  EXPECT_EQ(ParseRunConfig(config, "flags").model.pose, PoseChoice::kSupported);
+  EXPECT_EQ(std::string(RunConfigField("model.pose").flag), "--pose");
+  ExpectError({{"train", "t"}, {"model", {{"pose", "pnp"}}}},
+              "config.json: model.pose: unknown pose choice 'pnp'");
+}
+
 // align.max_pairs has the align module's one rule, applied when the config is read.
 TEST(RunConfigAlign, MaxPairsBelowTwoIsRejectedWhenRead) {
   const Json base = {{"train", "t"}, {"splat", "s.ply"}, {"model", {{"enabled", true}}}};

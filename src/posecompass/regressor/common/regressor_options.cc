@@ -65,6 +65,16 @@ AdaptMode ParseAdaptMode(std::string_view name, std::string_view where) {
   ThrowInputError("{}: unknown adapt mode '{}' (expected head, frames or map)", where, name);
 }
 
+std::string_view PoseChoiceName(PoseChoice choice) {
+  return choice == PoseChoice::kSupported ? "supported" : "head";
+}
+
+PoseChoice ParsePoseChoice(std::string_view name, std::string_view where) {
+  if (name == "head") return PoseChoice::kHead;
+  if (name == "supported") return PoseChoice::kSupported;
+  ThrowInputError("{}: unknown pose choice '{}' (expected head or supported)", where, name);
+}
+
 TrainOptions MapAdaptCoordinateDefaults() {
   TrainOptions options = CoordinateTrainingDefaults();
   options.epochs = 0;

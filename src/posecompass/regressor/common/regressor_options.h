@@ -47,6 +47,16 @@ enum class AdaptMode {
 std::string_view AdaptModeName(AdaptMode mode);
 AdaptMode ParseAdaptMode(std::string_view name, std::string_view where);
 
+// Which pose a map-relative model reports for a frame (MapPredictions::Reported):
+enum class PoseChoice {
+  kHead,       // the pose head's output
+  kSupported,  // the head's or RANSAC-PnP's pose on the same map, whichever the map
+               // supports more (MostSupportedPose, pnp/pnp.h: every valid cell weighs the same)
+};
+// "head" / "supported": the one place these names live; `where` prefixes errors.
+std::string_view PoseChoiceName(PoseChoice choice);
+PoseChoice ParsePoseChoice(std::string_view name, std::string_view where);
+
 struct ModelOptions {
   // Network input size in pixels; images are resized (area-averaged) to it and
   // must have the same aspect ratio (within 2%).

@@ -1215,6 +1215,35 @@ AdaptSummary MapRegressor::Adapt(const TargetFrames& real,
   return summary;
 }
 
+const std::vector<Pose>& MapPredictions::Reported(PoseChoice choice) const {
+  return choice == PoseChoice::kSupported ? supported : head;
+}
+
+std::vector<Pose> MoreSupportedPoses(const std::vector<CoordinateMap>& maps,
+                                     const std::vector<Intrinsics>& cameras,
+                                     const std::vector<Pose>& a,
+                                     const std::vector<Pose>& b,
+                                     int* a_count) {
+  PC_CHECK_INPUT(
+      cameras.size() == maps.size() && a.size() == maps.size() && b.size() == maps.size(),
+      "{} maps, {} cameras and {} and {} poses to choose from",
+      maps.size(),
+      cameras.size(),
+      a.size(),
+      b.size());
+  std::vector<Pose> chosen(maps.size());
+  int taken = 0;
+  for (size_t i = 0; i < maps.size(); ++i) {
+    const CoordinateMap& map = maps[i];
+    const size_t k = MostSupportedPose(
+        map.points, map.valid, map.cols, map.rows, cameras[i], {a[i], b[i]}, map.cell);
+    chosen[i] = k == 0 ? a[i] : b[i];
+    taken += k == 0 ? 1 : 0;
+  }
+  if (a_count != nullptr) *a_count = taken;
+  return chosen;
+}
+
 MapPredictions MapRegressor::PredictBoth(const ImageCache& images, int threads) const {
   const std::vector<CoordinateMap> maps = PredictCoordinates(images, threads);
   return PredictFromMaps(maps, StartPoses(maps, threads), threads);
@@ -1229,6 +1258,11 @@ MapPredictions MapRegressor::PredictFromMaps(const std::vector<CoordinateMap>& m
   predictions.head =
       impl_->head.Predict(maps, impl_->Cameras(maps.size()), impl_->info.frame, threads, &starts);
   predictions.pnp = PnpPoses(starts, impl_->info, &predictions.pnp_failures);
+  predictions.supported = MoreSupportedPoses(maps,
+                                             impl_->Cameras(maps.size()),
+                                             predictions.head,
+                                             predictions.pnp,
+                                             &predictions.head_supported);
   return predictions;
 }
 

@@ -211,12 +211,28 @@ struct AdaptSummary {
   double seconds = 0;                // all of it
 };
 
-// Head and RANSAC-PnP poses from the same maps (MapRegressor::PredictBoth).
+// Head and RANSAC-PnP poses from the same maps (MapRegressor::PredictBoth),
+// and per frame the one of the two its map supports more.
 struct MapPredictions {
   std::vector<Pose> head;
   std::vector<Pose> pnp;
-  int pnp_failures = 0;  // frames where PnP found no pose (see PredictPnp)
+  std::vector<Pose> supported;  // MoreSupportedPoses(maps, head, pnp)
+  int pnp_failures = 0;         // frames where PnP found no pose (see PredictPnp)
+  int head_supported = 0;       // frames where `supported` is the head's pose
+
+  // head or supported, by `choice`.
+  const std::vector<Pose>& Reported(PoseChoice choice) const;
 };
+
+// Per frame, the one of a[i] and b[i] that maps[i], seen by cameras[i], supports
+// more (MostSupportedPose of pnp/pnp.h; a on a tie); `a_count`, when given,
+// gets the number of frames where a[i] was taken. Throws InputError for sizes
+// that disagree.
+std::vector<Pose> MoreSupportedPoses(const std::vector<CoordinateMap>& maps,
+                                     const std::vector<Intrinsics>& cameras,
+                                     const std::vector<Pose>& a,
+                                     const std::vector<Pose>& b,
+                                     int* a_count = nullptr);
 
 // Thread safety: a const method changes nothing of the object and leaves
 // torch's global state as it found it (the thread count it runs with is set

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <random>
 #include <string>
 #include <utility>
 
@@ -784,6 +785,17 @@ TEST(MapRegressor, PrecomputedMapsGiveTheSameBytes) {
     EXPECT_EQ(from_maps.pnp[i].rotation.coeffs(), pnp[i].rotation.coeffs());
   }
   EXPECT_THROW(given.PredictFromMaps(test_maps, {}, kThreads), InputError);
+  // The supported row takes each frame's pose from one of the two rows.
+  ASSERT_EQ(both.supported.size(), both.head.size());
+  int from_head = 0;
+  for (size_t i = 0; i < both.head.size(); ++i) {
+    const bool is_head = both.supported[i].translation == both.head[i].translation;
+    EXPECT_TRUE(is_head || both.supported[i].translation == both.pnp[i].translation) << i;
+    from_head += is_head ? 1 : 0;
+  }
+  EXPECT_EQ(both.head_supported, from_head);
+  EXPECT_EQ(&both.Reported(PoseChoice::kHead), &both.head);
+  EXPECT_EQ(&both.Reported(PoseChoice::kSupported), &both.supported);
 
   // 72 images before: the network's second batch (64 each) holds the last
   // 8 and the synthetic frames.
@@ -799,6 +811,57 @@ TEST(MapRegressor, PrecomputedMapsGiveTheSameBytes) {
   for (size_t i = 0; i < after.size(); ++i) {
     EXPECT_EQ(after[i].points, all[before.size() + i].points) << i;
   }
+}
+
+// On a map made exactly from one pose, the supported choice between that
+// pose and a moved one is the exact pose, whichever order they come in.
+TEST(MoreSupportedPoses, NeverTakesTheWorseOfTwoWhereOneIsExact) {
+  const Intrinsics camera = GridCamera(20, 15);
+  std::vector<float> depth(static_cast<size_t>(camera.width) * camera.height);
+  for (int y = 0; y < camera.height; ++y) {
+    for (int x = 0; x < camera.width; ++x) {
+      depth[static_cast<size_t>(y) * camera.width + x] =
+          static_cast<float>(2.0 + 0.01 * x + 0.5 * std::sin(0.1 * y));
+    }
+  }
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  std::vector<CoordinateMap> maps;
+  std::vector<Pose> exact, moved;
+  for (int i = 0; i < 20; ++i) {
+    Pose pose;
+    pose.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+        0.3 * i, Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized()));
+    pose.translation = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    maps.push_back(CoordinatesFromDepth(depth, nullptr, pose, camera));
+    exact.push_back(pose);
+    // From 1 cm and half a degree to 20 cm and 10 degrees off.
+    const double size = 0.01 + 0.01 * i;
+    Pose off = pose;
+    off.translation += size * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    off.rotation = off.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(
+                                      0.9 * size, Eigen::Vector3d(normal(rng), 1, 0).normalized()));
+    moved.push_back(off);
+  }
+  const std::vector<Intrinsics> cameras(maps.size(), camera);
+  int exact_taken = -1;
+  const std::vector<Pose> first = MoreSupportedPoses(maps, cameras, exact, moved, &exact_taken);
+  EXPECT_EQ(exact_taken, 20);
+  int moved_taken = -1;
+  const std::vector<Pose> second = MoreSupportedPoses(maps, cameras, moved, exact, &moved_taken);
+  EXPECT_EQ(moved_taken, 0);
+  for (size_t i = 0; i < maps.size(); ++i) {
+    EXPECT_EQ(first[i].translation, exact[i].translation) << i;
+    EXPECT_EQ(second[i].translation, exact[i].translation) << i;
+  }
+  EXPECT_THROW(MoreSupportedPoses(maps, cameras, exact, {}), InputError);
+}
+
+TEST(PoseChoice, NamesRoundTrip) {
+  for (const PoseChoice choice : {PoseChoice::kHead, PoseChoice::kSupported}) {
+    EXPECT_EQ(ParsePoseChoice(PoseChoiceName(choice), "test"), choice);
+  }
+  EXPECT_THROW(ParsePoseChoice("pnp", "--pose"), InputError);
 }
 
 TEST(AdaptMode, NamesRoundTrip) {
