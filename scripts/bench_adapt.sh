@@ -7,11 +7,15 @@
 # training pose (`--per-pose 3`, the paper's Chess ratio; 0 is the demo's
 # pool rule). Each run's eval.json and results.json are kept under
 # OUT/seed-S/<mode>[-per-pose<M>]/, so an interrupted sweep resumes where it
-# stopped. Prints every arm's median translation error (cm) per seed and mode.
+# stopped. With POSE=supported the runs report the more supported of the
+# head's and RANSAC-PnP's poses (`--pose supported`; folders
+# <mode>[-per-pose<M>]-supported). Prints every arm's median translation error
+# (cm) per seed and mode.
 #
 #   SEEDS="1 2" OUT=/tmp/adapt bash scripts/bench_adapt.sh
 #   MODES="head map" SEEDS="3 4" PER_POSE="0 3" bash scripts/bench_adapt.sh
 #   DEMO_ARGS="--test-walk near" ...                       # extra demo flags
+#   POSE=supported MODES=head SEEDS="0 1 2" ...             # the reported pose
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${BIN:-$PWD/build/posecompass}
@@ -19,6 +23,7 @@ bin=${BIN:-$PWD/build/posecompass}
 out=${OUT:-$PWD/bench_adapt_out}
 seeds=${SEEDS:-"0 1 2"}
 modes=${MODES:-"head frames map"}
+pose=${POSE:-head}
 export POSECOMPASS_NO_PROGRESS=1
 mkdir -p "$out"
 echo "bench_adapt: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
@@ -44,9 +49,11 @@ for seed in $seeds; do
     for mode in $modes; do
       name=$mode
       ((per_pose > 0)) && name=$mode-per-pose$per_pose
+      [[ $pose != head ]] && name=$name-$pose
       [[ -f $dir/$name/eval.json ]] && continue
       start=$(date +%s)
       "$bin" --log-level warn run "$dir/demo/run.json" --adapt "$mode" --per-pose "$per_pose" \
+        --pose "$pose" \
         >"$dir/run-$name.log" 2>&1 ||
         { echo "bench_adapt: run $name seed $seed failed, see $dir/run-$name.log"; exit 1; }
       echo "bench_adapt: seed $seed $name took $(($(date +%s) - start)) s"
