@@ -19,6 +19,7 @@ struct PretrainArguments {
   MapHeadOptions head;
   HeadPretrainOptions pretrain;
   std::string kinds = "room";
+  std::string rounds = std::string(HeadRoundsName(MapHeadOptions{}.rounds));
   std::string out;
   std::string command_line;
 };
@@ -77,6 +78,7 @@ void RunPretrain(const PretrainArguments& args) {
         {"layers", args.head.layers},
         {"heads", args.head.heads},
         {"solver_iterations", args.head.solver_iterations},
+        {"rounds", std::string(HeadRoundsName(args.head.rounds))},
         {"flops_per_sample", args.head.FlopsPerSample()}}},
       {"samples", summary.samples},
       {"scenes", summary.scenes},
@@ -147,8 +149,17 @@ void SetUpPretrain(CLI::App& app) {
       ->add_option(
           "--solver-iterations", args->head.solver_iterations, "re-weighted pooling rounds")
       ->capture_default_str();
+  command
+      ->add_option("--rounds",
+                   args->rounds,
+                   "how the rounds solve for the camera centre: angle (each line weighed by its "
+                   "point's inverse squared distance) or line (distances in scene units, as heads "
+                   "written before the option)")
+      ->check(CLI::IsMember({"angle", "line"}))
+      ->capture_default_str();
   command->callback([args] {
     args->pretrain.kinds = ParseKinds(args->kinds);
+    args->head.rounds = ParseHeadRounds(args->rounds, "--rounds");
     const HeadPretrainOptions& p = args->pretrain;
     const MapHeadOptions& h = args->head;
     args->command_line = fmt::format(
@@ -156,7 +167,7 @@ void SetUpPretrain(CLI::App& app) {
         "{} "
         "--validation-scenes {} --seed {} --threads {} --cols {} --rows {} --width {} --layers {} "
         "--heads {} "
-        "--solver-iterations {} --kinds {}",
+        "--solver-iterations {} --rounds {} --kinds {}",
         args->out,
         p.steps,
         p.batch_size,
@@ -171,6 +182,7 @@ void SetUpPretrain(CLI::App& app) {
         h.layers,
         h.heads,
         h.solver_iterations,
+        HeadRoundsName(h.rounds),
         KindNames(p.kinds));
     RunPretrain(*args);
   });
@@ -182,16 +194,20 @@ struct DiagnoseArguments {
   std::string head = "models/map_head.pt";
   HeadPretrainOptions options;
   std::string kinds = "room,object,street";
+  std::string rounds;  // empty: the head file's
   std::string json;
 };
 
 void RunDiagnose(DiagnoseArguments* args) {
   args->options.kinds = ParseKinds(args->kinds);
-  const MapPoseHeadModel head = MapPoseHeadModel::Load(args->head);
+  MapPoseHeadModel head = MapPoseHeadModel::Load(args->head);
+  if (!args->rounds.empty()) head.SetRounds(ParseHeadRounds(args->rounds, "--rounds"));
   const std::vector<HeadDiagnosis> diagnoses = DiagnoseHead(head, args->options);
   fmt::print(
-      "{} on {} held-out scenes x {} queries per kind (seed {}); median errors in sigma_t / deg\n",
+      "{} (rounds: {}) on {} held-out scenes x {} queries per kind (seed {}); median errors in "
+      "sigma_t / deg\n",
       args->head,
+      HeadRoundsName(head.options().rounds),
       args->options.validation_scenes,
       args->options.validation_samples_per_scene,
       args->options.seed);
@@ -276,6 +292,11 @@ void SetUpDiagnose(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--threads", args->options.threads, "libtorch threads (0 = all cores)")
       ->capture_default_str();
+  command
+      ->add_option("--rounds",
+                   args->rounds,
+                   "angle or line: solve the head's rounds so instead of as its file says")
+      ->check(CLI::IsMember({"angle", "line"}));
   command->add_option("--json", args->json, "also write the table as JSON here");
   command->callback([args] { RunDiagnose(args.get()); });
 }

@@ -13,3 +13,6 @@ pc_add_test(regressor_map_relative_test
   DEPS posecompass_regressor_map_relative posecompass_regressor_image posecompass_regressor_common
        posecompass_synth posecompass_util)
 pc_test_cost(19 MapPoseHead.ShortPretrainingLearnsOnHeldOutScenes)
+# The head written before HeadRounds (models/map_head_rooms.pt) must still load.
+target_compile_definitions(regressor_map_relative_test PRIVATE POSECOMPASS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+pc_test_cost(19 MapPoseHead.ShortPretrainingReachesItsErrorOnEveryKind)

@@ -296,6 +296,28 @@ std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPo
   return {rotations.index({rows_index, best}), centres.index({rows_index, best}), best};
 }
 
+torch::Tensor MapPoseHeadImpl::CentreWeight(const torch::Tensor& x,
+                                            const torch::Tensor& centre,
+                                            const torch::Tensor& weight) const {
+  if (options_.rounds == HeadRounds::kLine) return weight;
+  // A line's squared distance from a centre is the squared sine of the angle
+  // at the centre times the point's squared distance: dividing by the latter
+  // (from the round's current centre) leaves the angle. Scaled by the
+  // weighted mean squared distance, so the weights keep the line version's
+  // size, and no point counts as nearer than a tenth of that root mean (a
+  // point at the centre would otherwise take all the weight, and one line's
+  // projector alone is singular).
+  torch::Tensor factor;
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor squared = (x - centre.unsqueeze(1)).pow(2).sum(2, true);
+    const torch::Tensor mean =
+        (weight * squared).sum(1, true) / (weight.sum(1, true) + 1e-12) + kMinSquaredDistance;
+    factor = mean / torch::max(squared, kNearestFraction * mean);
+  }
+  return weight * factor;
+}
+
 HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
   const int64_t batch = cells.points.size(0);
   const int64_t rows = options_.rows;
@@ -336,12 +358,13 @@ HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
         F::normalize(x - centre.unsqueeze(1), F::NormalizeFuncOptions().dim(2).eps(1e-8));
     const torch::Tensor residual = 2.0 * (1.0 - (world_rays * direction).sum(2, true));
     weight = prior * (scale / (scale + residual));
-    centre = RayIntersection(x, world_rays, weight);
+    centre = RayIntersection(x, world_rays, CentreWeight(x, centre, weight));
     const torch::Tensor new_direction =
         F::normalize(x - centre.unsqueeze(1), F::NormalizeFuncOptions().dim(2).eps(1e-8));
     rotation = Procrustes((ray * weight).transpose(1, 2).matmul(new_direction));
   }
-  centre = RayIntersection(x, ray.matmul(rotation.transpose(1, 2)), weight);
+  centre =
+      RayIntersection(x, ray.matmul(rotation.transpose(1, 2)), CentreWeight(x, centre, weight));
   result.pose = torch::cat({centre, rotation.select(2, 0), rotation.select(2, 1)}, 1);
   result.distance = distance;
   result.inlier_logit = logit;

@@ -110,6 +110,7 @@ class MapPoseHeadImpl : public torch::nn::Module {
  public:
   explicit MapPoseHeadImpl(const MapHeadOptions& options);
   HeadOutput forward(const CellBatch& cells);
+  void set_rounds(HeadRounds rounds) { options_.rounds = rounds; }
 
  private:
   // The best hypothesis, without gradient: rotation [B, 3, 3], centre
@@ -119,10 +120,19 @@ class MapPoseHeadImpl : public torch::nn::Module {
                                                                     const torch::Tensor& ray,
                                                                     const torch::Tensor& prior,
                                                                     const CellBatch& cells) const;
+  // The round's centre weights: `weight`, or with HeadRounds::kAngle divided
+  // by each point's squared distance from `centre` (no gradient through the
+  // factor; see the definition for its scale and floor).
+  torch::Tensor CentreWeight(const torch::Tensor& x,
+                             const torch::Tensor& centre,
+                             const torch::Tensor& weight) const;
   static constexpr int kHypotheses = 128;
   static constexpr int kCellsPerHypothesis = 4;
-  static constexpr double kScoreScale = 0.01;    // squared chord, ~5.7 degrees
-  static constexpr double kFinalScale = 0.0005;  // ~1.3 degrees
+  static constexpr double kScoreScale = 0.01;          // squared chord, ~5.7 degrees
+  static constexpr double kFinalScale = 0.0005;        // ~1.3 degrees
+  static constexpr double kMinSquaredDistance = 1e-6;  // normalised units
+  // kAngle: no point is taken nearer the centre than sqrt(this) x the rms distance.
+  static constexpr double kNearestFraction = 0.01;
   MapHeadOptions options_;
   torch::Tensor hypothesis_cells_;  // [kHypotheses * kCellsPerHypothesis] cell indices, token order
   torch::nn::Linear embed_{nullptr};

@@ -39,7 +39,8 @@ nlohmann::json HeadJson(const MapHeadOptions& options) {
           {"width", options.width},
           {"layers", options.layers},
           {"heads", options.heads},
-          {"solver_iterations", options.solver_iterations}};
+          {"solver_iterations", options.solver_iterations},
+          {"rounds", std::string(HeadRoundsName(options.rounds))}};
 }
 
 MapHeadOptions ParseHeadJson(const nlohmann::json& json) {
@@ -50,6 +51,10 @@ MapHeadOptions ParseHeadJson(const nlohmann::json& json) {
   options.layers = json.at("layers").get<int>();
   options.heads = json.at("heads").get<int>();
   options.solver_iterations = json.at("solver_iterations").get<int>();
+  // Heads written before the field solved their rounds by line distance.
+  options.rounds = json.contains("rounds")
+                       ? ParseHeadRounds(json.at("rounds").get<std::string>(), "head rounds")
+                       : HeadRounds::kLine;
   return options;
 }
 
@@ -199,6 +204,16 @@ void MapHeadOptions::Check() const {
                  solver_iterations);
 }
 
+std::string_view HeadRoundsName(HeadRounds rounds) {
+  return rounds == HeadRounds::kLine ? "line" : "angle";
+}
+
+HeadRounds ParseHeadRounds(std::string_view name, std::string_view where) {
+  if (name == "line") return HeadRounds::kLine;
+  if (name == "angle") return HeadRounds::kAngle;
+  ThrowInputError("{}: unknown head rounds '{}' (expected angle or line)", where, name);
+}
+
 double MapHeadOptions::FlopsPerSample() const {
   const double tokens = std::ceil(cols / 2.0) * std::ceil(rows / 2.0);
   const double w = width;
@@ -253,6 +268,11 @@ MapPoseHeadModel& MapPoseHeadModel::operator=(MapPoseHeadModel&&) noexcept = def
 MapPoseHeadModel::~MapPoseHeadModel() = default;
 
 const MapHeadOptions& MapPoseHeadModel::options() const { return impl_->options; }
+
+void MapPoseHeadModel::SetRounds(HeadRounds rounds) {
+  impl_->options.rounds = rounds;
+  impl_->net->set_rounds(rounds);
+}
 
 MapPoseHeadModel MapPoseHeadModel::Create(const MapHeadOptions& options, uint64_t seed) {
   options.Check();
@@ -851,7 +871,7 @@ MapRegressor MapRegressor::Create(const SceneCoordinateOptions& options,
 void MapRegressor::Save(const fs::path& path) const {
   const MapModelInfo& info = impl_->info;
   nlohmann::json json = {{"format", kFormatName}, {"version", 2}, {"kind", "map-relative"}};
-  json["head"] = HeadJson(info.head);
+  json["head"] = HeadJson(impl_->head.options());  // its rounds may have been set since
   json["coordinates"] = {{"input_width", info.coordinates.input_width},
                          {"input_height", info.coordinates.input_height},
                          {"width", info.coordinates.width},

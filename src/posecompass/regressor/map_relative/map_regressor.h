@@ -32,6 +32,23 @@ struct MapFrame {
   static MapFrame FromPoses(const std::vector<Pose>& training_poses);
 };
 
+// How the pose head's re-weighted rounds solve for the camera centre, with
+// the rotation held (map_network.h): the weighted least-squares point nearest
+// the lines through each cell's point along its world ray.
+enum class HeadRounds {
+  // Each line weighs its cell's weight: the squared distances in scene units,
+  // so a cell's pull grows with its point's squared distance from the camera.
+  // Heads written before this option read as kLine.
+  kLine,
+  // Each line's weight is divided by its point's squared distance from the
+  // round's current centre: the squared sine of the angle between ray and
+  // point, the residual the rounds' Cauchy factor and RANSAC-PnP measure.
+  kAngle,
+};
+// "line" / "angle": the one place these names live; `where` prefixes errors.
+std::string_view HeadRoundsName(HeadRounds rounds);
+HeadRounds ParseHeadRounds(std::string_view name, std::string_view where);
+
 // The pose head's shape (see map_network.h for the network it describes).
 struct MapHeadOptions {
   int cols = 20;  // the cell grid it reads: a (cols*kMapCell) x (rows*kMapCell) image
@@ -40,6 +57,7 @@ struct MapHeadOptions {
   int layers = 3;  // transformer encoder layers
   int heads = 4;
   int solver_iterations = 6;  // re-weighted rounds of the geometric pooling
+  HeadRounds rounds = HeadRounds::kAngle;
 
   void Check() const;
   // Multiply-adds (x2: FLOPs) of one forward pass, for the documentation.
@@ -85,6 +103,9 @@ class MapPoseHeadModel {
 
   void Save(const std::filesystem::path& path) const;
   const MapHeadOptions& options() const;
+  // Solves the re-weighted rounds by `rounds` from now on (the weights stay);
+  // Save records it.
+  void SetRounds(HeadRounds rounds);
 
   // Poses (world_from_cam) from maps of the head's grid, each seen by
   // cameras[i] (the camera of the cols*8 x rows*8 image), in `frame`.

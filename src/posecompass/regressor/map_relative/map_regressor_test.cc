@@ -24,6 +24,8 @@
 namespace posecompass {
 namespace {
 
+namespace fs = std::filesystem;
+
 constexpr int kThreads = 1;
 
 MapHeadOptions SmallHead() {
@@ -127,9 +129,9 @@ TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
   options.threads = kThreads;
   const PretrainSummary summary = head.Pretrain(options);
   EXPECT_EQ(summary.samples, 300 * 32);
-  // Measured on a 2-core x86-64 machine: 0.08 sigma_t and 1.3 degrees on the
-  // held-out rooms (RANSAC-PnP alone on the same maps: 0.05 sigma_t, 0.7
-  // degrees); the bounds leave room for other CPUs' kernels.
+  // Measured on a 2-core x86-64 machine with the line rounds: 0.08 sigma_t
+  // and 1.3 degrees on the held-out rooms (RANSAC-PnP alone on the same maps:
+  // 0.05 sigma_t, 0.7 degrees); the bounds leave room for other CPUs' kernels.
   EXPECT_LT(summary.validation.median_translation_sigma, 0.15);
   EXPECT_LT(summary.validation.median_rotation_deg, 2.5);
 
@@ -149,6 +151,93 @@ TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
       std::min(room.head.median_translation_sigma, room.pnp.median_translation_sigma);
   EXPECT_LE(room.supported.median_translation_sigma, 1.1 * better + 0.005);
   EXPECT_GT(room.pnp_found, 0.9);
+}
+
+// On a map made exactly from a pose, any head returns that pose: the rounds
+// start at RANSAC-PnP's exact pose, where every residual is zero.
+TEST(MapPoseHead, AHeadGivenAnExactMapReturnsItsPose) {
+  const Intrinsics camera = GridCamera(8, 6);
+  std::vector<float> depth(static_cast<size_t>(camera.width) * camera.height);
+  for (int y = 0; y < camera.height; ++y) {
+    for (int x = 0; x < camera.width; ++x) {
+      depth[static_cast<size_t>(y) * camera.width + x] =
+          static_cast<float>(1.5 + 0.02 * x + 0.3 * std::cos(0.2 * y));
+    }
+  }
+  for (const HeadRounds rounds : {HeadRounds::kLine, HeadRounds::kAngle}) {
+    MapHeadOptions options = SmallHead();
+    options.rounds = rounds;
+    const MapPoseHeadModel head = MapPoseHeadModel::Create(options, 3);
+    for (int i = 0; i < 4; ++i) {
+      Pose pose;
+      pose.rotation = Eigen::Quaterniond(
+          Eigen::AngleAxisd(0.7 * i + 0.2, Eigen::Vector3d(1, 0.5 * i, -0.3).normalized()));
+      pose.translation = Eigen::Vector3d(0.4 * i, -0.2, 1.0 - 0.3 * i);
+      const CoordinateMap map = CoordinatesFromDepth(depth, nullptr, pose, camera);
+      MapFrame frame;
+      frame.mean_t = Eigen::Vector3d(0.5, 0, 0.5);
+      frame.sigma_t = 0.8;
+      const Pose predicted = head.Predict({map}, {camera}, frame, kThreads)[0];
+      EXPECT_LT((predicted.translation - pose.translation).norm(), 1e-3)
+          << HeadRoundsName(rounds) << " " << i;
+      EXPECT_LT(predicted.rotation.angularDistance(pose.rotation), 1e-3)
+          << HeadRoundsName(rounds) << " " << i;
+    }
+  }
+}
+
+// The head shipped before HeadRounds has no rounds field: it reads as line;
+// a head set to angle saves and loads as angle, and predicts differently.
+TEST(MapPoseHead, HeadsWrittenBeforeTheRoundsOptionSolveByLine) {
+  const fs::path old_head = fs::path(POSECOMPASS_SOURCE_DIR) / "models" / "map_head_rooms.pt";
+  MapPoseHeadModel head = MapPoseHeadModel::Load(old_head);
+  EXPECT_EQ(head.options().rounds, HeadRounds::kLine);
+  EXPECT_EQ(MapHeadOptions{}.rounds, HeadRounds::kAngle);
+  PretrainingSceneOptions scene_options;
+  scene_options.image_sizes = {Eigen::Vector2i(160, 120)};
+  const PretrainingScene scene = MakePretrainingScene(11, scene_options);
+  const HeadSample sample = MakeHeadSample(scene, 12);
+  const MapFrame frame{scene.mean_t, scene.sigma_t};
+  const Pose line = head.Predict({sample.map}, {scene.camera}, frame, kThreads)[0];
+  head.SetRounds(HeadRounds::kAngle);
+  const TempFolder folder("head_rounds");
+  head.Save(folder / "head.pt");
+  const MapPoseHeadModel loaded = MapPoseHeadModel::Load(folder / "head.pt");
+  EXPECT_EQ(loaded.options().rounds, HeadRounds::kAngle);
+  const Pose angle = loaded.Predict({sample.map}, {scene.camera}, frame, kThreads)[0];
+  EXPECT_NE(line.translation, angle.translation);
+  EXPECT_EQ(ParseHeadRounds("line", "test"), HeadRounds::kLine);
+  EXPECT_THROW(ParseHeadRounds("ray", "--rounds"), InputError);
+}
+
+// A short pretraining on all three kinds reaches a stated error on every
+// kind's held-out scenes, and on each the head is not far behind RANSAC-PnP
+// on the same maps.
+TEST(MapPoseHead, ShortPretrainingReachesItsErrorOnEveryKind) {
+  MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 2);
+  HeadPretrainOptions options;
+  options.steps = 300;
+  options.batch_size = 32;
+  options.validation_scenes = 24;
+  options.validation_samples_per_scene = 4;
+  options.validate_every = 1000;
+  options.threads = kThreads;
+  options.kinds = {SceneKind::kRoom, SceneKind::kObject, SceneKind::kStreet};
+  head.Pretrain(options);
+  const std::vector<HeadDiagnosis> diagnosis = DiagnoseHead(head, options);
+  ASSERT_EQ(diagnosis.size(), 3u);
+  // Measured on a 2-core x86-64 machine (head / RANSAC-PnP, sigma_t): room
+  // 0.072 / 0.076, object 0.025 / 0.026, street 0.011 / 0.011; the bounds
+  // leave room for other CPUs' kernels.
+  const double bounds[] = {0.15, 0.06, 0.03};
+  for (size_t k = 0; k < diagnosis.size(); ++k) {
+    const HeadDiagnosis& d = diagnosis[k];
+    EXPECT_EQ(d.kind, options.kinds[k]);
+    EXPECT_LT(d.head.median_translation_sigma, bounds[k]) << SceneKindName(d.kind);
+    EXPECT_LT(d.head.median_rotation_deg, 2.5) << SceneKindName(d.kind);
+    EXPECT_LE(d.head.median_translation_sigma, 1.1 * d.pnp.median_translation_sigma + 0.005)
+        << SceneKindName(d.kind);
+  }
 }
 
 // Pretraining takes the kinds in turn, and the diagnosis reports each kind
