@@ -16,6 +16,7 @@
 #include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/regressor/map_relative/map_regressor.h"
+#include "posecompass/regressor/map_relative/map_test_util.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/synth/gaussian_patches.h"
 #include "posecompass/util/files.h"
@@ -194,13 +195,7 @@ TEST_F(RegressorCommandsTest, MapRelativeBadInputIsOneErrorLine) {
       {"predict", "--model", Path("model.pt"), "--pnp", "--data", train, "--out", Path("p.csv")},
       "--pnp needs a map-relative model");
   // A pretrained head is not a pose regressor.
-  MapHeadOptions head;
-  head.cols = 4;
-  head.rows = 3;
-  head.width = 8;
-  head.layers = 1;
-  head.heads = 2;
-  MapPoseHeadModel::Create(head, 0).Save(Path("head.pt"));
+  MapPoseHeadModel::Create(SmallMapHead(4, 3, 8), 0).Save(Path("head.pt"));
   ExpectError({"predict", "--model", Path("head.pt"), "--data", train, "--out", Path("p.csv")},
               "kind 'map-head'");
   EXPECT_FALSE(fs::exists(dir_ / "m.pt"));
@@ -228,19 +223,10 @@ TEST_F(RegressorCommandsTest, FinetuneAdaptReachesTheMapsAndRefusesBadInput) {
     const Intrinsics camera = ToyCamera(32, 24);
     TargetFrames frames{data.images, data.poses, {}, {}};
     AddSplatTargets(wall, Similarity{}, camera, 1, true, true, &frames);
-    MapHeadOptions head;
-    head.cols = 4;
-    head.rows = 3;
-    head.width = 8;
-    head.layers = 1;
-    head.heads = 2;
-    SceneCoordinateOptions options;
-    options.input_width = 32;
-    options.input_height = 24;
-    options.width = 8;
+    SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 8);  // 32x24 input
     options.frame_refine.frames = 2;
-    MapRegressor map =
-        MapRegressor::Create(options, MapPoseHeadModel::Create(head, 0), data.poses, camera, 1);
+    MapRegressor map = MapRegressor::Create(
+        options, MapPoseHeadModel::Create(SmallMapHead(4, 3, 8), 0), data.poses, camera, 1);
     TrainOptions training;
     training.epochs = 1;
     training.threads = 1;

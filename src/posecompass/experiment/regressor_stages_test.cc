@@ -16,6 +16,7 @@
 #include "posecompass/regressor/image/pose_regressor.h"
 #include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/regressor/map_relative/map_store.h"
+#include "posecompass/regressor/map_relative/map_test_util.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/temp_folder.h"
@@ -263,15 +264,9 @@ class ExperimentRunTest : public ::testing::Test {
   static RunConfig MapConfig(const std::string& work) {
     RunConfig config = Config(work);
     config.model.kind = RegressorKind::kMapRelative;
-    MapHeadOptions head;
-    head.cols = 8;
-    head.rows = 6;
-    head.width = 16;
-    head.layers = 1;
-    head.heads = 2;
     config.model.map_relative.head = *root_ / "small_head.pt";
     if (!fs::exists(config.model.map_relative.head)) {
-      MapPoseHeadModel::Create(head, 1).Save(config.model.map_relative.head);
+      MapPoseHeadModel::Create(SmallMapHead(8, 6, 16), 1).Save(config.model.map_relative.head);
     }
     config.model.map_relative.width = 16;
     config.model.map_relative.training.epochs = 2;

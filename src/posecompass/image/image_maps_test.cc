@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <utility>
 
 #include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
@@ -331,26 +332,21 @@ TEST(ObservabilityMapsTest, MeansOfEveryFactorEqualTheComposedMaps) {
   EXPECT_EQ(with.weighted_mean, lean.weighted_mean);
   EXPECT_EQ(means.weighted, lean.weighted_mean);
   EXPECT_TRUE(with.weight.empty());  // the means keep no maps
-  EXPECT_NEAR(
-      means.opacity_gate, expected.opacity_gate / n, 1e-12 * (1.0 + std::abs(means.opacity_gate)));
-  EXPECT_NEAR(means.luminance_gate,
-              expected.luminance_gate / n,
-              1e-12 * (1.0 + std::abs(means.luminance_gate)));
-  EXPECT_NEAR(
-      means.entropy_gate, expected.entropy_gate / n, 1e-12 * (1.0 + std::abs(means.entropy_gate)));
-  EXPECT_NEAR(means.weight, expected.weight / n, 1e-12 * (1.0 + std::abs(means.weight)));
-  EXPECT_NEAR(means.gradient, expected.gradient / n, 1e-12 * (1.0 + std::abs(means.gradient)));
+  // Each mean (all but `weighted`, checked above) to 1e-12 of its size, plus 1e-12.
+  for (const auto& [name, field] : {std::pair{"opacity_gate", &ObservabilityMeans::opacity_gate},
+                                    {"luminance_gate", &ObservabilityMeans::luminance_gate},
+                                    {"entropy_gate", &ObservabilityMeans::entropy_gate},
+                                    {"weight", &ObservabilityMeans::weight},
+                                    {"gradient", &ObservabilityMeans::gradient},
+                                    {"ratio", &ObservabilityMeans::ratio},
+                                    {"gradient_ratio", &ObservabilityMeans::gradient_ratio},
+                                    {"raw_gradient", &ObservabilityMeans::raw_gradient},
+                                    {"opacity", &ObservabilityMeans::opacity},
+                                    {"luminance", &ObservabilityMeans::luminance},
+                                    {"entropy_bits", &ObservabilityMeans::entropy_bits}}) {
+    EXPECT_NEAR(means.*field, expected.*field / n, 1e-12 * (1.0 + std::abs(means.*field))) << name;
+  }
   EXPECT_NEAR(means.gradient, 1.0, 1e-6);  // g_hat has mean 1
-  EXPECT_NEAR(means.ratio, expected.ratio / n, 1e-12 * (1.0 + std::abs(means.ratio)));
-  EXPECT_NEAR(means.gradient_ratio,
-              expected.gradient_ratio / n,
-              1e-12 * (1.0 + std::abs(means.gradient_ratio)));
-  EXPECT_NEAR(
-      means.raw_gradient, expected.raw_gradient / n, 1e-12 * (1.0 + std::abs(means.raw_gradient)));
-  EXPECT_NEAR(means.opacity, expected.opacity / n, 1e-12 * (1.0 + std::abs(means.opacity)));
-  EXPECT_NEAR(means.luminance, expected.luminance / n, 1e-12 * (1.0 + std::abs(means.luminance)));
-  EXPECT_NEAR(
-      means.entropy_bits, expected.entropy_bits / n, 1e-12 * (1.0 + std::abs(means.entropy_bits)));
 }
 
 // A flat grey view fully opaque, with offset views by hand: every mean is known.

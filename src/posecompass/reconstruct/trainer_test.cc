@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <random>
+#include <string>
 
 #include "posecompass/reconstruct/raster.h"
 #include "posecompass/scene/scene_io.h"
@@ -159,18 +160,28 @@ TEST(ReconstructionTest, AResumedRunWritesTheSameBytes) {
   EXPECT_NE(straight.scene().size(), initial.size());  // density control ran
 }
 
-TEST(ReconstructionTest, CheckpointsOfOtherRunsOrCutShortAreRefused) {
-  const Problem p = MakeProblem(4, 32, 24);
+// A 20-iteration run on a 4-view problem, saved after its first step to
+// `run.checkpoint` in a temporary folder named `folder_name`.
+struct SavedCheckpoint {
+  Problem p = MakeProblem(4, 32, 24);
   ReconstructOptions options;
-  options.iterations = 20;
-  options.sh_degree = 0;
-  const GaussianScene initial =
-      GaussiansFromPoints(RandomPointsInFrusta(p.train, 50, 1.5, 3.5, 4), 0);
-  TempFolder folder("posecompass-checkpoint");
-  const std::filesystem::path checkpoint = folder.path() / "run.checkpoint";
-  Reconstruction training(p.train, initial, options);
-  training.Step();
-  training.SaveCheckpoint(checkpoint);
+  GaussianScene initial = GaussiansFromPoints(RandomPointsInFrusta(p.train, 50, 1.5, 3.5, 4), 0);
+  TempFolder folder;
+  std::filesystem::path checkpoint;
+
+  explicit SavedCheckpoint(const std::string& folder_name)
+      : folder(folder_name), checkpoint(folder.path() / "run.checkpoint") {
+    options.iterations = 20;
+    options.sh_degree = 0;
+    Reconstruction training(p.train, initial, options);
+    training.Step();
+    training.SaveCheckpoint(checkpoint);
+  }
+};
+
+TEST(ReconstructionTest, CheckpointsOfOtherRunsOrCutShortAreRefused) {
+  const SavedCheckpoint saved("posecompass-checkpoint");
+  const auto& [p, options, initial, folder, checkpoint] = saved;
 
   ReconstructOptions other = options;
   other.seed = 1;
@@ -192,17 +203,8 @@ TEST(ReconstructionTest, CheckpointsOfOtherRunsOrCutShortAreRefused) {
 // length, principal point or rotation is refused, while another thread count
 // (which never changes the results) resumes.
 TEST(ReconstructionTest, CheckpointsOfOtherCamerasOrPosesAreRefused) {
-  const Problem p = MakeProblem(4, 32, 24);
-  ReconstructOptions options;
-  options.iterations = 20;
-  options.sh_degree = 0;
-  const GaussianScene initial =
-      GaussiansFromPoints(RandomPointsInFrusta(p.train, 50, 1.5, 3.5, 4), 0);
-  TempFolder folder("posecompass-checkpoint-views");
-  const std::filesystem::path checkpoint = folder.path() / "run.checkpoint";
-  Reconstruction training(p.train, initial, options);
-  training.Step();
-  training.SaveCheckpoint(checkpoint);
+  const SavedCheckpoint saved("posecompass-checkpoint-views");
+  const auto& [p, options, initial, folder, checkpoint] = saved;
 
   const auto refused = [&](const std::string& what,
                            const std::function<void(TrainingViews*)>& edit) {

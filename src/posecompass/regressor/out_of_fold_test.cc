@@ -6,59 +6,16 @@
 #include <utility>
 #include <vector>
 
-#include "posecompass/regressor/common/dataset_images.h"
-#include "posecompass/regressor/common/toy_scene.h"
+#include "posecompass/regressor/common/toy_dataset_test_util.h"
 #include "posecompass/util/error.h"
-#include "posecompass/util/temp_folder.h"
 
 namespace posecompass {
 namespace {
 
-constexpr int kWidth = 32;
-constexpr int kHeight = 24;
-
-class OutOfFoldTest : public ::testing::Test {
+class OutOfFoldTest : public ToyDatasetTest {
  protected:
-  static void SetUpTestSuite() {
-    folder_ = new TempFolder("out_of_fold_test");
-    ToySceneOptions options;
-    options.width = kWidth;
-    options.height = kHeight;
-    WriteToyDataset(folder_->path(), options);
-    train_ = new DatasetImages(LoadDatasetImages(*folder_ / "train", {}, kWidth, kHeight));
-  }
-  static void TearDownTestSuite() {
-    delete train_;
-    delete folder_;
-  }
-
-  static ModelOptions SmallModel() {
-    ModelOptions options;
-    options.input_width = kWidth;
-    options.input_height = kHeight;
-    return options;
-  }
-  static TrainOptions Training(int epochs) {
-    TrainOptions options;
-    options.epochs = epochs;
-    options.seed = 7;
-    options.threads = 1;  // the suite runs beside other tests
-    return options;
-  }
-  // The first `count` training images and poses.
-  static std::pair<ImageCache, std::vector<Pose>> FirstTraining(int count) {
-    std::vector<int> indices;
-    for (int i = 0; i < count; ++i) indices.push_back(i);
-    return {train_->images.Subset(indices),
-            std::vector<Pose>(train_->poses.begin(), train_->poses.begin() + count)};
-  }
-
-  static TempFolder* folder_;
-  static DatasetImages* train_;
+  static void SetUpTestSuite() { WriteToyFrames("out_of_fold_test"); }
 };
-
-TempFolder* OutOfFoldTest::folder_ = nullptr;
-DatasetImages* OutOfFoldTest::train_ = nullptr;
 
 TEST(AssignFoldsTest, BlocksOfConsecutiveFramesGoRoundRobin) {
   OutOfFoldOptions options;

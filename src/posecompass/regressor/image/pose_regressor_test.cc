@@ -12,7 +12,7 @@
 #include <string>
 
 #include "posecompass/regressor/common/dataset_images.h"
-#include "posecompass/regressor/common/toy_scene.h"
+#include "posecompass/regressor/common/toy_dataset_test_util.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 #include "posecompass/util/statistics.h"
@@ -23,8 +23,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kWidth = 32;
-constexpr int kHeight = 24;
 // One libtorch thread: the suite runs beside other tests, and OpenMP threads
 // that spin on a busy machine are slower than one.
 constexpr int kThreads = 1;
@@ -74,52 +72,10 @@ def forward(self, x):
   module.save(path.string());
 }
 
-class RegressorTest : public ::testing::Test {
+class RegressorTest : public ToyDatasetTest {
  protected:
-  static void SetUpTestSuite() {
-    folder_ = new TempFolder("regressor_test");
-    ToySceneOptions options;
-    options.width = kWidth;
-    options.height = kHeight;
-    WriteToyDataset(folder_->path(), options);
-    train_ = new DatasetImages(LoadDatasetImages(*folder_ / "train", {}, kWidth, kHeight));
-    test_ = new DatasetImages(LoadDatasetImages(*folder_ / "test", {}, kWidth, kHeight));
-  }
-  static void TearDownTestSuite() {
-    delete train_;
-    delete test_;
-    delete folder_;
-  }
-
-  static ModelOptions SmallModel() {
-    ModelOptions options;
-    options.input_width = kWidth;
-    options.input_height = kHeight;
-    return options;
-  }
-  static TrainOptions Training(int epochs, std::uint64_t seed = 7) {
-    TrainOptions options;
-    options.epochs = epochs;
-    options.seed = seed;
-    options.threads = kThreads;
-    return options;
-  }
-  // The first `count` training images and poses.
-  static std::pair<ImageCache, std::vector<Pose>> FirstTraining(int count) {
-    std::vector<int> indices;
-    for (int i = 0; i < count; ++i) indices.push_back(i);
-    return {train_->images.Subset(indices),
-            std::vector<Pose>(train_->poses.begin(), train_->poses.begin() + count)};
-  }
-
-  static TempFolder* folder_;
-  static DatasetImages* train_;
-  static DatasetImages* test_;
+  static void SetUpTestSuite() { WriteToyFrames("regressor_test"); }
 };
-
-TempFolder* RegressorTest::folder_ = nullptr;
-DatasetImages* RegressorTest::train_ = nullptr;
-DatasetImages* RegressorTest::test_ = nullptr;
 
 TEST_F(RegressorTest, TrainingBeatsTheMeanPoseByFourTimes) {
   ASSERT_EQ(train_->size(), 180u);

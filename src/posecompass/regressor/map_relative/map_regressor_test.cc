@@ -14,6 +14,7 @@
 
 #include "posecompass/regressor/common/toy_scene.h"
 #include "posecompass/regressor/image/pose_regressor.h"
+#include "posecompass/regressor/map_relative/map_test_util.h"
 #include "posecompass/synth/ray_cast.h"
 #include "posecompass/synth/rooms.h"
 #include "posecompass/util/error.h"
@@ -26,15 +27,8 @@ namespace {
 
 constexpr int kThreads = 1;
 
-MapHeadOptions SmallHead() {
-  MapHeadOptions options;
-  options.cols = 8;
-  options.rows = 6;
-  options.width = 32;
-  options.layers = 1;
-  options.heads = 2;
-  return options;
-}
+// The small head of these tests: 8x6 cells, tokens 32 wide.
+MapHeadOptions SmallHead() { return SmallMapHead(8, 6, 32); }
 
 Intrinsics GridCamera(int cols, int rows) {
   Intrinsics camera;
@@ -247,15 +241,6 @@ std::pair<std::vector<int>, std::vector<int>> EveryFourthHeldOut(int n) {
   return {train, test};
 }
 
-// A 32-channel coordinate network reading `camera`'s images.
-SceneCoordinateOptions SmallCoordinateNetwork(const Intrinsics& camera) {
-  SceneCoordinateOptions options;
-  options.input_width = camera.width;
-  options.input_height = camera.height;
-  options.width = 32;
-  return options;
-}
-
 // Whole-image epochs in batches of 8, no augmentation.
 TrainOptions CoordinateTraining(int epochs) {
   TrainOptions training;
@@ -269,7 +254,7 @@ TrainOptions CoordinateTraining(int epochs) {
 TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
   const RayCastRoom toy;
   const auto& [grid, camera, poses, images, targets] = toy;
-  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
   MapRegressor regressor =
       MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4);
   const double untrained =
@@ -305,7 +290,7 @@ TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
 TEST(MapRegressor, CellRefitLowersTheTrainingError) {
   const RayCastRoom toy;
   const auto& [grid, camera, poses, images, targets] = toy;
-  const SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  const SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
   const TrainOptions training = CoordinateTraining(30);
   const auto train = [&](int refine_epochs) {
     MapRegressor regressor =
@@ -347,7 +332,7 @@ TEST(MapRegressor, PatchIndexMapsHeldOutFramesAndNeverMatchesAFrameItself) {
   const std::vector<CoordinateMap> train_targets = pick(targets, train_ids);
   const std::vector<CoordinateMap> test_targets = pick(targets, test_ids);
 
-  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
   options.source = CoordinateSource::kPatchIndex;
   MapRegressor regressor = MapRegressor::Create(
       options, MapPoseHeadModel::Create(grid, 3), pick(poses, train_ids), camera, 4);
@@ -465,6 +450,23 @@ struct HeldOutRoom {
     train_images = toy.images.Subset(train_ids);
     test_images = toy.images.Subset(test_ids);
   }
+
+  // The coordinate network trained `epochs` whole-image epochs on the
+  // training frames (their targets, fine targets and poses), with the frame
+  // refinement over `refine_frames` frames (0: off).
+  MapRegressor TrainNetwork(int refine_frames, int epochs) const {
+    SceneCoordinateOptions options = SmallCoordinateNetwork(toy.camera, 32);
+    options.frame_refine.frames = refine_frames;
+    MapRegressor regressor = MapRegressor::Create(
+        options, MapPoseHeadModel::Create(toy.grid, 3), maps.train_poses, toy.camera, 4);
+    regressor.TrainCoordinates(train_images,
+                               maps.train_targets,
+                               CoordinateTraining(epochs),
+                               {},
+                               maps.fine_targets,
+                               maps.train_poses);
+    return regressor;
+  }
 };
 
 TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
@@ -474,7 +476,7 @@ TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
   const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
   const ImageCache& train_images = split.train_images;
   const ImageCache& test_images = split.test_images;
-  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
   options.source = CoordinateSource::kPatchIndex;
   const auto build = [&](const std::vector<CoordinateMap>& fine) {
     MapRegressor regressor =
@@ -524,19 +526,10 @@ TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
   const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
   const ImageCache& train_images = split.train_images;
   const ImageCache& test_images = split.test_images;
-  const auto train = [&](const FrameRefineOptions& refine) {
-    SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
-    options.frame_refine = refine;
-    MapRegressor regressor =
-        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
-    regressor.TrainCoordinates(
-        train_images, train_targets, CoordinateTraining(60), {}, fine_targets, train_poses);
-    return regressor;
-  };
   FrameRefineOptions refine;
   refine.frames = 3;
-  const MapRegressor plain = train(FrameRefineOptions::Off());
-  const MapRegressor refined = train(refine);
+  const MapRegressor plain = split.TrainNetwork(0, 60);
+  const MapRegressor refined = split.TrainNetwork(refine.frames, 60);
   const std::vector<CoordinateMap> refined_maps = refined.PredictCoordinates(test_images, kThreads);
   const double plain_deg =
       MedianAngleDeg(plain.PredictCoordinates(test_images, kThreads), test_targets, test_poses);
@@ -578,7 +571,7 @@ TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
   EXPECT_FALSE(MapRegressor::Load(folder / "plain.pt").info().coordinates.frame_refine.enabled());
 
   // No fine targets or poses; options out of range; the patch index.
-  SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
+  SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
   options.frame_refine = refine;
   MapRegressor fresh =
       MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
@@ -602,15 +595,7 @@ TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
   const Intrinsics& camera = split.toy.camera;
   const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
   const TempFolder folder("adapt");
-  {
-    SceneCoordinateOptions options = SmallCoordinateNetwork(camera);
-    options.frame_refine.frames = 3;
-    MapRegressor regressor =
-        MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
-    regressor.TrainCoordinates(
-        split.train_images, train_targets, CoordinateTraining(60), {}, fine_targets, train_poses);
-    regressor.Save(folder / "baseline.pt");
-  }
+  split.TrainNetwork(3, 60).Save(folder / "baseline.pt");
   const SyntheticScene room = ColourCodedRoom();
   const std::vector<int> seen = {0, 1, 2, 3};  // test frames with a synthetic view at their pose
   TargetFrames real{split.train_images, train_poses, train_targets, {}};
@@ -704,7 +689,7 @@ TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
   options.coordinates.epochs = -1;
   EXPECT_THROW(regressor.Adapt(real, synthetic, options, head), InputError);
 
-  SceneCoordinateOptions plain = SmallCoordinateNetwork(camera);
+  SceneCoordinateOptions plain = SmallCoordinateNetwork(camera, 32);
   MapRegressor unrefined =
       MapRegressor::Create(plain, MapPoseHeadModel::Create(grid, 3), train_poses, camera, 4);
   unrefined.TrainCoordinates(split.train_images, train_targets, CoordinateTraining(1));
@@ -735,15 +720,7 @@ TEST(MapRegressor, PrecomputedMapsGiveTheSameBytes) {
   const HeldOutRoom split;
   const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
   const TempFolder folder("precomputed");
-  {
-    SceneCoordinateOptions options = SmallCoordinateNetwork(split.toy.camera);
-    options.frame_refine.frames = 3;
-    MapRegressor regressor = MapRegressor::Create(
-        options, MapPoseHeadModel::Create(split.toy.grid, 3), train_poses, split.toy.camera, 4);
-    regressor.TrainCoordinates(
-        split.train_images, train_targets, CoordinateTraining(2), {}, fine_targets, train_poses);
-    regressor.Save(folder / "baseline.pt");
-  }
+  split.TrainNetwork(3, 2).Save(folder / "baseline.pt");
   ImageCache synthetic = split.test_images.Subset({0, 1, 2});
   for (uint8_t& byte : synthetic.pixels) byte ^= 3;
   for (std::string& name : synthetic.names) name = "renders/" + name;
