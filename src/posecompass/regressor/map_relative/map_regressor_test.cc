@@ -429,11 +429,15 @@ struct HeldOutRoom {
     std::vector<Pose> train_poses, test_poses;
     std::vector<CoordinateMap> train_targets, test_targets, fine_targets;
   };
-  RayCastRoom toy;
+  MapHeadOptions grid;
+  Intrinsics camera;
   Maps maps;
   ImageCache train_images, test_images;
 
   HeldOutRoom() {
+    const RayCastRoom toy;
+    grid = toy.grid;
+    camera = toy.camera;
     const auto [train_ids, test_ids] = EveryFourthHeldOut(static_cast<int>(toy.poses.size()));
     const SyntheticScene room = ColourCodedRoom();
     for (const int i : train_ids) {
@@ -455,10 +459,10 @@ struct HeldOutRoom {
   // training frames (their targets, fine targets and poses), with the frame
   // refinement over `refine_frames` frames (0: off).
   MapRegressor TrainNetwork(int refine_frames, int epochs) const {
-    SceneCoordinateOptions options = SmallCoordinateNetwork(toy.camera, 32);
+    SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
     options.frame_refine.frames = refine_frames;
     MapRegressor regressor = MapRegressor::Create(
-        options, MapPoseHeadModel::Create(toy.grid, 3), maps.train_poses, toy.camera, 4);
+        options, MapPoseHeadModel::Create(grid, 3), maps.train_poses, camera, 4);
     regressor.TrainCoordinates(train_images,
                                maps.train_targets,
                                CoordinateTraining(epochs),
@@ -471,11 +475,8 @@ struct HeldOutRoom {
 
 TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
   const HeldOutRoom split;
-  const MapHeadOptions& grid = split.toy.grid;
-  const Intrinsics& camera = split.toy.camera;
-  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
-  const ImageCache& train_images = split.train_images;
-  const ImageCache& test_images = split.test_images;
+  const auto& [grid, camera, maps, train_images, test_images] = split;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = maps;
   SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 32);
   options.source = CoordinateSource::kPatchIndex;
   const auto build = [&](const std::vector<CoordinateMap>& fine) {
@@ -521,11 +522,8 @@ TEST(MapRegressor, PatchIndexRefinementPlacesMatchesBelowACell) {
 // alone or among other images; the frames travel with the model file.
 TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
   const HeldOutRoom split;
-  const MapHeadOptions& grid = split.toy.grid;
-  const Intrinsics& camera = split.toy.camera;
-  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
-  const ImageCache& train_images = split.train_images;
-  const ImageCache& test_images = split.test_images;
+  const auto& [grid, camera, maps, train_images, test_images] = split;
+  const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = maps;
   FrameRefineOptions refine;
   refine.frames = 3;
   const MapRegressor plain = split.TrainNetwork(0, 60);
@@ -591,8 +589,8 @@ TEST(MapRegressor, FrameRefinementMovesTheNetworksPointsOntoTheTrainingFrames) {
 // maps of the test frames they see onto them.
 TEST(MapRegressor, AdaptReachesTheMapsOnlyInFramesAndMapModes) {
   const HeldOutRoom split;
-  const MapHeadOptions& grid = split.toy.grid;
-  const Intrinsics& camera = split.toy.camera;
+  const MapHeadOptions& grid = split.grid;
+  const Intrinsics& camera = split.camera;
   const auto& [train_poses, test_poses, train_targets, test_targets, fine_targets] = split.maps;
   const TempFolder folder("adapt");
   split.TrainNetwork(3, 60).Save(folder / "baseline.pt");
