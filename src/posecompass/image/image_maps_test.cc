@@ -21,25 +21,7 @@ Image RandomLevels(int width, int height, int levels, unsigned seed) {
   return image;
 }
 
-// -sum p log2 p over the 9x9 window, replicated borders, in plain double.
-double TextbookEntropy(const Image& gray, int x, int y) {
-  std::array<int, kEntropyBins> counts{};
-  for (int dy = -kEntropyRadius; dy <= kEntropyRadius; ++dy) {
-    for (int dx = -kEntropyRadius; dx <= kEntropyRadius; ++dx) {
-      const int sx = std::clamp(x + dx, 0, gray.width - 1);
-      const int sy = std::clamp(y + dy, 0, gray.height - 1);
-      ++counts[EntropyBin(gray.at(sx, sy))];
-    }
-  }
-  double h = 0.0;
-  for (int n : counts) {
-    if (n == 0) continue;
-    const double p = n / 81.0;
-    h -= p * std::log2(p);
-  }
-  return h;
-}
-
+// The bin counts of the 9x9 window at (x, y), replicated borders.
 std::array<int, kEntropyBins> WindowHistogram(const Image& gray, int x, int y) {
   std::array<int, kEntropyBins> counts{};
   for (int dy = -kEntropyRadius; dy <= kEntropyRadius; ++dy) {
@@ -50,6 +32,17 @@ std::array<int, kEntropyBins> WindowHistogram(const Image& gray, int x, int y) {
     }
   }
   return counts;
+}
+
+// -sum p log2 p over the 9x9 window, replicated borders, in plain double.
+double TextbookEntropy(const Image& gray, int x, int y) {
+  double h = 0.0;
+  for (int n : WindowHistogram(gray, x, y)) {
+    if (n == 0) continue;
+    const double p = n / 81.0;
+    h -= p * std::log2(p);
+  }
+  return h;
 }
 
 TEST(LuminanceTest, WeightsAndClamping) {
