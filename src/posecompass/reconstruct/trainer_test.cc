@@ -161,7 +161,7 @@ TEST(ReconstructionTest, AResumedRunWritesTheSameBytes) {
 }
 
 // A 20-iteration run on a 4-view problem, saved after its first step to
-// `run.checkpoint` in a temporary folder named `folder_name`.
+// `run.checkpoint` in a temporary folder labelled `folder_label`.
 struct SavedCheckpoint {
   Problem p = MakeProblem(4, 32, 24);
   ReconstructOptions options;
@@ -169,8 +169,8 @@ struct SavedCheckpoint {
   TempFolder folder;
   std::filesystem::path checkpoint;
 
-  explicit SavedCheckpoint(const std::string& folder_name)
-      : folder(folder_name), checkpoint(folder.path() / "run.checkpoint") {
+  explicit SavedCheckpoint(const std::string& folder_label)
+      : folder(folder_label), checkpoint(folder.path() / "run.checkpoint") {
     options.iterations = 20;
     options.sh_degree = 0;
     Reconstruction training(p.train, initial, options);
