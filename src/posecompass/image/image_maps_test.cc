@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <utility>
 
 #include "posecompass/image/image_test_util.h"
 #include "posecompass/util/error.h"
@@ -20,25 +21,7 @@ Image RandomLevels(int width, int height, int levels, unsigned seed) {
   return image;
 }
 
-// -sum p log2 p over the 9x9 window, replicated borders, in plain double.
-double TextbookEntropy(const Image& gray, int x, int y) {
-  std::array<int, kEntropyBins> counts{};
-  for (int dy = -kEntropyRadius; dy <= kEntropyRadius; ++dy) {
-    for (int dx = -kEntropyRadius; dx <= kEntropyRadius; ++dx) {
-      const int sx = std::clamp(x + dx, 0, gray.width - 1);
-      const int sy = std::clamp(y + dy, 0, gray.height - 1);
-      ++counts[EntropyBin(gray.at(sx, sy))];
-    }
-  }
-  double h = 0.0;
-  for (int n : counts) {
-    if (n == 0) continue;
-    const double p = n / 81.0;
-    h -= p * std::log2(p);
-  }
-  return h;
-}
-
+// The bin counts of the 9x9 window at (x, y), replicated borders.
 std::array<int, kEntropyBins> WindowHistogram(const Image& gray, int x, int y) {
   std::array<int, kEntropyBins> counts{};
   for (int dy = -kEntropyRadius; dy <= kEntropyRadius; ++dy) {
@@ -49,6 +32,17 @@ std::array<int, kEntropyBins> WindowHistogram(const Image& gray, int x, int y) {
     }
   }
   return counts;
+}
+
+// -sum p log2 p over the 9x9 window, replicated borders, in plain double.
+double TextbookEntropy(const Image& gray, int x, int y) {
+  double h = 0.0;
+  for (int n : WindowHistogram(gray, x, y)) {
+    if (n == 0) continue;
+    const double p = n / 81.0;
+    h -= p * std::log2(p);
+  }
+  return h;
 }
 
 TEST(LuminanceTest, WeightsAndClamping) {
@@ -331,26 +325,21 @@ TEST(ObservabilityMapsTest, MeansOfEveryFactorEqualTheComposedMaps) {
   EXPECT_EQ(with.weighted_mean, lean.weighted_mean);
   EXPECT_EQ(means.weighted, lean.weighted_mean);
   EXPECT_TRUE(with.weight.empty());  // the means keep no maps
-  EXPECT_NEAR(
-      means.opacity_gate, expected.opacity_gate / n, 1e-12 * (1.0 + std::abs(means.opacity_gate)));
-  EXPECT_NEAR(means.luminance_gate,
-              expected.luminance_gate / n,
-              1e-12 * (1.0 + std::abs(means.luminance_gate)));
-  EXPECT_NEAR(
-      means.entropy_gate, expected.entropy_gate / n, 1e-12 * (1.0 + std::abs(means.entropy_gate)));
-  EXPECT_NEAR(means.weight, expected.weight / n, 1e-12 * (1.0 + std::abs(means.weight)));
-  EXPECT_NEAR(means.gradient, expected.gradient / n, 1e-12 * (1.0 + std::abs(means.gradient)));
+  // Each mean (all but `weighted`, checked above) to 1e-12 of its size, plus 1e-12.
+  for (const auto& [name, field] : {std::pair{"opacity_gate", &ObservabilityMeans::opacity_gate},
+                                    {"luminance_gate", &ObservabilityMeans::luminance_gate},
+                                    {"entropy_gate", &ObservabilityMeans::entropy_gate},
+                                    {"weight", &ObservabilityMeans::weight},
+                                    {"gradient", &ObservabilityMeans::gradient},
+                                    {"ratio", &ObservabilityMeans::ratio},
+                                    {"gradient_ratio", &ObservabilityMeans::gradient_ratio},
+                                    {"raw_gradient", &ObservabilityMeans::raw_gradient},
+                                    {"opacity", &ObservabilityMeans::opacity},
+                                    {"luminance", &ObservabilityMeans::luminance},
+                                    {"entropy_bits", &ObservabilityMeans::entropy_bits}}) {
+    EXPECT_NEAR(means.*field, expected.*field / n, 1e-12 * (1.0 + std::abs(means.*field))) << name;
+  }
   EXPECT_NEAR(means.gradient, 1.0, 1e-6);  // g_hat has mean 1
-  EXPECT_NEAR(means.ratio, expected.ratio / n, 1e-12 * (1.0 + std::abs(means.ratio)));
-  EXPECT_NEAR(means.gradient_ratio,
-              expected.gradient_ratio / n,
-              1e-12 * (1.0 + std::abs(means.gradient_ratio)));
-  EXPECT_NEAR(
-      means.raw_gradient, expected.raw_gradient / n, 1e-12 * (1.0 + std::abs(means.raw_gradient)));
-  EXPECT_NEAR(means.opacity, expected.opacity / n, 1e-12 * (1.0 + std::abs(means.opacity)));
-  EXPECT_NEAR(means.luminance, expected.luminance / n, 1e-12 * (1.0 + std::abs(means.luminance)));
-  EXPECT_NEAR(
-      means.entropy_bits, expected.entropy_bits / n, 1e-12 * (1.0 + std::abs(means.entropy_bits)));
 }
 
 // A flat grey view fully opaque, with offset views by hand: every mean is known.
