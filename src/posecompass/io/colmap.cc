@@ -1,9 +1,11 @@
 // COLMAP text models: cameras.txt (CAMERA_ID MODEL WIDTH HEIGHT PARAMS...) and
 // images.txt (IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, then a line of 2D
-// points), poses cam_from_world. OPENCV, RADIAL and SIMPLE_RADIAL keep their
-// distortion (the images are undistorted when read); the fisheye models and
-// FULL_OPENCV are read as pinhole with a warning. Images are looked up in an `images` folder at
-// the model folder or up to two levels above it (project/sparse/0).
+// points), poses cam_from_world; and the binary models of the same content
+// (cameras.bin, images.bin: colmap_binary.cc). OPENCV, RADIAL and
+// SIMPLE_RADIAL keep their distortion (the images are undistorted when read);
+// the fisheye models and FULL_OPENCV are read as pinhole with a warning.
+// Images are looked up in an `images` folder at the model folder or up to two
+// levels above it (project/sparse/0), from the model folder's real location.
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -25,18 +27,33 @@ fs::path FindModelFolder(const fs::path& path) {
   if (!fs::is_directory(path, ec)) return path.parent_path();
   for (const fs::path& model : {path, path / "sparse" / "0", path / "sparse"}) {
     if (fs::is_regular_file(model / "images.txt", ec)) return model;
+    if (fs::is_regular_file(model / "images.bin", ec)) return model;
   }
-  ThrowInputError("{}: no COLMAP images.txt found (looked in ., sparse/0, sparse)", path.string());
+  ThrowInputError("{}: no COLMAP images.txt or images.bin found (looked in ., sparse/0, sparse)",
+                  path.string());
 }
 
-ColmapCamera ParseCamera(const std::vector<std::string_view>& words, const std::string& where) {
-  const std::string model(words[1]);
-  std::string numbers;
-  for (size_t i = 2; i < words.size(); ++i) {
-    numbers += ' ';
-    numbers += words[i];
+// The `images` folder of a model: at the model folder or up to two levels
+// above it, found from the folder's real location (absolute, symbolic links
+// and a trailing separator resolved), so that the working folder and how the
+// path was written do not matter. Without one, `images` at the model folder.
+fs::path FindImageFolder(const fs::path& model) {
+  std::error_code ec;
+  fs::path real = fs::weakly_canonical(fs::absolute(model, ec), ec);
+  if (ec || real.empty()) real = fs::absolute(model, ec).lexically_normal();
+  if (!real.has_filename()) real = real.parent_path();  // "a/b/" -> "a/b"
+  for (const fs::path& candidate :
+       {real / "images", real.parent_path() / "images", real.parent_path().parent_path() / "images"}) {
+    if (fs::is_directory(candidate, ec)) return candidate;
   }
-  const auto v = ParseNumbers(numbers, words.size() - 2, where);
+  return real / "images";
+}
+
+}  // namespace
+
+ColmapCamera ColmapCameraFromParams(const std::string& model,
+                                    const std::vector<double>& v,
+                                    const std::string& where) {
   ColmapCamera result;
   Intrinsics& camera = result.intrinsics;
   camera.width = ImageSizeFromNumber(v[0], where);
@@ -88,8 +105,6 @@ ColmapCamera ParseCamera(const std::vector<std::string_view>& words, const std::
   return result;
 }
 
-}  // namespace
-
 std::map<long long, ColmapCamera> ParseColmapCameras(std::string_view text,
                                                      const std::string& file) {
   std::map<long long, ColmapCamera> cameras;
@@ -102,7 +117,15 @@ std::map<long long, ColmapCamera> ParseColmapCameras(std::string_view text,
     const auto words = SplitWhitespace(trimmed);
     PC_CHECK_INPUT(
         words.size() >= 5, "{}: expected 'CAMERA_ID MODEL WIDTH HEIGHT PARAMS...'", where);
-    cameras[ParseIntOrThrow(words[0], where + " CAMERA_ID")] = ParseCamera(words, where);
+    std::string numbers;
+    for (size_t i = 2; i < words.size(); ++i) {
+      numbers += ' ';
+      numbers += words[i];
+    }
+    // The camera before its id, as errors have always come in that order.
+    ColmapCamera camera = ColmapCameraFromParams(
+        std::string(words[1]), ParseNumbers(numbers, words.size() - 2, where), where);
+    cameras[ParseIntOrThrow(words[0], where + " CAMERA_ID")] = std::move(camera);
   }
   return cameras;
 }
@@ -152,34 +175,39 @@ void ParseColmapImages(std::string_view text,
     dataset->frames.push_back(std::move(frame));
     expect_points = true;
   }
-  if (first_camera >= 0) {
-    dataset->intrinsics = cameras.at(first_camera).intrinsics;
-    dataset->distortion = cameras.at(first_camera).distortion;
-    dataset->unmodelled_distortion = cameras.at(first_camera).unmodelled_distortion;
-  }
+  if (first_camera >= 0) SetColmapCamera(cameras.at(first_camera), dataset);
+}
+
+void SetColmapCamera(const ColmapCamera& camera, Dataset* dataset) {
+  dataset->intrinsics = camera.intrinsics;
+  dataset->distortion = camera.distortion;
+  dataset->unmodelled_distortion = camera.unmodelled_distortion;
+}
+
+bool IsColmapTextModel(const fs::path& model) {
+  std::error_code ec;
+  return fs::is_regular_file(model / "images.txt", ec);
 }
 
 Dataset ReadColmap(const fs::path& path, Split split) {
   const fs::path model = FindModelFolder(path);
-  const fs::path cameras_file = model / "cameras.txt";
+  const bool text = IsColmapTextModel(model);
+  const fs::path cameras_file = model / (text ? "cameras.txt" : "cameras.bin");
+  const std::string cameras_bytes = ReadTextFile(cameras_file);
   const std::map<long long, ColmapCamera> cameras =
-      ParseColmapCameras(ReadTextFile(cameras_file), cameras_file.string());
+      text ? ParseColmapCameras(cameras_bytes, cameras_file.string())
+           : ParseColmapCamerasBinary(cameras_bytes, cameras_file.string());
   Dataset dataset;
   dataset.root = model;
   dataset.split = split;
-  std::error_code ec;
-  fs::path image_folder = model / "images";
-  for (const fs::path& candidate : {model / "images",
-                                    model.parent_path() / "images",
-                                    model.parent_path().parent_path() / "images"}) {
-    if (fs::is_directory(candidate, ec)) {
-      image_folder = candidate;
-      break;
-    }
+  const fs::path image_folder = FindImageFolder(model);
+  const fs::path images_file = model / (text ? "images.txt" : "images.bin");
+  const std::string images_bytes = ReadTextFile(images_file);
+  if (text) {
+    ParseColmapImages(images_bytes, images_file.string(), cameras, image_folder, &dataset);
+  } else {
+    ParseColmapImagesBinary(images_bytes, images_file.string(), cameras, image_folder, &dataset);
   }
-  const fs::path images_file = model / "images.txt";
-  ParseColmapImages(
-      ReadTextFile(images_file), images_file.string(), cameras, image_folder, &dataset);
   if (cameras.size() > 1) {
     spdlog::warn("{}: {} cameras; the intrinsics of the first image's camera are used",
                  model.string(),

@@ -89,6 +89,7 @@ DatasetFormat DetectDatasetFormat(const fs::path& path) {
       return DatasetFormat::kCambridge;
     }
     if (file == "images.txt" || file == "cameras.txt") return DatasetFormat::kColmap;
+    if (file == "images.bin" || file == "cameras.bin") return DatasetFormat::kColmap;
     ThrowInputError("{}: cannot tell the dataset format from the file name (use --format)",
                     path.string());
   }
@@ -101,6 +102,8 @@ DatasetFormat DetectDatasetFormat(const fs::path& path) {
   for (const fs::path& model : {path, path / "sparse" / "0", path / "sparse"}) {
     if (IsFile(model / "images.txt") && IsFile(model / "cameras.txt"))
       return DatasetFormat::kColmap;
+    if (IsFile(model / "images.bin") && IsFile(model / "cameras.bin"))
+      return DatasetFormat::kColmap;
   }
   if (IsFile(path / "transforms.json") || IsFile(path / "transforms_train.json")) {
     return DatasetFormat::kNerf;
@@ -108,7 +111,7 @@ DatasetFormat DetectDatasetFormat(const fs::path& path) {
   if (IsFile(path / "poses.csv")) return DatasetFormat::kPoseCsv;
   ThrowInputError(
       "{}: not a known dataset folder (expected TrainSplit.txt, dataset_train.txt, COLMAP "
-      "cameras.txt/images.txt, transforms.json or poses.csv; or use --format)",
+      "cameras.txt/images.txt or cameras.bin/images.bin, transforms.json or poses.csv; or use --format)",
       path.string());
 }
 

@@ -1,4 +1,4 @@
-// Localization datasets: 7-Scenes, Cambridge Landmarks, COLMAP text, NeRF /
+// Localization datasets: 7-Scenes, Cambridge Landmarks, COLMAP text and binary, NeRF /
 // nerfstudio transforms.json and the native pose CSV, all read into
 // world_from_cam poses with OpenCV axes (DESIGN §3).
 #pragma once

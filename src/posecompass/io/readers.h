@@ -50,6 +50,37 @@ void ParseColmapImages(std::string_view text,
                        const std::map<long long, ColmapCamera>& cameras,
                        const std::filesystem::path& image_folder,
                        Dataset* dataset);
+// One camera of COLMAP model `model` (its name, e.g. "OPENCV") from `values`:
+// WIDTH HEIGHT PARAMS..., in the model's order. Throws InputError naming
+// `where` for a model that is not read, too few parameters or a bad value.
+ColmapCamera ColmapCameraFromParams(const std::string& model,
+                                    const std::vector<double>& values,
+                                    const std::string& where);
+// Sets the intrinsics and distortion of `dataset` to `camera`'s.
+void SetColmapCamera(const ColmapCamera& camera, Dataset* dataset);
+// Whether the model folder `model` holds a text model (images.txt; the text
+// model is read when a folder holds both).
+bool IsColmapTextModel(const std::filesystem::path& model);
+
+// COLMAP binary models (colmap_binary.cc), little-endian, the layouts of
+// COLMAP's ReadCamerasBinary / ReadImagesBinary / ReadPoints3DBinary: the
+// same results as the text parsers above. Errors name `file` and the byte
+// offset, record and field.
+// cameras.bin: uint64 count, then per camera uint32 CAMERA_ID, int32
+// MODEL_ID, uint64 WIDTH, uint64 HEIGHT, the model's double PARAMS.
+std::map<long long, ColmapCamera> ParseColmapCamerasBinary(std::string_view bytes,
+                                                           const std::string& file);
+// images.bin: uint64 count, then per image uint32 IMAGE_ID, double QW QX QY
+// QZ TX TY TZ, uint32 CAMERA_ID, NAME ending in a NUL byte, uint64 count of
+// 2D points and per point double X Y and int64 POINT3D_ID.
+void ParseColmapImagesBinary(std::string_view bytes,
+                             const std::string& file,
+                             const std::map<long long, ColmapCamera>& cameras,
+                             const std::filesystem::path& image_folder,
+                             Dataset* dataset);
+// The name of COLMAP camera model id `id` ("SIMPLE_PINHOLE" for 0, ...);
+// empty for an id COLMAP does not know.
+std::string_view ColmapModelName(int id);
 // A transforms.json: appends its frames to `dataset` (image paths beside
 // `file`) and sets the intrinsics when the dataset has none yet.
 void ParseTransformsJson(std::string_view text,

@@ -12,6 +12,7 @@
 
 #include "posecompass/image/image_io.h"
 #include "posecompass/image/resize.h"
+#include "posecompass/io/colmap_points.h"
 #include "posecompass/io/frame_image.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
@@ -110,35 +111,11 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
 InitialPoints ReadColmapPoints(const Dataset& dataset) {
   InitialPoints points;
   if (dataset.format != DatasetFormat::kColmap) return points;
-  const fs::path path = dataset.root / "points3D.txt";
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return points;
-  const std::string text = ReadTextFile(path);
-  const std::vector<std::string_view> lines = SplitLines(text);
-  for (size_t l = 0; l < lines.size(); ++l) {
-    const std::string_view line = lines[l];
-    if (line.empty() || line[0] == '#') continue;
-    const std::vector<std::string_view> fields = SplitWhitespace(line);
-    if (fields.empty()) continue;
-    PC_CHECK_INPUT(fields.size() >= 7,
-                   "{}:{}: a point needs POINT3D_ID X Y Z R G B (found {} fields)",
-                   path.string(),
-                   l + 1,
-                   fields.size());
-    for (int a = 0; a < 3; ++a) {
-      const double value =
-          ParseDoubleOrThrow(fields[1 + a], path.string() + ":" + std::to_string(l + 1));
-      points.positions.push_back(static_cast<float>(value));
-    }
+  const ColmapPoints colmap = ReadColmapSparsePoints(dataset.root);
+  for (size_t i = 0; i < colmap.size(); ++i) {
+    for (int a = 0; a < 3; ++a) points.positions.push_back(static_cast<float>(colmap.positions[i][a]));
     for (int c = 0; c < 3; ++c) {
-      const double value =
-          ParseDoubleOrThrow(fields[4 + c], path.string() + ":" + std::to_string(l + 1));
-      PC_CHECK_INPUT(value >= 0 && value <= 255,
-                     "{}:{}: colour {} outside 0..255",
-                     path.string(),
-                     l + 1,
-                     value);
-      points.colors.push_back(static_cast<float>(value / 255.0));
+      points.colors.push_back(static_cast<float>(colmap.colors[i][c] / 255.0));
     }
   }
   return points;
@@ -213,11 +190,12 @@ InitialPoints ChooseInitialPoints(const Dataset& dataset,
     InitialPoints points = ReadColmapPoints(dataset);
     if (points.size() > 0) {
       *description = "points: " + std::to_string(points.size()) + " COLMAP points from " +
-                     (dataset.root / "points3D.txt").string();
+                     ReadColmapSparsePoints(dataset.root).file.string();
       return points;
     }
     PC_CHECK_INPUT(options.mode == InitMode::kAuto,
-                   "{}: --init points needs COLMAP's points3D.txt beside images.txt; none found",
+                   "{}: --init points needs COLMAP's points3D.txt beside images.txt (or points3D.bin "
+                   "beside images.bin); none found",
                    dataset.root.string());
   }
   InitialPoints points = DepthPoints(dataset, views, options.random_points);
@@ -231,7 +209,7 @@ InitialPoints ChooseInitialPoints(const Dataset& dataset,
                  "(7-Scenes frame-XXXXXX.depth.png); none found",
                  dataset.root.string());
   ThrowInputError(
-      "{}: no COLMAP points3D.txt and no depth images to start the reconstruction from; pass "
+      "{}: no COLMAP points3D.txt or points3D.bin and no depth images to start the reconstruction from; pass "
       "--init random to start from random points in the training views",
       dataset.root.string());
 }

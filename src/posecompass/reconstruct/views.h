@@ -23,9 +23,9 @@ enum class InitMode { kAuto, kPoints, kDepth, kRandom };
 InitMode ParseInitMode(std::string_view name, std::string_view where = "--init");
 std::string_view InitModeName(InitMode mode);
 
-// COLMAP's sparse points (points3D.txt beside images.txt), with their
-// colours; empty when the dataset has none. Throws InputError naming the file
-// and line for a malformed row.
+// COLMAP's sparse points (points3D.txt beside images.txt, points3D.bin
+// beside images.bin), with their colours; empty when the dataset has none.
+// Throws InputError naming the file and line (or byte) for a malformed row.
 InitialPoints ReadColmapPoints(const Dataset& dataset);
 
 // Points back-projected from registered depth: for 7-Scenes, each frame's
