@@ -18,7 +18,8 @@ set(fuzz_dir ${CMAKE_BINARY_DIR}/fuzz)
 
 if(TARGET posecompass_pipeline AND TARGET posecompass_synth)
   add_executable(fuzz_seeds_test seeds_test.cc
-                 ${CMAKE_SOURCE_DIR}/src/posecompass/scene/scene_test_util.cc)
+                 ${CMAKE_SOURCE_DIR}/src/posecompass/scene/scene_test_util.cc
+                 ${CMAKE_SOURCE_DIR}/src/posecompass/io/colmap_test_util.cc)
   target_compile_options(fuzz_seeds_test PRIVATE ${POSECOMPASS_WARNINGS})
   target_compile_definitions(fuzz_seeds_test PRIVATE
       POSECOMPASS_SHARED_DATA="${POSECOMPASS_SHARED_DATA}")

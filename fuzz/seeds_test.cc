@@ -18,6 +18,8 @@
 #include <utility>
 #include <vector>
 
+#include "posecompass/io/colmap_points.h"
+#include "posecompass/io/colmap_test_util.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/io/readers.h"
@@ -219,6 +221,32 @@ TEST(FuzzSeeds, Colmap) {
                   Tokens("PINHOLE|SIMPLE_PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV|FULL_OPENCV|"
                          "OPENCV_FISHEYE|SIMPLE_RADIAL_FISHEYE|RADIAL_FISHEYE|\n#",
                          {std::string(1, '\0')}));
+}
+
+TEST(FuzzSeeds, ColmapBinary) {
+  // The target reads a uint32 length and cameras.bin, a uint32 length and
+  // images.bin, then points3D.bin.
+  const auto part = [](const std::string& bytes) {
+    std::string out;
+    for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((bytes.size() >> (8 * i)) & 0xff));
+    return out + bytes;
+  };
+  for (const int images : {1, 3, 9}) {
+    testing::ColmapModelRecords model = testing::SmallColmapModel(images);
+    if (images == 1) model.points.resize(1);
+    const std::string cameras = testing::ColmapCamerasBinary(model.cameras);
+    const std::string image_bytes = testing::ColmapImagesBinary(model.images);
+    const std::string points = testing::ColmapPointsBinary(model.points);
+    const auto parsed = internal::ParseColmapCamerasBinary(cameras, "cameras.bin");
+    EXPECT_EQ(parsed.size(), 2u);
+    Dataset dataset;
+    internal::ParseColmapImagesBinary(image_bytes, "images.bin", parsed, "images", &dataset);
+    ASSERT_EQ(dataset.frames.size(), static_cast<size_t>(images));
+    EXPECT_EQ(ParseColmapPointsBinary(points, "points3D.bin").size(), model.points.size());
+    WriteSeed("colmap_binary",
+              fmt::format("model_{}.bin", images),
+              part(cameras) + part(image_bytes) + points);
+  }
 }
 
 TEST(FuzzSeeds, Nerf) {

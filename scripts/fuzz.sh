@@ -26,6 +26,7 @@ declare -A ci_runs=(
   [camera_json]=70000
   [cambridge]=120000
   [colmap]=60000
+  [colmap_binary]=60000
   [nerf]=40000
   [ply]=60000
   [pose_csv]=100000

@@ -80,7 +80,7 @@ std::string ColmapCamerasText(const std::vector<ColmapCameraRecord>& cameras) {
                         internal::ColmapModelName(camera.model_id),
                         camera.width,
                         camera.height);
-    for (const double p : camera.params) text += " " + FormatDouble(p);
+    for (const double p : camera.params) text += fmt::format(" {}", FormatDouble(p));
     text += "\n";
   }
   return text;
@@ -90,7 +90,7 @@ std::string ColmapImagesText(const std::vector<ColmapImageRecord>& images) {
   std::string text = "# Image list with two lines of data per image:\n";
   for (const ColmapImageRecord& image : images) {
     text += std::to_string(image.id);
-    for (const double v : image.cam_from_world) text += " " + FormatDouble(v);
+    for (const double v : image.cam_from_world) text += fmt::format(" {}", FormatDouble(v));
     text += fmt::format(" {} {}\n", image.camera_id, image.name);
     for (std::uint64_t k = 0; k < image.points2d; ++k) {
       text += fmt::format("{}{} 20.25 -1", k == 0 ? "" : " ", FormatDouble(10.5 + k));
@@ -104,9 +104,9 @@ std::string ColmapPointsText(const std::vector<ColmapPointRecord>& points) {
   std::string text = "# 3D point list with one line of data per point:\n";
   for (const ColmapPointRecord& point : points) {
     text += std::to_string(point.id);
-    for (const double v : point.position) text += " " + FormatDouble(v);
-    for (const std::uint8_t c : point.color) text += " " + std::to_string(c);
-    text += " " + FormatDouble(point.error);
+    for (const double v : point.position) text += fmt::format(" {}", FormatDouble(v));
+    for (const std::uint8_t c : point.color) text += fmt::format(" {}", c);
+    text += fmt::format(" {}", FormatDouble(point.error));
     for (std::uint32_t k = 0; k < point.track; ++k) text += fmt::format(" 1 {}", k);
     text += "\n";
   }
