@@ -7,11 +7,13 @@ pc_add_module(reconstruct
 # The rasterizer's forward and backward must make the same decisions.
 target_compile_options(posecompass_reconstruct PRIVATE -ffp-contract=off)
 # Both tests borrow the render folder's double-precision reference renderer, a
-# test source that no library holds.
+# test source that no library holds; reconstruct_test also the io module's
+# COLMAP model fixtures.
 pc_add_test(reconstruct_test
-  SOURCES raster_test.cc trainer_test.cc ../render/reference_renderer.cc
-  DEPS posecompass_reconstruct posecompass_render posecompass_geometry posecompass_scene
-       posecompass_util)
+  SOURCES raster_test.cc trainer_test.cc views_test.cc ../render/reference_renderer.cc
+          ../io/colmap_test_util.cc
+  DEPS posecompass_reconstruct posecompass_render posecompass_geometry posecompass_io
+       posecompass_scene posecompass_util)
 # The libtorch-autograd reference renderer (torch_reference_render.cc): a
 # gradient oracle for the rasterizer's hand-written backward pass.
 pc_add_test(reconstruct_torch_test
