@@ -42,8 +42,9 @@ fs::path FindImageFolder(const fs::path& model) {
   fs::path real = fs::weakly_canonical(fs::absolute(model, ec), ec);
   if (ec || real.empty()) real = fs::absolute(model, ec).lexically_normal();
   if (!real.has_filename()) real = real.parent_path();  // "a/b/" -> "a/b"
-  for (const fs::path& candidate :
-       {real / "images", real.parent_path() / "images", real.parent_path().parent_path() / "images"}) {
+  for (const fs::path& candidate : {real / "images",
+                                    real.parent_path() / "images",
+                                    real.parent_path().parent_path() / "images"}) {
     if (fs::is_directory(candidate, ec)) return candidate;
   }
   return real / "images";

@@ -173,7 +173,8 @@ std::map<long long, ColmapCamera> ParseColmapCamerasBinary(std::string_view byte
     const size_t start = in.offset();
     in.SetRecord(fmt::format("camera {} of {}", i + 1, count));
     const std::uint32_t id = in.U32("CAMERA_ID");
-    const std::string where = fmt::format("{} camera {} (CAMERA_ID {}, byte {})", file, i + 1, id, start);
+    const std::string where =
+        fmt::format("{} camera {} (CAMERA_ID {}, byte {})", file, i + 1, id, start);
     const std::int32_t model_id = in.I32("MODEL_ID");
     PC_CHECK_INPUT(model_id >= 0 && model_id < kCameraModelCount,
                    "{}: unknown COLMAP camera MODEL_ID {} (COLMAP's are 0 to {})",
@@ -186,8 +187,7 @@ std::map<long long, ColmapCamera> ParseColmapCamerasBinary(std::string_view byte
     values.push_back(static_cast<double>(in.U64("HEIGHT")));
     for (int p = 0; p < model.params; ++p) {
       values.push_back(in.F64("PARAMS"));
-      PC_CHECK_INPUT(
-          std::isfinite(values.back()), "{}: PARAMS[{}] is not finite", where, p);
+      PC_CHECK_INPUT(std::isfinite(values.back()), "{}: PARAMS[{}] is not finite", where, p);
     }
     ColmapCamera camera = ColmapCameraFromParams(std::string(model.name), values, where);
     cameras[id] = std::move(camera);
@@ -208,7 +208,8 @@ void ParseColmapImagesBinary(std::string_view bytes,
     const size_t start = in.offset();
     in.SetRecord(fmt::format("image {} of {}", i + 1, count));
     const std::uint32_t id = in.U32("IMAGE_ID");
-    const std::string where = fmt::format("{} image {} (IMAGE_ID {}, byte {})", file, i + 1, id, start);
+    const std::string where =
+        fmt::format("{} image {} (IMAGE_ID {}, byte {})", file, i + 1, id, start);
     double v[7];  // QW QX QY QZ TX TY TZ
     for (double& value : v) value = in.F64("QW QX QY QZ TX TY TZ");
     const std::uint32_t camera_id = in.U32("CAMERA_ID");

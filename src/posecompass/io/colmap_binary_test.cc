@@ -6,9 +6,10 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
-#include <cmath>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -99,6 +100,31 @@ std::vector<std::string> Differences(const ColmapPoints& a, const ColmapPoints& 
   return out;
 }
 
+// Umeyama's least-squares similarity to = scale * rotation * from + translation
+// (written here: Eigen::umeyama draws a false -Warray-bounds from GCC 12).
+struct SimilarityFit {
+  double scale = 1;
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+};
+SimilarityFit FitSimilarity(const Eigen::Matrix3Xd& from, const Eigen::Matrix3Xd& to) {
+  const double n = static_cast<double>(from.cols());
+  const Eigen::Vector3d from_mean = from.rowwise().mean();
+  const Eigen::Vector3d to_mean = to.rowwise().mean();
+  const Eigen::Matrix3Xd a = from.colwise() - from_mean;  // [3, N]
+  const Eigen::Matrix3Xd b = to.colwise() - to_mean;      // [3, N]
+  const Eigen::Matrix3d covariance = b * a.transpose() / n;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance,
+                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d signs = Eigen::Vector3d::Ones();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) signs.z() = -1;
+  SimilarityFit fit;
+  fit.rotation = svd.matrixU() * signs.asDiagonal() * svd.matrixV().transpose();
+  fit.scale = svd.singularValues().dot(signs) / (a.squaredNorm() / n);
+  fit.translation = to_mean - fit.scale * fit.rotation * from_mean;
+  return fit;
+}
+
 // Both splits of a dataset, train frames first.
 Dataset BothSplits(const fs::path& path) {
   Dataset all = ReadDataset(path, {DatasetFormat::kAuto, Split::kTrain});
@@ -173,7 +199,8 @@ TEST_F(ColmapBinaryTest, SmallModelGivesWhatItsTextGives) {
     Dataset text_here = text;
     for (Frame& frame : text_here.frames) frame.image_path = dir_ / "bin" / "images" / frame.name;
     EXPECT_EQ(Differences(binary, text_here), std::vector<std::string>{});
-    EXPECT_EQ(text.frames[0].image_path, dir_ / "text" / "sparse" / "0" / "images" / text.frames[0].name);
+    EXPECT_EQ(text.frames[0].image_path,
+              dir_ / "text" / "sparse" / "0" / "images" / text.frames[0].name);
   }
   // The first image's camera (id 3, OPENCV) is the dataset's.
   const Dataset binary = ReadDataset(dir_ / "bin");
@@ -222,19 +249,21 @@ TEST_F(ColmapBinaryTest, CamerasTruncatedAtEveryByteAreErrors) {
   ASSERT_EQ(bytes.size(), 8u + (24 + 8 * 8) + (24 + 4 * 8));
   EXPECT_EQ(internal::ParseColmapCamerasBinary(bytes, "cameras.bin").size(), 2u);
   for (size_t size = 0; size < bytes.size(); ++size) {
-    const std::string error = ErrorOf(
-        [&] { internal::ParseColmapCamerasBinary(bytes.substr(0, size), "cameras.bin"); });
+    const std::string error =
+        ErrorOf([&] { internal::ParseColmapCamerasBinary(bytes.substr(0, size), "cameras.bin"); });
     EXPECT_EQ(error.rfind("cameras.bin: ", 0), 0u) << size << ": " << error;
     EXPECT_NE(error.find("byte"), std::string::npos) << size << ": " << error;
   }
   EXPECT_EQ(ErrorOf([&] { internal::ParseColmapCamerasBinary(bytes.substr(0, 5), "cameras.bin"); }),
             "cameras.bin: truncated at byte 5: the header's count of cameras at byte 0 needs 8 "
             "bytes");
-  EXPECT_EQ(ErrorOf([&] { internal::ParseColmapCamerasBinary(bytes.substr(0, 20), "cameras.bin"); }),
-            "cameras.bin: the header counts 2 cameras, which need at least 24 bytes each, but only "
-            "12 bytes follow it (the count disagrees with the file size)");
-  EXPECT_EQ(ErrorOf([&] { internal::ParseColmapCamerasBinary(bytes.substr(0, 95), "cameras.bin"); }),
-            "cameras.bin: truncated at byte 95: camera 1 of 2 PARAMS at byte 88 needs 8 bytes");
+  EXPECT_EQ(
+      ErrorOf([&] { internal::ParseColmapCamerasBinary(bytes.substr(0, 20), "cameras.bin"); }),
+      "cameras.bin: the header counts 2 cameras, which need at least 24 bytes each, but only "
+      "12 bytes follow it (the count disagrees with the file size)");
+  EXPECT_EQ(
+      ErrorOf([&] { internal::ParseColmapCamerasBinary(bytes.substr(0, 95), "cameras.bin"); }),
+      "cameras.bin: truncated at byte 95: camera 1 of 2 PARAMS at byte 88 needs 8 bytes");
   // Through the reader, the error names the file's path.
   WriteBinary("cut", testing::SmallColmapModel(2));
   WriteFileAtomic(dir_ / "cut" / "cameras.bin", bytes.substr(0, 60));
@@ -247,30 +276,35 @@ TEST_F(ColmapBinaryTest, CountsThatDisagreeWithTheSizeAreErrors) {
   const ColmapModelRecords model = testing::SmallColmapModel(3);
   std::string images = testing::ColmapImagesBinary(model.images);
   images[0] = 2;  // 2 of the 3 images: bytes are left over
-  EXPECT_EQ(ErrorOf([&] { internal::ParseColmapImagesBinary(images, "images.bin", {}, "", nullptr); })
-                .find("images.bin image 1 (IMAGE_ID 5, byte 8): CAMERA_ID 3 is not in cameras.bin"),
+  EXPECT_EQ(ErrorOf([&] {
+              internal::ParseColmapImagesBinary(images, "images.bin", {}, "", nullptr);
+            }).find("images.bin image 1 (IMAGE_ID 5, byte 8): CAMERA_ID 3 is not in cameras.bin"),
             0u);
   const auto cameras = internal::ParseColmapCamerasBinary(
       testing::ColmapCamerasBinary(model.cameras), "cameras.bin");
   Dataset dataset;
-  const std::string error =
-      ErrorOf([&] { internal::ParseColmapImagesBinary(images, "images.bin", cameras, "", &dataset); });
+  const std::string error = ErrorOf(
+      [&] { internal::ParseColmapImagesBinary(images, "images.bin", cameras, "", &dataset); });
   EXPECT_NE(error.find("images.bin: "), std::string::npos) << error;
-  EXPECT_NE(error.find(" bytes after the last of the 2 images at byte "), std::string::npos) << error;
+  EXPECT_NE(error.find(" bytes after the last of the 2 images at byte "), std::string::npos)
+      << error;
   EXPECT_NE(error.find("(the count disagrees with the file size)"), std::string::npos) << error;
   images[0] = 100;  // more than fit
-  EXPECT_NE(ErrorOf([&] { internal::ParseColmapImagesBinary(images, "images.bin", cameras, "", &dataset); })
-                .find("images.bin: the header counts 100 images, which need at least 73 bytes each"),
+  EXPECT_NE(ErrorOf([&] {
+              internal::ParseColmapImagesBinary(images, "images.bin", cameras, "", &dataset);
+            }).find("images.bin: the header counts 100 images, which need at least 73 bytes each"),
             std::string::npos);
   std::string points = testing::ColmapPointsBinary(model.points);
   points[7] = 1;  // 2^56 + 5 points
-  EXPECT_NE(ErrorOf([&] { ParseColmapPointsBinary(points, "points3D.bin"); })
-                .find("points3D.bin: the header counts 72057594037927941 points"),
+  EXPECT_NE(ErrorOf([&] {
+              ParseColmapPointsBinary(points, "points3D.bin");
+            }).find("points3D.bin: the header counts 72057594037927941 points"),
             std::string::npos);
   points[7] = 0;
   points.pop_back();  // the last point's TRACK length is cut short
-  EXPECT_NE(ErrorOf([&] { ParseColmapPointsBinary(points, "points3D.bin"); })
-                .find("points3D.bin: truncated at byte "),
+  EXPECT_NE(ErrorOf([&] {
+              ParseColmapPointsBinary(points, "points3D.bin");
+            }).find("points3D.bin: truncated at byte "),
             std::string::npos);
 }
 
@@ -407,7 +441,8 @@ TEST(ColmapRoom, TextAndBinaryModelsAreTheSame) {
 // room/transforms.json is colmap2nerf's output of the same model: the same
 // poses after one similarity (re-oriented, re-centred, scaled).
 TEST(ColmapRoom, TransformsJsonIsASimilarityOfTheBinaryModel) {
-  if (!fs::is_directory(kRoom / "sparse" / "0") || !fs::is_regular_file(kRoom / "transforms.json")) {
+  if (!fs::is_directory(kRoom / "sparse" / "0") ||
+      !fs::is_regular_file(kRoom / "transforms.json")) {
     GTEST_SKIP() << kRoom << " is absent (../shared/data: see its README)";
   }
   const Dataset colmap = BothSplits(kRoom / "sparse" / "0");
@@ -426,14 +461,13 @@ TEST(ColmapRoom, TransformsJsonIsASimilarityOfTheBinaryModel) {
     from_rotations.push_back(colmap_by_file[file].rotation);
     to_rotations.push_back(nerf.frames[i].world_from_cam.rotation);
   }
-  const Eigen::Matrix4d to_from = Eigen::umeyama(from, to, true);
-  const Eigen::Matrix3d scaled_rotation = to_from.topLeftCorner<3, 3>();
-  const double scale = std::cbrt(scaled_rotation.determinant());
-  const Eigen::Matrix3d rotation = scaled_rotation / scale;
+  const SimilarityFit fit = FitSimilarity(from, to);
+  const double scale = fit.scale;
+  const Eigen::Matrix3d& rotation = fit.rotation;
   double centre_residual = 0;
   double rotation_residual = 0;
   for (Eigen::Index i = 0; i < from.cols(); ++i) {
-    const Eigen::Vector3d mapped = scaled_rotation * from.col(i) + to_from.topRightCorner<3, 1>();
+    const Eigen::Vector3d mapped = scale * rotation * from.col(i) + fit.translation;
     centre_residual = std::max(centre_residual, (mapped - to.col(i)).norm());
     const Eigen::Matrix3d expected = rotation * from_rotations[i].toRotationMatrix();
     rotation_residual = std::max(

@@ -30,10 +30,8 @@ ColmapPoints ParseColmapPointsText(std::string_view text, const std::string& fil
     Eigen::Vector3d color;
     for (int c = 0; c < 3; ++c) {
       color[c] = ParseDoubleOrThrow(fields[4 + c], where);
-      PC_CHECK_INPUT(color[c] >= 0 && color[c] <= 255,
-                     "{}: colour {} outside 0..255",
-                     where,
-                     color[c]);
+      PC_CHECK_INPUT(
+          color[c] >= 0 && color[c] <= 255, "{}: colour {} outside 0..255", where, color[c]);
     }
     points.positions.push_back(position);
     points.colors.push_back(color);
@@ -41,9 +39,13 @@ ColmapPoints ParseColmapPointsText(std::string_view text, const std::string& fil
   return points;
 }
 
+fs::path ColmapPointsPath(const fs::path& model) {
+  return model / (internal::IsColmapTextModel(model) ? "points3D.txt" : "points3D.bin");
+}
+
 ColmapPoints ReadColmapSparsePoints(const fs::path& model) {
   const bool text = internal::IsColmapTextModel(model);
-  const fs::path path = model / (text ? "points3D.txt" : "points3D.bin");
+  const fs::path path = ColmapPointsPath(model);
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return {};
   const std::string bytes = ReadTextFile(path);

@@ -23,6 +23,8 @@ struct ColmapPoints {
 // no points (and no file) when the model has no such file. Throws InputError
 // naming the file and line (text) or byte offset and record (binary).
 ColmapPoints ReadColmapSparsePoints(const std::filesystem::path& model);
+// The points file ReadColmapSparsePoints reads for `model`, there or not.
+std::filesystem::path ColmapPointsPath(const std::filesystem::path& model);
 
 // The parsers behind it on the file's bytes; `file` stands for it in messages.
 ColmapPoints ParseColmapPointsText(std::string_view text, const std::string& file);

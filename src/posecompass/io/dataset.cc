@@ -111,7 +111,8 @@ DatasetFormat DetectDatasetFormat(const fs::path& path) {
   if (IsFile(path / "poses.csv")) return DatasetFormat::kPoseCsv;
   ThrowInputError(
       "{}: not a known dataset folder (expected TrainSplit.txt, dataset_train.txt, COLMAP "
-      "cameras.txt/images.txt or cameras.bin/images.bin, transforms.json or poses.csv; or use --format)",
+      "cameras.txt/images.txt or cameras.bin/images.bin, transforms.json or poses.csv; or use "
+      "--format)",
       path.string());
 }
 

@@ -113,7 +113,9 @@ InitialPoints ReadColmapPoints(const Dataset& dataset) {
   if (dataset.format != DatasetFormat::kColmap) return points;
   const ColmapPoints colmap = ReadColmapSparsePoints(dataset.root);
   for (size_t i = 0; i < colmap.size(); ++i) {
-    for (int a = 0; a < 3; ++a) points.positions.push_back(static_cast<float>(colmap.positions[i][a]));
+    for (int a = 0; a < 3; ++a) {
+      points.positions.push_back(static_cast<float>(colmap.positions[i][a]));
+    }
     for (int c = 0; c < 3; ++c) {
       points.colors.push_back(static_cast<float>(colmap.colors[i][c] / 255.0));
     }
@@ -190,13 +192,14 @@ InitialPoints ChooseInitialPoints(const Dataset& dataset,
     InitialPoints points = ReadColmapPoints(dataset);
     if (points.size() > 0) {
       *description = "points: " + std::to_string(points.size()) + " COLMAP points from " +
-                     ReadColmapSparsePoints(dataset.root).file.string();
+                     ColmapPointsPath(dataset.root).string();
       return points;
     }
-    PC_CHECK_INPUT(options.mode == InitMode::kAuto,
-                   "{}: --init points needs COLMAP's points3D.txt beside images.txt (or points3D.bin "
-                   "beside images.bin); none found",
-                   dataset.root.string());
+    PC_CHECK_INPUT(
+        options.mode == InitMode::kAuto,
+        "{}: --init points needs COLMAP's points3D.txt beside images.txt (or points3D.bin "
+        "beside images.bin); none found",
+        dataset.root.string());
   }
   InitialPoints points = DepthPoints(dataset, views, options.random_points);
   if (points.size() > 0) {
@@ -209,8 +212,8 @@ InitialPoints ChooseInitialPoints(const Dataset& dataset,
                  "(7-Scenes frame-XXXXXX.depth.png); none found",
                  dataset.root.string());
   ThrowInputError(
-      "{}: no COLMAP points3D.txt or points3D.bin and no depth images to start the reconstruction from; pass "
-      "--init random to start from random points in the training views",
+      "{}: no COLMAP points3D.txt or points3D.bin and no depth images to start the reconstruction "
+      "from; pass --init random to start from random points in the training views",
       dataset.root.string());
 }
 
