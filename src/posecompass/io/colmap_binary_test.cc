@@ -31,8 +31,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::ColmapModelRecords;
 
-const fs::path kSharedData = POSECOMPASS_SHARED_DATA;
-const fs::path kRoom = kSharedData / "captures" / "room";
+const fs::path kRoom = fs::path(POSECOMPASS_SHARED_DATA) / "captures" / "room";
 
 // The fields in which two readings of a model differ, e.g. "frame 3 (a.jpg)
 // tx"; empty when every value is the same double.
