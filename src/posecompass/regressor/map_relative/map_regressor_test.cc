@@ -112,8 +112,8 @@ TEST(MapPoseHead, RejectsAMapOfAnotherGridAndRoundTripsThroughAFile) {
   EXPECT_THROW(PoseRegressor::Load(folder / "head.pt"), InputError);
 }
 
-TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
-  MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 2);
+// 300 steps of 32 samples, validated once on 24 held-out scenes x 4 queries.
+HeadPretrainOptions ShortPretraining() {
   HeadPretrainOptions options;
   options.steps = 300;
   options.batch_size = 32;
@@ -121,6 +121,12 @@ TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
   options.validation_samples_per_scene = 4;
   options.validate_every = 1000;
   options.threads = kThreads;
+  return options;
+}
+
+TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
+  MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 2);
+  HeadPretrainOptions options = ShortPretraining();
   const PretrainSummary summary = head.Pretrain(options);
   EXPECT_EQ(summary.samples, 300 * 32);
   // Measured on a 2-core x86-64 machine with the line rounds: 0.08 sigma_t
@@ -209,13 +215,7 @@ TEST(MapPoseHead, HeadsWrittenBeforeTheRoundsOptionSolveByLine) {
 // on the same maps.
 TEST(MapPoseHead, ShortPretrainingReachesItsErrorOnEveryKind) {
   MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 2);
-  HeadPretrainOptions options;
-  options.steps = 300;
-  options.batch_size = 32;
-  options.validation_scenes = 24;
-  options.validation_samples_per_scene = 4;
-  options.validate_every = 1000;
-  options.threads = kThreads;
+  HeadPretrainOptions options = ShortPretraining();
   options.kinds = {SceneKind::kRoom, SceneKind::kObject, SceneKind::kStreet};
   head.Pretrain(options);
   const std::vector<HeadDiagnosis> diagnosis = DiagnoseHead(head, options);
