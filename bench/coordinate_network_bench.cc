@@ -252,7 +252,7 @@ int Main(int argc, char** argv) {
   const Intrinsics camera = ReadCamera(scene / "camera.json");
   const GaussianScene splat = ReadScene(scene / "reconstruction.ply");
   const Similarity identity;
-  const auto [width, height] = MapInputSize(options.head);
+  const auto [width, height] = MapInputSize(options.head, camera);
   DatasetOptions train_split;
   DatasetOptions test_split;
   test_split.split = Split::kTest;

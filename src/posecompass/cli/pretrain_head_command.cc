@@ -11,6 +11,7 @@
 #include "posecompass/regressor/map_relative/map_regressor.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
+#include "posecompass/util/numbers.h"
 
 namespace posecompass {
 namespace {
@@ -195,19 +196,41 @@ struct DiagnoseArguments {
   HeadPretrainOptions options;
   std::string kinds = "room,object,street";
   std::string rounds;  // empty: the head file's
+  std::string grid;    // COLSxROWS; empty: the head's
   std::string json;
 };
 
 void RunDiagnose(DiagnoseArguments* args) {
   args->options.kinds = ParseKinds(args->kinds);
+  if (!args->grid.empty()) {
+    const size_t x = args->grid.find('x');
+    PC_CHECK_INPUT(x != std::string::npos, "--grid {}: expected COLSxROWS, e.g. 23x13", args->grid);
+    const long long cols =
+        ParseIntOrThrow(std::string_view(args->grid).substr(0, x), "--grid cols");
+    const long long rows =
+        ParseIntOrThrow(std::string_view(args->grid).substr(x + 1), "--grid rows");
+    PC_CHECK_INPUT(cols >= 2 && rows >= 2 && cols <= 512 && rows <= 512,
+                   "--grid {}: each side must be in [2, 512]",
+                   args->grid);
+    args->options.validation_cols = static_cast<int>(cols);
+    args->options.validation_rows = static_cast<int>(rows);
+  }
   MapPoseHeadModel head = MapPoseHeadModel::Load(args->head);
   if (!args->rounds.empty()) head.SetRounds(ParseHeadRounds(args->rounds, "--rounds"));
   const std::vector<HeadDiagnosis> diagnoses = DiagnoseHead(head, args->options);
+  const int cols =
+      args->options.validation_cols > 0 ? args->options.validation_cols : head.options().cols;
+  const int rows =
+      args->options.validation_cols > 0 ? args->options.validation_rows : head.options().rows;
   fmt::print(
-      "{} (rounds: {}) on {} held-out scenes x {} queries per kind (seed {}); median errors in "
-      "sigma_t / deg\n",
+      "{} (rounds: {}; pretrained on {}x{} cells, read at {}x{}) on {} held-out scenes x {} "
+      "queries per kind (seed {}); median errors in sigma_t / deg\n",
       args->head,
       HeadRoundsName(head.options().rounds),
+      head.options().cols,
+      head.options().rows,
+      cols,
+      rows,
       args->options.validation_scenes,
       args->options.validation_samples_per_scene,
       args->options.seed);
@@ -297,6 +320,10 @@ void SetUpDiagnose(CLI::App& app) {
                    args->rounds,
                    "angle or line: solve the head's rounds so instead of as its file says")
       ->check(CLI::IsMember({"angle", "line"}));
+  command->add_option("--grid",
+                      args->grid,
+                      "COLSxROWS: generate the held-out scenes at this cell grid (images of "
+                      "8 px cells) instead of the head's, e.g. 23x13 for 16:9");
   command->add_option("--json", args->json, "also write the table as JSON here");
   command->callback([args] { RunDiagnose(args.get()); });
 }

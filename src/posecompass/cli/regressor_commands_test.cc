@@ -37,6 +37,21 @@ class RegressorCommandsTest : public CliTest {
     WriteToyDataset(dir_ / "room", options);  // room/train: 60 frames, room/test: 20
   }
 
+  // A textured wall splat in front of the toy room's cameras: depth for the
+  // map-relative kind's coordinate targets.
+  void WriteWallSplat(const std::string& file) {
+    GaussianScene wall;
+    TexturedPatch patch;
+    patch.origin = Eigen::Vector3d(-8.0, -6.0, 5.0);
+    patch.width = 16.0;
+    patch.height = 12.0;
+    patch.texture = NoiseTexture(Eigen::Vector3f(0.8f, 0.7f, 0.6f), 0.3, 1);
+    SplatOptions spacing;
+    spacing.spacing = 0.25;
+    AddPatchGaussians(patch, spacing, &wall);
+    WritePly(dir_ / file, wall);
+  }
+
   // A quick training run into `model`.
   void Train(const std::string& model) {
     ASSERT_EQ(Run({"train",
@@ -208,21 +223,12 @@ TEST_F(RegressorCommandsTest, MapRelativeBadInputIsOneErrorLine) {
 // each bad input is one error line.
 TEST_F(RegressorCommandsTest, FinetuneAdaptReachesTheMapsAndRefusesBadInput) {
   Train("model.pt");
-  GaussianScene wall;
-  TexturedPatch patch;
-  patch.origin = Eigen::Vector3d(-8.0, -6.0, 5.0);
-  patch.width = 16.0;
-  patch.height = 12.0;
-  patch.texture = NoiseTexture(Eigen::Vector3f(0.8f, 0.7f, 0.6f), 0.3, 1);
-  SplatOptions spacing;
-  spacing.spacing = 0.25;
-  AddPatchGaussians(patch, spacing, &wall);
-  WritePly(dir_ / "wall.ply", wall);
+  WriteWallSplat("wall.ply");
   {
     const DatasetImages data = LoadDatasetImages(Path("room/train"), DatasetOptions{}, 32, 24);
     const Intrinsics camera = ToyCamera(32, 24);
     TargetFrames frames{data.images, data.poses, {}, {}};
-    AddSplatTargets(wall, Similarity{}, camera, 1, true, true, &frames);
+    AddSplatTargets(ReadScene(dir_ / "wall.ply"), Similarity{}, camera, 1, true, true, &frames);
     SceneCoordinateOptions options = SmallCoordinateNetwork(camera, 8);  // 32x24 input
     options.frame_refine.frames = 2;
     MapRegressor map = MapRegressor::Create(
@@ -291,6 +297,55 @@ TEST_F(RegressorCommandsTest, FinetuneAdaptReachesTheMapsAndRefusesBadInput) {
   resized[6] = Path("large/test");
   ExpectError(resized, "images of 64x48, but the real dataset's");
   EXPECT_FALSE(fs::exists(dir_ / "x.pt"));
+}
+
+// Images of another aspect than the head's grid (2:1 against 4:3): the
+// network's input follows the images (a 4x2 grid for the 4x3 head), and the
+// head reads it.
+TEST_F(RegressorCommandsTest, MapRelativeTrainsOnImagesOfAnotherAspect) {
+  ToySceneOptions wide;
+  wide.frames = 40;
+  wide.width = 64;
+  wide.height = 32;
+  WriteToyDataset(dir_ / "wide", wide);
+  WriteWallSplat("wall.ply");
+  MapPoseHeadModel::Create(SmallMapHead(4, 3, 8), 0).Save(Path("head.pt"));
+  ASSERT_EQ(Run({"train",
+                 "--data",
+                 Path("wide/train"),
+                 "--regressor",
+                 "map-relative",
+                 "--head",
+                 Path("head.pt"),
+                 "--splat",
+                 Path("wall.ply"),
+                 "--coordinate-width",
+                 "8",
+                 "--epochs",
+                 "1",
+                 "--refine-epochs",
+                 "1",
+                 "--threads",
+                 "1",
+                 "--out",
+                 Path("wide.pt")}),
+            0)
+      << stderr_;
+  const MapRegressor model = MapRegressor::Load(Path("wide.pt"));
+  EXPECT_EQ(model.info().coordinates.input_width, 32);
+  EXPECT_EQ(model.info().coordinates.input_height, 16);
+  ASSERT_EQ(Run({"predict",
+                 "--model",
+                 Path("wide.pt"),
+                 "--data",
+                 Path("wide/test"),
+                 "--out",
+                 Path("p.csv")}),
+            0)
+      << stderr_;
+  const PoseTable predictions = ReadPoseTable(Path("p.csv"));
+  ASSERT_EQ(predictions.names.size(), 10u);
+  for (const Pose& pose : predictions.poses) EXPECT_TRUE(pose.translation.allFinite());
 }
 
 TEST_F(RegressorCommandsTest, OutOfFoldPredictsTheTrainingFrames) {

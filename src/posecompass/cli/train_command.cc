@@ -61,7 +61,7 @@ void TrainMap(const TrainArguments& args) {
                    args.data.path);
     camera = *dataset.intrinsics;
   }
-  const auto [width, height] = MapInputSize(args.head);
+  const auto [width, height] = MapInputSize(args.head, camera);
   const DatasetImages data = LoadDatasetImages(args.data.path, args.data.Options(), width, height);
   MapTrainingOptions options = args.map;
   options.head = args.head;

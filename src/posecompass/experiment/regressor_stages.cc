@@ -232,11 +232,11 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
   options.training.seed = config.seed;
   options.training.threads = config.model.training.threads;
   options.Check();
-  const auto [width, height] = MapInputSize(options.head);
+  const Intrinsics camera = ReadCamera(context.Work(work_files::kCamera));
+  const auto [width, height] = MapInputSize(options.head, camera);
   const DatasetImages& data = images->Train(width, height);
   const GaussianScene splat = ReadSplat(config);
   const Similarity splat_from_world = SplatFromWorld(config);
-  const Intrinsics camera = ReadCamera(context.Work(work_files::kCamera));
   spdlog::info("baseline: training the scene-coordinate network on {} real frames for {} epochs",
                data.size(),
                options.training.epochs);

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdlib>
+#include <tuple>
 
 #include "posecompass/render/renderer.h"
 #include "posecompass/util/error.h"
@@ -160,10 +161,10 @@ AdaptTargetsNeeded AdaptTargets(AdaptMode mode, const MapModelInfo& info) {
   return needed;
 }
 
-std::pair<int, int> MapInputSize(const fs::path& head_path) {
+std::pair<int, int> MapInputSize(const fs::path& head_path, const Intrinsics& camera) {
   const MapPoseHeadModel head =
       MapPoseHeadModel::Load(head_path.empty() ? DefaultHeadPath() : head_path);
-  return {head.options().cols * kMapCell, head.options().rows * kMapCell};
+  return MapInputFor(head.options(), camera);
 }
 
 MapRegressor TrainMapRegressor(const ImageCache& images,
@@ -179,8 +180,7 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
                  head_path.string());
   MapPoseHeadModel head = MapPoseHeadModel::Load(head_path);
   SceneCoordinateOptions coordinates;
-  coordinates.input_width = head.options().cols * kMapCell;
-  coordinates.input_height = head.options().rows * kMapCell;
+  std::tie(coordinates.input_width, coordinates.input_height) = MapInputFor(head.options(), camera);
   coordinates.width = options.width;
   coordinates.source = options.source;
   coordinates.frame_refine = options.source == CoordinateSource::kNetwork

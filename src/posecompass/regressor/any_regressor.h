@@ -107,7 +107,8 @@ MapRegressor TrainMapRegressor(const ImageCache& images,
                                const MapTrainingOptions& options,
                                MapTrainingReport* report);
 
-// The input size the map-relative regressor needs with `head_path` (empty: the shipped head).
-std::pair<int, int> MapInputSize(const std::filesystem::path& head_path);
+// The input size the map-relative regressor trains on with `head_path`
+// (empty: the shipped head) for images seen by `camera` (MapInputFor).
+std::pair<int, int> MapInputSize(const std::filesystem::path& head_path, const Intrinsics& camera);
 
 }  // namespace posecompass

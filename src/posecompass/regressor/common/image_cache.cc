@@ -68,7 +68,8 @@ void StoreOne(
   PC_CHECK_INPUT(
       std::abs(aspect / wanted - 1.0) <= kAspectTolerance,
       "{}: image is {}x{} (aspect {:.3f}) but the network input is {}x{} (aspect {:.3f}); "
-      "use images of that shape or set --input-size",
+      "use images of that shape (the image kind's input: train --input-size, run "
+      "--input-width/--input-height; the map-relative kind's follows the camera)",
       path.string(),
       decoded.width,
       decoded.height,

@@ -24,8 +24,8 @@ class NetworkSource : public CoordinateMapSource {
  public:
   explicit NetworkSource(const MapModelInfo& info)
       : frame_(info.frame),
-        cols_(info.head.cols),
-        rows_(info.head.rows),
+        cols_(info.coordinates.cols()),
+        rows_(info.coordinates.rows()),
         net_(info.coordinates.width) {}
 
   TrainSummary Fit(const ImageCache& images,

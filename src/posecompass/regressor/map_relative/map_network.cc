@@ -170,6 +170,8 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
   const int64_t batch = static_cast<int64_t>(maps.size());
   const int64_t n = static_cast<int64_t>(maps[0]->size());
   CellBatch cells;
+  cells.cols = maps[0]->cols;
+  cells.rows = maps[0]->rows;
   cells.points = torch::zeros({batch, n, 3}, torch::kFloat32);
   cells.valid = torch::zeros({batch, n, 1}, torch::kFloat32);
   cells.rays = torch::empty({batch, n, 3}, torch::kFloat32);
@@ -185,7 +187,8 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
   torch::Tensor rays;
   for (int64_t b = 0; b < batch; ++b) {
     const CoordinateMap& map = *maps[static_cast<size_t>(b)];
-    PC_ASSERT(static_cast<int64_t>(map.size()) == n, "maps of one batch differ in size");
+    PC_ASSERT(static_cast<int64_t>(map.size()) == n && map.cols == cells.cols,
+              "maps of one batch differ in size");
     const MapFrame& frame = frames[static_cast<size_t>(b)];
     const Eigen::Vector3f mean = frame.mean_t.cast<float>();
     const float scale = static_cast<float>(1.0 / frame.sigma_t);
@@ -220,10 +223,22 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
 }
 
 MapPoseHeadImpl::MapPoseHeadImpl(const MapHeadOptions& options) : options_(options) {
-  // Fixed hypothesis subsets (the same for every head of this grid): one cell
-  // from each quadrant of the padded grid, so each subset spans the image.
-  const int padded_rows = (options.rows + 1) / 2 * 2;
-  const int padded_cols = (options.cols + 1) / 2 * 2;
+  embed_ = register_module("embed", nn::Linear(4 * 7, options.width));
+  nn::TransformerEncoderLayerOptions layer(options.width, options.heads);
+  layer.dim_feedforward(2 * options.width).dropout(0.0);
+  encoder_ = register_module("encoder",
+                             nn::TransformerEncoder(nn::TransformerEncoderOptions(
+                                 nn::TransformerEncoderLayer(layer), options.layers)));
+  cell_output_ = register_module("cell_output", nn::Linear(options.width, 8));
+}
+
+const torch::Tensor& MapPoseHeadImpl::HypothesisCells(int cols, int rows) {
+  auto found = hypothesis_cells_.find({cols, rows});
+  if (found != hypothesis_cells_.end()) return found->second;
+  // Fixed hypothesis subsets (the same for every head reading this grid):
+  // one cell from each quadrant of the padded grid, so each subset spans the image.
+  const int padded_rows = (rows + 1) / 2 * 2;
+  const int padded_cols = (cols + 1) / 2 * 2;
   std::mt19937_64 rng(0x9e3779b97f4a7c15ULL);
   std::vector<int64_t> cells;
   for (int h = 0; h < kHypotheses; ++h) {
@@ -236,14 +251,8 @@ MapPoseHeadImpl::MapPoseHeadImpl(const MapHeadOptions& options) : options_(optio
       cells.push_back(static_cast<int64_t>(token) * 4 + (row % 2) * 2 + col % 2);
     }
   }
-  hypothesis_cells_ = torch::tensor(cells, torch::kInt64);
-  embed_ = register_module("embed", nn::Linear(4 * 7, options.width));
-  nn::TransformerEncoderLayerOptions layer(options.width, options.heads);
-  layer.dim_feedforward(2 * options.width).dropout(0.0);
-  encoder_ = register_module("encoder",
-                             nn::TransformerEncoder(nn::TransformerEncoderOptions(
-                                 nn::TransformerEncoderLayer(layer), options.layers)));
-  cell_output_ = register_module("cell_output", nn::Linear(options.width, 8));
+  return hypothesis_cells_.emplace(std::make_pair(cols, rows), torch::tensor(cells, torch::kInt64))
+      .first->second;
 }
 
 std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPose(
@@ -251,17 +260,17 @@ std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> MapPoseHeadImpl::StartPo
     const torch::Tensor& p,
     const torch::Tensor& ray,
     const torch::Tensor& prior,
-    const CellBatch& cells) const {
+    const CellBatch& cells,
+    const torch::Tensor& subsets) const {
   // Hypotheses: the weighted Procrustes fit of the camera-frame points
   // (distance * ray) to the world points over each fixed subset of cells.
   // The hypotheses only choose where the rounds start: no gradient (a
   // 4-point fit is often near-degenerate, and its SVD gradient unbounded).
   torch::NoGradGuard no_grad;
   const int64_t batch = x.size(0);
-  const int64_t hypotheses = hypothesis_cells_.size(0) / kCellsPerHypothesis;
+  const int64_t hypotheses = subsets.size(0) / kCellsPerHypothesis;
   const auto gather = [&](const torch::Tensor& t) {
-    return t.index_select(1, hypothesis_cells_)
-        .view({batch, hypotheses, kCellsPerHypothesis, t.size(2)});
+    return t.index_select(1, subsets).view({batch, hypotheses, kCellsPerHypothesis, t.size(2)});
   };
   const torch::Tensor xs = gather(x);
   const torch::Tensor ps = gather(p);
@@ -320,10 +329,10 @@ torch::Tensor MapPoseHeadImpl::CentreWeight(const torch::Tensor& x,
 
 HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
   const int64_t batch = cells.points.size(0);
-  const int64_t rows = options_.rows;
-  const int64_t cols = options_.cols;
-  PC_CHECK_INPUT(cells.points.size(1) == rows * cols,
-                 "the pose head reads a {}x{} cell grid, not {} cells",
+  const int64_t rows = cells.rows;
+  const int64_t cols = cells.cols;
+  PC_CHECK_INPUT(rows > 0 && cols > 0 && cells.points.size(1) == rows * cols,
+                 "a cell batch of a {}x{} grid holds {} cells",
                  cols,
                  rows,
                  cells.points.size(1));
@@ -343,7 +352,8 @@ HeadOutput MapPoseHeadImpl::forward(const CellBatch& cells) {
   const torch::Tensor prior = valid * torch::sigmoid(logit) + 1e-6;
 
   const torch::Tensor p = distance * ray;
-  auto [rotation, centre, start_index] = StartPose(x, p, ray, prior, cells);
+  auto [rotation, centre, start_index] =
+      StartPose(x, p, ray, prior, cells, HypothesisCells(cells.cols, cells.rows));
   HeadOutput result;
   result.start_rotation = rotation;
   result.start_centre = centre;

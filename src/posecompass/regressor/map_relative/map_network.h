@@ -5,7 +5,9 @@
 
 #include <torch/torch.h>
 
+#include <map>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -49,7 +51,9 @@ TORCH_MODULE(SceneCoordinateNet);
 
 // The cells of a batch of maps as the head reads them.
 struct CellBatch {
-  torch::Tensor points;  // [B, N, 3] (X - mean_t) / sigma_t, 0 where invalid
+  int cols = 0;  // the maps' cell grid (every map of a batch has the same)
+  int rows = 0;
+  torch::Tensor points;  // [B, N, 3] (X - mean_t) / sigma_t, 0 where invalid, N = cols * rows
   torch::Tensor rays;    // [B, N, 3] unit camera-frame rays K^-1 [u v 1] / norm
   torch::Tensor valid;   // [B, N, 1] 1 or 0
   // The RANSAC-PnP pose of each map (pnp/pnp.h), in the same units, where
@@ -76,7 +80,8 @@ CellBatch MakeCellBatch(const std::vector<const CoordinateMap*>& maps,
                         const std::vector<MapFrame>& frames,
                         const std::vector<const PnpResult*>* starts = nullptr);
 
-// The scene-agnostic pose head. Tokens: each 2x2 block of cells (rows and
+// The scene-agnostic pose head; it reads any cell grid (the grid it was
+// pretrained on is MapHeadOptions::cols x rows). Tokens: each 2x2 block of cells (rows and
 // columns padded to even with invalid cells) is one token of 4 x (point,
 // ray, valid) = 28 numbers, embedded linearly to `width`, then a transformer
 // encoder (`layers` layers, `heads` heads, feed-forward 2 x width). Pooling is
@@ -115,17 +120,21 @@ class MapPoseHeadImpl : public torch::nn::Module {
  private:
   // The best hypothesis, without gradient: rotation [B, 3, 3], centre
   // [B, 3] and its index [B] (0: the RANSAC-PnP pose).
-  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> StartPose(const torch::Tensor& x,
-                                                                    const torch::Tensor& p,
-                                                                    const torch::Tensor& ray,
-                                                                    const torch::Tensor& prior,
-                                                                    const CellBatch& cells) const;
+  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> StartPose(
+      const torch::Tensor& x,
+      const torch::Tensor& p,
+      const torch::Tensor& ray,
+      const torch::Tensor& prior,
+      const CellBatch& cells,
+      const torch::Tensor& subsets) const;
   // The round's centre weights: `weight`, or with HeadRounds::kAngle divided
   // by each point's squared distance from `centre` (no gradient through the
   // factor; see the definition for its scale and floor).
   torch::Tensor CentreWeight(const torch::Tensor& x,
                              const torch::Tensor& centre,
                              const torch::Tensor& weight) const;
+  // The fixed hypothesis subsets of a cols x rows grid, made once per grid.
+  const torch::Tensor& HypothesisCells(int cols, int rows);
   static constexpr int kHypotheses = 128;
   static constexpr int kCellsPerHypothesis = 4;
   static constexpr double kScoreScale = 0.01;          // squared chord, ~5.7 degrees
@@ -134,7 +143,8 @@ class MapPoseHeadImpl : public torch::nn::Module {
   // kAngle: no point is taken nearer the centre than sqrt(this) x the rms distance.
   static constexpr double kNearestFraction = 0.01;
   MapHeadOptions options_;
-  torch::Tensor hypothesis_cells_;  // [kHypotheses * kCellsPerHypothesis] cell indices, token order
+  // Per grid (cols, rows): [kHypotheses * kCellsPerHypothesis] cell indices, token order.
+  std::map<std::pair<int, int>, torch::Tensor> hypothesis_cells_;
   torch::nn::Linear embed_{nullptr};
   torch::nn::TransformerEncoder encoder_{nullptr};
   torch::nn::Linear cell_output_{nullptr};

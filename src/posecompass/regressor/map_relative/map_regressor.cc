@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
@@ -225,6 +226,37 @@ double MapHeadOptions::FlopsPerSample() const {
   return 2.0 * (tokens * 28 * w + layers * per_layer + tokens * w * 8 + solver);
 }
 
+std::pair<int, int> MapInputFor(const MapHeadOptions& head, const Intrinsics& camera) {
+  camera.Check("camera");
+  const double aspect = static_cast<double>(camera.width) / camera.height;
+  const auto aspect_error = [&](int cols, int rows) {
+    return std::abs(static_cast<double>(cols) / rows / aspect - 1.0);
+  };
+  if (aspect_error(head.cols, head.rows) <= kAspectTolerance) {
+    return {head.cols * kMapCell, head.rows * kMapCell};
+  }
+  // Of the grids within the tolerance of the camera's aspect, the one whose
+  // cell count is nearest the head's (a smaller on a tie); none within it:
+  // the nearest aspect.
+  const double cells = static_cast<double>(head.cols) * head.rows;
+  const int most_rows = 2 * static_cast<int>(std::ceil(std::sqrt(cells / aspect))) + 2;
+  int best_cols = 0;
+  int best_rows = 0;
+  double best_key = std::numeric_limits<double>::infinity();
+  for (int rows = 2; rows <= most_rows; ++rows) {
+    const int cols = std::max(2, static_cast<int>(std::lround(rows * aspect)));
+    const double error = aspect_error(cols, rows);
+    const double count_gap = std::abs(cols * rows - cells);
+    const double key = error <= kAspectTolerance ? count_gap : 1e12 * (1.0 + error);
+    if (key < best_key) {
+      best_key = key;
+      best_cols = cols;
+      best_rows = rows;
+    }
+  }
+  return {best_cols * kMapCell, best_rows * kMapCell};
+}
+
 void SceneCoordinateOptions::Check() const {
   PC_CHECK_INPUT(input_width >= 16 && input_height >= 16 && input_width <= 4096 &&
                      input_height <= 4096 && input_width % kMapCell == 0 &&
@@ -253,6 +285,12 @@ void HeadPretrainOptions::Check() const {
   PC_CHECK_INPUT(validate_every >= 1, "validate-every {} must be at least 1", validate_every);
   PC_CHECK_INPUT(threads >= 0, "threads {} must be non-negative (0 = all cores)", threads);
   PC_CHECK_INPUT(!kinds.empty(), "pretraining needs at least one kind of scene");
+  PC_CHECK_INPUT((validation_cols == 0 && validation_rows == 0) ||
+                     (validation_cols >= 2 && validation_rows >= 2 && validation_cols <= 512 &&
+                      validation_rows <= 512),
+                 "held-out grid {}x{}: each side must be in [2, 512] (or both 0: the head's)",
+                 validation_cols,
+                 validation_rows);
 }
 
 // ---- the head --------------------------------------------------------------
@@ -361,16 +399,14 @@ std::vector<Pose> MapPoseHeadModel::Predict(const std::vector<CoordinateMap>& ma
             "{} start poses for {} maps",
             starts == nullptr ? 0 : starts->size(),
             maps.size());
+  // The head reads any grid (MapPoseHeadImpl), one grid per call.
   for (const CoordinateMap& map : maps) {
-    PC_CHECK_INPUT(map.cols == impl_->options.cols && map.rows == impl_->options.rows,
-                   "a {}x{} coordinate map, but the pose head was pretrained for a {}x{} cell grid "
-                   "(an input of {}x{} pixels)",
+    PC_CHECK_INPUT(map.cols == maps.front().cols && map.rows == maps.front().rows,
+                   "coordinate maps of {}x{} and {}x{} cells in one call",
+                   maps.front().cols,
+                   maps.front().rows,
                    map.cols,
-                   map.rows,
-                   impl_->options.cols,
-                   impl_->options.rows,
-                   impl_->options.cols * kMapCell,
-                   impl_->options.rows * kMapCell);
+                   map.rows);
   }
   const internal::ScopedTorchThreads scoped_threads(threads);
   torch::NoGradGuard no_grad;
@@ -474,6 +510,16 @@ namespace {
 // Seeds of the training and the held-out scenes never meet.
 constexpr uint64_t kValidationSeedOffset = 1ULL << 48;
 
+// The grid the held-out scenes of `options` are generated at.
+MapHeadOptions HeldOutGrid(const MapHeadOptions& head, const HeadPretrainOptions& options) {
+  MapHeadOptions grid = head;
+  if (options.validation_cols > 0) {
+    grid.cols = options.validation_cols;
+    grid.rows = options.validation_rows;
+  }
+  return grid;
+}
+
 PretrainingSceneOptions SceneOptionsFor(const MapHeadOptions& head, SceneKind kind) {
   PretrainingSceneOptions options;
   options.kind = kind;
@@ -554,7 +600,7 @@ HeadErrors ValidateHead(const MapPoseHeadModel& head, const HeadPretrainOptions&
   for (int s = 0; s < options.validation_scenes; ++s) {
     AddScene(options.seed + kValidationSeedOffset + static_cast<uint64_t>(s),
              options.validation_samples_per_scene,
-             head.options(),
+             HeldOutGrid(head.options(), options),
              KindOf(options, static_cast<uint64_t>(s)),
              &batch);
   }
@@ -587,7 +633,7 @@ std::vector<HeadDiagnosis> DiagnoseHead(const MapPoseHeadModel& head,
     for (int s = 0; s < options.validation_scenes; ++s) {
       AddScene(options.seed + kValidationSeedOffset + static_cast<uint64_t>(s),
                options.validation_samples_per_scene,
-               head.options(),
+               HeldOutGrid(head.options(), options),
                kind,
                &batch);
     }
@@ -845,19 +891,6 @@ MapRegressor MapRegressor::Create(const SceneCoordinateOptions& options,
                                   uint64_t seed) {
   options.Check();
   camera.Check("camera");
-  const MapHeadOptions& grid = head.options();
-  PC_CHECK_INPUT(
-      options.input_width / kMapCell == grid.cols && options.input_height / kMapCell == grid.rows,
-      "the coordinate network's input {}x{} gives a {}x{} cell grid, but the pose head was "
-      "pretrained for {}x{} (an input of {}x{})",
-      options.input_width,
-      options.input_height,
-      options.input_width / kMapCell,
-      options.input_height / kMapCell,
-      grid.cols,
-      grid.rows,
-      grid.cols * kMapCell,
-      grid.rows * kMapCell);
   auto impl = std::make_unique<Impl>(std::move(head));
   impl->info.coordinates = options;
   impl->info.head = impl->head.options();
@@ -940,15 +973,6 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
   }
   info.camera.Check(path.string() + " (camera)");
   PC_CHECK_INPUT(info.frame.sigma_t > 0, "{}: sigma_t must be positive", path.string());
-  // The network's output is read as the head's grid.
-  PC_CHECK_INPUT(info.coordinates.input_width / kMapCell == info.head.cols &&
-                     info.coordinates.input_height / kMapCell == info.head.rows,
-                 "{}: the coordinate network's input {}x{} is not the head's {}x{} cell grid",
-                 path.string(),
-                 info.coordinates.input_width,
-                 info.coordinates.input_height,
-                 info.head.cols,
-                 info.head.rows);
   auto head_impl = std::make_unique<MapPoseHeadModel::Impl>();
   head_impl->options = info.head;
   head_impl->net = ReadHead(*archive, info.head, path);
@@ -962,7 +986,7 @@ MapRegressor MapRegressor::Load(const fs::path& path) {
                        path.string(),
                        info.coordinates.input_width,
                        info.coordinates.input_height,
-                       static_cast<int64_t>(info.head.cols) * info.head.rows);
+                       static_cast<int64_t>(info.coordinates.cols()) * info.coordinates.rows());
   }
   return MapRegressor(std::move(impl));
 }
@@ -1068,14 +1092,14 @@ TrainSummary MapRegressor::FinetuneHeadOnMaps(const std::vector<CoordinateMap>& 
   PC_CHECK_INPUT(
       starts.size() == maps.size(), "{} start poses for {} maps", starts.size(), maps.size());
   for (const CoordinateMap& map : maps) {
-    PC_CHECK_INPUT(map.cols == impl_->info.head.cols && map.rows == impl_->info.head.rows &&
-                       map.cell == kMapCell,
+    PC_CHECK_INPUT(map.cols == impl_->info.coordinates.cols() &&
+                       map.rows == impl_->info.coordinates.rows() && map.cell == kMapCell,
                    "a {}x{} coordinate map of {} px cells, but the model's grid is {}x{} of {}",
                    map.cols,
                    map.rows,
                    map.cell,
-                   impl_->info.head.cols,
-                   impl_->info.head.rows,
+                   impl_->info.coordinates.cols(),
+                   impl_->info.coordinates.rows(),
                    kMapCell);
   }
   return impl_->head.Train(

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "posecompass/geometry/camera.h"
@@ -75,7 +76,18 @@ struct SceneCoordinateOptions {
   FrameRefineOptions frame_refine = FrameRefineOptions::Off();
 
   void Check() const;
+  // The cell grid of its maps (any grid: the head reads every grid).
+  int cols() const { return input_width / kMapCell; }
+  int rows() const { return input_height / kMapCell; }
 };
+
+// The coordinate network's input for images seen by `camera`: the head's
+// pretrained grid (cols*kMapCell x rows*kMapCell) when the camera's aspect is
+// within kAspectTolerance of it, else, of the grids (at least 2x2 cells)
+// within that tolerance of the camera's aspect, the one whose cell count is
+// nearest C*R (for 1920x1080, 23x13 cells; 720x1280, 13x23): the head reads
+// any grid. {width, height} in pixels.
+std::pair<int, int> MapInputFor(const MapHeadOptions& head, const Intrinsics& camera);
 
 // Errors of head predictions against known poses.
 struct HeadErrors {
@@ -153,6 +165,10 @@ struct HeadPretrainOptions {
   // The kinds of generated scene (synth/coordinate_maps.h), taken in turn:
   // training scene i and held-out scene i are of kinds[i % kinds.size()].
   std::vector<SceneKind> kinds = {SceneKind::kRoom};
+  // The held-out scenes' cell grid (their images cols*kMapCell x
+  // rows*kMapCell); 0 x 0: the head's own grid.
+  int validation_cols = 0;
+  int validation_rows = 0;
 
   void Check() const;
 };

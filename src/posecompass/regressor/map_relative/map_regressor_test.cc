@@ -3,6 +3,7 @@
 // the scene-coordinate network fitting a ray-cast room.
 #include "posecompass/regressor/map_relative/map_regressor.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -78,19 +79,29 @@ TEST(CoordinatesFromDepth, BackProjectsTheCellMedianThroughTheCellCentre) {
   EXPECT_THROW(CoordinatesFromDepth(short_depth, nullptr, pose, camera), InputError);
 }
 
-TEST(MapPoseHead, RejectsAMapOfAnotherGridAndRoundTripsThroughAFile) {
+TEST(MapPoseHead, ReadsAnyGridButOneGridPerCallAndRoundTripsThroughAFile) {
   const MapPoseHeadModel head = MapPoseHeadModel::Create(SmallHead(), 1);
   const PretrainingScene scene = MakePretrainingScene(5);
   const HeadSample sample = MakeHeadSample(scene, 6);  // a 20x15 or other grid, not 8x6
   MapFrame frame;
   frame.mean_t = scene.mean_t;
   frame.sigma_t = scene.sigma_t;
+  const std::vector<Pose> other_grid = head.Predict({sample.map}, {scene.camera}, frame, kThreads);
+  EXPECT_TRUE(other_grid[0].translation.allFinite());
+  const CoordinateMap small_map =
+      MakeHeadSample(MakePretrainingScene(5,
+                                          [] {
+                                            PretrainingSceneOptions o;
+                                            o.image_sizes = {Eigen::Vector2i(64, 48)};
+                                            return o;
+                                          }()),
+                     6)
+          .map;
   try {
-    head.Predict({sample.map}, {scene.camera}, frame, kThreads);
-    FAIL() << "a map of another grid was accepted";
+    head.Predict({sample.map, small_map}, {scene.camera, scene.camera}, frame, kThreads);
+    FAIL() << "maps of two grids were accepted in one call";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("pretrained for a 8x6 cell grid"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("in one call"), std::string::npos) << e.what();
   }
 
   PretrainingSceneOptions options;
@@ -155,35 +166,60 @@ TEST(MapPoseHead, ShortPretrainingLearnsOnHeldOutScenes) {
 
 // On a map made exactly from a pose, any head returns that pose: the rounds
 // start at RANSAC-PnP's exact pose, where every residual is zero.
+// On its own grid and on grids of other shapes (the head reads any grid).
 TEST(MapPoseHead, AHeadGivenAnExactMapReturnsItsPose) {
-  const Intrinsics camera = GridCamera(8, 6);
-  std::vector<float> depth(static_cast<size_t>(camera.width) * camera.height);
-  for (int y = 0; y < camera.height; ++y) {
-    for (int x = 0; x < camera.width; ++x) {
-      depth[static_cast<size_t>(y) * camera.width + x] =
-          static_cast<float>(1.5 + 0.02 * x + 0.3 * std::cos(0.2 * y));
+  for (const Intrinsics& camera : {GridCamera(8, 6), GridCamera(9, 5), GridCamera(5, 9)}) {
+    std::vector<float> depth(static_cast<size_t>(camera.width) * camera.height);
+    for (int y = 0; y < camera.height; ++y) {
+      for (int x = 0; x < camera.width; ++x) {
+        depth[static_cast<size_t>(y) * camera.width + x] =
+            static_cast<float>(1.5 + 0.02 * x + 0.3 * std::cos(0.2 * y));
+      }
+    }
+    for (const HeadRounds rounds : {HeadRounds::kLine, HeadRounds::kAngle}) {
+      MapHeadOptions options = SmallHead();
+      options.rounds = rounds;
+      const MapPoseHeadModel head = MapPoseHeadModel::Create(options, 3);
+      for (int i = 0; i < 4; ++i) {
+        Pose pose;
+        pose.rotation = Eigen::Quaterniond(
+            Eigen::AngleAxisd(0.7 * i + 0.2, Eigen::Vector3d(1, 0.5 * i, -0.3).normalized()));
+        pose.translation = Eigen::Vector3d(0.4 * i, -0.2, 1.0 - 0.3 * i);
+        const CoordinateMap map = CoordinatesFromDepth(depth, nullptr, pose, camera);
+        MapFrame frame;
+        frame.mean_t = Eigen::Vector3d(0.5, 0, 0.5);
+        frame.sigma_t = 0.8;
+        const Pose predicted = head.Predict({map}, {camera}, frame, kThreads)[0];
+        const std::string where = fmt::format(
+            "{} on {}x{} cells, pose {}", HeadRoundsName(rounds), map.cols, map.rows, i);
+        EXPECT_LT((predicted.translation - pose.translation).norm(), 1e-3) << where;
+        EXPECT_LT(predicted.rotation.angularDistance(pose.rotation), 1e-3) << where;
+      }
     }
   }
-  for (const HeadRounds rounds : {HeadRounds::kLine, HeadRounds::kAngle}) {
-    MapHeadOptions options = SmallHead();
-    options.rounds = rounds;
-    const MapPoseHeadModel head = MapPoseHeadModel::Create(options, 3);
-    for (int i = 0; i < 4; ++i) {
-      Pose pose;
-      pose.rotation = Eigen::Quaterniond(
-          Eigen::AngleAxisd(0.7 * i + 0.2, Eigen::Vector3d(1, 0.5 * i, -0.3).normalized()));
-      pose.translation = Eigen::Vector3d(0.4 * i, -0.2, 1.0 - 0.3 * i);
-      const CoordinateMap map = CoordinatesFromDepth(depth, nullptr, pose, camera);
-      MapFrame frame;
-      frame.mean_t = Eigen::Vector3d(0.5, 0, 0.5);
-      frame.sigma_t = 0.8;
-      const Pose predicted = head.Predict({map}, {camera}, frame, kThreads)[0];
-      EXPECT_LT((predicted.translation - pose.translation).norm(), 1e-3)
-          << HeadRoundsName(rounds) << " " << i;
-      EXPECT_LT(predicted.rotation.angularDistance(pose.rotation), 1e-3)
-          << HeadRoundsName(rounds) << " " << i;
-    }
-  }
+}
+
+// The network's input follows the camera's aspect: the pretrained grid when
+// it matches, else about as many cells in the camera's shape.
+TEST(MapInputFor, FollowsTheCamerasAspect) {
+  const MapHeadOptions head;  // 20 x 15
+  const auto input = [&](int width, int height) {
+    Intrinsics camera;
+    camera.width = width;
+    camera.height = height;
+    camera.fx = camera.fy = 500;
+    camera.cx = width / 2.0;
+    camera.cy = height / 2.0;
+    return MapInputFor(head, camera);
+  };
+  EXPECT_EQ(input(640, 480), std::make_pair(160, 120));
+  EXPECT_EQ(input(160, 120), std::make_pair(160, 120));
+  EXPECT_EQ(input(1920, 1080), std::make_pair(184, 104));  // 23 x 13 cells
+  EXPECT_EQ(input(720, 1280), std::make_pair(104, 184));   // portrait
+  EXPECT_EQ(input(1000, 1000), std::make_pair(136, 136));  // 17 x 17
+  // A small head: the grid keeps the aspect (4x2, not the 5x2 of sqrt rounding).
+  Intrinsics wide = ToyCamera(64, 32);
+  EXPECT_EQ(MapInputFor(SmallMapHead(4, 3, 8), wide), std::make_pair(32, 16));
 }
 
 // The head shipped before HeadRounds has no rounds field: it reads as line;
