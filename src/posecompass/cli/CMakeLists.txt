@@ -36,7 +36,9 @@ if(POSECOMPASS_CLI_TESTS)
   pc_present_modules(POSECOMPASS_CLI_TEST_DEPS
     cli image io pipeline ranking regressor regressor_common regressor_image
     regressor_map_relative scene synth util)
-  pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS ${POSECOMPASS_CLI_TEST_DEPS})
+  # The io module's COLMAP model fixtures (a test source no library holds).
+  pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} ../io/colmap_test_util.cc
+              DEPS ${POSECOMPASS_CLI_TEST_DEPS})
   if(TARGET cli_test)
     # The killed-run test starts the binary as a process of its own.
     add_dependencies(cli_test posecompass)

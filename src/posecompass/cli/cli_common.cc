@@ -8,6 +8,15 @@
 
 namespace posecompass {
 
+void AddTestEveryOption(CLI::App* command, int* test_every) {
+  command
+      ->add_option("--test-every",
+                   *test_every,
+                   "datasets without a split of their own (COLMAP, transforms.json, a lone "
+                   "transforms_train.json): every Nth frame (index % N == 0) is test, N >= 2")
+      ->capture_default_str();
+}
+
 void DatasetArgument::Add(CLI::App* command,
                           const std::string& flag,
                           const std::string& description,
@@ -23,6 +32,7 @@ void DatasetArgument::Add(CLI::App* command,
   command->add_option("--split", split, "which split to read: train or test (not for a pose CSV)")
       ->check(CLI::IsMember({"train", "test"}))
       ->capture_default_str();
+  AddTestEveryOption(command, &test_every);
 }
 
 DatasetOptions DatasetArgument::Options() const {
@@ -30,6 +40,8 @@ DatasetOptions DatasetArgument::Options() const {
   options.format = ParseDatasetFormat(format);
   options.split = ParseSplit(split);
   options.pinhole_images = pinhole_images;
+  options.test_every = test_every;
+  options.Check();
   return options;
 }
 

@@ -11,14 +11,19 @@
 
 namespace posecompass {
 
-// A dataset argument: the path flag plus --format and (optionally) --split.
+// --test-every N (DatasetOptions::test_every): the split of the formats
+// without one of their own. Checked where the dataset is read (>= 2).
+void AddTestEveryOption(CLI::App* command, int* test_every);
+
+// A dataset argument: the path flag plus --format, --split and --test-every.
 struct DatasetArgument {
   std::string path;
   std::string format = "auto";
   std::string split = "train";
+  int test_every = DatasetOptions::kDefaultTestEvery;
   bool pinhole_images = false;  // DatasetOptions::pinhole_images
 
-  // Adds `flag` (required), --format and --split to the command.
+  // Adds `flag` (required), --format, --split and --test-every to the command.
   void Add(CLI::App* command,
            const std::string& flag,
            const std::string& description,

@@ -30,7 +30,9 @@ struct EvalArguments {
 // and the evaluated split is the test split); none otherwise.
 std::optional<std::vector<Pose>> TrainingPoses(const EvalArguments& args, const Dataset& truth) {
   if (!args.train.empty()) {
-    const Dataset train = ReadDataset(args.train);
+    DatasetOptions options;  // its training split, split like --gt's where it has none of its own
+    options.test_every = args.gt.test_every;
+    const Dataset train = ReadDataset(args.train, options);
     PC_CHECK_INPUT(!train.frames.empty(), "--train {}: no training frames", args.train);
     return train.Poses();
   }

@@ -10,6 +10,7 @@ namespace {
 struct ExportArguments {
   std::string data;
   std::string format = "auto";
+  int test_every = DatasetOptions::kDefaultTestEvery;
   std::vector<std::string> synthetic;
   std::string layout = "ace";
   std::string camera;
@@ -21,12 +22,16 @@ void RunExport(const ExportArguments& args) {
   ExportOptions options;
   options.layout = ParseExportLayout(args.layout);
   if (!args.camera.empty()) options.camera = ReadCamera(args.camera);
-  const DatasetFormat format = ParseDatasetFormat(args.format);
-  const Dataset train = ReadDataset(args.data, {format, Split::kTrain});
+  DatasetOptions read;
+  read.format = ParseDatasetFormat(args.format);
+  read.test_every = args.test_every;
+  read.Check();
+  const Dataset train = ReadDataset(args.data, read);
   std::optional<Dataset> test;
   // A pose CSV is one split: its frames are all training frames.
   if (!args.no_test && train.format != DatasetFormat::kPoseCsv) {
-    test = ReadDataset(args.data, {format, Split::kTest});
+    read.split = Split::kTest;
+    test = ReadDataset(args.data, read);
   }
   std::vector<Dataset> synthetic;
   for (const std::string& folder : args.synthetic) synthetic.push_back(ReadDataset(folder));
@@ -46,6 +51,7 @@ void SetUpExport(CLI::App& app) {
                    "dataset format: auto (from the path), 7scenes, cambridge, colmap, nerf, csv")
       ->check(CLI::IsMember(DatasetFormatNames()))
       ->capture_default_str();
+  AddTestEveryOption(command, &args->test_every);
   command->add_option("--synthetic",
                       args->synthetic,
                       "synthetic dataset, e.g. a render folder with poses.csv (repeatable)");

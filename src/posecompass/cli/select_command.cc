@@ -23,6 +23,7 @@ struct SelectArguments {
   bool random = false;
   bool diverse = false;
   std::string train;    // --diverse: the training poses (sigma_t of d)
+  int test_every = DatasetOptions::kDefaultTestEvery;  // --train's split, where it has none
   double lambda = 1.0;  // --diverse: lambda of d
   size_t max_per_source = 0;
   uint64_t seed = 0;
@@ -35,6 +36,9 @@ void RunSelect(SelectArguments args) {
   args.value.use_nov = !args.no_nov;
   args.value.use_gs = !args.no_gs;
   args.value.Check();
+  DatasetOptions read;  // --train's
+  read.test_every = args.test_every;
+  read.Check();
   const ScoreTable table = ReadScoreTable(args.scores);
   PC_CHECK_INPUT(args.k >= 1, "--k must be at least 1 (got {})", args.k);
   PC_CHECK_INPUT(static_cast<size_t>(args.k) <= table.size(),
@@ -50,7 +54,7 @@ void RunSelect(SelectArguments args) {
   if (args.diverse) {
     PC_CHECK_INPUT(!args.train.empty(),
                    "--diverse needs --train (the training poses give sigma_t of the distance)");
-    options.distance.sigma_t = ComputeSigmaT(ReadDataset(args.train).Poses());
+    options.distance.sigma_t = ComputeSigmaT(ReadDataset(args.train, read).Poses());
     options.distance.lambda = args.lambda;
   }
   options.value = args.value;
@@ -89,6 +93,7 @@ void SetUpSelect(CLI::App& app) {
                       args->train,
                       "--diverse: the training dataset or pose CSV the scores were made with (its "
                       "sigma_t scales the distance)");
+  AddTestEveryOption(command, &args->test_every);
   command->add_option("--lambda", args->lambda, "--diverse: weight of the angle (per radian) in d")
       ->capture_default_str();
   command

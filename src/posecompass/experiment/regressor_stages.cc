@@ -86,18 +86,13 @@ Json TrainingJson(const TrainOptions& options) {
           {"threads", ResolveThreads(options.threads)}};
 }
 
-DatasetOptions TrainSplit(const RunConfig& config) {
-  return DatasetOptions{config.train_format, Split::kTrain};
-}
+DatasetOptions TrainSplit(const RunConfig& config) { return config.TrainDatasetOptions(); }
 
 fs::path TestPath(const RunConfig& config) {
   return config.test.empty() ? config.train : config.test;
 }
 
-DatasetOptions TestSplit(const RunConfig& config) {
-  return DatasetOptions{config.test.empty() ? config.train_format : config.test_format,
-                        Split::kTest};
-}
+DatasetOptions TestSplit(const RunConfig& config) { return config.TestDatasetOptions(); }
 
 fs::path BaselinePath(const RunConfig& config) {
   return config.model.baseline.empty() ? config.work / kBaselineModel : config.model.baseline;
@@ -105,6 +100,7 @@ fs::path BaselinePath(const RunConfig& config) {
 
 // The datasets a stage reads images from (hashed by content).
 void AddDatasetInputs(const RunConfig& config, Stage* stage) {
+  AddSplitSettings(config, &stage->settings);
   stage->inputs.push_back(config.train);
   if (!config.test.empty()) stage->inputs.push_back(config.test);
   const fs::path& backbone = config.model.network.backbone_script;
@@ -422,6 +418,7 @@ Stage AlignStage(const RunConfig& config) {
   AddConfigSettings(config, {"align.method"}, &stage.settings);
   stage.settings["strategies"] = names;
   AddConfigSettings(config, {"align.max_pairs", "score.lambda", "seed"}, &stage.settings);
+  AddSplitSettings(config, &stage.settings);
   stage.inputs = {config.work / "renders", config.train};
   if (!config.align.model.empty()) stage.inputs.push_back(config.align.model);
   if (config.align.method == AlignMethod::kLearned) AddSplatInputs(config, &stage);

@@ -6,6 +6,6 @@ pc_add_module(io
        spdlog::spdlog)
 pc_add_test(io_test
   SOURCES dataset_test.cc pose_table_test.cc seven_scenes_writer_test.cc dataset_export_test.cc
-          render_folder_test.cc camera_distortion_test.cc colmap_binary_test.cc
+          render_folder_test.cc camera_distortion_test.cc colmap_binary_test.cc capture_test.cc
           colmap_test_util.cc
   DEPS posecompass_io posecompass_geometry posecompass_image posecompass_util)

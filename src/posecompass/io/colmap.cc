@@ -190,7 +190,7 @@ bool IsColmapTextModel(const fs::path& model) {
   return fs::is_regular_file(model / "images.txt", ec);
 }
 
-Dataset ReadColmap(const fs::path& path, Split split) {
+Dataset ReadColmap(const fs::path& path, Split split, int test_every) {
   const fs::path model = FindModelFolder(path);
   const bool text = IsColmapTextModel(model);
   const fs::path cameras_file = model / (text ? "cameras.txt" : "cameras.bin");
@@ -214,7 +214,7 @@ Dataset ReadColmap(const fs::path& path, Split split) {
                  model.string(),
                  cameras.size());
   }
-  KeepEveryEighthSplit(&dataset);
+  KeepEveryNthSplit(&dataset, test_every);
   return dataset;
 }
 

@@ -141,20 +141,6 @@ std::string ErrorOf(const std::function<void()>& read) {
   return "";
 }
 
-// Runs in `folder` and goes back to the working folder it had.
-class WorkingFolder {
- public:
-  explicit WorkingFolder(const fs::path& folder) : previous_(fs::current_path()) {
-    fs::current_path(folder);
-  }
-  ~WorkingFolder() { fs::current_path(previous_); }
-  WorkingFolder(const WorkingFolder&) = delete;
-  WorkingFolder& operator=(const WorkingFolder&) = delete;
-
- private:
-  fs::path previous_;
-};
-
 class ColmapBinaryTest : public ::testing::Test {
  protected:
   // The model as binary files in `folder` (under the temporary folder).

@@ -116,7 +116,46 @@ DatasetFormat DetectDatasetFormat(const fs::path& path) {
       path.string());
 }
 
+void DatasetOptions::Check() const {
+  PC_CHECK_INPUT(test_every >= 2,
+                 "--test-every {}: expected N >= 2 (every Nth frame is test, the rest training)",
+                 test_every);
+}
+
+namespace {
+
+// Why a split read no frames, and what would give it some.
+std::string EmptySplitReason(const Dataset& dataset, Split split) {
+  if (dataset.test_every > 0) {
+    if (dataset.frames_before_split == 0) return "the model lists no frames";
+    // Frame 0 is always test: only a one-frame model has no training frames.
+    return fmt::format("{} frame{} in all, those with index % {} == 0 test; --test-every N sets N",
+                       dataset.frames_before_split,
+                       dataset.frames_before_split == 1 ? "" : "s",
+                       dataset.test_every);
+  }
+  const bool test = split == Split::kTest;
+  switch (dataset.format) {
+    case DatasetFormat::kSevenScenes:
+      return fmt::format("{} lists no sequence with frames; --test-every does not apply to "
+                         "7-Scenes' own split",
+                         test ? "TestSplit.txt" : "TrainSplit.txt");
+    case DatasetFormat::kCambridge:
+      return fmt::format("{} lists no frames; --test-every does not apply to Cambridge's own split",
+                         test ? "dataset_test.txt" : "dataset_train.txt");
+    case DatasetFormat::kNerf:
+      return fmt::format("its {} lists no frames; --test-every applies only without a "
+                         "transforms_test.json",
+                         test ? "transforms_test.json" : "transforms_train.json");
+    default:
+      return "the file lists no frames";
+  }
+}
+
+}  // namespace
+
 Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
+  options.Check();
   const DatasetFormat format =
       options.format == DatasetFormat::kAuto ? DetectDatasetFormat(path) : options.format;
   Dataset dataset;
@@ -128,10 +167,10 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
       dataset = internal::ReadCambridge(path, options.split);
       break;
     case DatasetFormat::kColmap:
-      dataset = internal::ReadColmap(path, options.split);
+      dataset = internal::ReadColmap(path, options.split, options.test_every);
       break;
     case DatasetFormat::kNerf:
-      dataset = internal::ReadNerf(path, options.split);
+      dataset = internal::ReadNerf(path, options.split, options.test_every);
       break;
     case DatasetFormat::kPoseCsv:
       dataset = internal::ReadPoseCsvDataset(path);
@@ -142,9 +181,10 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
   dataset.format = format;
   if (format != DatasetFormat::kPoseCsv) dataset.split = options.split;
   PC_CHECK_INPUT(!dataset.frames.empty(),
-                 "{}: the {} split holds no frames",
+                 "{}: the {} split holds no frames ({})",
                  path.string(),
-                 SplitName(options.split));
+                 SplitName(options.split),
+                 EmptySplitReason(dataset, options.split));
   if (!dataset.unmodelled_distortion.empty()) {
     if (options.pinhole_images) CheckPinholeImages(dataset);
     spdlog::warn("{}: camera model {} has distortion; it is ignored (renders are pinhole)",
@@ -260,10 +300,13 @@ std::vector<double> ParseNumbers(std::string_view line, size_t count, std::strin
   return values;
 }
 
-void KeepEveryEighthSplit(Dataset* dataset) {
+void KeepEveryNthSplit(Dataset* dataset, int test_every) {
+  const auto n = static_cast<size_t>(test_every);
+  dataset->test_every = test_every;
+  dataset->frames_before_split = dataset->frames.size();
   std::vector<Frame> kept;
   for (size_t i = 0; i < dataset->frames.size(); ++i) {
-    const bool is_test = i % 8 == 0;
+    const bool is_test = i % n == 0;
     if (is_test == (dataset->split == Split::kTest)) kept.push_back(dataset->frames[i]);
   }
   dataset->frames = std::move(kept);

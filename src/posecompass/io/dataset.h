@@ -31,7 +31,10 @@ std::string_view SplitName(Split split);
 struct Frame {
   std::string name;                  // the image path relative to the root, as the format writes it
   Pose world_from_cam;               // OpenCV axes
-  std::filesystem::path image_path;  // absolute or root-relative path of the image (may not exist)
+  // The image's path (may not exist): the dataset path as given joined with
+  // the format's relative path, so relative to the working folder the
+  // dataset was read from when that path was relative (COLMAP's are absolute).
+  std::filesystem::path image_path;
 };
 
 struct Dataset {
@@ -48,6 +51,11 @@ struct Dataset {
   // FULL_OPENCV and the fisheye models, transforms.json OPENCV_FISHEYE): its
   // images are read as they are, not undistorted. Empty otherwise.
   std::string unmodelled_distortion;
+  // The N of the split when the format has no split of its own (COLMAP, a
+  // lone transforms.json or transforms_train.json): every Nth frame of the
+  // file (index % N == 0) is test. 0 for the formats' own splits.
+  int test_every = 0;
+  size_t frames_before_split = 0;  // with test_every: the frames of both splits
 
   std::vector<Pose> Poses() const;
   std::vector<std::string> Names() const;
@@ -60,6 +68,16 @@ struct DatasetOptions {
   // unmodelled_distortion) is an error rather than a warning: for readers of
   // the images that need them pinhole (reconstruction).
   bool pinhole_images = false;
+  // Where the format has no split of its own (COLMAP; a transforms.json, or a
+  // transforms_train.json without a transforms_test.json beside it): every
+  // Nth frame in file order (index % N == 0) is test, the rest training
+  // (--test-every N; 3DGS's evaluation uses 8). At least 2. Ignored by the
+  // formats with their own splits (7-Scenes, Cambridge, NeRF split files).
+  int test_every = kDefaultTestEvery;
+
+  static constexpr int kDefaultTestEvery = 8;
+  // Throws InputError naming --test-every when test_every < 2.
+  void Check() const;
 };
 
 // Detects the format of `path` (a folder or a file); throws InputError if none fits.

@@ -1,7 +1,9 @@
 // NeRF / nerfstudio transforms.json: per-frame `transform_matrix`, camera-to-world
 // with OpenGL axes (y up, z back), converted to OpenCV by flipping y and z.
 // transforms_train.json / transforms_test.json give the splits; a lone
-// transforms.json is split every 8th frame. The camera (intrinsics and the
+// transforms.json, or a transforms_train.json without a transforms_test.json
+// beside it (one capture, not split), is split every Nth frame (--test-every,
+// 8 by default). The camera (intrinsics and the
 // OpenCV distortion k1 k2 p1 p2 k3) comes from the top level, else the first
 // frame that has one.
 #include <fmt/format.h>
@@ -156,24 +158,36 @@ void ReadFrames(const fs::path& file, Dataset* dataset) {
 
 }  // namespace
 
-Dataset ReadNerf(const fs::path& path, Split split) {
+Dataset ReadNerf(const fs::path& path, Split split, int test_every) {
   std::error_code ec;
   Dataset dataset;
   dataset.split = split;
+  const fs::path folder = fs::is_directory(path, ec) ? path : path.parent_path();
+  const fs::path train_file = folder / "transforms_train.json";
+  const fs::path test_file = folder / "transforms_test.json";
+  // Split files only where both are there: a transforms_train.json alone is a
+  // capture without a held-out split, split like a transforms.json.
+  const bool split_files = fs::is_regular_file(train_file, ec) && fs::is_regular_file(test_file, ec);
   if (!fs::is_directory(path, ec)) {
-    dataset.root = path.parent_path();
+    dataset.root = folder;
     ReadFrames(path, &dataset);
-    if (path.filename() == "transforms.json") KeepEveryEighthSplit(&dataset);
+    // A file is read as it is (one split), but for the files that hold a
+    // whole capture: transforms.json, and transforms_train.json with no test file.
+    const bool whole_capture = path.filename() == "transforms.json" ||
+                               (path.filename() == train_file.filename() && !split_files);
+    if (whole_capture) KeepEveryNthSplit(&dataset, test_every);
     return dataset;
   }
   dataset.root = path;
-  const fs::path split_file =
-      path / (split == Split::kTrain ? "transforms_train.json" : "transforms_test.json");
-  if (fs::is_regular_file(split_file, ec)) {
-    ReadFrames(split_file, &dataset);
-  } else {
+  if (split_files) {
+    ReadFrames(split == Split::kTrain ? train_file : test_file, &dataset);
+  } else if (fs::is_regular_file(path / "transforms.json", ec) ||
+             !fs::is_regular_file(train_file, ec)) {
     ReadFrames(path / "transforms.json", &dataset);
-    KeepEveryEighthSplit(&dataset);
+    KeepEveryNthSplit(&dataset, test_every);
+  } else {
+    ReadFrames(train_file, &dataset);
+    KeepEveryNthSplit(&dataset, test_every);
   }
   return dataset;
 }

@@ -15,8 +15,9 @@ namespace posecompass::internal {
 
 Dataset ReadSevenScenes(const std::filesystem::path& root, Split split);
 Dataset ReadCambridge(const std::filesystem::path& path, Split split);
-Dataset ReadColmap(const std::filesystem::path& path, Split split);
-Dataset ReadNerf(const std::filesystem::path& path, Split split);
+// COLMAP and NeRF split every `test_every`th frame where they have no split files.
+Dataset ReadColmap(const std::filesystem::path& path, Split split, int test_every);
+Dataset ReadNerf(const std::filesystem::path& path, Split split, int test_every);
 Dataset ReadPoseCsvDataset(const std::filesystem::path& path);
 
 // The parsers behind the readers, on a file's text already in memory (`file`
@@ -90,7 +91,8 @@ void ParseTransformsJson(std::string_view text,
 // Parses exactly `count` whitespace-separated numbers of `line`, naming `where` on error.
 std::vector<double> ParseNumbers(std::string_view line, size_t count, std::string_view where);
 
-// Keeps the test frames (index % 8 == 0) or the rest, as 3DGS's evaluation split.
-void KeepEveryEighthSplit(Dataset* dataset);
+// Keeps the test frames (index % test_every == 0) or the rest, as 3DGS's
+// evaluation split (test_every 8), and records test_every in the dataset.
+void KeepEveryNthSplit(Dataset* dataset, int test_every);
 
 }  // namespace posecompass::internal

@@ -306,6 +306,28 @@ void AddConfigSettings(const RunConfig& config,
   }
 }
 
+void AddSplitSettings(const RunConfig& config, nlohmann::ordered_json* settings) {
+  if (config.test_every != DatasetOptions::kDefaultTestEvery) {
+    AddConfigSettings(config, {"test_every"}, settings);
+  }
+}
+
+DatasetOptions RunConfig::TrainDatasetOptions() const {
+  DatasetOptions options;
+  options.format = train_format;
+  options.split = Split::kTrain;
+  options.test_every = test_every;
+  return options;
+}
+
+DatasetOptions RunConfig::TestDatasetOptions() const {
+  DatasetOptions options;
+  options.format = test.empty() ? train_format : test_format;
+  options.split = Split::kTest;
+  options.test_every = test_every;
+  return options;
+}
+
 RunConfig RunConfig::WithReconstruction() const {
   RunConfig resolved = *this;
   if (reconstruct.enabled) {

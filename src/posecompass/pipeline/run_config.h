@@ -44,6 +44,9 @@ struct RunConfig {
   DatasetFormat train_format = DatasetFormat::kAuto;
   std::filesystem::path test;  // test dataset for eval (default: train, test split)
   DatasetFormat test_format = DatasetFormat::kAuto;
+  // train's and test's split where the format has none of its own (COLMAP,
+  // transforms.json): every Nth frame is test (DatasetOptions::test_every).
+  int test_every = DatasetOptions::kDefaultTestEvery;
   std::filesystem::path predictions;       // zero-shot predictions for the training frames (f_diff)
   std::filesystem::path splat;             // 3DGS scene (f_gs and the render stage)
   std::filesystem::path splat_from_world;  // 4x4 similarity file; identity when empty
@@ -178,6 +181,11 @@ struct RunConfig {
   // (the same config otherwise): what every stage after reconstruct reads.
   RunConfig WithReconstruction() const;
 
+  // How `train` is read (its training split) and the test frames are read
+  // (`test`, else train's test split): format, split and test_every.
+  DatasetOptions TrainDatasetOptions() const;
+  DatasetOptions TestDatasetOptions() const;
+
   // Throws InputError naming the field for nonsense: every field's range (the
   // regressor's sections only with model.enabled), then what fields need of each other.
   void Check() const;
@@ -229,6 +237,11 @@ void SetConfigField(const ConfigField& field, const std::string& text, nlohmann:
 void AddConfigSettings(const RunConfig& config,
                        std::initializer_list<std::string_view> keys,
                        nlohmann::ordered_json* settings);
+
+// Appends test_every to the settings of a stage that reads the datasets'
+// frames, where it is not the default: the stages finished before the field
+// stay finished, and a stage reruns when the split it reads changes.
+void AddSplitSettings(const RunConfig& config, nlohmann::ordered_json* settings);
 
 // Reads a config file into JSON with its relative paths resolved against the
 // file's folder. Throws InputError naming the file for invalid JSON (and the

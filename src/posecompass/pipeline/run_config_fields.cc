@@ -100,6 +100,12 @@ std::vector<ConfigField> MakeFields() {
             MEMBER(train_format)),
       Field("test", "--test", "test dataset for eval (default: --train, test split)", MEMBER(test)),
       Field("test_format", "--test-format", "format of --test", MEMBER(test_format)),
+      Field("test_every",
+            "--test-every",
+            "datasets without a split of their own (COLMAP, transforms.json): every Nth frame "
+            "is test",
+            MEMBER(test_every),
+            AtLeast(2)),
       Field("predictions",
             "--predictions",
             "pose CSV of zero-shot predictions for the training frames (f_diff)",

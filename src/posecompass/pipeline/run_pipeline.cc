@@ -83,6 +83,7 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
   stage.name = "dataset";
   stage.always_run = true;  // reading poses is cheap; later stages hash what it writes
   AddConfigSettings(config, {"train", "train_format"}, &stage.settings);
+  AddSplitSettings(config, &stage.settings);
   stage.outputs = {wf::kTrain};
   if (evaluates) {
     stage.outputs.push_back(wf::kTest);
@@ -90,19 +91,15 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
   }
   if (!config.splat.empty()) stage.outputs.push_back(wf::kCamera);
   stage.run = [config, evaluates](const StageContext& context) {
-    DatasetOptions train_options;
-    train_options.format = config.train_format;
-    const Dataset train = ReadDataset(config.train, train_options);
+    const Dataset train = ReadDataset(config.train, config.TrainDatasetOptions());
     PC_CHECK_INPUT(
         !train.frames.empty(), "{}: the training split has no frames", config.train.string());
     WritePoseTable(context.Output(wf::kTrain), FramesTable(train));
     spdlog::info("dataset: {} training frames from {}", train.frames.size(), config.train.string());
     if (evaluates) {
-      DatasetOptions test_options;
-      test_options.split = Split::kTest;
       const bool own = !config.test.empty();
-      test_options.format = own ? config.test_format : config.train_format;
-      const Dataset test = ReadDataset(own ? config.test : config.train, test_options);
+      const Dataset test =
+          ReadDataset(own ? config.test : config.train, config.TestDatasetOptions());
       WritePoseTable(context.Output(wf::kTest), FramesTable(test));
       spdlog::info("dataset: {} test frames", test.frames.size());
       // A property of the split, whatever the run does with it (DESIGN §5).
@@ -139,11 +136,11 @@ Stage ReconstructStage(const RunConfig& config) {
                      "reconstruct.visible_adam",
                      "seed"},
                     &stage.settings);
+  AddSplitSettings(config, &stage.settings);
   stage.inputs = {config.train, config.work / wf::kCamera};
   stage.outputs = {wf::kReconstruction, wf::kReconstructionSummary, wf::kReconstructionViews};
   stage.run = [config](const StageContext& context) {
-    DatasetOptions options;
-    options.format = config.train_format;
+    DatasetOptions options = config.TrainDatasetOptions();
     options.pinhole_images = true;
     Dataset dataset = ReadDataset(config.train, options);
     dataset.intrinsics = ReadCamera(context.Work(wf::kCamera));
@@ -179,8 +176,8 @@ Stage ReconstructStage(const RunConfig& config) {
     // SSIM of the reconstruction's renders against them, and a few side by side.
     const fs::path views_folder = context.Output(wf::kReconstructionViews);
     CreateDirectories(views_folder);
-    DatasetOptions test_options = options;
-    test_options.split = Split::kTest;
+    DatasetOptions test_options = config.TestDatasetOptions();
+    test_options.pinhole_images = true;
     std::optional<TrainingViews> test;
     try {
       Dataset test_set =

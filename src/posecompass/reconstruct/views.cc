@@ -1,6 +1,7 @@
 #include "posecompass/reconstruct/views.h"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -34,10 +35,6 @@ Image AsRgb(Image image) {
   return rgb;
 }
 
-fs::path FrameImagePath(const Dataset& dataset, const Frame& frame) {
-  return frame.image_path.is_absolute() ? frame.image_path : dataset.root / frame.image_path;
-}
-
 // frame-XXXXXX.color.png -> frame-XXXXXX.depth.png; empty when not 7-Scenes-like.
 fs::path DepthPathOf(const fs::path& image) {
   const std::string name = image.filename().string();
@@ -59,8 +56,10 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
   PC_CHECK_INPUT(width >= 0, "--width must be >= 0 (got {})", width);
   CheckPinholeImages(dataset);
   std::error_code ec;
+  // image_path already holds the dataset's path as it was given (Frame): it is
+  // read as it is, as ReadFrameImage reads it, never joined to the root again.
   for (const Frame& frame : dataset.frames) {
-    const fs::path path = FrameImagePath(dataset, frame);
+    const fs::path& path = frame.image_path;
     PC_CHECK_INPUT(fs::is_regular_file(path, ec),
                    "{}: frame '{}' has no image; reconstruction needs the training frames' images "
                    "(poses alone cannot be reconstructed)",
@@ -80,7 +79,7 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
     PC_CHECK_INPUT(std::abs(image.width * full.height - image.height * full.width) <=
                        0.02 * full.width * full.height,
                    "{}: the image is {}x{}, the camera {}x{}",
-                   FrameImagePath(dataset, dataset.frames[i]).string(),
+                   dataset.frames[i].image_path.string(),
                    image.width,
                    image.height,
                    full.width,
@@ -97,10 +96,10 @@ TrainingViews LoadTrainingViews(const Dataset& dataset, int width) {
     PC_CHECK_INPUT(stored_sizes[i] == stored_sizes[0],
                    "{}: the image is {}x{}, the first frame's ({}) {}x{}; every frame must have "
                    "the same size",
-                   FrameImagePath(dataset, dataset.frames[i]).string(),
+                   dataset.frames[i].image_path.string(),
                    stored_sizes[i].first,
                    stored_sizes[i].second,
-                   FrameImagePath(dataset, dataset.frames[0]).string(),
+                   dataset.frames[0].image_path.string(),
                    stored_sizes[0].first,
                    stored_sizes[0].second);
   }
@@ -127,7 +126,7 @@ InitialPoints DepthPoints(const Dataset& dataset, const TrainingViews& views, in
   InitialPoints points;
   std::vector<fs::path> depth_paths;
   for (const Frame& frame : dataset.frames) {
-    const fs::path depth = DepthPathOf(FrameImagePath(dataset, frame));
+    const fs::path depth = DepthPathOf(frame.image_path);
     std::error_code ec;
     if (depth.empty() || !fs::is_regular_file(depth, ec)) return points;
     depth_paths.push_back(depth);
@@ -211,10 +210,14 @@ InitialPoints ChooseInitialPoints(const Dataset& dataset,
                  "{}: --init depth needs a registered depth image for every frame "
                  "(7-Scenes frame-XXXXXX.depth.png); none found",
                  dataset.root.string());
-  ThrowInputError(
-      "{}: no COLMAP points3D.txt or points3D.bin and no depth images to start the reconstruction "
-      "from; pass --init random to start from random points in the training views",
-      dataset.root.string());
+  // A capture with poses and images only (a transforms.json, a COLMAP model
+  // without points3D): auto starts as --init random would, and says so.
+  InitialPoints points_at_random = random();
+  spdlog::warn("{}: no COLMAP points3D.txt or points3D.bin and no depth images; starting from "
+               "{} random points in the training frusta (--init random)",
+               dataset.root.string(),
+               options.random_points);
+  return points_at_random;
 }
 
 }  // namespace posecompass

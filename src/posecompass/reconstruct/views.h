@@ -45,8 +45,9 @@ struct InitOptions {
 };
 
 // The initial points for `options.mode`: auto takes COLMAP points when
-// present, else registered depth, else it is an InputError that names
-// --init random. Writes what was chosen to *description (for the log).
+// present, else registered depth, else random points in the training frusta
+// (as random, with one warning). points and depth are InputErrors without
+// their source. Writes what was chosen to *description (for the log).
 InitialPoints ChooseInitialPoints(const Dataset& dataset,
                                   const TrainingViews& views,
                                   const InitOptions& options,

@@ -1,4 +1,4 @@
-// A scratch folder for tests and benchmarks.
+// A scratch folder for tests and benchmarks, and a scoped working folder.
 #pragma once
 
 #include <filesystem>
@@ -24,6 +24,22 @@ class TempFolder {
 
  private:
   std::filesystem::path path_;
+};
+
+// Makes `folder` the working folder for its lifetime, then goes back to the
+// one before (tests of how relative paths are read from anywhere).
+class WorkingFolder {
+ public:
+  explicit WorkingFolder(const std::filesystem::path& folder)
+      : previous_(std::filesystem::current_path()) {
+    std::filesystem::current_path(folder);
+  }
+  ~WorkingFolder() { std::filesystem::current_path(previous_); }
+  WorkingFolder(const WorkingFolder&) = delete;
+  WorkingFolder& operator=(const WorkingFolder&) = delete;
+
+ private:
+  std::filesystem::path previous_;
 };
 
 }  // namespace posecompass
