@@ -29,8 +29,8 @@ Image FramePattern(int width, int height, int frame) {
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {
       for (int c = 0; c < 3; ++c) {
-        image.at(x, y, c) = static_cast<float>(
-            0.5 + 0.4 * std::sin(0.2 * x + c + frame) * std::cos(0.15 * y - 0.3 * frame));
+        image.at(x, y, c) = static_cast<float>(0.5 + 0.4 * std::sin(0.2 * x + c + frame) *
+                                                         std::cos(0.15 * y - 0.3 * frame));
       }
     }
   }
@@ -57,9 +57,10 @@ class CaptureCommandTest : public CliTest {
                             0.05 * (i / 4));
       WriteFrame(i, 48, 36);
     }
-    WriteFileAtomic(Path("capture/transforms.json"),
-                    R"({"w": 48, "h": 36, "fl_x": 45, "fl_y": 45, "cx": 24, "cy": 18, "frames": [)" +
-                        frames + "]}");
+    WriteFileAtomic(
+        Path("capture/transforms.json"),
+        R"({"w": 48, "h": 36, "fl_x": 45, "fl_y": 45, "cx": 24, "cy": 18, "frames": [)" + frames +
+            "]}");
   }
   void WriteFrame(int i, int width, int height) {
     CreateDirectories(Path("capture/images"));
@@ -128,14 +129,9 @@ TEST_F(CaptureCommandTest, TestEverySetsTheSplit) {
       << stderr_;
   EXPECT_EQ(Rows(Path("candidates.csv")), 6u * 5u);  // indices 0 and 4 are test
   for (const char* n : {"1", "0"}) {
-    ExpectError({"candidates",
-                 "--train",
-                 Path("capture"),
-                 "--test-every",
-                 n,
-                 "--out",
-                 Path("bad.csv")},
-                fmt::format("--test-every {}: expected N >= 2", n));
+    ExpectError(
+        {"candidates", "--train", Path("capture"), "--test-every", n, "--out", Path("bad.csv")},
+        fmt::format("--test-every {}: expected N >= 2", n));
   }
   ExpectError({"eval",
                "--gt",

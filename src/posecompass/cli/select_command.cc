@@ -22,9 +22,9 @@ struct SelectArguments {
   bool no_gs = false;
   bool random = false;
   bool diverse = false;
-  std::string train;    // --diverse: the training poses (sigma_t of d)
+  std::string train;  // --diverse: the training poses (sigma_t of d)
   int test_every = DatasetOptions::kDefaultTestEvery;  // --train's split, where it has none
-  double lambda = 1.0;  // --diverse: lambda of d
+  double lambda = 1.0;                                 // --diverse: lambda of d
   size_t max_per_source = 0;
   uint64_t seed = 0;
   std::string out;

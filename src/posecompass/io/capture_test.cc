@@ -64,7 +64,8 @@ std::string NumberedTransformsJson(int count) {
 // A COLMAP text model of `count` images named 0.png, 1.png, ...
 void WriteColmapText(const fs::path& folder, int count) {
   std::string images;
-  for (int i = 0; i < count; ++i) images += fmt::format("{} 1 0 0 0 {} 0 0 1 {}.png\n\n", i + 1, i, i);
+  for (int i = 0; i < count; ++i)
+    images += fmt::format("{} 1 0 0 0 {} 0 0 1 {}.png\n\n", i + 1, i, i);
   WriteWithFolder(folder / "images.txt", images);
   WriteWithFolder(folder / "cameras.txt", "1 PINHOLE 64 48 50 50 32 24\n");
 }
@@ -94,7 +95,8 @@ TEST_F(CaptureTest, TestEverySplitsColmapModels) {
 TEST_F(CaptureTest, TransformsTrainWithoutATestFileIsSplitLikeTransformsJson) {
   WriteWithFolder(dir_ / "lone" / "transforms_train.json", NumberedTransformsJson(10));
   EXPECT_EQ(SplitNames(dir_ / "lone", SplitOptions(Split::kTest)), Numbered({0, 8}, "images/"));
-  EXPECT_EQ(SplitNames(dir_ / "lone", SplitOptions(Split::kTest, 4)), Numbered({0, 4, 8}, "images/"));
+  EXPECT_EQ(SplitNames(dir_ / "lone", SplitOptions(Split::kTest, 4)),
+            Numbered({0, 4, 8}, "images/"));
   EXPECT_EQ(SplitNames(dir_ / "lone", SplitOptions(Split::kTrain, 4)),
             Numbered({1, 2, 3, 5, 6, 7, 9}, "images/"));
   // The file itself, as the folder.
@@ -113,7 +115,8 @@ TEST_F(CaptureTest, TransformsTrainWithoutATestFileIsSplitLikeTransformsJson) {
     const Dataset train = ReadDataset(dir_ / "split", SplitOptions(Split::kTrain, n));
     EXPECT_EQ(train.frames.size(), 10u);
     EXPECT_EQ(train.test_every, 0);
-    EXPECT_EQ(SplitNames(dir_ / "split", SplitOptions(Split::kTest, n)), Numbered({0, 1}, "images/"));
+    EXPECT_EQ(SplitNames(dir_ / "split", SplitOptions(Split::kTest, n)),
+              Numbered({0, 1}, "images/"));
   }
 }
 
@@ -134,8 +137,9 @@ TEST_F(CaptureTest, EmptySplitsNameTheirCauseAndTheFlag) {
                 ": the train split holds no frames (1 frame in all, those with index % 8 == 0 "
                 "test; --test-every N sets N)");
   WriteColmapText(dir_ / "none", 0);
-  EXPECT_EQ(ReadError(dir_ / "none", SplitOptions(Split::kTest)),
-            (dir_ / "none").string() + ": the test split holds no frames (the model lists no frames)");
+  EXPECT_EQ(
+      ReadError(dir_ / "none", SplitOptions(Split::kTest)),
+      (dir_ / "none").string() + ": the test split holds no frames (the model lists no frames)");
   WriteWithFolder(dir_ / "nerf" / "transforms_train.json", NumberedTransformsJson(3));
   WriteWithFolder(dir_ / "nerf" / "transforms_test.json", R"({"frames": []})");
   EXPECT_EQ(ReadError(dir_ / "nerf", SplitOptions(Split::kTest)),
@@ -174,7 +178,8 @@ TEST(CaptureRoom, DetectionReadsTheColmapModelWithItsPointsAndFormatOverridesIt)
   // A format the folder does not hold.
   DatasetOptions seven = SplitOptions(Split::kTrain);
   seven.format = DatasetFormat::kSevenScenes;
-  EXPECT_NE(ReadError(room, seven).find("TrainSplit.txt"), std::string::npos) << ReadError(room, seven);
+  EXPECT_NE(ReadError(room, seven).find("TrainSplit.txt"), std::string::npos)
+      << ReadError(room, seven);
 }
 
 // gum/ is a phone capture with a transforms_train.json and no test file.

@@ -137,16 +137,18 @@ std::string EmptySplitReason(const Dataset& dataset, Split split) {
   const bool test = split == Split::kTest;
   switch (dataset.format) {
     case DatasetFormat::kSevenScenes:
-      return fmt::format("{} lists no sequence with frames; --test-every does not apply to "
-                         "7-Scenes' own split",
-                         test ? "TestSplit.txt" : "TrainSplit.txt");
+      return fmt::format(
+          "{} lists no sequence with frames; --test-every does not apply to "
+          "7-Scenes' own split",
+          test ? "TestSplit.txt" : "TrainSplit.txt");
     case DatasetFormat::kCambridge:
       return fmt::format("{} lists no frames; --test-every does not apply to Cambridge's own split",
                          test ? "dataset_test.txt" : "dataset_train.txt");
     case DatasetFormat::kNerf:
-      return fmt::format("its {} lists no frames; --test-every applies only without a "
-                         "transforms_test.json",
-                         test ? "transforms_test.json" : "transforms_train.json");
+      return fmt::format(
+          "its {} lists no frames; --test-every applies only without a "
+          "transforms_test.json",
+          test ? "transforms_test.json" : "transforms_train.json");
     default:
       return "the file lists no frames";
   }

@@ -29,8 +29,8 @@ std::string_view SplitName(Split split);
 
 // One image of a dataset.
 struct Frame {
-  std::string name;                  // the image path relative to the root, as the format writes it
-  Pose world_from_cam;               // OpenCV axes
+  std::string name;     // the image path relative to the root, as the format writes it
+  Pose world_from_cam;  // OpenCV axes
   // The image's path (may not exist): the dataset path as given joined with
   // the format's relative path, so relative to the working folder the
   // dataset was read from when that path was relative (COLMAP's are absolute).

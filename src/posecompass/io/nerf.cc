@@ -167,7 +167,8 @@ Dataset ReadNerf(const fs::path& path, Split split, int test_every) {
   const fs::path test_file = folder / "transforms_test.json";
   // Split files only where both are there: a transforms_train.json alone is a
   // capture without a held-out split, split like a transforms.json.
-  const bool split_files = fs::is_regular_file(train_file, ec) && fs::is_regular_file(test_file, ec);
+  const bool split_files =
+      fs::is_regular_file(train_file, ec) && fs::is_regular_file(test_file, ec);
   if (!fs::is_directory(path, ec)) {
     dataset.root = folder;
     ReadFrames(path, &dataset);

@@ -285,6 +285,27 @@ TEST(RunConfigEnums, ATypoFailsWhenTheConfigIsReadNamingTheField) {
   EXPECT_EQ(written["align"]["method"], "learned");
 }
 
+// test_every: the split of `train` and `test` where their format has none of
+// its own; at least 2, and a stage setting only where it is not the default.
+TEST(RunConfigTestEvery, ReachesBothSplitsAndIsASettingOnlyAwayFromTheDefault) {
+  ExpectError({{"train", "t"}, {"test_every", 1}}, "config.json: test_every");
+  const RunConfig parsed = ParseRunConfig(
+      {{"train", "t"}, {"test", "u"}, {"test_format", "nerf"}, {"test_every", 5}}, "config.json");
+  EXPECT_EQ(parsed.TrainDatasetOptions().test_every, 5);
+  EXPECT_EQ(parsed.TrainDatasetOptions().split, Split::kTrain);
+  EXPECT_EQ(parsed.TestDatasetOptions().test_every, 5);
+  EXPECT_EQ(parsed.TestDatasetOptions().split, Split::kTest);
+  EXPECT_EQ(parsed.TestDatasetOptions().format, DatasetFormat::kNerf);
+  EXPECT_EQ(RunConfigJson(parsed)["test_every"], 5);
+  nlohmann::ordered_json settings;
+  AddSplitSettings(parsed, &settings);
+  EXPECT_EQ(settings.dump(), R"({"test_every":5})");
+  nlohmann::ordered_json none;
+  AddSplitSettings(RunConfig{}, &none);
+  EXPECT_TRUE(none.is_null() || none.empty()) << none.dump();
+  EXPECT_EQ(RunConfig{}.test_every, 8);
+}
+
 // finetune.adapt: an enum read from JSON and from --adapt, written back by name;
 // frames and map need the map-relative kind and the splat.
 TEST(RunConfigAdapt, RoundTripsThroughJsonAndTheFlagAndNeedsTheMapKind) {

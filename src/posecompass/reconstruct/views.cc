@@ -213,10 +213,11 @@ InitialPoints ChooseInitialPoints(const Dataset& dataset,
   // A capture with poses and images only (a transforms.json, a COLMAP model
   // without points3D): auto starts as --init random would, and says so.
   InitialPoints points_at_random = random();
-  spdlog::warn("{}: no COLMAP points3D.txt or points3D.bin and no depth images; starting from "
-               "{} random points in the training frusta (--init random)",
-               dataset.root.string(),
-               options.random_points);
+  spdlog::warn(
+      "{}: no COLMAP points3D.txt or points3D.bin and no depth images; starting from "
+      "{} random points in the training frusta (--init random)",
+      dataset.root.string(),
+      options.random_points);
   return points_at_random;
 }
 
