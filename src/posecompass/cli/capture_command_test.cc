@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "posecompass/cli/cli_test_fixture.h"
@@ -85,32 +86,43 @@ class CaptureCommandTest : public CliTest {
   }
 };
 
-// From another working folder, the capture as a relative and as an absolute
-// path: the same candidates and the same reconstruction, byte for byte.
+// From other working folders, the capture as relative paths (with "..", a
+// plain name, "./" and a trailing separator) and as an absolute path: the
+// same candidates and the same reconstruction, byte for byte.
 TEST_F(CaptureCommandTest, RelativeAndAbsolutePathsFromAnotherFolderGiveTheSameResults) {
   CreateDirectories(Path("elsewhere"));
-  WorkingFolder here(Path("elsewhere"));
-  const std::vector<std::string> paths = {"../capture", Path("capture")};
-  for (size_t i = 0; i < paths.size(); ++i) {
+  const std::vector<std::pair<std::string, std::string>> reads = {
+      {Path("elsewhere"), "../capture"},
+      {dir_.string(), "capture"},
+      {dir_.string(), "./capture/"},
+      {Path("elsewhere"), Path("capture")}};
+  for (size_t i = 0; i < reads.size(); ++i) {
+    WorkingFolder here(reads[i].first);
+    const std::string& data = reads[i].second;
     ASSERT_EQ(Run({"candidates",
                    "--train",
-                   paths[i],
+                   data,
                    "--per-pose",
                    "5",
                    "--out",
                    Path(fmt::format("candidates{}.csv", i))}),
               0)
-        << stderr_;
+        << data << ": " << stderr_;
     // No points and no depth: auto starts from random points, with one warning.
-    ASSERT_EQ(Run(Reconstruct(paths[i], fmt::format("rec{}.ply", i))), 0) << stderr_;
+    ASSERT_EQ(Run(Reconstruct(data, fmt::format("rec{}.ply", i))), 0) << data << ": " << stderr_;
     EXPECT_NE(stderr_.find("no COLMAP points3D.txt or points3D.bin and no depth images; starting "
                            "from 200 random points in the training frusta (--init random)"),
               std::string::npos)
         << stderr_;
     EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
   }
-  EXPECT_EQ(ReadTextFile(Path("candidates0.csv")), ReadTextFile(Path("candidates1.csv")));
-  EXPECT_EQ(ReadTextFile(Path("rec0.ply")), ReadTextFile(Path("rec1.ply")));
+  for (size_t i = 1; i < reads.size(); ++i) {
+    EXPECT_EQ(ReadTextFile(Path(fmt::format("candidates{}.csv", i))),
+              ReadTextFile(Path("candidates0.csv")))
+        << reads[i].second;
+    EXPECT_EQ(ReadTextFile(Path(fmt::format("rec{}.ply", i))), ReadTextFile(Path("rec0.ply")))
+        << reads[i].second;
+  }
   // 8 frames: index 0 is test, 7 train.
   EXPECT_EQ(Rows(Path("candidates0.csv")), 7u * 5u);
 }

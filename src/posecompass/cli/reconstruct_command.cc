@@ -151,7 +151,8 @@ void SetUpReconstruct(CLI::App& app) {
   command
       ->add_option("--init",
                    args->init,
-                   "auto (COLMAP points3D.txt or .bin, else depth images), points, depth or random")
+                   "auto (COLMAP points3D.txt or .bin, else depth images, else random with a "
+                   "warning), points, depth or random")
       ->capture_default_str();
   command
       ->add_option("--random-points",

@@ -132,9 +132,20 @@ TEST_F(ReconstructCommandTest, ImagesOfMixedSizesAreRefused) {
   EXPECT_FALSE(fs::exists(Path("rec.ply")));
 }
 
-TEST_F(ReconstructCommandTest, AutoInitialisationWithNothingToStartFromNamesRandom) {
-  ExpectError(Base(Path("frames"), "rec.ply"), "pass --init random");
+// No COLMAP points and no depth: auto starts from random points in the
+// training frusta, saying so in one warning; --init points stays strict.
+TEST_F(ReconstructCommandTest, AutoInitialisationWithNothingToStartFromStartsAtRandom) {
+  std::vector<std::string> points = Base(Path("frames"), "rec.ply");
+  points.insert(points.end(), {"--init", "points"});
+  ExpectError(points, "--init points needs COLMAP's points3D.txt");
   EXPECT_FALSE(fs::exists(Path("rec.ply")));
+  ASSERT_EQ(Run(Base(Path("frames"), "rec.ply", 20)), 0) << stderr_;
+  EXPECT_NE(stderr_.find("no COLMAP points3D.txt or points3D.bin and no depth images; starting "
+                         "from 300 random points in the training frusta (--init random)"),
+            std::string::npos)
+      << stderr_;
+  EXPECT_EQ(std::count(stderr_.begin(), stderr_.end(), '\n'), 1) << stderr_;
+  EXPECT_TRUE(fs::exists(Path("rec.ply")));
 }
 
 TEST_F(ReconstructCommandTest, UnsupportedCameraModelsAreRefused) {

@@ -144,7 +144,8 @@ std::vector<ConfigField> MakeFields() {
             AtLeast(0)),
       Field("reconstruct.init",
             "--reconstruct-init",
-            "reconstruction: auto (COLMAP points, else depth images), points, depth or random",
+            "reconstruction: auto (COLMAP points, else depth images, else random with a "
+            "warning), points, depth or random",
             MEMBER(reconstruct.init_options.mode)),
       Field("reconstruct.random_points",
             "--reconstruct-random-points",
