@@ -134,8 +134,8 @@ TEST_F(CaptureTest, EmptySplitsNameTheirCauseAndTheFlag) {
   WriteColmapText(dir_ / "one", 1);
   EXPECT_EQ(ReadError(dir_ / "one", SplitOptions(Split::kTrain)),
             (dir_ / "one").string() +
-                ": the train split holds no frames (1 frame in all, those with index % 8 == 0 "
-                "test; --test-every N sets N)");
+                ": the train split holds no frames (1 frame in all, and index 0 is test whatever "
+                "--test-every N is; a training split needs at least 2 frames)");
   WriteColmapText(dir_ / "none", 0);
   EXPECT_EQ(
       ReadError(dir_ / "none", SplitOptions(Split::kTest)),

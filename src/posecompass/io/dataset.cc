@@ -128,11 +128,12 @@ namespace {
 std::string EmptySplitReason(const Dataset& dataset, Split split) {
   if (dataset.test_every > 0) {
     if (dataset.frames_before_split == 0) return "the model lists no frames";
-    // Frame 0 is always test: only a one-frame model has no training frames.
-    return fmt::format("{} frame{} in all, those with index % {} == 0 test; --test-every N sets N",
-                       dataset.frames_before_split,
-                       dataset.frames_before_split == 1 ? "" : "s",
-                       dataset.test_every);
+    // Frame 0 is always test: only a one-frame model has no training frames,
+    // and no N gives it any.
+    return fmt::format(
+        "{} frame in all, and index 0 is test whatever --test-every N is; a training split "
+        "needs at least 2 frames",
+        dataset.frames_before_split);
   }
   const bool test = split == Split::kTest;
   switch (dataset.format) {

@@ -102,8 +102,8 @@ std::vector<ConfigField> MakeFields() {
       Field("test_format", "--test-format", "format of --test", MEMBER(test_format)),
       Field("test_every",
             "--test-every",
-            "datasets without a split of their own (COLMAP, transforms.json): every Nth frame "
-            "is test",
+            "datasets without a split of their own (COLMAP, transforms.json, a lone "
+            "transforms_train.json): every Nth frame (index % N == 0) is test",
             MEMBER(test_every),
             AtLeast(2)),
       Field("predictions",
