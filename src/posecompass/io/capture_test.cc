@@ -199,6 +199,25 @@ TEST(CaptureGum, TransformsTrainAloneIsSplitEveryNthFrame) {
   EXPECT_TRUE(fs::is_regular_file(test.frames[0].image_path));
 }
 
+// The formats with splits of their own keep them whatever --test-every is.
+TEST(CaptureOwnSplits, SevenScenesAndCambridgeIgnoreTestEvery) {
+  const fs::path data = POSECOMPASS_SHARED_DATA;
+  const fs::path heads = data / "7scenes" / "heads";
+  const fs::path shop = data / "cambridge" / "ShopFacade";
+  if (!fs::is_directory(heads) || !fs::is_directory(shop)) {
+    GTEST_SKIP() << data << " is absent (../shared/data: see its README)";
+  }
+  for (const fs::path& root : {heads, shop}) {
+    for (const Split split : {Split::kTrain, Split::kTest}) {
+      const Dataset default_split = ReadDataset(root, SplitOptions(split));
+      const Dataset every_third = ReadDataset(root, SplitOptions(split, 3));
+      EXPECT_EQ(every_third.Names(), default_split.Names()) << root;
+      EXPECT_EQ(every_third.test_every, 0);
+    }
+  }
+  EXPECT_EQ(ReadDataset(shop, SplitOptions(Split::kTest, 3)).frames.size(), 103u);
+}
+
 // Every model of the real captures, read from a path relative to another
 // working folder and from an absolute path: the same frames, and image paths
 // that name the same files.
