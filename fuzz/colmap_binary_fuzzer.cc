@@ -45,7 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       Check(!frame.name.empty() && frame.world_from_cam.translation.allFinite() &&
             std::abs(frame.world_from_cam.rotation.norm() - 1.0) < 1e-9);
     }
-    internal::KeepEveryEighthSplit(&dataset);
+    internal::KeepEveryNthSplit(&dataset, posecompass::DatasetOptions::kDefaultTestEvery);
   });
   posecompass::fuzz::ExpectOnlyInputError([&] {
     const posecompass::ColmapPoints points =

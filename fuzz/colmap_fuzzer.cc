@@ -25,7 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     for (const posecompass::Frame& frame : dataset.frames) {
       posecompass::fuzz::Check(!frame.name.empty() && frame.world_from_cam.translation.allFinite());
     }
-    internal::KeepEveryEighthSplit(&dataset);
+    internal::KeepEveryNthSplit(&dataset, posecompass::DatasetOptions::kDefaultTestEvery);
   });
   return 0;
 }

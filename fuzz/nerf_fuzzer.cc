@@ -10,7 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     for (const posecompass::Frame& frame : dataset.frames) {
       posecompass::fuzz::Check(frame.world_from_cam.translation.allFinite());
     }
-    posecompass::internal::KeepEveryEighthSplit(&dataset);
+    posecompass::internal::KeepEveryNthSplit(&dataset,
+                                             posecompass::DatasetOptions::kDefaultTestEvery);
   });
   return 0;
 }
