@@ -139,7 +139,7 @@ TEST_F(CaptureTest, EmptySplitsNameTheirCauseAndTheFlag) {
   WriteColmapText(dir_ / "none", 0);
   EXPECT_EQ(
       ReadError(dir_ / "none", SplitOptions(Split::kTest)),
-      (dir_ / "none").string() + ": the test split holds no frames (the model lists no frames)");
+      (dir_ / "none").string() + ": the test split holds no frames (the capture lists no frames)");
   WriteWithFolder(dir_ / "nerf" / "transforms_train.json", NumberedTransformsJson(3));
   WriteWithFolder(dir_ / "nerf" / "transforms_test.json", R"({"frames": []})");
   EXPECT_EQ(ReadError(dir_ / "nerf", SplitOptions(Split::kTest)),

@@ -125,10 +125,10 @@ void DatasetOptions::Check() const {
 namespace {
 
 // Why a split read no frames, and what would give it some.
-std::string EmptySplitReason(const Dataset& dataset, Split split) {
+std::string EmptySplitReason(const fs::path& path, const Dataset& dataset, Split split) {
   if (dataset.test_every > 0) {
-    if (dataset.frames_before_split == 0) return "the model lists no frames";
-    // Frame 0 is always test: only a one-frame model has no training frames,
+    if (dataset.frames_before_split == 0) return "the capture lists no frames";
+    // Frame 0 is always test: only a one-frame capture has no training frames,
     // and no N gives it any.
     return fmt::format(
         "{} frame in all, and index 0 is test whatever --test-every N is; a training split "
@@ -146,6 +146,7 @@ std::string EmptySplitReason(const Dataset& dataset, Split split) {
       return fmt::format("{} lists no frames; --test-every does not apply to Cambridge's own split",
                          test ? "dataset_test.txt" : "dataset_train.txt");
     case DatasetFormat::kNerf:
+      if (std::error_code ec; !fs::is_directory(path, ec)) return "the file lists no frames";
       return fmt::format(
           "its {} lists no frames; --test-every applies only without a "
           "transforms_test.json",
@@ -187,7 +188,7 @@ Dataset ReadDataset(const fs::path& path, const DatasetOptions& options) {
                  "{}: the {} split holds no frames ({})",
                  path.string(),
                  SplitName(options.split),
-                 EmptySplitReason(dataset, options.split));
+                 EmptySplitReason(path, dataset, options.split));
   if (!dataset.unmodelled_distortion.empty()) {
     if (options.pinhole_images) CheckPinholeImages(dataset);
     spdlog::warn("{}: camera model {} has distortion; it is ignored (renders are pinhole)",
