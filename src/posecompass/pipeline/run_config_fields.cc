@@ -100,6 +100,12 @@ std::vector<ConfigField> MakeFields() {
             MEMBER(train_format)),
       Field("test", "--test", "test dataset for eval (default: --train, test split)", MEMBER(test)),
       Field("test_format", "--test-format", "format of --test", MEMBER(test_format)),
+      Field("test_every",
+            "--test-every",
+            "datasets without a split of their own (COLMAP, transforms.json, a lone "
+            "transforms_train.json): every Nth frame (index % N == 0) is test",
+            MEMBER(test_every),
+            AtLeast(2)),
       Field("predictions",
             "--predictions",
             "pose CSV of zero-shot predictions for the training frames (f_diff)",
@@ -138,7 +144,8 @@ std::vector<ConfigField> MakeFields() {
             AtLeast(0)),
       Field("reconstruct.init",
             "--reconstruct-init",
-            "reconstruction: auto (COLMAP points, else depth images), points, depth or random",
+            "reconstruction: auto (COLMAP points, else depth images, else random with a "
+            "warning), points, depth or random",
             MEMBER(reconstruct.init_options.mode)),
       Field("reconstruct.random_points",
             "--reconstruct-random-points",
