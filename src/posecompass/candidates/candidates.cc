@@ -40,13 +40,20 @@ std::vector<std::string> CandidatePresetNames() {
   return names;
 }
 
-CandidateOptions CandidatePoolOptions::Resolve(uint64_t seed) const {
+double TypicalExtentMetres(CandidatePreset preset) {
+  return preset == CandidatePreset::kOutdoor ? kOutdoorTypicalExtentM : kIndoorTypicalExtentM;
+}
+
+CandidateOptions CandidatePoolOptions::Resolve(uint64_t seed, const SceneScale& scale) const {
   CandidateOptions options = CandidateOptions::ForPreset(preset);
   options.pool_size = pool_size;
   options.per_pose = per_pose;
   if (max_translation) options.max_translation = *max_translation;
   if (max_rotation_deg) options.max_rotation_deg = *max_rotation_deg;
   if (box_margin) options.box_margin = *box_margin;
+  options.Check();  // while dt and the margin are still the metres its messages name
+  options.max_translation = scale.ToUnits(options.max_translation);
+  options.box_margin = scale.ToUnits(options.box_margin);
   options.seed = seed;
   return options;
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "posecompass/geometry/pose.h"
+#include "posecompass/geometry/scene_scale.h"
 #include "posecompass/io/pose_table.h"
 
 namespace posecompass {
@@ -22,12 +23,19 @@ std::string_view CandidatePresetName(CandidatePreset preset);
 CandidatePreset ParseCandidatePreset(std::string_view name, std::string_view where);
 std::vector<std::string> CandidatePresetNames();
 
+// The TrajectoryExtent the unstated-scale rule assumes for a preset's scenes:
+// kIndoorTypicalExtentM or kOutdoorTypicalExtentM (geometry/scene_scale.h).
+double TypicalExtentMetres(CandidatePreset preset);
+
+// The pool as GenerateCandidates draws it. Lengths are in the dataset's units:
+// metres for a metric dataset; CandidatePoolOptions::Resolve converts the
+// metre-valued settings with the dataset's SceneScale.
 struct CandidateOptions {
   int pool_size = 10000;           // target pool size; M = ceil(pool_size / N)
   int per_pose = 0;                // M directly when > 0 (overrides pool_size)
-  double max_translation = 0.20;   // dt: each centre axis moves by U(-dt, dt), metres, world axes
+  double max_translation = 0.20;   // dt: each centre axis moves by U(-dt, dt), world axes, units
   double max_rotation_deg = 10.0;  // dr: each Euler angle ~ U(-dr, dr), degrees, camera frame
-  double box_margin = 0.20;  // centres clamped to the training bounding box grown by this, metres
+  double box_margin = 0.20;  // centres clamped to the training bounding box grown by this, units
   uint64_t seed = 0;         // stream seed; candidate (i, m) uses the stream (seed, i, m)
 
   // The preset's dt, dr and margin (indoor 0.20 m / 10 deg / 0.20 m, outdoor 1.50 m / 4 deg / 1.0
@@ -49,8 +57,10 @@ struct CandidatePoolOptions {
   std::optional<double> max_rotation_deg;             // dr, degrees; unset: the preset's
   std::optional<double> box_margin;                   // metres; unset: the preset's
 
-  // The preset's options with the values that are set, drawn from `seed`.
-  CandidateOptions Resolve(uint64_t seed) const;
+  // The preset's options with the values that are set, drawn from `seed`;
+  // dt and the margin (metres) converted to scene units with `scale` once
+  // (exactly the metres for a metric dataset).
+  CandidateOptions Resolve(uint64_t seed, const SceneScale& scale = {}) const;
 };
 
 struct Candidate {

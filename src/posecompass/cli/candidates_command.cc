@@ -11,6 +11,7 @@ namespace {
 
 struct CandidatesArguments {
   DatasetArgument train;
+  ScaleArgument scale;
   std::string preset = "indoor";
   CandidateOptions options;
   std::string out;
@@ -30,16 +31,34 @@ void RunCandidates(const CandidatesArguments& args, const CLI::App& command) {
     pool_options.max_rotation_deg = args.options.max_rotation_deg;
   }
   if (command.count("--box-margin")) pool_options.box_margin = args.options.box_margin;
-  const CandidateOptions options = pool_options.Resolve(args.options.seed);
+  const SceneScale scale = args.scale.Resolve(train, pool_options.preset);
+  const CandidateOptions options = pool_options.Resolve(args.options.seed, scale);
   const auto pool = GenerateCandidates(train.Poses(), options);
   WritePoseTable(args.out, CandidateTable(pool, train.Names()));
-  spdlog::info("wrote {} candidates ({} per training pose; dt {} m, dr {} deg, margin {} m) to {}",
-               pool.size(),
-               options.PerPose(train.frames.size()),
-               options.max_translation,
-               options.max_rotation_deg,
-               options.box_margin,
-               args.out);
+  if (scale.source == ScaleSource::kMetric) {
+    spdlog::info(
+        "wrote {} candidates ({} per training pose; dt {} m, dr {} deg, margin {} m) to {}",
+        pool.size(),
+        options.PerPose(train.frames.size()),
+        options.max_translation,
+        options.max_rotation_deg,
+        options.box_margin,
+        args.out);
+  } else {
+    // dt and the margin as drawn (scene units) and as the metres they stand for.
+    spdlog::info(
+        "wrote {} candidates ({} per training pose; dt {:.6g} units ({:.6g} m), dr {} deg, "
+        "margin {:.6g} units ({:.6g} m); {}) to {}",
+        pool.size(),
+        options.PerPose(train.frames.size()),
+        options.max_translation,
+        scale.ToMetres(options.max_translation),
+        options.max_rotation_deg,
+        options.box_margin,
+        scale.ToMetres(options.box_margin),
+        scale.Describe(),
+        args.out);
+  }
 }
 
 void SetUpCandidates(CLI::App& app) {
@@ -47,6 +66,7 @@ void SetUpCandidates(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "candidates", "Draw the candidate pool: M perturbations of every training pose");
   args->train.Add(command, "--train", "training dataset (folder or file)");
+  args->scale.Add(command);
   auto* pool =
       command
           ->add_option(

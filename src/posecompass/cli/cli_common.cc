@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "posecompass/io/scene_units.h"
 #include "posecompass/scene/scene_io.h"
 #include "posecompass/util/error.h"
 
@@ -41,6 +42,58 @@ Dataset DatasetArgument::Read() const {
                SplitName(dataset.split),
                DatasetFormatName(dataset.format));
   return dataset;
+}
+
+void ScaleArgument::Add(CLI::App* command, bool with_preset) {
+  command->add_option("--metres-per-unit",
+                      metres_per_unit,
+                      "metres per unit of the dataset's coordinates (> 0); default: 1 for "
+                      "metric formats (7scenes, cambridge, csv), else assumed from the preset's "
+                      "typical scene extent");
+  if (with_preset) {
+    command
+        ->add_option("--preset",
+                     preset,
+                     "indoor or outdoor: the typical scene extent an unstated scale of COLMAP / "
+                     "NeRF data assumes (as candidates --preset)")
+        ->check(CLI::IsMember(CandidatePresetNames()))
+        ->capture_default_str();
+  }
+}
+
+CandidatePreset ScaleArgument::Preset() const { return ParseCandidatePreset(preset, "--preset"); }
+
+namespace {
+
+// Logs the scale; warns, naming --metres-per-unit, when it is assumed.
+SceneScale Logged(const SceneScale& scale) {
+  if (scale.Known()) {
+    spdlog::debug("scene scale: {}", scale.Describe());
+  } else {
+    spdlog::warn("{}", scale.Warning());
+    spdlog::info("scene scale: {}", scale.Describe());
+  }
+  return scale;
+}
+
+SceneScaleOptions ScaleOptions(const std::optional<double>& metres_per_unit,
+                               CandidatePreset preset) {
+  SceneScaleOptions options;
+  options.metres_per_unit = metres_per_unit;
+  options.typical_extent_m = TypicalExtentMetres(preset);
+  return options;
+}
+
+}  // namespace
+
+SceneScale ScaleArgument::Resolve(const Dataset& train, CandidatePreset rule_preset) const {
+  return Logged(DatasetSceneScale(train, ScaleOptions(metres_per_unit, rule_preset)));
+}
+
+SceneScale ScaleArgument::Resolve(const std::vector<Pose>& train,
+                                  bool metric,
+                                  CandidatePreset rule_preset) const {
+  return Logged(MakeSceneScale(train, metric, ScaleOptions(metres_per_unit, rule_preset)));
 }
 
 void SplatArgument::Add(CLI::App* command, bool required) {

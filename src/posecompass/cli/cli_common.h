@@ -3,8 +3,11 @@
 
 #include <CLI/CLI.hpp>
 #include <filesystem>
+#include <optional>
 #include <string>
 
+#include "posecompass/candidates/candidates.h"
+#include "posecompass/geometry/scene_scale.h"
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/scene/gaussians.h"
@@ -39,6 +42,24 @@ struct SplatArgument {
   // Reads the scene (logging its size) and the similarity (identity when not given).
   GaussianScene ReadScene() const;
   Similarity ReadSplatFromWorld() const;
+};
+
+// --metres-per-unit: the scale of a dataset's coordinates (DESIGN §3 "Units").
+struct ScaleArgument {
+  std::optional<double> metres_per_unit;  // SceneScaleOptions::metres_per_unit
+  std::string preset = "indoor";          // with_preset: whose typical extent the rule assumes
+
+  // Adds --metres-per-unit, and with `with_preset` a --preset for a command
+  // that has none of its own (score, eval): indoor or outdoor scenes.
+  void Add(CLI::App* command, bool with_preset = false);
+  // The preset of --preset (with_preset).
+  CandidatePreset Preset() const;
+  // The training dataset's SceneScale; an unstated scale of a non-metric
+  // dataset assumes the typical extent of `preset`'s scenes. Logs the scale,
+  // and warns (naming --metres-per-unit) when it is assumed.
+  SceneScale Resolve(const Dataset& train, CandidatePreset rule_preset) const;
+  // The same for training poses of a dataset that is (or is not) metric.
+  SceneScale Resolve(const std::vector<Pose>& train, bool metric, CandidatePreset rule_preset) const;
 };
 
 // Throws InputError unless the folder of `path` exists (checked before long work).

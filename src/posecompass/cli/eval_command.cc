@@ -11,6 +11,7 @@
 #include "posecompass/cli/command_registry.h"
 #include "posecompass/eval/coverage.h"
 #include "posecompass/eval/evaluation.h"
+#include "posecompass/io/scene_units.h"
 #include "posecompass/util/error.h"
 #include "posecompass/util/files.h"
 
@@ -19,6 +20,7 @@ namespace {
 
 struct EvalArguments {
   DatasetArgument gt;
+  ScaleArgument scale;
   std::string predictions;
   std::string train;  // training poses for the coverage; empty: the ground truth's own split
   EvalOptions options;
@@ -51,7 +53,15 @@ void RunEval(const EvalArguments& args) {
   if (!args.json.empty()) CheckOutputPath(args.json, "--json");
   const Dataset truth = args.gt.Read();
   const PoseTable predictions = ReadPoseTable(args.predictions);
-  const EvalSummary summary = EvaluatePredictions(truth.frames, predictions, args.options);
+  const std::optional<std::vector<Pose>> train = TrainingPoses(args, truth);
+  // The errors are in the ground truth's units; the extent is the training
+  // split's (the ground truth's own frames without one).
+  EvalOptions options = args.options;
+  options.scale = args.scale.Resolve(train && !train->empty() ? *train : truth.Poses(),
+                                     IsMetricFormat(truth.format),
+                                     args.scale.Preset());
+  const SceneScale& scale = options.scale;
+  const EvalSummary summary = EvaluatePredictions(truth.frames, predictions, options);
   if (summary.missing > 0) {
     spdlog::warn("{} ground-truth frames have no prediction; statistics are over the {} matched",
                  summary.missing,
@@ -59,9 +69,8 @@ void RunEval(const EvalArguments& args) {
   }
   fmt::print("{}\n", summary.Report());
   nlohmann::ordered_json json = summary.ToJson();
-  const std::optional<std::vector<Pose>> train = TrainingPoses(args, truth);
   if (train && !truth.frames.empty()) {
-    const CoverageSummary coverage = TestToTrainCoverage(truth.Poses(), *train);
+    const CoverageSummary coverage = TestToTrainCoverage(truth.Poses(), *train, scale);
     fmt::print("{}\n", coverage.Report());
     // The matched frames' errors against their distance to the training split.
     std::unordered_map<std::string, double> distance_of;
@@ -72,10 +81,11 @@ void RunEval(const EvalArguments& args) {
     for (const std::string& name : summary.names) distances.push_back(distance_of.at(name));
     const std::vector<ErrorBin> bins =
         BinErrorsByDistance(distances, summary.translation_cm, summary.rotation_deg);
-    fmt::print("error by distance to the nearest training pose (d_m, metres):\n{}\n",
-               ErrorBinsReport(bins));
+    fmt::print("error by distance to the nearest training pose (d_m, {}):\n{}\n",
+               scale.Known() ? "metres" : "scene units",
+               ErrorBinsReport(bins, scale));
     json["coverage"] = coverage.ToJson();
-    json["error_by_coverage"] = {{"training", ErrorBinsJson(bins)}};
+    json["error_by_coverage"] = {{"training", ErrorBinsJson(bins, scale)}};
   } else {
     spdlog::info("no training split to measure the test split against (--train gives one)");
   }
@@ -86,6 +96,7 @@ void SetUpEval(CLI::App& app) {
   auto args = std::make_shared<EvalArguments>();
   CLI::App* command = app.add_subcommand("eval", "Median/mean pose errors and recalls");
   args->gt.Add(command, "--gt", "ground-truth dataset (folder or file)", "test");
+  args->scale.Add(command, true);
   command->add_option("--predictions", args->predictions, "pose CSV of predictions")->required();
   command->add_flag("--allow-missing-predictions",
                     args->options.allow_missing_predictions,

@@ -19,6 +19,7 @@ namespace {
 
 struct ScoreArguments {
   DatasetArgument train;
+  ScaleArgument scale;
   std::string candidates;
   std::string predictions;
   std::string shard;
@@ -108,6 +109,9 @@ void RunScore(ScoreArguments args, const CLI::App& command) {
   if (command.count("--diff-bandwidth")) args.options.diff_bandwidth = args.diff_bandwidth;
   args.options.Check();
   const Dataset train = args.train.Read();
+  const SceneScale scale = args.scale.Resolve(train, args.scale.Preset());
+  // The f_gs offset is metres; the renders move the camera in scene units.
+  args.observability.offset = scale.ToUnits(args.observability.offset);
   const PoseTable candidates = ReadPoseTable(args.candidates);
   const Shard shard = args.shard.empty() ? Shard{} : ParseShard(args.shard);
   if (!args.shard.empty()) {
@@ -128,8 +132,9 @@ void RunScore(ScoreArguments args, const CLI::App& command) {
       ScoreCandidates(train.Poses(), predictions, candidates, args.candidates, args.options, shard);
   if (predictions.empty()) spdlog::info("no --predictions: f_diff is left empty (factor 1 in V)");
   const auto& summary = scores.summary;
-  spdlog::info("sigma_t {:.4g} m, h {:.4g}, {} of {} training frames with predictions",
+  spdlog::info("sigma_t {:.4g} {}, h {:.4g}, {} of {} training frames with predictions",
                summary.sigma_t,
+               scale.source == ScaleSource::kMetric ? "m" : "units",
                summary.bandwidth,
                summary.with_predictions,
                summary.training);
@@ -153,6 +158,7 @@ void SetUpScore(CLI::App& app) {
   CLI::App* command =
       app.add_subcommand("score", "Score candidates: difficulty, novelty (and observability)");
   args->train.Add(command, "--train", "training dataset (folder or file)");
+  args->scale.Add(command, true);
   command->add_option("--candidates", args->candidates, "candidates.csv from `candidates`")
       ->required();
   command->add_option("--predictions",
@@ -186,7 +192,7 @@ void SetUpScore(CLI::App& app) {
                    "width of the observability renders, pixels (camera scaled)")
       ->capture_default_str();
   command
-      ->add_option("--gs-offset", gs.offset, "I+/I- offset along camera x, dataset units (metres)")
+      ->add_option("--gs-offset", gs.offset, "I+/I- offset along camera x, metres (in scene units: / --metres-per-unit)")
       ->capture_default_str();
   command->add_option("--gs-offset-deg", gs.offset_deg, "I+/I- turn about camera y, degrees")
       ->capture_default_str();

@@ -32,7 +32,8 @@ double CoverageDistance(const Pose& a, const Pose& b) {
 }
 
 std::vector<NearestPose> NearestPoses(const std::vector<Pose>& queries,
-                                      const std::vector<Pose>& references) {
+                                      const std::vector<Pose>& references,
+                                      double units_per_radian) {
   PC_CHECK_INPUT(!references.empty(), "coverage: no reference poses to measure against");
   std::vector<NearestPose> nearest(queries.size());
   for (size_t q = 0; q < queries.size(); ++q) {
@@ -45,7 +46,7 @@ std::vector<NearestPose> NearestPoses(const std::vector<Pose>& queries,
       const double centre = (references[r].translation - query.translation).norm();
       if (!(centre < best.distance_m)) continue;
       const double angle = GeodesicAngle(references[r].rotation, query.rotation);
-      const double distance = centre + kCoverageMetresPerRadian * angle;
+      const double distance = centre + units_per_radian * angle;
       if (distance < best.distance_m) {
         best = {r, distance, centre, angle * kDegreesPerRadian};
       }
@@ -69,11 +70,18 @@ Spread SpreadOf(std::vector<double> values) {
   return {Quantile(values, 0.1), Median(values), Quantile(values, 0.9)};
 }
 
-CoverageSummary TestToTrainCoverage(const std::vector<Pose>& test, const std::vector<Pose>& train) {
+CoverageSummary TestToTrainCoverage(const std::vector<Pose>& test,
+                                    const std::vector<Pose>& train,
+                                    const SceneScale& scale) {
   PC_CHECK_INPUT(!test.empty(), "coverage: the test split has no poses");
   PC_CHECK_INPUT(!train.empty(), "coverage: the training split has no poses");
   CoverageSummary summary;
-  summary.frames = NearestPoses(test, train);
+  summary.scale = scale;
+  summary.frames = NearestPoses(test, train, scale.ToUnits(kCoverageMetresPerRadian));
+  for (NearestPose& frame : summary.frames) {
+    frame.distance_m = scale.ToMetres(frame.distance_m);
+    frame.centre_m = scale.ToMetres(frame.centre_m);
+  }
   summary.train_frames = train.size();
   std::vector<double> distance, centre, rotation;
   for (size_t i = 0; i < test.size(); ++i) {
@@ -81,9 +89,9 @@ CoverageSummary TestToTrainCoverage(const std::vector<Pose>& test, const std::ve
     for (const Pose& pose : train) {
       nearest = std::min(nearest, (pose.translation - test[i].translation).norm());
     }
-    summary.nearest_centre_m.push_back(nearest);
+    summary.nearest_centre_m.push_back(scale.ToMetres(nearest));
     distance.push_back(summary.frames[i].distance_m);
-    centre.push_back(100.0 * nearest);
+    centre.push_back(100.0 * summary.nearest_centre_m.back());
     rotation.push_back(summary.frames[i].rotation_deg);
   }
   summary.distance_m = SpreadOf(distance);
@@ -92,7 +100,35 @@ CoverageSummary TestToTrainCoverage(const std::vector<Pose>& test, const std::ve
   return summary;
 }
 
+namespace {
+
+// A spread of metres (centimetres: per_metre 100) at an assumed scale in
+// scene units, or as fractions of the scene extent.
+Spread InUnits(const Spread& metres, const SceneScale& scale, double per_metre = 1.0) {
+  const auto units = [&](double value) { return scale.ToUnits(value / per_metre); };
+  return {units(metres.p10), units(metres.median), units(metres.p90)};
+}
+Spread AsFraction(const Spread& units, const SceneScale& scale) {
+  return {scale.Fraction(units.p10), scale.Fraction(units.median), scale.Fraction(units.p90)};
+}
+
+}  // namespace
+
 Json CoverageSummary::ToJson() const {
+  if (!scale.Known()) {
+    const Spread d = InUnits(distance_m, scale);
+    const Spread centre = InUnits(centre_cm, scale, 100.0);
+    return {{"test_frames", frames.size()},
+            {"train_frames", train_frames},
+            {"units", "scene"},
+            {"units_per_radian", scale.ToUnits(kCoverageMetresPerRadian)},
+            {"scene_extent_units", scale.extent},
+            {"d_units", SpreadJson(d)},
+            {"d_fraction", SpreadJson(AsFraction(d, scale))},
+            {"centre_units", SpreadJson(centre)},
+            {"centre_fraction", SpreadJson(AsFraction(centre, scale))},
+            {"rotation_deg", SpreadJson(rotation_deg)}};
+  }
   return {{"test_frames", frames.size()},
           {"train_frames", train_frames},
           {"metres_per_radian", kCoverageMetresPerRadian},
@@ -102,6 +138,21 @@ Json CoverageSummary::ToJson() const {
 }
 
 std::string CoverageSummary::Report() const {
+  if (!scale.Known()) {
+    const Spread d = InUnits(distance_m, scale);
+    return fmt::format(
+        "test-to-train coverage ({} test against {} training poses): median d_m {:.4g} units "
+        "({:.3f} of the scene extent; {:.4g} units to the nearest centre, {:.1f} deg); p10 "
+        "{:.4g}, p90 {:.4g} units",
+        frames.size(),
+        train_frames,
+        d.median,
+        scale.Fraction(d.median),
+        InUnits(centre_cm, scale, 100.0).median,
+        rotation_deg.median,
+        d.p10,
+        d.p90);
+  }
   return fmt::format(
       "test-to-train coverage ({} test against {} training poses): median d_m {:.3f} ({:.1f} cm, "
       "{:.1f} deg); p10 {:.3f}, p90 {:.3f}",
@@ -154,9 +205,19 @@ std::vector<ErrorBin> BinErrorsByDistance(const std::vector<double>& distance_m,
   return result;
 }
 
-Json ErrorBinsJson(const std::vector<ErrorBin>& bins) {
+Json ErrorBinsJson(const std::vector<ErrorBin>& bins, const SceneScale& scale) {
   Json json = Json::array();
   for (const ErrorBin& bin : bins) {
+    if (!scale.Known()) {
+      const double translation = scale.ToUnits(bin.median_translation_cm / 100.0);
+      json.push_back({{"low_units", scale.ToUnits(bin.low_m)},
+                      {"high_units", FiniteOrNull(scale.ToUnits(bin.high_m))},
+                      {"count", bin.count},
+                      {"median_translation_units", FiniteOrNull(translation)},
+                      {"median_translation_fraction", FiniteOrNull(scale.Fraction(translation))},
+                      {"median_rotation_deg", FiniteOrNull(bin.median_rotation_deg)}});
+      continue;
+    }
     json.push_back({{"low_m", bin.low_m},
                     {"high_m", FiniteOrNull(bin.high_m)},
                     {"count", bin.count},
@@ -166,9 +227,23 @@ Json ErrorBinsJson(const std::vector<ErrorBin>& bins) {
   return json;
 }
 
-std::string ErrorBinsReport(const std::vector<ErrorBin>& bins) {
+std::string ErrorBinsReport(const std::vector<ErrorBin>& bins, const SceneScale& scale) {
   std::string text;
   for (const ErrorBin& bin : bins) {
+    if (!scale.Known()) {
+      const double low = scale.ToUnits(bin.low_m), high = scale.ToUnits(bin.high_m);
+      const std::string range = std::isfinite(high) ? fmt::format("[{:.3g}, {:.3g})", low, high)
+                                                    : fmt::format(">= {:.3g}", low);
+      if (!text.empty()) text += "\n";
+      text += bin.count == 0
+                  ? fmt::format("  d_m {:<14}: no frames", range)
+                  : fmt::format("  d_m {:<14}: {:>4} frames, median {:.4g} units, {:.3f} deg",
+                                range,
+                                bin.count,
+                                scale.ToUnits(bin.median_translation_cm / 100.0),
+                                bin.median_rotation_deg);
+      continue;
+    }
     const std::string range = std::isfinite(bin.high_m)
                                   ? fmt::format("[{:.2f}, {:.2f})", bin.low_m, bin.high_m)
                                   : fmt::format(">= {:.2f}", bin.low_m);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "posecompass/geometry/pose.h"
+#include "posecompass/geometry/scene_scale.h"
 
 namespace posecompass {
 
@@ -29,9 +30,12 @@ struct NearestPose {
 
 // For every query its nearest reference under d_m: exact (brute force with
 // the centre distance as a lower bound, so most angles are never computed).
-// Throws InputError when `references` is empty.
+// Lengths are in the poses' units, and `units_per_radian` is d_m's weight of
+// the rotation in them (the default: metres, for metric poses). Throws
+// InputError when `references` is empty.
 std::vector<NearestPose> NearestPoses(const std::vector<Pose>& queries,
-                                      const std::vector<Pose>& references);
+                                      const std::vector<Pose>& references,
+                                      double units_per_radian = kCoverageMetresPerRadian);
 
 // The 10th percentile, median and 90th percentile of a sample, by linear
 // interpolation between order statistics (numpy's default): the q-quantile is
@@ -51,7 +55,14 @@ double Quantile(std::vector<double> values, double q);
 // centre figure is the nearest centre's, not the d_m-nearest pose's, as in the
 // figures DESIGN §5 quotes (7-Scenes heads: 9.7 cm to the nearest centre; the
 // d_m-nearest poses lie a median 10.5 cm away).
+//
+// Poses in scene units are measured with d_m's 0.3 m per radian converted to
+// them (SceneScale::ToUnits) and every length converted back to metres
+// (ToMetres): the same numbers for metric data. With an assumed scale the
+// metres are those it assumes, and ToJson / Report give scene units and
+// fractions of the scene extent instead.
 struct CoverageSummary {
+  SceneScale scale;                      // the poses' units
   std::vector<NearestPose> frames;       // [test frames], test order: nearest under d_m
   std::vector<double> nearest_centre_m;  // [test frames] to the nearest training centre, metres
   size_t train_frames = 0;               // the poses they were measured against
@@ -60,7 +71,10 @@ struct CoverageSummary {
   Spread rotation_deg;                   // of the rotation to the d_m-nearest pose, degrees
 
   // {"test_frames", "train_frames", "metres_per_radian", "d_m": {p10, median,
-  // p90}, "centre_cm": {..}, "rotation_deg": {..}}
+  // p90}, "centre_cm": {..}, "rotation_deg": {..}}; with an assumed scale
+  // {"test_frames", "train_frames", "units": "scene", "units_per_radian",
+  // "scene_extent_units", "d_units", "d_fraction", "centre_units",
+  // "centre_fraction", "rotation_deg"}.
   nlohmann::ordered_json ToJson() const;
   // One line: "test-to-train coverage (...): median d_m 0.204 (9.7 cm, 16.7 deg); ..."
   std::string Report() const;
@@ -68,7 +82,9 @@ struct CoverageSummary {
 
 // The split's coverage: every test pose against the training poses. Throws
 // InputError when either is empty.
-CoverageSummary TestToTrainCoverage(const std::vector<Pose>& test, const std::vector<Pose>& train);
+CoverageSummary TestToTrainCoverage(const std::vector<Pose>& test,
+                                    const std::vector<Pose>& train,
+                                    const SceneScale& scale = {});
 
 // 7-Scenes' official splits as a reference range (DESIGN §5), for reports.
 inline constexpr const char* kSevenScenesCoverageText =
@@ -98,9 +114,14 @@ std::vector<ErrorBin> BinErrorsByDistance(const std::vector<double>& distance_m,
                                           const std::vector<double>& edges = CoverageBinEdges());
 
 // [{"low_m", "high_m" (null for +inf), "count", "median_translation_cm",
-// "median_rotation_deg" (null when empty)}]
-nlohmann::ordered_json ErrorBinsJson(const std::vector<ErrorBin>& bins);
-// A few lines: one per bin, "d_m [0.1, 0.2): 12 frames, median 3.21 cm, 1.20 deg".
-std::string ErrorBinsReport(const std::vector<ErrorBin>& bins);
+// "median_rotation_deg" (null when empty)}]. With an assumed `scale` (the
+// bins made from its metres): [{"low_units", "high_units", "count",
+// "median_translation_units", "median_translation_fraction",
+// "median_rotation_deg"}].
+nlohmann::ordered_json ErrorBinsJson(const std::vector<ErrorBin>& bins,
+                                     const SceneScale& scale = {});
+// A few lines: one per bin, "d_m [0.1, 0.2): 12 frames, median 3.21 cm, 1.20 deg"
+// (with an assumed scale, the same in scene units).
+std::string ErrorBinsReport(const std::vector<ErrorBin>& bins, const SceneScale& scale = {});
 
 }  // namespace posecompass

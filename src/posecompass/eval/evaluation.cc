@@ -34,6 +34,7 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
                    i + 2);
   }
   EvalSummary summary;
+  summary.scale = options.scale;
   std::string first_missing;
   for (const Frame& frame : ground_truth) {
     const auto found = by_name.find(frame.name);
@@ -43,8 +44,9 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
     }
     const Pose& predicted = predictions.poses[found->second];
     summary.names.push_back(frame.name);
-    summary.translation_cm.push_back(
-        100.0 * (predicted.translation - frame.world_from_cam.translation).norm());
+    const double error = (predicted.translation - frame.world_from_cam.translation).norm();
+    summary.translation_units.push_back(error);
+    summary.translation_cm.push_back(100.0 * options.scale.ToMetres(error));
     summary.rotation_deg.push_back(
         GeodesicAngle(predicted.rotation, frame.world_from_cam.rotation) * 180.0 / M_PI);
   }
@@ -66,6 +68,10 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
       std::accumulate(summary.translation_cm.begin(), summary.translation_cm.end(), 0.0) / n;
   summary.mean_rotation_deg =
       std::accumulate(summary.rotation_deg.begin(), summary.rotation_deg.end(), 0.0) / n;
+  summary.median_translation_units = Median(summary.translation_units);
+  summary.mean_translation_units =
+      std::accumulate(summary.translation_units.begin(), summary.translation_units.end(), 0.0) /
+      n;
   for (const RecallThreshold& threshold : RecallThresholds()) {
     size_t hits = 0;
     for (size_t i = 0; i < summary.count; ++i) {
@@ -82,6 +88,24 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
 nlohmann::ordered_json EvalSummary::ToJson() const {
   nlohmann::ordered_json json;
   json["count"] = count;
+  if (!scale.Known()) {
+    // Scene units: every length field says so (never a cm field holding units).
+    json["units"] = "scene";
+    json["metres_per_unit_assumed"] = scale.metres_per_unit;
+    json["scene_extent_units"] = scale.extent;
+    json["median_translation_units"] = median_translation_units;
+    json["median_translation_fraction"] = scale.Fraction(median_translation_units);
+    json["median_rotation_deg"] = median_rotation_deg;
+    json["mean_translation_units"] = mean_translation_units;
+    json["mean_translation_fraction"] = scale.Fraction(mean_translation_units);
+    json["mean_rotation_deg"] = mean_rotation_deg;
+    nlohmann::ordered_json recalls;
+    for (size_t i = 0; i < RecallThresholds().size(); ++i)
+      recalls[RecallThresholds()[i].key] = recall[i];
+    json["recall_at_assumed_scale"] = recalls;
+    if (missing > 0) json["missing"] = missing;
+    return json;
+  }
   json["median_translation_cm"] = median_translation_cm;
   json["median_rotation_deg"] = median_rotation_deg;
   json["mean_translation_cm"] = mean_translation_cm;
@@ -91,10 +115,30 @@ nlohmann::ordered_json EvalSummary::ToJson() const {
     recalls[RecallThresholds()[i].key] = recall[i];
   json["recall"] = recalls;
   if (missing > 0) json["missing"] = missing;
+  if (scale.source == ScaleSource::kStated) json["metres_per_unit"] = scale.metres_per_unit;
   return json;
 }
 
 std::string EvalSummary::Report() const {
+  if (!scale.Known()) {
+    std::string text = fmt::format(
+        "frames: {} matched{}\nmedian error: {:.4g} units ({:.2f}% of the scene extent), {:.3f} "
+        "deg\nmean error:   {:.4g} units ({:.2f}% of the scene extent), {:.3f} deg\nrecall at the "
+        "assumed {:.4g} m per unit:",
+        count,
+        missing > 0 ? fmt::format(", {} without prediction", missing) : "",
+        median_translation_units,
+        100.0 * scale.Fraction(median_translation_units),
+        median_rotation_deg,
+        mean_translation_units,
+        100.0 * scale.Fraction(mean_translation_units),
+        mean_rotation_deg,
+        scale.metres_per_unit);
+    for (size_t i = 0; i < recall.size(); ++i) {
+      text += fmt::format(" {} {:.1f}%", RecallThresholds()[i].key, 100.0 * recall[i]);
+    }
+    return text;
+  }
   std::string text = fmt::format(
       "frames: {} matched{}\nmedian error: {:.2f} cm, {:.3f} deg\nmean error:   {:.2f} cm, {:.3f} "
       "deg\nrecall:",

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "posecompass/geometry/scene_scale.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 
@@ -24,22 +25,39 @@ const std::vector<RecallThreshold>& RecallThresholds();
 struct EvalOptions {
   bool allow_missing_predictions =
       false;  // else a ground-truth frame without a prediction is an error
+  // The dataset's units (DESIGN §3): errors are measured in scene units and
+  // converted to metres with it (exactly the same numbers for metric data);
+  // the recall thresholds are compared at this scale. With an assumed scale
+  // the summary reports scene units and fractions of the extent instead.
+  SceneScale scale;
 };
 
 struct EvalSummary {
+  SceneScale scale;    // EvalOptions::scale: how the lengths below were reported
   size_t count = 0;    // matched frames
   size_t missing = 0;  // ground-truth frames without a prediction
   size_t unused = 0;   // predictions whose name is not a ground-truth frame
+  // Translation errors in centimetres at `scale` (with an assumed scale, the
+  // centimetres it assumes: for the recalls, never reported as cm).
   double median_translation_cm = 0.0;
   double median_rotation_deg = 0.0;
   double mean_translation_cm = 0.0;
   double mean_rotation_deg = 0.0;
+  double median_translation_units = 0.0;  // the same in scene units
+  double mean_translation_units = 0.0;
   std::vector<double> recall;          // [RecallThresholds().size()], fractions in [0, 1]
   std::vector<std::string> names;      // [count] matched frames, ground-truth order
   std::vector<double> translation_cm;  // [count]
-  std::vector<double> rotation_deg;    // [count]
+  std::vector<double> translation_units;  // [count] scene units
+  std::vector<double> rotation_deg;       // [count]
 
-  // {"count", "median_translation_cm", ..., "recall": {"2cm_2deg": ..}}
+  // {"count", "median_translation_cm", ..., "recall": {"2cm_2deg": ..}}; with
+  // a stated scale also "metres_per_unit". With an assumed scale: {"count",
+  // "units": "scene", "metres_per_unit_assumed", "scene_extent_units",
+  // "median_translation_units", "median_translation_fraction",
+  // "median_rotation_deg", "mean_translation_units",
+  // "mean_translation_fraction", "mean_rotation_deg",
+  // "recall_at_assumed_scale": {"2cm_2deg": ..}}.
   nlohmann::ordered_json ToJson() const;
   // A few human-readable lines.
   std::string Report() const;

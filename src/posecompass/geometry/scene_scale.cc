@@ -20,7 +20,7 @@ std::string_view ScaleSourceName(ScaleSource source) {
   return "unknown";
 }
 
-double SceneExtent(const std::vector<Pose>& poses) {
+double TrajectoryExtent(const std::vector<Pose>& poses) {
   if (poses.empty()) return 0.0;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const Pose& pose : poses) mean += pose.translation;
@@ -68,7 +68,7 @@ SceneScale MakeSceneScale(const std::vector<Pose>& training,
                           const SceneScaleOptions& options) {
   options.Check();
   SceneScale scale;
-  scale.extent = SceneExtent(training);
+  scale.extent = TrajectoryExtent(training);
   if (options.metres_per_unit) {
     scale.metres_per_unit = *options.metres_per_unit;
     scale.source = ScaleSource::kStated;

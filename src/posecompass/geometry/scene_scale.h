@@ -24,7 +24,7 @@ enum class ScaleSource {
 };
 std::string_view ScaleSourceName(ScaleSource source);
 
-// The typical extent (SceneExtent) of a training trajectory in metres, which
+// The typical extent (TrajectoryExtent) of a training trajectory in metres, which
 // the unstated-scale rule assumes a dataset of arbitrary units has. Measured
 // on the shared real datasets with a throwaway script over their training
 // splits' camera centres (../shared/data: 7-Scenes heads, 1000 training
@@ -36,12 +36,12 @@ inline constexpr double kOutdoorTypicalExtentM = 11.4307;
 // The extent of a set of camera centres: their RMS distance from their mean,
 // sqrt((1/N) sum_i ||t_i - mean(t)||^2) (sqrt(3) sigma_t of DESIGN §5), in
 // the poses' units. 0 for fewer than two distinct centres.
-double SceneExtent(const std::vector<Pose>& poses);
+double TrajectoryExtent(const std::vector<Pose>& poses);
 
 struct SceneScale {
   double metres_per_unit = 1.0;  // metres per scene unit (> 0)
   ScaleSource source = ScaleSource::kMetric;
-  double extent = 0.0;  // SceneExtent of the training centres, scene units
+  double extent = 0.0;  // TrajectoryExtent of the training centres, scene units
 
   // Whether lengths are reported in metres: the scale is known (metric or
   // stated). Otherwise they are reported in scene units and as fractions of
@@ -66,9 +66,9 @@ struct SceneScaleOptions {
   // metres_per_unit); unset: 1 for a metric dataset, else the rule.
   std::optional<double> metres_per_unit;
   // The unstated-scale rule: a non-metric training trajectory is assumed to
-  // have this SceneExtent in metres (kIndoorTypicalExtentM or
+  // have this TrajectoryExtent in metres (kIndoorTypicalExtentM or
   // kOutdoorTypicalExtentM, from the candidate preset), so metres_per_unit =
-  // typical_extent_m / SceneExtent(training).
+  // typical_extent_m / TrajectoryExtent(training).
   double typical_extent_m = kIndoorTypicalExtentM;
 
   // Throws InputError naming --metres-per-unit unless it is unset or a finite

@@ -20,20 +20,20 @@ std::vector<Pose> Centres(const std::vector<Eigen::Vector3d>& centres) {
   return poses;
 }
 
-TEST(SceneExtent, IsTheRmsDistanceFromTheMean) {
+TEST(TrajectoryExtent, IsTheRmsDistanceFromTheMean) {
   // Centres at +/-1 on x: every one 1 from the mean.
-  EXPECT_DOUBLE_EQ(SceneExtent(Centres({{-1, 5, 2}, {1, 5, 2}})), 1.0);
+  EXPECT_DOUBLE_EQ(TrajectoryExtent(Centres({{-1, 5, 2}, {1, 5, 2}})), 1.0);
   // (0,0,0), (3,0,0), (0,4,0), (3,4,0): each sqrt(1.5^2 + 2^2) = 2.5 from the mean.
-  EXPECT_DOUBLE_EQ(SceneExtent(Centres({{0, 0, 0}, {3, 0, 0}, {0, 4, 0}, {3, 4, 0}})), 2.5);
-  EXPECT_EQ(SceneExtent(Centres({{1, 2, 3}})), 0.0);
-  EXPECT_EQ(SceneExtent({}), 0.0);
+  EXPECT_DOUBLE_EQ(TrajectoryExtent(Centres({{0, 0, 0}, {3, 0, 0}, {0, 4, 0}, {3, 4, 0}})), 2.5);
+  EXPECT_EQ(TrajectoryExtent(Centres({{1, 2, 3}})), 0.0);
+  EXPECT_EQ(TrajectoryExtent({}), 0.0);
 }
 
-TEST(SceneExtent, ScalesWithThePoses) {
+TEST(TrajectoryExtent, ScalesWithThePoses) {
   const auto poses = Centres({{0.1, 0.2, 0.3}, {1.7, -0.4, 0.9}, {0.5, 2.5, -1.0}});
   std::vector<Pose> doubled = poses;
   for (Pose& pose : doubled) pose.translation *= 2.0;
-  EXPECT_NEAR(SceneExtent(doubled), 2.0 * SceneExtent(poses), 1e-12);
+  EXPECT_NEAR(TrajectoryExtent(doubled), 2.0 * TrajectoryExtent(poses), 1e-12);
 }
 
 TEST(MakeSceneScale, MetricDataIsOneMetrePerUnit) {

@@ -1,7 +1,7 @@
 pc_add_module(io
   SOURCES dataset.cc pose_table.cc seven_scenes.cc cambridge.cc colmap.cc nerf.cc
           pose_csv_dataset.cc seven_scenes_writer.cc dataset_export.cc render_folder.cc
-          frame_image.cc colmap_binary.cc colmap_points.cc
+          frame_image.cc colmap_binary.cc colmap_points.cc scene_units.cc
   DEPS posecompass_geometry posecompass_image posecompass_util nlohmann_json::nlohmann_json
        spdlog::spdlog)
 pc_add_test(io_test
