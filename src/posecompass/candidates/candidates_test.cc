@@ -115,5 +115,61 @@ TEST(Candidates, OptionsAreChecked) {
   EXPECT_THROW(GenerateCandidates({}, options), InputError);
 }
 
+// dt and the margin are metres: Resolve turns them into scene units once.
+TEST(CandidatePoolOptions, ResolveConvertsTheMetresToSceneUnits) {
+  for (const CandidatePreset preset : {CandidatePreset::kIndoor, CandidatePreset::kOutdoor}) {
+    CandidatePoolOptions pool;
+    pool.preset = preset;
+    const CandidateOptions metric = pool.Resolve(5);
+    // A metric dataset's scale leaves the numbers exactly as they were.
+    const CandidateOptions same = pool.Resolve(5, SceneScale{});
+    EXPECT_EQ(same.max_translation, metric.max_translation);
+    EXPECT_EQ(same.box_margin, metric.box_margin);
+    SceneScale half;
+    half.metres_per_unit = 0.5;
+    half.source = ScaleSource::kStated;
+    const CandidateOptions units = pool.Resolve(5, half);
+    EXPECT_DOUBLE_EQ(units.max_translation, 2.0 * metric.max_translation);
+    EXPECT_DOUBLE_EQ(units.box_margin, 2.0 * metric.box_margin);
+    EXPECT_EQ(units.max_rotation_deg, metric.max_rotation_deg);  // degrees stay degrees
+    EXPECT_EQ(units.seed, 5u);
+  }
+  // Explicit metres are converted too.
+  CandidatePoolOptions pool;
+  pool.max_translation = 0.05;
+  pool.box_margin = 0.0;
+  SceneScale tenth;
+  tenth.metres_per_unit = 0.1;
+  EXPECT_DOUBLE_EQ(pool.Resolve(0, tenth).max_translation, 0.5);
+  EXPECT_EQ(pool.Resolve(0, tenth).box_margin, 0.0);
+  // Bad metres are named as metres, before the conversion.
+  pool.max_translation = -0.1;
+  EXPECT_THROW(pool.Resolve(0, tenth), InputError);
+}
+
+// A scene in units of 0.5 m draws the metric scene's pool scaled by 2.
+TEST(CandidatePoolOptions, ASceneInHalfMetreUnitsDrawsTheMetricPoolTimesTwo) {
+  const std::vector<Pose> metres = Trajectory(40);
+  std::vector<Pose> units = metres;
+  for (Pose& pose : units) pose.translation *= 2.0;
+  SceneScale half;
+  half.metres_per_unit = 0.5;
+  CandidatePoolOptions pool;
+  pool.pool_size = 400;
+  const auto a = GenerateCandidates(metres, pool.Resolve(9));
+  const auto b = GenerateCandidates(units, pool.Resolve(9, half));
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_LT((2.0 * a[i].world_from_cam.translation - b[i].world_from_cam.translation).norm(),
+              1e-12);
+    EXPECT_LT(a[i].world_from_cam.rotation.angularDistance(b[i].world_from_cam.rotation), 1e-12);
+  }
+}
+
+TEST(CandidatePreset, TypicalExtents) {
+  EXPECT_EQ(TypicalExtentMetres(CandidatePreset::kIndoor), kIndoorTypicalExtentM);
+  EXPECT_EQ(TypicalExtentMetres(CandidatePreset::kOutdoor), kOutdoorTypicalExtentM);
+}
+
 }  // namespace
 }  // namespace posecompass

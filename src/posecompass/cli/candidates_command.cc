@@ -19,6 +19,7 @@ struct CandidatesArguments {
 
 void RunCandidates(const CandidatesArguments& args, const CLI::App& command) {
   CheckOutputPath(args.out, "--out");
+  args.scale.Check();
   const Dataset train = args.train.Read();
   // The preset gives dt, dr and the margin; flags given explicitly win.
   CandidatePoolOptions pool_options;

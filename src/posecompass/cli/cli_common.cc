@@ -63,6 +63,12 @@ void ScaleArgument::Add(CLI::App* command, bool with_preset) {
 
 CandidatePreset ScaleArgument::Preset() const { return ParseCandidatePreset(preset, "--preset"); }
 
+void ScaleArgument::Check() const {
+  SceneScaleOptions options;
+  options.metres_per_unit = metres_per_unit;
+  options.Check();
+}
+
 namespace {
 
 // Logs the scale; warns, naming --metres-per-unit, when it is assumed.

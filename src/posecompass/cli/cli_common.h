@@ -54,6 +54,9 @@ struct ScaleArgument {
   void Add(CLI::App* command, bool with_preset = false);
   // The preset of --preset (with_preset).
   CandidatePreset Preset() const;
+  // Throws InputError naming --metres-per-unit unless it is unset or > 0
+  // (before any long work).
+  void Check() const;
   // The training dataset's SceneScale; an unstated scale of a non-metric
   // dataset assumes the typical extent of `preset`'s scenes. Logs the scale,
   // and warns (naming --metres-per-unit) when it is assumed.

@@ -51,6 +51,7 @@ std::optional<std::vector<Pose>> TrainingPoses(const EvalArguments& args, const 
 
 void RunEval(const EvalArguments& args) {
   if (!args.json.empty()) CheckOutputPath(args.json, "--json");
+  args.scale.Check();
   const Dataset truth = args.gt.Read();
   const PoseTable predictions = ReadPoseTable(args.predictions);
   const std::optional<std::vector<Pose>> train = TrainingPoses(args, truth);

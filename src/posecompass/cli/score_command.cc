@@ -104,6 +104,7 @@ void ScoreObservability(const ScoreArguments& args, ScoreTable* table) {
 
 void RunScore(ScoreArguments args, const CLI::App& command) {
   CheckOutputPath(args.out, "--out");
+  args.scale.Check();
   args.observability.variant = ParseObservabilityVariant(args.gs_variant, "--gs-variant");
   if (args.splat.given()) args.observability.Check();
   if (command.count("--diff-bandwidth")) args.options.diff_bandwidth = args.diff_bandwidth;

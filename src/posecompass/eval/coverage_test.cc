@@ -159,5 +159,48 @@ TEST(ErrorBins, EmptyBinsHaveNoMedianAndBadInputIsAnError) {
   EXPECT_EQ(custom[0].count, 2u);
 }
 
+// Poses in units of 0.5 m with that scale: the metric coverage, in metres; an
+// assumed scale reports it in scene units.
+TEST(Coverage, SceneUnitsUseTheMetresPerRadianInUnits) {
+  const std::vector<Pose> train = {At(0.1, 0, 30), At(0, 0.2, 0), At(5, 5, 0)};
+  const std::vector<Pose> test = {At(0, 0, 0), At(0.1, 0.05, 20)};
+  const auto doubled = [](std::vector<Pose> poses) {
+    for (Pose& pose : poses) pose.translation *= 2.0;
+    return poses;
+  };
+  const CoverageSummary metric = TestToTrainCoverage(test, train);
+  SceneScale half;
+  half.metres_per_unit = 0.5;
+  half.source = ScaleSource::kStated;
+  const CoverageSummary stated = TestToTrainCoverage(doubled(test), doubled(train), half);
+  for (size_t i = 0; i < test.size(); ++i) {
+    EXPECT_EQ(stated.frames[i].index, metric.frames[i].index);
+    EXPECT_NEAR(stated.frames[i].distance_m, metric.frames[i].distance_m, 1e-12);
+    EXPECT_NEAR(stated.nearest_centre_m[i], metric.nearest_centre_m[i], 1e-12);
+  }
+  EXPECT_EQ(stated.ToJson().size(), metric.ToJson().size());  // the metric fields
+  EXPECT_TRUE(stated.ToJson().contains("d_m"));
+  EXPECT_NEAR(stated.distance_m.median, metric.distance_m.median, 1e-12);
+  EXPECT_EQ(metric.ToJson()["metres_per_radian"], kCoverageMetresPerRadian);
+  half.source = ScaleSource::kAssumed;
+  half.extent = 2.0;
+  const CoverageSummary assumed = TestToTrainCoverage(doubled(test), doubled(train), half);
+  const auto json = assumed.ToJson();
+  EXPECT_EQ(json["units"], "scene");
+  EXPECT_NEAR(json["units_per_radian"].get<double>(), 0.6, 1e-12);
+  EXPECT_NEAR(json["d_units"]["median"].get<double>(), 2.0 * metric.distance_m.median, 1e-12);
+  EXPECT_NEAR(
+      json["d_fraction"]["median"].get<double>(), metric.distance_m.median, 1e-12);  // / 2
+  EXPECT_FALSE(json.contains("d_m"));
+  EXPECT_FALSE(json.contains("centre_cm"));
+  EXPECT_NE(assumed.Report().find("units"), std::string::npos);
+  // The bins: the metre edges at the assumed scale, written in units.
+  const auto bins = ErrorBinsJson(
+      BinErrorsByDistance({0.05, 0.25}, {1.0, 2.0}, {0.5, 0.5}), half);
+  EXPECT_NEAR(bins[0]["high_units"].get<double>(), 0.2, 1e-12);
+  EXPECT_NEAR(bins[0]["median_translation_units"].get<double>(), 0.02, 1e-12);
+  EXPECT_FALSE(bins[0].contains("median_translation_cm"));
+}
+
 }  // namespace
 }  // namespace posecompass

@@ -81,5 +81,55 @@ TEST(Evaluation, ShopFacadeTransPoseNet) {
   EXPECT_NEAR(summary.median_rotation_deg, 3.4, 0.2);
 }
 
+// Ground truth in units of 0.5 m (centres x 2) with a stated scale gives the
+// metric figures; an assumed scale reports scene units and fractions.
+TEST(Evaluation, SceneUnitsConvertBackToMetres) {
+  std::vector<Frame> truth(3);
+  PoseTable metric;
+  PoseTable units;
+  const double offsets_cm[] = {1.0, 4.0, 30.0};
+  for (size_t i = 0; i < 3; ++i) {
+    truth[i].name = "f" + std::to_string(i);
+    truth[i].world_from_cam.translation = Eigen::Vector3d(0.2 * i, 0, 0);
+    Pose predicted = truth[i].world_from_cam;
+    predicted.translation.y() += offsets_cm[i] / 100.0;
+    metric.Add(truth[i].name, predicted);
+    predicted.translation *= 2.0;
+    units.Add(truth[i].name, predicted);
+  }
+  std::vector<Frame> truth_units = truth;
+  for (Frame& frame : truth_units) frame.world_from_cam.translation *= 2.0;
+  const EvalSummary expected = EvaluatePredictions(truth, metric);
+  EvalOptions options;
+  options.scale.metres_per_unit = 0.5;
+  options.scale.source = ScaleSource::kStated;
+  const EvalSummary stated = EvaluatePredictions(truth_units, units, options);
+  EXPECT_NEAR(stated.median_translation_cm, expected.median_translation_cm, 1e-9);
+  EXPECT_NEAR(stated.mean_translation_cm, expected.mean_translation_cm, 1e-9);
+  EXPECT_EQ(stated.recall, expected.recall);  // the 2 cm / 5 cm thresholds at 0.5 m per unit
+  EXPECT_NEAR(stated.median_translation_units, 0.08, 1e-12);
+  auto json = stated.ToJson();
+  EXPECT_EQ(json["metres_per_unit"], 0.5);
+  json.erase("metres_per_unit");
+  EXPECT_EQ(json.dump().size(), expected.ToJson().dump().size());  // the same fields otherwise
+  EXPECT_FALSE(expected.ToJson().contains("units"));
+  EXPECT_NE(stated.Report().find(" cm"), std::string::npos);
+
+  options.scale.source = ScaleSource::kAssumed;
+  options.scale.extent = 0.4;
+  const EvalSummary assumed = EvaluatePredictions(truth_units, units, options);
+  const auto scene = assumed.ToJson();
+  EXPECT_EQ(scene["units"], "scene");
+  EXPECT_NEAR(scene["median_translation_units"].get<double>(), 0.08, 1e-12);
+  EXPECT_NEAR(scene["median_translation_fraction"].get<double>(), 0.2, 1e-12);
+  EXPECT_EQ(scene["metres_per_unit_assumed"], 0.5);
+  EXPECT_FALSE(scene.contains("median_translation_cm"));
+  EXPECT_FALSE(scene.contains("recall"));
+  EXPECT_EQ(scene["recall_at_assumed_scale"]["5cm_5deg"], expected.recall[1]);
+  const std::string report = assumed.Report();
+  EXPECT_EQ(report.find(" cm"), std::string::npos) << report;
+  EXPECT_NE(report.find("0.08 units (20.00% of the scene extent)"), std::string::npos) << report;
+}
+
 }  // namespace
 }  // namespace posecompass

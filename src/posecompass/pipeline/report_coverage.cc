@@ -149,6 +149,8 @@ std::string CumulativeSvg(const Json& eval_frames) {
   constexpr int kWidth = 520, kHeight = 260, kLeft = 44, kRight = 14, kTop = 26, kBottom = 36;
   double largest = 1.0;
   for (const auto& [label, frames] : eval_frames.items()) {
+    // An arm in scene units (an assumed scale) has no centimetres to plot.
+    if (!frames.contains("translation_cm")) continue;
     for (const double e : Doubles(frames["translation_cm"])) largest = std::max(largest, e);
   }
   const double low = -1.0;  // log10 of 0.1 cm
@@ -194,6 +196,7 @@ std::string CumulativeSvg(const Json& eval_frames) {
   size_t arm = 0;
   for (const auto& [label, frames] : eval_frames.items()) {
     const char* colour = kArmColours[arm++ % kArmColours.size()];
+    if (!frames.contains("translation_cm")) continue;
     std::vector<double> errors = Doubles(frames["translation_cm"]);
     if (errors.empty()) continue;
     std::sort(errors.begin(), errors.end());
@@ -264,6 +267,8 @@ Json ErrorByCoverageJson(const ReportData& data) {
   for (size_t i = 0; i < data.test_names.size(); ++i) test_index.emplace(data.test_names[i], i);
   const std::vector<NearestPose> to_train = NearestPoses(data.test, data.train);
   for (const auto& [label, frames] : data.eval_frames.items()) {
+    // Bins in metres need the scale: an arm in scene units is left out.
+    if (!frames.contains("translation_cm")) continue;
     const std::vector<double> translation = Doubles(frames["translation_cm"]);
     const std::vector<double> rotation = Doubles(frames["rotation_deg"]);
     std::vector<Pose> poses;

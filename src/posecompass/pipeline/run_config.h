@@ -13,6 +13,7 @@
 #include <initializer_list>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -50,6 +51,10 @@ struct RunConfig {
   bool drop_invalid = false;               // skip Gaussians with NaN/Inf
   std::filesystem::path camera;  // camera.json or a dataset with intrinsics (default: train)
   uint64_t seed = 0;             // candidates, the random strategy and every training
+  // Metres per unit of the datasets' coordinates (DESIGN §3 "Units"); unset:
+  // 1 for metric formats, else assumed from candidates.preset's typical
+  // scene extent (geometry/scene_scale.h).
+  std::optional<double> metres_per_unit;
 
   // Train the 3DGS model on the training frames' images (DESIGN §6
   // "Reconstruction") in the reconstruct stage and use it as `splat`

@@ -165,6 +165,12 @@ std::vector<ConfigField> MakeFields() {
             "camera.json or a dataset with intrinsics (default: the training dataset)",
             MEMBER(camera)),
       Field("seed", "--seed", "seed of the candidates and the random strategy", MEMBER(seed)),
+      Field("metres_per_unit",
+            "--metres-per-unit",
+            "metres per unit of the datasets' coordinates (default: 1 for metric formats, else "
+            "assumed from the preset's typical scene extent)",
+            MEMBER(metres_per_unit),
+            Positive()),
       Field("candidates.pool_size",
             "--pool-size",
             "target candidate pool size",

@@ -102,6 +102,19 @@ TEST(RunConfigTest, RejectsBadFieldsNamingThem) {
   ExpectError({{"train", "t"}, {"select", {{"strategies", {"nov", "nov"}}}}}, "twice");
   ExpectError({{"train", "t"}, {"candidates", {{"preset", "space"}}}}, "candidates.preset");
   ExpectError(Json::object(), "train");
+  ExpectError({{"train", "t"}, {"metres_per_unit", 0}}, "metres_per_unit");
+  ExpectError({{"train", "t"}, {"metres_per_unit", -1}}, "metres_per_unit");
+  ExpectError({{"train", "t"}, {"metres_per_unit", "half"}}, "metres_per_unit");
+}
+
+// metres_per_unit: unset by default (1 for metric data, else the rule), read and written back.
+TEST(RunConfigTest, MetresPerUnitIsOptionalAndRoundTrips) {
+  EXPECT_FALSE(RunConfig{}.metres_per_unit.has_value());
+  const RunConfig parsed = ParseRunConfig({{"train", "t"}, {"metres_per_unit", 0.25}}, "c.json");
+  ASSERT_TRUE(parsed.metres_per_unit.has_value());
+  EXPECT_EQ(*parsed.metres_per_unit, 0.25);
+  EXPECT_EQ(RunConfigJson(parsed)["metres_per_unit"], 0.25);
+  EXPECT_FALSE(RunConfigJson(ParseRunConfig({{"train", "t"}}, "c.json")).contains("metres_per_unit"));
 }
 
 TEST(RunConfigTest, EveryFieldHasAFlagThatSetsIt) {

@@ -12,6 +12,7 @@
 #include "posecompass/image/ssim_loss.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
+#include "posecompass/io/scene_units.h"
 #include "posecompass/observability/observability.h"
 #include "posecompass/pipeline/render_poses.h"
 #include "posecompass/pipeline/report.h"
@@ -50,24 +51,58 @@ fs::path TrainPredictions(const RunConfig& config, const RunHooks& hooks) {
   return {};
 }
 
+// Whether the training dataset's format is metric (DESIGN §3 "Units"). A path
+// that cannot be read counts as metric here: the dataset stage reports it.
+bool TrainIsMetric(const RunConfig& config) {
+  if (config.train_format != DatasetFormat::kAuto) return IsMetricFormat(config.train_format);
+  try {
+    return IsMetricFormat(DetectDatasetFormat(config.train));
+  } catch (const InputError&) {
+    return true;
+  }
+}
+
+// The scale of the run's datasets: of the training poses (work/train.csv, the
+// dataset's poses as read), metric by the configured training format.
+SceneScale RunSceneScale(const RunConfig& config, const std::vector<Pose>& train) {
+  SceneScaleOptions options;
+  options.metres_per_unit = config.metres_per_unit;
+  options.typical_extent_m = TypicalExtentMetres(config.candidates.preset);
+  return MakeSceneScale(train, TrainIsMetric(config), options);
+}
+
+// What the scale depends on enters a stage's settings only where it can
+// differ from 1: a metric run without metres_per_unit keeps its hashes.
+void AddScaleSettings(const RunConfig& config, Json* settings) {
+  if (!config.metres_per_unit && TrainIsMetric(config)) return;
+  AddConfigSettings(config, {"metres_per_unit", "candidates.preset"}, settings);
+}
+
 // coverage.json: the summary of TestToTrainCoverage, then per test frame
 // (test order) its figures and the name of its nearest training frame under d_m.
+// With an assumed scale the per-frame lengths are scene units (d_units, centre_units).
 Json CoverageFileJson(const CoverageSummary& coverage, const Dataset& test, const Dataset& train) {
   Json json = coverage.ToJson();
+  const SceneScale& scale = coverage.scale;
   Json names = Json::array(), nearest = Json::array(), distance = Json::array(),
        centre = Json::array(), rotation = Json::array();
   for (size_t i = 0; i < test.frames.size(); ++i) {
     const NearestPose& frame = coverage.frames[i];
     names.push_back(test.frames[i].name);
     nearest.push_back(train.frames[frame.index].name);
-    distance.push_back(frame.distance_m);
-    centre.push_back(100.0 * coverage.nearest_centre_m[i]);
+    if (scale.Known()) {
+      distance.push_back(frame.distance_m);
+      centre.push_back(100.0 * coverage.nearest_centre_m[i]);
+    } else {
+      distance.push_back(scale.ToUnits(frame.distance_m));
+      centre.push_back(scale.ToUnits(coverage.nearest_centre_m[i]));
+    }
     rotation.push_back(frame.rotation_deg);
   }
   json["frames"] = {{"names", names},
                     {"nearest_train", nearest},
-                    {"d_m", distance},
-                    {"centre_cm", centre},
+                    {scale.Known() ? "d_m" : "d_units", distance},
+                    {scale.Known() ? "centre_cm" : "centre_units", centre},
                     {"rotation_deg", rotation}};
   return json;
 }
@@ -83,6 +118,7 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
   stage.name = "dataset";
   stage.always_run = true;  // reading poses is cheap; later stages hash what it writes
   AddConfigSettings(config, {"train", "train_format"}, &stage.settings);
+  AddScaleSettings(config, &stage.settings);
   stage.outputs = {wf::kTrain};
   if (evaluates) {
     stage.outputs.push_back(wf::kTest);
@@ -97,6 +133,11 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
         !train.frames.empty(), "{}: the training split has no frames", config.train.string());
     WritePoseTable(context.Output(wf::kTrain), FramesTable(train));
     spdlog::info("dataset: {} training frames from {}", train.frames.size(), config.train.string());
+    const SceneScale scale = RunSceneScale(config, train.Poses());
+    if (!scale.Known()) {
+      spdlog::warn("{}", scale.Warning());
+      spdlog::info("dataset: scene scale {}", scale.Describe());
+    }
     if (evaluates) {
       DatasetOptions test_options;
       test_options.split = Split::kTest;
@@ -108,7 +149,7 @@ Stage DatasetStage(const RunConfig& config, bool evaluates) {
       // A property of the split, whatever the run does with it (DESIGN §5).
       Json coverage = {{"test_frames", 0}};
       if (!test.frames.empty()) {
-        const CoverageSummary summary = TestToTrainCoverage(test.Poses(), train.Poses());
+        const CoverageSummary summary = TestToTrainCoverage(test.Poses(), train.Poses(), scale);
         spdlog::info("dataset: {}", summary.Report());
         coverage = CoverageFileJson(summary, test, train);
       }
@@ -224,10 +265,14 @@ Stage CandidatesStage(const RunConfig& config) {
                     {"max_rotation_deg", options.max_rotation_deg},
                     {"box_margin", options.box_margin},
                     {"seed", options.seed}};
+  AddScaleSettings(config, &stage.settings);
   stage.inputs = {config.work / wf::kTrain};
   stage.outputs = {wf::kCandidates};
-  stage.run = [options](const StageContext& context) {
+  stage.run = [config](const StageContext& context) {
     const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
+    // dt and the margin in the dataset's units.
+    const CandidateOptions options =
+        config.candidates.Resolve(config.seed, RunSceneScale(config, train.poses));
     const std::vector<Candidate> pool = GenerateCandidates(train.poses, options);
     WritePoseTable(context.Output(wf::kCandidates), CandidateTable(pool, train.names));
     spdlog::info(
@@ -246,6 +291,7 @@ Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
   stage.settings["difficulty"] = !train_predictions.empty();
   stage.settings["observability"] = !config.splat.empty();
   AddConfigSettings(config, {"drop_invalid"}, &stage.settings);
+  if (!config.splat.empty()) AddScaleSettings(config, &stage.settings);
   if (!config.splat.empty()) {
     AddConfigSettings(
         config, {"score.scoring_width", "score.gs_offset", "score.gs_offset_deg"}, &stage.settings);
@@ -273,21 +319,25 @@ Stage ScoreStage(const RunConfig& config, const fs::path& train_predictions) {
                                              candidates_csv.string(),
                                              config.score);
     ScoreTable& table = scores.table;
+    const SceneScale scale = RunSceneScale(config, train.poses);
     if (!config.splat.empty()) {
       config.observability.Check();
       const GaussianScene scene = ReadSplat(config);
       const PreparedScene prepared(scene);
-      const ObservabilityScorer scorer(prepared,
-                                       ReadCamera(context.Work(wf::kCamera)),
-                                       SplatFromWorld(config),
-                                       config.observability);
+      ObservabilityOptions gs = config.observability;
+      gs.offset = scale.ToUnits(gs.offset);  // metres -> the dataset's units
+      const ObservabilityScorer scorer(
+          prepared, ReadCamera(context.Work(wf::kCamera)), SplatFromWorld(config), gs);
       std::vector<double> f_gs;
       for (const ObservabilityScore& score : scorer.ScoreAll(table.poses))
         f_gs.push_back(score.f_gs);
       SetObservabilityScores(f_gs, &table);
     }
     WriteScoreTable(context.Output(wf::kScores), table);
-    spdlog::info("score: {} candidates, sigma_t {:.4g} m", table.size(), scores.summary.sigma_t);
+    spdlog::info("score: {} candidates, sigma_t {:.4g} {}",
+                 table.size(),
+                 scores.summary.sigma_t,
+                 scale.source == ScaleSource::kMetric ? "m" : "units");
   };
   return stage;
 }
@@ -441,7 +491,11 @@ Stage RenderStage(const RunConfig& config) {
   if (config.observability.variant != ObservabilityVariant::kPaper) {
     AddConfigSettings(config, {"score.gs_variant"}, &stage.settings);
   }
+  AddScaleSettings(config, &stage.settings);
   stage.inputs = {config.work / wf::kSelected, config.work / wf::kScores};
+  if (config.metres_per_unit || !TrainIsMetric(config)) {
+    stage.inputs.push_back(config.work / wf::kTrain);  // the scale's extent
+  }
   AddSplatInputs(config, &stage);
   const std::vector<std::string> oracles = config.OracleArms();
   if (!oracles.empty()) stage.settings["oracles"] = oracles;
@@ -498,6 +552,8 @@ Stage RenderStage(const RunConfig& config) {
     }
     ObservabilityOptions gs = config.observability;
     gs.threads = config.render.threads;
+    gs.offset = RunSceneScale(config, ReadPoseTable(context.Work(wf::kTrain)).poses)
+                    .ToUnits(gs.offset);  // metres -> the dataset's units
     const ObservabilityScorer scorer(
         prepared, ReadCamera(context.Work(wf::kCamera)), splat_from_world, gs);
     RenderViews(context.Output(wf::kViews),
@@ -523,25 +579,44 @@ Stage EvalStage(const RunConfig& config, const RunHooks& hooks) {
   for (const auto& [label, path] : predictions) labels.push_back(label);
   stage.settings["labels"] = labels;
   AddConfigSettings(config, {"eval.allow_missing_predictions"}, &stage.settings);
+  AddScaleSettings(config, &stage.settings);
   stage.inputs = {config.work / wf::kTest};
+  if (config.metres_per_unit || !TrainIsMetric(config)) {
+    stage.inputs.push_back(config.work / wf::kTrain);  // the scale's extent
+  }
   for (const auto& [label, path] : predictions) stage.inputs.push_back(path);
   stage.outputs = {wf::kEval, wf::kEvalFrames};
   stage.run = [config, predictions](const StageContext& context) {
     const Dataset test = ReadDataset(context.Work(wf::kTest));
+    EvalOptions options = config.eval.options;
+    options.scale = RunSceneScale(config, ReadPoseTable(context.Work(wf::kTrain)).poses);
     Json results = Json::object();
     Json frames = Json::object();
     for (const auto& [label, path] : predictions) {
-      const EvalSummary summary =
-          EvaluatePredictions(test.frames, ReadPoseTable(path), config.eval.options);
+      const EvalSummary summary = EvaluatePredictions(test.frames, ReadPoseTable(path), options);
       results[label] = summary.ToJson();
-      frames[label] = {{"names", summary.names},
-                       {"translation_cm", summary.translation_cm},
-                       {"rotation_deg", summary.rotation_deg}};
-      spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames",
-                   label,
-                   summary.median_translation_cm,
-                   summary.median_rotation_deg,
-                   summary.count);
+      if (options.scale.Known()) {
+        frames[label] = {{"names", summary.names},
+                         {"translation_cm", summary.translation_cm},
+                         {"rotation_deg", summary.rotation_deg}};
+        spdlog::info("eval {}: median {:.2f} cm / {:.2f} deg over {} frames",
+                     label,
+                     summary.median_translation_cm,
+                     summary.median_rotation_deg,
+                     summary.count);
+      } else {
+        frames[label] = {{"names", summary.names},
+                         {"translation_units", summary.translation_units},
+                         {"rotation_deg", summary.rotation_deg}};
+        spdlog::info(
+            "eval {}: median {:.4g} units ({:.2f}% of the scene extent) / {:.2f} deg over {} "
+            "frames",
+            label,
+            summary.median_translation_units,
+            100.0 * options.scale.Fraction(summary.median_translation_units),
+            summary.median_rotation_deg,
+            summary.count);
+      }
     }
     WriteFileAtomic(context.Output(wf::kEval), results.dump(2) + "\n");
     WriteFileAtomic(context.Output(wf::kEvalFrames), frames.dump() + "\n");
