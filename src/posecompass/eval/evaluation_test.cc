@@ -63,11 +63,11 @@ TEST(Evaluation, MissingAndDuplicatePredictions) {
   PoseTable predictions;
   predictions.Add("a", Pose::Identity());
   EXPECT_THROW(EvaluatePredictions(truth, predictions), InputError);
-  const EvalSummary summary = EvaluatePredictions(truth, predictions, {true});
+  const EvalSummary summary = EvaluatePredictions(truth, predictions, {true, {}});
   EXPECT_EQ(summary.count, 1u);
   EXPECT_EQ(summary.missing, 1u);
   predictions.Add("a", Pose::Identity());
-  EXPECT_THROW(EvaluatePredictions(truth, predictions, {true}), InputError);
+  EXPECT_THROW(EvaluatePredictions(truth, predictions, {true, {}}), InputError);
 }
 
 TEST(Evaluation, ShopFacadeTransPoseNet) {

@@ -6,6 +6,7 @@
 #include <limits>
 #include <unordered_map>
 
+#include "posecompass/eval/coverage.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/stage_runner.h"
@@ -191,7 +192,11 @@ ReportData LoadReportData(const fs::path& work) {
 // How close a pose set comes to the test poses: the median over test poses of
 // the distance to the nearest pose of the set (translation in cm, rotation in
 // degrees, each nearest on its own). A diagnostic only; nothing selects on it.
-Json TestCoverage(const std::vector<Pose>& test, const std::vector<Pose>& poses) {
+// With `scene_units` (a run of an assumed scale) the centre median is scene
+// units: "median_cm" is null and "median_units" holds it.
+Json TestCoverage(const std::vector<Pose>& test,
+                  const std::vector<Pose>& poses,
+                  bool scene_units = false) {
   if (test.empty() || poses.empty()) return Json();
   std::vector<double> centres;
   std::vector<double> angles;
@@ -202,17 +207,20 @@ Json TestCoverage(const std::vector<Pose>& test, const std::vector<Pose>& poses)
       centre = std::min(centre, (pose.translation - target.translation).norm());
       angle = std::min(angle, GeodesicAngle(pose.rotation, target.rotation));
     }
-    centres.push_back(100.0 * centre);
+    centres.push_back(scene_units ? centre : 100.0 * centre);
     angles.push_back(angle * 180.0 / M_PI);
+  }
+  if (scene_units) {
+    return {{"median_cm", Json()}, {"median_units", Median(centres)}, {"median_deg", Median(angles)}};
   }
   return {{"median_cm", Median(centres)}, {"median_deg", Median(angles)}};
 }
 
 bool IsOracleSet(const std::string& name) { return name == kOracleSplatArm || name == kOracleArm; }
 
-SourceStatistics SelectionSources(const ScoreTable& selected, const std::vector<Pose>& test) {
-  // The metres a radian of rotation counts as in d_m (DESIGN §5).
-  constexpr double kMetresPerRadian = 0.3;
+SourceStatistics SelectionSources(const ScoreTable& selected,
+                                  const std::vector<Pose>& test,
+                                  double units_per_radian) {
   SourceStatistics statistics;
   statistics.views = selected.size();
   std::unordered_map<std::string, size_t> per_source;
@@ -226,7 +234,7 @@ SourceStatistics SelectionSources(const ScoreTable& selected, const std::vector<
     for (const Pose& target : test) {
       best = std::min(best,
                       (view.translation - target.translation).norm() +
-                          kMetresPerRadian * GeodesicAngle(view.rotation, target.rotation));
+                          units_per_radian * GeodesicAngle(view.rotation, target.rotation));
     }
     nearest.push_back(best);
   }
@@ -261,6 +269,13 @@ Json ResultsJson(const ReportData& data) {
         {"min", histogram.min}, {"max", histogram.max}, {"counts", histogram.counts}};
   }
   results["criteria"] = criteria;
+  // A run of an assumed scale (coverage.json in scene units) reports its
+  // lengths in scene units: the metre and cm fields are null beside them.
+  const bool scene_units = data.coverage.is_object() && data.coverage.contains("units") &&
+                           data.coverage["units"] == "scene";
+  const double units_per_radian = scene_units
+                                      ? data.coverage.value("units_per_radian", 0.0)
+                                      : kCoverageMetresPerRadian;
   Json strategies = Json::object();
   for (const auto& [name, table] : data.selected) {
     Json entry = {{"k", table.size()}};
@@ -270,22 +285,23 @@ Json ResultsJson(const ReportData& data) {
     const auto render = data.renders.find(name);
     entry["render_seconds"] =
         render != data.renders.end() ? Json(render->second.value("seconds", 0.0)) : Json();
-    entry["test_to_nearest"] = TestCoverage(data.test, table.poses);
+    entry["test_to_nearest"] = TestCoverage(data.test, table.poses, scene_units);
     entry["oracle"] = IsOracleSet(name);
     if (!IsOracleSet(name)) {  // an oracle's views are the test poses: no training frames
-      const SourceStatistics sources = SelectionSources(table, data.test);
-      entry["sources"] = {
-          {"training_frames", sources.training_frames},
-          {"most_from_one", sources.most_from_one},
-          {"median_dm_to_test_m",
-           std::isnan(sources.median_dm_to_test) ? Json() : Json(sources.median_dm_to_test)}};
+      const SourceStatistics sources = SelectionSources(table, data.test, units_per_radian);
+      const Json median =
+          std::isnan(sources.median_dm_to_test) ? Json() : Json(sources.median_dm_to_test);
+      entry["sources"] = {{"training_frames", sources.training_frames},
+                          {"most_from_one", sources.most_from_one},
+                          {"median_dm_to_test_m", scene_units ? Json() : median}};
+      if (scene_units) entry["sources"]["median_dm_to_test_units"] = median;
     } else {
       entry["sources"] = Json();
     }
     strategies[name] = entry;
   }
   results["strategies"] = strategies;
-  results["test_to_nearest_training"] = TestCoverage(data.test, data.train);
+  results["test_to_nearest_training"] = TestCoverage(data.test, data.train, scene_units);
   results["eval"] = data.eval.is_null() ? Json::object() : data.eval;
   if (data.coverage.is_object()) {
     // The summary only; coverage.json holds every frame.

@@ -54,14 +54,17 @@ bool IsOracleSet(const std::string& name);
 // d_m): how many distinct training frames (the source column) and the most
 // from one, and the median over the selected views of d_m = centre distance +
 // 0.3 m per radian of rotation to the nearest test pose (metres; NaN without
-// test poses or views).
+// test poses or views). Poses in scene units pass d_m's weight in them
+// (SceneScale::ToUnits(0.3)); the median is then in scene units.
 struct SourceStatistics {
   size_t views = 0;
   size_t training_frames = 0;  // distinct sources
   size_t most_from_one = 0;    // views of the most used source
   double median_dm_to_test = 0.0;
 };
-SourceStatistics SelectionSources(const ScoreTable& selected, const std::vector<Pose>& test);
+SourceStatistics SelectionSources(const ScoreTable& selected,
+                                  const std::vector<Pose>& test,
+                                  double units_per_radian = 0.3);
 
 // Reads whatever the work folder holds (missing parts stay empty).
 ReportData LoadReportData(const std::filesystem::path& work);

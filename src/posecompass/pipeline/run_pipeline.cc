@@ -271,12 +271,12 @@ Stage CandidatesStage(const RunConfig& config) {
   stage.run = [config](const StageContext& context) {
     const PoseTable train = ReadPoseTable(context.Work(wf::kTrain));
     // dt and the margin in the dataset's units.
-    const CandidateOptions options =
+    const CandidateOptions in_units =
         config.candidates.Resolve(config.seed, RunSceneScale(config, train.poses));
-    const std::vector<Candidate> pool = GenerateCandidates(train.poses, options);
+    const std::vector<Candidate> pool = GenerateCandidates(train.poses, in_units);
     WritePoseTable(context.Output(wf::kCandidates), CandidateTable(pool, train.names));
     spdlog::info(
-        "candidates: {} ({} per training pose)", pool.size(), options.PerPose(train.size()));
+        "candidates: {} ({} per training pose)", pool.size(), in_units.PerPose(train.size()));
   };
   return stage;
 }
