@@ -192,6 +192,7 @@ TEST(RunConfigJson, RoundTripsEveryField) {
   config.splat_from_world = "/m.txt";
   config.camera = "/c.json";
   config.seed = 9;
+  config.metres_per_unit = 0.25;
   config.candidates.max_translation = 0.3;
   config.candidates.max_rotation_deg = 7.0;
   config.candidates.box_margin = 0.1;
