@@ -34,7 +34,7 @@ foreach(skipped IN LISTS POSECOMPASS_SKIP_COMMANDS)
 endforeach()
 if(POSECOMPASS_CLI_TESTS)
   pc_present_modules(POSECOMPASS_CLI_TEST_DEPS
-    cli image io pipeline ranking regressor regressor_common regressor_image
+    cli geometry image io pipeline ranking regressor regressor_common regressor_image
     regressor_map_relative scene synth util)
   pc_add_test(cli_test SOURCES ${POSECOMPASS_CLI_TESTS} DEPS ${POSECOMPASS_CLI_TEST_DEPS})
   if(TARGET cli_test)
