@@ -62,7 +62,9 @@ struct ScaleArgument {
   // and warns (naming --metres-per-unit) when it is assumed.
   SceneScale Resolve(const Dataset& train, CandidatePreset rule_preset) const;
   // The same for training poses of a dataset that is (or is not) metric.
-  SceneScale Resolve(const std::vector<Pose>& train, bool metric, CandidatePreset rule_preset) const;
+  SceneScale Resolve(const std::vector<Pose>& train,
+                     bool metric,
+                     CandidatePreset rule_preset) const;
 };
 
 // Throws InputError unless the folder of `path` exists (checked before long work).

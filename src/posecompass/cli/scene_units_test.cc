@@ -156,8 +156,7 @@ TEST_F(SceneUnitsTest, AStatedScaleScoresLikeTheMetricScene) {
                                     "1"};
   };
   std::vector<std::string> units = score(Path("colmap"), "cand_units.csv");
-  units.insert(units.end(),
-               {"--metres-per-unit", "0.5", "--splat-from-world", Path("half.txt")});
+  units.insert(units.end(), {"--metres-per-unit", "0.5", "--splat-from-world", Path("half.txt")});
   units.insert(units.end(), {"--out", Path("scores_units.csv")});
   ASSERT_EQ(Run(units), 0) << stderr_;
   std::vector<std::string> metres = score(Path("train_m.csv"), "cand_m.csv");
@@ -291,10 +290,10 @@ TEST_F(SceneUnitsTest, AnUnstatedScaleIsAssumedWarnedAndReportedInSceneUnits) {
                  Path("eval.json")}),
             0)
       << stderr_;
-  EXPECT_NEAR(nlohmann::json::parse(ReadTextFile(Path("eval.json")))["median_translation_cm"]
-                  .get<double>(),
-              6.0,
-              1e-9);
+  EXPECT_NEAR(
+      nlohmann::json::parse(ReadTextFile(Path("eval.json")))["median_translation_cm"].get<double>(),
+      6.0,
+      1e-9);
 }
 
 TEST_F(SceneUnitsTest, BadScalesAreOneLineNamingTheFlag) {

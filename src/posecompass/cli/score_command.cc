@@ -193,7 +193,9 @@ void SetUpScore(CLI::App& app) {
                    "width of the observability renders, pixels (camera scaled)")
       ->capture_default_str();
   command
-      ->add_option("--gs-offset", gs.offset, "I+/I- offset along camera x, metres (in scene units: / --metres-per-unit)")
+      ->add_option("--gs-offset",
+                   gs.offset,
+                   "I+/I- offset along camera x, metres (in scene units: / --metres-per-unit)")
       ->capture_default_str();
   command->add_option("--gs-offset-deg", gs.offset_deg, "I+/I- turn about camera y, degrees")
       ->capture_default_str();

@@ -189,14 +189,12 @@ TEST(Coverage, SceneUnitsUseTheMetresPerRadianInUnits) {
   EXPECT_EQ(json["units"], "scene");
   EXPECT_NEAR(json["units_per_radian"].get<double>(), 0.6, 1e-12);
   EXPECT_NEAR(json["d_units"]["median"].get<double>(), 2.0 * metric.distance_m.median, 1e-12);
-  EXPECT_NEAR(
-      json["d_fraction"]["median"].get<double>(), metric.distance_m.median, 1e-12);  // / 2
+  EXPECT_NEAR(json["d_fraction"]["median"].get<double>(), metric.distance_m.median, 1e-12);  // / 2
   EXPECT_FALSE(json.contains("d_m"));
   EXPECT_FALSE(json.contains("centre_cm"));
   EXPECT_NE(assumed.Report().find("units"), std::string::npos);
   // The bins: the metre edges at the assumed scale, written in units.
-  const auto bins = ErrorBinsJson(
-      BinErrorsByDistance({0.05, 0.25}, {1.0, 2.0}, {0.5, 0.5}), half);
+  const auto bins = ErrorBinsJson(BinErrorsByDistance({0.05, 0.25}, {1.0, 2.0}, {0.5, 0.5}), half);
   EXPECT_NEAR(bins[0]["high_units"].get<double>(), 0.2, 1e-12);
   EXPECT_NEAR(bins[0]["median_translation_units"].get<double>(), 0.02, 1e-12);
   EXPECT_FALSE(bins[0].contains("median_translation_cm"));

@@ -70,8 +70,7 @@ EvalSummary EvaluatePredictions(const std::vector<Frame>& ground_truth,
       std::accumulate(summary.rotation_deg.begin(), summary.rotation_deg.end(), 0.0) / n;
   summary.median_translation_units = Median(summary.translation_units);
   summary.mean_translation_units =
-      std::accumulate(summary.translation_units.begin(), summary.translation_units.end(), 0.0) /
-      n;
+      std::accumulate(summary.translation_units.begin(), summary.translation_units.end(), 0.0) / n;
   for (const RecallThreshold& threshold : RecallThresholds()) {
     size_t hits = 0;
     for (size_t i = 0; i < summary.count; ++i) {

@@ -45,9 +45,9 @@ struct EvalSummary {
   double mean_rotation_deg = 0.0;
   double median_translation_units = 0.0;  // the same in scene units
   double mean_translation_units = 0.0;
-  std::vector<double> recall;          // [RecallThresholds().size()], fractions in [0, 1]
-  std::vector<std::string> names;      // [count] matched frames, ground-truth order
-  std::vector<double> translation_cm;  // [count]
+  std::vector<double> recall;             // [RecallThresholds().size()], fractions in [0, 1]
+  std::vector<std::string> names;         // [count] matched frames, ground-truth order
+  std::vector<double> translation_cm;     // [count]
   std::vector<double> translation_units;  // [count] scene units
   std::vector<double> rotation_deg;       // [count]
 

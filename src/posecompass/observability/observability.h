@@ -33,7 +33,7 @@ std::vector<std::string> ObservabilityVariantNames();
 
 struct ObservabilityOptions {
   int scoring_width = 160;  // renders are the camera scaled to this width, pixels
-  double offset = 0.02;  // I+/I- move by +/- this along camera x, dataset units (the callers
+  double offset = 0.02;     // I+/I- move by +/- this along camera x, dataset units (the callers
                          // convert the 2 cm default with the SceneScale: metres / metres_per_unit)
   double offset_deg = 2.0;  // and turn by +/- this about camera y, degrees (+ with +)
   GateThresholds gates;     // thresholds of the opacity, luminance and entropy gates

@@ -211,7 +211,8 @@ Json TestCoverage(const std::vector<Pose>& test,
     angles.push_back(angle * 180.0 / M_PI);
   }
   if (scene_units) {
-    return {{"median_cm", Json()}, {"median_units", Median(centres)}, {"median_deg", Median(angles)}};
+    return {
+        {"median_cm", Json()}, {"median_units", Median(centres)}, {"median_deg", Median(angles)}};
   }
   return {{"median_cm", Median(centres)}, {"median_deg", Median(angles)}};
 }
@@ -273,9 +274,8 @@ Json ResultsJson(const ReportData& data) {
   // lengths in scene units: the metre and cm fields are null beside them.
   const bool scene_units = data.coverage.is_object() && data.coverage.contains("units") &&
                            data.coverage["units"] == "scene";
-  const double units_per_radian = scene_units
-                                      ? data.coverage.value("units_per_radian", 0.0)
-                                      : kCoverageMetresPerRadian;
+  const double units_per_radian =
+      scene_units ? data.coverage.value("units_per_radian", 0.0) : kCoverageMetresPerRadian;
   Json strategies = Json::object();
   for (const auto& [name, table] : data.selected) {
     Json entry = {{"k", table.size()}};

@@ -114,7 +114,8 @@ TEST(RunConfigTest, MetresPerUnitIsOptionalAndRoundTrips) {
   ASSERT_TRUE(parsed.metres_per_unit.has_value());
   EXPECT_EQ(*parsed.metres_per_unit, 0.25);
   EXPECT_EQ(RunConfigJson(parsed)["metres_per_unit"], 0.25);
-  EXPECT_FALSE(RunConfigJson(ParseRunConfig({{"train", "t"}}, "c.json")).contains("metres_per_unit"));
+  EXPECT_FALSE(
+      RunConfigJson(ParseRunConfig({{"train", "t"}}, "c.json")).contains("metres_per_unit"));
 }
 
 TEST(RunConfigTest, EveryFieldHasAFlagThatSetsIt) {
