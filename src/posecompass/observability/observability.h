@@ -33,8 +33,9 @@ std::vector<std::string> ObservabilityVariantNames();
 
 struct ObservabilityOptions {
   int scoring_width = 160;  // renders are the camera scaled to this width, pixels
-  double offset = 0.02;     // I+/I- move by +/- this along camera x, dataset units (the callers
-                         // convert the 2 cm default with the SceneScale: metres / metres_per_unit)
+  // I+/I- move by +/- this along camera x, dataset units: the callers convert
+  // the 2 cm default with the dataset's SceneScale (metres / metres_per_unit).
+  double offset = 0.02;
   double offset_deg = 2.0;  // and turn by +/- this about camera y, degrees (+ with +)
   GateThresholds gates;     // thresholds of the opacity, luminance and entropy gates
   int threads = 0;          // worker threads; 0 uses every core
