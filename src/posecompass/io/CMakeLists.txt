@@ -7,5 +7,5 @@ pc_add_module(io
 pc_add_test(io_test
   SOURCES dataset_test.cc pose_table_test.cc seven_scenes_writer_test.cc dataset_export_test.cc
           render_folder_test.cc camera_distortion_test.cc colmap_binary_test.cc
-          colmap_test_util.cc
+          colmap_test_util.cc scene_units_test.cc
   DEPS posecompass_io posecompass_geometry posecompass_image posecompass_util)
