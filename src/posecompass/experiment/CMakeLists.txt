@@ -6,8 +6,8 @@ pc_add_module(experiment
        posecompass_regressor_image posecompass_regressor_map_relative posecompass_ranking posecompass_io
        posecompass_util nlohmann_json::nlohmann_json spdlog::spdlog)
 pc_add_test(experiment_test
-  SOURCES regressor_stages_test.cc
-  DEPS posecompass_experiment posecompass_pipeline posecompass_regressor_image
+  SOURCES regressor_stages_test.cc capture_run_test.cc
+  DEPS posecompass_experiment posecompass_pipeline posecompass_regressor_image posecompass_image
        posecompass_regressor_map_relative posecompass_ranking
        posecompass_io posecompass_util)
 pc_test_cost(15 ExperimentRunTest.MapRelativeRunsWithItsPnpRowAndZeroShotHead)

@@ -139,7 +139,7 @@ std::vector<ConfigField> MakeFields() {
             Between(0, 3)),
       Field("reconstruct.width",
             "--reconstruct-width",
-            "reconstruction: training width, pixels (0: the camera's)",
+            "reconstruction: training width, pixels (0: the camera's; 160 as reconstruct --width)",
             MEMBER(reconstruct.width),
             AtLeast(0)),
       Field("reconstruct.init",

@@ -403,8 +403,12 @@ TEST(MapRegressor, CoordinateNetworkFitsARayCastRoomAndChecksItsFiles) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("kind 'map-relative'"), std::string::npos) << e.what();
   }
-  // A coordinate network whose grid is not the head's.
+  // A coordinate network whose grid is not the head's is taken (the head
+  // reads any grid); one whose input is not made of whole cells is not.
   options.input_width = 80;
+  EXPECT_NO_THROW(
+      MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4));
+  options.input_width = 84;
   EXPECT_THROW(MapRegressor::Create(options, MapPoseHeadModel::Create(grid, 3), poses, camera, 4),
                InputError);
 }
