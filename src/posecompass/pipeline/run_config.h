@@ -65,7 +65,7 @@ struct RunConfig {
   // runs need no images.
   struct Reconstruct {
     bool enabled = false;
-    int width = 160;             // training width, pixels (0: the camera's), as `reconstruct --width`
+    int width = 160;  // training width, pixels (0: the camera's), as `reconstruct --width`
     std::string init = "auto";   // auto, points, depth, random
     InitOptions init_options;    // random points and depths (the seed is the run's)
     ReconstructOptions options;  // iterations, cap, SH degree, Adam (the seed is the run's)
