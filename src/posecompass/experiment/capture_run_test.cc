@@ -150,6 +150,10 @@ void ExpectAWholeRunInSceneUnits(const fs::path& capture, const fs::path& work) 
   EXPECT_NE(text.find("\"units\":\"scene\""), std::string::npos) << text.substr(0, 400);
   EXPECT_NE(text.find("median_translation_fraction"), std::string::npos);
   EXPECT_TRUE(fs::is_regular_file(work / "report.html"));
+  // The baseline's map errors are scene units, named so.
+  const Json baseline = Json::parse(ReadTextFile(work / "finetune" / "baseline.json"));
+  EXPECT_TRUE(baseline["coordinates"].contains("test_median_error_units")) << baseline.dump();
+  EXPECT_FALSE(baseline["coordinates"].contains("test_median_error_m"));
 }
 
 class CaptureRun : public ::testing::Test {

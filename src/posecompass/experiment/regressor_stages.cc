@@ -255,12 +255,18 @@ AnyRegressor TrainMapBaseline(const RunConfig& config,
       failures,
       test.size());
   (*info)["real_frames"] = data.size();
-  (*info)["coordinates"] = {{"source", std::string(CoordinateSourceName(options.source))},
-                            {"train_median_error_m", report.train_error_m},
-                            {"test_median_error_m", test_error},
-                            {"target_seconds", report.target_seconds},
-                            {"seconds", report.summary.seconds},
-                            {"epochs", report.summary.epochs.size()}};
+  // The errors are in the dataset's units: metres where its scale is known,
+  // else named so.
+  const SceneScale scale = RunSceneScale(config, data.poses);
+  const std::string unit = scale.Known() ? "m" : "units";
+  (*info)["coordinates"] = {
+      {"source", std::string(CoordinateSourceName(options.source))},
+      {"train_median_error_" + unit,
+       scale.Known() ? scale.ToMetres(report.train_error_m) : report.train_error_m},
+      {"test_median_error_" + unit, scale.Known() ? scale.ToMetres(test_error) : test_error},
+      {"target_seconds", report.target_seconds},
+      {"seconds", report.summary.seconds},
+      {"epochs", report.summary.epochs.size()}};
   (*info)["pnp_failures"] = failures;
   (*info)["seconds"] = report.summary.seconds + report.target_seconds;
   regressor.Save(context.Output(kBaselineModel));

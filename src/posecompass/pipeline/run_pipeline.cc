@@ -62,6 +62,8 @@ bool TrainIsMetric(const RunConfig& config) {
   }
 }
 
+}  // namespace
+
 // The scale of the run's datasets: of the training poses (work/train.csv, the
 // dataset's poses as read), metric by the configured training format.
 SceneScale RunSceneScale(const RunConfig& config, const std::vector<Pose>& train) {
@@ -70,6 +72,8 @@ SceneScale RunSceneScale(const RunConfig& config, const std::vector<Pose>& train
   options.typical_extent_m = TypicalExtentMetres(config.candidates.preset);
   return MakeSceneScale(train, TrainIsMetric(config), options);
 }
+
+namespace {
 
 // What the scale depends on enters a stage's settings only where it can
 // differ from 1: a metric run without metres_per_unit keeps its hashes.

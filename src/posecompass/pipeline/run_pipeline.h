@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "posecompass/geometry/pose.h"
+#include "posecompass/geometry/scene_scale.h"
 #include "posecompass/geometry/similarity.h"
 #include "posecompass/pipeline/run_config.h"
 #include "posecompass/pipeline/stage_runner.h"
@@ -73,6 +75,11 @@ Similarity SplatFromWorld(const RunConfig& config);
 // splat_from_world (when given) and work/camera.json (the camera it is seen
 // with); nothing when no splat is given.
 void AddSplatInputs(const RunConfig& config, Stage* stage);
+
+// The scale of the run's datasets (DESIGN §3 "Units"): of the training
+// poses `train`, metric by the configured training format, else
+// metres_per_unit or the candidate preset's typical extent.
+SceneScale RunSceneScale(const RunConfig& config, const std::vector<Pose>& train);
 
 // The stages for a config (checked), in run order.
 std::vector<Stage> BuildRunStages(const RunConfig& config, const RunHooks& hooks = {});
