@@ -11,6 +11,7 @@
 
 #include "posecompass/cli/cli_test_fixture.h"
 #include "posecompass/geometry/scene_scale.h"
+#include "posecompass/io/colmap_test_util.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/ranking/score_table.h"
@@ -25,25 +26,14 @@ namespace fs = std::filesystem;
 
 constexpr double kMetresPerUnit = 0.5;  // the COLMAP model's scale
 
-// images.txt of poses (world_from_cam, scene units): COLMAP's cam_from_world.
+// images.txt of poses (world_from_cam, scene units).
 std::string ImagesText(const PoseTable& poses) {
-  std::string text;
+  std::vector<testing::ColmapImageRecord> images;
   for (size_t i = 0; i < poses.size(); ++i) {
-    const Pose cam_from_world = poses.poses[i].Inverse();
-    const Eigen::Quaterniond& q = cam_from_world.rotation;
-    const Eigen::Vector3d& t = cam_from_world.translation;
-    text += fmt::format("{} {} {} {} {} {} {} {} 1 {}\n\n",
-                        i + 1,
-                        q.w(),
-                        q.x(),
-                        q.y(),
-                        q.z(),
-                        t.x(),
-                        t.y(),
-                        t.z(),
-                        poses.names[i]);
+    images.push_back(
+        testing::ColmapImageAt(static_cast<std::uint32_t>(i + 1), poses.poses[i], poses.names[i]));
   }
-  return text;
+  return testing::ColmapImagesText(images);
 }
 
 // The poses with every centre multiplied by `factor`.

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "posecompass/io/readers.h"
 #include "posecompass/util/numbers.h"
@@ -84,6 +85,17 @@ std::string ColmapCamerasText(const std::vector<ColmapCameraRecord>& cameras) {
     text += "\n";
   }
   return text;
+}
+
+ColmapImageRecord ColmapImageAt(std::uint32_t id, const Pose& world_from_cam, std::string name) {
+  const Pose cam_from_world = world_from_cam.Inverse();
+  const Eigen::Quaterniond& q = cam_from_world.rotation;
+  const Eigen::Vector3d& t = cam_from_world.translation;
+  ColmapImageRecord image;
+  image.id = id;
+  image.cam_from_world = {q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()};
+  image.name = std::move(name);
+  return image;
 }
 
 std::string ColmapImagesText(const std::vector<ColmapImageRecord>& images) {

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "posecompass/geometry/pose.h"
+
 namespace posecompass::testing {
 
 struct ColmapCameraRecord {
@@ -40,6 +42,10 @@ struct ColmapModelRecords {
   std::vector<ColmapImageRecord> images;
   std::vector<ColmapPointRecord> points;
 };
+
+// The image record of a world_from_cam pose (COLMAP stores cam_from_world)
+// on camera 1, without 2D points.
+ColmapImageRecord ColmapImageAt(std::uint32_t id, const Pose& world_from_cam, std::string name);
 
 // The three binary files' bytes, little-endian, COLMAP's layouts.
 std::string ColmapCamerasBinary(const std::vector<ColmapCameraRecord>& cameras);

@@ -16,7 +16,9 @@ endif()
 pc_add_test(pipeline_test
   SOURCES content_hash_test.cc stage_runner_test.cc run_config_test.cc run_config_range_test.cc
           run_pipeline_test.cc run_units_test.cc demo_scene_test.cc reconstruct_stage_test.cc
-  DEPS posecompass_pipeline posecompass_eval posecompass_image posecompass_io posecompass_ranking
+          ../io/colmap_test_util.cc
+  DEPS posecompass_pipeline posecompass_eval posecompass_geometry posecompass_image posecompass_io
+       posecompass_ranking
        posecompass_scene posecompass_synth posecompass_observability posecompass_render
        posecompass_util)
 if(TARGET pipeline_test)

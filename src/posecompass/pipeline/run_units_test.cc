@@ -7,6 +7,7 @@
 
 #include <filesystem>
 
+#include "posecompass/io/colmap_test_util.h"
 #include "posecompass/io/dataset.h"
 #include "posecompass/io/pose_table.h"
 #include "posecompass/pipeline/run_pipeline.h"
@@ -23,27 +24,16 @@ class RunUnitsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     // 32 frames on a line, in units of 0.5 m; every 8th is a test frame.
-    std::string images;
+    std::vector<testing::ColmapImageRecord> images;
     for (int i = 0; i < 32; ++i) {
       Pose world_from_cam;
       world_from_cam.translation = Eigen::Vector3d(0.1 * i, 0.02 * (i % 3), 0.0);
       world_from_cam.rotation = Eigen::AngleAxisd(0.03 * (i % 4), Eigen::Vector3d::UnitY());
-      const Pose cam_from_world = world_from_cam.Inverse();
-      const Eigen::Quaterniond& q = cam_from_world.rotation;
-      const Eigen::Vector3d& t = cam_from_world.translation;
-      images += fmt::format("{} {} {} {} {} {} {} {} 1 f{:02d}.png\n\n",
-                            i + 1,
-                            q.w(),
-                            q.x(),
-                            q.y(),
-                            q.z(),
-                            t.x(),
-                            t.y(),
-                            t.z(),
-                            i);
+      images.push_back(testing::ColmapImageAt(
+          static_cast<std::uint32_t>(i + 1), world_from_cam, fmt::format("f{:02d}.png", i)));
     }
     fs::create_directories(model_);
-    WriteFileAtomic(model_ / "images.txt", images);
+    WriteFileAtomic(model_ / "images.txt", testing::ColmapImagesText(images));
     WriteFileAtomic(model_ / "cameras.txt", "1 PINHOLE 320 240 300 300 160 120\n");
     // Test predictions 0.04 units (2 cm at 0.5 m per unit) off.
     DatasetOptions test_split;
